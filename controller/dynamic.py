@@ -1,0 +1,46 @@
+"""Dynamic law: integral sliding mode (26)-(28), disturbance observer (33), auxiliary
+anti-saturation system (35)-(36), all in their corrected forms (docs/derivation.md).
+
+Per velocity channel j in (v, w), with e_v = nu - nu_r::
+
+    s_j = e_j - e_j(0) + c_j int_0^t e_j dt                    (26): c multiplies the integral; s(0) = 0
+    a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + K_s eps_j
+    tau_c = Mbar a + Vbar nu + tau_hat                          (36)
+    tau_hat' = -Mbar L s,   L = diag(L_v, L_w)                  (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
+    eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
+
+so that, with tau = tau_c and tau_hat = tau_d, s_j' = -lambda1 tanh(k s_j) - lambda2 s_j.
+eps collects the part of the commanded acceleration that the saturated actuator did not
+deliver; fed back with K_s > 0 it pulls the command back to the limit (back-calculation).
+Standard library only.
+"""
+
+from math import exp, tanh
+
+
+def sliding_variable(e, e0, integral, c):
+    """s of (26) for one channel, offset so that s(0) = 0 (no reaching phase)."""
+    return e - e0 + c * integral
+
+
+def reaching_acceleration(e, s, c, lambda1, lambda2, k_tanh):
+    """-c e - lambda1 tanh(k s) - lambda2 s: the feedback part of the commanded acceleration."""
+    return -c * e - lambda1 * tanh(k_tanh * s) - lambda2 * s
+
+
+def observer_rate(s_v, s_w, gain_v, gain_w, model):
+    """tau_hat' = -Mbar L s of the disturbance observer (33)."""
+    rate_r, rate_l = model.torque(gain_v * s_v, gain_w * s_w)
+    return -rate_r, -rate_l
+
+
+def filter_step(state, target, decay):
+    """Exact zero-order-hold step of x' = -(x - target)/T: x+ = decay x + (1 - decay) target, decay = exp(-dt/T)."""
+    return decay * state + (1.0 - decay) * target
+
+
+def auxiliary_step(eps_v, eps_w, tau_applied_r, tau_applied_l, tau_cmd_r, tau_cmd_l, k_eps, dt, model):
+    """eps after dt of (35) with the torque deficit tau - tau_c held over the step (exact)."""
+    deficit_v, deficit_w = model.acceleration(tau_applied_r - tau_cmd_r, tau_applied_l - tau_cmd_l)
+    decay = exp(-k_eps * dt)
+    return filter_step(eps_v, deficit_v / k_eps, decay), filter_step(eps_w, deficit_w / k_eps, decay)

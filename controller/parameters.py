@@ -1,0 +1,102 @@
+"""Controller parameters: the one table of names, units, defaults and bounds.
+
+The names are the FMU variable names of the controller FMU and the keys of the
+``[controller]`` table of a scenario file (``gain.k1`` is ``[controller.gain] k1``).
+Bounds are inclusive; ``strict`` makes the lower bound exclusive. A string default marks
+a string parameter, a bool default a switch. Why each default is what it is:
+docs/derivation.md.
+"""
+
+from collections import namedtuple
+from math import inf, isfinite
+
+Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
+
+LAWS = ("ismc", "kanayama")
+TRAJECTORIES = ("circle", "figure-eight", "line", "csv")
+
+PARAMETERS = (
+    Parameter("law", "ismc", "", None, None, "control law: 'ismc' (the paper's) or 'kanayama' (baseline)"),
+    # reference trajectory
+    Parameter("trajectory.kind", "circle", "", None, None, "reference: circle, figure-eight, line or csv"),
+    Parameter("trajectory.x0", 0.0, "m", -inf, inf, "centre of the circle or figure-eight, start of the line"),
+    Parameter("trajectory.y0", 0.0, "m", -inf, inf, "centre of the circle or figure-eight, start of the line"),
+    Parameter("trajectory.radius", 2.0, "m", 0.0, inf, "circle radius, half-width of the figure-eight", True),
+    Parameter("trajectory.rate", 0.3, "rad/s", -inf, inf, "angular rate of the circle or figure-eight parameter"),
+    Parameter("trajectory.phase", 0.0, "rad", -inf, inf, "start angle of the circle or figure-eight parameter"),
+    Parameter("trajectory.heading", 0.0, "rad", -inf, inf, "direction of the line"),
+    Parameter("trajectory.speed", 0.6, "m/s", 0.0, inf, "speed along the line", True),
+    Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
+    # kinematic law (13)-(14); sigma_1..3 follow from (19)
+    Parameter("gain.k1", 0.9, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
+    Parameter("gain.k2", 5.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2)", True),
+    Parameter("gain.k3", 1.4, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3)", True),
+    # integral sliding mode (26)-(28), corrected
+    Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
+    Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),
+    Parameter("gain.lambda1", 0.5, "1/s2", 0.0, inf, "amplitude of the tanh reaching term (m/s2 and rad/s2)"),
+    Parameter("gain.lambda2", 20.0, "1/s", 0.0, inf, "linear reaching gain", True),
+    Parameter("gain.k_tanh", 20.0, "1/s", 0.0, inf, "slope k of tanh(k s)", True),
+    # disturbance observer (33), corrected
+    Parameter("observer.gain_v", 1000.0, "1/s2", 0.0, inf, "observer gain of the linear channel (L_v)", True),
+    Parameter("observer.gain_w", 1000.0, "1/s2", 0.0, inf, "observer gain of the angular channel (L_w)", True),
+    # auxiliary anti-saturation system (35)-(36), corrected
+    Parameter("aux.k_eps", 5.0, "1/s", 0.0, inf, "decay rate K_eps of the auxiliary state", True),
+    Parameter("aux.k_s", 45.0, "1/s", 0.0, inf, "feedback gain K_s of the auxiliary state into the law"),
+    # baseline: Kanayama kinematic law and computed-torque velocity loop
+    Parameter("baseline.k_x", 1.0, "1/s", 0.0, inf, "Kanayama longitudinal gain", True),
+    Parameter("baseline.k_y", 1.0, "1/m2", 0.0, inf, "Kanayama lateral gain", True),
+    Parameter("baseline.k_theta", 2.0, "1/m", 0.0, inf, "Kanayama heading gain", True),
+    Parameter("baseline.k_p", 7.0, "1/s", 0.0, inf, "computed-torque velocity gain", True),
+    # nominal model of the robot used by the law (5)
+    Parameter("model.mass", 10.0, "kg", 0.0, inf, "nominal mass", True),
+    Parameter("model.inertia", 7.884, "kg.m2", 0.0, inf, "nominal yaw moment of inertia", True),
+    Parameter("model.wheel_radius", 0.05, "m", 0.0, inf, "nominal wheel radius r", True),
+    Parameter("model.half_track", 0.15, "m", 0.0, inf, "nominal half track b", True),
+    Parameter("model.wheel_friction", 0.0, "N.m.s/rad", 0.0, inf, "nominal viscous wheel friction"),
+    # limits: torque for anti-windup, the rest for the checks of (25)
+    Parameter("limit.tau_max", 0.7, "N.m", 0.0, inf, "wheel-torque limit the law is designed for", True),
+    Parameter("limit.v_min", 0.1, "m/s", 0.0, inf, "lower bound of the virtual linear velocity", True),
+    Parameter("limit.v_max", 1.0, "m/s", 0.0, inf, "upper bound of the virtual linear velocity", True),
+    Parameter("limit.w_max", 3.5, "rad/s", 0.0, inf, "bound of the virtual angular velocity", True),
+    Parameter("limit.a_v", 1.0, "m/s2", 0.0, inf, "bound of the virtual linear acceleration", True),
+    Parameter("limit.a_w", 15.0, "rad/s2", 0.0, inf, "bound of the virtual angular acceleration", True),
+    # switches for the comparisons
+    Parameter("switch.observer", True, "", None, None, "use the disturbance observer"),
+    Parameter("switch.aux", True, "", None, None, "use the auxiliary anti-saturation system"),
+    Parameter("switch.anti_windup", True, "", None, None, "hold the integrators while the command saturates"),
+)
+
+DEFAULTS = {p.name: p.default for p in PARAMETERS}
+BY_NAME = {p.name: p for p in PARAMETERS}
+_CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES}
+
+
+def check_value(name, value):
+    """Return ``value`` converted to the parameter's type, or raise naming the parameter."""
+    spec = BY_NAME.get(name)
+    if spec is None:
+        raise KeyError(f"unknown controller parameter {name!r}; known: {', '.join(sorted(BY_NAME))}")
+    if isinstance(spec.default, bool):
+        if not isinstance(value, bool) and value not in (0, 1):
+            raise ValueError(f"controller switch {name!r} must be true or false, got {value!r}")
+        return bool(value)
+    if isinstance(spec.default, str):
+        value = str(value)
+        if name in _CHOICES and value not in _CHOICES[name]:
+            raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(_CHOICES[name])}")
+        return value
+    value = float(value)
+    too_low = value <= spec.low if spec.strict else value < spec.low
+    if not isfinite(value) or too_low or value > spec.high:
+        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
+        raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
+    return value
+
+
+def resolve(overrides=None):
+    """Defaults updated with ``overrides``, each checked; returns a new dict."""
+    values = dict(DEFAULTS)
+    for name, value in (overrides or {}).items():
+        values[name] = check_value(name, value)
+    return values
