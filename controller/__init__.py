@@ -3,6 +3,6 @@ the integral sliding mode law with disturbance observer and auxiliary anti-satur
 a Kanayama baseline, and the parameter check of conditions (19) and (25)."""
 
 from .parameters import DEFAULTS, PARAMETERS
-from .sampled import OUTPUTS, ISMCController, KanayamaController, make_controller
+from .sampled import INPUTS, OUTPUTS, ISMCController, KanayamaController, make_controller
 
-__all__ = ["DEFAULTS", "OUTPUTS", "PARAMETERS", "ISMCController", "KanayamaController", "make_controller"]
+__all__ = ["DEFAULTS", "INPUTS", "OUTPUTS", "PARAMETERS", "ISMCController", "KanayamaController", "make_controller"]

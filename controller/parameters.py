@@ -12,11 +12,12 @@ from math import inf, isfinite
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
-LAWS = ("ismc", "kanayama")
+LAWS = ("paper", "baseline")
 TRAJECTORIES = ("circle", "figure-eight", "line", "csv")
 
 PARAMETERS = (
-    Parameter("law", "ismc", "", None, None, "control law: 'ismc' (the paper's) or 'kanayama' (baseline)"),
+    Parameter("law", "paper", "", None, None,
+              "control law: 'paper' (ISMC, observer, auxiliary system) or 'baseline' (Kanayama + computed torque)"),
     # reference trajectory
     Parameter("trajectory.kind", "circle", "", None, None, "reference: circle, figure-eight, line or csv"),
     Parameter("trajectory.x0", 0.0, "m", -inf, inf, "centre of the circle or figure-eight, start of the line"),

@@ -5,15 +5,11 @@ that the actuator applied since the previous sample. At each sample it first adv
 states over [t_{k-1}, t_k] with the signals held from sample k-1 (zero-order hold: exact for
 the linear filters, forward Euler for the integrals), then evaluates the law at t_k.
 
-Outputs (attributes, names as in the FMU):
-    tau_r, tau_l       commanded wheel torque (N.m), before saturation
-    xd, yd, thd, vd, wd  reference pose and velocities
-    vr, wr             virtual velocities of the kinematic law
-    xe, ye, the        pose error (11);  ev, ew  velocity error nu - nu_r
-    s_v, s_w           sliding variables;  tauhat_r, tauhat_l  disturbance estimate (N.m)
-    eps_v, eps_w       auxiliary state;  saturated  command beyond limit.tau_max;  lyapunov  V of (17)
+INPUTS and OUTPUTS list the signals with the FMU variable name, the attribute that holds
+the value, unit and description; the FMU and the result files use the same names.
 """
 
+from collections import namedtuple
 from math import cos, exp, isfinite, sin
 
 from . import trajectories
@@ -22,8 +18,42 @@ from .kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_er
 from .nominal_model import NominalModel
 from .parameters import resolve
 
-OUTPUTS = ("tau_r", "tau_l", "xd", "yd", "thd", "vd", "wd", "vr", "wr", "xe", "ye", "the", "ev", "ew",
-           "s_v", "s_w", "tauhat_r", "tauhat_l", "eps_v", "eps_w", "saturated", "lyapunov")
+Signal = namedtuple("Signal", "name attribute unit description")
+
+INPUTS = (
+    Signal("pose.x", "x", "m", "measured x position"),
+    Signal("pose.y", "y", "m", "measured y position"),
+    Signal("pose.theta", "theta", "rad", "measured heading"),
+    Signal("velocity.v", "v", "m/s", "measured linear velocity"),
+    Signal("velocity.w", "w", "rad/s", "measured angular velocity"),
+    Signal("tau_applied.right", "tau_applied_r", "N.m", "torque the right actuator applied since the last sample"),
+    Signal("tau_applied.left", "tau_applied_l", "N.m", "torque the left actuator applied since the last sample"),
+)
+
+OUTPUTS = (
+    Signal("tau.right", "tau_r", "N.m", "commanded torque, right wheel, before saturation"),
+    Signal("tau.left", "tau_l", "N.m", "commanded torque, left wheel, before saturation"),
+    Signal("reference.x", "xd", "m", "reference x position"),
+    Signal("reference.y", "yd", "m", "reference y position"),
+    Signal("reference.theta", "thd", "rad", "reference heading, wrapped to (-pi, pi]"),
+    Signal("reference.v", "vd", "m/s", "reference linear velocity"),
+    Signal("reference.w", "wd", "rad/s", "reference angular velocity"),
+    Signal("virtual.v", "vr", "m/s", "virtual linear velocity of the kinematic law (13)"),
+    Signal("virtual.w", "wr", "rad/s", "virtual angular velocity of the kinematic law (13)"),
+    Signal("error.x", "xe", "m", "pose error x_e in the robot frame (11)"),
+    Signal("error.y", "ye", "m", "pose error y_e in the robot frame (11)"),
+    Signal("error.theta", "the", "rad", "heading error theta_e, wrapped to (-pi, pi]"),
+    Signal("error.v", "ev", "m/s", "linear velocity error v - v_r"),
+    Signal("error.w", "ew", "rad/s", "angular velocity error w - w_r"),
+    Signal("sliding.v", "s_v", "m/s", "sliding variable of the linear channel (26)"),
+    Signal("sliding.w", "s_w", "rad/s", "sliding variable of the angular channel (26)"),
+    Signal("estimate.right", "tauhat_r", "N.m", "disturbance estimate, right wheel (33)"),
+    Signal("estimate.left", "tauhat_l", "N.m", "disturbance estimate, left wheel (33)"),
+    Signal("auxiliary.v", "eps_v", "m/s", "auxiliary state of the linear channel (35)"),
+    Signal("auxiliary.w", "eps_w", "rad/s", "auxiliary state of the angular channel (35)"),
+    Signal("saturated", "saturated", "", "the command exceeds limit.tau_max at a wheel"),
+    Signal("lyapunov", "lyapunov", "1", "V of (17)"),
+)
 
 
 class SampledController:
@@ -36,10 +66,23 @@ class SampledController:
         self.tau_max = p["limit.tau_max"]
         self.reset()
 
+    STATE = ("t_prev",) + tuple(signal.attribute for signal in OUTPUTS)
+
+    def get_state(self):
+        """Every value that the next sample depends on, as a tuple of plain Python values."""
+        return tuple(getattr(self, name) for name in self.STATE)
+
+    def set_state(self, state):
+        """Restore a tuple from :meth:`get_state`."""
+        if len(state) != len(self.STATE):
+            raise ValueError(f"controller state has {len(self.STATE)} values, got {len(state)}")
+        for name, value in zip(self.STATE, state):
+            setattr(self, name, tuple(value) if isinstance(value, list) else value)
+
     def reset(self):
         self.t_prev = None
-        for name in OUTPUTS:
-            setattr(self, name, 0.0)
+        for signal in OUTPUTS:
+            setattr(self, signal.attribute, 0.0)
         self.saturated = False
 
     def sample(self, t, x, y, th, v, w, tau_applied_r=0.0, tau_applied_l=0.0):
@@ -64,6 +107,8 @@ class SampledController:
 
 class ISMCController(SampledController):
     """The paper's controller: kinematic law (13)-(14), ISMC (26)-(28), observer (33), auxiliary system (35)-(36)."""
+
+    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "_held")
 
     def __init__(self, params=None):
         super().__init__(params)
@@ -158,4 +203,4 @@ class KanayamaController(SampledController):
 def make_controller(params=None):
     """The controller that ``params['law']`` names."""
     p = resolve(params)
-    return {"ismc": ISMCController, "kanayama": KanayamaController}[p["law"]](p)
+    return {"paper": ISMCController, "baseline": KanayamaController}[p["law"]](p)

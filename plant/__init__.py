@@ -2,6 +2,6 @@
 
 from .dynamics import derivatives, disturbance, saturate
 from .parameters import DEFAULTS, PARAMETERS
-from .robot import STATE_NAMES, Robot
+from .robot import INPUTS, OUTPUTS, STATE_NAMES, Robot
 
-__all__ = ["DEFAULTS", "PARAMETERS", "Robot", "STATE_NAMES", "derivatives", "disturbance", "saturate"]
+__all__ = ["DEFAULTS", "INPUTS", "OUTPUTS", "PARAMETERS", "Robot", "STATE_NAMES", "derivatives", "disturbance", "saturate"]

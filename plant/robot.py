@@ -5,12 +5,32 @@ torque held (zero-order hold) and the disturbance evaluated at each stage time, 
 result does not depend on how the caller chops time beyond the RK4 truncation error.
 """
 
+from collections import namedtuple
 from math import ceil, isfinite
 
 from .dynamics import Coefficients, derivatives, disturbance, saturate
 from .parameters import resolve
 
 STATE_NAMES = ("x", "y", "theta", "v", "w")
+
+Signal = namedtuple("Signal", "name unit description")
+
+INPUTS = (
+    Signal("tau.right", "N.m", "commanded torque, right wheel"),
+    Signal("tau.left", "N.m", "commanded torque, left wheel"),
+)
+
+OUTPUTS = (
+    Signal("pose.x", "m", "x position"),
+    Signal("pose.y", "m", "y position"),
+    Signal("pose.theta", "rad", "heading, not wrapped"),
+    Signal("velocity.v", "m/s", "linear velocity"),
+    Signal("velocity.w", "rad/s", "angular velocity"),
+    Signal("tau_applied.right", "N.m", "torque applied at the right wheel over the last step (saturated)"),
+    Signal("tau_applied.left", "N.m", "torque applied at the left wheel over the last step (saturated)"),
+    Signal("disturbance.right", "N.m", "disturbance acting at the right wheel in (5), now"),
+    Signal("disturbance.left", "N.m", "disturbance acting at the left wheel in (5), now"),
+)
 
 
 class Robot:
@@ -34,6 +54,21 @@ class Robot:
         self.time = time
         self.state = (p["initial.x"], p["initial.y"], p["initial.theta"], p["initial.v"], p["initial.w"])
         self.tau_applied = (0.0, 0.0)
+
+    def get_state(self):
+        """(time, state, applied torque): everything the next step depends on."""
+        return self.time, self.state, self.tau_applied
+
+    def set_state(self, state):
+        """Restore a tuple from :meth:`get_state`."""
+        time, x, tau = state
+        if len(x) != len(STATE_NAMES) or len(tau) != 2:
+            raise ValueError("plant state must be (time, 5 state values, 2 applied torques)")
+        self.time, self.state, self.tau_applied = float(time), tuple(x), tuple(tau)
+
+    def outputs(self):
+        """Values of OUTPUTS, in order."""
+        return self.state + self.tau_applied + self.disturbance()
 
     def disturbance(self):
         """The disturbance (right, left) in N.m acting in (5) at the current time and state."""
