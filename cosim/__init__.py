@@ -1,0 +1,1 @@
+"""Co-simulation of the controller and plant: scenarios, runners, results, metrics, CLI."""

@@ -1,0 +1,62 @@
+"""The in-process closed loop: the library controller and plant, no FMU in between.
+
+This is the reference that the FMU co-simulation must reproduce. At each communication point
+t_k = k h the controller samples the plant's outputs, then the plant integrates [t_k, t_k+1]
+with the commanded torque held, which is the Gauss-Seidel plant-then-controller ordering of
+the co-simulation master (the controller's doStep samples at its end point).
+"""
+
+import time
+
+from controller import OUTPUTS as CONTROLLER_OUTPUTS, make_controller
+from plant import OUTPUTS as PLANT_OUTPUTS, Robot
+
+RECORDED = tuple(s.name for s in PLANT_OUTPUTS) + tuple(s.name for s in CONTROLLER_OUTPUTS)
+
+
+class RunError(RuntimeError):
+    """A run that stopped early; ``time`` is the communication point where it failed."""
+
+    def __init__(self, message, time):
+        super().__init__(message)
+        self.time = time
+
+
+def run(scenario, on_row=None, progress=None):
+    """Simulate ``scenario`` in process.
+
+    Parameters
+    ----------
+    scenario : cosim.scenario.Scenario
+    on_row : callable(time, values), optional
+        Receives every recorded row, values in the order of :data:`RECORDED`.
+    progress : callable(steps_done), optional
+        Called about a hundred times during the run.
+
+    Returns
+    -------
+    float
+        Wall-clock time of the loop in seconds.
+    """
+    ctrl = make_controller(scenario.controller)
+    robot = Robot(scenario.plant)
+    attributes = tuple(s.attribute for s in CONTROLLER_OUTPUTS)
+    h, steps, every = scenario.step, scenario.steps, scenario.record_every
+    report_every = max(1, steps // 100)
+    start = time.perf_counter()
+    t = 0.0
+    try:
+        ctrl.sample(t, *robot.state, *robot.tau_applied)
+        for k in range(steps + 1):
+            t = k * h
+            if on_row is not None and (k % every == 0 or k == steps):
+                on_row(t, robot.outputs() + tuple(getattr(ctrl, a) for a in attributes))
+            if k == steps:
+                break
+            robot.step(t, h, ctrl.tau_r, ctrl.tau_l)
+            ctrl.sample((k + 1) * h, *robot.state, *robot.tau_applied)
+            if progress is not None and k % report_every == 0:
+                progress(k)
+    except ValueError as error:
+        raise RunError(f"in-process run of {scenario.name!r} failed at t = {t:.6g} s: {error}", t) from error
+    return time.perf_counter() - start

@@ -1,0 +1,99 @@
+"""``wmr-cosim run``: simulate a scenario and write results.csv and summary.json."""
+
+import json
+import logging
+import math
+import sys
+from pathlib import Path
+
+from . import inprocess, metrics, results, scenario as scenarios
+
+log = logging.getLogger(__name__)
+ENGINES = {"inprocess": inprocess}
+CONTROLLERS = ("paper", "baseline")
+
+
+def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller="paper",
+        engine="inprocess", out=None, record_interval=None, progress=False):
+    """Run a scenario and write ``results.csv`` and ``summary.json`` into ``out``.
+
+    Parameters
+    ----------
+    scenario : str or cosim.scenario.Scenario
+        Built-in name or path of a TOML file.
+    step, stop, record_interval : float, optional
+        Override the scenario's communication step, stop time and record interval (s).
+    observer, aux : bool
+        Switch the disturbance observer and the auxiliary anti-saturation system.
+    controller : {'paper', 'baseline'}
+    engine : {'inprocess'}
+    out : path, optional
+        Output folder, default ``results/<scenario>``.
+
+    Returns
+    -------
+    dict
+        The summary that was written.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
+                    controller={"switch.observer": observer, "switch.aux": aux, "law": controller})
+    out = Path(out) if out is not None else Path("results") / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "results.csv"
+    log.info("running %s (%s engine, %s controller, step %g s, %g s) into %s",
+             sc.name, engine, controller, sc.step, sc.stop_time, out)
+    bar = _progress_bar(sc.steps) if progress else None
+    try:
+        with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
+            wall = ENGINES[engine].run(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+    finally:
+        if bar is not None:
+            bar.close()
+    summary = metrics.summarize(results.read(csv_path), sc.plant["limit.tau_max"])
+    summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
+                   controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
+                   record_interval_s=sc.record_interval)
+    (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
+    log.info("position error late max %.4g m, settled within 1 cm at %s s; wrote %s",
+             summary["pos_err_late_max_m"], summary["settle_time_1cm_s"], out)
+    return summary
+
+
+def _json_safe(summary):
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()}
+
+
+def _progress_bar(total):
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit="step", unit_scale=True, leave=False)
+
+
+def register(subparsers):
+    p = subparsers.add_parser("run", help="simulate a scenario, write results.csv and summary.json",
+                              description=run.__doc__.split("\n")[0])
+    p.add_argument("--scenario", default="paper-circle",
+                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+    p.add_argument("--step", type=float, help="communication step and controller sample time (s)")
+    p.add_argument("--stop", type=float, help="stop time (s)")
+    p.add_argument("--record-interval", type=float, help="time between recorded rows (s)")
+    p.add_argument("--no-observer", dest="observer", action="store_false", help="switch the disturbance observer off")
+    p.add_argument("--no-aux", dest="aux", action="store_false", help="switch the auxiliary anti-saturation system off")
+    p.add_argument("--controller", choices=CONTROLLERS, default="paper")
+    p.add_argument("--engine", choices=sorted(ENGINES), default="inprocess")
+    p.add_argument("--out", help="output folder (default results/<scenario>)")
+    p.set_defaults(func=_main)
+
+
+def _main(args):
+    summary = run(scenario=args.scenario, step=args.step, stop=args.stop, observer=args.observer, aux=args.aux,
+                  controller=args.controller, engine=args.engine, out=args.out,
+                  record_interval=args.record_interval, progress=True)
+    print(json.dumps(_json_safe(summary), indent=2))
+    return 0

@@ -1,0 +1,130 @@
+"""Scenarios: TOML files that set the run and override controller and plant parameters.
+
+A scenario file has the keys ``description``, ``stop_time`` (s), ``step`` (s, the
+communication step and controller sample time), ``record_interval`` (s), and the tables
+``[controller]`` and ``[plant]`` whose nested keys are parameter names
+(``[controller.gain] k1 = 0.9`` sets ``gain.k1``). Unknown keys and out-of-range values are
+errors naming the key. Built-in scenarios ship in ``cosim/scenarios/``.
+"""
+
+import dataclasses
+import math
+from importlib import resources
+from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+import controller.parameters as controller_parameters
+import plant.parameters as plant_parameters
+
+RUN_KEYS = {"description": str, "stop_time": float, "step": float, "record_interval": float}
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be run as written."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A runnable scenario: run settings and fully resolved parameter sets."""
+
+    name: str
+    description: str
+    stop_time: float
+    step: float
+    record_interval: float
+    controller: dict
+    plant: dict
+
+    @property
+    def steps(self):
+        """Number of communication steps to stop_time."""
+        return round(self.stop_time / self.step)
+
+    @property
+    def record_every(self):
+        """Record every n-th communication point."""
+        return max(1, round(self.record_interval / self.step))
+
+    def replace(self, stop_time=None, step=None, record_interval=None, controller=None, plant=None):
+        """A copy with run settings replaced and parameter overrides applied (checked)."""
+        return make(self.name, self.description,
+                    self.stop_time if stop_time is None else stop_time,
+                    self.step if step is None else step,
+                    self.record_interval if record_interval is None else record_interval,
+                    {**self.controller, **(controller or {})}, {**self.plant, **(plant or {})})
+
+
+def builtin_names():
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.name[:-5] for p in resources.files("cosim.scenarios").iterdir() if p.name.endswith(".toml"))
+
+
+def _flatten(table, prefix=""):
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def make(name, description, stop_time, step, record_interval, controller=None, plant=None):
+    """Check the run settings and parameters and return a :class:`Scenario`."""
+    for key, value in (("stop_time", stop_time), ("step", step), ("record_interval", record_interval)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{name}: {key} must be a positive number of seconds, got {value!r}")
+    steps = stop_time / step
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise ScenarioError(f"{name}: stop_time = {stop_time} s is not a whole number of steps of {step} s")
+    if record_interval < step * (1 - 1e-9):
+        raise ScenarioError(f"{name}: record_interval = {record_interval} s is shorter than step = {step} s")
+    try:
+        controller_values = controller_parameters.resolve(controller)
+        plant_values = plant_parameters.resolve(plant)
+    except (KeyError, ValueError) as error:
+        message = error.args[0] if error.args else str(error)
+        raise ScenarioError(f"{name}: {message}") from None
+    return Scenario(name, description, float(stop_time), float(step), float(record_interval),
+                    controller_values, plant_values)
+
+
+def parse(text, name="<scenario>", base_dir=None):
+    """A :class:`Scenario` from TOML text; ``base_dir`` resolves a relative trajectory file."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{name}: not valid TOML: {error}") from None
+    unknown = set(data) - set(RUN_KEYS) - {"controller", "plant"}
+    if unknown:
+        raise ScenarioError(f"{name}: unknown key(s) {', '.join(sorted(unknown))}; "
+                            f"allowed: {', '.join(list(RUN_KEYS) + ['controller', 'plant'])}")
+    for section in ("controller", "plant"):
+        if not isinstance(data.get(section, {}), dict):
+            raise ScenarioError(f"{name}: '{section}' must be a table of parameters")
+    controller = _flatten(data.get("controller", {}))
+    trajectory_file = controller.get("trajectory.file")
+    if trajectory_file and base_dir is not None and not Path(trajectory_file).is_absolute():
+        controller["trajectory.file"] = str(Path(base_dir) / trajectory_file)
+    return make(name, data.get("description", ""), data.get("stop_time", 40.0), data.get("step", 0.001),
+                data.get("record_interval", 0.01), controller, _flatten(data.get("plant", {})))
+
+
+def load(name_or_path):
+    """Load a built-in scenario by name, or a scenario file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        try:
+            text = path.read_text()
+        except OSError as error:
+            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {error.strerror}") from None
+        return parse(text, name=path.stem, base_dir=path.parent)
+    if name_or_path not in builtin_names():
+        raise ScenarioError(f"no scenario {name_or_path!r}: give a .toml file or one of {', '.join(builtin_names())}")
+    builtin = resources.files("cosim.scenarios") / f"{name_or_path}.toml"
+    return parse(builtin.read_text(), name=name_or_path, base_dir=None)
