@@ -6,6 +6,8 @@ import math
 import sys
 from pathlib import Path
 
+from controller import check
+
 from . import inprocess, metrics, results, scenario as scenarios
 
 log = logging.getLogger(__name__)
@@ -14,7 +16,7 @@ CONTROLLERS = ("paper", "baseline")
 
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller="paper",
-        engine="inprocess", out=None, record_interval=None, progress=False):
+        engine="inprocess", out=None, record_interval=None, progress=False, override_constraints=False):
     """Run a scenario and write ``results.csv`` and ``summary.json`` into ``out``.
 
     Parameters
@@ -29,6 +31,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     engine : {'inprocess'}
     out : path, optional
         Output folder, default ``results/<scenario>``.
+    override_constraints : bool
+        Run even if the gains violate condition (25) for the scenario's limits (logs a warning).
 
     Returns
     -------
@@ -42,6 +46,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, "law": controller})
+    check.enforce(sc.controller, sc.stop_time, override=override_constraints)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
@@ -88,12 +93,15 @@ def register(subparsers):
     p.add_argument("--controller", choices=CONTROLLERS, default="paper")
     p.add_argument("--engine", choices=sorted(ENGINES), default="inprocess")
     p.add_argument("--out", help="output folder (default results/<scenario>)")
+    p.add_argument("--override-constraints", action="store_true",
+                   help="run even if the gains violate condition (25) (logs a warning)")
     p.set_defaults(func=_main)
 
 
 def _main(args):
     summary = run(scenario=args.scenario, step=args.step, stop=args.stop, observer=args.observer, aux=args.aux,
                   controller=args.controller, engine=args.engine, out=args.out,
-                  record_interval=args.record_interval, progress=True)
+                  record_interval=args.record_interval, progress=True,
+                  override_constraints=args.override_constraints)
     print(json.dumps(_json_safe(summary), indent=2))
     return 0

@@ -1,0 +1,101 @@
+"""Parameter check: conditions (19) and (25) of the velocity-constrained kinematic law.
+
+Given the limits of Hypothesis 1 (v_min, v_max, w_max, a_v, a_w) and the bounds of a reference
+trajectory (8)-(10), the virtual velocities (13) respect the limits if::
+
+    v_d_max + sigma1 <= v_max                                                   (25.1)
+    v_d_min - sigma1 >= v_min                                                   (25.2)
+    w_d_max + sigma2 + sigma3 v_d_max <= w_max                                  (25.3)
+    a_vd_max + 2 sigma1 <= a_v                                                  (25.4)
+    a_wd_max + 7 v_d_max + 3 sigma1 + 5 sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w   (25.5)
+
+with sigma from (19), which makes V' of (17) negative semi-definite. Positivity of the gains is
+enforced by the parameter table. The trajectory bounds are the extremes over samples of the
+run. Two more rows say what the actuators can deliver (informational: (25) bounds only the
+virtual velocities, not what the torque limit allows).
+"""
+
+import logging
+from collections import namedtuple
+
+from . import trajectories
+from .kinematic import sigmas
+from .parameters import resolve
+
+log = logging.getLogger(__name__)
+
+Condition = namedtuple("Condition", "label expression value bound kind enforced")
+TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max")
+
+
+class ConstraintError(ValueError):
+    """A parameter set that violates a condition of (25)."""
+
+
+def trajectory_bounds(trajectory, t_end, samples=4001):
+    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [0, t_end]."""
+    rows = [trajectory.sample(t_end * i / (samples - 1)) for i in range(samples)]
+    return TrajectoryBounds(max(r[3] for r in rows), min(r[3] for r in rows), max(abs(r[4]) for r in rows),
+                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
+
+
+def conditions(params, t_end, bounds=None):
+    """Every condition with its value, bound and margin, for controller parameters ``params``.
+
+    Returns a list of :data:`Condition`; ``kind`` is '<=' or '>='; ``enforced`` is False for the
+    informational rows.
+    """
+    p = resolve(params)
+    b = bounds or trajectory_bounds(trajectories.from_parameters(p), t_end)
+    s1, s2, s3 = sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"])
+    tau, r, m = p["limit.tau_max"], p["model.wheel_radius"], p["model.mass"]
+    a_v_drive = 2.0 * tau / (r * m)
+    a_w_drive = 2.0 * p["model.half_track"] * tau / (r * p["model.inertia"])
+    return [
+        Condition("(25.1)", "v_d_max + sigma1 <= v_max", b.v_d_max + s1, p["limit.v_max"], "<=", True),
+        Condition("(25.2)", "v_d_min - sigma1 >= v_min", b.v_d_min - s1, p["limit.v_min"], ">=", True),
+        Condition("(25.3)", "w_d_max + sigma2 + sigma3 v_d_max <= w_max", b.w_d_max + s2 + s3 * b.v_d_max,
+                  p["limit.w_max"], "<=", True),
+        Condition("(25.4)", "a_vd_max + 2 sigma1 <= a_v", b.a_vd_max + 2.0 * s1, p["limit.a_v"], "<=", True),
+        Condition("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + 5 sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
+                  b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + 5.0 * s2 + 3.0 * s3 * b.v_d_max + b.w_d_max,
+                  p["limit.a_w"], "<=", True),
+        Condition("drive v", "a_v <= 2 tau_max / (r m)", p["limit.a_v"], a_v_drive, "<=", False),
+        Condition("drive w", "a_w <= 2 b tau_max / (r I)", p["limit.a_w"], a_w_drive, "<=", False),
+    ]
+
+
+def margin(condition):
+    """Positive when the condition holds: bound - value for '<=', value - bound for '>='."""
+    c = condition
+    return c.bound - c.value if c.kind == "<=" else c.value - c.bound
+
+
+def enforce(params, t_end, override=False):
+    """Raise :class:`ConstraintError` naming the first violated condition of (25), unless ``override``.
+
+    With ``override`` every violation is logged as a warning instead. Returns the conditions.
+    """
+    rows = conditions(params, t_end)
+    for c in rows:
+        if margin(c) >= 0:
+            continue
+        message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
+                   f"fails by {-margin(c):.3g}")
+        if not c.enforced:
+            log.info("%s (the torque limit, not the law, bounds the acceleration)", message)
+        elif override:
+            log.warning("%s; running anyway because the override was given", message)
+        else:
+            raise ConstraintError(message + "; change the gains (sigma1 = 1/(2 k2), sigma2 = k1/(4 k3), "
+                                  "sigma3 = 4/k1) or the limits, or pass the override to run anyway")
+    return rows
+
+
+def format_table(rows):
+    """The conditions as a Markdown table."""
+    lines = ["| condition | expression | value | bound | margin | holds |", "|---|---|---|---|---|---|"]
+    for c in rows:
+        holds = "yes" if margin(c) >= 0 else ("NO" if c.enforced else "no (informational)")
+        lines.append(f"| {c.label} | {c.expression} | {c.value:.4g} | {c.bound:.4g} | {margin(c):.4g} | {holds} |")
+    return "\n".join(lines)
