@@ -120,10 +120,14 @@ class Sampled:
                                  f"after t = {ts[i - 1]!r}")
         self.t_start, self.t_end = ts[0], ts[-1]
         self.x, self.y = NaturalCubicSpline(ts, xs), NaturalCubicSpline(ts, ys)
-        for i, t in enumerate(ts):
-            if hypot(self.x.derivatives(t)[1], self.y.derivatives(t)[1]) < STOPPED_SPEED:
-                raise ValueError(f"{source}: the trajectory stops at sample {i} (t = {t!r}): "
-                                 "theta_d is undefined where the speed is zero")
+        for i in range(len(ts) - 1):
+            # a stop shows as two samples in one place, or as a slow spline between or at samples
+            mean_speed = hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) / (ts[i + 1] - ts[i])
+            speeds = [hypot(self.x.derivatives(t)[1], self.y.derivatives(t)[1])
+                      for t in (ts[i], 0.5 * (ts[i] + ts[i + 1]), ts[i + 1])]
+            if min(mean_speed, *speeds) < STOPPED_SPEED:
+                raise ValueError(f"{source}: the trajectory stops between samples {i} and {i + 1} "
+                                 f"(t = {ts[i]!r} to {ts[i + 1]!r}): theta_d is undefined where the speed is zero")
 
     def sample(self, t):
         if not self.t_start <= t <= self.t_end:

@@ -1,0 +1,274 @@
+"""Generic FMI 2.0 co-simulation glue shared by the controller and plant slaves.
+
+This module is copied into each FMU's bundled package (``resources/wmr_<lib>_<hash>/``) by
+:mod:`fmu_src.build`, so every FMU carries its own copy under its own name. It imports only
+the standard library and pythonfmu.
+
+What pythonfmu 0.7.0's C wrapper can report decides the error handling here: a Python
+exception in any callback becomes fmi2Fatal and destroys the instance; ``do_step`` returning
+False becomes fmi2Discard; every other callback can only return fmi2OK. So no callback lets
+an exception escape. A bad call logs a message with status fmi2Error that names the variable
+and latches the instance into an error state (FMI 2.0: after fmi2Error only reset, restoring
+an earlier state or freeing is allowed); every later ``doStep`` then returns fmi2Discard, until
+fmi2Reset or fmi2SetFMUstate with a state saved before the error.
+"""
+
+import json
+import math
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
+
+TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
+STATE_FORMAT = 1  # bump when the layout of the saved FMU state changes
+
+
+class AdapterSlave(Fmi2Slave):
+    """A slave whose variables come from a library's parameter and signal tables.
+
+    Subclasses set the class attributes and implement :meth:`_build`, :meth:`_start`,
+    :meth:`_step`, :meth:`_model_state` and :meth:`_restore_model`.
+
+    Attributes
+    ----------
+    parameter_table : tuple of Parameter
+        The library's table; every entry becomes a fixed parameter.
+    input_table : tuple of (name, description)
+        Real continuous inputs, in the order the library takes them.
+    """
+
+    parameter_table = ()
+    input_table = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._params = {p.name: p.default for p in self.parameter_table}
+        self._inputs = {name: 0.0 for name, _ in self.input_table}
+        self._start_time = 0.0
+        self._time = None  # None until exitInitializationMode succeeds: the "initialised" flag
+        self._error = None  # first error message; set = the instance refuses to step
+        # a model built from the defaults, so that outputs read as the library's reset values
+        # before exitInitializationMode; it is rebuilt from the actual parameters there
+        self._model_params = dict(self._params)
+        self._model = self._build(self._model_params)
+        self._getters = {}
+        self._setters = {}
+        for name, description in self.input_table:
+            self._add(Real, name, description, Fmi2Causality.input, Fmi2Variability.continuous,
+                      (lambda n=name: self._inputs[n]), (lambda value, n=name: self._set_input(n, value)))
+        self._register_outputs()
+        for spec in self.parameter_table:
+            kind = Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str) else Real
+            self._add(kind, spec.name, spec.description, Fmi2Causality.parameter, Fmi2Variability.fixed,
+                      (lambda n=spec.name: self._params[n]), (lambda value, n=spec.name: self._set_parameter(n, value)))
+
+    # -- hooks for the subclasses ------------------------------------------------------------
+
+    def _register_outputs(self):
+        raise NotImplementedError
+
+    def _build(self, params):
+        """The library object for ``params`` (a dict of checked values)."""
+        raise NotImplementedError
+
+    def _start(self, model, start_time):
+        """Bring a freshly built ``model`` to the start time (exitInitializationMode)."""
+        raise NotImplementedError
+
+    def _step(self, t, h):
+        """Advance the model over [t, t + h] with the current inputs."""
+        raise NotImplementedError
+
+    def _model_state(self):
+        return self._model.get_state()
+
+    def _restore_model(self, state):
+        self._model.set_state(state)
+
+    # -- variables -----------------------------------------------------------------------------
+
+    def _add(self, kind, name, description, causality, variability, getter, setter=None):
+        """Register a variable with explicit getter/setter (no attribute lookup by name)."""
+        var = kind(name, causality=causality, variability=variability, description=description,
+                   getter=getter, setter=setter)
+        self.register_variable(var, nested=False)
+        self._getters[var.value_reference] = (kind, getter)
+        if setter is not None:
+            self._setters[var.value_reference] = (kind, setter)
+
+    def _set_input(self, name, value):
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"input {name} = {value!r} rejected: inputs must be finite")
+        self._inputs[name] = value
+
+    def _set_parameter(self, name, value):
+        if self._time is not None:
+            raise ValueError(f"parameter {name} is fixed: it cannot be set after exitInitializationMode "
+                             "(use fmi2Reset, then set it before initialisation)")
+        self._params[name] = self.check_parameter(name, value)
+
+    @staticmethod
+    def check_parameter(name, value):
+        raise NotImplementedError
+
+    def _describe(self, vr):
+        var = self.vars.get(vr)
+        return f"{var.name} (valueReference {vr})" if var is not None else f"valueReference {vr}"
+
+    def _set(self, kind, vrs, values):
+        for vr, value in zip(vrs, values):
+            try:
+                entry = self._setters.get(vr)
+                if entry is None or entry[0] is not kind:
+                    raise ValueError(f"{self._describe(vr)} cannot be set with fmi2Set{kind.__name__}: "
+                                     "it is not a settable variable of that type")
+                entry[1](value)
+            except Exception as error:  # every failure becomes a logged, latched error
+                self._fail(f"fmi2Set{kind.__name__}: {error}")
+
+    def _get(self, kind, vrs, fallback):
+        values = []
+        for vr in vrs:
+            try:
+                entry = self._getters.get(vr)
+                if entry is None or entry[0] is not kind:
+                    raise ValueError(f"{self._describe(vr)} is not a {kind.__name__} variable of this FMU")
+                values.append(entry[1]())
+            except Exception as error:
+                self._fail(f"fmi2Get{kind.__name__}: {error}")
+                values.append(fallback)
+        return values
+
+    def set_real(self, vrs, values):
+        self._set(Real, vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set(Boolean, vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set(String, vrs, values)
+
+    def set_integer(self, vrs, values):
+        for vr in vrs:
+            self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
+
+    def get_real(self, vrs):
+        return self._get(Real, vrs, math.nan)
+
+    def get_boolean(self, vrs):
+        return self._get(Boolean, vrs, False)
+
+    def get_string(self, vrs):
+        return self._get(String, vrs, "")
+
+    def get_integer(self, vrs):
+        for vr in vrs:
+            self._fail(f"fmi2GetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
+        return [0] * len(vrs)
+
+    # -- errors --------------------------------------------------------------------------------
+
+    def _log(self, message, status):
+        # the wrapper passes the text to the host logger as a printf format string
+        self.log(str(message).replace("%", "%%"), status)
+
+    def _fail(self, message):
+        """Log ``message`` as an error and latch it; returns False for do_step."""
+        self._log(message, Fmi2Status.error)
+        if self._error is None:
+            self._error = str(message)
+        return False
+
+    # -- life cycle ----------------------------------------------------------------------------
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        try:
+            if self._time is not None:
+                raise ValueError("fmi2SetupExperiment after exitInitializationMode is not allowed")
+            if not math.isfinite(start_time):
+                raise ValueError(f"fmi2SetupExperiment: startTime = {start_time!r} must be finite")
+            self._start_time = float(start_time)
+        except Exception as error:
+            self._fail(str(error))
+
+    def enter_initialization_mode(self):
+        if self._time is not None:
+            self._fail("fmi2EnterInitializationMode: the instance is already initialised")
+
+    def exit_initialization_mode(self):
+        try:
+            if self._error is not None:
+                raise ValueError(f"not initialised because of an earlier error: {self._error}")
+            params = dict(self._params)
+            model = self._build(params)
+            self._start(model, self._start_time)
+            self._model, self._model_params = model, params
+            self._time = self._start_time
+        except Exception as error:
+            self._fail(f"fmi2ExitInitializationMode: {error}")
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._error is not None:
+                self._log(f"fmi2DoStep refused: the instance is in error since: {self._error}", Fmi2Status.error)
+                return False
+            if self._time is None:
+                return self._fail("fmi2DoStep before fmi2ExitInitializationMode")
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                return self._fail(f"fmi2DoStep: communicationStepSize = {step_size!r} s must be positive and finite")
+            if not (math.isfinite(current_time)
+                    and abs(current_time - self._time) <= TIME_TOLERANCE * max(1.0, abs(self._time))):
+                return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
+                                  f"the time of this FMU, {self._time!r} s")
+            self._step(current_time, step_size)
+            self._time = current_time + step_size  # the master's clock, not a running sum
+            return True
+        except Exception as error:
+            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}")
+
+    # -- FMU state -----------------------------------------------------------------------------
+
+    def _get_fmu_state(self):
+        # plain values only (tuples, floats, strings, bools, None), so a state can be restored
+        # any number of times and serialises through JSON without loss
+        try:
+            return {"fmu": self.modelName, "format": STATE_FORMAT, "time": self._time,
+                    "start_time": self._start_time, "error": self._error, "parameters": dict(self._params),
+                    "model_parameters": dict(self._model_params), "inputs": dict(self._inputs),
+                    "model": self._model_state()}
+        except Exception as error:
+            self._fail(f"fmi2GetFMUstate: {error}")
+            return {"invalid": str(error)}
+
+    def _set_fmu_state(self, state):
+        try:
+            if state.get("fmu") != self.modelName or state.get("format") != STATE_FORMAT:
+                raise ValueError(f"not a saved state of {self.modelName} (format {STATE_FORMAT}): "
+                                 f"{state.get('invalid', 'foreign or corrupt state')}")
+            model_params = dict(state["model_parameters"])
+            if model_params != self._model_params:
+                # a state from another parameter set (e.g. deserialized into a fresh instance):
+                # the library precomputes constants from its parameters, so rebuild it
+                self._model = self._build(model_params)
+                self._model_params = model_params
+            # if this fails the error is latched below, so a half-restored model never steps
+            self._restore_model(state["model"])
+            self._params = dict(state["parameters"])
+            self._inputs = dict(state["inputs"])
+            self._time, self._start_time, self._error = state["time"], state["start_time"], state["error"]
+        except Exception as error:
+            self._fail(f"fmi2SetFMUstate: {error}")
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return json.dumps(state, sort_keys=True).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        # no instance to log to here: a bad blob becomes a marker that _set_fmu_state reports
+        try:
+            state = json.loads(bytes(data).decode("utf-8"))
+            return state if isinstance(state, dict) else {"invalid": "serialized state is not an object"}
+        except Exception as error:
+            return {"invalid": f"cannot deserialize the FMU state: {error}"}

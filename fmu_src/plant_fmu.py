@@ -1,0 +1,52 @@
+"""WMRPlant: the differential-drive robot with saturated wheel torques as an FMI 2.0 CS slave.
+
+build.py copies this file into the bundled copy of the ``plant`` package inside the FMU
+(``resources/wmr_plant_<hash>/fmu_slave.py``), so ``.`` below is always the bundled library,
+never a host-installed ``plant``. It is not importable from the source tree for that reason.
+
+Semantics: exitInitializationMode resets the robot to its initial state at the start time;
+``doStep(t, h)`` integrates [t, t + h] with the torque inputs held. The outputs are those of
+the state at the end of the step, so they never depend directly on the inputs.
+"""
+
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
+
+from . import INPUTS, OUTPUTS, Robot
+from ._slave_base import AdapterSlave
+from .parameters import PARAMETERS, check_value
+
+# held over the step, so piecewise constant in time
+PIECEWISE_CONSTANT = ("tau_applied.right", "tau_applied.left")
+
+
+class WMRPlant(AdapterSlave):
+    """Differential-drive wheeled mobile robot, dynamics (5), torque saturation (34), disturbances."""
+
+    description = ("Differential-drive wheeled mobile robot with wheel-torque saturation and the paper's "
+                   "disturbances, integrated with RK4")
+    parameter_table = PARAMETERS
+    input_table = tuple((s.name, s.description) for s in INPUTS)
+    check_parameter = staticmethod(check_value)
+
+    def _register_outputs(self):
+        self._outputs = self._model.outputs()
+        for index, signal in enumerate(OUTPUTS):
+            variability = Fmi2Variability.discrete if signal.name in PIECEWISE_CONSTANT else Fmi2Variability.continuous
+            self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
+                      lambda i=index: self._outputs[i])
+
+    def _build(self, params):
+        return Robot(params)
+
+    def _start(self, model, start_time):
+        model.reset(time=start_time)
+        self._outputs = model.outputs()
+
+    def _step(self, t, h):
+        inputs = self._inputs
+        self._model.step(t, h, inputs["tau.right"], inputs["tau.left"])
+        self._outputs = self._model.outputs()  # computed once per step, read by every getter
+
+    def _restore_model(self, state):
+        self._model.set_state(state)
+        self._outputs = self._model.outputs()
