@@ -1,0 +1,640 @@
+"""The co-simulation master: FMI 2.0 co-simulation FMUs run by fmpy at a fixed communication step.
+
+What it does, in order:
+
+1. Load the FMUs, from paths (``{"plant": "WMRPlant.fmu", ...}``) or from an SSP file, whose
+   ``SystemStructure.ssd`` gives the components, the connections and the parameter bindings.
+2. Check the wiring before t = 0: every connection joins an existing output to an existing
+   input of the same type, every input is connected or given a value, every parameter and
+   recorded variable exists. Each problem is a :class:`WiringError` naming the variable.
+3. Initialise: parameters are set after instantiation, then every component enters
+   initialisation mode; in the stepping order each component receives its sources' current
+   outputs and leaves initialisation mode, so that a component that samples its inputs in
+   ``exitInitializationMode`` (the controller) sees the initial outputs of the ones before it.
+4. Step with t_k = t_0 + k h (never a running sum). Gauss-Seidel (default): each component in
+   ``order`` takes its inputs from the latest outputs, steps, and publishes its outputs before
+   the next one steps. Jacobi: every component steps on the outputs of t_k, then all outputs
+   are exchanged (libcosim's fixed-step algorithm; a one-step delay in every connection).
+5. Record chosen variables every ``record_every`` steps and at the stop time.
+
+With the plant first and the controller second, Gauss-Seidel is the ordering of the
+in-process reference :mod:`cosim.inprocess`: the controller's doStep(t, h) samples the plant at
+t + h, which the plant has just reached.
+
+Speed: the FMI calls go straight to the ctypes functions that fmpy loaded (``_functions``),
+with value references and values in preallocated ctypes arrays. A connection group (all
+variables from one component to another, of one type) shares a single array: the source's
+``fmi2Get*`` writes into it and the target's ``fmi2Set*`` reads from it, so no value passes
+through Python between the two calls.
+"""
+
+import collections
+import contextlib
+import ctypes
+import logging
+import shutil
+import tempfile
+import time
+import zipfile
+from pathlib import Path, PurePosixPath
+from xml.etree import ElementTree
+
+from fmpy import read_model_description
+from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2ValueReference, free)
+from fmpy.logging import addLoggerProxy
+
+from .inprocess import RECORDED, RunError
+
+log = logging.getLogger(__name__)
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
+
+# ctypes element type and the FMI getter/setter of each exchangeable variable type
+_TYPES = {
+    "Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
+    "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
+    "Boolean": (fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean"),
+}
+_PYTHON_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+
+_SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+_SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
+_SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+_OSP = "{http://opensimulationplatform.com/SSP/OSPAnnotations}"
+
+Connection = collections.namedtuple("Connection", "source output target input")
+Connection.__doc__ = "Output ``output`` of component ``source`` drives input ``input`` of component ``target``."
+
+System = collections.namedtuple("System", "components connections parameters step")
+System.__doc__ = ("A system read from an SSP: ``components`` maps names to extracted FMU paths, "
+                  "``parameters`` maps component names to {variable: value}, ``step`` is the "
+                  "FixedStepAlgorithm base step (s) or None.")
+
+
+class WiringError(ValueError):
+    """A system that cannot be simulated as wired; raised before t = 0."""
+
+
+class SspError(ValueError):
+    """An SSP file that cannot be read safely or does not describe a system."""
+
+
+class FmuError(RunError):
+    """An FMU call that failed during a run.
+
+    Attributes
+    ----------
+    component : str
+        Name of the component whose call failed.
+    time : float
+        Communication point at which it failed (s).
+    messages : list of str
+        What the instance logged last.
+    """
+
+    def __init__(self, component, function, status, time, messages):
+        label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+        text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
+        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
+        super().__init__(text, time)
+        self.component, self.messages = component, list(messages)
+
+
+# ------------------------------------------------------------------------------------------ SSP
+
+def safe_extract(archive, directory):
+    """Extract a zip archive into ``directory``, refusing members that would land outside it.
+
+    Raises
+    ------
+    SspError
+        For an absolute member path, a drive letter, a backslash or a ``..`` component.
+    """
+    with zipfile.ZipFile(archive) as zf:
+        for name in zf.namelist():
+            parts = PurePosixPath(name).parts
+            if name.startswith("/") or "\\" in name or ":" in name or ".." in parts:
+                raise SspError(f"{archive}: refusing zip member {name!r}: absolute paths and '..' are not allowed")
+        zf.extractall(directory)
+    return Path(directory)
+
+
+def parse_xml(data, source):
+    """Parse XML bytes with the standard library, refusing DTDs (no entity expansion attacks)."""
+    head = data.upper()
+    if b"<!DOCTYPE" in head or b"<!ENTITY" in head:
+        raise SspError(f"{source}: refusing XML with a DOCTYPE or ENTITY declaration")
+    try:
+        return ElementTree.fromstring(data)
+    except ElementTree.ParseError as error:
+        raise SspError(f"{source}: not well-formed XML: {error}") from None
+
+
+def read_ssp(path, directory):
+    """Extract an SSP into ``directory`` and read its system structure.
+
+    Parameters
+    ----------
+    path : path of a ``.ssp`` file
+    directory : path of an empty folder that outlives the simulation
+
+    Returns
+    -------
+    System
+    """
+    root_dir = safe_extract(path, directory).resolve()
+    ssd_path = root_dir / "SystemStructure.ssd"
+    if not ssd_path.is_file():
+        raise SspError(f"{path}: no SystemStructure.ssd at the top of the archive")
+    root = parse_xml(ssd_path.read_bytes(), f"{path}:SystemStructure.ssd")
+    system = root.find(f"{_SSD}System")
+    if system is None:
+        raise SspError(f"{path}: SystemStructure.ssd has no ssd:System")
+    components, parameters = {}, {}
+    for element in system.iterfind(f"{_SSD}Elements/{_SSD}Component"):
+        name, source = element.get("name"), element.get("source")
+        if not name or not source:
+            raise SspError(f"{path}: a ssd:Component needs both 'name' and 'source'")
+        components[name] = _inside(root_dir, source, path)
+        values = {}
+        for binding in element.iterfind(f"{_SSD}ParameterBindings/{_SSD}ParameterBinding"):
+            if binding.get("source"):
+                ssv_path = _inside(root_dir, binding.get("source"), path)
+                parameter_set = parse_xml(ssv_path.read_bytes(), f"{path}:{binding.get('source')}")
+            else:
+                parameter_set = binding.find(f"{_SSD}ParameterValues/{_SSV}ParameterSet")
+            if parameter_set is not None:
+                values.update(_ssv_values(parameter_set, path))
+        parameters[name] = values
+    connections = []
+    for c in system.iterfind(f"{_SSD}Connections/{_SSD}Connection"):
+        ends = [c.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
+        if not all(ends):
+            raise SspError(f"{path}: a ssd:Connection needs startElement, startConnector, endElement and endConnector")
+        connections.append(Connection(*ends))
+    algorithm = root.find(f"{_SSD}DefaultExperiment/{_SSD}Annotations/{_SSC}Annotation/{_OSP}Algorithm/"
+                          f"{_OSP}FixedStepAlgorithm")
+    step = float(algorithm.get("baseStepSize")) if algorithm is not None and algorithm.get("baseStepSize") else None
+    return System(components, tuple(connections), parameters, step)
+
+
+def _inside(root_dir, relative, archive):
+    target = (root_dir / relative).resolve()
+    if not target.is_relative_to(root_dir):
+        raise SspError(f"{archive}: {relative!r} points outside the archive")
+    if not target.is_file():
+        raise SspError(f"{archive}: {relative!r} is not in the archive")
+    return target
+
+
+def _ssv_values(parameter_set, archive):
+    converters = {"Real": float, "Integer": int, "String": str, "Boolean": lambda s: s.strip() in ("true", "1")}
+    values = {}
+    for parameter in parameter_set.iterfind(f"{_SSV}Parameters/{_SSV}Parameter"):
+        for kind, convert in converters.items():
+            value = parameter.find(f"{_SSV}{kind}")
+            if value is not None:
+                try:
+                    values[parameter.get("name")] = convert(value.get("value"))
+                except (TypeError, ValueError):
+                    raise SspError(f"{archive}: parameter {parameter.get('name')!r} has no valid "
+                                   f"{kind} value: {value.get('value')!r}") from None
+                break
+    return values
+
+
+# --------------------------------------------------------------------------------------- wiring
+
+def connect_by_name(descriptions):
+    """Connections from every output to the inputs of the same name in the other components.
+
+    Parameters
+    ----------
+    descriptions : dict of str to fmpy ModelDescription
+    """
+    outputs = collections.defaultdict(list)
+    for component, md in descriptions.items():
+        for v in md.modelVariables:
+            if v.causality == "output":
+                outputs[v.name].append(component)
+    connections = []
+    for component, md in descriptions.items():
+        for v in md.modelVariables:
+            sources = [s for s in outputs.get(v.name, ()) if s != component] if v.causality == "input" else []
+            if len(sources) > 1:
+                raise WiringError(f"input {component}.{v.name} could be driven by {', '.join(sources)}: "
+                                  "connect it explicitly")
+            if sources:
+                connections.append(Connection(sources[0], v.name, component, v.name))
+    return tuple(connections)
+
+
+def check_wiring(descriptions, connections, parameters, record):
+    """Raise :class:`WiringError` naming the first problem of the system; return the recorded variables.
+
+    Parameters
+    ----------
+    descriptions : dict of str to fmpy ModelDescription
+    connections : sequence of Connection
+    parameters : dict of str to dict of str to value
+    record : sequence of str
+        Variable names; each must exist in exactly one component.
+
+    Returns
+    -------
+    list of (component, fmpy ModelVariable)
+    """
+    variables = {c: {v.name: v for v in md.modelVariables} for c, md in descriptions.items()}
+
+    def lookup(component, name, role):
+        if component not in variables:
+            raise WiringError(f"{role} names unknown component {component!r}; components: {', '.join(variables)}")
+        if name not in variables[component]:
+            raise WiringError(f"{role}: unknown variable {component}.{name}")
+        return variables[component][name]
+
+    driven = {}
+    for c in connections:
+        role = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
+        out, inp = lookup(c.source, c.output, role), lookup(c.target, c.input, role)
+        if out.causality != "output":
+            raise WiringError(f"{role}: {c.source}.{c.output} has causality {out.causality!r}, not 'output'")
+        if inp.causality != "input":
+            raise WiringError(f"{role}: {c.target}.{c.input} has causality {inp.causality!r}, not 'input'")
+        if out.type != inp.type:
+            raise WiringError(f"{role}: type mismatch, {c.source}.{c.output} is {out.type} "
+                              f"but {c.target}.{c.input} is {inp.type}")
+        if out.type not in _TYPES:
+            raise WiringError(f"{role}: {out.type} connections are not supported")
+        if (c.target, c.input) in driven:
+            raise WiringError(f"input {c.target}.{c.input} is driven twice: by {driven[c.target, c.input]} "
+                              f"and by {c.source}.{c.output}")
+        driven[c.target, c.input] = f"{c.source}.{c.output}"
+    for component, values in parameters.items():
+        for name, value in values.items():
+            v = lookup(component, name, "parameter")
+            if v.causality not in ("parameter", "input"):
+                raise WiringError(f"{component}.{name} has causality {v.causality!r}: only parameters and inputs "
+                                  "can be given values")
+            if (component, name) in driven:
+                raise WiringError(f"{component}.{name} is both connected and given a value")
+            if not isinstance(value, _PYTHON_TYPES[v.type]) or (v.type != "Boolean" and isinstance(value, bool)):
+                raise WiringError(f"{component}.{name} is {v.type}, cannot set it to {value!r}")
+    for component, table in variables.items():
+        for v in table.values():
+            if v.causality == "input" and (component, v.name) not in driven \
+                    and v.name not in parameters.get(component, {}):
+                raise WiringError(f"input {component}.{v.name} is not connected: connect it or give it a value")
+    recorded = []
+    for name in record:
+        owners = [c for c, table in variables.items() if name in table]
+        if len(owners) != 1:
+            raise WiringError(f"recorded variable {name!r} is in {'no component' if not owners else ' and '.join(owners)}")
+        v = variables[owners[0]][name]
+        if v.type not in _TYPES:
+            raise WiringError(f"recorded variable {owners[0]}.{name} is {v.type}; only numbers can be recorded")
+        recorded.append((owners[0], v))
+    return recorded
+
+
+# -------------------------------------------------------------------------------------- running
+
+class _Instance:
+    """One instantiated FMU with its raw FMI functions and a tail of its log."""
+
+    def __init__(self, name, path, md, unzip_dir, callbacks):
+        self.name, self.path, self.md = name, path, md
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip_dir), instanceName=name,
+                               modelIdentifier=md.coSimulation.modelIdentifier)
+        self.fn = self.slave._functions  # raw ctypes functions: return the status, never raise
+        self.messages = collections.deque(maxlen=LOG_LINES_KEPT)
+        self.alive = False
+        self.slave.instantiate(loggingOn=True, callbacks=callbacks)
+        self.alive = True
+        self.component = self.slave.component
+
+    def call(self, function, *args, time=0.0):
+        """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""
+        status = self.fn[function](self.component, *args)
+        if status > 1:
+            self.fail(function, status, time)
+        return status
+
+    def fail(self, function, status, time):
+        if status >= 3:  # after error or fatal only fmi2FreeInstance is allowed
+            self.alive = False
+        raise FmuError(self.name, function, status, time, self.messages)
+
+    def close(self, terminate):
+        if terminate and self.alive:
+            self.fn["fmi2Terminate"](self.component)
+        self.fn["fmi2FreeInstance"](self.component)
+        self.slave.freeLibrary()
+
+
+class _Group:
+    """Variables of one type flowing from one component to another, through one shared array."""
+
+    def __init__(self, source, target, kind, outputs, inputs):
+        ctype, getter, setter = _TYPES[kind]
+        n = len(outputs)
+        self.source, self.target, self.n = source, target, n
+        self.get_vr = (fmi2ValueReference * n)(*outputs)
+        self.set_vr = (fmi2ValueReference * n)(*inputs)
+        self.values = (ctype * n)()
+        self.get_args = (source.component, self.get_vr, n, self.values)
+        self.set_args = (target.component, self.set_vr, n, self.values)
+        self.get = source.fn[getter]
+        self.set = target.fn[setter]
+        self.getter, self.setter = getter, setter
+
+
+def _groups(instances, connections):
+    grouped = collections.defaultdict(lambda: ([], []))
+    for c in connections:
+        source, target = instances[c.source], instances[c.target]
+        out = {v.name: v for v in source.md.modelVariables}[c.output]
+        inp = {v.name: v for v in target.md.modelVariables}[c.input]
+        outputs, inputs = grouped[c.source, c.target, out.type]
+        outputs.append(out.valueReference)
+        inputs.append(inp.valueReference)
+    return [_Group(instances[s], instances[t], kind, o, i) for (s, t, kind), (o, i) in grouped.items()]
+
+
+def _recorder(instances, recorded):
+    """A function returning the recorded values in order, one fmi2Get* call per component and type."""
+    calls, positions = [], []
+    by_call = collections.defaultdict(list)
+    for index, (component, v) in enumerate(recorded):
+        by_call[component, v.type].append((index, v.valueReference))
+    for (component, kind), items in by_call.items():
+        ctype, getter, _ = _TYPES[kind]
+        n = len(items)
+        values = (ctype * n)()
+        instance = instances[component]
+        calls.append((instance, getter, ((fmi2ValueReference * n)(*(vr for _, vr in items)), n, values)))
+        positions.append(([i for i, _ in items], values, kind == "Real"))
+    row = [0.0] * len(recorded)
+
+    def read(t):
+        for instance, getter, args in calls:
+            instance.call(getter, *args, time=t)
+        for indices, values, is_real in positions:
+            for i, value in zip(indices, values):
+                row[i] = value if is_real else float(value)
+        return row
+
+    return read
+
+
+def _callbacks(instances):
+    """FMI callbacks whose logger keeps each instance's messages and forwards them to logging."""
+
+    def logger(env, instance_name, status, category, message):
+        name = instance_name.decode(errors="replace") if instance_name else "?"
+        text = message.decode(errors="replace") if message else ""
+        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        if name in instances:
+            instances[name].messages.append(f"[{label}] {text}")
+        log.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", name, label, text)
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(callbacks))  # formats the variadic FMI message in C before Python sees it
+    return callbacks
+
+
+def _set_values(instance, md, values, time):
+    """Set parameters or input values by name (initialisation only, so fmpy's list calls are fine)."""
+    table = {v.name: v for v in md.modelVariables}
+    for name, value in values.items():
+        v = table[name]
+        vr = (fmi2ValueReference * 1)(v.valueReference)
+        if v.type == "String":
+            array = (ctypes.c_char_p * 1)(value.encode("utf-8"))
+            instance.call("fmi2SetString", vr, 1, array, time=time)
+        else:
+            ctype, _, setter = _TYPES[v.type]
+            instance.call(setter, vr, 1, (ctype * 1)(value), time=time)
+
+
+def simulate(fmus, stop_time, step=None, connections=None, parameters=None, order=None, algorithm="gauss-seidel",
+             record=(), record_every=1, on_row=None, progress=None, start_time=0.0):
+    """Co-simulate FMUs at a fixed communication step.
+
+    Parameters
+    ----------
+    fmus : dict of str to path, or path of a ``.ssp`` file
+        Component names and their FMU files, or an SSP that gives components, connections,
+        parameter values and (optionally) the step.
+    stop_time : float
+        End of the run (s); must be a whole number of steps after ``start_time``.
+    step : float, optional
+        Communication step (s); required unless the SSP gives one.
+    connections : sequence of Connection, optional
+        Default: the SSP's connections, or outputs to inputs of the same name.
+    parameters : dict of str to dict of str to value, optional
+        Values per component for parameters or unconnected inputs; they update the SSP's.
+    order : sequence of str, optional
+        Gauss-Seidel stepping order of the components (default: the order of ``fmus``).
+    algorithm : {'gauss-seidel', 'jacobi'}
+    record : sequence of str
+        Variable names to record, each unique among the components.
+    record_every : int
+        Record every n-th communication point; the stop time is always recorded.
+    on_row : callable(time, values), optional
+        Receives each recorded row, ``values`` in the order of ``record``. The list is reused.
+    progress : callable(steps_done), optional
+        Called about a hundred times.
+
+    Returns
+    -------
+    float
+        Wall-clock time of the stepping loop (s), initialisation excluded.
+
+    Raises
+    ------
+    WiringError
+        Before anything is instantiated, for a system that cannot run as wired.
+    FmuError
+        When an FMU call fails; rows up to the failure have been passed to ``on_row``.
+    """
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    with contextlib.ExitStack() as stack:
+        workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="wmr-master-")))
+        if isinstance(fmus, dict):
+            paths, defaults, ssp_connections, ssp_step = dict(fmus), {}, None, None
+        else:
+            system = read_ssp(fmus, workdir / "ssp")
+            paths, defaults, ssp_connections, ssp_step = (system.components, system.parameters,
+                                                          system.connections, system.step)
+        step = ssp_step if step is None else step
+        if step is None or not step > 0:
+            raise ValueError(f"the communication step must be a positive number of seconds, got {step!r}")
+        steps = round((stop_time - start_time) / step)
+        if steps < 1 or abs(start_time + steps * step - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
+            raise ValueError(f"stop time {stop_time} s is not a whole, positive number of steps of {step} s "
+                             f"after {start_time} s")
+        descriptions = {}
+        for name, path in paths.items():
+            if not Path(path).is_file():
+                raise FileNotFoundError(f"component {name!r}: no FMU at {path}")
+            descriptions[name] = read_model_description(str(path))
+        if connections is None:
+            connections = ssp_connections if ssp_connections is not None else connect_by_name(descriptions)
+        values = {c: dict(defaults.get(c, {})) for c in paths}
+        for component, table in (parameters or {}).items():
+            if component not in paths:
+                raise WiringError(f"parameters given for unknown component {component!r}; "
+                                  f"components: {', '.join(paths)}")
+            values[component].update(table)
+        order = list(paths) if order is None else list(order)
+        if sorted(order) != sorted(paths):
+            raise WiringError(f"order {order} must name each component once: {', '.join(paths)}")
+        recorded = check_wiring(descriptions, connections, values, record)
+
+        instances = {}
+        callbacks = _callbacks(instances)
+        failed = []
+        try:
+            for name in order:
+                unzip_dir = safe_extract(paths[name], workdir / name)
+                instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir, callbacks)
+            wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
+                        record_every, on_row, progress)
+        except FmuError as error:
+            failed.append(error.component)
+            raise
+        finally:
+            for name, instance in instances.items():
+                instance.close(terminate=name not in failed)
+    return wall
+
+
+def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, progress):
+    groups = _groups(instances, connections)
+    read_row = _recorder(instances, recorded)
+    # parameters before setupExperiment, input values in initialisation mode (as libcosim does)
+    for name in order:
+        inst = instances[name]
+        table = {v.name: v for v in inst.md.modelVariables}
+        _set_values(inst, inst.md, {n: x for n, x in values[name].items() if table[n].causality != "input"}, t0)
+        inst.call("fmi2SetupExperiment", 0, 0.0, t0, 0, 0.0, time=t0)
+        inst.call("fmi2EnterInitializationMode", time=t0)
+        _set_values(inst, inst.md, {n: x for n, x in values[name].items() if table[n].causality == "input"}, t0)
+
+    def transfer(into=None):
+        for g in groups:
+            if into is None or g.target is into:
+                g.source.call(g.getter, *g.get_args[1:], time=t0)
+                g.target.call(g.setter, *g.set_args[1:], time=t0)
+
+    if algorithm == "gauss-seidel":
+        for name in order:
+            transfer(into=instances[name])
+            instances[name].call("fmi2ExitInitializationMode", time=t0)
+        transfer()
+    else:
+        transfer()
+        for name in order:
+            instances[name].call("fmi2ExitInitializationMode", time=t0)
+        transfer()
+
+    # the stepping plan: (kind, instance, function, args) with kind 0 = get/set, 1 = doStep
+    plan = []
+    for name in order:
+        inst = instances[name]
+        sets = [(0, inst, g.set, g.set_args, g.setter) for g in groups if g.target is inst]
+        gets = [(0, inst, g.get, g.get_args, g.getter) for g in groups if g.source is inst]
+        do_step = (1, inst, inst.fn["fmi2DoStep"], None, "fmi2DoStep")
+        plan.append((sets, do_step, gets))
+    if algorithm == "gauss-seidel":
+        ops = [op for sets, do_step, gets in plan for op in (*sets, do_step, *gets)]
+    else:
+        ops = [p[1] for p in plan] + [op for p in plan for op in p[2]] + [op for p in plan for op in p[0]]
+    ops = tuple((kind, inst, fn, args if kind == 0 else inst.component, what) for kind, inst, fn, args, what in ops)
+
+    report_every = max(1, steps // 100)
+    start = time.perf_counter()
+    t = t0
+    for k in range(steps + 1):
+        t = t0 + k * h
+        if on_row is not None and (k % every == 0 or k == steps):
+            on_row(t, read_row(t))
+        if k == steps:
+            break
+        for kind, inst, fn, args, what in ops:
+            status = fn(*args) if kind == 0 else fn(args, t, h, 1)
+            if status > 1:
+                inst.fail(what, status, t)
+        if progress is not None and k % report_every == 0:
+            progress(k)
+    return time.perf_counter() - start
+
+
+# ----------------------------------------------------------------------------- the WMR scenarios
+
+def wmr_roles(descriptions):
+    """Which component is the plant and which the controller, by their signals.
+
+    The plant is the component with the input ``tau.right``; the controller the one with the
+    input ``pose.x``.
+    """
+    roles = {}
+    for component, md in descriptions.items():
+        inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+        for role, signal in (("plant", "tau.right"), ("controller", "pose.x")):
+            if signal in inputs:
+                if role in roles:
+                    raise WiringError(f"both {roles[role]} and {component} look like the {role} (input {signal})")
+                roles[role] = component
+    for role in ("plant", "controller"):
+        if role not in roles:
+            raise WiringError(f"no component looks like the {role}; components: {', '.join(descriptions)}")
+    return roles
+
+
+def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED):
+    """Co-simulate a scenario through the controller and plant FMUs.
+
+    The same contract as :func:`cosim.inprocess.run`, so the two are interchangeable engines.
+
+    Parameters
+    ----------
+    scenario : cosim.scenario.Scenario
+    fmus : dict with keys 'controller' and 'plant', optional
+        Paths of the two FMUs, wired by equal names.
+    ssp : path, optional
+        The system as an SSP instead (its connections and parameter bindings; the scenario's
+        parameter values override the bindings).
+    algorithm : {'gauss-seidel', 'jacobi'}
+        Gauss-Seidel steps the plant first, then the controller.
+    on_row, progress, record
+        As for :func:`simulate`; ``record`` defaults to :data:`cosim.inprocess.RECORDED`.
+
+    Returns
+    -------
+    float
+        Wall-clock time of the stepping loop (s).
+    """
+    if (fmus is None) == (ssp is None):
+        raise ValueError("give either fmus (controller and plant paths) or ssp")
+    if fmus is not None:
+        source = dict(fmus)
+        descriptions = {name: read_model_description(str(path)) for name, path in source.items()}
+    else:
+        source = ssp
+        with tempfile.TemporaryDirectory(prefix="wmr-ssp-") as tmp:
+            system = read_ssp(ssp, tmp)
+            descriptions = {name: read_model_description(str(path)) for name, path in system.components.items()}
+    roles = wmr_roles(descriptions)
+    parameters = {roles["controller"]: dict(scenario.controller), roles["plant"]: dict(scenario.plant)}
+    return simulate(source, scenario.stop_time, scenario.step, parameters=parameters,
+                    order=[roles["plant"], roles["controller"]], algorithm=algorithm, record=record,
+                    record_every=scenario.record_every, on_row=on_row, progress=progress)
