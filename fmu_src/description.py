@@ -1,0 +1,209 @@
+"""What the model descriptions say beyond what pythonfmu writes: units, bounds, dependencies.
+
+pythonfmu 0.7.0 writes names, value references, causality, variability and descriptions (the
+slaves pass them), but no units, no min/max, start values with only 16 digits, no
+dependencies and no InitialUnknowns. :func:`rewrite` completes the XML from the same
+parameter and signal tables that the slaves read, and checks that the two agree.
+"""
+
+import re
+import xml.etree.ElementTree as ET
+from collections import namedtuple
+from math import isfinite
+
+import controller
+import plant
+
+# the order of the children of fmiModelDescription in the FMI 2.0 schema
+_CHILD_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
+                "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure")
+
+DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "40.0", "stepSize": "0.001"}
+
+CAPABILITIES = {
+    # the model and its code are all inside the FMU; it needs a Python runtime library, which is
+    # a dependency like a C runtime, not a tool that the FMU couples to (docs/fmu.md)
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "canInterpolateInputs": "false",
+}
+
+Variable = namedtuple("Variable", "name causality variability type unit description start low high")
+
+# SI base-unit exponents of the unit symbols used in the tables (FMI 2.0 BaseUnit attributes)
+_SYMBOLS = {"m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "rad": {"rad": 1}, "N": {"kg": 1, "m": 1, "s": -2}}
+_BASE_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def base_unit(unit):
+    """SI exponents of a unit written like ``N.m.s/rad`` or ``1/s2``, as BaseUnit attributes."""
+    exponents = {}
+    numerator, _, denominator = unit.partition("/")
+    for part, sign in ((numerator, 1), (denominator, -1)):
+        for token in filter(None, part.split(".")):
+            match = re.fullmatch(r"([A-Za-z]+)(\d*)", token)
+            if token == "1":
+                continue
+            if match is None or match.group(1) not in _SYMBOLS:
+                raise ValueError(f"unit {unit!r}: cannot read {token!r}; known symbols: {', '.join(_SYMBOLS)}")
+            power = sign * int(match.group(2) or 1)
+            for base, exponent in _SYMBOLS[match.group(1)].items():
+                exponents[base] = exponents.get(base, 0) + power * exponent
+    return {base: str(exponents[base]) for base in _BASE_ORDER if exponents.get(base)}
+
+
+def _type_of(default):
+    return "Boolean" if isinstance(default, bool) else "String" if isinstance(default, str) else "Real"
+
+
+def _parameters(table):
+    return [Variable(p.name, "parameter", "fixed", _type_of(p.default), p.unit, p.description, p.default,
+                     p.low if p.low is not None and isfinite(p.low) else None,
+                     p.high if p.high is not None and isfinite(p.high) else None) for p in table]
+
+
+def controller_variables():
+    """Variables of WMRController in value-reference order: inputs, outputs, parameters."""
+    return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, 0.0, None, None)
+             for s in controller.INPUTS]
+            + [Variable(s.name, "output", "discrete", "Boolean" if s.name == "saturated" else "Real", s.unit,
+                        s.description, None, None, None) for s in controller.OUTPUTS]
+            + _parameters(controller.PARAMETERS))
+
+
+PLANT_DISCRETE_OUTPUTS = ("tau_applied.right", "tau_applied.left")
+
+
+def plant_variables():
+    """Variables of WMRPlant in value-reference order: inputs, outputs, parameters."""
+    return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, 0.0, None, None)
+             for s in plant.INPUTS]
+            + [Variable(s.name, "output", "discrete" if s.name in PLANT_DISCRETE_OUTPUTS else "continuous",
+                        "Real", s.unit, s.description, None, None, None) for s in plant.OUTPUTS]
+            + _parameters(plant.PARAMETERS))
+
+
+# -- dependencies -----------------------------------------------------------------------------
+# Outputs: no output of either FMU depends directly on an input (a sample or an integration
+# step happens only in doStep), so every Outputs entry has dependencies="".
+# InitialUnknowns: what the value after exitInitializationMode depends on. The test
+# test_fmu_dependencies checks each claimed independence by perturbation.
+
+_POSE = ("pose.x", "pose.y", "pose.theta")
+_VELOCITY = ("velocity.v", "velocity.w")
+
+# The first controller sample reads the measured pose and velocity (the applied torque enters
+# only the auxiliary system, from the second sample on); every output may depend on any
+# parameter, which we list wholesale rather than tracking each gain.
+CONTROLLER_INITIAL_INPUTS = {
+    "tau.right": _POSE + _VELOCITY, "tau.left": _POSE + _VELOCITY, "saturated": _POSE + _VELOCITY,
+    "reference.x": (), "reference.y": (), "reference.theta": (), "reference.v": (), "reference.w": (),
+    "virtual.v": _POSE, "virtual.w": _POSE,
+    "error.x": _POSE, "error.y": _POSE, "error.theta": _POSE,
+    "error.v": _POSE + _VELOCITY, "error.w": _POSE + _VELOCITY,
+    "sliding.v": _POSE + _VELOCITY, "sliding.w": _POSE + _VELOCITY,
+    "estimate.right": (), "estimate.left": (), "auxiliary.v": (), "auxiliary.w": (),
+    "lyapunov": _POSE,
+}
+
+# The plant starts in its initial state; the applied torque starts at zero.
+_DISTURBANCE = ("initial.theta", "robot.wheel_radius", "robot.half_track", "disturbance.torque_scale",
+                "disturbance.force_scale")
+PLANT_INITIAL_PARAMETERS = {
+    "pose.x": ("initial.x",), "pose.y": ("initial.y",), "pose.theta": ("initial.theta",),
+    "velocity.v": ("initial.v",), "velocity.w": ("initial.w",),
+    "tau_applied.right": (), "tau_applied.left": (),
+    "disturbance.right": _DISTURBANCE, "disturbance.left": _DISTURBANCE,
+}
+
+
+def controller_initial_dependencies():
+    params = tuple(p.name for p in controller.PARAMETERS)
+    return {name: inputs + params for name, inputs in CONTROLLER_INITIAL_INPUTS.items()}
+
+
+def plant_initial_dependencies():
+    return dict(PLANT_INITIAL_PARAMETERS)
+
+
+# -- XML ----------------------------------------------------------------------------------------
+
+def _format_start(kind, value):
+    if kind == "Boolean":
+        return "true" if value else "false"
+    if kind == "Real":
+        return repr(float(value))  # shortest text that reads back as the same double
+    return str(value)
+
+
+def rewrite(xml_bytes, variables, initial_dependencies, guid):
+    """The completed modelDescription.xml (bytes) for pythonfmu's ``xml_bytes``.
+
+    Raises
+    ------
+    ValueError
+        If pythonfmu's variables differ from ``variables`` (names, order, causality, type).
+    """
+    root = ET.fromstring(xml_bytes)
+    root.attrib.pop("generationDateAndTime", None)  # reproducible builds
+    root.set("guid", guid)
+    root.set("generationTool", f"{root.get('generationTool')} + fmu_src/build.py")
+    cosim = root.find("CoSimulation")
+    for key, value in CAPABILITIES.items():
+        cosim.set(key, value)
+
+    model_variables = root.find("ModelVariables")
+    elements = list(model_variables)
+    found = [(e.get("name"), e.get("causality"), e[0].tag) for e in elements]
+    expected = [(v.name, v.causality, v.type) for v in variables]
+    if found != expected:
+        raise ValueError(f"the slave's variables differ from the tables: {found} != {expected}")
+    units = set()
+    for element, var in zip(elements, variables):
+        element.set("variability", var.variability)
+        element.set("description", var.description)
+        typed = element[0]
+        typed.attrib.clear()
+        if var.start is not None:
+            typed.set("start", _format_start(var.type, var.start))
+        if var.type == "Real" and var.unit:
+            typed.set("unit", var.unit)
+            units.add(var.unit)
+        if var.low is not None:
+            typed.set("min", repr(float(var.low)))
+        if var.high is not None:
+            typed.set("max", repr(float(var.high)))
+
+    for tag in ("UnitDefinitions", "DefaultExperiment"):
+        for old in root.findall(tag):
+            root.remove(old)
+    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    for unit in sorted(units):
+        ET.SubElement(ET.SubElement(unit_definitions, "Unit", name=unit), "BaseUnit", base_unit(unit))
+    ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
+
+    index = {v.name: str(i + 1) for i, v in enumerate(variables)}
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = ET.SubElement(structure, "Outputs")
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    for var in variables:
+        if var.causality != "output":
+            continue
+        ET.SubElement(outputs, "Unknown", index=index[var.name], dependencies="")
+        deps = sorted(initial_dependencies[var.name], key=lambda name: int(index[name]))
+        attrib = {"index": index[var.name], "dependencies": " ".join(index[d] for d in deps)}
+        if deps:
+            attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
+        ET.SubElement(initial, "Unknown", attrib)
+
+    children = sorted(root, key=lambda e: _CHILD_ORDER.index(e.tag))
+    for child in list(root):
+        root.remove(child)
+    root.extend(children)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
