@@ -140,3 +140,28 @@ def test_auxiliary_state_solves_its_linear_ode_exactly():
 
 def test_defaults_satisfy_the_constraints_of_the_paper_circle():
     assert DEFAULTS["gain.k2"] >= 1.25  # sigma1 <= 0.4 (paper notes, 6)
+
+
+def test_lyapunov_does_not_increase_along_an_ideally_tracked_run():
+    """Kinematic loop alone (nu = nu_r exactly) from the paper's start error: V of (17) never increases
+    and |phi1| < sigma1, |phi2| < sigma2 (15)."""
+    k1, k2, k3 = 0.9, 5.0 / 3.0, 1.4
+    s1, s2, _ = SIGMAS
+    xe, ye, the, phi1, phi2 = 0.5, 0.5, math.pi / 2, 0.0, 0.0
+    def rates(state):
+        xe, ye, the, phi1, phi2 = state
+        vr, wr, _, _, u1, u2 = kinematic_law(xe, ye, the, 0, 0, 0.6, 0.3, 0, 0, phi1, phi2, *SIGMAS)
+        return np.array(error_rates(xe, ye, the, vr, wr, 0.6, 0.3) + (u1 - phi1, u2 - phi2))
+
+    state, dt, previous = np.array([0.5, 0.5, math.pi / 2, 0.0, 0.0]), 1e-2, math.inf
+    for _ in range(3000):  # RK4, so that the integrator adds no increase of its own
+        value = lyapunov(*state, k1, k2, k3)
+        assert value <= previous + 1e-12
+        previous = value
+        k_1 = rates(state)
+        k_2 = rates(state + 0.5 * dt * k_1)
+        k_3 = rates(state + 0.5 * dt * k_2)
+        k_4 = rates(state + dt * k_3)
+        state = state + dt / 6 * (k_1 + 2 * k_2 + 2 * k_3 + k_4)
+        assert abs(state[3]) < s1 and abs(state[4]) < s2
+    assert previous < 1e-3  # and it converges

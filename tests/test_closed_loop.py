@@ -1,0 +1,123 @@
+"""The claims of issue 2 on full closed-loop runs of the in-process reference loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controller import check
+from cosim import inprocess, metrics, scenario
+
+
+def simulate(sc):
+    """Every communication point of a run as a structured array (recording at every step)."""
+    rows = []
+    inprocess.run(sc.replace(record_interval=sc.step), on_row=lambda t, values: rows.append((t, *values)))
+    return np.rec.fromrecords(rows, names=("time",) + inprocess.RECORDED)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return simulate(scenario.load("paper-circle"))
+
+
+@pytest.fixture(scope="module")
+def paper_no_aux():
+    return simulate(scenario.load("paper-circle").replace(controller={"switch.aux": False}))
+
+
+def summary(data):
+    return metrics.summarize(data, tau_max=0.7)
+
+
+def test_paper_circle_tracks_to_millimetres(paper):
+    t = paper["time"]
+    position = np.hypot(paper["error.x"], paper["error.y"])
+    assert position[t >= 30].max() <= 0.005
+    assert np.abs(paper["error.theta"][t >= 30]).max() <= 0.01
+    assert position[t >= 20].max() < 0.01
+
+
+def test_paper_circle_respects_the_limits_at_every_step(paper):
+    assert np.abs(paper["velocity.v"]).max() <= 1.0
+    applied = np.stack([paper["tau_applied.right"], paper["tau_applied.left"]])
+    assert np.abs(applied).max() <= 0.7
+
+
+def test_phi_filters_stay_within_sigma(paper):
+    """(15): |phi1| < sigma1 and |phi2| < sigma2; phi = nu_r - (v_d, w_d + sigma3 v_d g) is not recorded,
+    so check v_r - v_d = phi1 directly."""
+    sigma1 = 0.3
+    assert np.abs(paper["virtual.v"] - paper["reference.v"]).max() < sigma1
+
+
+def test_observer_improves_late_tracking(paper):
+    without = simulate(scenario.load("paper-circle").replace(controller={"switch.observer": False}))
+    assert summary(paper)["pos_err_late_max_m"] < summary(without)["pos_err_late_max_m"]
+
+
+def test_auxiliary_system_halves_the_torque_excess_with_tracking_no_worse(paper, paper_no_aux):
+    on, off = summary(paper), summary(paper_no_aux)
+    assert on["tau_excess_integral_Nms"] <= 0.5 * off["tau_excess_integral_Nms"]
+    assert on["pos_err_late_max_m"] <= 1.01 * off["pos_err_late_max_m"]
+    assert on["heading_err_late_max_rad"] <= 1.01 * off["heading_err_late_max_rad"]
+
+
+def test_without_anti_windup_the_literal_law_diverges():
+    literal = simulate(scenario.load("paper-circle").replace(
+        stop_time=20.0, controller={"switch.anti_windup": False, "switch.aux": False}))
+    assert summary(literal)["pos_err_late_max_m"] > 0.5
+
+
+def test_observer_estimates_the_disturbance_within_a_hundredth_after_two_seconds():
+    data = simulate(scenario.load("observer-check"))
+    late = data["time"] >= 2.0
+    error = np.maximum(np.abs(data["estimate.right"] - data["disturbance.right"]),
+                       np.abs(data["estimate.left"] - data["disturbance.left"]))
+    assert error[late].max() <= 0.01
+    assert np.abs(np.stack([data["tau.right"], data["tau.left"]])).max() < 0.7  # no saturation involved
+
+
+def test_model_mismatch_still_converges():
+    s = summary(simulate(scenario.load("model-mismatch")))
+    assert s["pos_err_late_max_m"] < 0.01
+    assert s["heading_err_late_max_rad"] < 0.02
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_heading_error_near_pi_converges_without_chattering_or_a_full_turn(sign):
+    """theta_e(0) = sign (pi - 0.05) on the paper circle. The law uses theta_e wrapped to (-pi, pi]:
+    it turns towards the nearer side as seen at each instant. With w_d = 0.3 rad/s and the robot at
+    rest, theta_e = pi - 0.05 is pushed past pi within 0.2 s, so it then turns the other way; it must
+    cross +-pi at most once (no chattering) and never unwind a full turn."""
+    sc = scenario.load("paper-circle").replace(plant={
+        "initial.x": 2.0, "initial.y": 0.0, "initial.theta": math.pi / 2 - sign * (math.pi - 0.05)})
+    data = simulate(sc)
+    heading = data["error.theta"]
+    assert heading[0] == pytest.approx(sign * (math.pi - 0.05))
+    assert np.count_nonzero(np.abs(np.diff(heading)) > math.pi) <= 1
+    assert abs(np.unwrap(heading)[-1] - heading[0]) < math.pi + 0.2
+    assert summary(data)["pos_err_late_max_m"] < 0.01
+
+
+def test_paper_k2_is_rejected_against_one_metre_per_second():
+    with pytest.raises(check.ConstraintError, match=r"\(25\.1\)"):
+        check.enforce({"gain.k2": 0.2}, t_end=40.0)
+
+
+def test_default_gains_pass_the_parameter_check_with_margins():
+    rows = check.enforce({}, t_end=40.0)
+    enforced = [r for r in rows if r.enforced]
+    assert len(enforced) == 5 and all(check.margin(r) >= 0 for r in enforced)
+    v_limit = next(r for r in rows if r.label == "(25.1)")
+    assert v_limit.value == pytest.approx(0.6 + 0.3)  # v_d + sigma1
+
+
+def test_override_runs_a_violating_set_with_a_warning(caplog):
+    check.enforce({"gain.k2": 0.2}, t_end=40.0, override=True)
+    assert "(25.1)" in caplog.text and "override" in caplog.text
+
+
+def test_nan_gain_is_rejected_by_name():
+    with pytest.raises(ValueError, match="gain.lambda2"):
+        scenario.load("paper-circle").replace(controller={"gain.lambda2": math.nan})

@@ -1,0 +1,102 @@
+"""Scenario files and the command line, run as a user would run them."""
+
+import json
+import math
+import subprocess
+import sys
+import zipfile
+
+import pytest
+from fmpy.util import read_csv
+
+from cosim import metrics, scenario
+
+
+def test_every_builtin_scenario_loads_and_passes_the_parameter_check():
+    from controller import check
+    assert {"paper-circle", "unit-circle", "figure-eight", "line", "observer-check",
+            "model-mismatch"} <= set(scenario.builtin_names())
+    for name in scenario.builtin_names():
+        sc = scenario.load(name)
+        check.enforce(sc.controller, sc.stop_time)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("stop_tme = 3.0\n", "unknown key.*stop_tme"),
+    ("[controller.gain]\nk9 = 1.0\n", "gain.k9"),
+    ("[plant.robot]\nmass = -2.0\n", "robot.mass"),
+    ("[controller.gain]\nc_v = 0.0\n", "gain.c_v"),
+    ("step = 0.003\nstop_time = 1.0\n", "whole number of steps"),
+    ("step = -1.0\n", "step must be a positive"),
+    ("[controller]\nlaw = 'pid'\n", "law"),
+    ("stop_time = [", "not valid TOML"),
+])
+def test_bad_scenario_files_name_the_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.load(path)
+
+
+def test_user_scenario_with_a_relative_csv_trajectory(tmp_path):
+    (tmp_path / "path.csv").write_text("t,x,y\n" + "".join(
+        f"{t / 10},{2 * math.cos(0.03 * t)},{2 * math.sin(0.03 * t)}\n" for t in range(0, 301)))
+    (tmp_path / "mine.toml").write_text('stop_time = 2.0\n[controller.trajectory]\nkind = "csv"\nfile = "path.csv"\n')
+    sc = scenario.load(tmp_path / "mine.toml")
+    assert sc.controller["trajectory.file"] == str(tmp_path / "path.csv")
+
+
+def test_unknown_scenario_name_lists_the_builtins():
+    with pytest.raises(scenario.ScenarioError, match="paper-circle"):
+        scenario.load("paper-circel")
+
+
+def run_cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_run_command_writes_results_and_a_summary_that_the_csv_reproduces(tmp_path):
+    out = tmp_path / "out"
+    done = run_cli("run", "--engine", "inprocess", "--stop", "2", "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    data = read_csv(out / "results.csv")
+    assert data.dtype.names[0] == "time" and len(data) == 201
+    summary = json.loads((out / "summary.json").read_text())
+    for key, value in metrics.summarize(data, tau_max=0.7).items():
+        if math.isnan(value):  # never settled: JSON has no NaN, the summary writes null
+            assert summary[key] is None, key
+        else:
+            assert summary[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    assert summary["scenario"] == "paper-circle" and summary["engine"] == "inprocess"
+    assert summary["real_time_factor"] > 0
+
+
+def test_run_command_switches_reach_the_controller(tmp_path):
+    done = run_cli("run", "--engine", "inprocess", "--stop", "1", "--no-observer", "--no-aux", "--controller",
+                   "baseline", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (summary["observer"], summary["aux"], summary["controller"]) == (False, False, "baseline")
+    data = read_csv(tmp_path / "o" / "results.csv")
+    assert (data["estimate.right"] == 0).all() and (data["auxiliary.v"] == 0).all()
+
+
+def test_run_command_rejects_violating_gains_unless_overridden(tmp_path):
+    (tmp_path / "k2.toml").write_text("stop_time = 0.5\n[controller.gain]\nk2 = 0.2\n")
+    refused = run_cli("run", "--engine", "inprocess", "--scenario", "k2.toml", "--out", "o", cwd=tmp_path)
+    assert refused.returncode == 1 and "(25.1)" in refused.stderr
+    forced = run_cli("run", "--engine", "inprocess", "--scenario", "k2.toml", "--out", "o",
+                     "--override-constraints", cwd=tmp_path)
+    assert forced.returncode == 0 and "override" in forced.stderr
+
+
+def test_wheel_ships_the_scenarios(tmp_path):
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                           "-w", str(tmp_path), str(root)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    wheel = next(tmp_path.glob("*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "cosim/scenarios/paper-circle.toml" in names
+    assert {"controller/sampled.py", "plant/robot.py", "cosim/cli.py"} <= set(names)
