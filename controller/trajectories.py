@@ -35,7 +35,8 @@ class Circle:
 
     def __init__(self, x0, y0, radius, rate, phase):
         if rate == 0.0:
-            raise ValueError("trajectory.rate must be non-zero for a circle: the reference would stand still")
+            raise ValueError(f"trajectory.rate must be non-zero for a {type(self).__name__}: "
+                             "the reference would stand still")
         self.x0, self.y0, self.radius, self.rate, self.phase = x0, y0, radius, rate, phase
 
     def sample(self, t):
@@ -46,13 +47,8 @@ class Circle:
         return unicycle_reference(self.x0 + r * c, self.y0 + r * s, -r1 * s, r1 * c, -r2 * c, -r2 * s, r3 * s, -r3 * c)
 
 
-class FigureEight:
+class FigureEight(Circle):
     """Lemniscate of Gerono: x = x0 + R sin u, y = y0 + (R/2) sin 2u, u = rate t + phase."""
-
-    def __init__(self, x0, y0, radius, rate, phase):
-        if rate == 0.0:
-            raise ValueError("trajectory.rate must be non-zero for a figure-eight: the reference would stand still")
-        self.x0, self.y0, self.radius, self.rate, self.phase = x0, y0, radius, rate, phase
 
     def sample(self, t):
         u = self.rate * t + self.phase
