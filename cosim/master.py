@@ -31,8 +31,9 @@ through Python between the two calls.
 import collections
 import contextlib
 import ctypes
+import importlib
 import logging
-import shutil
+import sys
 import tempfile
 import time
 import zipfile
@@ -241,7 +242,7 @@ def check_wiring(descriptions, connections, parameters, record):
     connections : sequence of Connection
     parameters : dict of str to dict of str to value
     record : sequence of str
-        Variable names; each must exist in exactly one component.
+        Variable names; each must be the output of one component, or exist in only one.
 
     Returns
     -------
@@ -291,6 +292,9 @@ def check_wiring(descriptions, connections, parameters, record):
     recorded = []
     for name in record:
         owners = [c for c, table in variables.items() if name in table]
+        # a connected signal has the same name at both ends: record it where it is produced
+        producers = [c for c in owners if variables[c][name].causality == "output"]
+        owners = producers if len(producers) == 1 else owners
         if len(owners) != 1:
             raise WiringError(f"recorded variable {name!r} is in {'no component' if not owners else ' and '.join(owners)}")
         v = variables[owners[0]][name]
@@ -302,6 +306,34 @@ def check_wiring(descriptions, connections, parameters, record):
 
 # -------------------------------------------------------------------------------------- running
 
+def keep_pythonfmu_globals(unzip_dir):
+    """Work around pythonfmu 0.7.0 releasing the entry module's globals on every instantiation.
+
+    Its ``findClass`` (PySlaveInstance.cpp) ends with ``Py_DECREF(pGlobals)`` on the borrowed
+    reference from ``PyModule_GetDict``, so each fmi2Instantiate drops one reference to the
+    ``__dict__`` of the FMU's entry module. The second instance of the same FMU in a process
+    then fails ("module has no attribute 'WMRPlant'") or crashes. The FMU runs in this
+    interpreter, so the entry module is imported here and its dict is given one reference per
+    coming instantiation. A no-op for FMUs not made by pythonfmu.
+
+    Parameters
+    ----------
+    unzip_dir : path of an extracted FMU (its ``resources`` folder must still exist)
+    """
+    resources = Path(unzip_dir) / "resources"
+    marker = resources / "slavemodule.txt"
+    if not marker.is_file():
+        return
+    module_name = marker.read_text().strip()
+    if module_name not in sys.modules:
+        sys.path.insert(0, str(resources))
+        try:
+            importlib.import_module(module_name)
+        finally:
+            sys.path.remove(str(resources))
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(sys.modules[module_name].__dict__))
+
+
 class _Instance:
     """One instantiated FMU with its raw FMI functions and a tail of its log."""
 
@@ -312,9 +344,11 @@ class _Instance:
         self.fn = self.slave._functions  # raw ctypes functions: return the status, never raise
         self.messages = collections.deque(maxlen=LOG_LINES_KEPT)
         self.alive = False
+        keep_pythonfmu_globals(unzip_dir)
         self.slave.instantiate(loggingOn=True, callbacks=callbacks)
         self.alive = True
         self.component = self.slave.component
+        self.handle = ctypes.c_void_p(self.component)
 
     def call(self, function, *args, time=0.0):
         """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""
@@ -336,20 +370,23 @@ class _Instance:
 
 
 class _Group:
-    """Variables of one type flowing from one component to another, through one shared array."""
+    """Variables of one type flowing from one component to another, through one shared array.
+
+    ``get``/``set`` are unprototyped pointers to the FMI functions, called with arguments
+    that are already ctypes objects: that skips ctypes' per-argument conversion, which
+    measured 0.2 us per call, a tenth of the cost of an FMI call into a pythonfmu FMU.
+    """
 
     def __init__(self, source, target, kind, outputs, inputs):
         ctype, getter, setter = _TYPES[kind]
         n = len(outputs)
-        self.source, self.target, self.n = source, target, n
-        self.get_vr = (fmi2ValueReference * n)(*outputs)
-        self.set_vr = (fmi2ValueReference * n)(*inputs)
+        self.source, self.target, self.getter, self.setter = source, target, getter, setter
         self.values = (ctype * n)()
-        self.get_args = (source.component, self.get_vr, n, self.values)
-        self.set_args = (target.component, self.set_vr, n, self.values)
-        self.get = source.fn[getter]
-        self.set = target.fn[setter]
-        self.getter, self.setter = getter, setter
+        count = ctypes.c_size_t(n)
+        self.get_args = (source.handle, (fmi2ValueReference * n)(*outputs), count, self.values)
+        self.set_args = (target.handle, (fmi2ValueReference * n)(*inputs), count, self.values)
+        self.get = source.slave.dll[getter]
+        self.set = target.slave.dll[setter]
 
 
 def _groups(instances, connections):
@@ -546,19 +583,21 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
             instances[name].call("fmi2ExitInitializationMode", time=t0)
         transfer()
 
-    # the stepping plan: (kind, instance, function, args) with kind 0 = get/set, 1 = doStep
+    # the stepping plan: (function, arguments, instance, FMI function name); a doStep has no
+    # arguments here because the time changes every step
     plan = []
     for name in order:
         inst = instances[name]
-        sets = [(0, inst, g.set, g.set_args, g.setter) for g in groups if g.target is inst]
-        gets = [(0, inst, g.get, g.get_args, g.getter) for g in groups if g.source is inst]
-        do_step = (1, inst, inst.fn["fmi2DoStep"], None, "fmi2DoStep")
-        plan.append((sets, do_step, gets))
+        sets = [(g.set, g.set_args, inst, g.setter) for g in groups if g.target is inst]
+        gets = [(g.get, g.get_args, inst, g.getter) for g in groups if g.source is inst]
+        plan.append((sets, (inst.slave.dll["fmi2DoStep"], None, inst, "fmi2DoStep"), gets))
     if algorithm == "gauss-seidel":
         ops = [op for sets, do_step, gets in plan for op in (*sets, do_step, *gets)]
     else:
         ops = [p[1] for p in plan] + [op for p in plan for op in p[2]] + [op for p in plan for op in p[0]]
-    ops = tuple((kind, inst, fn, args if kind == 0 else inst.component, what) for kind, inst, fn, args, what in ops)
+    ops = tuple((fn, args if args is not None else inst.handle, args is None, inst, what)
+                for fn, args, inst, what in ops)
+    c_double, h_c, no_set_state_prior = ctypes.c_double, ctypes.c_double(h), fmi2Boolean(1)
 
     report_every = max(1, steps // 100)
     start = time.perf_counter()
@@ -569,8 +608,9 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
             on_row(t, read_row(t))
         if k == steps:
             break
-        for kind, inst, fn, args, what in ops:
-            status = fn(*args) if kind == 0 else fn(args, t, h, 1)
+        t_c = c_double(t)
+        for fn, args, is_step, inst, what in ops:
+            status = fn(args, t_c, h_c, no_set_state_prior) if is_step else fn(*args)
             if status > 1:
                 inst.fail(what, status, t)
         if progress is not None and k % report_every == 0:
