@@ -13,14 +13,36 @@ an earlier state or freeing is allowed); every later ``doStep`` then returns fmi
 fmi2Reset or fmi2SetFMUstate with a state saved before the error.
 """
 
+import ctypes
 import json
 import math
+import os
+import sys
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
 STATE_FORMAT = 1  # bump when the layout of the saved FMU state changes
+
+
+def repay_pythonfmu_reference(resources):
+    """Give back the reference to the entry script's globals that fmi2Instantiate released.
+
+    pythonfmu 0.7.0's findClass calls Py_DECREF on the borrowed result of PyModule_GetDict
+    once per instantiation; without this the dict is freed after a few instances and the
+    host crashes. Called from ``__init__``, which the wrapper runs right after findClass.
+    The builder and fmi2Reset also run ``__init__`` without that decref: their extra
+    reference is a harmless leak of one count.
+    """
+    try:
+        with open(os.path.join(resources or "", "slavemodule.txt")) as f:
+            name = f.readline().strip()
+    except OSError:
+        return  # not instantiated by the wrapper (pythonfmu's builder has no slavemodule.txt yet)
+    module = sys.modules.get(name)
+    if module is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))
 
 
 class AdapterSlave(Fmi2Slave):
@@ -42,6 +64,7 @@ class AdapterSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        repay_pythonfmu_reference(self.resources)
         self._params = {p.name: p.default for p in self.parameter_table}
         self._inputs = {name: 0.0 for name, _ in self.input_table}
         self._start_time = 0.0
