@@ -1,4 +1,11 @@
-"""``wmr-cosim run``: simulate a scenario and write results.csv and summary.json."""
+"""``wmr-cosim run``: simulate a scenario and write results.csv, summary.json and PNG plots.
+
+Engines: ``fmpy`` (the default) co-simulates the controller and plant FMUs with
+:mod:`cosim.master`, Gauss-Seidel plant then controller; ``libcosim`` runs the same FMUs from
+``WMRSystem.ssp`` with libcosim (Jacobi, so one step of delay); ``inprocess`` calls the
+libraries directly, no FMU. The FMUs are built into ``fmu_dir`` when missing or older than
+their sources.
+"""
 
 import json
 import logging
@@ -8,16 +15,60 @@ from pathlib import Path
 
 from controller import check
 
-from . import inprocess, metrics, results, scenario as scenarios
+from . import inprocess, metrics, plots, results, scenario as scenarios
 
 log = logging.getLogger(__name__)
-ENGINES = {"inprocess": inprocess}
+ENGINES = ("fmpy", "libcosim", "inprocess")
 CONTROLLERS = ("paper", "baseline")
+FMU_DIR = Path("build/fmus")
+FMU_FILES = {"controller": "WMRController.fmu", "plant": "WMRPlant.fmu", "ssp": "WMRSystem.ssp"}
+SOURCE_DIRS = ("controller", "plant", "fmu_src")
+
+
+def ensure_fmus(fmu_dir=FMU_DIR):
+    """Paths of the two FMUs and the SSP in ``fmu_dir``, built first if missing or stale.
+
+    Stale means older than a Python file of the libraries or of ``fmu_src``: a run must not
+    silently use FMUs of an older controller.
+
+    Returns
+    -------
+    dict
+        ``{"controller": Path, "plant": Path, "ssp": Path}``.
+    """
+    fmu_dir = Path(fmu_dir)
+    paths = {key: fmu_dir / name for key, name in FMU_FILES.items()}
+    root = Path(__file__).resolve().parent.parent
+    sources = [p for d in SOURCE_DIRS for p in (root / d).rglob("*.py")]
+    newest = max((p.stat().st_mtime for p in sources), default=0.0)
+    missing = [p.name for p in paths.values() if not p.is_file()]
+    if missing or min(p.stat().st_mtime for p in paths.values()) < newest:
+        log.info("building the FMUs into %s (%s)", fmu_dir, f"missing {', '.join(missing)}" if missing else "stale")
+        from fmu_src.build import build
+        return {key: Path(path) for key, path in build(out_dir=fmu_dir).items()}
+    return paths
+
+
+def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel"):
+    """A function ``(scenario, on_row, progress) -> wall time`` for ``engine``."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if engine == "inprocess":
+        return inprocess.run
+    paths = ensure_fmus(fmu_dir)
+    if engine == "libcosim":
+        from . import libcosim_engine
+        return lambda sc, on_row=None, progress=None: libcosim_engine.run(sc, paths["ssp"], on_row, progress)
+    from . import master
+    fmus = {"controller": paths["controller"], "plant": paths["plant"]}
+    return lambda sc, on_row=None, progress=None: master.run(sc, fmus=fmus, algorithm=algorithm,
+                                                             on_row=on_row, progress=progress)
 
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller="paper",
-        engine="inprocess", out=None, record_interval=None, progress=False, override_constraints=False):
-    """Run a scenario and write ``results.csv`` and ``summary.json`` into ``out``.
+        engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True):
+    """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
     ----------
@@ -28,25 +79,30 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     observer, aux : bool
         Switch the disturbance observer and the auxiliary anti-saturation system.
     controller : {'paper', 'baseline'}
-    engine : {'inprocess'}
+    engine : {'fmpy', 'libcosim', 'inprocess'}
     out : path, optional
         Output folder, default ``results/<scenario>``.
     override_constraints : bool
         Run even if the gains violate condition (25) for the scenario's limits (logs a warning).
+    fmu_dir : path
+        Where the FMUs are, or are built (fmpy and libcosim engines).
+    algorithm : {'gauss-seidel', 'jacobi'}
+        Ordering of the fmpy engine.
+    plot : bool
+        Write the PNG figures too.
 
     Returns
     -------
     dict
         The summary that was written.
     """
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, "law": controller})
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
+    runner = engine_runner(engine, fmu_dir, algorithm)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
@@ -55,15 +111,20 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     bar = _progress_bar(sc.steps) if progress else None
     try:
         with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
-            wall = ENGINES[engine].run(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+            wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
     finally:
         if bar is not None:
             bar.close()
-    summary = metrics.summarize(results.read(csv_path), sc.plant["limit.tau_max"])
+    data = results.read(csv_path)
+    summary = metrics.summarize(data, sc.plant["limit.tau_max"])
     summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
                    controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
                    record_interval_s=sc.record_interval)
+    if engine == "fmpy":
+        summary["algorithm"] = algorithm
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
+    if plot:
+        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"])
     log.info("position error late max %.4g m, settled within 1 cm at %s s; wrote %s",
              summary["pos_err_late_max_m"], summary["settle_time_1cm_s"], out)
     return summary
@@ -91,7 +152,13 @@ def register(subparsers):
     p.add_argument("--no-observer", dest="observer", action="store_false", help="switch the disturbance observer off")
     p.add_argument("--no-aux", dest="aux", action="store_false", help="switch the auxiliary anti-saturation system off")
     p.add_argument("--controller", choices=CONTROLLERS, default="paper")
-    p.add_argument("--engine", choices=sorted(ENGINES), default="inprocess")
+    p.add_argument("--engine", choices=ENGINES, default="fmpy",
+                   help="fmpy: the FMUs by this master (default); libcosim: the SSP by libcosim; "
+                        "inprocess: the libraries without FMUs")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="ordering of the fmpy engine (default gauss-seidel: plant, then controller)")
+    p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
+    p.add_argument("--no-plot", dest="plot", action="store_false", help="do not write the PNG figures")
     p.add_argument("--out", help="output folder (default results/<scenario>)")
     p.add_argument("--override-constraints", action="store_true",
                    help="run even if the gains violate condition (25) (logs a warning)")
@@ -102,6 +169,7 @@ def _main(args):
     summary = run(scenario=args.scenario, step=args.step, stop=args.stop, observer=args.observer, aux=args.aux,
                   controller=args.controller, engine=args.engine, out=args.out,
                   record_interval=args.record_interval, progress=True,
-                  override_constraints=args.override_constraints)
+                  override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
+                  algorithm=args.algorithm, plot=args.plot)
     print(json.dumps(_json_safe(summary), indent=2))
     return 0
