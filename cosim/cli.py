@@ -9,9 +9,9 @@ import argparse
 import logging
 import sys
 
-from . import run_command
+from . import compare_command, fmu_tools_command, run_command
 
-COMMANDS = (run_command,)
+COMMANDS = (run_command, compare_command, fmu_tools_command)
 
 
 def main(argv=None):
