@@ -56,6 +56,8 @@ _RESERVED_FOR_PYTHONFMU = [globals()] * 64
 from {package}.fmu_slave import {model}  # noqa: E402,F401
 '''
 
+FMUS_ADAPTER = {library: adapter for library, adapter, _, _ in FMUS.values()}
+
 _BUILDER = """
 import json, sys
 from pythonfmu import FmuBuilder
@@ -72,8 +74,6 @@ def _sources(library):
     files.append(("fmu_slave.py", HERE / FMUS_ADAPTER[library]))
     return sorted(files)
 
-
-FMUS_ADAPTER = {library: adapter for library, adapter, _, _ in FMUS.values()}
 
 
 def content_hash(library):
