@@ -1,0 +1,87 @@
+"""``wmr-cosim`` through the FMUs, run as a user runs it: a subprocess per command."""
+
+import json
+import math
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy.util import read_csv
+
+from cosim import metrics
+from cosim.plots import RUN_FIGURES
+
+pytestmark = pytest.mark.fmu
+
+ROOT = Path(__file__).resolve().parent.parent
+FIGURES = ["fig05_trajectory.png"] + [f"{stem}.png" for stem, *_ in RUN_FIGURES]
+
+
+def run_cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})
+
+
+def _check_summary(out, engine):
+    data = read_csv(out / "results.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    for key, value in metrics.summarize(data, tau_max=0.7).items():
+        if math.isnan(value):
+            assert summary[key] is None, key
+        else:
+            assert summary[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    assert summary["engine"] == engine
+    return data
+
+
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
+def test_run_through_the_fmus_writes_results_summary_and_figures(fmu_paths, tmp_path, engine):
+    out = tmp_path / "out"
+    done = run_cli("run", "--engine", engine, "--stop", "2", "--out", str(out),
+                   "--fmu-dir", str(Path(fmu_paths["ssp"]).parent), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    data = _check_summary(out, engine)
+    assert data.dtype.names[0] == "time" and len(data) == 201
+    for name in FIGURES:
+        assert (out / name).stat().st_size > 10_000, name
+
+
+def test_bare_run_builds_the_fmus_and_runs_paper_circle(tmp_path):
+    done = run_cli("run", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert {p.name for p in (tmp_path / "build" / "fmus").iterdir()} >= {"WMRController.fmu", "WMRPlant.fmu",
+                                                                         "WMRSystem.ssp"}
+    out = tmp_path / "results" / "paper-circle"
+    data = _check_summary(out, "fmpy")
+    assert data["time"][-1] == 40.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["pos_err_late_max_m"] < 0.01  # the paper's claim, measured through the FMUs
+
+
+def test_compare_writes_four_runs_overlays_and_a_table(fmu_paths, tmp_path):
+    out = tmp_path / "cmp"
+    done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent),
+                   cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    table = (out / "comparison.md").read_text()
+    for variant in ("full", "no-aux", "no-observer", "baseline"):
+        assert f"| {variant} |" in table
+        _check_summary(out / variant, "fmpy")
+    assert (out / "cmp_trajectory.png").is_file() and (out / "cmp_torque_right.png").is_file()
+
+
+def test_info_and_validate(fmu_paths, tmp_path):
+    done = run_cli("info", str(fmu_paths["plant"]), cwd=tmp_path)
+    assert done.returncode == 0 and "WMRPlant" in done.stdout and "tau.right" in done.stdout
+    done = run_cli("validate", str(fmu_paths["plant"]), str(fmu_paths["controller"]), cwd=tmp_path)
+    assert done.returncode == 0, done.stdout
+    assert done.stdout.count(": valid") == 2
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(broken, "w") as zf:
+        zf.writestr("modelDescription.xml", "<fmiModelDescription/>")
+    done = run_cli("validate", str(fmu_paths["plant"]), str(broken), cwd=tmp_path)
+    assert done.returncode == 1
+    assert f"{broken}:" in done.stdout and "problem" in done.stdout
+
