@@ -144,7 +144,7 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
     ref = ctrl.trajectory.sample(0.0)
     nu_op = np.array([ref[3], ref[4]])
     # Steady state: the plant needs Vbar_t nu; the law supplies Vbar_n nu + tau_hat (+ Mbar a from s).
-    tau_op = -np.linalg.solve(b_p, a_p @ nu_op)
+    tau_op = -np.linalg.solve(b_p, a_p @ nu_op) + 0.0  # + 0.0: no negative zero in the report
     bias = tau_op - v_n @ nu_op  # torque the law must add beyond its friction model
     s_op = [0.0, 0.0]
     if not p["switch.observer"]:

@@ -1,0 +1,27 @@
+"""``wmr-cosim analyze``: linear analysis of the velocity loop, report.md and linear.json."""
+
+import logging
+
+from . import scenario as scenarios
+
+log = logging.getLogger(__name__)
+
+
+def register(subparsers):
+    p = subparsers.add_parser("analyze", help="linear analysis of the velocity loop: report.md, linear.json, figures",
+                              description="Linear analysis of the velocity loop of a scenario (python-control).")
+    p.add_argument("--scenario", default="paper-circle",
+                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+    p.add_argument("--out", default="results/analysis", help="output folder (default results/analysis)")
+    p.add_argument("--quick", action="store_true", help="fewer sweep points and shorter nonlinear checks")
+    p.set_defaults(func=_main)
+
+
+def _main(args):
+    from .analysis import analyze  # matplotlib and python-control load only for this command
+
+    d = analyze(scenario=args.scenario, out=args.out, quick=args.quick)
+    st = d["step_size"]
+    log.info("largest stable step %.4g s; PM (v, as wired) %.3g deg; wrote %s/report.md",
+             st["h_stable"], d["loops"]["as_wired"]["v"]["pm_deg"], args.out)
+    return 0
