@@ -60,7 +60,10 @@ def run(scenario, ssp, on_row=None, progress=None, record=RECORDED):
         for name, fmu in system.components.items():
             keep_pythonfmu_globals(safe_extract(fmu, Path(tmp) / name))
         # an SSD without a FixedStepAlgorithm annotation crashes libcosim unless the step is given
-        execution = CosimExecution.from_ssp_file(str(Path(tmp) / "ssp"), step_size=step_ns)
+        try:
+            execution = CosimExecution.from_ssp_file(str(Path(tmp) / "ssp"), step_size=step_ns)
+        except AssertionError as error:  # libcosimpy reports a failed load with an assert
+            raise RuntimeError(f"libcosim cannot load {ssp}: {error}") from None
         return _simulate(execution, scenario, on_row, progress, record)
 
 

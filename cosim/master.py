@@ -97,7 +97,10 @@ class FmuError(RunError):
     """
 
     def __init__(self, component, function, status, time, messages):
-        label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+        if status is None:
+            label = "no instance"
+        else:
+            label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
         text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
         text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
         super().__init__(text, time)
@@ -345,7 +348,10 @@ class _Instance:
         self.messages = collections.deque(maxlen=LOG_LINES_KEPT)
         self.alive = False
         keep_pythonfmu_globals(unzip_dir)
-        self.slave.instantiate(loggingOn=True, callbacks=callbacks)
+        try:
+            self.slave.instantiate(loggingOn=True, callbacks=callbacks)
+        except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
+            raise FmuError(name, "fmi2Instantiate", None, 0.0, self.messages) from None
         self.alive = True
         self.component = self.slave.component
         self.handle = ctypes.c_void_p(self.component)
