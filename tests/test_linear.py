@@ -1,0 +1,159 @@
+"""Linear analysis of the velocity loop: analytic poles, cross-checks, margins, nonlinear agreement, report."""
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from cosim import linear
+from cosim.analysis import analyze, fmt
+
+
+@pytest.fixture(scope="module")
+def lm():
+    return linear.loop_model("paper-circle")
+
+
+def _off(name):
+    return linear.loop_model("paper-circle", controller={"switch.observer": False, "switch.aux": False})
+
+
+def test_analytic_poles_observer_and_aux_off():
+    m = _off("paper-circle")
+    for j in range(2):
+        c = m.c[j]
+        K = m.lambda1 * m.k_tanh + m.lambda2  # tanh(k s) ~ k s at s = 0: 0.5 * 20 + 20 = 30
+        expected = np.sort(np.array([-K, -c]))  # -30 and -7
+        hand = np.sort(np.linalg.eigvals(linear.channel_closed_loop(m, j).A).real)
+        np.testing.assert_allclose(hand, expected, rtol=0, atol=1e-9)
+    mimo = np.sort(linear.closed_loop_poles(m).real)
+    np.testing.assert_allclose(mimo, np.sort([-30.0, -30.0, -7.0, -7.0]), rtol=0, atol=1e-9)
+    assert np.abs(linear.closed_loop_poles(m).imag).max() < 1e-9
+
+
+def test_analytic_poles_with_observer_and_aux(lm):
+    # (p + c)(p^2 + K p + L)(p + K_eps): -7, -15 +- j sqrt(1000 - 225), -5
+    expected = np.sort_complex(np.array([-7.0, -15 + 1j * math.sqrt(775.0), -15 - 1j * math.sqrt(775.0), -5.0]))
+    for j in range(2):
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(linear.channel_closed_loop(lm, j).A)), expected,
+                                   atol=1e-9)
+
+
+def test_handbuilt_interconnect_and_linearize_agree(lm):
+    omega = np.logspace(-1, 3, 9)
+    cont = linear.mimo_closed_loop(lm)
+    lin = linear.linearized_loop(lm)
+    ref = cont(1j * omega)
+    # linearize differentiates numerically (step 1e-6): agreement to ~1e-9 relative
+    assert np.abs(lin(1j * omega) - ref).max() <= 1e-7 * np.abs(ref).max()
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(lin.A)), np.sort_complex(np.linalg.eigvals(cont.A)),
+                               atol=1e-6)
+    for j in range(2):
+        hand = linear.channel_closed_loop(lm, j)
+        for i_in, name_in in enumerate(("r", "rdot")):
+            col = linear.LOOP_INPUTS.index(f"{name_in}_{linear.CHANNELS[j]}")
+            np.testing.assert_allclose(np.squeeze(hand(1j * omega)[0, i_in]), np.squeeze(ref[j, col]), rtol=1e-9)  # interconnect builds its matrices by finite differences
+        # loop gain: hand-built channel vs interconnect cut at both wheels, in channel coordinates
+        for aux_path in (True, False):
+            mimo = linear.channel_transform(linear.mimo_loop_gain(lm, aux_path=aux_path), lm)(1j * omega)
+            chan = np.squeeze(linear.channel_loop_gain(lm, j, aux_path=aux_path)(1j * omega))
+            np.testing.assert_allclose(np.squeeze(mimo[j, j]), chan, rtol=1e-9)
+            assert np.abs(mimo[j, 1 - j]).max() < 1e-9 * np.abs(chan).max()  # the channels decouple
+
+
+def test_discrete_models_agree_and_match_euler_limit(lm):
+    z = np.exp(1j * np.logspace(-1, 3, 9) * lm.h)
+    disc = linear.mimo_closed_loop(lm, dt=True)
+    for j in range(2):
+        hand = linear.channel_closed_loop(lm, j, dt=True)
+        np.testing.assert_allclose(np.squeeze(hand(z)[0, 0]), np.squeeze(disc(z)[j, j]), rtol=1e-9)  # interconnect builds its matrices by finite differences
+    # nominal frictionless plant: ZOH of 1/s is Euler, so the discrete poles are 1 + h p (and e^{-K_eps h})
+    p = np.array([-15 + 1j * math.sqrt(775.0), -15 - 1j * math.sqrt(775.0), -7.0])
+    expected = np.sort_complex(np.concatenate([1 + lm.h * p, [math.exp(-5.0 * lm.h)]]))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(hand.A)), expected, atol=1e-12)
+    # |1 + h p| = 1 for the complex pair: h = 2 * 15 / 1000
+    assert linear.largest_stable_step(lm) == pytest.approx(0.03, rel=1e-9)
+
+
+def _direct_margins(L):
+    """Crossovers by root finding on the frequency response, independent of python-control's margins."""
+    f = lambda w: np.squeeze(L(1j * w))  # noqa: E731
+    wgc = optimize.brentq(lambda lw: abs(f(10 ** lw)) - 1.0, 0.0, 3.0)  # one gain crossover on [1, 1000] rad/s
+    pm = 180.0 + math.degrees(np.angle(f(10 ** wgc)))
+    ws = np.logspace(-1, 3, 4000)
+    im = np.imag(f(ws))
+    gms = []
+    for i in np.flatnonzero(np.sign(im[:-1]) != np.sign(im[1:])):
+        w = optimize.brentq(lambda w: np.imag(f(w)), ws[i], ws[i + 1])
+        if np.real(f(w)) < 0:
+            gms.append(1.0 / abs(f(w)))
+    return 10 ** wgc, pm, gms
+
+
+@pytest.mark.parametrize("aux_path", [True, False])
+def test_margins_within_one_percent_of_direct_computation(lm, aux_path):
+    L = linear.channel_loop_gain(lm, 0, aux_path=aux_path)
+    m = linear.siso_merits(L)
+    wgc, pm, gms = _direct_margins(L)
+    assert m["w_gc"] == pytest.approx(wgc, rel=0.01)
+    assert m["pm_deg"] == pytest.approx(pm, rel=0.01)
+    lower = max(g for g in gms if g < 1)
+    assert m["gm_lower"] == pytest.approx(lower, rel=0.01)
+    upper = [g for g in gms if g > 1]
+    assert m["gm_upper"] == (pytest.approx(min(upper), rel=0.01) if upper else math.inf)
+    S = lambda w: abs(1.0 / (1.0 + np.squeeze(L(1j * w))))  # noqa: E731
+    ms = max(S(w) for w in np.logspace(0, 3, 20000))
+    assert m["ms"] == pytest.approx(ms, rel=0.01)
+
+
+def test_small_torque_step_linear_vs_inprocess():
+    for ch in linear.CHANNELS:
+        r = linear.step_check("paper-circle", channel=ch, amplitude=0.02, stop_time=0.5)
+        assert not r["saturated"]
+        assert r["max_error_ratio"] < 0.05  # within 5 % of the step size at every sample
+
+
+def test_frequency_response_inprocess_matches_bode_below_bandwidth():
+    rows = linear.frequency_check("paper-circle", channel="v", frequencies=(5.0, 20.0), periods=2)
+    for r in rows:
+        assert abs(r["gain_error_db"]) < 1.0
+        assert abs(r["phase_error_deg"]) < 5.0
+
+
+def test_predicted_step_limit_confirmed_inprocess(lm):
+    rows = linear.stability_check("paper-circle", h_star=0.03, factors=(0.9, 1.1), stop_time=1.5)
+    below, above = rows
+    assert below["growth"] < 0.2 and not below["saturated"]
+    assert above["growth"] > 1.0
+
+
+NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[+-]?\d+)?(?![\w.])")
+
+
+def _leaves(x):
+    if isinstance(x, dict):
+        for v in x.values():
+            yield from _leaves(v)
+    elif isinstance(x, list):
+        for v in x:
+            yield from _leaves(v)
+    elif isinstance(x, (int, float)) and not isinstance(x, bool):
+        yield x
+
+
+def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path):
+    from cosim import analyze_command  # noqa: F401  (the subcommand module imports cleanly)
+
+    analyze("paper-circle", out=tmp_path, quick=True)
+    for name in ("report.md", "linear.json", "bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
+                 "gain_sweeps.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    data = json.loads((tmp_path / "linear.json").read_text())
+    allowed = {fmt(v) for v in _leaves(data)}
+    numbers = NUMBER.findall((tmp_path / "report.md").read_text())
+    assert len(numbers) > 100
+    missing = sorted(set(n for n in numbers if n not in allowed))
+    assert not missing, f"numbers in report.md not in linear.json: {missing[:20]}"
