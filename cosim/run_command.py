@@ -142,7 +142,7 @@ def _progress_bar(total):
 
 
 def register(subparsers):
-    p = subparsers.add_parser("run", help="simulate a scenario, write results.csv and summary.json",
+    p = subparsers.add_parser("run", help="simulate a scenario, write results.csv, summary.json and figures",
                               description=run.__doc__.split("\n")[0])
     p.add_argument("--scenario", default="paper-circle",
                    help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
