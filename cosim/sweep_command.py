@@ -1,0 +1,31 @@
+"""``wmr-cosim sweep``: a parameter sweep or Monte Carlo run of a scenario on Dask (see :mod:`cosim.sweep`)."""
+
+import json
+
+from . import scenario as scenarios, sweep
+from .run_command import FMU_DIR
+
+
+def register(subparsers):
+    p = subparsers.add_parser("sweep", help="run a parameter sweep or Monte Carlo study, write sweep.csv and sweep.md",
+                              description=sweep.run.__doc__.split("\n")[0])
+    p.add_argument("--scenario", default="paper-circle",
+                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+    p.add_argument("--spec", required=True,
+                   help=f"sweep file: built-in name ({', '.join(sweep.builtin_names())}) or a TOML file")
+    p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: CPU count)")
+    p.add_argument("--scheduler", help="address of an existing Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--out", help="output folder (default results/sweep-<spec>); a rerun skips the cases done")
+    p.add_argument("--stop", type=float, help="override the scenario's stop time (s)")
+    p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
+    p.add_argument("--retry-errors", action="store_true", help="rerun the cases recorded with status 'error'")
+    p.add_argument("--no-report", dest="report", action="store_false", help="do not write sweep.md and figures")
+    p.set_defaults(func=_main)
+
+
+def _main(args):
+    summary = sweep.run(scenario=args.scenario, spec=args.spec, out=args.out, workers=args.workers,
+                        scheduler=args.scheduler, stop=args.stop, fmu_dir=args.fmu_dir,
+                        retry_errors=args.retry_errors, progress=True, report=args.report)
+    print(json.dumps(summary, indent=2))
+    return 0

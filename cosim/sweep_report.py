@@ -1,0 +1,192 @@
+"""sweep.md: what a sweep found, from its sweep.csv alone.
+
+Sections: the counts per status and the success rate; the distribution of each metric over
+the finished cases (``ok`` and ``failed``) with a histogram PNG per metric; the worst cases
+(cases that did not finish first, then the finished ones by the report metric, largest first);
+and for two grid parameters a heat map of the report metric. When the sweep varies more than
+those two, each cell shows the worst (largest) value over the cases that share it, and a cell
+with a case that did not finish shows that case's status instead of a number.
+"""
+
+import logging
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+
+from . import sweep  # noqa: E402
+
+log = logging.getLogger(__name__)
+
+FINISHED = ("ok", "failed")
+ERROR_TEXT = 160  # characters of an error shown in the worst-case table
+
+
+def write(out, spec, scenario_name):
+    """Write ``out/sweep.md`` and its figures from ``out/sweep.csv``; returns the path of sweep.md.
+
+    Parameters
+    ----------
+    out : path
+        The sweep's folder.
+    spec : cosim.sweep.Spec
+    scenario_name : str
+    """
+    out = Path(out)
+    rows, _ = sweep.read_rows(out / "sweep.csv")
+    figures = out / "figures"
+    figures.mkdir(exist_ok=True)
+    labels = [p.label for p in spec.parameters]
+    metric = spec.report["metric"]
+    counts = {s: sum(r["status"] == s for r in rows) for s in sweep.STATUSES}
+    total = len(rows)
+    lines = [f"# Sweep `{spec.name}` on `{scenario_name}`", ""]
+    if spec.description:
+        lines += [spec.description, ""]
+    lines += [f"{total} cases; parameters: {', '.join(f'`{p}`' for p in _parameter_text(spec))}.", ""]
+    if spec.seed is not None:
+        lines += [f"{spec.samples} draws per grid point, seed {spec.seed}.", ""]
+    ok_rate = counts["ok"] / total if total else math.nan
+    lines += [f"**Success rate: {counts['ok']}/{total} = {100 * ok_rate:.1f} %** "
+              f"(ok: ran to the stop time with {_criteria(spec)}).", "",
+              "| status | cases |", "|---|---|"]
+    lines += [f"| {s} | {n} |" for s, n in counts.items()]
+    lines += [""]
+
+    finished = [r for r in rows if r["status"] in FINISHED]
+    lines += ["## Metric distributions", "",
+              f"Over the {len(finished)} finished cases (ok and failed).", "",
+              "| metric | min | median | 90 % | max | not finite | histogram |", "|---|---|---|---|---|---|---|"]
+    for name in sweep.metric_names():
+        values = np.array([float(r[name]) for r in finished if r[name] != ""])
+        finite = values[np.isfinite(values)]
+        path = _histogram(finite, name, figures / f"hist_{name}.png")
+        if finite.size:
+            q = np.quantile(finite, [0.0, 0.5, 0.9, 1.0])
+            cells = " | ".join(f"{v:.4g}" for v in q)
+        else:
+            cells = " | ".join(["-"] * 4)
+        link = f"[png](figures/{path.name})" if path else ""
+        lines.append(f"| `{name}` | {cells} | {values.size - finite.size} | {link} |")
+    lines += ["", "A metric that is not finite is `settle_time_1cm_s` of a case that never settled within 1 cm.", ""]
+
+    lines += [f"## Worst cases by `{metric}`", ""]
+    worst = _worst(rows, metric)[:spec.report["worst"]]
+    lines += ["| case | " + " | ".join(labels) + f" | status | {metric} | error |",
+              "|" + "---|" * (len(labels) + 4)]
+    for r in worst:
+        error = r["error"] if len(r["error"]) <= ERROR_TEXT else r["error"][:ERROR_TEXT] + "..."
+        lines.append(f"| {r['index']} | " + " | ".join(_short(r[p]) for p in labels)
+                     + f" | {r['status']} | {_short(r[metric])} | {error.replace('|', '/')} |")
+    lines += [""]
+
+    axes = _heatmap_axes(spec)
+    if axes is not None:
+        lines += _heatmap(rows, spec, axes, metric, figures)
+    path = out / "sweep.md"
+    path.write_text("\n".join(lines) + "\n")
+    log.info("wrote %s", path)
+    return path
+
+
+def _parameter_text(spec):
+    for p in spec.parameters:
+        how = f"{len(p.values)} values" if p.values is not None else p.distribution[0]
+        scale = ", x scenario value" if p.scale else ""
+        targets = "" if p.targets == (p.label,) else f" -> {', '.join(p.targets)}"
+        yield f"{p.label}{targets} ({how}{scale})"
+
+
+def _criteria(spec):
+    return " and ".join(f"`{m}` <= {b:g}" for m, b in spec.success.items()) or "no further criterion"
+
+
+def _short(text):
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text
+
+
+def _histogram(values, name, path):
+    if values.size == 0:
+        return None
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.hist(values, bins=min(30, max(5, values.size // 3)))
+    ax.set_xlabel(name)
+    ax.set_ylabel("cases")
+    ax.set_title(f"{name} ({values.size} cases)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _worst(rows, metric):
+    """Cases that diverged or raised first (by index), then finished cases by ``metric``, largest first."""
+    broken = [r for r in rows if r["status"] in ("diverged", "error")]
+
+    def key(r):
+        value = float(r[metric]) if r[metric] != "" else math.inf
+        return -value if not math.isnan(value) else -math.inf
+
+    finished = sorted((r for r in rows if r["status"] in FINISHED), key=key)
+    return broken + finished
+
+
+def _heatmap_axes(spec):
+    if spec.report["heatmap"] is not None:
+        return spec.report["heatmap"]
+    grid = [p.label for p in spec.parameters if p.values is not None and len(p.values) > 1]
+    return grid if len(grid) == 2 else None
+
+
+def _heatmap(rows, spec, axes, metric, figures):
+    """A heat map of the worst ``metric`` per cell of two grid parameters: Markdown lines and a PNG."""
+    by_label = {p.label: p for p in spec.parameters}
+    xs, ys = (by_label[a].values for a in axes)
+    keys = [[sweep.format_value(v) for v in values] for values in (xs, ys)]
+    grid = np.full((len(ys), len(xs)), -np.inf)
+    marks = [["" for _ in xs] for _ in ys]
+    for r in rows:
+        i, j = keys[1].index(r[axes[1]]), keys[0].index(r[axes[0]])
+        if r["status"] in FINISHED and r[metric] != "":
+            value = float(r[metric])
+            grid[i, j] = max(grid[i, j], value if not math.isnan(value) else np.inf)
+        elif not marks[i][j]:
+            marks[i][j] = r["status"]  # the first unfinished status decides the cell's label
+    others = [p.label for p in spec.parameters if p.label not in axes]
+    over = f", worst over {', '.join(others)}" if others else ""
+    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 2.5, 0.8 * len(ys) + 2))
+    shown = np.ma.masked_where(~np.isfinite(grid) | np.array([[bool(m) for m in row] for row in marks]), grid)
+    image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis")
+    fig.colorbar(image, ax=ax, label=metric)
+    def cell(i, j):
+        if marks[i][j]:
+            return marks[i][j]
+        return f"{grid[i, j]:.3g}" if np.isfinite(grid[i, j]) else ("never" if grid[i, j] > 0 else "-")
+
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            ax.text(j, i, cell(i, j), ha="center", va="center", color="w" if not marks[i][j] else "k", fontsize=8)
+    ax.set_xticks(range(len(xs)), [_short(k) for k in keys[0]])
+    ax.set_yticks(range(len(ys)), [_short(k) for k in keys[1]])
+    ax.set_xlabel(axes[0])
+    ax.set_ylabel(axes[1])
+    ax.set_title(f"{metric}{over}", fontsize=9)
+    fig.tight_layout()
+    path = figures / f"heatmap_{axes[0]}_{axes[1]}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    lines = [f"## `{metric}` over `{axes[0]}` and `{axes[1]}`", "",
+             f"Largest value per cell{over}; a status instead of a number: a case of the cell did not finish.", "",
+             f"![heat map](figures/{path.name})", "",
+             f"| {axes[1]} \\ {axes[0]} | " + " | ".join(_short(k) for k in keys[0]) + " |",
+             "|" + "---|" * (len(xs) + 1)]
+    for i in reversed(range(len(ys))):
+        lines.append(f"| {_short(keys[1][i])} | " + " | ".join(cell(i, j) for j in range(len(xs))) + " |")
+    return lines + [""]
