@@ -15,7 +15,7 @@ deliver; fed back with K_s > 0 it pulls the command back to the limit (back-calc
 Standard library only.
 """
 
-from math import exp, tanh
+from math import tanh
 
 
 def sliding_variable(e, e0, integral, c):
@@ -39,8 +39,8 @@ def filter_step(state, target, decay):
     return decay * state + (1.0 - decay) * target
 
 
-def auxiliary_step(eps_v, eps_w, tau_applied_r, tau_applied_l, tau_cmd_r, tau_cmd_l, k_eps, dt, model):
-    """eps after dt of (35) with the torque deficit tau - tau_c held over the step (exact)."""
+def auxiliary_step(eps_v, eps_w, tau_applied_r, tau_applied_l, tau_cmd_r, tau_cmd_l, k_eps, decay, model):
+    """eps after a step of (35) with the torque deficit tau - tau_c held over it (exact);
+    ``decay`` = exp(-k_eps dt)."""
     deficit_v, deficit_w = model.acceleration(tau_applied_r - tau_cmd_r, tau_applied_l - tau_cmd_l)
-    decay = exp(-k_eps * dt)
     return filter_step(eps_v, deficit_v / k_eps, decay), filter_step(eps_w, deficit_w / k_eps, decay)

@@ -87,10 +87,11 @@ class SampledController:
 
     def sample(self, t, x, y, th, v, w, tau_applied_r=0.0, tau_applied_l=0.0):
         """Take the sample at time t and update every output."""
-        for name, value in (("x", x), ("y", y), ("theta", th), ("v", v), ("w", w),
-                            ("tau_applied_r", tau_applied_r), ("tau_applied_l", tau_applied_l)):
-            if not isfinite(value):
-                raise ValueError(f"controller input {name} is {value!r} at t = {t!r}: inputs must be finite")
+        if not isfinite(x + y + th + v + w + tau_applied_r + tau_applied_l):  # one test for the common case
+            for signal, value in zip(INPUTS, (x, y, th, v, w, tau_applied_r, tau_applied_l)):
+                if not isfinite(value):
+                    raise ValueError(f"controller input {signal.name} is {value!r} at t = {t!r}: "
+                                     "inputs must be finite")
         if self.t_prev is not None:
             dt = t - self.t_prev
             if not dt > 0.0:
@@ -121,6 +122,7 @@ class ISMCController(SampledController):
         self.k_eps, self.k_s = p["aux.k_eps"], p["aux.k_s"]
         self.use_observer, self.use_aux = p["switch.observer"], p["switch.aux"]
         self.anti_windup = p["switch.anti_windup"]
+        self._dt = None  # the exponentials of the last sample interval, recomputed when it changes
 
     def reset(self):
         super().reset()
@@ -131,7 +133,9 @@ class ISMCController(SampledController):
 
     def _advance(self, dt, tau_applied_r, tau_applied_l):
         u1, u2 = self._held
-        decay = exp(-dt)
+        if dt != self._dt:
+            self._dt, self._decay, self._aux_decay = dt, exp(-dt), exp(-self.k_eps * dt)
+        decay = self._decay
         self.phi1 = filter_step(self.phi1, u1, decay)
         self.phi2 = filter_step(self.phi2, u2, decay)
         if not (self.anti_windup and self.saturated):
@@ -143,7 +147,7 @@ class ISMCController(SampledController):
                 self.tauhat_l += dt * rate_l
         if self.use_aux:
             self.eps_v, self.eps_w = auxiliary_step(self.eps_v, self.eps_w, tau_applied_r, tau_applied_l,
-                                                    self.tau_r, self.tau_l, self.k_eps, dt, self.model)
+                                                    self.tau_r, self.tau_l, self.k_eps, self._aux_decay, self.model)
 
     def _law(self, xe, ye, the, v, w, vd, wd, vd_dot, wd_dot):
         vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot,

@@ -24,6 +24,7 @@ from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
 STATE_FORMAT = 1  # bump when the layout of the saved FMU state changes
+MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
 
 
 def repay_pythonfmu_reference(resources):
@@ -66,7 +67,9 @@ class AdapterSlave(Fmi2Slave):
         super().__init__(**kwargs)
         repay_pythonfmu_reference(self.resources)
         self._params = {p.name: p.default for p in self.parameter_table}
-        self._inputs = {name: 0.0 for name, _ in self.input_table}
+        # inputs as a list in the order of input_table, which is the order the library takes them
+        self._input_names = tuple(name for name, _ in self.input_table)
+        self._inputs = [0.0] * len(self._input_names)
         self._start_time = 0.0
         self._time = None  # None until exitInitializationMode succeeds: the "initialised" flag
         self._error = None  # first error message; set = the instance refuses to step
@@ -76,9 +79,12 @@ class AdapterSlave(Fmi2Slave):
         self._model = self._build(self._model_params)
         self._getters = {}
         self._setters = {}
-        for name, description in self.input_table:
-            self._add(Real, name, description, Fmi2Causality.input, Fmi2Variability.continuous,
-                      (lambda n=name: self._inputs[n]), (lambda value, n=name: self._set_input(n, value)))
+        self._input_slots = {}  # valueReference -> index in self._inputs, for the fast fmi2SetReal
+        self._readers = {}  # tuple of valueReferences -> function returning their values, for fmi2GetReal
+        for index, (name, description) in enumerate(self.input_table):
+            vr = self._add(Real, name, description, Fmi2Causality.input, Fmi2Variability.continuous,
+                           (lambda i=index: self._inputs[i]), (lambda value, i=index: self._set_input(i, value)))
+            self._input_slots[vr] = index
         self._register_outputs()
         for spec in self.parameter_table:
             kind = Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str) else Real
@@ -111,19 +117,20 @@ class AdapterSlave(Fmi2Slave):
     # -- variables -----------------------------------------------------------------------------
 
     def _add(self, kind, name, description, causality, variability, getter, setter=None):
-        """Register a variable with explicit getter/setter (no attribute lookup by name)."""
+        """Register a variable with explicit getter/setter (no attribute lookup by name); returns its valueReference."""
         var = kind(name, causality=causality, variability=variability, description=description,
                    getter=getter, setter=setter)
         self.register_variable(var, nested=False)
         self._getters[var.value_reference] = (kind, getter)
         if setter is not None:
             self._setters[var.value_reference] = (kind, setter)
+        return var.value_reference
 
-    def _set_input(self, name, value):
+    def _set_input(self, index, value):
         value = float(value)
         if not math.isfinite(value):
-            raise ValueError(f"input {name} = {value!r} rejected: inputs must be finite")
-        self._inputs[name] = value
+            raise ValueError(f"input {self._input_names[index]} = {value!r} rejected: inputs must be finite")
+        self._inputs[index] = value
 
     def _set_parameter(self, name, value):
         if self._time is not None:
@@ -164,7 +171,17 @@ class AdapterSlave(Fmi2Slave):
         return values
 
     def set_real(self, vrs, values):
-        self._set(Real, vrs, values)
+        # fast path for what a master does every step: finite values into inputs. Anything else
+        # (or the first bad value) falls back to the checked path, which logs and latches;
+        # values set before the fallback are set again there, with the same result.
+        slots, inputs = self._input_slots, self._inputs
+        try:
+            for vr, value in zip(vrs, values):
+                if value - value != 0.0:  # NaN or infinite
+                    raise ValueError
+                inputs[slots[vr]] = value
+        except (KeyError, TypeError, ValueError):
+            self._set(Real, vrs, values)
 
     def set_boolean(self, vrs, values):
         self._set(Boolean, vrs, values)
@@ -177,7 +194,18 @@ class AdapterSlave(Fmi2Slave):
             self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
 
     def get_real(self, vrs):
-        return self._get(Real, vrs, math.nan)
+        key = tuple(vrs)
+        reader = self._readers.get(key)
+        if reader is None:
+            reader = self._output_reader(key) or (lambda: self._get(Real, key, math.nan))
+            if len(self._readers) < MAX_READERS:  # a host asking random sets must not grow memory
+                self._readers[key] = reader
+        return reader()
+
+    def _output_reader(self, vrs):
+        """A function returning the values of the Real outputs ``vrs`` without per-value checks,
+        or None if ``vrs`` is not a set of Real outputs (then the checked path serves it)."""
+        return None
 
     def get_boolean(self, vrs):
         return self._get(Boolean, vrs, False)
@@ -233,6 +261,14 @@ class AdapterSlave(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            now = self._time
+            # the common case in one test: no error, initialised, a positive finite step that starts
+            # where the last one ended (NaN fails every comparison); anything else is diagnosed below
+            if (self._error is None and now is not None and 0.0 < step_size < math.inf
+                    and abs(current_time - now) <= TIME_TOLERANCE * max(1.0, abs(now))):
+                self._step(current_time, step_size)
+                self._time = current_time + step_size  # the master's clock, not a running sum
+                return True
             if self._error is not None:
                 self._log(f"fmi2DoStep refused: the instance is in error since: {self._error}", Fmi2Status.error)
                 return False
@@ -240,13 +276,9 @@ class AdapterSlave(Fmi2Slave):
                 return self._fail("fmi2DoStep before fmi2ExitInitializationMode")
             if not (math.isfinite(step_size) and step_size > 0.0):
                 return self._fail(f"fmi2DoStep: communicationStepSize = {step_size!r} s must be positive and finite")
-            if not (math.isfinite(current_time)
-                    and abs(current_time - self._time) <= TIME_TOLERANCE * max(1.0, abs(self._time))):
-                return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
-                                  f"the time of this FMU, {self._time!r} s")
-            self._step(current_time, step_size)
-            self._time = current_time + step_size  # the master's clock, not a running sum
-            return True
+            # what the common case leaves: a start that is not where the last step ended
+            return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
+                              f"the time of this FMU, {self._time!r} s")
         except Exception as error:
             return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}")
 
@@ -258,7 +290,8 @@ class AdapterSlave(Fmi2Slave):
         try:
             return {"fmu": self.modelName, "format": STATE_FORMAT, "time": self._time,
                     "start_time": self._start_time, "error": self._error, "parameters": dict(self._params),
-                    "model_parameters": dict(self._model_params), "inputs": dict(self._inputs),
+                    "model_parameters": dict(self._model_params),
+                    "inputs": dict(zip(self._input_names, self._inputs)),
                     "model": self._model_state()}
         except Exception as error:
             self._fail(f"fmi2GetFMUstate: {error}")
@@ -278,7 +311,7 @@ class AdapterSlave(Fmi2Slave):
             # if this fails the error is latched below, so a half-restored model never steps
             self._restore_model(state["model"])
             self._params = dict(state["parameters"])
-            self._inputs = dict(state["inputs"])
+            self._inputs = [float(state["inputs"][name]) for name in self._input_names]
             self._time, self._start_time, self._error = state["time"], state["start_time"], state["error"]
         except Exception as error:
             self._fail(f"fmi2SetFMUstate: {error}")

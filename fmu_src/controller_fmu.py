@@ -12,6 +12,7 @@ inputs within a communication point.
 """
 
 import os
+from operator import attrgetter
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 
@@ -30,12 +31,24 @@ class WMRController(AdapterSlave):
     check_parameter = staticmethod(check_value)
 
     def _register_outputs(self):
+        self._real_output_attributes = {}  # valueReference -> attribute, for the fast fmi2GetReal
         for signal in OUTPUTS:
             kind = Boolean if signal.name == "saturated" else Real
             # the outputs are piecewise constant: they change only when a sample is taken
-            self._add(kind, signal.name, signal.description, Fmi2Causality.output, Fmi2Variability.discrete,
-                      lambda a=signal.attribute: getattr(self._model, a))
-        self._input_names = tuple(name for name, _ in self.input_table)
+            vr = self._add(kind, signal.name, signal.description, Fmi2Causality.output, Fmi2Variability.discrete,
+                           lambda a=signal.attribute: getattr(self._model, a))
+            if kind is Real:
+                self._real_output_attributes[vr] = signal.attribute
+
+    def _output_reader(self, vrs):
+        try:
+            attributes = [self._real_output_attributes[vr] for vr in vrs]
+        except KeyError:
+            return None
+        read = attrgetter(*attributes)
+        if len(attributes) == 1:
+            return lambda: [read(self._model)]
+        return lambda: list(read(self._model))
 
     def _build(self, params):
         try:
@@ -47,8 +60,7 @@ class WMRController(AdapterSlave):
             raise
 
     def _start(self, model, start_time):
-        model.sample(start_time, *(self._inputs[n] for n in self._input_names))
+        model.sample(start_time, *self._inputs)
 
     def _step(self, t, h):
-        inputs = self._inputs
-        self._model.sample(t + h, *(inputs[n] for n in self._input_names))
+        self._model.sample(t + h, *self._inputs)

@@ -9,6 +9,8 @@ Semantics: exitInitializationMode resets the robot to its initial state at the s
 the state at the end of the step, so they never depend directly on the inputs.
 """
 
+from operator import itemgetter
+
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
 from . import INPUTS, OUTPUTS, Robot
@@ -30,10 +32,22 @@ class WMRPlant(AdapterSlave):
 
     def _register_outputs(self):
         self._outputs = self._model.outputs()
+        self._output_index = {}  # valueReference -> index in self._outputs, for the fast fmi2GetReal
         for index, signal in enumerate(OUTPUTS):
             variability = Fmi2Variability.discrete if signal.name in PIECEWISE_CONSTANT else Fmi2Variability.continuous
-            self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
-                      lambda i=index: self._outputs[i])
+            vr = self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
+                           lambda i=index: self._outputs[i])
+            self._output_index[vr] = index
+
+    def _output_reader(self, vrs):
+        try:
+            indices = [self._output_index[vr] for vr in vrs]
+        except KeyError:
+            return None
+        read = itemgetter(*indices)
+        if len(indices) == 1:
+            return lambda: [read(self._outputs)]
+        return lambda: list(read(self._outputs))
 
     def _build(self, params):
         return Robot(params)
@@ -43,8 +57,7 @@ class WMRPlant(AdapterSlave):
         self._outputs = model.outputs()
 
     def _step(self, t, h):
-        inputs = self._inputs
-        self._model.step(t, h, inputs["tau.right"], inputs["tau.left"])
+        self._model.step(t, h, *self._inputs)
         self._outputs = self._model.outputs()  # computed once per step, read by every getter
 
     def _restore_model(self, state):

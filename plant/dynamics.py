@@ -55,20 +55,24 @@ class Coefficients:
         self.force_scale = params["disturbance.force_scale"] * PAPER_FORCE_AMPLITUDE
 
 
-def disturbance(t, theta, c):
-    """Total disturbance (tau_d_right, tau_d_left) in N.m acting in (5) at time t."""
-    ct, st = cos(t), sin(t)
-    force = c.force_scale * (ct * cos(theta) + sin(theta))
+def _disturbance(ct, st, cos_theta, sin_theta, c):
+    force = c.force_scale * (ct * cos_theta + sin_theta)
     yaw = c.force_scale * st * c.inv_b
     return (c.torque_scale * ct + c.half_r * (force + yaw),
             c.torque_scale * st + c.half_r * (force - yaw))
 
 
+def disturbance(t, theta, c):
+    """Total disturbance (tau_d_right, tau_d_left) in N.m acting in (5) at time t."""
+    return _disturbance(cos(t), sin(t), cos(theta), sin(theta), c)
+
+
 def derivatives(t, theta, v, w, tau_r, tau_l, c):
     """(x', y', theta', v', w') for the applied torques held over the step."""
-    d_r, d_l = disturbance(t, theta, c)
+    cos_theta, sin_theta = cos(theta), sin(theta)  # shared by the kinematics and the projected force
+    d_r, d_l = _disturbance(cos(t), sin(t), cos_theta, sin_theta, c)
     bw = c.b * w
     net_r = tau_r - c.f_over_r * (v + bw) - d_r
     net_l = tau_l - c.f_over_r * (v - bw) - d_l
-    return (v * cos(theta), v * sin(theta), w,
+    return (v * cos_theta, v * sin_theta, w,
             (net_r + net_l) * c.inv_rm, (net_r - net_l) * c.b_over_ri)

@@ -133,7 +133,7 @@ def test_auxiliary_state_solves_its_linear_ode_exactly():
     deficit = MODEL.acceleration(*dtau)
     eps = (0.0, 0.0)
     for _ in range(100):
-        eps = auxiliary_step(*eps, 0.7 + dtau[0], 0.2 + dtau[1], 0.7, 0.2, k_eps, 0.01, MODEL)
+        eps = auxiliary_step(*eps, 0.7 + dtau[0], 0.2 + dtau[1], 0.7, 0.2, k_eps, math.exp(-k_eps * 0.01), MODEL)
     expected = [(1 - math.exp(-k_eps * 1.0)) * d / k_eps for d in deficit]
     assert eps == pytest.approx(expected, rel=1e-12)
 
