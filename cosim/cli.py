@@ -9,9 +9,9 @@ import argparse
 import logging
 import sys
 
-from . import build_command, compare_command, fmu_tools_command, run_command, sweep_command
+from . import analyze_command, build_command, compare_command, fmu_tools_command, run_command, sweep_command
 
-COMMANDS = (run_command, compare_command, build_command, fmu_tools_command, sweep_command)
+COMMANDS = (run_command, compare_command, analyze_command, sweep_command, build_command, fmu_tools_command)
 
 
 def main(argv=None):
