@@ -11,11 +11,13 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
 
 with sigma from (19), which makes V' of (17) negative semi-definite. Positivity of the gains is
 enforced by the parameter table. The trajectory bounds are the extremes over samples of the
-run. Two more rows say what the actuators can deliver (informational: (25) bounds only the
-virtual velocities, not what the torque limit allows).
+run; two rows check that a sampled (CSV) reference covers the run. Two more rows say what the
+actuators can deliver (informational: (25) bounds only the virtual velocities, not what the
+torque limit allows).
 """
 
 import logging
+import math
 from collections import namedtuple
 
 from . import trajectories
@@ -32,9 +34,10 @@ class ConstraintError(ValueError):
     """A parameter set that violates a condition of (25)."""
 
 
-def trajectory_bounds(trajectory, t_end, samples=4001):
-    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [0, t_end]."""
-    rows = [trajectory.sample(t_end * i / (samples - 1)) for i in range(samples)]
+def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
+    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end]."""
+    span = t_end - t_start
+    rows = [trajectory.sample(t_start + span * i / (samples - 1)) for i in range(samples)]
     return TrajectoryBounds(max(r[3] for r in rows), min(r[3] for r in rows), max(abs(r[4]) for r in rows),
                             max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
 
@@ -46,7 +49,10 @@ def conditions(params, t_end, bounds=None):
     informational rows.
     """
     p = resolve(params)
-    b = bounds or trajectory_bounds(trajectories.from_parameters(p), t_end)
+    trajectory = trajectories.from_parameters(p)
+    # a sampled (CSV) trajectory is defined on its samples only; the others for all t
+    first, last = getattr(trajectory, "t_start", 0.0), getattr(trajectory, "t_end", math.inf)
+    b = bounds or trajectory_bounds(trajectory, max(0.0, first), min(t_end, last))
     s1, s2, s3 = sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"])
     tau, r, m = p["limit.tau_max"], p["model.wheel_radius"], p["model.mass"]
     a_v_drive = 2.0 * tau / (r * m)
@@ -60,6 +66,8 @@ def conditions(params, t_end, bounds=None):
         Condition("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + 5 sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
                   b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + 5.0 * s2 + 3.0 * s3 * b.v_d_max + b.w_d_max,
                   p["limit.a_w"], "<=", True),
+        Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),
+        Condition("stop", "reference defined until the stop time", last, t_end, ">=", True),
         Condition("drive v", "a_v <= 2 tau_max / (r m)", p["limit.a_v"], a_v_drive, "<=", False),
         Condition("drive w", "a_w <= 2 b tau_max / (r I)", p["limit.a_w"], a_w_drive, "<=", False),
     ]

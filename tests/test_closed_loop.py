@@ -108,7 +108,7 @@ def test_paper_k2_is_rejected_against_one_metre_per_second():
 def test_default_gains_pass_the_parameter_check_with_margins():
     rows = check.enforce({}, t_end=40.0)
     enforced = [r for r in rows if r.enforced]
-    assert len(enforced) == 5 and all(check.margin(r) >= 0 for r in enforced)
+    assert len(enforced) == 7 and all(check.margin(r) >= 0 for r in enforced)
     v_limit = next(r for r in rows if r.label == "(25.1)")
     assert v_limit.value == pytest.approx(0.6 + 0.3)  # v_d + sigma1
 
@@ -121,3 +121,13 @@ def test_override_runs_a_violating_set_with_a_warning(caplog):
 def test_nan_gain_is_rejected_by_name():
     with pytest.raises(ValueError, match="gain.lambda2"):
         scenario.load("paper-circle").replace(controller={"gain.lambda2": math.nan})
+
+
+def test_a_csv_reference_shorter_than_the_run_is_a_named_condition(tmp_path):
+    path = tmp_path / "short.csv"
+    path.write_text("".join(f"{t / 10},{0.06 * t},0\n" for t in range(11)))  # 1 s along x at 0.6 m/s
+    params = {"trajectory.kind": "csv", "trajectory.file": str(path)}
+    with pytest.raises(check.ConstraintError, match="until the stop time"):
+        check.enforce(params, t_end=40.0)
+    rows = check.enforce(params, t_end=40.0, override=True)  # runs, and the run will stop at t = 1 s
+    assert next(r for r in rows if r.label == "stop").value == pytest.approx(1.0)
