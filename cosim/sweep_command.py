@@ -1,6 +1,7 @@
 """``wmr-cosim sweep``: a parameter sweep or Monte Carlo run of a scenario on Dask (see :mod:`cosim.sweep`)."""
 
 import json
+import logging
 
 from . import scenario as scenarios, sweep
 from .run_command import FMU_DIR
@@ -24,6 +25,11 @@ def register(subparsers):
 
 
 def _main(args):
+    import distributed  # noqa: F401  (its import sets its loggers' levels; quieten them after it)
+
+    if not args.verbose:
+        # the scheduler of the embedded cluster lives in this process and logs every connection
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     summary = sweep.run(scenario=args.scenario, spec=args.spec, out=args.out, workers=args.workers,
                         scheduler=args.scheduler, stop=args.stop, fmu_dir=args.fmu_dir,
                         retry_errors=args.retry_errors, progress=True, report=args.report)
