@@ -1,0 +1,58 @@
+"""Parallel efficiency of sweeps: the same 40-case sweep on 1 and on 2 workers of an embedded LocalCluster.
+
+Run: python benchmarks/bench_sweep.py [--stop S] [--spec NAME|FILE] [--fmu-dir DIR]
+
+The sweep is ``monte-carlo`` (40 seeded draws of model error, disturbance and initial pose) on
+``paper-circle`` through the FMUs, each case ``--stop`` seconds of simulated time (default 20 s,
+about 0.6 s of computing), long enough that Dask's per-task overhead (milliseconds) is small.
+The timed interval is from the first submission to the last row written (sweep.json's
+``wall_time_s``); starting the cluster is reported apart. Efficiency = T1 / (2 T2). The 1-minute
+load average is printed before and after, because this 2-core machine is shared: anything else
+running takes a core from the 2-worker run. The two sweep.csv files must be identical.
+Goal (issue 6): efficiency >= 80 % on 2 cores.
+"""
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from cosim import sweep
+from cosim.run_command import FMU_DIR, ensure_fmus
+
+
+def timed_sweep(workers, out, args):
+    start = time.perf_counter()
+    summary = sweep.run("paper-circle", args.spec, out=out, workers=workers, stop=args.stop, fmu_dir=args.fmu_dir,
+                        progress=False, report=False)
+    total = time.perf_counter() - start
+    return summary, total
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--stop", type=float, default=20.0, help="simulated time per case (s)")
+    parser.add_argument("--spec", default="monte-carlo", help="sweep file (default monte-carlo, 40 cases)")
+    parser.add_argument("--fmu-dir", default=str(FMU_DIR))
+    args = parser.parse_args()
+    ensure_fmus(args.fmu_dir)  # a build must not be timed
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="wmr-bench-sweep-") as tmp:
+        runs = {n: timed_sweep(n, Path(tmp) / f"w{n}", args) for n in (1, 2)}
+        same = (Path(tmp) / "w1" / "sweep.csv").read_bytes() == (Path(tmp) / "w2" / "sweep.csv").read_bytes()
+    load_after = os.getloadavg()[0]
+    cases = runs[1][0]["cases"]
+    print(f"{args.spec} on paper-circle, {cases} cases of {args.stop:g} s simulated, {os.cpu_count()} CPUs, "
+          f"load average (1 min) {load_before:.2f} before, {load_after:.2f} after")
+    print(f"{'workers':>7s} {'sweep (s)':>10s} {'with cluster start (s)':>23s} {'case compute (s)':>17s} {'cases/s':>8s}")
+    for n, (summary, total) in runs.items():
+        print(f"{n:7d} {summary['wall_time_s']:10.2f} {total:23.2f} {summary['case_time_s']:17.2f} "
+              f"{cases / summary['wall_time_s']:8.2f}")
+    t1, t2 = runs[1][0]["wall_time_s"], runs[2][0]["wall_time_s"]
+    print(f"speed-up {t1 / t2:.2f}, parallel efficiency {100 * t1 / (2 * t2):.1f} % (goal >= 80 %)")
+    print(f"sweep.csv identical on 1 and 2 workers: {same}")
+
+
+if __name__ == "__main__":
+    main()
