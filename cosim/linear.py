@@ -849,6 +849,51 @@ def inprocess_backend(scenario, step, stop_time, injection=None):
     return {"time": time, "tau_c": tau_c, "tau_applied": tau_a, "nu": nu}
 
 
+FMU_RECORD = ("tau.right", "tau.left", "tau_applied.right", "tau_applied.left", "velocity.v", "velocity.w")
+
+
+def fmu_backend(fmus):
+    """A backend that co-simulates the controller and plant FMUs with :func:`cosim.master.simulate`.
+
+    Gauss-Seidel, plant first, as ``wmr-cosim run``; ``injection(t)`` is added on the controller ->
+    plant ``tau.*`` connections through the master's ``inject`` hook, just before the plant's
+    fmi2SetReal. The recorded ``tau.*`` is the controller's output (recorded at the producer).
+
+    Parameters
+    ----------
+    fmus : dict
+        Paths with keys 'controller' and 'plant' (as from :func:`cosim.run_command.ensure_fmus`).
+
+    Returns
+    -------
+    callable
+        ``backend(scenario, step, stop_time, injection)`` as :func:`inprocess_backend`.
+    """
+    from . import master  # fmpy loads only when the FMUs are used
+
+    paths = {"controller": fmus["controller"], "plant": fmus["plant"]}
+
+    def backend(scenario, step, stop_time, injection=None):
+        sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+        n = int(round(stop_time / step))
+        rows = []
+        # The plant's tau_applied read at t_k is what it applied over [t_k-1, t_k]; run one step
+        # more and shift it, so that row k holds the torque over [t_k, t_k+1] as in inprocess_backend.
+        inject = None
+        if injection is not None:
+            inject = {("plant", "tau.right"): lambda t: injection(t)[0], ("plant", "tau.left"): lambda t: injection(t)[1]}
+        master.simulate(paths, (n + 1) * step, step, parameters={"controller": dict(sc.controller),
+                                                                 "plant": dict(sc.plant)},
+                        order=["plant", "controller"], record=FMU_RECORD, on_row=lambda t, r: rows.append(list(r)),
+                        inject=inject)
+        data = np.array(rows)
+        return {"time": np.arange(n + 1) * step, "tau_c": data[:n + 1, 0:2], "tau_applied": data[1:, 2:4],
+                "nu": data[:n + 1, 4:6]}
+
+    backend.__name__ = "fmu_backend"
+    return backend
+
+
 def check_scenario(scenario="paper-circle", disturbances=False):
     """The scenario started on its reference at steady state (nu = nu_d), for small-signal checks.
 

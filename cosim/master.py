@@ -467,7 +467,7 @@ def _set_values(instance, md, values, time):
 
 
 def simulate(fmus, stop_time, step=None, connections=None, parameters=None, order=None, algorithm="gauss-seidel",
-             record=(), record_every=1, on_row=None, progress=None, start_time=0.0):
+             record=(), record_every=1, on_row=None, progress=None, start_time=0.0, inject=None):
     """Co-simulate FMUs at a fixed communication step.
 
     Parameters
@@ -494,6 +494,10 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
         Receives each recorded row, ``values`` in the order of ``record``. The list is reused.
     progress : callable(steps_done), optional
         Called about a hundred times.
+    inject : dict of (component, input) to callable(t) -> float, optional
+        Test signals (Gauss-Seidel only): at each communication point t, ``inject[c, name](t)``
+        is added to the value that the connection into input ``name`` of component ``c``
+        carries, just before ``c`` receives it. Recorded outputs are the sources' own values.
 
     Returns
     -------
@@ -509,6 +513,9 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    if inject and algorithm != "gauss-seidel":
+        # under Jacobi a value set after the steps feeds the next step, so the time would be off by one
+        raise ValueError("inject needs algorithm='gauss-seidel'")
     with contextlib.ExitStack() as stack:
         workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="wmr-master-")))
         if isinstance(fmus, dict):
@@ -541,6 +548,10 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
         if sorted(order) != sorted(paths):
             raise WiringError(f"order {order} must name each component once: {', '.join(paths)}")
         recorded = check_wiring(descriptions, connections, values, record)
+        driven = {(c.target, c.input) for c in connections}
+        for key in inject or {}:
+            if key not in driven or {v.name: v for v in descriptions[key[0]].modelVariables}[key[1]].type != "Real":
+                raise WiringError(f"inject: {key[0]}.{key[1]} is not a connected Real input")
 
         instances = {}
         callbacks = _callbacks(instances)
@@ -550,7 +561,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
                 unzip_dir = safe_extract(paths[name], workdir / name)
                 instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir, callbacks)
             wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
-                        record_every, on_row, progress)
+                        record_every, on_row, progress, inject or {})
         except FmuError as error:
             failed.append(error.component)
             raise
@@ -560,7 +571,27 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     return wall
 
 
-def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, progress):
+def _injector(group, connections, inject):
+    """An op that adds the test signals of ``inject`` to a group's shared array in place.
+
+    It is called like fmi2DoStep (arguments, time, step, flag), so the loop needs no new branch;
+    the source's fmi2Get* rewrites the array every step, so the addition never accumulates.
+    """
+    inputs = [c.input for c in connections if (c.source, c.target) == (group.source.name, group.target.name)
+              and {v.name: v for v in group.target.md.modelVariables}[c.input].type == "Real"]
+    terms = [(i, inject[group.target.name, name]) for i, name in enumerate(inputs) if (group.target.name, name) in inject]
+    values = group.values
+
+    def add(_args, t, _h, _flag):
+        for i, signal in terms:
+            values[i] += signal(t.value)
+        return 0
+
+    return (add, None, group.target, "inject") if terms and group.setter == "fmi2SetReal" else None
+
+
+def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, progress,
+         inject=None):
     groups = _groups(instances, connections)
     read_row = _recorder(instances, recorded)
     # parameters before setupExperiment, input values in initialisation mode (as libcosim does)
@@ -595,6 +626,9 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
     for name in order:
         inst = instances[name]
         sets = [(g.set, g.set_args, inst, g.setter) for g in groups if g.target is inst]
+        if inject:
+            adders = [_injector(g, connections, inject) for g in groups if g.target is inst]
+            sets = [op for op in adders if op is not None] + sets
         gets = [(g.get, g.get_args, inst, g.getter) for g in groups if g.source is inst]
         plan.append((sets, (inst.slave.dll["fmi2DoStep"], None, inst, "fmi2DoStep"), gets))
     if algorithm == "gauss-seidel":
