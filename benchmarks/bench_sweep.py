@@ -45,7 +45,8 @@ def main():
     cases = runs[1][0]["cases"]
     print(f"{args.spec} on paper-circle, {cases} cases of {args.stop:g} s simulated, {os.cpu_count()} CPUs, "
           f"load average (1 min) {load_before:.2f} before, {load_after:.2f} after")
-    print(f"{'workers':>7s} {'sweep (s)':>10s} {'with cluster start (s)':>23s} {'case compute (s)':>17s} {'cases/s':>8s}")
+    print(f"{'workers':>7s} {'sweep (s)':>10s} {'with cluster start (s)':>23s} {'case compute (s)':>17s} "
+          f"{'cases/s':>8s}")
     for n, (summary, total) in runs.items():
         print(f"{n:7d} {summary['wall_time_s']:10.2f} {total:23.2f} {summary['case_time_s']:17.2f} "
               f"{cases / summary['wall_time_s']:8.2f}")

@@ -604,8 +604,10 @@ def client_for(workers=None, scheduler=None):
     The embedded cluster has ``workers`` processes (default: the CPU count) of one thread each:
     a case is CPU-bound Python, so threads would only share one GIL.
     """
-    from distributed import Client, LocalCluster
-
+    try:
+        from distributed import Client, LocalCluster
+    except ModuleNotFoundError:
+        raise RuntimeError("sweeps run on dask.distributed: pip install 'dask[distributed]'") from None
     if scheduler is not None:
         if workers is not None:
             raise ValueError("--workers sizes the embedded cluster; an existing cluster (--scheduler) keeps its own")
@@ -712,8 +714,8 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
     start = time.perf_counter()
     # one copy of the FMU bytes per worker, not one per task
     shared = client.scatter([files], broadcast=True)[0]
-    futures = {client.submit(run_case, _task(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}",
-                             pure=False): c for c in todo}
+    futures = {client.submit(run_case, _task(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
+               for c in todo}
     rows, failed = [], 0
     bar = tqdm(total=total, initial=skipped, unit="case", disable=None if progress else True, smoothing=0.1)
     try:
