@@ -448,21 +448,16 @@ def _case_id(sc, spec, fmu_digests):
 
 # ---------------------------------------------------------------------------- one case, a worker
 
-_LOCAL_FILES = {}  # content hash -> local path, per worker process
-
-
 def _local_file(name, digest, data):
     """``data`` as a file in this machine's temp dir, written once per content hash."""
-    if digest not in _LOCAL_FILES:
-        path = Path(tempfile.gettempdir()) / f"wmr-sweep-{digest}" / name
-        if not path.is_file():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            # worker processes of one machine share the temp dir: write aside, then rename atomically
-            partial = path.with_name(f".{name}.{os.getpid()}")
-            partial.write_bytes(data)
-            os.replace(partial, path)
-        _LOCAL_FILES[digest] = path
-    return _LOCAL_FILES[digest]
+    path = Path(tempfile.gettempdir()) / f"wmr-sweep-{digest}" / name
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # worker processes of one machine share the temp dir: write aside, then rename atomically
+        partial = path.with_name(f".{name}.{os.getpid()}")
+        partial.write_bytes(data)
+        os.replace(partial, path)
+    return path
 
 
 def run_case(task, files):

@@ -1,8 +1,10 @@
 """Sweeps: the sweep file is checked before anything runs, cases are reproducible, and a real
 LocalCluster runs them, records failures, resumes and gives the same sweep.csv on 1 or 2 workers."""
 
+import hashlib
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -141,14 +143,15 @@ def _files(fmu_paths):
 
 
 @pytest.mark.fmu
-def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths):
+def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the worker writes the FMUs
     spec = _spec("[parameters.step]\nvalues = [0.001]\n[divergence]\npos_err_m = 0.5")
     case = sweep.cases(spec, BASE.replace(stop_time=1.0))[0]
     row = sweep.run_case(sweep._task(case, spec), _files(fmu_paths))
     # paper-circle starts 0.707 m from the reference: sqrt(0.5**2 + 0.5**2)
     assert row["status"] == "diverged" and "position error 0.7071 m > 0.5 m at t = 0 s" in row["error"]
     files = _files(fmu_paths)
-    files["plant"] = ("WMRPlant.fmu", "0123456789abcdef", b"not a zip")
+    files["plant"] = ("WMRPlant.fmu", hashlib.sha256(b"not a zip").hexdigest()[:16], b"not a zip")
     row = sweep.run_case(sweep._task(case, spec), files)
     assert row["status"] == "error" and "BadZipFile" in row["error"]
 
