@@ -18,7 +18,10 @@ log = logging.getLogger(__name__)
 SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 QUICK_SWEEP_FACTORS = (0.5, 1.0, 2.0)
 CHECK_FREQUENCIES = (2.0, 5.0, 10.0, 20.0, 40.0)  # rad/s, below and around the bandwidth
-QUICK_CHECK_FREQUENCIES = (5.0, 20.0)
+QUICK_CHECK_FREQUENCIES = (2.0, 20.0)
+STEP_FACTORS = (0.9, 0.97, 1.03, 1.1)  # of the predicted largest stable step, co-simulated
+QUICK_STEP_FACTORS = (0.9, 1.1)
+BACKENDS = ("fmu", "inprocess")
 LOOPS = ("as_wired", "actuator")  # aux_path True / False in cosim.linear
 BANDWIDTH_DB = -3
 
@@ -74,7 +77,40 @@ def _euler_step_limit(poles):
     return float(min(lim))
 
 
-def compute(scenario="paper-circle", quick=False, backend=None):
+def resolve_backend(backend, fmu_dir="build/fmus"):
+    """The simulation backend of the nonlinear checks.
+
+    Parameters
+    ----------
+    backend : {'fmu', 'inprocess'} or callable
+        'fmu': co-simulate WMRController.fmu and WMRPlant.fmu (built into ``fmu_dir`` when missing
+        or stale); 'inprocess': the library loop; a callable is used as it is.
+    """
+    if callable(backend):
+        return backend
+    if backend == "inprocess":
+        return linear.inprocess_backend
+    if backend == "fmu":
+        from .run_command import ensure_fmus
+        return linear.fmu_backend(ensure_fmus(fmu_dir))
+    raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)} or pass a function")
+
+
+def _whole_loop(lm):
+    """Poles, largest stable step and loop gains of the whole loop (kinematic law closed)."""
+    poles = np.linalg.eigvals(linear.full_closed_loop(lm).A)
+    disc = np.linalg.eigvals(linear.full_closed_loop(lm, dt=True).A)
+    loops = {}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        loops[name] = {}
+        for j, ch in enumerate(linear.CHANNELS):
+            loops[name][ch] = linear.siso_merits(linear.full_loop_gain(lm, j, aux_path=aux_path))
+            loops[name][f"{ch}_discrete"] = linear.siso_merits(linear.full_loop_gain(lm, j, dt=True, aux_path=aux_path))
+    return {"poles": _pole_pairs(poles), "discrete_spectral_radius": float(np.abs(disc).max()),
+            "h_stable": linear.full_largest_stable_step(lm), "loops": loops}
+
+
+def compute(scenario="paper-circle", quick=False, backend="fmu"):
     """Every figure of merit of the velocity loop of ``scenario``, as a JSON-ready dict.
 
     Parameters
@@ -82,10 +118,10 @@ def compute(scenario="paper-circle", quick=False, backend=None):
     scenario : str or cosim.scenario.Scenario
     quick : bool
         Fewer sweep points and nonlinear checks (for tests).
-    backend : callable, optional
-        Simulation backend for the nonlinear checks (see :mod:`cosim.linear`); default in-process.
+    backend : {'fmu', 'inprocess'} or callable
+        Simulation backend for the nonlinear checks (see :func:`resolve_backend`).
     """
-    backend = backend or linear.inprocess_backend
+    backend = resolve_backend(backend)
     lm = linear.loop_model(scenario)
     h = lm.h
     d = {"scenario": lm.scenario, "sample_time_s": h, "backend": getattr(backend, "__name__", str(backend)),
@@ -117,6 +153,9 @@ def compute(scenario="paper-circle", quick=False, backend=None):
         entry["both_discrete"] = linear.mimo_merits(linear.mimo_loop_gain(lm, dt=True, aux_path=aux_path))
         loops[name] = entry
     d["loops"] = loops
+    whole = linear.has_whole_loop(lm)
+    if whole:
+        d["whole_loop"] = _whole_loop(lm)
     d["steps"] = {ch: {"continuous": linear.step_metrics(lm, j), "discrete": linear.step_metrics(lm, j, dt=True)}
                   for j, ch in enumerate(linear.CHANNELS)}
     h_stable = linear.largest_stable_step(lm)
@@ -140,14 +179,16 @@ def compute(scenario="paper-circle", quick=False, backend=None):
     nl = {"step": {}, "frequency": {}, "stability": None}
     for ch in linear.CHANNELS:
         r = linear.step_check(scenario, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
-        nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "max_error_ratio", "nu_error_ratio")}
+        nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
+                                            "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
     freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
-    for ch in (("v",) if quick else linear.CHANNELS):
+    for ch in linear.CHANNELS:
         nl["frequency"][ch] = linear.frequency_check(scenario, channel=ch, frequencies=freqs, backend=backend,
                                                      periods=2 if quick else 3)
-    nl["stability"] = linear.stability_check(scenario, h_star=h_stable, stop_time=1.5 if quick else 3.0,
-                                             backend=backend)
+    h_star = d["whole_loop"]["h_stable"] if whole else h_stable
+    nl["stability"] = linear.stability_check(scenario, h_star=h_star, stop_time=1.5 if quick else 3.0,
+                                             factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
     d["nonlinear"] = nl
     return d
 
@@ -163,7 +204,7 @@ def _figures(d, lm, out):
 
     files = {}
     omega = linear.frequency_grid(0)
-    # Bode of L, S, T for channel v, both loop definitions, with the measured points
+    # Bode of L, S, T for channel v (velocity loop), and L of the whole loop per channel with the measured points
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for name, aux_path, style in (("as wired", True, "-"), ("actuator", False, "--")):
         L = linear.channel_loop_gain(lm, 0, aux_path=aux_path)
@@ -171,28 +212,33 @@ def _figures(d, lm, out):
         S = 1.0 / (1.0 + Lw)
         T = Lw * S
         for val, lab, col in ((Lw, "L", "C0"), (S, "S", "C1"), (T, "T", "C2")):
-            ax_m.semilogx(omega, 20 * np.log10(np.abs(val)), style, color=col, label=f"{lab} ({name})")
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(Lw))), style, color="C0", label=f"L ({name})")
+            ax_m.semilogx(omega, 20 * np.log10(np.abs(val)), style, color=col, label=f"{lab} v ({name})")
+        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(Lw))), style, color="C0", label=f"L v ({name})")
+    whole = "whole_loop" in d
     for ch, rows in d["nonlinear"]["frequency"].items():
-        if ch != "v":
-            continue
+        col, marker = ("C3", "x") if ch == "v" else ("C4", "+")
+        j = linear.CHANNELS.index(ch)
+        Lwhole = linear.full_loop_gain(lm, j, aux_path=True) if whole else linear.channel_loop_gain(lm, j)
+        resp = np.squeeze(Lwhole(1j * omega))
+        label = "whole loop" if whole else "velocity loop"
+        ax_m.semilogx(omega, 20 * np.log10(np.abs(resp)), ":", color=col, label=f"L {ch} ({label}, as wired)")
+        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), ":", color=col, label=f"L {ch} ({label})")
         w = [r["omega"] for r in rows]
-        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], "kx", label="L measured (in-process)")
-        lin_phase = np.degrees(np.unwrap(np.angle(np.squeeze(
-            linear.channel_loop_gain(lm, 0, aux_path=True)(1j * np.array(w))))))
+        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], marker, color="k", label=f"L {ch} measured ({d['backend']})")
+        lin_phase = np.interp(np.log(w), np.log(omega), np.degrees(np.unwrap(np.angle(resp))))
         meas = np.array([r["phase_deg_measured"] for r in rows])
         # put the measured phase on the same branch as the unwrapped linear phase
         meas = meas + 360.0 * np.round((lin_phase - meas) / 360.0)
-        ax_p.semilogx(w, meas, "kx", label="L measured")
+        ax_p.semilogx(w, meas, marker, color="k", label=f"L {ch} measured")
     ax_m.set_ylim(-40, 80)
     ax_m.set_ylabel("gain (dB)")
     ax_p.set_ylabel("phase of L (deg)")
     ax_p.set_xlabel("frequency (rad/s)")
-    ax_m.legend(fontsize=7, ncol=2)
-    ax_p.legend(fontsize=7)
+    ax_m.legend(fontsize=6, ncol=2)
+    ax_p.legend(fontsize=6)
     ax_m.grid(True, which="both", alpha=0.3)
     ax_p.grid(True, which="both", alpha=0.3)
-    ax_m.set_title(f"channel v, loop broken at the plant input ({d['scenario']})")
+    ax_m.set_title(f"loop broken at the plant input ({d['scenario']})")
     files["bode"] = _save(fig, out, "bode.png")
     # Nyquist
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -236,8 +282,8 @@ def _figures(d, lm, out):
     for ax, (ch, r) in zip(axes, d["nonlinear"]["step"].items()):
         s = r["series"]
         a = r["amplitude"]
-        ax.plot(s["time"], np.array(s["qc_linear"]) / a, label="linear (discrete)")
-        ax.plot(s["time"], np.array(s["qc_nonlinear"]) / a, "--", label="in-process nonlinear")
+        ax.plot(s["time"], np.array(s["qc_linear"]) / a, label="linear (discrete, whole loop)")
+        ax.plot(s["time"], np.array(s["qc_nonlinear"]) / a, "--", label=f"nonlinear ({d['backend']})")
         ax.set_title(f"channel {ch}: command response to a torque step at the plant input")
         ax.set_xlabel("time (s)")
         ax.set_ylabel("q_c / step")
@@ -356,6 +402,25 @@ def render(d, files):
                                                             "disk_pm_deg")])
     out.append(_table(["loop", "cut", "max sigma(S)", "at (rad/s)", "max sigma(T)", "disk margin", "disk GM (dB)",
                        "disk PM (deg)"], rows))
+    if "whole_loop" in d:
+        wl = d["whole_loop"]
+        out += ["", "## Whole loop: the kinematic law closed", "",
+                "The velocity loop above treats the kinematic law's nu_r and nu_r' as inputs. Along a constant-"
+                "curvature reference the robot-frame error dynamics are time-invariant, so the whole loop "
+                "(x_e, y_e, theta_e, phi1, phi2 and the velocity loop) linearises to an LTI system; its loop gain "
+                "per channel is cut at the plant input with the other channel closed (what an injection measures). "
+                f"Largest stable step of the whole discrete loop: {fmt(wl['h_stable'])} s; discrete max abs z at h: "
+                f"{fmt(wl['discrete_spectral_radius'])}.", ""]
+        out.append(_table(["model", "poles"], [["continuous (whole loop)", ", ".join(_fmt_pole(p) for p in wl["poles"])]]))
+        out.append("")
+        rows = []
+        for name in LOOPS:
+            for cut in ("v", "w", "v_discrete", "w_discrete"):
+                m = wl["loops"][name][cut]
+                rows.append([name, cut] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower",
+                                                                "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
+                                                                "disk_pm_deg", "bandwidth")])
+        out.append(_table(hdr, rows))
     out += ["", f"![Bode of L, S, T]({files['bode']})", "", f"![Nyquist]({files['nyquist']})", "",
             "## Step responses (linear)", "",
             "Reference step: r -> nu with the feedforward r' = 0; disturbance step: a torque step at the plant "
@@ -394,22 +459,29 @@ def render(d, files):
             "The scenario started on its reference at steady state, disturbances off; responses are an injected "
             "run minus an uninjected one. Step: a torque step at the plant input of the given size in "
             "acceleration units; error = max over samples of |q_c nonlinear - q_c linear| / step.", ""]
-    out.append(_table(["channel", "step", "max error / step", "nu: max error / peak", "saturated"],
-                      [[ch, fmt(r["amplitude"]), fmt(r["max_error_ratio"]), fmt(r["nu_error_ratio"]),
-                        fmt(r["saturated"])] for ch, r in nl["step"].items()]))
+    out.append(_table(["channel", "step", "linear model", "max error / step", "nu: max error / peak",
+                       "velocity loop only: max error / step", "velocity loop only: nu error / peak", "saturated"],
+                      [[ch, fmt(r["amplitude"]), "whole loop" if r["whole_loop"] else "velocity loop",
+                        fmt(r["max_error_ratio"]), fmt(r["nu_error_ratio"]), fmt(r["max_error_ratio_velocity_loop"]),
+                        fmt(r["nu_error_ratio_velocity_loop"]), fmt(r["saturated"])] for ch, r in nl["step"].items()]))
     out += ["", f"![linear vs nonlinear steps]({files['steps']})", "",
-            "Frequency response of L (as wired) from sinusoidal injections, against the discrete linear loop:", ""]
+            "Frequency response of L (as wired) from sinusoidal injections, against the discrete linear whole "
+            "loop (kinematic law closed), with the velocity loop alone for comparison:", ""]
     rows = []
     for ch, rs in nl["frequency"].items():
         for r in rs:
             rows.append([ch] + [fmt(r[k]) for k in ("omega", "gain_db_measured", "gain_db_linear", "gain_error_db",
-                                                     "phase_deg_measured", "phase_deg_linear", "phase_error_deg")])
+                                                     "phase_deg_measured", "phase_deg_linear", "phase_error_deg",
+                                                     "gain_db_velocity_loop", "phase_deg_velocity_loop")])
     out.append(_table(["channel", "w (rad/s)", "gain meas (dB)", "gain lin (dB)", "error (dB)", "phase meas (deg)",
-                       "phase lin (deg)", "error (deg)"], rows))
+                       "phase lin (deg)", "error (deg)", "velocity loop only: gain (dB)",
+                       "velocity loop only: phase (deg)"], rows))
     out += ["", "Stability around the predicted largest step (torque pulse at t = 0; growth = peak deviation over "
             "the last fifth / first fifth of the run):", ""]
-    out.append(_table(["factor", "h (s)", "max abs z (linear)", "growth", "saturated", "final deviation"],
-                      [[fmt(r["factor"]), fmt(r["h"]), fmt(r["spectral_radius"]), fmt(r["growth"]), fmt(r["saturated"]),
+    out.append(_table(["factor", "h (s)", "max abs z (velocity loop)", "max abs z (whole loop)", "growth", "saturated",
+                       "final deviation"],
+                      [[fmt(r["factor"]), fmt(r["h"]), fmt(r["spectral_radius"]),
+                        fmt(r.get("spectral_radius_whole_loop")), fmt(r["growth"]), fmt(r["saturated"]),
                         fmt(r["final_deviation"])] for r in nl["stability"]]))
     out.append("")
     return "\n".join(out)
@@ -427,7 +499,7 @@ def _json_safe(x):
     return x
 
 
-def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend=None):
+def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend="fmu"):
     """Write report.md, linear.json and the figures of the velocity-loop analysis into ``out``.
 
     Parameters
@@ -436,8 +508,8 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
     out : path
     quick : bool
         Fewer sweep points and shorter nonlinear checks.
-    backend : callable, optional
-        Simulation backend of the nonlinear checks (default: in-process library loop).
+    backend : {'fmu', 'inprocess'} or callable
+        Simulation backend of the nonlinear checks (default: the FMUs, see :func:`resolve_backend`).
 
     Returns
     -------

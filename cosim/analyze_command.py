@@ -14,13 +14,18 @@ def register(subparsers):
                    help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
     p.add_argument("--out", default="results/analysis", help="output folder (default results/analysis)")
     p.add_argument("--quick", action="store_true", help="fewer sweep points and shorter nonlinear checks")
+    p.add_argument("--backend", choices=("fmu", "inprocess"), default="fmu",
+                   help="nonlinear checks: co-simulate the FMUs (default; built into --fmu-dir when missing or "
+                        "stale) or run the library loop in process")
+    p.add_argument("--fmu-dir", default="build/fmus", help="folder of the FMUs (default build/fmus)")
     p.set_defaults(func=_main)
 
 
 def _main(args):
-    from .analysis import analyze  # matplotlib and python-control load only for this command
+    from .analysis import analyze, resolve_backend  # matplotlib and python-control load only for this command
 
-    d = analyze(scenario=args.scenario, out=args.out, quick=args.quick)
+    d = analyze(scenario=args.scenario, out=args.out, quick=args.quick,
+                backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir))
     st = d["step_size"]
     log.info("largest stable step %.4g s; PM (v, as wired) %.3g deg; wrote %s/report.md",
              st["h_stable"], d["loops"]["as_wired"]["v"]["pm_deg"], args.out)

@@ -130,6 +130,77 @@ def test_predicted_step_limit_confirmed_inprocess(lm):
     assert above["growth"] > 1.0
 
 
+# ---------------------------------------------------------------------------------------------
+# The whole loop (kinematic law closed) and the checks through the co-simulated FMUs
+
+
+def test_whole_loop_poles_are_velocity_loop_and_kinematic_poles(lm):
+    # The law cancels nu_r', so s, e and the observer keep the velocity-loop poles; the rest are the
+    # kinematic loop with nu = nu_r, linearised by hand at x_e = y_e = theta_e = 0, phi = 0:
+    #   x_e' = w_d y_e - phi1,  y_e' = -w_d x_e + v_d theta_e,  theta_e' = -(phi2 + sigma3 v_d y_e)
+    #   phi1' = -phi1 + sigma1 x_e,  phi2' = -phi2 + sigma2 theta_e / 2
+    p = lm.controller_params
+    s1, s2, s3 = 1 / (2 * p["gain.k2"]), p["gain.k1"] / (4 * p["gain.k3"]), 4 / p["gain.k1"]
+    vd, wd = lm.nu_op
+    kin = np.array([[0, wd, 0, -1, 0], [-wd, 0, vd, 0, 0], [0, -s3 * vd, 0, 0, -1], [s1, 0, 0, -1, 0],
+                    [0, 0, s2 / 2, 0, -1]])
+    velocity = np.concatenate([np.linalg.eigvals(linear.channel_closed_loop(lm, j).A) for j in range(2)])
+    expected = np.concatenate([velocity, np.linalg.eigvals(kin)])
+    whole = list(np.linalg.eigvals(linear.full_closed_loop(lm).A))
+    assert len(whole) == len(expected) == 13
+    for p in expected:  # match one by one: repeated poles make sorted orders unstable
+        k = int(np.argmin(np.abs(np.array(whole) - p)))
+        assert abs(whole.pop(k) - p) < 1e-6, p  # linearize differentiates numerically
+
+
+def test_whole_loop_raises_for_a_time_varying_reference():
+    with pytest.raises(ValueError, match="constant"):
+        linear.full_closed_loop(linear.loop_model("figure-eight"))
+
+
+def test_fmu_backend_equals_inprocess_backend_with_an_injection(fmu_paths):
+    sc = linear.check_scenario("paper-circle")
+    injection = lambda t: (0.01 * math.sin(7.0 * t), -0.02 * math.cos(3.0 * t))  # noqa: E731
+    fmu = linear.fmu_backend(fmu_paths)(sc, 0.001, 0.5, injection)
+    lib = linear.inprocess_backend(sc, 0.001, 0.5, injection)
+    for key in ("time", "tau_c", "tau_applied", "nu"):
+        np.testing.assert_allclose(fmu[key], lib[key], rtol=0, atol=1e-12)
+
+
+def test_small_torque_step_linear_vs_fmus(fmu_paths):
+    backend = linear.fmu_backend(fmu_paths)
+    for ch in linear.CHANNELS:
+        r = linear.step_check("paper-circle", channel=ch, amplitude=0.02, stop_time=0.5, backend=backend)
+        assert not r["saturated"] and r["whole_loop"]
+        assert r["max_error_ratio"] < 0.05  # within 5 % of the step size at every sample
+        assert r["nu_error_ratio"] < 0.05
+
+
+def test_frequency_response_fmus_matches_whole_loop_bode_below_bandwidth(fmu_paths, lm):
+    backend = linear.fmu_backend(fmu_paths)
+    bandwidth = min(linear.siso_merits(linear.full_loop_gain(lm, j, dt=True))["bandwidth"] for j in range(2))
+    frequencies = (2.0, 5.0, 10.0, 20.0, 40.0)
+    assert max(frequencies) < bandwidth  # about 51 rad/s
+    for ch in linear.CHANNELS:
+        rows = linear.frequency_check("paper-circle", channel=ch, frequencies=frequencies, periods=2, backend=backend)
+        for r in rows:
+            assert abs(r["gain_error_db"]) < 1.0, (ch, r)
+            assert abs(r["phase_error_deg"]) < 5.0, (ch, r)
+    # the velocity loop alone misses w at 2 rad/s by about 4.8 dB: the kinematic path matters there
+    assert rows[0]["gain_db_measured"] - rows[0]["gain_db_velocity_loop"] < -4.0
+
+
+def test_predicted_step_limit_confirmed_by_fmus(fmu_paths, lm):
+    h_star = linear.full_largest_stable_step(lm)
+    assert h_star == pytest.approx(0.03, rel=0.01)  # the velocity loop's K/L, nudged by the kinematic loop
+    rows = linear.stability_check("paper-circle", h_star=h_star, factors=(0.9, 1.1), stop_time=1.5,
+                                  backend=linear.fmu_backend(fmu_paths))
+    below, above = rows
+    assert below["spectral_radius_whole_loop"] < 1.0 < above["spectral_radius_whole_loop"]
+    assert below["growth"] < 0.2 and not below["saturated"]
+    assert above["growth"] > 1.0
+
+
 NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[+-]?\d+)?(?![\w.])")
 
 
@@ -144,14 +215,15 @@ def _leaves(x):
         yield x
 
 
-def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path):
+def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path, fmu_paths):
     from cosim import analyze_command  # noqa: F401  (the subcommand module imports cleanly)
 
-    analyze("paper-circle", out=tmp_path, quick=True)
+    analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
     for name in ("report.md", "linear.json", "bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
                  "gain_sweeps.png"):
         assert (tmp_path / name).stat().st_size > 0, name
     data = json.loads((tmp_path / "linear.json").read_text())
+    assert data["backend"] == "fmu_backend"
     allowed = {fmt(v) for v in _leaves(data)}
     numbers = NUMBER.findall((tmp_path / "report.md").read_text())
     assert len(numbers) > 100
