@@ -224,7 +224,8 @@ def _figures(d, lm, out):
         ax_m.semilogx(omega, 20 * np.log10(np.abs(resp)), ":", color=col, label=f"L {ch} ({label}, as wired)")
         ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), ":", color=col, label=f"L {ch} ({label})")
         w = [r["omega"] for r in rows]
-        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], marker, color="k", label=f"L {ch} measured ({d['backend']})")
+        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], marker, color="k",
+                      label=f"L {ch} measured ({d['backend']})")
         lin_phase = np.interp(np.log(w), np.log(omega), np.degrees(np.unwrap(np.angle(resp))))
         meas = np.array([r["phase_deg_measured"] for r in rows])
         # put the measured phase on the same branch as the unwrapped linear phase
@@ -411,7 +412,8 @@ def render(d, files):
                 "per channel is cut at the plant input with the other channel closed (what an injection measures). "
                 f"Largest stable step of the whole discrete loop: {fmt(wl['h_stable'])} s; discrete max abs z at h: "
                 f"{fmt(wl['discrete_spectral_radius'])}.", ""]
-        out.append(_table(["model", "poles"], [["continuous (whole loop)", ", ".join(_fmt_pole(p) for p in wl["poles"])]]))
+        out.append(_table(["model", "poles"],
+                          [["continuous (whole loop)", ", ".join(_fmt_pole(p) for p in wl["poles"])]]))
         out.append("")
         rows = []
         for name in LOOPS:

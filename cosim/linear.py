@@ -1071,11 +1071,12 @@ def fmu_backend(fmus):
         sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
         n = int(round(stop_time / step))
         rows = []
-        # The plant's tau_applied read at t_k is what it applied over [t_k-1, t_k]; run one step
-        # more and shift it, so that row k holds the torque over [t_k, t_k+1] as in inprocess_backend.
         inject = None
         if injection is not None:
-            inject = {("plant", "tau.right"): lambda t: injection(t)[0], ("plant", "tau.left"): lambda t: injection(t)[1]}
+            inject = {("plant", "tau.right"): lambda t: injection(t)[0],
+                      ("plant", "tau.left"): lambda t: injection(t)[1]}
+        # The plant's tau_applied read at t_k is what it applied over [t_k-1, t_k]; run one step
+        # more and shift it, so that row k holds the torque over [t_k, t_k+1] as in inprocess_backend.
         master.simulate(paths, (n + 1) * step, step, parameters={"controller": dict(sc.controller),
                                                                  "plant": dict(sc.plant)},
                         order=["plant", "controller"], record=FMU_RECORD, on_row=lambda t, r: rows.append(list(r)),

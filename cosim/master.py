@@ -579,7 +579,8 @@ def _injector(group, connections, inject):
     """
     inputs = [c.input for c in connections if (c.source, c.target) == (group.source.name, group.target.name)
               and {v.name: v for v in group.target.md.modelVariables}[c.input].type == "Real"]
-    terms = [(i, inject[group.target.name, name]) for i, name in enumerate(inputs) if (group.target.name, name) in inject]
+    target = group.target.name
+    terms = [(i, inject[target, name]) for i, name in enumerate(inputs) if (target, name) in inject]
     values = group.values
 
     def add(_args, t, _h, _flag):
