@@ -8,7 +8,10 @@ about 0.6 s of computing), long enough that Dask's per-task overhead (millisecon
 The timed interval is from the first submission to the last row written (sweep.json's
 ``wall_time_s``); starting the cluster is reported apart. Efficiency = T1 / (2 T2). The 1-minute
 load average is printed before and after, because this 2-core machine is shared: anything else
-running takes a core from the 2-worker run. The two sweep.csv files must be identical.
+running takes a core from the 2-worker run. To tell that apart from Dask's overhead, the
+utilisation is printed too: the cases' own compute time over (workers x sweep time), i.e. the
+fraction of the workers' time spent inside cases; contention slows the cases but does not lower
+it. The two sweep.csv files must be identical.
 Goal (issue 6): efficiency >= 80 % on 2 cores.
 """
 
@@ -46,10 +49,11 @@ def main():
     print(f"{args.spec} on paper-circle, {cases} cases of {args.stop:g} s simulated, {os.cpu_count()} CPUs, "
           f"load average (1 min) {load_before:.2f} before, {load_after:.2f} after")
     print(f"{'workers':>7s} {'sweep (s)':>10s} {'with cluster start (s)':>23s} {'case compute (s)':>17s} "
-          f"{'cases/s':>8s}")
+          f"{'cases/s':>8s} {'utilisation':>12s}")
     for n, (summary, total) in runs.items():
+        busy = summary["case_time_s"] / (n * summary["wall_time_s"])
         print(f"{n:7d} {summary['wall_time_s']:10.2f} {total:23.2f} {summary['case_time_s']:17.2f} "
-              f"{cases / summary['wall_time_s']:8.2f}")
+              f"{cases / summary['wall_time_s']:8.2f} {100 * busy:11.1f}%")
     t1, t2 = runs[1][0]["wall_time_s"], runs[2][0]["wall_time_s"]
     print(f"speed-up {t1 / t2:.2f}, parallel efficiency {100 * t1 / (2 * t2):.1f} % (goal >= 80 %)")
     print(f"sweep.csv identical on 1 and 2 workers: {same}")
