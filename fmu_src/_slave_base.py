@@ -251,6 +251,10 @@ class AdapterSlave(Fmi2Slave):
         try:
             if self._error is not None:
                 raise ValueError(f"not initialised because of an earlier error: {self._error}")
+            if self._time is not None:
+                # FMI 2.0 allows it only in initialisation mode; rebuilding here would silently
+                # restart the model at the start time in the middle of a run
+                raise ValueError("the instance is already initialised (use fmi2Reset to start again)")
             params = dict(self._params)
             model = self._build(params)
             self._start(model, self._start_time)

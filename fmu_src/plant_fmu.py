@@ -9,6 +9,7 @@ Semantics: exitInitializationMode resets the robot to its initial state at the s
 the state at the end of the step, so they never depend directly on the inputs.
 """
 
+from math import ceil
 from operator import itemgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
@@ -19,6 +20,9 @@ from .parameters import PARAMETERS, check_value
 
 # held over the step, so piecewise constant in time
 PIECEWISE_CONSTANT = ("tau_applied.right", "tau_applied.left")
+# RK4 substeps one fmi2DoStep may take (about 3 s of work): the robot cuts a step into
+# ceil(h / solver.max_step) substeps, so a huge step or a tiny max_step would otherwise hang the host
+MAX_SUBSTEPS = 1_000_000
 
 
 class WMRPlant(AdapterSlave):
@@ -57,6 +61,9 @@ class WMRPlant(AdapterSlave):
         self._outputs = model.outputs()
 
     def _step(self, t, h):
+        if h > MAX_SUBSTEPS * self._model.max_step and ceil(h / self._model.max_step) > MAX_SUBSTEPS:
+            raise ValueError(f"communicationStepSize = {h!r} s needs more than {MAX_SUBSTEPS} RK4 substeps of "
+                             f"solver.max_step = {self._model.max_step!r} s: take smaller steps")
         self._model.step(t, h, *self._inputs)
         self._outputs = self._model.outputs()  # computed once per step, read by every getter
 
