@@ -153,7 +153,7 @@ def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_p
     files = _files(fmu_paths)
     files["plant"] = ("WMRPlant.fmu", hashlib.sha256(b"not a zip").hexdigest()[:16], b"not a zip")
     row = sweep.run_case(sweep._task(case, spec), files)
-    assert row["status"] == "error" and "BadZipFile" in row["error"]
+    assert row["status"] == "error" and "WMRPlant.fmu" in row["error"]  # the master names the bad file
 
 
 @pytest.mark.fmu
