@@ -62,3 +62,26 @@ def test_a_second_exit_initialization_mode_is_an_error_not_a_silent_restart(fmu_
     result = _host(EXIT_TWICE, fmu_paths, tmp_path)
     assert result["statuses"] == [0, 0, 2]
     assert any("already initialised" in e for e in result["errors"]), result["errors"]
+
+
+# -- interface fuzzing -----------------------------------------------------------------------------
+
+FUZZ_EXAMPLES = 250  # per FMU in CI, about 2 s each; the benchmark runs 10,000
+
+
+@pytest.mark.parametrize("key", ["controller", "plant"])
+def test_random_fmi_call_sequences_are_answered_as_fmi_and_pythonfmu_allow(fmu_paths, tmp_path, key):
+    report = tmp_path / "report.json"
+    command = [sys.executable, str(HERE / "fuzz_driver.py"), str(fmu_paths[key]), "--seed", "20240613",
+               "--examples", str(FUZZ_EXAMPLES), "--report", str(report), "--journal", str(tmp_path / "last.json")]
+    out = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode in (0, 1), f"the fuzzed host crashed (rc {out.returncode}) on the sequence in " \
+                                     f"{tmp_path / 'last.json'}: {out.stderr[-2000:]}"
+    result = json.loads(report.read_text())
+    assert result["failures"] == 0, json.dumps(result["first_failures"], indent=1)
+    assert result["examples"] == FUZZ_EXAMPLES
+    statuses = result["statuses"]
+    # the sequences reach stepping, refusals and state handling, not just the first calls
+    assert statuses["fmi2DoStep ok"] > 20 and statuses["fmi2DoStep discard"] > 50
+    assert statuses["fmi2SetFMUstate ok"] > 10 and statuses["fmi2Reset ok"] > 5
+    assert not any(s.split()[-1] in ("error", "fatal") for s in statuses)
