@@ -33,6 +33,7 @@ import contextlib
 import ctypes
 import importlib
 import logging
+import math
 import sys
 import tempfile
 import time
@@ -40,7 +41,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree
 
-from fmpy import read_model_description
+from fmpy import platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2ValueReference, free)
 from fmpy.logging import addLoggerProxy
@@ -52,6 +53,7 @@ log = logging.getLogger(__name__)
 ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
+NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
 
 # ctypes element type and the FMI getter/setter of each exchangeable variable type
 _TYPES = {
@@ -96,12 +98,12 @@ class FmuError(RunError):
         What the instance logged last.
     """
 
-    def __init__(self, component, function, status, time, messages):
-        if status is None:
-            label = "no instance"
+    def __init__(self, component, function, status, time, messages, detail=None):
+        if detail is not None:
+            text = f"FMU {component!r} at t = {time:.6g} s: {detail}"
         else:
-            label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
-        text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
+            label = "no instance" if status is None else STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+            text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
         text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
         super().__init__(text, time)
         self.component, self.messages = component, list(messages)
@@ -126,10 +128,14 @@ def safe_extract(archive, directory):
     return Path(directory)
 
 
+def _has_dtd(data):
+    head = data.upper()
+    return b"<!DOCTYPE" in head or b"<!ENTITY" in head
+
+
 def parse_xml(data, source):
     """Parse XML bytes with the standard library, refusing DTDs (no entity expansion attacks)."""
-    head = data.upper()
-    if b"<!DOCTYPE" in head or b"<!ENTITY" in head:
+    if _has_dtd(data):
         raise SspError(f"{source}: refusing XML with a DOCTYPE or ENTITY declaration")
     try:
         return ElementTree.fromstring(data)
@@ -183,6 +189,57 @@ def read_ssp(path, directory):
                           f"{_OSP}FixedStepAlgorithm")
     step = float(algorithm.get("baseStepSize")) if algorithm is not None and algorithm.get("baseStepSize") else None
     return System(components, tuple(connections), parameters, step)
+
+
+def _unsafe_member(name):
+    return name.startswith("/") or "\\" in name or ":" in name or ".." in PurePosixPath(name).parts
+
+
+def read_description(component, path, time=0.0):
+    """The fmpy model description of an FMU file, after checking that the file is safe to use.
+
+    fmpy reads modelDescription.xml with lxml, which (lxml 6) resolves internal entities
+    and stops expansion bombs with an lxml syntax error; this refuses any DTD outright, and
+    also zip members outside the archive, damaged archives and a missing binary, each with
+    an error that names the component and the file.
+
+    Raises
+    ------
+    FmuError
+        Naming ``component``, ``path`` and what is wrong, at ``time`` (the start time).
+    """
+    def refuse(problem):
+        return FmuError(component, "loading", None, time, [], detail=f"{path} {problem}")
+
+    if not Path(path).is_file():
+        raise refuse("does not exist")
+    if not zipfile.is_zipfile(path):
+        raise refuse("is not a zip archive: truncated, or not an FMU")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+            unsafe = [n for n in names if _unsafe_member(n)]
+            if unsafe:
+                raise refuse(f"has the zip member {unsafe[0]!r}: absolute paths and '..' are not allowed")
+            damaged = zf.testzip()
+            if damaged is not None:
+                raise refuse(f"is damaged: the zip member {damaged!r} fails its CRC check")
+            if "modelDescription.xml" not in names:
+                raise refuse("has no modelDescription.xml")
+            if _has_dtd(zf.read("modelDescription.xml")):
+                raise refuse("has a DOCTYPE or ENTITY declaration in modelDescription.xml: refused")
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as error:  # damaged inside the archive
+        raise refuse(f"is a damaged zip archive: {error}") from None
+    try:
+        md = read_model_description(str(path))
+    except Exception as error:  # fmpy and lxml raise many types for a bad description
+        raise refuse(f"has an invalid modelDescription.xml: {error}") from None
+    if md.coSimulation is None:
+        raise refuse("is not a co-simulation FMU")
+    binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    if binary not in names:
+        raise refuse(f"has no binary for this platform: {binary} is missing")
+    return md
 
 
 def _inside(root_dir, relative, archive):
@@ -364,6 +421,10 @@ class _Instance:
         return status
 
     def fail(self, function, status, time):
+        if status == NON_FINITE:  # ``function`` is the _Group whose values came back non-finite
+            bad = ", ".join(f"{n} = {v!r}" for n, v in zip(function.names, function.values) if not math.isfinite(v))
+            raise FmuError(self.name, function.getter, None, time, self.messages,
+                           detail=f"{function.getter} returned a non-finite output: {bad}")
         if status >= 3:  # after error or fatal only fmi2FreeInstance is allowed
             self.alive = False
         raise FmuError(self.name, function, status, time, self.messages)
@@ -383,10 +444,11 @@ class _Group:
     measured 0.2 us per call, a tenth of the cost of an FMI call into a pythonfmu FMU.
     """
 
-    def __init__(self, source, target, kind, outputs, inputs):
+    def __init__(self, source, target, kind, outputs, inputs, names):
         ctype, getter, setter = _TYPES[kind]
         n = len(outputs)
         self.source, self.target, self.getter, self.setter = source, target, getter, setter
+        self.names, self.is_real = tuple(names), kind == "Real"
         self.values = (ctype * n)()
         count = ctypes.c_size_t(n)
         self.get_args = (source.handle, (fmi2ValueReference * n)(*outputs), count, self.values)
@@ -394,17 +456,29 @@ class _Group:
         self.get = source.slave.dll[getter]
         self.set = target.slave.dll[setter]
 
+    def check_finite(self):
+        """0, or :data:`NON_FINITE` if a Real the source returned is NaN or infinite.
+
+        A NaN passed on would make the target fail instead and hide the FMU that produced it.
+        One sum is the fast test; it can overflow to inf for huge finite values, so then
+        every value is looked at.
+        """
+        if math.isfinite(sum(self.values)) or all(map(math.isfinite, self.values)):
+            return 0
+        return NON_FINITE
+
 
 def _groups(instances, connections):
-    grouped = collections.defaultdict(lambda: ([], []))
+    grouped = collections.defaultdict(lambda: ([], [], []))
     for c in connections:
         source, target = instances[c.source], instances[c.target]
         out = {v.name: v for v in source.md.modelVariables}[c.output]
         inp = {v.name: v for v in target.md.modelVariables}[c.input]
-        outputs, inputs = grouped[c.source, c.target, out.type]
+        outputs, inputs, names = grouped[c.source, c.target, out.type]
         outputs.append(out.valueReference)
         inputs.append(inp.valueReference)
-    return [_Group(instances[s], instances[t], kind, o, i) for (s, t, kind), (o, i) in grouped.items()]
+        names.append(out.name)
+    return [_Group(instances[s], instances[t], kind, o, i, n) for (s, t, kind), (o, i, n) in grouped.items()]
 
 
 def _recorder(instances, recorded):
@@ -428,6 +502,11 @@ def _recorder(instances, recorded):
         for indices, values, is_real in positions:
             for i, value in zip(indices, values):
                 row[i] = value if is_real else float(value)
+        if not math.isfinite(sum(row)) and not all(map(math.isfinite, row)):
+            index = next(i for i, x in enumerate(row) if not math.isfinite(x))
+            component, v = recorded[index]
+            raise FmuError(component, "fmi2GetReal", None, t, instances[component].messages,
+                           detail=f"fmi2GetReal returned a non-finite value: {v.name} = {row[index]!r}")
         return row
 
     return read
@@ -533,9 +612,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
                              f"after {start_time} s")
         descriptions = {}
         for name, path in paths.items():
-            if not Path(path).is_file():
-                raise FileNotFoundError(f"component {name!r}: no FMU at {path}")
-            descriptions[name] = read_model_description(str(path))
+            descriptions[name] = read_description(name, path, start_time)
         if connections is None:
             connections = ssp_connections if ssp_connections is not None else connect_by_name(descriptions)
         values = {c: dict(defaults.get(c, {})) for c in paths}
@@ -608,6 +685,8 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
         for g in groups:
             if into is None or g.target is into:
                 g.source.call(g.getter, *g.get_args[1:], time=t0)
+                if g.is_real and g.check_finite():
+                    g.source.fail(g, NON_FINITE, t0)
                 g.target.call(g.setter, *g.set_args[1:], time=t0)
 
     if algorithm == "gauss-seidel":
@@ -630,7 +709,8 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
         if inject:
             adders = [_injector(g, connections, inject) for g in groups if g.target is inst]
             sets = [op for op in adders if op is not None] + sets
-        gets = [(g.get, g.get_args, inst, g.getter) for g in groups if g.source is inst]
+        gets = [op for g in groups if g.source is inst
+                for op in ((g.get, g.get_args, inst, g.getter),) + (((g.check_finite, (), inst, g),) if g.is_real else ())]
         plan.append((sets, (inst.slave.dll["fmi2DoStep"], None, inst, "fmi2DoStep"), gets))
     if algorithm == "gauss-seidel":
         ops = [op for sets, do_step, gets in plan for op in (*sets, do_step, *gets)]
@@ -708,12 +788,12 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
         raise ValueError("give either fmus (controller and plant paths) or ssp")
     if fmus is not None:
         source = dict(fmus)
-        descriptions = {name: read_model_description(str(path)) for name, path in source.items()}
+        descriptions = {name: read_description(name, path) for name, path in source.items()}
     else:
         source = ssp
         with tempfile.TemporaryDirectory(prefix="wmr-ssp-") as tmp:
             system = read_ssp(ssp, tmp)
-            descriptions = {name: read_model_description(str(path)) for name, path in system.components.items()}
+            descriptions = {name: read_description(name, path) for name, path in system.components.items()}
     roles = wmr_roles(descriptions)
     parameters = {roles["controller"]: dict(scenario.controller), roles["plant"]: dict(scenario.plant)}
     return simulate(source, scenario.stop_time, scenario.step, parameters=parameters,

@@ -7,12 +7,19 @@ statuses); benchmarks/bench_reliability.py runs it at 10,000 sequences per FMU.
 """
 
 import json
+import os
+import shutil
 import subprocess
 import sys
+import tempfile
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
+from fmpy import platform, sharedLibraryExtension
 
+from cosim import master, results
 from test_fmu import HOST, run_host
 
 pytestmark = pytest.mark.fmu
@@ -85,3 +92,269 @@ def test_random_fmi_call_sequences_are_answered_as_fmi_and_pythonfmu_allow(fmu_p
     assert statuses["fmi2DoStep ok"] > 20 and statuses["fmi2DoStep discard"] > 50
     assert statuses["fmi2SetFMUstate ok"] > 10 and statuses["fmi2Reset ok"] > 5
     assert not any(s.split()[-1] in ("error", "fatal") for s in statuses)
+
+
+# -- master faults: a small C FMU that fails on purpose ------------------------------------------------
+
+# FMI 2.0 co-simulation in C, because a pythonfmu FMU cannot return fmi2Error. y = u + t;
+# from t >= fail_at, doStep returns fmi2Error (mode 1) or fmi2Discard (mode 2), or y becomes
+# NaN with status OK (mode 3). Functions the master does not call return fmi2OK.
+FAULTY_C = r'''
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+typedef void (*logger_t)(void *, const char *, int, const char *, const char *, ...);
+typedef struct { logger_t logger; void *allocate; void *release; void *step_finished; void *env; } callbacks_t;
+typedef struct { double u, y, fail_at, t; int mode; const callbacks_t *cb; char name[64]; } instance_t;
+
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+void *fmi2Instantiate(const char *name, int type, const char *guid, const char *resources,
+                      const callbacks_t *cb, int visible, int logging) {
+    instance_t *c = calloc(1, sizeof *c);
+    c->fail_at = 0.5; c->mode = 1; c->cb = cb;
+    strncpy(c->name, name, sizeof c->name - 1);
+    return c;
+}
+void fmi2FreeInstance(void *c) { free(c); }
+int fmi2SetupExperiment(instance_t *c, int tol_defined, double tol, double start, int stop_defined, double stop) {
+    c->t = start; return 0;
+}
+int fmi2SetReal(instance_t *c, const unsigned *vr, size_t n, const double *v) {
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == 0) c->u = v[i]; else if (vr[i] == 2) c->fail_at = v[i]; else return 3;
+    }
+    return 0;
+}
+int fmi2SetInteger(instance_t *c, const unsigned *vr, size_t n, const int *v) {
+    for (size_t i = 0; i < n; i++) { if (vr[i] == 3) c->mode = v[i]; else return 3; }
+    return 0;
+}
+int fmi2GetReal(instance_t *c, const unsigned *vr, size_t n, double *v) {
+    for (size_t i = 0; i < n; i++) v[i] = vr[i] == 0 ? c->u : vr[i] == 1 ? c->y : c->fail_at;
+    return 0;
+}
+int fmi2GetInteger(instance_t *c, const unsigned *vr, size_t n, int *v) {
+    for (size_t i = 0; i < n; i++) v[i] = c->mode;
+    return 0;
+}
+int fmi2DoStep(instance_t *c, double t, double h, int no_prior) {
+    if (t >= c->fail_at - 1e-12) {
+        if (c->mode == 1 || c->mode == 2) {
+            c->cb->logger(c->cb->env, c->name, c->mode == 1 ? 3 : 2, "logStatusError", "failing on purpose at t = %g", t);
+            return c->mode == 1 ? 3 : 2;
+        }
+        c->y = NAN;
+    } else {
+        c->y = c->u + t + h;
+    }
+    c->t = t + h;
+    return 0;
+}
+#define OK_STUB(name) int name(void) { return 0; }
+OK_STUB(fmi2SetDebugLogging) OK_STUB(fmi2EnterInitializationMode) OK_STUB(fmi2ExitInitializationMode)
+OK_STUB(fmi2Terminate) OK_STUB(fmi2Reset) OK_STUB(fmi2GetBoolean) OK_STUB(fmi2GetString) OK_STUB(fmi2SetBoolean)
+OK_STUB(fmi2SetString) OK_STUB(fmi2GetFMUstate) OK_STUB(fmi2SetFMUstate) OK_STUB(fmi2FreeFMUstate)
+OK_STUB(fmi2SerializedFMUstateSize) OK_STUB(fmi2SerializeFMUstate) OK_STUB(fmi2DeSerializeFMUstate)
+OK_STUB(fmi2GetDirectionalDerivative) OK_STUB(fmi2SetRealInputDerivatives) OK_STUB(fmi2GetRealOutputDerivatives)
+OK_STUB(fmi2CancelStep) OK_STUB(fmi2GetStatus) OK_STUB(fmi2GetRealStatus) OK_STUB(fmi2GetIntegerStatus)
+OK_STUB(fmi2GetBooleanStatus) OK_STUB(fmi2GetStringStatus)
+'''
+
+FAULTY_XML = '''<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{6f6b0c1e-0000-4000-8000-000000000001}">
+  <CoSimulation modelIdentifier="Faulty" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous"><Real/></ScalarVariable>
+    <ScalarVariable name="fail_at" valueReference="2" causality="parameter" variability="fixed"><Real start="0.5"/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="3" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="2" dependencies=""/></Outputs></ModelStructure>
+</fmiModelDescription>
+'''
+
+
+def _zip(path, members):
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return path
+
+
+@pytest.fixture(scope="module")
+def faulty_fmu(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc to build the failing C FMU")
+    tmp = tmp_path_factory.mktemp("faulty")
+    (tmp / "faulty.c").write_text(FAULTY_C)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(tmp / "Faulty.so"), str(tmp / "faulty.c")],
+                   check=True, capture_output=True, timeout=60)
+    return _zip(tmp / "Faulty.fmu", {"modelDescription.xml": FAULTY_XML,
+                                     f"binaries/{platform}/Faulty{sharedLibraryExtension}":
+                                         (tmp / "Faulty.so").read_bytes()})
+
+
+def _simulate_into_csv(fmus, csv_path, **kwargs):
+    names = kwargs.get("record", ())
+    with results.CsvWriter(csv_path, names) as out:
+        master.simulate(fmus, kwargs.pop("stop_time", 1.0), kwargs.pop("step", 0.01), on_row=out.write, **kwargs)
+
+
+@pytest.mark.parametrize("mode, said", [(1, "fmi2DoStep returned error at t = 0.5 s"),
+                                        (2, "fmi2DoStep returned discard at t = 0.5 s"),
+                                        (3, "at t = 0.51 s: fmi2GetReal returned a non-finite value: y = nan")])
+def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_the_rows(faulty_fmu, tmp_path,
+                                                                                       mode, said):
+    before = set(Path(tempfile.gettempdir()).glob("wmr-master-*"))
+    with pytest.raises(master.FmuError) as caught:
+        _simulate_into_csv({"faulty": faulty_fmu}, tmp_path / "results.csv",
+                           parameters={"faulty": {"u": 1.0, "mode": mode}}, record=["y"])
+    assert caught.value.component == "faulty"
+    assert str(caught.value).startswith("FMU 'faulty'") and said in str(caught.value), str(caught.value)
+    if mode == 1:
+        assert "failing on purpose at t = 0.5" in str(caught.value)  # what the FMU logged
+    rows = np.loadtxt(tmp_path / "results.csv", delimiter=",", skiprows=1)
+    assert rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(0.5)  # everything before the failure
+    assert np.isfinite(rows).all()
+    assert set(Path(tempfile.gettempdir()).glob("wmr-master-*")) <= before  # the extracted FMUs are removed
+
+
+def test_a_nan_on_a_connection_is_blamed_on_the_fmu_that_produced_it(faulty_fmu, tmp_path):
+    # without the check the NaN reaches b, and b (or nobody) would be blamed
+    with pytest.raises(master.FmuError) as caught:
+        master.simulate({"a": faulty_fmu, "b": faulty_fmu}, 1.0, 0.01,
+                        connections=[master.Connection("a", "y", "b", "u")],
+                        parameters={"a": {"u": 1.0, "mode": 3}, "b": {"mode": 1, "fail_at": 10.0}})
+    assert caught.value.component == "a"
+    assert "returned a non-finite output: y = nan" in str(caught.value)
+    assert caught.value.time == pytest.approx(0.5)
+
+
+# -- hostile and broken files --------------------------------------------------------------------------
+
+def _variant(fmu, path, change):
+    """A copy of the FMU ``fmu`` whose members are ``change(dict of name -> bytes)``."""
+    with zipfile.ZipFile(fmu) as zf:
+        members = {name: zf.read(name) for name in zf.namelist()}
+    return _zip(path, change(members))
+
+
+def _with_dtd(members, dtd, reference):
+    xml = members["modelDescription.xml"].decode()
+    head, rest = xml.split("?>", 1)
+    rest = rest.replace('description="', f'description="{reference} ', 1)
+    return dict(members, **{"modelDescription.xml": f"{head}?>\n{dtd}{rest}".encode()})
+
+
+BOMB = ('<!DOCTYPE fmiModelDescription [<!ENTITY a "aaaaaaaaaa">'
+        + "".join(f'<!ENTITY {chr(98 + i)} "{("&" + chr(97 + i) + ";") * 10}">' for i in range(8)) + "]>")
+
+HOSTILE_FMUS = {
+    "traversal": (lambda m: dict(m, **{"../../evil-traversal.txt": b"x"}),
+                  "has the zip member '../../evil-traversal.txt': absolute paths and '..' are not allowed"),
+    "absolute": (lambda m: dict(m, **{"/tmp/evil-absolute.txt": b"x"}), "absolute paths and '..' are not allowed"),
+    "external entity": (lambda m: _with_dtd(m, '<!DOCTYPE fmiModelDescription [<!ENTITY x SYSTEM '
+                                               '"file:///etc/passwd">]>', "&x;"), "DOCTYPE or ENTITY"),
+    "entity bomb": (lambda m: _with_dtd(m, BOMB, "&i;"), "DOCTYPE or ENTITY"),
+    "missing binary": (lambda m: {k: v for k, v in m.items() if not k.startswith(f"binaries/{platform}/")},
+                       f"has no binary for this platform: binaries/{platform}/WMRPlant{sharedLibraryExtension}"),
+    "truncated": (None, "is not a zip archive: truncated, or not an FMU"),
+    "not a zip": (None, "is not a zip archive"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_FMUS))
+def test_hostile_or_broken_fmus_are_refused_before_t0_naming_the_fmu(fmu_paths, tmp_path, monkeypatch, case):
+    change, said = HOSTILE_FMUS[case]
+    work = tmp_path / "work" / "deep"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    bad = work / "WMRPlant.fmu"
+    if case == "truncated":
+        data = Path(fmu_paths["plant"]).read_bytes()
+        bad.write_bytes(data[: len(data) // 2])
+    elif case == "not a zip":
+        bad.write_text("this is not an FMU\n")
+    else:
+        _variant(fmu_paths["plant"], bad, change)
+    rows = []
+    with pytest.raises(master.FmuError) as caught:
+        master.simulate({"controller": fmu_paths["controller"], "plant": bad}, 1.0, 0.001,
+                        order=["plant", "controller"], record=["pose.x"], on_row=lambda t, v: rows.append(t))
+    assert caught.value.component == "plant" and caught.value.time == 0.0
+    assert str(caught.value).startswith(f"FMU 'plant' at t = 0 s: {bad} ") and said in str(caught.value)
+    assert rows == []
+    assert not list(tmp_path.glob("evil*")) and not list((tmp_path / "work").glob("evil*"))
+    assert not Path("/tmp/evil-absolute.txt").exists()
+
+
+def _ssp(path, ssd, extra=None):
+    return _zip(path, dict({"SystemStructure.ssd": ssd}, **(extra or {})))
+
+
+def test_hostile_ssps_are_refused_and_nothing_is_written_outside(fmu_paths, tmp_path):
+    good = zipfile.ZipFile(fmu_paths["ssp"]).read("SystemStructure.ssd").decode()
+    cases = {
+        "member": (_ssp(tmp_path / "m.ssp", good, {"resources/../../evil-member.txt": "x"}),
+                   master.SspError, "refusing zip member"),
+        "source": (_variant(fmu_paths["ssp"], tmp_path / "s.ssp", lambda m: dict(m, **{
+            "SystemStructure.ssd": good.replace("resources/WMRPlant.fmu", "../WMRPlant.fmu").encode()})),
+                   master.SspError, "points outside the archive"),
+        "external entity": (_ssp(tmp_path / "x.ssp", '<?xml version="1.0"?><!DOCTYPE x [<!ENTITY e SYSTEM '
+                                                     '"file:///etc/passwd">]><x>&e;</x>'),
+                            master.SspError, "DOCTYPE or ENTITY"),
+        "bomb": (_ssp(tmp_path / "b.ssp", f'<?xml version="1.0"?>{BOMB.replace("fmiModelDescription", "x")}<x>&i;</x>'),
+                 master.SspError, "DOCTYPE or ENTITY"),
+        # a well-formed SSP whose plant FMU has a DTD in its model description
+        "fmu inside": (_variant(fmu_paths["ssp"], tmp_path / "f.ssp", lambda m: dict(m, **{
+            "resources/WMRPlant.fmu": _variant(fmu_paths["plant"], tmp_path / "p.fmu",
+                                               lambda n: _with_dtd(n, BOMB, "&i;")).read_bytes()})),
+                       master.FmuError, "FMU 'plant' at t = 0 s"),
+    }
+    for name, (ssp, error, said) in cases.items():
+        with pytest.raises(error, match=said):
+            master.simulate(ssp, 1.0, 0.001)
+    assert not list(tmp_path.parent.glob("evil*")) and not list(tmp_path.glob("**/evil*"))
+
+
+# -- the command line: failures exit non-zero, results are deterministic --------------------------------
+
+def _cli(args, cwd, timeout=120):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+
+
+def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_paths, tmp_path):
+    fmu_dir = tmp_path / "fmus"
+    fmu_dir.mkdir()
+    for key in ("controller", "plant", "ssp"):
+        shutil.copy(fmu_paths[key], fmu_dir)
+    data = (fmu_dir / "WMRPlant.fmu").read_bytes()
+    (fmu_dir / "WMRPlant.fmu").write_bytes(data[:1000])  # truncated
+    out = _cli(["run", "--stop", "0.1", "--no-plot", "--fmu-dir", str(fmu_dir), "--out", "broken"], tmp_path)
+    assert out.returncode == 1, out.stderr
+    assert "FMU 'plant' at t = 0 s" in out.stderr and "not a zip archive" in out.stderr
+
+    # a CSV reference that ends at 1 s: the controller FMU discards the step that samples past it
+    t = np.arange(0.0, 1.0 + 1e-9, 0.01)
+    np.savetxt(tmp_path / "short.csv", np.column_stack([t, 2 * np.cos(0.3 * t), 2 * np.sin(0.3 * t)]), delimiter=",")
+    (tmp_path / "short.toml").write_text('stop_time = 3.0\n[controller.trajectory]\nkind = "csv"\n'
+                                         'file = "short.csv"\n[plant.initial]\nx = 2.0\ny = 0.0\ntheta = 1.5707963\n')
+    shutil.copy(fmu_paths["plant"], fmu_dir)
+    out = _cli(["run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--fmu-dir", str(fmu_dir),
+                "--out", "failing"], tmp_path)
+    assert out.returncode == 1, out.stderr
+    assert "FMU 'controller': fmi2DoStep returned discard at t = 1 s" in out.stderr
+    partial = np.loadtxt(tmp_path / "failing" / "results.csv", delimiter=",", skiprows=1)
+    assert partial[-1, 0] == pytest.approx(1.0) and not (tmp_path / "failing" / "summary.json").exists()
+
+
+def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_path):
+    from cosim import run_command
+
+    fmu_dir = Path(fmu_paths["controller"]).parent
+    for out in ("first", "second"):
+        run_command.run("paper-circle", stop=2.0, out=tmp_path / out, fmu_dir=fmu_dir, plot=False)
+    first, second = ((tmp_path / out / "results.csv").read_bytes() for out in ("first", "second"))
+    assert len(first) > 10_000 and first == second
