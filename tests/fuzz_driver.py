@@ -95,20 +95,22 @@ class Failure(AssertionError):
 
 
 def library_checks(model_name):
-    """The parameter check and the model constructor of the library the FMU wraps.
+    """The parameter check and the start of the library the FMU wraps.
 
     The host-side library is the specification of which parameter values are valid (the
     FMU bundles a copy of the same table), so the model predicts refusals without guessing.
+    The start function does what fmi2ExitInitializationMode does: build the library object
+    and bring it to the start time (the controller takes its first sample from the inputs).
     """
     if model_name == "WMRController":
         from controller import make_controller
         from controller.parameters import check_value
-        return check_value, make_controller
+        return check_value, lambda params, t0, inputs: make_controller(params).sample(t0, *inputs)
     if model_name == "WMRPlant":
         from plant import Robot
         from plant.parameters import check_value
-        return check_value, Robot
-    return None, None
+        return check_value, lambda params, t0, inputs: Robot(params).reset(time=t0)
+    raise ValueError(f"no library model for the FMU {model_name!r}")
 
 
 class Host:
@@ -122,7 +124,7 @@ class Host:
         self.fn = self.slave._functions
         self.variables = {v.valueReference: v for v in self.md.modelVariables}
         self.by_name = {v.name: v for v in self.md.modelVariables}
-        self.check_value, self.build_model = library_checks(self.md.modelName)
+        self.check_value, self.start_model = library_checks(self.md.modelName)
         self.messages = []  # (status, text) logged by the instance being fuzzed
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
@@ -405,8 +407,8 @@ def _exit_init(model):
     if model.error:
         return None  # refused: the error is latched already
     try:
-        model.host.build_model(dict(model.typed_params))
-    except (ValueError, KeyError, OSError, ZeroDivisionError):
+        model.host.start_model(dict(model.typed_params), model.start_time, list(model.inputs.values()))
+    except (ValueError, KeyError, OSError, ZeroDivisionError, OverflowError):
         return True
     model.mode, model.time = "stepping", model.start_time
     return False
