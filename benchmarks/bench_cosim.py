@@ -9,9 +9,22 @@ overhead is the master's cost per step minus the in-process runner's. libcosim r
 FMU pair from WMRSystem.ssp; at about 0.3 ms per step it is timed over a shorter run
 (``--libcosim-stop``), which does not change a cost per step.
 Goals (issue 4): real-time factor >= 50, overhead <= 10 us/step, master >= 3x faster than libcosim.
+
+The last row is the floor that pythonfmu sets: two FMUs with the same inputs and outputs whose
+slaves do nothing (no values are even stored), built here with pythonfmu and stepped by the same
+master loop. What it costs
+per step is the C++-to-Python bridge of pythonfmu's six FMI calls plus the master loop; no
+adapter can go below it.
 """
 
 import argparse
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from controller import INPUTS as CONTROLLER_INPUTS, OUTPUTS as CONTROLLER_OUTPUTS
+from plant import INPUTS as PLANT_INPUTS, OUTPUTS as PLANT_OUTPUTS
 
 from cosim import inprocess, libcosim_engine, master, scenario
 from cosim.run_command import FMU_DIR, ensure_fmus
@@ -23,6 +36,47 @@ def _drop(t, values):
 
 def best_of(repeat, function):
     return min(function() for _ in range(repeat))
+
+
+NO_OP_SLAVE = """
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class {name}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values = {{}}
+        for causality, names in ((Fmi2Causality.input, {inputs!r}), (Fmi2Causality.output, {outputs!r})):
+            for n in names:
+                self.values[n] = 0.0
+                self.register_variable(Real(n, causality=causality, getter=lambda n=n: self.values[n],
+                                            setter=lambda v, n=n: self.values.__setitem__(n, v)), nested=False)
+
+    def set_real(self, vrs, values):
+        pass
+
+    def get_real(self, vrs):
+        return [0.0] * len(vrs)
+
+    def do_step(self, current_time, step_size):
+        return True
+"""
+
+
+def build_no_op_fmus(directory):
+    """Two do-nothing pythonfmu FMUs with the controller's and the plant's connected variables."""
+    controller_outputs = [s.name for s in CONTROLLER_OUTPUTS if s.name != "saturated"]
+    specs = {"controller": ("WMRBenchNoOpController", [s.name for s in CONTROLLER_INPUTS], controller_outputs),
+             "plant": ("WMRBenchNoOpPlant", [s.name for s in PLANT_INPUTS], [s.name for s in PLANT_OUTPUTS])}
+    paths = {}
+    for role, (name, inputs, outputs) in specs.items():
+        script = Path(directory) / f"wmr_bench_no_op_{role}.py"
+        script.write_text(NO_OP_SLAVE.format(name=name, inputs=inputs, outputs=outputs))
+        # pythonfmu's builder imports the script: keep that out of this process
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(directory)],
+                       check=True, capture_output=True)
+        paths[role] = Path(directory) / f"{name}.fmu"
+    return paths
 
 
 def main():
@@ -38,15 +92,22 @@ def main():
     loop = best_of(args.repeat, lambda: inprocess.run(sc, on_row=_drop)) / sc.steps
     cosim = best_of(args.repeat, lambda: master.run(sc, fmus=fmus, on_row=_drop)) / sc.steps
     libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, paths["ssp"], on_row=_drop)) / lc.steps
+    with tempfile.TemporaryDirectory() as tmp:
+        no_op = build_no_op_fmus(tmp)
+        floor = best_of(args.repeat, lambda: master.simulate(no_op, sc.stop_time, step=sc.step,
+                                                              order=("plant", "controller"))) / sc.steps
     us = 1e6
     print(f"paper-circle at {sc.step * 1e3:g} ms, recording every {sc.record_interval * 1e3:g} ms, "
           f"best of {args.repeat} (libcosim over {lc.stop_time:g} s)")
     print(f"{'engine':24s} {'us/step':>9s} {'real-time factor':>17s}")
-    for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 FMUs", cosim), ("libcosim, 2 FMUs", libcosim)):
+    for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 FMUs", cosim), ("libcosim, 2 FMUs", libcosim),
+                        ("master, 2 no-op FMUs", floor)):
         print(f"{label:24s} {cost * us:9.2f} {sc.step / cost:17.1f}")
     print(f"FMI overhead of the master: {(cosim - loop) * us:.2f} us/step (goal <= 10)")
     print(f"master real-time factor {sc.step / cosim:.1f} (goal >= 50); "
           f"libcosim / master = {libcosim / cosim:.1f}x (goal >= 3)")
+    print(f"pythonfmu floor (bridge + master loop): {floor * us:.2f} us/step; in-process + floor = "
+          f"{(loop + floor) * us:.2f}; left to the adapters: {(cosim - loop - floor) * us:.2f} us/step")
 
 
 if __name__ == "__main__":

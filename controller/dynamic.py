@@ -43,4 +43,11 @@ def auxiliary_step(eps_v, eps_w, tau_applied_r, tau_applied_l, tau_cmd_r, tau_cm
     """eps after a step of (35) with the torque deficit tau - tau_c held over it (exact);
     ``decay`` = exp(-k_eps dt)."""
     deficit_v, deficit_w = model.acceleration(tau_applied_r - tau_cmd_r, tau_applied_l - tau_cmd_l)
-    return filter_step(eps_v, deficit_v / k_eps, decay), filter_step(eps_w, deficit_w / k_eps, decay)
+    return (_flush(filter_step(eps_v, deficit_v / k_eps, decay)),
+            _flush(filter_step(eps_w, deficit_w / k_eps, decay)))
+
+
+def _flush(x):
+    # unsaturated, eps decays towards 0 for ever; stop it before it turns subnormal (below
+    # 2.2e-308), where every operation on it becomes many times slower
+    return x if abs(x) > 1e-300 else 0.0

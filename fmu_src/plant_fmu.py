@@ -14,12 +14,15 @@ from operator import itemgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
-from . import INPUTS, OUTPUTS, Robot
+from . import INPUTS, OUTPUTS, STATE_NAMES, Robot
 from ._slave_base import AdapterSlave
 from .parameters import PARAMETERS, check_value
 
 # held over the step, so piecewise constant in time
 PIECEWISE_CONSTANT = ("tau_applied.right", "tau_applied.left")
+# Robot.outputs() is state + applied torque + disturbance: the first two are stored after each
+# step, the disturbance is computed on demand
+STORED = len(STATE_NAMES) + 2
 # RK4 substeps one fmi2DoStep may take (about 3 s of work): the robot cuts a step into
 # ceil(h / solver.max_step) substeps, so a huge step or a tiny max_step would otherwise hang the host
 MAX_SUBSTEPS = 1_000_000
@@ -35,12 +38,12 @@ class WMRPlant(AdapterSlave):
     check_parameter = staticmethod(check_value)
 
     def _register_outputs(self):
-        self._outputs = self._model.outputs()
+        self._outputs = self._stored_outputs(self._model)
         self._output_index = {}  # valueReference -> index in self._outputs, for the fast fmi2GetReal
         for index, signal in enumerate(OUTPUTS):
             variability = Fmi2Variability.discrete if signal.name in PIECEWISE_CONSTANT else Fmi2Variability.continuous
             vr = self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
-                           lambda i=index: self._outputs[i])
+                           lambda i=index: (self._outputs + self._model.disturbance())[i])
             self._output_index[vr] = index
 
     def _output_reader(self, vrs):
@@ -49,6 +52,10 @@ class WMRPlant(AdapterSlave):
         except KeyError:
             return None
         read = itemgetter(*indices)
+        if max(indices) >= STORED:  # the disturbance, evaluated only when asked for
+            if len(indices) == 1:
+                return lambda: [read(self._outputs + self._model.disturbance())]
+            return lambda: list(read(self._outputs + self._model.disturbance()))
         if len(indices) == 1:
             return lambda: [read(self._outputs)]
         return lambda: list(read(self._outputs))
@@ -58,15 +65,21 @@ class WMRPlant(AdapterSlave):
 
     def _start(self, model, start_time):
         model.reset(time=start_time)
-        self._outputs = model.outputs()
+        self._outputs = self._stored_outputs(model)
 
     def _step(self, t, h):
         if h > MAX_SUBSTEPS * self._model.max_step and ceil(h / self._model.max_step) > MAX_SUBSTEPS:
             raise ValueError(f"communicationStepSize = {h!r} s needs more than {MAX_SUBSTEPS} RK4 substeps of "
                              f"solver.max_step = {self._model.max_step!r} s: take smaller steps")
         self._model.step(t, h, *self._inputs)
-        self._outputs = self._model.outputs()  # computed once per step, read by every getter
+        self._outputs = self._stored_outputs(self._model)
 
     def _restore_model(self, state):
         self._model.set_state(state)
-        self._outputs = self._model.outputs()
+        self._outputs = self._stored_outputs(self._model)
+
+    @staticmethod
+    def _stored_outputs(model):
+        # pose, velocities and applied torque, kept once per step for every getter; the
+        # disturbance costs four trigonometric calls and a master reads it only when recording
+        return model.state + model.tau_applied

@@ -67,12 +67,19 @@ def disturbance(t, theta, c):
     return _disturbance(cos(t), sin(t), cos(theta), sin(theta), c)
 
 
-def derivatives(t, theta, v, w, tau_r, tau_l, c):
-    """(x', y', theta', v', w') for the applied torques held over the step."""
+def rates(cos_t, sin_t, theta, v, w, tau_r, tau_l, c):
+    """(x', y', v', w') given cos t and sin t (theta' = w needs no evaluation).
+
+    The integrator calls this form: its stages share the time trigonometry."""
     cos_theta, sin_theta = cos(theta), sin(theta)  # shared by the kinematics and the projected force
-    d_r, d_l = _disturbance(cos(t), sin(t), cos_theta, sin_theta, c)
+    d_r, d_l = _disturbance(cos_t, sin_t, cos_theta, sin_theta, c)
     bw = c.b * w
     net_r = tau_r - c.f_over_r * (v + bw) - d_r
     net_l = tau_l - c.f_over_r * (v - bw) - d_l
-    return (v * cos_theta, v * sin_theta, w,
-            (net_r + net_l) * c.inv_rm, (net_r - net_l) * c.b_over_ri)
+    return v * cos_theta, v * sin_theta, (net_r + net_l) * c.inv_rm, (net_r - net_l) * c.b_over_ri
+
+
+def derivatives(t, theta, v, w, tau_r, tau_l, c):
+    """(x', y', theta', v', w') for the applied torques held over the step."""
+    dx, dy, dv, dw = rates(cos(t), sin(t), theta, v, w, tau_r, tau_l, c)
+    return dx, dy, w, dv, dw

@@ -6,9 +6,9 @@ result does not depend on how the caller chops time beyond the RK4 truncation er
 """
 
 from collections import namedtuple
-from math import ceil, isfinite
+from math import ceil, cos, isfinite, sin
 
-from .dynamics import Coefficients, derivatives, disturbance, saturate
+from .dynamics import Coefficients, disturbance, rates, saturate
 from .parameters import resolve
 
 STATE_NAMES = ("x", "y", "theta", "v", "w")
@@ -92,17 +92,23 @@ class Robot:
         x, y, th, v, w = self.state
         t0 = t
         for i in range(n):
+            # classical RK4 on (x, y, theta, v, w); theta' = w, so the heading stages are the w
+            # stages, and the two middle stages share the time trigonometry
             t = t0 + i * dt
-            k1 = derivatives(t, th, v, w, tau_r, tau_l, c)
-            k2 = derivatives(t + half, th + half * k1[2], v + half * k1[3], w + half * k1[4], tau_r, tau_l, c)
-            k3 = derivatives(t + half, th + half * k2[2], v + half * k2[3], w + half * k2[4], tau_r, tau_l, c)
-            k4 = derivatives(t + dt, th + dt * k3[2], v + dt * k3[3], w + dt * k3[4], tau_r, tau_l, c)
+            cos_mid, sin_mid = cos(t + half), sin(t + half)
+            dx1, dy1, dv1, dw1 = rates(cos(t), sin(t), th, v, w, tau_r, tau_l, c)
+            w2 = w + half * dw1
+            dx2, dy2, dv2, dw2 = rates(cos_mid, sin_mid, th + half * w, v + half * dv1, w2, tau_r, tau_l, c)
+            w3 = w + half * dw2
+            dx3, dy3, dv3, dw3 = rates(cos_mid, sin_mid, th + half * w2, v + half * dv2, w3, tau_r, tau_l, c)
+            w4 = w + dt * dw3
+            dx4, dy4, dv4, dw4 = rates(cos(t + dt), sin(t + dt), th + dt * w3, v + dt * dv3, w4, tau_r, tau_l, c)
             s = dt / 6.0
-            x += s * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-            y += s * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-            th += s * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-            v += s * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
-            w += s * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+            x += s * (dx1 + 2.0 * (dx2 + dx3) + dx4)
+            y += s * (dy1 + 2.0 * (dy2 + dy3) + dy4)
+            th += s * (w + 2.0 * (w2 + w3) + w4)
+            v += s * (dv1 + 2.0 * (dv2 + dv3) + dv4)
+            w += s * (dw1 + 2.0 * (dw2 + dw3) + dw4)
         self.time = t0 + h
         self.state = (x, y, th, v, w)
         self.tau_applied = (tau_r, tau_l)
