@@ -285,7 +285,7 @@ def channel_loop_gain(lm, j, dt=0, aux_path=True):
     # closed-loop matrices by removing the q_c -> q feedback (rows of nu and eps).
     states = cl.state_labels
     ix = {name: i for i, name in enumerate(states)}
-    A, B = np.array(cl.A), np.array(cl.B)
+    A = np.array(cl.A)
     Cq = np.array(cl.C)[3]
     n = len(states)
     Bq = np.zeros((n, 1))

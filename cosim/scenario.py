@@ -9,7 +9,6 @@ errors naming the key. Built-in scenarios ship in ``cosim/scenarios/``.
 
 import dataclasses
 import math
-from importlib import resources
 from pathlib import Path
 
 try:
@@ -19,6 +18,8 @@ except ModuleNotFoundError:  # Python 3.10
 
 import controller.parameters as controller_parameters
 import plant.parameters as plant_parameters
+
+from . import packaged
 
 RUN_KEYS = {"description": str, "stop_time": float, "step": float, "record_interval": float}
 
@@ -60,7 +61,7 @@ class Scenario:
 
 def builtin_names():
     """Names of the scenarios shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files("cosim.scenarios").iterdir() if p.name.endswith(".toml"))
+    return packaged.builtin_names("cosim.scenarios")
 
 
 def _flatten(table, prefix=""):
@@ -117,14 +118,5 @@ def parse(text, name="<scenario>", base_dir=None):
 
 def load(name_or_path):
     """Load a built-in scenario by name, or a scenario file by path."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {error.strerror}") from None
-        return parse(text, name=path.stem, base_dir=path.parent)
-    if name_or_path not in builtin_names():
-        raise ScenarioError(f"no scenario {name_or_path!r}: give a .toml file or one of {', '.join(builtin_names())}")
-    builtin = resources.files("cosim.scenarios") / f"{name_or_path}.toml"
-    return parse(builtin.read_text(), name=name_or_path, base_dir=None)
+    text, name, folder = packaged.read_toml_text(name_or_path, "cosim.scenarios", "scenario", ScenarioError)
+    return parse(text, name=name, base_dir=folder)

@@ -75,7 +75,6 @@ import tempfile
 import time
 import zlib
 from collections import namedtuple
-from importlib import resources
 from pathlib import Path
 
 try:
@@ -88,7 +87,7 @@ import numpy as np
 import controller.parameters as controller_parameters
 import plant.parameters as plant_parameters
 
-from . import inprocess, metrics, scenario as scenarios
+from . import inprocess, metrics, packaged, scenario as scenarios
 
 log = logging.getLogger(__name__)
 
@@ -136,21 +135,13 @@ def metric_names():
 
 def builtin_names():
     """Names of the sweep files shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files("cosim.sweeps").iterdir() if p.name.endswith(".toml"))
+    return packaged.builtin_names("cosim.sweeps")
 
 
 def load_spec(name_or_path):
     """Load a built-in sweep file by name, or a sweep file by path, and check it."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise SweepError(f"cannot read sweep file {str(path)!r}: {error.strerror}") from None
-        return parse_spec(text, name=path.stem)
-    if name_or_path not in builtin_names():
-        raise SweepError(f"no sweep {name_or_path!r}: give a .toml file or one of {', '.join(builtin_names())}")
-    return parse_spec((resources.files("cosim.sweeps") / f"{name_or_path}.toml").read_text(), name=name_or_path)
+    text, name, _ = packaged.read_toml_text(name_or_path, "cosim.sweeps", "sweep", SweepError)
+    return parse_spec(text, name=name)
 
 
 def parse_spec(text, name="<sweep>"):

@@ -147,7 +147,7 @@ def test_lyapunov_does_not_increase_along_an_ideally_tracked_run():
     and |phi1| < sigma1, |phi2| < sigma2 (15)."""
     k1, k2, k3 = 0.9, 5.0 / 3.0, 1.4
     s1, s2, _ = SIGMAS
-    xe, ye, the, phi1, phi2 = 0.5, 0.5, math.pi / 2, 0.0, 0.0
+
     def rates(state):
         xe, ye, the, phi1, phi2 = state
         vr, wr, _, _, u1, u2 = kinematic_law(xe, ye, the, 0, 0, 0.6, 0.3, 0, 0, phi1, phi2, *SIGMAS)

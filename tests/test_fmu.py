@@ -4,7 +4,6 @@ Every test here uses the FMUs built once per session (conftest.fmu_paths). Close
 are compared with the library driven in-process by the loop in :func:`library_loop`.
 """
 
-import ctypes
 import json
 import math
 import re
