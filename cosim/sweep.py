@@ -698,8 +698,10 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
     from tqdm import tqdm
 
     start = time.perf_counter()
-    # one copy of the FMU bytes per worker, not one per task
-    shared = client.scatter([files], broadcast=True)[0]
+    # one copy of the FMU bytes per worker, not one per task. A fresh key per sweep (hash=False):
+    # with the default content key, a second sweep on the same cluster re-scattered the key the
+    # first one was still releasing, and the workers were seen looping on fetching it from each other
+    shared = client.scatter([files], broadcast=True, hash=False)[0]
     futures = {client.submit(run_case, _task(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
                for c in todo}
     rows, failed = [], 0
