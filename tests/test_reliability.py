@@ -250,10 +250,13 @@ def _with_dtd(members, dtd, reference):
 BOMB = ('<!DOCTYPE fmiModelDescription [<!ENTITY a "aaaaaaaaaa">'
         + "".join(f'<!ENTITY {chr(98 + i)} "{("&" + chr(97 + i) + ";") * 10}">' for i in range(8)) + "]>")
 
+# an absolute member name; where it would land if a reader obeyed it (unique to this process)
+ABSOLUTE_MEMBER = str(Path(tempfile.gettempdir()) / f"wmr-evil-absolute-{os.getpid()}.txt")
+
 HOSTILE_FMUS = {
     "traversal": (lambda m: dict(m, **{"../../evil-traversal.txt": b"x"}),
                   "has the zip member '../../evil-traversal.txt': absolute paths and '..' are not allowed"),
-    "absolute": (lambda m: dict(m, **{"/tmp/evil-absolute.txt": b"x"}), "absolute paths and '..' are not allowed"),
+    "absolute": (lambda m: dict(m, **{ABSOLUTE_MEMBER: b"x"}), "absolute paths and '..' are not allowed"),
     "external entity": (lambda m: _with_dtd(m, '<!DOCTYPE fmiModelDescription [<!ENTITY x SYSTEM '
                                                '"file:///etc/passwd">]>', "&x;"), "DOCTYPE or ENTITY"),
     "entity bomb": (lambda m: _with_dtd(m, BOMB, "&i;"), "DOCTYPE or ENTITY"),
@@ -286,7 +289,7 @@ def test_hostile_or_broken_fmus_are_refused_before_t0_naming_the_fmu(fmu_paths, 
     assert str(caught.value).startswith(f"FMU 'plant' at t = 0 s: {bad} ") and said in str(caught.value)
     assert rows == []
     assert not list(tmp_path.glob("evil*")) and not list((tmp_path / "work").glob("evil*"))
-    assert not Path("/tmp/evil-absolute.txt").exists()
+    assert not Path(ABSOLUTE_MEMBER).exists()
 
 
 def _ssp(path, ssd, extra=None):
