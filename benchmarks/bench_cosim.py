@@ -107,7 +107,8 @@ def main():
     print(f"master real-time factor {sc.step / cosim:.1f} (goal >= 50); "
           f"libcosim / master = {libcosim / cosim:.1f}x (goal >= 3)")
     print(f"pythonfmu floor (bridge + master loop): {floor * us:.2f} us/step; in-process + floor = "
-          f"{(loop + floor) * us:.2f}; left to the adapters: {(cosim - loop - floor) * us:.2f} us/step")
+          f"{(loop + floor) * us:.2f}; remainder (the adapters' Python, and whatever else differs from "
+          f"the no-op FMUs): {(cosim - loop - floor) * us:.2f} us/step")
 
 
 if __name__ == "__main__":

@@ -450,6 +450,9 @@ class _Group:
         self.source, self.target, self.getter, self.setter = source, target, getter, setter
         self.names, self.is_real = tuple(names), kind == "Real"
         self.values = (ctype * n)()
+        # the same memory as doubles without ctypes' per-element conversion: iterating the view
+        # costs a fifth of iterating the array, and the finiteness check runs every step
+        self._doubles = memoryview(self.values).cast("B").cast("d") if self.is_real else None
         count = ctypes.c_size_t(n)
         self.get_args = (source.handle, (fmi2ValueReference * n)(*outputs), count, self.values)
         self.set_args = (target.handle, (fmi2ValueReference * n)(*inputs), count, self.values)
@@ -463,7 +466,7 @@ class _Group:
         One sum is the fast test; it can overflow to inf for huge finite values, so then
         every value is looked at.
         """
-        if math.isfinite(sum(self.values)) or all(map(math.isfinite, self.values)):
+        if math.isfinite(sum(self._doubles)) or all(map(math.isfinite, self._doubles)):
             return 0
         return NON_FINITE
 
