@@ -204,8 +204,22 @@ class AdapterSlave(Fmi2Slave):
 
     def _output_reader(self, vrs):
         """A function returning the values of the Real outputs ``vrs`` without per-value checks,
-        or None if ``vrs`` is not a set of Real outputs (then the checked path serves it)."""
-        return None
+        or None if ``vrs`` is not a set of Real outputs (then the checked path serves it).
+
+        Subclasses fill ``self._output_keys`` (valueReference -> attribute name or index), set
+        ``output_getter`` (operator.attrgetter or itemgetter) and give ``_output_source``."""
+        try:
+            keys = [self._output_keys[vr] for vr in vrs]
+        except KeyError:
+            return None
+        read, source = self.output_getter(*keys), self._output_source(keys)
+        if len(keys) == 1:
+            return lambda: [read(source())]
+        return lambda: list(read(source()))
+
+    def _output_source(self, keys):
+        """A function returning the object that ``output_getter(*keys)`` reads."""
+        raise NotImplementedError
 
     def get_boolean(self, vrs):
         return self._get(Boolean, vrs, False)

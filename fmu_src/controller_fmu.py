@@ -29,26 +29,20 @@ class WMRController(AdapterSlave):
     parameter_table = PARAMETERS
     input_table = tuple((s.name, s.description) for s in INPUTS)
     check_parameter = staticmethod(check_value)
+    output_getter = staticmethod(attrgetter)
 
     def _register_outputs(self):
-        self._real_output_attributes = {}  # valueReference -> attribute, for the fast fmi2GetReal
+        self._output_keys = {}  # valueReference -> attribute of a Real output, for the fast fmi2GetReal
         for signal in OUTPUTS:
             kind = Boolean if signal.name == "saturated" else Real
             # the outputs are piecewise constant: they change only when a sample is taken
             vr = self._add(kind, signal.name, signal.description, Fmi2Causality.output, Fmi2Variability.discrete,
                            lambda a=signal.attribute: getattr(self._model, a))
             if kind is Real:
-                self._real_output_attributes[vr] = signal.attribute
+                self._output_keys[vr] = signal.attribute
 
-    def _output_reader(self, vrs):
-        try:
-            attributes = [self._real_output_attributes[vr] for vr in vrs]
-        except KeyError:
-            return None
-        read = attrgetter(*attributes)
-        if len(attributes) == 1:
-            return lambda: [read(self._model)]
-        return lambda: list(read(self._model))
+    def _output_source(self, keys):
+        return lambda: self._model
 
     def _build(self, params):
         try:

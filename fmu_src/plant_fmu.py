@@ -36,29 +36,21 @@ class WMRPlant(AdapterSlave):
     parameter_table = PARAMETERS
     input_table = tuple((s.name, s.description) for s in INPUTS)
     check_parameter = staticmethod(check_value)
+    output_getter = staticmethod(itemgetter)
 
     def _register_outputs(self):
         self._outputs = self._stored_outputs(self._model)
-        self._output_index = {}  # valueReference -> index in self._outputs, for the fast fmi2GetReal
+        self._output_keys = {}  # valueReference -> index in Robot.outputs(), for the fast fmi2GetReal
         for index, signal in enumerate(OUTPUTS):
             variability = Fmi2Variability.discrete if signal.name in PIECEWISE_CONSTANT else Fmi2Variability.continuous
             vr = self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
                            lambda i=index: (self._outputs + self._model.disturbance())[i])
-            self._output_index[vr] = index
+            self._output_keys[vr] = index
 
-    def _output_reader(self, vrs):
-        try:
-            indices = [self._output_index[vr] for vr in vrs]
-        except KeyError:
-            return None
-        read = itemgetter(*indices)
-        if max(indices) >= STORED:  # the disturbance, evaluated only when asked for
-            if len(indices) == 1:
-                return lambda: [read(self._outputs + self._model.disturbance())]
-            return lambda: list(read(self._outputs + self._model.disturbance()))
-        if len(indices) == 1:
-            return lambda: [read(self._outputs)]
-        return lambda: list(read(self._outputs))
+    def _output_source(self, keys):
+        if max(keys) >= STORED:  # the disturbance, evaluated only when asked for
+            return lambda: self._outputs + self._model.disturbance()
+        return lambda: self._outputs
 
     def _build(self, params):
         return Robot(params)
