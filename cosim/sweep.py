@@ -699,8 +699,9 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
 
     start = time.perf_counter()
     # one copy of the FMU bytes per worker, not one per task. A fresh key per sweep (hash=False):
-    # with the default content key, a second sweep on the same cluster re-scattered the key the
-    # first one was still releasing, and the workers were seen looping on fetching it from each other
+    # with the default content key, a second sweep on the same cluster once hung with both
+    # workers fetching that key from each other, likely because it re-scattered the key that the
+    # first sweep was still releasing
     shared = client.scatter([files], broadcast=True, hash=False)[0]
     futures = {client.submit(run_case, _task(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
                for c in todo}
