@@ -28,6 +28,17 @@ def reaching_acceleration(e, s, c, lambda1, lambda2, k_tanh):
     return -c * e - lambda1 * tanh(k_tanh * s) - lambda2 * s
 
 
+def commanded_torque(e_v, e_w, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, v, w, tauhat_r, tauhat_l,
+                     c_v, c_w, lambda1, lambda2, k_tanh, model):
+    """tau_c of (36) as (right, left): Mbar a + Vbar nu + tau_hat, with
+    a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + aux_j (aux_j = K_s eps_j, or 0)."""
+    a_v = vr_dot + reaching_acceleration(e_v, s_v, c_v, lambda1, lambda2, k_tanh) + aux_v
+    a_w = wr_dot + reaching_acceleration(e_w, s_w, c_w, lambda1, lambda2, k_tanh) + aux_w
+    tau_r, tau_l = model.torque(a_v, a_w)
+    f_r, f_l = model.friction(v, w)
+    return tau_r + f_r + tauhat_r, tau_l + f_l + tauhat_l
+
+
 def observer_rate(s_v, s_w, gain_v, gain_w, model):
     """tau_hat' = -Mbar L s of the disturbance observer (33)."""
     rate_r, rate_l = model.torque(gain_v * s_v, gain_w * s_w)

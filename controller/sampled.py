@@ -13,7 +13,7 @@ from collections import namedtuple
 from math import cos, exp, isfinite, sin
 
 from . import trajectories
-from .dynamic import auxiliary_step, filter_step, observer_rate, reaching_acceleration, sliding_variable
+from .dynamic import auxiliary_step, commanded_torque, filter_step, observer_rate, sliding_variable
 from .kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_error
 from .nominal_model import NominalModel
 from .parameters import resolve
@@ -157,16 +157,10 @@ class ISMCController(SampledController):
             self.e0_v, self.e0_w = ev, ew
         s_v = sliding_variable(ev, self.e0_v, self.int_v, self.c_v)
         s_w = sliding_variable(ew, self.e0_w, self.int_w, self.c_w)
-        a_v = vr_dot + reaching_acceleration(ev, s_v, self.c_v, self.lambda1, self.lambda2, self.k_tanh)
-        a_w = wr_dot + reaching_acceleration(ew, s_w, self.c_w, self.lambda1, self.lambda2, self.k_tanh)
-        if self.use_aux:
-            a_v += self.k_s * self.eps_v
-            a_w += self.k_s * self.eps_w
-        m = self.model
-        tau_r, tau_l = m.torque(a_v, a_w)
-        f_r, f_l = m.friction(v, w)
-        self.tau_r = tau_r + f_r + self.tauhat_r
-        self.tau_l = tau_l + f_l + self.tauhat_l
+        aux_v, aux_w = (self.k_s * self.eps_v, self.k_s * self.eps_w) if self.use_aux else (0.0, 0.0)
+        self.tau_r, self.tau_l = commanded_torque(ev, ew, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, v, w,
+                                                  self.tauhat_r, self.tauhat_l, self.c_v, self.c_w,
+                                                  self.lambda1, self.lambda2, self.k_tanh, self.model)
         self.vr, self.wr, self.ev, self.ew, self.s_v, self.s_w = vr, wr, ev, ew, s_v, s_w
         self.lyapunov = lyapunov(xe, ye, the, self.phi1, self.phi2, self.k1, self.k2, self.k3)
         self._held = (u1, u2)

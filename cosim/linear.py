@@ -37,7 +37,7 @@ import numpy as np
 from scipy import optimize
 
 from controller import make_controller
-from controller.dynamic import observer_rate, reaching_acceleration, sliding_variable
+from controller.dynamic import commanded_torque, observer_rate, sliding_variable
 from controller.kinematic import error_rates, kinematic_law, sigmas
 from controller.nominal_model import NominalModel
 from plant import Robot
@@ -451,13 +451,7 @@ def nonlinear_loop(lm):
         ev, ew = v - rv, w - rw
         s_v = sliding_variable(ev, 0.0, iv, lm.c[0])
         s_w = sliding_variable(ew, 0.0, iw, lm.c[1])
-        a_v = rdv + reaching_acceleration(ev, s_v, lm.c[0], lm.lambda1, lm.lambda2, lm.k_tanh)
-        a_w = rdw + reaching_acceleration(ew, s_w, lm.c[1], lm.lambda1, lm.lambda2, lm.k_tanh)
-        if lm.use_aux:
-            a_v, a_w = a_v + lm.k_s * eps_v, a_w + lm.k_s * eps_w
-        tr, tl = model.torque(a_v, a_w)
-        fr, fl = model.friction(v, w)
-        return (ev, ew, s_v, s_w), (tr + fr + thr, tl + fl + thl)
+        return (ev, ew, s_v, s_w), _torque(lm, model, ev, ew, s_v, s_w, rdv, rdw, eps_v, eps_w, v, w, thr, thl)
 
     def applied(tau_c, u):
         return (saturate(tau_c[0] + u[6], lm.tau_max), saturate(tau_c[1] + u[7], lm.tau_max))
@@ -577,13 +571,8 @@ def kinematic_controller_nl(lm):
         vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law(xe, ye, the, v, w, vd, wd, 0.0, 0.0, phi1, phi2, *sig)
         ev, ew = v - vr, w - wr
         s_v, s_w = sliding_variable(ev, 0.0, zv, lm.c[0]), sliding_variable(ew, 0.0, zw, lm.c[1])
-        a_v = vr_dot + reaching_acceleration(ev, s_v, lm.c[0], lm.lambda1, lm.lambda2, lm.k_tanh)
-        a_w = wr_dot + reaching_acceleration(ew, s_w, lm.c[1], lm.lambda1, lm.lambda2, lm.k_tanh)
-        if lm.use_aux:
-            a_v, a_w = a_v + lm.k_s * eps_v, a_w + lm.k_s * eps_w
-        tr, tl = model.torque(a_v, a_w)
-        fr, fl = model.friction(v, w)
-        return (u1, u2, ev, ew, s_v, s_w), (tr + fr + thr, tl + fl + thl)
+        tau_c = _torque(lm, model, ev, ew, s_v, s_w, vr_dot, wr_dot, eps_v, eps_w, v, w, thr, thl)
+        return (u1, u2, ev, ew, s_v, s_w), tau_c
 
     def update(t, x, u, params):
         (u1, u2, ev, ew, s_v, s_w), tau_c = law(x, u)
@@ -594,6 +583,13 @@ def kinematic_controller_nl(lm):
 
     return ct.nlsys(update, lambda t, x, u, params: np.array(law(x, u)[1]), inputs=list(FULL_CONTROLLER_INPUTS),
                     outputs=list(CONTROLLER_OUTPUTS), states=list(KINEMATIC_STATES), name="controller")
+
+
+def _torque(lm, model, ev, ew, s_v, s_w, vr_dot, wr_dot, eps_v, eps_w, v, w, tauhat_r, tauhat_l):
+    """The library's commanded torque (36) with the loop model's gains."""
+    aux_v, aux_w = (lm.k_s * eps_v, lm.k_s * eps_w) if lm.use_aux else (0.0, 0.0)
+    return commanded_torque(ev, ew, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, v, w, tauhat_r, tauhat_l,
+                            lm.c[0], lm.c[1], lm.lambda1, lm.lambda2, lm.k_tanh, model)
 
 
 def _sampled(sys_c, h, decays):
