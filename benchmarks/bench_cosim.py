@@ -23,11 +23,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-from controller import INPUTS as CONTROLLER_INPUTS, OUTPUTS as CONTROLLER_OUTPUTS
-from plant import INPUTS as PLANT_INPUTS, OUTPUTS as PLANT_OUTPUTS
+from wmr_ismc.controller import INPUTS as CONTROLLER_INPUTS, OUTPUTS as CONTROLLER_OUTPUTS
+from wmr_ismc.plant import INPUTS as PLANT_INPUTS, OUTPUTS as PLANT_OUTPUTS
 
-from cosim import inprocess, libcosim_engine, master, scenario
-from cosim.run_command import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.engine import libcosim as libcosim_engine
+from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
 
 
 def _drop(t, values):

@@ -8,9 +8,10 @@ side by side on this shared, noisy machine (the minimum over repeats is reported
 import argparse
 import time
 
-from controller import make_controller
-from cosim import inprocess, scenario
-from plant import Robot
+from wmr_ismc.controller import make_controller
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.plant import Robot
 
 
 def best_of(repeat, function):

@@ -24,8 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim import inprocess, master, scenario
-from cosim.run_command import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
 
 ROOT = Path(__file__).resolve().parent.parent
 RSS_LIMIT_MB = 20.0

@@ -21,8 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim import sweep
-from cosim.run_command import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim import sweep
+from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
 
 
 def timed_sweep(workers, out, args):

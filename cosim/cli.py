@@ -9,9 +9,9 @@ import argparse
 import logging
 import sys
 
-from . import analyze_command, build_command, compare_command, fmu_tools_command, run_command, sweep_command
+from .commands import analyze, build, compare, fmu_tools, run, sweep
 
-COMMANDS = (run_command, compare_command, analyze_command, sweep_command, build_command, fmu_tools_command)
+COMMANDS = (run, compare, analyze, sweep, build, fmu_tools)
 
 
 def main(argv=None):

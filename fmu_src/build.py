@@ -34,7 +34,7 @@ from . import description, ssp
 log = logging.getLogger(__name__)
 
 ROOT = Path(__file__).resolve().parent.parent
-HERE = Path(__file__).resolve().parent
+PYTHON_RUNTIME = Path(__file__).resolve().parent / "python"  # the pythonfmu adapters
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # earliest time a zip can store
 
 FMUS = {
@@ -70,8 +70,8 @@ def _sources(library):
     """(path inside the bundled package, file) of everything the FMU ships, sorted."""
     package = ROOT / library
     files = [(p.relative_to(package).as_posix(), p) for p in package.rglob("*.py") if "__pycache__" not in p.parts]
-    files.append(("_slave_base.py", HERE / "_slave_base.py"))
-    files.append(("fmu_slave.py", HERE / FMUS_ADAPTER[library]))
+    files.append(("_slave_base.py", PYTHON_RUNTIME / "_slave_base.py"))
+    files.append(("fmu_slave.py", PYTHON_RUNTIME / FMUS_ADAPTER[library]))
     return sorted(files)
 
 

@@ -11,8 +11,7 @@ import xml.etree.ElementTree as ET
 from collections import namedtuple
 from math import isfinite
 
-import controller
-import plant
+from wmr_ismc import controller, plant
 
 # the order of the children of fmiModelDescription in the FMI 2.0 schema
 _CHILD_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",

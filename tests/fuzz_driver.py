@@ -78,7 +78,7 @@ IN_RANGE = {"pose.x": 100.0, "pose.y": 100.0, "pose.theta": 100.0, "velocity.v":
             "tau_applied.right": 10.0, "tau_applied.left": 10.0, "tau.right": 1e6, "tau.left": 1e6}
 MAX_GOOD_STEP = 1.0  # s; a larger step may be refused (fmi2Discard), a smaller one must succeed
 MIN_GOOD_STEP = 1e-6  # s; the no-NaN property is claimed for steps in [MIN_GOOD_STEP, MAX_GOOD_STEP]
-TIME_TOLERANCE = 1e-9  # the FMU's (fmu_src/_slave_base.py): relative, absolute below 1 s
+TIME_TOLERANCE = 1e-9  # the FMU's (fmu_src/python/_slave_base.py): relative, absolute below 1 s
 
 SPECIAL_FLOATS = (math.nan, -math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308,
                   1e-300, 1e300, -1e300, 1.7976931348623157e308, -1.7976931348623157e308, 1.0, -1.0)
@@ -103,12 +103,12 @@ def library_checks(model_name):
     and bring it to the start time (the controller takes its first sample from the inputs).
     """
     if model_name == "WMRController":
-        from controller import make_controller
-        from controller.parameters import check_value
+        from wmr_ismc.controller import make_controller
+        from wmr_ismc.controller.parameters import check_value
         return check_value, lambda params, t0, inputs: make_controller(params).sample(t0, *inputs)
     if model_name == "WMRPlant":
-        from plant import Robot
-        from plant.parameters import check_value
+        from wmr_ismc.plant import Robot
+        from wmr_ismc.plant.parameters import check_value
         return check_value, lambda params, t0, inputs: Robot(params).reset(time=t0)
     raise ValueError(f"no library model for the FMU {model_name!r}")
 

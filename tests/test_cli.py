@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from fmpy.util import read_csv
 
-from cosim import metrics
-from cosim.plots import RUN_FIGURES
+from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.results.plots import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
 
@@ -20,7 +20,7 @@ FIGURES = ["fig05_trajectory.png"] + [f"{stem}.png" for stem, *_ in RUN_FIGURES]
 
 
 def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=300, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})
 
 

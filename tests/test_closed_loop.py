@@ -5,8 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from controller import check
-from cosim import inprocess, metrics, scenario
+from wmr_ismc.controller import check
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.config import scenario
 
 
 def simulate(sc):

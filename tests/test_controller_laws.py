@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from controller.dynamic import auxiliary_step, observer_rate, reaching_acceleration, sliding_variable
-from controller.kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_error, wrap_angle
-from controller.nominal_model import NominalModel
-from controller.parameters import DEFAULTS
-from plant import derivatives
-from plant.dynamics import Coefficients, disturbance
-from plant.parameters import DEFAULTS as PLANT_DEFAULTS
+from wmr_ismc.controller.dynamic import auxiliary_step, observer_rate, reaching_acceleration, sliding_variable
+from wmr_ismc.controller.kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_error, wrap_angle
+from wmr_ismc.controller.nominal_model import NominalModel
+from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.plant import derivatives
+from wmr_ismc.plant.dynamics import Coefficients, disturbance
+from wmr_ismc.plant.parameters import DEFAULTS as PLANT_DEFAULTS
 
 SIGMAS = sigmas(0.9, 5.0 / 3.0, 1.4)
 MODEL = NominalModel(10.0, 7.884, 0.05, 0.15)

@@ -18,10 +18,10 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-import controller
-import plant
-from fmu_src import build as fmu_build
-from fmu_src import description, docs
+from wmr_ismc import controller
+from wmr_ismc import plant
+from wmr_ismc.fmu_src import build as fmu_build
+from wmr_ismc.fmu_src import description, docs
 
 pytestmark = pytest.mark.fmu
 
@@ -166,7 +166,7 @@ def test_docs_variables_tables_match_the_parameter_tables():
     for name, table in docs.blocks().items():
         match = re.search(rf"<!-- variables:{name} -->\n(.*?)\n<!-- end -->", text, re.S)
         assert match, f"docs/fmu.md has no variables:{name} block"
-        assert match.group(1) == table, f"docs/fmu.md variables:{name} is stale: run python -m fmu_src.docs"
+        assert match.group(1) == table, f"docs/fmu.md variables:{name} is stale: run python -m wmr_ismc.fmu_src.docs"
 
 
 # -- dependencies, checked by perturbation --------------------------------------------------------
@@ -589,7 +589,7 @@ def test_bad_input_is_refused_with_a_logged_error_and_no_crash(fmu_paths, tmp_pa
 
 def test_instantiating_many_times_keeps_the_entry_script_alive(fmu_paths, unzipped):
     # pythonfmu 0.7.0 releases one reference to the script's globals per instantiation; the
-    # slave gives it back (fmu_src/_slave_base.repay_pythonfmu_reference)
+    # slave gives it back (fmu_src/python/_slave_base.repay_pythonfmu_reference)
     Slave(fmu_paths["plant"], unzipped["plant"], "first").free()
     with zipfile.ZipFile(fmu_paths["plant"]) as archive:
         script = archive.read("resources/slavemodule.txt").decode()

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from cosim import linear
-from cosim.analysis import analyze, fmt
+from wmr_ismc.cosim import linear
+from wmr_ismc.cosim.linear.report import analyze, fmt
 
 
 @pytest.fixture(scope="module")
@@ -216,7 +216,7 @@ def _leaves(x):
 
 
 def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path, fmu_paths):
-    from cosim import analyze_command  # noqa: F401  (the subcommand module imports cleanly)
+    from wmr_ismc.cosim.commands import analyze as analyze_command  # noqa: F401  (the subcommand module imports cleanly)
 
     analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
     for name in ("report.md", "linear.json", "bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",

@@ -11,8 +11,12 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from cosim import inprocess, libcosim_engine, master, results, scenario
-from cosim.master import Connection, FmuError, SspError, WiringError
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.engine import libcosim as libcosim_engine
+from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.results import csv_file as results
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine.master import Connection, FmuError, SspError, WiringError
 
 pytestmark = pytest.mark.fmu
 

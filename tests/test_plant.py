@@ -4,10 +4,10 @@ import math
 
 import pytest
 
-from controller.nominal_model import NominalModel
-from plant import Robot, derivatives, disturbance
-from plant.dynamics import Coefficients
-from plant.parameters import DEFAULTS
+from wmr_ismc.controller.nominal_model import NominalModel
+from wmr_ismc.plant import Robot, derivatives, disturbance
+from wmr_ismc.plant.dynamics import Coefficients
+from wmr_ismc.plant.parameters import DEFAULTS
 
 QUIET = {"disturbance.torque_scale": 0.0, "disturbance.force_scale": 0.0}
 

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 from fmpy import platform, sharedLibraryExtension
 
-from cosim import master, results
+from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.results import csv_file as results
 from test_fmu import HOST, run_host
 
 pytestmark = pytest.mark.fmu
@@ -324,7 +325,7 @@ def test_hostile_ssps_are_refused_and_nothing_is_written_outside(fmu_paths, tmp_
 # -- the command line: failures exit non-zero, results are deterministic --------------------------------
 
 def _cli(args, cwd, timeout=120):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout, env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
 
@@ -354,7 +355,7 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
 
 
 def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_path):
-    from cosim import run_command
+    from wmr_ismc.cosim.commands import run as run_command
 
     fmu_dir = Path(fmu_paths["controller"]).parent
     for out in ("first", "second"):

@@ -9,11 +9,12 @@ import zipfile
 import pytest
 from fmpy.util import read_csv
 
-from cosim import metrics, scenario
+from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.config import scenario
 
 
 def test_every_builtin_scenario_loads_and_passes_the_parameter_check():
-    from controller import check
+    from wmr_ismc.controller import check
     assert {"paper-circle", "unit-circle", "figure-eight", "line", "observer-check",
             "model-mismatch"} <= set(scenario.builtin_names())
     for name in scenario.builtin_names():
@@ -52,7 +53,7 @@ def test_unknown_scenario_name_lists_the_builtins():
 
 
 def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=300)
 
 

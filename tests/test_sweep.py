@@ -10,7 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import scenario, sweep
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim import sweep
+from wmr_ismc.cosim.sweep import execute as sweep_execute
+from wmr_ismc.cosim.sweep import worker as sweep_worker
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = scenario.load("paper-circle")
@@ -128,7 +131,7 @@ def test_a_case_the_parameter_table_rejects_fails_before_anything_runs(tmp_path)
 def test_cli_reports_a_bad_sweep_file_with_exit_code_1(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[parameters."plant.robot.mas"]\nvalues = [1.0]\n')
-    result = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", "--spec", str(bad), "--out",
+    result = subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", "sweep", "--spec", str(bad), "--out",
                              str(tmp_path / "out"), "--fmu-dir", str(tmp_path / "fmus")], cwd=tmp_path,
                             capture_output=True, text=True, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert result.returncode == 1
@@ -139,7 +142,7 @@ def test_cli_reports_a_bad_sweep_file_with_exit_code_1(tmp_path):
 # ------------------------------------------------------------------------------ with the FMUs
 
 def _files(fmu_paths):
-    return {key: sweep._file_entry(fmu_paths[key]) for key in sweep.FMU_NAMES}
+    return {key: sweep_execute.file_entry(fmu_paths[key]) for key in sweep.FMU_NAMES}
 
 
 @pytest.mark.fmu
@@ -147,12 +150,12 @@ def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_p
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the worker writes the FMUs
     spec = _spec("[parameters.step]\nvalues = [0.001]\n[divergence]\npos_err_m = 0.5")
     case = sweep.cases(spec, BASE.replace(stop_time=1.0))[0]
-    row = sweep.run_case(sweep._task(case, spec), _files(fmu_paths))
+    row = sweep.run_case(sweep_worker.task_of(case, spec), _files(fmu_paths))
     # paper-circle starts 0.707 m from the reference: sqrt(0.5**2 + 0.5**2)
     assert row["status"] == "diverged" and "position error 0.7071 m > 0.5 m at t = 0 s" in row["error"]
     files = _files(fmu_paths)
     files["plant"] = ("WMRPlant.fmu", hashlib.sha256(b"not a zip").hexdigest()[:16], b"not a zip")
-    row = sweep.run_case(sweep._task(case, spec), files)
+    row = sweep.run_case(sweep_worker.task_of(case, spec), files)
     assert row["status"] == "error" and "WMRPlant.fmu" in row["error"]  # the master names the bad file
 
 
@@ -202,7 +205,7 @@ def test_cli_sweep_on_two_workers(fmu_paths, tmp_path):
     spec = tmp_path / "tiny.toml"
     spec.write_text('[parameters.mass_scale]\ntargets = ["plant.robot.mass"]\nscale = true\nvalues = [0.9, 1.1]\n')
     fmu_dir = Path(fmu_paths["controller"]).parent
-    result = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", "--spec", str(spec), "--stop", "1",
+    result = subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", "sweep", "--spec", str(spec), "--stop", "1",
                              "--workers", "2", "--out", str(tmp_path / "out"), "--fmu-dir", str(fmu_dir)],
                             cwd=tmp_path, capture_output=True, text=True, timeout=120,
                             env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from controller import trajectories
-from controller.kinematic import wrap_angle
+from wmr_ismc.controller import trajectories
+from wmr_ismc.controller.kinematic import wrap_angle
 
 
 def test_paper_circle_has_the_texts_speeds():

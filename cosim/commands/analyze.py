@@ -2,7 +2,7 @@
 
 import logging
 
-from . import scenario as scenarios
+from ..config import scenario as scenarios
 
 log = logging.getLogger(__name__)
 
@@ -22,7 +22,8 @@ def register(subparsers):
 
 
 def _main(args):
-    from .analysis import analyze, resolve_backend  # matplotlib and python-control load only for this command
+    from ..linear.report import analyze
+    from ..linear.summary import resolve_backend  # matplotlib and python-control load only for this command
 
     d = analyze(scenario=args.scenario, out=args.out, quick=args.quick,
                 backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir))

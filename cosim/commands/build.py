@@ -1,6 +1,6 @@
 """``wmr-cosim build``: write WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp."""
 
-from fmu_src import build
+from wmr_ismc.fmu_src import build
 
 
 def register(subparsers):

@@ -9,7 +9,11 @@ summary.json); the overlays and ``comparison.md`` go into the output folder.
 import logging
 from pathlib import Path
 
-from . import metrics, plots, results, run_command, scenario as scenarios
+from ..config import scenario as scenarios
+from ..engine.runners import ENGINES, FMU_DIR
+from ..results import csv_file as results
+from ..results import metrics, plots
+from . import run as run_command
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +38,7 @@ TABLE = (
 )
 
 
-def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=run_command.FMU_DIR,
+def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
             override_constraints=False):
     """Run the four variants of ``scenario``; write overlays and ``comparison.md`` into ``out``.
 
@@ -79,7 +83,7 @@ def table(summaries):
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     first = next(iter(summaries.values()))
     lines += ["", f"Scenario `{first['scenario']}`, engine {first['engine']}, step {first['step_s']} s, "
-                  f"stop {first['stop_time_s']} s. Metrics as defined in `cosim/metrics.py` "
+                  f"stop {first['stop_time_s']} s. Metrics as defined in `cosim/results/metrics.py` "
                   f"(late = last quarter of the run; settling band {metrics.SETTLE_BAND} m)."]
     return "\n".join(lines) + "\n"
 
@@ -99,8 +103,8 @@ def register(subparsers):
     p.add_argument("--out", help="output folder (default results/<scenario>-comparison)")
     p.add_argument("--stop", type=float, help="stop time (s)")
     p.add_argument("--step", type=float, help="communication step (s)")
-    p.add_argument("--engine", choices=run_command.ENGINES, default="fmpy")
-    p.add_argument("--fmu-dir", default=str(run_command.FMU_DIR), help="where the FMUs are or are built")
+    p.add_argument("--engine", choices=ENGINES, default="fmpy")
+    p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built")
     p.add_argument("--override-constraints", action="store_true", help="run even if condition (25) is violated")
     p.set_defaults(func=_main)
 

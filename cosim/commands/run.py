@@ -1,7 +1,7 @@
 """``wmr-cosim run``: simulate a scenario and write results.csv, summary.json and PNG plots.
 
 Engines: ``fmpy`` (the default) co-simulates the controller and plant FMUs with
-:mod:`cosim.master`, Gauss-Seidel plant then controller; ``libcosim`` runs the same FMUs from
+:mod:`cosim.engine.master`, Gauss-Seidel plant then controller; ``libcosim`` runs the same FMUs from
 ``WMRSystem.ssp`` with libcosim (Jacobi, so one step of delay); ``inprocess`` calls the
 libraries directly, no FMU. The FMUs are built into ``fmu_dir`` when missing or older than
 their sources.
@@ -13,56 +13,16 @@ import math
 import sys
 from pathlib import Path
 
-from controller import check
+from wmr_ismc.controller import check
 
-from . import inprocess, metrics, plots, results, scenario as scenarios
+from ..config import scenario as scenarios
+from ..engine import inprocess
+from ..engine.runners import ENGINES, FMU_DIR, engine_runner
+from ..results import csv_file as results
+from ..results import metrics, plots
 
 log = logging.getLogger(__name__)
-ENGINES = ("fmpy", "libcosim", "inprocess")
 CONTROLLERS = ("paper", "baseline")
-FMU_DIR = Path("build/fmus")
-FMU_FILES = {"controller": "WMRController.fmu", "plant": "WMRPlant.fmu", "ssp": "WMRSystem.ssp"}
-SOURCE_DIRS = ("controller", "plant", "fmu_src")
-
-
-def ensure_fmus(fmu_dir=FMU_DIR):
-    """Paths of the two FMUs and the SSP in ``fmu_dir``, built first if missing or stale.
-
-    Stale means older than a Python file of the libraries or of ``fmu_src``: a run must not
-    silently use FMUs of an older controller.
-
-    Returns
-    -------
-    dict
-        ``{"controller": Path, "plant": Path, "ssp": Path}``.
-    """
-    fmu_dir = Path(fmu_dir)
-    paths = {key: fmu_dir / name for key, name in FMU_FILES.items()}
-    root = Path(__file__).resolve().parent.parent
-    sources = [p for d in SOURCE_DIRS for p in (root / d).rglob("*.py")]
-    newest = max((p.stat().st_mtime for p in sources), default=0.0)
-    missing = [p.name for p in paths.values() if not p.is_file()]
-    if missing or min(p.stat().st_mtime for p in paths.values()) < newest:
-        log.info("building the FMUs into %s (%s)", fmu_dir, f"missing {', '.join(missing)}" if missing else "stale")
-        from fmu_src.build import build
-        return {key: Path(path) for key, path in build(out_dir=fmu_dir).items()}
-    return paths
-
-
-def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel"):
-    """A function ``(scenario, on_row, progress) -> wall time`` for ``engine``."""
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
-    if engine == "inprocess":
-        return inprocess.run
-    paths = ensure_fmus(fmu_dir)
-    if engine == "libcosim":
-        from . import libcosim_engine
-        return lambda sc, on_row=None, progress=None: libcosim_engine.run(sc, paths["ssp"], on_row, progress)
-    from . import master
-    fmus = {"controller": paths["controller"], "plant": paths["plant"]}
-    return lambda sc, on_row=None, progress=None: master.run(sc, fmus=fmus, algorithm=algorithm,
-                                                             on_row=on_row, progress=progress)
 
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller="paper",
@@ -72,7 +32,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
 
     Parameters
     ----------
-    scenario : str or cosim.scenario.Scenario
+    scenario : str or cosim.config.scenario.Scenario
         Built-in name or path of a TOML file.
     step, stop, record_interval : float, optional
         Override the scenario's communication step, stop time and record interval (s).

@@ -3,8 +3,9 @@
 import json
 import logging
 
-from . import scenario as scenarios, sweep
-from .run_command import FMU_DIR
+from .. import sweep
+from ..config import scenario as scenarios
+from ..engine.runners import FMU_DIR
 
 
 def register(subparsers):

@@ -16,8 +16,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-import controller.parameters as controller_parameters
-import plant.parameters as plant_parameters
+import wmr_ismc.controller.parameters as controller_parameters
+import wmr_ismc.plant.parameters as plant_parameters
 
 from . import packaged
 
@@ -61,7 +61,7 @@ class Scenario:
 
 def builtin_names():
     """Names of the scenarios shipped with the package."""
-    return packaged.builtin_names("cosim.scenarios")
+    return packaged.builtin_names("wmr_ismc.cosim.scenarios")
 
 
 def _flatten(table, prefix=""):
@@ -118,5 +118,5 @@ def parse(text, name="<scenario>", base_dir=None):
 
 def load(name_or_path):
     """Load a built-in scenario by name, or a scenario file by path."""
-    text, name, folder = packaged.read_toml_text(name_or_path, "cosim.scenarios", "scenario", ScenarioError)
+    text, name, folder = packaged.read_toml_text(name_or_path, "wmr_ismc.cosim.scenarios", "scenario", ScenarioError)
     return parse(text, name=name, base_dir=folder)

@@ -8,18 +8,14 @@ the co-simulation master (the controller's doStep samples at its end point).
 
 import time
 
-from controller import OUTPUTS as CONTROLLER_OUTPUTS, make_controller
-from plant import OUTPUTS as PLANT_OUTPUTS, Robot
+from wmr_ismc.controller import OUTPUTS as CONTROLLER_OUTPUTS
+from wmr_ismc.controller import make_controller
+from wmr_ismc.plant import OUTPUTS as PLANT_OUTPUTS
+from wmr_ismc.plant import Robot
+
+from .errors import RunError
 
 RECORDED = tuple(s.name for s in PLANT_OUTPUTS) + tuple(s.name for s in CONTROLLER_OUTPUTS)
-
-
-class RunError(RuntimeError):
-    """A run that stopped early; ``time`` is the communication point where it failed."""
-
-    def __init__(self, message, time):
-        super().__init__(message)
-        self.time = time
 
 
 def run(scenario, on_row=None, progress=None):
@@ -27,7 +23,7 @@ def run(scenario, on_row=None, progress=None):
 
     Parameters
     ----------
-    scenario : cosim.scenario.Scenario
+    scenario : cosim.config.scenario.Scenario
     on_row : callable(time, values), optional
         Receives every recorded row, values in the order of :data:`RECORDED`.
     progress : callable(steps_done), optional

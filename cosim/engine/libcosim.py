@@ -5,7 +5,7 @@ parameter values as initial values, steps in chunks of ``record_every`` steps an
 recorded variables from a last-value observer after each chunk.
 
 libcosim's fixed-step algorithm is Jacobi (every FMU steps on the outputs of the previous
-communication point), so its results equal those of :func:`cosim.master.run` with
+communication point), so its results equal those of :func:`cosim.engine.master.run` with
 ``algorithm="jacobi"``, not those of the Gauss-Seidel default: there is a one-step delay in
 the plant-to-controller connection. Time is kept in integer nanoseconds, so the step must be
 a whole number of nanoseconds.
@@ -21,8 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from .inprocess import RECORDED, RunError
-from .master import keep_pythonfmu_globals, read_ssp, safe_extract
+from .errors import RunError
+from .files import keep_pythonfmu_globals, read_ssp, safe_extract
+from .inprocess import RECORDED
 
 log = logging.getLogger(__name__)
 
@@ -32,11 +33,11 @@ _REAL, _INTEGER, _STRING, _BOOLEAN = 0, 1, 2, 3
 
 
 def run(scenario, ssp, on_row=None, progress=None, record=RECORDED):
-    """Co-simulate ``scenario`` with libcosim; the same contract as :func:`cosim.inprocess.run`.
+    """Co-simulate ``scenario`` with libcosim; the same contract as :func:`cosim.engine.inprocess.run`.
 
     Parameters
     ----------
-    scenario : cosim.scenario.Scenario
+    scenario : cosim.config.scenario.Scenario
     ssp : path of ``WMRSystem.ssp``
     on_row : callable(time, values), optional
     progress : callable(steps_done), optional

@@ -18,7 +18,7 @@ What it does, in order:
 5. Record chosen variables every ``record_every`` steps and at the stop time.
 
 With the plant first and the controller second, Gauss-Seidel is the ordering of the
-in-process reference :mod:`cosim.inprocess`: the controller's doStep(t, h) samples the plant at
+in-process reference :mod:`cosim.engine.inprocess`: the controller's doStep(t, h) samples the plant at
 t + h, which the plant has just reached.
 
 Speed: the FMI calls go straight to the ctypes functions that fmpy loaded (``_functions``),
@@ -28,370 +28,42 @@ variables from one component to another, of one type) shares a single array: the
 through Python between the two calls.
 """
 
+
 import collections
 import contextlib
 import ctypes
-import importlib
 import logging
 import math
-import sys
 import tempfile
 import time
-import zipfile
-from pathlib import Path, PurePosixPath
-from xml.etree import ElementTree
+from pathlib import Path
 
-from fmpy import platform, read_model_description, sharedLibraryExtension
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2ValueReference, free)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2Boolean,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2ValueReference,
+    free,
+)
 from fmpy.logging import addLoggerProxy
 
-from .inprocess import RECORDED, RunError
+from .errors import STATUS, FmuError, SspError, WiringError
+from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
+from .inprocess import RECORDED
+from .wiring import FMI_TYPES, check_wiring, connect_by_name
+
+# what callers of simulate() and run() pass in and catch
+__all__ = ["Connection", "FmuError", "SspError", "WiringError", "simulate", "run", "wmr_roles"]
 
 log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
 NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
-
-# ctypes element type and the FMI getter/setter of each exchangeable variable type
-_TYPES = {
-    "Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
-    "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
-    "Boolean": (fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean"),
-}
-_PYTHON_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
-
-_SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
-_SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
-_SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
-_OSP = "{http://opensimulationplatform.com/SSP/OSPAnnotations}"
-
-Connection = collections.namedtuple("Connection", "source output target input")
-Connection.__doc__ = "Output ``output`` of component ``source`` drives input ``input`` of component ``target``."
-
-System = collections.namedtuple("System", "components connections parameters step")
-System.__doc__ = ("A system read from an SSP: ``components`` maps names to extracted FMU paths, "
-                  "``parameters`` maps component names to {variable: value}, ``step`` is the "
-                  "FixedStepAlgorithm base step (s) or None.")
-
-
-class WiringError(ValueError):
-    """A system that cannot be simulated as wired; raised before t = 0."""
-
-
-class SspError(ValueError):
-    """An SSP file that cannot be read safely or does not describe a system."""
-
-
-class FmuError(RunError):
-    """An FMU call that failed during a run.
-
-    Attributes
-    ----------
-    component : str
-        Name of the component whose call failed.
-    time : float
-        Communication point at which it failed (s).
-    messages : list of str
-        What the instance logged last.
-    """
-
-    def __init__(self, component, function, status, time, messages, detail=None):
-        if detail is not None:
-            text = f"FMU {component!r} at t = {time:.6g} s: {detail}"
-        else:
-            label = "no instance" if status is None else STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
-            text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
-        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
-        super().__init__(text, time)
-        self.component, self.messages = component, list(messages)
-
-
-# ------------------------------------------------------------------------------------------ SSP
-
-def safe_extract(archive, directory):
-    """Extract a zip archive into ``directory``, refusing members that would land outside it.
-
-    Raises
-    ------
-    SspError
-        For an absolute member path, a drive letter, a backslash or a ``..`` component.
-    """
-    with zipfile.ZipFile(archive) as zf:
-        for name in zf.namelist():
-            parts = PurePosixPath(name).parts
-            if name.startswith("/") or "\\" in name or ":" in name or ".." in parts:
-                raise SspError(f"{archive}: refusing zip member {name!r}: absolute paths and '..' are not allowed")
-        zf.extractall(directory)
-    return Path(directory)
-
-
-def _has_dtd(data):
-    head = data.upper()
-    return b"<!DOCTYPE" in head or b"<!ENTITY" in head
-
-
-def parse_xml(data, source):
-    """Parse XML bytes with the standard library, refusing DTDs (no entity expansion attacks)."""
-    if _has_dtd(data):
-        raise SspError(f"{source}: refusing XML with a DOCTYPE or ENTITY declaration")
-    try:
-        return ElementTree.fromstring(data)
-    except ElementTree.ParseError as error:
-        raise SspError(f"{source}: not well-formed XML: {error}") from None
-
-
-def read_ssp(path, directory):
-    """Extract an SSP into ``directory`` and read its system structure.
-
-    Parameters
-    ----------
-    path : path of a ``.ssp`` file
-    directory : path of an empty folder that outlives the simulation
-
-    Returns
-    -------
-    System
-    """
-    root_dir = safe_extract(path, directory).resolve()
-    ssd_path = root_dir / "SystemStructure.ssd"
-    if not ssd_path.is_file():
-        raise SspError(f"{path}: no SystemStructure.ssd at the top of the archive")
-    root = parse_xml(ssd_path.read_bytes(), f"{path}:SystemStructure.ssd")
-    system = root.find(f"{_SSD}System")
-    if system is None:
-        raise SspError(f"{path}: SystemStructure.ssd has no ssd:System")
-    components, parameters = {}, {}
-    for element in system.iterfind(f"{_SSD}Elements/{_SSD}Component"):
-        name, source = element.get("name"), element.get("source")
-        if not name or not source:
-            raise SspError(f"{path}: a ssd:Component needs both 'name' and 'source'")
-        components[name] = _inside(root_dir, source, path)
-        values = {}
-        for binding in element.iterfind(f"{_SSD}ParameterBindings/{_SSD}ParameterBinding"):
-            if binding.get("source"):
-                ssv_path = _inside(root_dir, binding.get("source"), path)
-                parameter_set = parse_xml(ssv_path.read_bytes(), f"{path}:{binding.get('source')}")
-            else:
-                parameter_set = binding.find(f"{_SSD}ParameterValues/{_SSV}ParameterSet")
-            if parameter_set is not None:
-                values.update(_ssv_values(parameter_set, path))
-        parameters[name] = values
-    connections = []
-    for c in system.iterfind(f"{_SSD}Connections/{_SSD}Connection"):
-        ends = [c.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
-        if not all(ends):
-            raise SspError(f"{path}: a ssd:Connection needs startElement, startConnector, endElement and endConnector")
-        connections.append(Connection(*ends))
-    algorithm = root.find(f"{_SSD}DefaultExperiment/{_SSD}Annotations/{_SSC}Annotation/{_OSP}Algorithm/"
-                          f"{_OSP}FixedStepAlgorithm")
-    step = float(algorithm.get("baseStepSize")) if algorithm is not None and algorithm.get("baseStepSize") else None
-    return System(components, tuple(connections), parameters, step)
-
-
-def _unsafe_member(name):
-    return name.startswith("/") or "\\" in name or ":" in name or ".." in PurePosixPath(name).parts
-
-
-def read_description(component, path, time=0.0):
-    """The fmpy model description of an FMU file, after checking that the file is safe to use.
-
-    fmpy reads modelDescription.xml with lxml, which (lxml 6) resolves internal entities
-    and stops expansion bombs with an lxml syntax error; this refuses any DTD outright, and
-    also zip members outside the archive, damaged archives and a missing binary, each with
-    an error that names the component and the file.
-
-    Raises
-    ------
-    FmuError
-        Naming ``component``, ``path`` and what is wrong, at ``time`` (the start time).
-    """
-    def refuse(problem):
-        return FmuError(component, "loading", None, time, [], detail=f"{path} {problem}")
-
-    if not Path(path).is_file():
-        raise refuse("does not exist")
-    if not zipfile.is_zipfile(path):
-        raise refuse("is not a zip archive: truncated, or not an FMU")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-            unsafe = [n for n in names if _unsafe_member(n)]
-            if unsafe:
-                raise refuse(f"has the zip member {unsafe[0]!r}: absolute paths and '..' are not allowed")
-            damaged = zf.testzip()
-            if damaged is not None:
-                raise refuse(f"is damaged: the zip member {damaged!r} fails its CRC check")
-            if "modelDescription.xml" not in names:
-                raise refuse("has no modelDescription.xml")
-            if _has_dtd(zf.read("modelDescription.xml")):
-                raise refuse("has a DOCTYPE or ENTITY declaration in modelDescription.xml: refused")
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as error:  # damaged inside the archive
-        raise refuse(f"is a damaged zip archive: {error}") from None
-    try:
-        md = read_model_description(str(path))
-    except Exception as error:  # fmpy and lxml raise many types for a bad description
-        raise refuse(f"has an invalid modelDescription.xml: {error}") from None
-    if md.coSimulation is None:
-        raise refuse("is not a co-simulation FMU")
-    binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
-    if binary not in names:
-        raise refuse(f"has no binary for this platform: {binary} is missing")
-    return md
-
-
-def _inside(root_dir, relative, archive):
-    target = (root_dir / relative).resolve()
-    if not target.is_relative_to(root_dir):
-        raise SspError(f"{archive}: {relative!r} points outside the archive")
-    if not target.is_file():
-        raise SspError(f"{archive}: {relative!r} is not in the archive")
-    return target
-
-
-def _ssv_values(parameter_set, archive):
-    converters = {"Real": float, "Integer": int, "String": str, "Boolean": lambda s: s.strip() in ("true", "1")}
-    values = {}
-    for parameter in parameter_set.iterfind(f"{_SSV}Parameters/{_SSV}Parameter"):
-        for kind, convert in converters.items():
-            value = parameter.find(f"{_SSV}{kind}")
-            if value is not None:
-                try:
-                    values[parameter.get("name")] = convert(value.get("value"))
-                except (TypeError, ValueError):
-                    raise SspError(f"{archive}: parameter {parameter.get('name')!r} has no valid "
-                                   f"{kind} value: {value.get('value')!r}") from None
-                break
-    return values
-
-
-# --------------------------------------------------------------------------------------- wiring
-
-def connect_by_name(descriptions):
-    """Connections from every output to the inputs of the same name in the other components.
-
-    Parameters
-    ----------
-    descriptions : dict of str to fmpy ModelDescription
-    """
-    outputs = collections.defaultdict(list)
-    for component, md in descriptions.items():
-        for v in md.modelVariables:
-            if v.causality == "output":
-                outputs[v.name].append(component)
-    connections = []
-    for component, md in descriptions.items():
-        for v in md.modelVariables:
-            sources = [s for s in outputs.get(v.name, ()) if s != component] if v.causality == "input" else []
-            if len(sources) > 1:
-                raise WiringError(f"input {component}.{v.name} could be driven by {', '.join(sources)}: "
-                                  "connect it explicitly")
-            if sources:
-                connections.append(Connection(sources[0], v.name, component, v.name))
-    return tuple(connections)
-
-
-def check_wiring(descriptions, connections, parameters, record):
-    """Raise :class:`WiringError` naming the first problem of the system; return the recorded variables.
-
-    Parameters
-    ----------
-    descriptions : dict of str to fmpy ModelDescription
-    connections : sequence of Connection
-    parameters : dict of str to dict of str to value
-    record : sequence of str
-        Variable names; each must be the output of one component, or exist in only one.
-
-    Returns
-    -------
-    list of (component, fmpy ModelVariable)
-    """
-    variables = {c: {v.name: v for v in md.modelVariables} for c, md in descriptions.items()}
-
-    def lookup(component, name, role):
-        if component not in variables:
-            raise WiringError(f"{role} names unknown component {component!r}; components: {', '.join(variables)}")
-        if name not in variables[component]:
-            raise WiringError(f"{role}: unknown variable {component}.{name}")
-        return variables[component][name]
-
-    driven = {}
-    for c in connections:
-        role = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
-        out, inp = lookup(c.source, c.output, role), lookup(c.target, c.input, role)
-        if out.causality != "output":
-            raise WiringError(f"{role}: {c.source}.{c.output} has causality {out.causality!r}, not 'output'")
-        if inp.causality != "input":
-            raise WiringError(f"{role}: {c.target}.{c.input} has causality {inp.causality!r}, not 'input'")
-        if out.type != inp.type:
-            raise WiringError(f"{role}: type mismatch, {c.source}.{c.output} is {out.type} "
-                              f"but {c.target}.{c.input} is {inp.type}")
-        if out.type not in _TYPES:
-            raise WiringError(f"{role}: {out.type} connections are not supported")
-        if (c.target, c.input) in driven:
-            raise WiringError(f"input {c.target}.{c.input} is driven twice: by {driven[c.target, c.input]} "
-                              f"and by {c.source}.{c.output}")
-        driven[c.target, c.input] = f"{c.source}.{c.output}"
-    for component, values in parameters.items():
-        for name, value in values.items():
-            v = lookup(component, name, "parameter")
-            if v.causality not in ("parameter", "input"):
-                raise WiringError(f"{component}.{name} has causality {v.causality!r}: only parameters and inputs "
-                                  "can be given values")
-            if (component, name) in driven:
-                raise WiringError(f"{component}.{name} is both connected and given a value")
-            if not isinstance(value, _PYTHON_TYPES[v.type]) or (v.type != "Boolean" and isinstance(value, bool)):
-                raise WiringError(f"{component}.{name} is {v.type}, cannot set it to {value!r}")
-    for component, table in variables.items():
-        for v in table.values():
-            if v.causality == "input" and (component, v.name) not in driven \
-                    and v.name not in parameters.get(component, {}):
-                raise WiringError(f"input {component}.{v.name} is not connected: connect it or give it a value")
-    recorded = []
-    for name in record:
-        owners = [c for c, table in variables.items() if name in table]
-        # a connected signal has the same name at both ends: record it where it is produced
-        producers = [c for c in owners if variables[c][name].causality == "output"]
-        owners = producers if len(producers) == 1 else owners
-        if len(owners) != 1:
-            raise WiringError(f"recorded variable {name!r} is in {'no component' if not owners else ' and '.join(owners)}")
-        v = variables[owners[0]][name]
-        if v.type not in _TYPES:
-            raise WiringError(f"recorded variable {owners[0]}.{name} is {v.type}; only numbers can be recorded")
-        recorded.append((owners[0], v))
-    return recorded
-
-
-# -------------------------------------------------------------------------------------- running
-
-def keep_pythonfmu_globals(unzip_dir):
-    """Work around pythonfmu 0.7.0 releasing the entry module's globals on every instantiation.
-
-    Its ``findClass`` (PySlaveInstance.cpp) ends with ``Py_DECREF(pGlobals)`` on the borrowed
-    reference from ``PyModule_GetDict``, so each fmi2Instantiate drops one reference to the
-    ``__dict__`` of the FMU's entry module. The second instance of the same FMU in a process
-    then fails ("module has no attribute 'WMRPlant'") or crashes. The FMU runs in this
-    interpreter, so the entry module is imported here and its dict is given one reference per
-    coming instantiation. A no-op for FMUs not made by pythonfmu.
-
-    Parameters
-    ----------
-    unzip_dir : path of an extracted FMU (its ``resources`` folder must still exist)
-    """
-    resources = Path(unzip_dir) / "resources"
-    marker = resources / "slavemodule.txt"
-    if not marker.is_file():
-        return
-    module_name = marker.read_text().strip()
-    if module_name not in sys.modules:
-        sys.path.insert(0, str(resources))
-        try:
-            importlib.import_module(module_name)
-        finally:
-            sys.path.remove(str(resources))
-    ctypes.pythonapi.Py_IncRef(ctypes.py_object(sys.modules[module_name].__dict__))
 
 
 class _Instance:
@@ -445,7 +117,7 @@ class _Group:
     """
 
     def __init__(self, source, target, kind, outputs, inputs, names):
-        ctype, getter, setter = _TYPES[kind]
+        ctype, getter, setter = FMI_TYPES[kind]
         n = len(outputs)
         self.source, self.target, self.getter, self.setter = source, target, getter, setter
         self.names, self.is_real = tuple(names), kind == "Real"
@@ -491,7 +163,7 @@ def _recorder(instances, recorded):
     for index, (component, v) in enumerate(recorded):
         by_call[component, v.type].append((index, v.valueReference))
     for (component, kind), items in by_call.items():
-        ctype, getter, _ = _TYPES[kind]
+        ctype, getter, _ = FMI_TYPES[kind]
         n = len(items)
         values = (ctype * n)()
         instance = instances[component]
@@ -544,7 +216,7 @@ def _set_values(instance, md, values, time):
             array = (ctypes.c_char_p * 1)(value.encode("utf-8"))
             instance.call("fmi2SetString", vr, 1, array, time=time)
         else:
-            ctype, _, setter = _TYPES[v.type]
+            ctype, _, setter = FMI_TYPES[v.type]
             instance.call(setter, vr, 1, (ctype * 1)(value), time=time)
 
 
@@ -767,11 +439,11 @@ def wmr_roles(descriptions):
 def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED):
     """Co-simulate a scenario through the controller and plant FMUs.
 
-    The same contract as :func:`cosim.inprocess.run`, so the two are interchangeable engines.
+    The same contract as :func:`cosim.engine.inprocess.run`, so the two are interchangeable engines.
 
     Parameters
     ----------
-    scenario : cosim.scenario.Scenario
+    scenario : cosim.config.scenario.Scenario
     fmus : dict with keys 'controller' and 'plant', optional
         Paths of the two FMUs, wired by equal names.
     ssp : path, optional
@@ -780,7 +452,7 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
     algorithm : {'gauss-seidel', 'jacobi'}
         Gauss-Seidel steps the plant first, then the controller.
     on_row, progress, record
-        As for :func:`simulate`; ``record`` defaults to :data:`cosim.inprocess.RECORDED`.
+        As for :func:`simulate`; ``record`` defaults to :data:`cosim.engine.inprocess.RECORDED`.
 
     Returns
     -------

@@ -11,338 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import linear
+from .figures import draw_figures
+from .loop import CHANNELS, loop_model
+from .summary import LOOPS, compute, fmt, fmt_pole
 
 log = logging.getLogger(__name__)
-
-SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
-QUICK_SWEEP_FACTORS = (0.5, 1.0, 2.0)
-CHECK_FREQUENCIES = (2.0, 5.0, 10.0, 20.0, 40.0)  # rad/s, below and around the bandwidth
-QUICK_CHECK_FREQUENCIES = (2.0, 20.0)
-STEP_FACTORS = (0.9, 0.97, 1.03, 1.1)  # of the predicted largest stable step, co-simulated
-QUICK_STEP_FACTORS = (0.9, 1.1)
-BACKENDS = ("fmu", "inprocess")
-LOOPS = ("as_wired", "actuator")  # aux_path True / False in cosim.linear
-BANDWIDTH_DB = -3
-
-
-def fmt(x):
-    """The one number format of the report (4 significant digits)."""
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, int):
-        return str(x)
-    if x is None or not math.isfinite(x):
-        return "inf" if x == math.inf else ("-inf" if x == -math.inf else "n/a")
-    return f"{x:.4g}"
-
-
-def _pole_pairs(poles):
-    """Poles as [re, im] pairs (JSON has no complex numbers)."""
-    return [[float(p.real), float(p.imag)] for p in np.sort_complex(np.asarray(poles, dtype=complex))]
-
-
-def _fmt_pole(p):
-    re, im = p
-    return fmt(re) if im == 0.0 else f"{fmt(re)} {'+' if im > 0 else '-'} {fmt(abs(im))} j"
-
-
-def _rel_diff(a, b):
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
-
-
-def _agreement(lm):
-    """Largest relative differences between the three constructions of the same loop."""
-    omega = np.logspace(-1, 3, 9)
-    cont = linear.mimo_closed_loop(lm)
-    lin = linear.linearized_loop(lm)
-    out = {"interconnect_vs_linearize": _rel_diff(lin(1j * omega), cont(1j * omega))}
-    z = np.exp(1j * omega * lm.h)
-    disc = linear.mimo_closed_loop(lm, dt=True)
-    worst_c, worst_d = 0.0, 0.0
-    # loop input/output indices of channel j in the MIMO closed loop: r_j -> nu_j
-    for j in range(2):
-        hand = linear.channel_closed_loop(lm, j)
-        hand_d = linear.channel_closed_loop(lm, j, dt=True)
-        worst_c = max(worst_c, _rel_diff(np.squeeze(hand(1j * omega)[0, 0]), np.squeeze(cont(1j * omega)[j, j])))
-        worst_d = max(worst_d, _rel_diff(np.squeeze(hand_d(z)[0, 0]), np.squeeze(disc(z)[j, j])))
-    out["handbuilt_vs_interconnect"] = worst_c
-    out["handbuilt_vs_interconnect_discrete"] = worst_d
-    return out
-
-
-def _euler_step_limit(poles):
-    """Largest h with |1 + h p| < 1 for every continuous pole p: the forward-Euler stability limit."""
-    lim = [-2.0 * p.real / abs(p) ** 2 for p in poles if p.real < 0.0]
-    return float(min(lim))
-
-
-def resolve_backend(backend, fmu_dir="build/fmus"):
-    """The simulation backend of the nonlinear checks.
-
-    Parameters
-    ----------
-    backend : {'fmu', 'inprocess'} or callable
-        'fmu': co-simulate WMRController.fmu and WMRPlant.fmu (built into ``fmu_dir`` when missing
-        or stale); 'inprocess': the library loop; a callable is used as it is.
-    """
-    if callable(backend):
-        return backend
-    if backend == "inprocess":
-        return linear.inprocess_backend
-    if backend == "fmu":
-        from .run_command import ensure_fmus
-        return linear.fmu_backend(ensure_fmus(fmu_dir))
-    raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)} or pass a function")
-
-
-def _whole_loop(lm):
-    """Poles, largest stable step and loop gains of the whole loop (kinematic law closed)."""
-    poles = np.linalg.eigvals(linear.full_closed_loop(lm).A)
-    disc = np.linalg.eigvals(linear.full_closed_loop(lm, dt=True).A)
-    loops = {}
-    for name, aux_path in zip(LOOPS, (True, False)):
-        loops[name] = {}
-        for j, ch in enumerate(linear.CHANNELS):
-            loops[name][ch] = linear.siso_merits(linear.full_loop_gain(lm, j, aux_path=aux_path))
-            loops[name][f"{ch}_discrete"] = linear.siso_merits(linear.full_loop_gain(lm, j, dt=True, aux_path=aux_path))
-    return {"poles": _pole_pairs(poles), "discrete_spectral_radius": float(np.abs(disc).max()),
-            "h_stable": linear.full_largest_stable_step(lm), "loops": loops}
-
-
-def compute(scenario="paper-circle", quick=False, backend="fmu"):
-    """Every figure of merit of the velocity loop of ``scenario``, as a JSON-ready dict.
-
-    Parameters
-    ----------
-    scenario : str or cosim.scenario.Scenario
-    quick : bool
-        Fewer sweep points and nonlinear checks (for tests).
-    backend : {'fmu', 'inprocess'} or callable
-        Simulation backend for the nonlinear checks (see :func:`resolve_backend`).
-    """
-    backend = resolve_backend(backend)
-    lm = linear.loop_model(scenario)
-    h = lm.h
-    d = {"scenario": lm.scenario, "sample_time_s": h, "backend": getattr(backend, "__name__", str(backend)),
-         "floors": {"pm_deg": linear.FLOOR_PM_DEG, "ms": linear.FLOOR_MS}, "bandwidth_db": BANDWIDTH_DB,
-         "operating_point": {"v": lm.nu_op[0], "w": lm.nu_op[1], "tau_right": lm.tau_op[0], "tau_left": lm.tau_op[1],
-                             "s_v": lm.s_op[0], "s_w": lm.s_op[1], "K_v": lm.k_lin[0], "K_w": lm.k_lin[1],
-                             "tau_max": lm.tau_max},
-         "gains": {"c_v": lm.c[0], "c_w": lm.c[1], "lambda1": lm.lambda1, "lambda2": lm.lambda2, "k_tanh": lm.k_tanh,
-                   "L_v": lm.gain[0], "L_w": lm.gain[1], "k_eps": lm.k_eps, "k_s": lm.k_s}}
-    log.info("linear analysis of %s at h = %g s", lm.scenario, h)
-    cont_poles = linear.closed_loop_poles(lm)
-    disc_poles = linear.closed_loop_poles(lm, dt=True)
-    d["poles"] = {"continuous": _pole_pairs(cont_poles), "discrete": _pole_pairs(disc_poles),
-                  "discrete_spectral_radius": float(np.abs(disc_poles).max())}
-    try:
-        d["poles"]["analytic"] = {ch: _pole_pairs(linear.analytic_poles(lm, j)) for j, ch in enumerate(linear.CHANNELS)}
-    except ValueError:
-        pass
-    d["agreement"] = _agreement(lm)
-    loops = {}
-    for name, aux_path in zip(LOOPS, (True, False)):
-        entry = {}
-        for j, ch in enumerate(linear.CHANNELS):
-            entry[ch] = linear.siso_merits(linear.channel_loop_gain(lm, j, aux_path=aux_path))
-            entry[f"{ch}_discrete"] = linear.siso_merits(linear.channel_loop_gain(lm, j, dt=True, aux_path=aux_path))
-        for wheel in linear.WHEELS:
-            entry[f"{wheel}_wheel"] = linear.siso_merits(linear.mimo_loop_gain(lm, aux_path=aux_path, broken=(wheel,)))
-        entry["both"] = linear.mimo_merits(linear.mimo_loop_gain(lm, aux_path=aux_path))
-        entry["both_discrete"] = linear.mimo_merits(linear.mimo_loop_gain(lm, dt=True, aux_path=aux_path))
-        loops[name] = entry
-    d["loops"] = loops
-    whole = linear.has_whole_loop(lm)
-    if whole:
-        d["whole_loop"] = _whole_loop(lm)
-    d["steps"] = {ch: {"continuous": linear.step_metrics(lm, j), "discrete": linear.step_metrics(lm, j, dt=True)}
-                  for j, ch in enumerate(linear.CHANNELS)}
-    h_stable = linear.largest_stable_step(lm)
-    sizes = {"h_stable": h_stable, "h_stable_euler": _euler_step_limit(cont_poles)}
-    for name, aux_path in zip(LOOPS, (True, False)):
-        sizes[f"h_floor_{name}"] = linear.largest_step_meeting_floors(lm, h_stable, aux_path=aux_path)
-    grid = np.concatenate([np.logspace(-4, math.log10(0.9 * h_stable), 6 if quick else 12),
-                           [0.99 * h_stable, 1.05 * h_stable]])
-    sweep = []
-    for hh in grid:
-        row = {"h": float(hh), "spectral_radius": linear.spectral_radius(lm, hh)}
-        for name, aux_path in zip(LOOPS, (True, False)):
-            pm, ms, _ = linear.floor_merits(lm, hh, aux_path=aux_path)
-            row[f"pm_deg_{name}"], row[f"ms_{name}"] = pm, ms
-        sweep.append(row)
-    sizes["sweep"] = sweep
-    d["step_size"] = sizes
-    factors = QUICK_SWEEP_FACTORS if quick else SWEEP_FACTORS
-    d["gain_sweeps"] = {p: linear.gain_sweep(lm, p, factors) for p in linear.SWEEPS}
-    # nonlinear checks with the backend
-    nl = {"step": {}, "frequency": {}, "stability": None}
-    for ch in linear.CHANNELS:
-        r = linear.step_check(scenario, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
-        nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
-                                            "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
-        nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
-    freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
-    for ch in linear.CHANNELS:
-        nl["frequency"][ch] = linear.frequency_check(scenario, channel=ch, frequencies=freqs, backend=backend,
-                                                     periods=2 if quick else 3)
-    h_star = d["whole_loop"]["h_stable"] if whole else h_stable
-    nl["stability"] = linear.stability_check(scenario, h_star=h_star, stop_time=1.5 if quick else 3.0,
-                                             factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
-    d["nonlinear"] = nl
-    return d
-
-
-# ----------------------------------------------------------------------------------------
-# Figures
-
-
-def _figures(d, lm, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    files = {}
-    omega = linear.frequency_grid(0)
-    # Bode of L, S, T for channel v (velocity loop), and L of the whole loop per channel with the measured points
-    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    for name, aux_path, style in (("as wired", True, "-"), ("actuator", False, "--")):
-        L = linear.channel_loop_gain(lm, 0, aux_path=aux_path)
-        Lw = np.squeeze(L(1j * omega))
-        S = 1.0 / (1.0 + Lw)
-        T = Lw * S
-        for val, lab, col in ((Lw, "L", "C0"), (S, "S", "C1"), (T, "T", "C2")):
-            ax_m.semilogx(omega, 20 * np.log10(np.abs(val)), style, color=col, label=f"{lab} v ({name})")
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(Lw))), style, color="C0", label=f"L v ({name})")
-    whole = "whole_loop" in d
-    for ch, rows in d["nonlinear"]["frequency"].items():
-        col, marker = ("C3", "x") if ch == "v" else ("C4", "+")
-        j = linear.CHANNELS.index(ch)
-        Lwhole = linear.full_loop_gain(lm, j, aux_path=True) if whole else linear.channel_loop_gain(lm, j)
-        resp = np.squeeze(Lwhole(1j * omega))
-        label = "whole loop" if whole else "velocity loop"
-        ax_m.semilogx(omega, 20 * np.log10(np.abs(resp)), ":", color=col, label=f"L {ch} ({label}, as wired)")
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), ":", color=col, label=f"L {ch} ({label})")
-        w = [r["omega"] for r in rows]
-        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], marker, color="k",
-                      label=f"L {ch} measured ({d['backend']})")
-        lin_phase = np.interp(np.log(w), np.log(omega), np.degrees(np.unwrap(np.angle(resp))))
-        meas = np.array([r["phase_deg_measured"] for r in rows])
-        # put the measured phase on the same branch as the unwrapped linear phase
-        meas = meas + 360.0 * np.round((lin_phase - meas) / 360.0)
-        ax_p.semilogx(w, meas, marker, color="k", label=f"L {ch} measured")
-    ax_m.set_ylim(-40, 80)
-    ax_m.set_ylabel("gain (dB)")
-    ax_p.set_ylabel("phase of L (deg)")
-    ax_p.set_xlabel("frequency (rad/s)")
-    ax_m.legend(fontsize=6, ncol=2)
-    ax_p.legend(fontsize=6)
-    ax_m.grid(True, which="both", alpha=0.3)
-    ax_p.grid(True, which="both", alpha=0.3)
-    ax_m.set_title(f"loop broken at the plant input ({d['scenario']})")
-    files["bode"] = _save(fig, out, "bode.png")
-    # Nyquist
-    fig, ax = plt.subplots(figsize=(6, 6))
-    for name, aux_path, style in (("as wired", True, "-"), ("actuator", False, "--")):
-        Lw = np.squeeze(linear.channel_loop_gain(lm, 0, aux_path=aux_path)(1j * np.logspace(0, 4, 3000)))
-        ax.plot(Lw.real, Lw.imag, style, label=f"L ({name})")
-        ax.plot(Lw.real, -Lw.imag, style, alpha=0.3)
-    t = np.linspace(0, 2 * np.pi, 200)
-    ms = d["floors"]["ms"]
-    ax.plot(-1 + np.cos(t) / ms, np.sin(t) / ms, "k:", label="|S| = Ms floor")
-    ax.plot([-1], [0], "r+", markersize=12)
-    ax.set_xlim(-4, 2)
-    ax.set_ylim(-3, 3)
-    ax.set_aspect("equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Nyquist of L, channel v (w >= 1 rad/s)")
-    files["nyquist"] = _save(fig, out, "nyquist.png")
-    # pole-zero maps
-    fig, (ax_c, ax_d) = plt.subplots(1, 2, figsize=(10, 4.5))
-    cl = linear.mimo_closed_loop(lm)
-    p = np.array([complex(*x) for x in d["poles"]["continuous"]])
-    ax_c.plot(p.real, p.imag, "kx", label="closed-loop poles")
-    z = linear.channel_loop_gain(lm, 0).zeros()
-    ax_c.plot(z.real, z.imag, "o", mfc="none", label="zeros of L (v)")
-    ax_c.set_title("continuous")
-    ax_c.grid(True, alpha=0.3)
-    ax_c.legend(fontsize=8)
-    pd = np.array([complex(*x) for x in d["poles"]["discrete"]])
-    ax_d.plot(pd.real, pd.imag, "kx")
-    t = np.linspace(0, 2 * np.pi, 400)
-    ax_d.plot(np.cos(t), np.sin(t), "k:", lw=0.8)
-    ax_d.set_xlim(0.9, 1.01)
-    ax_d.set_ylim(-0.05, 0.05)
-    ax_d.set_title(f"discrete, h = {fmt(d['sample_time_s'])} s")
-    ax_d.grid(True, alpha=0.3)
-    del cl
-    files["pzmap"] = _save(fig, out, "pzmap.png")
-    # linear vs nonlinear steps
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for ax, (ch, r) in zip(axes, d["nonlinear"]["step"].items()):
-        s = r["series"]
-        a = r["amplitude"]
-        ax.plot(s["time"], np.array(s["qc_linear"]) / a, label="linear (discrete, whole loop)")
-        ax.plot(s["time"], np.array(s["qc_nonlinear"]) / a, "--", label=f"nonlinear ({d['backend']})")
-        ax.set_title(f"channel {ch}: command response to a torque step at the plant input")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("q_c / step")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    files["steps"] = _save(fig, out, "steps.png")
-    # step-size sweep
-    sw = d["step_size"]["sweep"]
-    hs = [r["h"] for r in sw]
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-    a1.semilogx(hs, [r["spectral_radius"] for r in sw], "o-")
-    a1.axhline(1.0, color="k", lw=0.8)
-    a1.set_ylabel("max |z|")
-    for name in LOOPS:
-        a2.semilogx(hs, [r[f"pm_deg_{name}"] for r in sw], "o-", label=name)
-        a3.semilogx(hs, [r[f"ms_{name}"] for r in sw], "o-", label=name)
-    a2.axhline(d["floors"]["pm_deg"], color="k", lw=0.8)
-    a3.axhline(d["floors"]["ms"], color="k", lw=0.8)
-    a3.set_yscale("log")
-    a2.set_ylabel("PM (deg)")
-    a3.set_ylabel("Ms")
-    a3.set_xlabel("sample time h (s)")
-    for a in (a1, a2, a3):
-        a.axvline(d["step_size"]["h_stable"], color="r", lw=0.8)
-        a.grid(True, which="both", alpha=0.3)
-    a2.legend(fontsize=8)
-    files["step_size"] = _save(fig, out, "step_size.png")
-    # gain sweeps
-    fig, axes = plt.subplots(2, 4, figsize=(14, 6))
-    for k, (param, rows) in enumerate(d["gain_sweeps"].items()):
-        ax = axes[0, k]
-        for r in rows:
-            pp = np.array(r["poles"])
-            ax.plot(pp[:, 0], pp[:, 1], "x", label=f"x{fmt(r['factor'])}")
-        ax.set_title(f"poles (v) vs {param}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6)
-        ax = axes[1, k]
-        f = [r["factor"] for r in rows]
-        ax.semilogx(f, [r["pm_deg"] for r in rows], "o-", label="PM (deg)")
-        ax.semilogx(f, [10 * r["ms"] for r in rows], "s-", label="10 Ms")
-        ax.semilogx(f, [1000 * r["h_stable"] for r in rows], "^-", label="h_stable (ms)")
-        ax.set_xlabel(f"{param} factor")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6)
-    files["gain_sweeps"] = _save(fig, out, "gain_sweeps.png")
-    plt.close("all")
-    return files
-
-
-def _save(fig, out, name):
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
-    return name
-
-
-# ----------------------------------------------------------------------------------------
-# Report
 
 
 def _table(header, rows):
@@ -365,11 +38,11 @@ def render(d, files):
     out.append(_table(["c_v", "c_w", "lambda1", "lambda2", "k", "L_v", "L_w", "K_eps", "K_s"],
                       [[fmt(g[k]) for k in ("c_v", "c_w", "lambda1", "lambda2", "k_tanh", "L_v", "L_w", "k_eps", "k_s")]]))
     out += ["", "## Closed-loop poles", ""]
-    rows = [["continuous (MIMO)", ", ".join(_fmt_pole(p) for p in d["poles"]["continuous"])],
-            ["discrete (MIMO)", ", ".join(_fmt_pole(p) for p in d["poles"]["discrete"])],
+    rows = [["continuous (MIMO)", ", ".join(fmt_pole(p) for p in d["poles"]["continuous"])],
+            ["discrete (MIMO)", ", ".join(fmt_pole(p) for p in d["poles"]["discrete"])],
             ["discrete max abs z", fmt(d["poles"]["discrete_spectral_radius"])]]
     for ch, pp in d["poles"].get("analytic", {}).items():
-        rows.append([f"analytic, channel {ch}", ", ".join(_fmt_pole(p) for p in pp)])
+        rows.append([f"analytic, channel {ch}", ", ".join(fmt_pole(p) for p in pp)])
     out.append(_table(["model", "poles"], rows))
     a = d["agreement"]
     out += ["", "Largest relative differences between the constructions of the loop: hand-built vs interconnect "
@@ -413,7 +86,7 @@ def render(d, files):
                 f"Largest stable step of the whole discrete loop: {fmt(wl['h_stable'])} s; discrete max abs z at h: "
                 f"{fmt(wl['discrete_spectral_radius'])}.", ""]
         out.append(_table(["model", "poles"],
-                          [["continuous (whole loop)", ", ".join(_fmt_pole(p) for p in wl["poles"])]]))
+                          [["continuous (whole loop)", ", ".join(fmt_pole(p) for p in wl["poles"])]]))
         out.append("")
         rows = []
         for name in LOOPS:
@@ -429,7 +102,7 @@ def render(d, files):
             "input -> the command q_c (the law learning the disturbance). For a single-input loop both are "
             "T = L/(1+L), so their step_info agrees; the peak velocity error is for the disturbance step.", ""]
     rows = []
-    for ch in linear.CHANNELS:
+    for ch in CHANNELS:
         for kind in ("continuous", "discrete"):
             s = d["steps"][ch][kind]
             rows.append([ch, kind] + [fmt(s[k]) for k in ("ref_RiseTime", "ref_SettlingTime", "ref_Overshoot",
@@ -450,7 +123,7 @@ def render(d, files):
     rows = []
     for param, rs in d["gain_sweeps"].items():
         for r in rs:
-            rows.append([param, fmt(r["factor"]), fmt(r["value"]), ", ".join(_fmt_pole(p) for p in r["poles"]),
+            rows.append([param, fmt(r["factor"]), fmt(r["value"]), ", ".join(fmt_pole(p) for p in r["poles"]),
                          fmt(r["pm_deg"]), fmt(r["gm_upper"]), fmt(r["gm_lower"]), fmt(r["ms"]), fmt(r["bandwidth"]),
                          fmt(r["h_stable"])])
     out.append(_table(["gain", "factor", "value", "closed-loop poles", "PM (deg)", "GM up", "GM down", "Ms",
@@ -506,7 +179,7 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
 
     Parameters
     ----------
-    scenario : str or cosim.scenario.Scenario
+    scenario : str or cosim.config.scenario.Scenario
     out : path
     quick : bool
         Fewer sweep points and shorter nonlinear checks.
@@ -521,7 +194,7 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     d = compute(scenario, quick=quick, backend=backend)
-    files = _figures(d, linear.loop_model(scenario), out)
+    files = draw_figures(d, loop_model(scenario), out)
     d["figures"] = files
     (out / "report.md").write_text(render(d, files))
     (out / "linear.json").write_text(json.dumps(_json_safe(d), indent=1) + "\n")

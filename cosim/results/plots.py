@@ -1,7 +1,7 @@
 """PNG figures of runs, in the layout of the paper's Figs. 5-16.
 
-Every function takes result arrays as read by :func:`cosim.results.read` (columns of
-:data:`cosim.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
+Every function takes result arrays as read by :func:`cosim.results.csv_file.read` (columns of
+:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
 paths. matplotlib runs on the Agg backend, so no display is needed.
 """
 

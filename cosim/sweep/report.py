@@ -18,7 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from . import sweep  # noqa: E402
+from .spec import STATUSES, metric_names  # noqa: E402
+from .table import format_value, read_rows  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -33,16 +34,16 @@ def write(out, spec, scenario_name):
     ----------
     out : path
         The sweep's folder.
-    spec : cosim.sweep.Spec
+    spec : cosim.Spec
     scenario_name : str
     """
     out = Path(out)
-    rows, _ = sweep.read_rows(out / "sweep.csv")
+    rows, _ = read_rows(out / "sweep.csv")
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     labels = [p.label for p in spec.parameters]
     metric = spec.report["metric"]
-    counts = {s: sum(r["status"] == s for r in rows) for s in sweep.STATUSES}
+    counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
     total = len(rows)
     lines = [f"# Sweep `{spec.name}` on `{scenario_name}`", ""]
     if spec.description:
@@ -61,7 +62,7 @@ def write(out, spec, scenario_name):
     lines += ["## Metric distributions", "",
               f"Over the {len(finished)} finished cases (ok and failed).", "",
               "| metric | min | median | 90 % | max | not finite | histogram |", "|---|---|---|---|---|---|---|"]
-    for name in sweep.metric_names():
+    for name in metric_names():
         values = np.array([float(r[name]) for r in finished if r[name] != ""])
         finite = values[np.isfinite(values)]
         path = _histogram(finite, name, figures / f"hist_{name}.png")
@@ -149,7 +150,7 @@ def _heatmap(rows, spec, axes, metric, figures):
     """A heat map of the worst ``metric`` per cell of two grid parameters: Markdown lines and a PNG."""
     by_label = {p.label: p for p in spec.parameters}
     xs, ys = (by_label[a].values for a in axes)
-    keys = [[sweep.format_value(v) for v in values] for values in (xs, ys)]
+    keys = [[format_value(v) for v in values] for values in (xs, ys)]
     grid = np.full((len(ys), len(xs)), -np.inf)
     marks = [["" for _ in xs] for _ in ys]
     for r in rows:

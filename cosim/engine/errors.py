@@ -1,0 +1,48 @@
+"""What a run can fail with: each error names the component, the variable or the file.
+
+:class:`RunError` is any run that stopped early; :class:`FmuError` an FMU call that failed
+(or an FMU file refused before t = 0); :class:`WiringError` a system that cannot be simulated
+as wired; :class:`SspError` an SSP file that cannot be read safely.
+"""
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class RunError(RuntimeError):
+    """A run that stopped early; ``time`` is the communication point where it failed."""
+
+    def __init__(self, message, time):
+        super().__init__(message)
+        self.time = time
+
+
+class WiringError(ValueError):
+    """A system that cannot be simulated as wired; raised before t = 0."""
+
+
+class SspError(ValueError):
+    """An SSP file that cannot be read safely or does not describe a system."""
+
+
+class FmuError(RunError):
+    """An FMU call that failed during a run.
+
+    Attributes
+    ----------
+    component : str
+        Name of the component whose call failed.
+    time : float
+        Communication point at which it failed (s).
+    messages : list of str
+        What the instance logged last.
+    """
+
+    def __init__(self, component, function, status, time, messages, detail=None):
+        if detail is not None:
+            text = f"FMU {component!r} at t = {time:.6g} s: {detail}"
+        else:
+            label = "no instance" if status is None else STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+            text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
+        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
+        super().__init__(text, time)
+        self.component, self.messages = component, list(messages)

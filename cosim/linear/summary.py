@@ -1,0 +1,218 @@
+"""Every figure of merit of a scenario's loop as one JSON-ready dict: :func:`compute`.
+
+The models (loop, channel, two_wheel, nonlinear, whole_loop), their figures of merit (merit)
+and the nonlinear checks (checks) are put together here; report.md, linear.json and the
+figures are all written from this dict, so they agree by construction.
+"""
+
+import logging
+import math
+
+import numpy as np
+
+from .channel import channel_closed_loop, channel_loop_gain
+from .checks import (
+    fmu_backend,
+    frequency_check,
+    has_whole_loop,
+    inprocess_backend,
+    stability_check,
+    step_check,
+)
+from .loop import CHANNELS, FLOOR_MS, FLOOR_PM_DEG, WHEELS, loop_model
+from .merit import (
+    SWEEPS,
+    analytic_poles,
+    closed_loop_poles,
+    floor_merits,
+    gain_sweep,
+    largest_stable_step,
+    largest_step_meeting_floors,
+    mimo_merits,
+    siso_merits,
+    spectral_radius,
+    step_metrics,
+)
+from .nonlinear import linearized_loop
+from .two_wheel import mimo_closed_loop, mimo_loop_gain
+from .whole_loop import full_closed_loop, full_largest_stable_step, full_loop_gain
+
+log = logging.getLogger(__name__)
+
+
+SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+QUICK_SWEEP_FACTORS = (0.5, 1.0, 2.0)
+CHECK_FREQUENCIES = (2.0, 5.0, 10.0, 20.0, 40.0)  # rad/s, below and around the bandwidth
+QUICK_CHECK_FREQUENCIES = (2.0, 20.0)
+STEP_FACTORS = (0.9, 0.97, 1.03, 1.1)  # of the predicted largest stable step, co-simulated
+QUICK_STEP_FACTORS = (0.9, 1.1)
+BACKENDS = ("fmu", "inprocess")
+LOOPS = ("as_wired", "actuator")  # aux_path True / False in cosim.linear.channel
+BANDWIDTH_DB = -3
+
+
+def fmt(x):
+    """The one number format of the report (4 significant digits)."""
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if x is None or not math.isfinite(x):
+        return "inf" if x == math.inf else ("-inf" if x == -math.inf else "n/a")
+    return f"{x:.4g}"
+
+
+def _pole_pairs(poles):
+    """Poles as [re, im] pairs (JSON has no complex numbers)."""
+    return [[float(p.real), float(p.imag)] for p in np.sort_complex(np.asarray(poles, dtype=complex))]
+
+
+def fmt_pole(p):
+    re, im = p
+    return fmt(re) if im == 0.0 else f"{fmt(re)} {'+' if im > 0 else '-'} {fmt(abs(im))} j"
+
+
+def _rel_diff(a, b):
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+def _agreement(lm):
+    """Largest relative differences between the three constructions of the same loop."""
+    omega = np.logspace(-1, 3, 9)
+    cont = mimo_closed_loop(lm)
+    lin = linearized_loop(lm)
+    out = {"interconnect_vs_linearize": _rel_diff(lin(1j * omega), cont(1j * omega))}
+    z = np.exp(1j * omega * lm.h)
+    disc = mimo_closed_loop(lm, dt=True)
+    worst_c, worst_d = 0.0, 0.0
+    # loop input/output indices of channel j in the MIMO closed loop: r_j -> nu_j
+    for j in range(2):
+        hand = channel_closed_loop(lm, j)
+        hand_d = channel_closed_loop(lm, j, dt=True)
+        worst_c = max(worst_c, _rel_diff(np.squeeze(hand(1j * omega)[0, 0]), np.squeeze(cont(1j * omega)[j, j])))
+        worst_d = max(worst_d, _rel_diff(np.squeeze(hand_d(z)[0, 0]), np.squeeze(disc(z)[j, j])))
+    out["handbuilt_vs_interconnect"] = worst_c
+    out["handbuilt_vs_interconnect_discrete"] = worst_d
+    return out
+
+
+def _euler_step_limit(poles):
+    """Largest h with |1 + h p| < 1 for every continuous pole p: the forward-Euler stability limit."""
+    lim = [-2.0 * p.real / abs(p) ** 2 for p in poles if p.real < 0.0]
+    return float(min(lim))
+
+
+def resolve_backend(backend, fmu_dir="build/fmus"):
+    """The simulation backend of the nonlinear checks.
+
+    Parameters
+    ----------
+    backend : {'fmu', 'inprocess'} or callable
+        'fmu': co-simulate WMRController.fmu and WMRPlant.fmu (built into ``fmu_dir`` when missing
+        or stale); 'inprocess': the library loop; a callable is used as it is.
+    """
+    if callable(backend):
+        return backend
+    if backend == "inprocess":
+        return inprocess_backend
+    if backend == "fmu":
+        from ..engine.runners import ensure_fmus
+        return fmu_backend(ensure_fmus(fmu_dir))
+    raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)} or pass a function")
+
+
+def _whole_loop(lm):
+    """Poles, largest stable step and loop gains of the whole loop (kinematic law closed)."""
+    poles = np.linalg.eigvals(full_closed_loop(lm).A)
+    disc = np.linalg.eigvals(full_closed_loop(lm, dt=True).A)
+    loops = {}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        loops[name] = {}
+        for j, ch in enumerate(CHANNELS):
+            loops[name][ch] = siso_merits(full_loop_gain(lm, j, aux_path=aux_path))
+            loops[name][f"{ch}_discrete"] = siso_merits(full_loop_gain(lm, j, dt=True, aux_path=aux_path))
+    return {"poles": _pole_pairs(poles), "discrete_spectral_radius": float(np.abs(disc).max()),
+            "h_stable": full_largest_stable_step(lm), "loops": loops}
+
+
+def compute(scenario="paper-circle", quick=False, backend="fmu"):
+    """Every figure of merit of the velocity loop of ``scenario``, as a JSON-ready dict.
+
+    Parameters
+    ----------
+    scenario : str or cosim.config.scenario.Scenario
+    quick : bool
+        Fewer sweep points and nonlinear checks (for tests).
+    backend : {'fmu', 'inprocess'} or callable
+        Simulation backend for the nonlinear checks (see :func:`resolve_backend`).
+    """
+    backend = resolve_backend(backend)
+    lm = loop_model(scenario)
+    h = lm.h
+    d = {"scenario": lm.scenario, "sample_time_s": h, "backend": getattr(backend, "__name__", str(backend)),
+         "floors": {"pm_deg": FLOOR_PM_DEG, "ms": FLOOR_MS}, "bandwidth_db": BANDWIDTH_DB,
+         "operating_point": {"v": lm.nu_op[0], "w": lm.nu_op[1], "tau_right": lm.tau_op[0], "tau_left": lm.tau_op[1],
+                             "s_v": lm.s_op[0], "s_w": lm.s_op[1], "K_v": lm.k_lin[0], "K_w": lm.k_lin[1],
+                             "tau_max": lm.tau_max},
+         "gains": {"c_v": lm.c[0], "c_w": lm.c[1], "lambda1": lm.lambda1, "lambda2": lm.lambda2, "k_tanh": lm.k_tanh,
+                   "L_v": lm.gain[0], "L_w": lm.gain[1], "k_eps": lm.k_eps, "k_s": lm.k_s}}
+    log.info("linear analysis of %s at h = %g s", lm.scenario, h)
+    cont_poles = closed_loop_poles(lm)
+    disc_poles = closed_loop_poles(lm, dt=True)
+    d["poles"] = {"continuous": _pole_pairs(cont_poles), "discrete": _pole_pairs(disc_poles),
+                  "discrete_spectral_radius": float(np.abs(disc_poles).max())}
+    try:
+        d["poles"]["analytic"] = {ch: _pole_pairs(analytic_poles(lm, j)) for j, ch in enumerate(CHANNELS)}
+    except ValueError:
+        pass
+    d["agreement"] = _agreement(lm)
+    loops = {}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        entry = {}
+        for j, ch in enumerate(CHANNELS):
+            entry[ch] = siso_merits(channel_loop_gain(lm, j, aux_path=aux_path))
+            entry[f"{ch}_discrete"] = siso_merits(channel_loop_gain(lm, j, dt=True, aux_path=aux_path))
+        for wheel in WHEELS:
+            entry[f"{wheel}_wheel"] = siso_merits(mimo_loop_gain(lm, aux_path=aux_path, broken=(wheel,)))
+        entry["both"] = mimo_merits(mimo_loop_gain(lm, aux_path=aux_path))
+        entry["both_discrete"] = mimo_merits(mimo_loop_gain(lm, dt=True, aux_path=aux_path))
+        loops[name] = entry
+    d["loops"] = loops
+    whole = has_whole_loop(lm)
+    if whole:
+        d["whole_loop"] = _whole_loop(lm)
+    d["steps"] = {ch: {"continuous": step_metrics(lm, j), "discrete": step_metrics(lm, j, dt=True)}
+                  for j, ch in enumerate(CHANNELS)}
+    h_stable = largest_stable_step(lm)
+    sizes = {"h_stable": h_stable, "h_stable_euler": _euler_step_limit(cont_poles)}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        sizes[f"h_floor_{name}"] = largest_step_meeting_floors(lm, h_stable, aux_path=aux_path)
+    grid = np.concatenate([np.logspace(-4, math.log10(0.9 * h_stable), 6 if quick else 12),
+                           [0.99 * h_stable, 1.05 * h_stable]])
+    sweep = []
+    for hh in grid:
+        row = {"h": float(hh), "spectral_radius": spectral_radius(lm, hh)}
+        for name, aux_path in zip(LOOPS, (True, False)):
+            pm, ms, _ = floor_merits(lm, hh, aux_path=aux_path)
+            row[f"pm_deg_{name}"], row[f"ms_{name}"] = pm, ms
+        sweep.append(row)
+    sizes["sweep"] = sweep
+    d["step_size"] = sizes
+    factors = QUICK_SWEEP_FACTORS if quick else SWEEP_FACTORS
+    d["gain_sweeps"] = {p: gain_sweep(lm, p, factors) for p in SWEEPS}
+    # nonlinear checks with the backend
+    nl = {"step": {}, "frequency": {}, "stability": None}
+    for ch in CHANNELS:
+        r = step_check(scenario, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
+        nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
+                                            "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
+        nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
+    freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
+    for ch in CHANNELS:
+        nl["frequency"][ch] = frequency_check(scenario, channel=ch, frequencies=freqs, backend=backend,
+                                                     periods=2 if quick else 3)
+    h_star = d["whole_loop"]["h_stable"] if whole else h_stable
+    nl["stability"] = stability_check(scenario, h_star=h_star, stop_time=1.5 if quick else 3.0,
+                                             factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
+    d["nonlinear"] = nl
+    return d

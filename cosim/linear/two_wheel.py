@@ -1,0 +1,132 @@
+"""MIMO models of the two-wheel velocity loop, built from named signals with control.interconnect."""
+
+import math
+
+import control as ct
+import numpy as np
+
+from .loop import (
+    CHANNELS,
+    CONTROLLER_INPUTS,
+    CONTROLLER_OUTPUTS,
+    LOOP_INPUTS,
+    LOOP_OUTPUTS,
+    PLANT_INPUTS,
+    PLANT_OUTPUTS,
+    WHEELS,
+)
+
+
+def plant_ss(lm):
+    """Continuous linear plant (5): nu' = A nu + B (tau - tau_d)."""
+    B = np.hstack([lm.b_plant, -lm.b_plant])
+    return ct.ss(lm.a_plant, B, np.eye(2), np.zeros((2, 4)), inputs=list(PLANT_INPUTS), outputs=list(PLANT_OUTPUTS),
+                 states=["v", "w"], name="plant")
+
+
+def actuator_ss(dt=0):
+    """The plant input, unsaturated: tau = tau_c + inj, reported back as tau_applied.
+
+    It stands for the plant FMU's input and its tau_applied output (saturation (34) is the
+    identity at the operating point), with the test injection added on the wire.
+    """
+    D = np.vstack([np.hstack([np.eye(2), np.eye(2)])] * 2)
+    return ct.ss([], np.zeros((0, 4)), np.zeros((4, 0)), D, dt=dt,
+                 inputs=["tau_c_right", "tau_c_left", "inj_right", "inj_left"],
+                 outputs=["tau_right", "tau_left", "tau_applied_right", "tau_applied_left"], name="actuator")
+
+
+def controller_ss(lm, dt=0):
+    """Linearised controller with the sampled controller's update rules when ``dt`` is true."""
+    Mn, Vn = lm.m_nominal, lm.v_nominal
+    Minv = np.linalg.inv(Mn)
+    C = np.diag(lm.c)
+    K = np.diag(lm.k_lin)
+    L = np.diag(lm.gain)
+    I2, Z2 = np.eye(2), np.zeros((2, 2))
+    blocks = ["z"] + (["tauhat"] if lm.use_observer else []) + (["eps"] if lm.use_aux else [])
+    col = {b: slice(2 * i, 2 * i + 2) for i, b in enumerate(blocks)}
+    n = 2 * len(blocks)
+    # tau_c = Cc x + Dc y,  y = (nu, r, rdot, tau_applied)
+    Cc = np.zeros((2, n))
+    Cc[:, col["z"]] = -Mn @ K @ C
+    if "tauhat" in col:
+        Cc[:, col["tauhat"]] = I2
+    if "eps" in col:
+        Cc[:, col["eps"]] = lm.k_s * Mn
+    Dc = np.hstack([-Mn @ (C + K) + Vn, Mn @ (C + K), Mn, Z2])
+    Sx = np.zeros((2, n))
+    Sx[:, col["z"]] = C
+    Sy = np.hstack([I2, -I2, Z2, Z2])  # s = Sx x + Sy y, and e = Sy y
+    A = np.zeros((n, n))
+    B = np.zeros((n, 8))
+    B[col["z"]] = Sy  # z' = e
+    if "tauhat" in col:
+        A[col["tauhat"]] = -Mn @ L @ Sx  # tau_hat' = -Mbar L s
+        B[col["tauhat"]] = -Mn @ L @ Sy
+    if "eps" in col:
+        w_x = -Minv @ Cc  # the auxiliary input Mbar^-1 (tau_applied - tau_c)
+        w_y = Minv @ (np.hstack([Z2, Z2, Z2, I2]) - Dc)
+    if dt:
+        h = lm.h
+        # forward Euler for the integral and the observer, as ISMCController._advance
+        Ad, Bd = np.eye(n) + h * A, h * B
+        if "eps" in col:
+            # exact ZOH exponential for the auxiliary filter (controller.dynamic.auxiliary_step)
+            alpha = math.exp(-lm.k_eps * h)
+            beta = (1.0 - alpha) / lm.k_eps
+            Ad[col["eps"]] = beta * w_x
+            Ad[col["eps"], col["eps"]] += alpha * I2
+            Bd[col["eps"]] = beta * w_y
+        A, B = Ad, Bd
+    elif "eps" in col:
+        A[col["eps"]] = w_x
+        A[col["eps"], col["eps"]] += -lm.k_eps * I2
+        B[col["eps"]] = w_y
+    states = [f"{b}_{ch}" for b in blocks for ch in CHANNELS]
+    return ct.ss(A, B, Cc, Dc, dt=(lm.h if dt else 0), inputs=list(CONTROLLER_INPUTS),
+                 outputs=list(CONTROLLER_OUTPUTS), states=states, name="controller")
+
+
+def _plant(lm, dt):
+    p = plant_ss(lm)
+    return ct.c2d(p, lm.h, method="zoh", name="plant") if dt else p
+
+
+def mimo_closed_loop(lm, dt=0):
+    """Closed velocity loop from named signals: inputs LOOP_INPUTS, outputs LOOP_OUTPUTS."""
+    d = lm.h if dt else 0
+    return ct.interconnect([actuator_ss(d), _plant(lm, dt), controller_ss(lm, dt)],
+                           inplist=list(LOOP_INPUTS), outlist=list(LOOP_OUTPUTS), inputs=list(LOOP_INPUTS),
+                           outputs=list(LOOP_OUTPUTS), name="velocity_loop")
+
+
+def mimo_loop_gain(lm, dt=0, aux_path=True, broken=WHEELS):
+    """Loop gain broken at the plant input tau: L = -(tau -> tau_c) over the broken wheels.
+
+    Parameters
+    ----------
+    broken : sequence of {'right', 'left'}
+        Wheels whose input is cut (the cut wheel's tau is the input); the others stay closed.
+    aux_path : bool
+        See :func:`channel_loop_gain`.
+    """
+    d = lm.h if dt else 0
+    connections = [[f"controller.{y}", f"plant.{y}"] for y in ("v", "w")]
+    for wheel in WHEELS:
+        connections.append([f"plant.tau_{wheel}", f"actuator.tau_{wheel}"])
+        source = f"actuator.tau_applied_{wheel}" if aux_path else f"controller.tau_c_{wheel}"
+        connections.append([f"controller.tau_applied_{wheel}", source])
+        if wheel not in broken:
+            connections.append([f"actuator.tau_c_{wheel}", f"controller.tau_c_{wheel}"])
+    return ct.interconnect([actuator_ss(d), _plant(lm, dt), controller_ss(lm, dt)], connections=connections,
+                           inplist=[f"actuator.inj_{w}" for w in broken],
+                           outlist=[f"-controller.tau_c_{w}" for w in broken],
+                           inputs=[f"tau_{w}" for w in broken], outputs=[f"-tau_c_{w}" for w in broken],
+                           check_unused=False, name="L_tau")
+
+
+def channel_transform(sys_2x2, lm):
+    """Mbar_n^-1 G Mbar_n: a 2x2 system at the plant input in (v, w) acceleration coordinates."""
+    Mn = lm.m_nominal
+    return ct.ss([], [], [], np.linalg.inv(Mn), dt=sys_2x2.dt) * sys_2x2 * ct.ss([], [], [], Mn, dt=sys_2x2.dt)

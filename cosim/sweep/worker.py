@@ -1,0 +1,101 @@
+"""One case on a worker: the FMUs from the scattered bytes, one co-simulation, its metrics and status."""
+
+import logging
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..config import scenario as scenarios
+from ..engine import inprocess
+from ..results import metrics
+from .spec import FMU_NAMES, Diverged
+
+log = logging.getLogger(__name__)
+
+
+def _local_file(name, digest, data):
+    """``data`` as a file in this machine's temp dir, written once per content hash."""
+    path = Path(tempfile.gettempdir()) / f"wmr-sweep-{digest}" / name
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # worker processes of one machine share the temp dir: write aside, then rename atomically
+        partial = path.with_name(f".{name}.{os.getpid()}")
+        partial.write_bytes(data)
+        os.replace(partial, path)
+    return path
+
+
+def run_case(task, files):
+    """Co-simulate one case through the FMUs; runs on a worker and never raises.
+
+    Parameters
+    ----------
+    task : dict
+        ``index``, ``case_id``, ``values`` (by label), ``name``, ``stop_time``, ``step``,
+        ``record_interval``, ``controller``, ``plant``, ``divergence_m``, ``success``,
+        ``override_constraints``.
+    files : dict of str to (file name, sha256, bytes)
+        The FMUs (``controller``, ``plant``) and, for a CSV trajectory, ``trajectory``.
+
+    Returns
+    -------
+    dict
+        The case's row (index, case_id, values, status, error and the metrics of a finished
+        run), plus ``wall_time_s`` of the case.
+    """
+    from wmr_ismc.controller import check
+
+    from ..engine import master
+
+    start = time.perf_counter()
+    row = {"index": task["index"], "case_id": task["case_id"], **task["values"], "status": "ok", "error": ""}
+    try:
+        paths = {key: _local_file(*files[key]) for key in FMU_NAMES}
+        controller = dict(task["controller"])
+        if "trajectory" in files:
+            controller["trajectory.file"] = str(_local_file(*files["trajectory"]))
+        sc = scenarios.make(task["name"], "", task["stop_time"], task["step"], task["record_interval"],
+                            controller, task["plant"])
+        if not task["override_constraints"]:
+            check.enforce(sc.controller, sc.stop_time)
+        rows = []
+        ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
+        bound = task["divergence_m"]
+
+        def keep(t, values):
+            # sum() is non-finite when any value is: one cheap test per recorded row
+            if not math.isfinite(sum(values)):
+                raise Diverged(f"non-finite value at t = {t:.6g} s")
+            error = math.hypot(values[ex], values[ey])
+            if error > bound:
+                raise Diverged(f"position error {error:.4g} m > {bound:g} m at t = {t:.6g} s")
+            rows.append((t, *values))
+
+        master.run(sc, fmus=paths, on_row=keep)
+        data = np.rec.fromarrays(np.array(rows).T, names=("time",) + inprocess.RECORDED)
+        summary = metrics.summarize(data, sc.plant["limit.tau_max"])
+        row.update(summary)
+        missed = [f"{m} = {summary[m]:.4g} > {b:g}" if math.isfinite(summary[m]) else f"{m} = {summary[m]}"
+                  for m, b in task["success"].items() if not summary[m] <= b]
+        if missed:
+            row.update(status="failed", error="; ".join(missed))
+    except Diverged as error:
+        row.update(status="diverged", error=str(error))
+    except check.ConstraintError as error:
+        row.update(status="rejected", error=str(error))
+    except Exception as error:  # a case's failure is its result; the sweep goes on
+        row.update(status="error", error=f"{type(error).__name__}: {error}")
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def task_of(case, spec):
+    sc = case.scenario
+    return {"index": case.index, "case_id": case.case_id, "values": case.values, "name": sc.name,
+            "stop_time": sc.stop_time, "step": sc.step, "record_interval": sc.record_interval,
+            "controller": sc.controller, "plant": sc.plant, "divergence_m": spec.divergence_m,
+            "success": spec.success, "override_constraints": spec.override_constraints}
