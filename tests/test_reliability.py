@@ -72,6 +72,100 @@ def test_a_second_exit_initialization_mode_is_an_error_not_a_silent_restart(fmu_
     assert any("already initialised" in e for e in result["errors"]), result["errors"]
 
 
+# -- the exit of a host process ----------------------------------------------------------------
+
+# Every C++ operator new gets pages of its own; operator delete makes them inaccessible and never
+# reuses them. A later access to freed C++ memory (here: pythonfmu's wrapper at process exit)
+# faults on the spot, instead of corrupting glibc's free lists now and then.
+HEAP_GUARD_C = r"""
+#include <stdint.h>
+#include <stdlib.h>
+#include <sys/mman.h>
+#define PAGE 4096UL
+#define REGION (1UL << 30)
+#define HEADER 16UL
+static char *region;
+static uintptr_t next_offset;
+__attribute__((constructor)) static void reserve(void) {
+    void *p = mmap(NULL, REGION, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+    region = p == MAP_FAILED ? NULL : p;
+}
+static void *allocate(size_t n) {
+    size_t length = (n + HEADER + PAGE - 1) / PAGE * PAGE;
+    uintptr_t offset = region ? __atomic_fetch_add(&next_offset, length, __ATOMIC_RELAXED) : REGION;
+    if (offset + length > REGION) return malloc(n ? n : 1);
+    char *base = region + offset;
+    if (mprotect(base, length, PROT_READ | PROT_WRITE) != 0) abort();
+    *(size_t *)base = length;
+    return base + HEADER;
+}
+static void release(void *p) {
+    char *c = p;
+    if (region && c >= region && c < region + REGION) mprotect(c - HEADER, *(size_t *)(c - HEADER), PROT_NONE);
+    else free(p);
+}
+void *_Znwm(size_t n) { return allocate(n); }
+void *_Znam(size_t n) { return allocate(n); }
+void _ZdlPv(void *p) { release(p); }
+void _ZdaPv(void *p) { release(p); }
+void _ZdlPvm(void *p, size_t n) { (void)n; release(p); }
+void _ZdaPvm(void *p, size_t n) { (void)n; release(p); }
+"""
+
+# the sequence of issue 14: a refused step after a non-finite input, then exit (with or
+# without fmi2Terminate + fmi2FreeInstance, which in fmpy also dlcloses the library)
+EXIT_AFTER_REFUSED_STEP = r"""
+import ctypes, json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+args = json.loads(sys.argv[1])
+md = read_model_description(args["fmu"])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(args["fmu"], unzipdir=args["dir"]),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="exit")
+slave.instantiate()
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+slave.setReal([vr[args["input"]]], [float(args["value"])])
+status = slave.dll.fmi2DoStep(slave.component, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1)  # no raise
+values = slave.getReal(outputs)
+if args["free"]:
+    slave.terminate()
+    slave.freeInstance()
+print(json.dumps({"status": status, "finite": sum(v == v for v in values)}))
+"""
+
+
+@pytest.fixture(scope="module")
+def heap_guard(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc to build the C++ heap guard")
+    tmp = tmp_path_factory.mktemp("guard")
+    (tmp / "guard.c").write_text(HEAP_GUARD_C)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(tmp / "guard.so"), str(tmp / "guard.c")],
+                   check=True, capture_output=True, timeout=60)
+    return tmp / "guard.so"
+
+
+@pytest.mark.parametrize("key, name, value, free", [("plant", "tau.left", "nan", False),
+                                                    ("plant", "tau.right", "inf", True),
+                                                    ("controller", "pose.x", "nan", False)])
+def test_a_host_exits_cleanly_with_freed_cpp_memory_guarded(fmu_paths, heap_guard, tmp_path, key, name, value, free):
+    # pythonfmu's wrapper used freed memory at every process exit (the static shared_ptr freed
+    # by its destructor, then reset by the library's destructor function); the guard turns
+    # that into a certain SIGSEGV. Fixed by fmu_src/_slave_base.py, defuse_wrapper_exit.
+    args = {"fmu": str(fmu_paths[key]), "dir": str(tmp_path / "fmu"), "input": name, "value": value, "free": free}
+    out = subprocess.run([sys.executable, "-c", EXIT_AFTER_REFUSED_STEP, json.dumps(args)], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ, LD_PRELOAD=str(heap_guard)))
+    assert out.returncode == 0, f"the host died at exit (rc {out.returncode}): {out.stderr[-2000:]}"
+    result = json.loads(out.stdout)
+    assert result["status"] == 2  # the step was refused: the input was not finite
+    assert result["finite"] > 0
+
+
 # -- interface fuzzing -----------------------------------------------------------------------------
 
 FUZZ_EXAMPLES = 250  # per FMU in CI, about 2 s each; the benchmark runs 10,000

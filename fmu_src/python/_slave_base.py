@@ -13,11 +13,13 @@ an earlier state or freeing is allowed); every later ``doStep`` then returns fmi
 fmi2Reset or fmi2SetFMUstate with a state saved before the error.
 """
 
+import atexit
 import ctypes
 import json
 import math
 import os
 import sys
+import threading
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -46,6 +48,48 @@ def repay_pythonfmu_reference(resources):
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))
 
 
+_DEFUSED = set()  # wrapper binaries whose exit-time use-after-free is taken care of
+
+
+def defuse_wrapper_exit(resources, model_identifier):
+    """Release pythonfmu's interpreter holder while Python exits, before the C exit handlers.
+
+    pythonfmu 0.7.0's wrapper keeps a static ``std::shared_ptr<PyState>``, and also resets it
+    from an ``__attribute__((destructor))`` function. The library cannot be unloaded (its
+    STB_GNU_UNIQUE symbols make it NODELETE, so fmi2FreeInstance + dlclose changes nothing) and
+    at process exit the C++ static destructor frees the control block first; the destructor
+    function then decrements the use count inside the freed 128-byte block (valgrind: invalid
+    read in finalizePythonInterpreter, 8 bytes inside a block freed by __run_exit_handlers).
+    That write lands in glibc's free-list pointers or in a reused chunk: mostly harmless, now
+    and then "corrupted double-linked list" and an abort at exit. Calling the library's own
+    exported ``finalizePythonInterpreter`` from a Python atexit handler empties the pointer
+    while it is still valid, so both C exit steps find it empty.
+
+    Only when the interpreter is finalised on the process's main thread: a native host whose
+    interpreter the wrapper started finalises it from the wrapper's own thread, inside the
+    shared_ptr's destructor, where resetting it again would re-enter that destructor.
+    """
+    if not sys.platform.startswith("linux") or not resources:
+        return
+    binary = os.path.join(resources, os.pardir, "binaries", "linux64", f"{model_identifier}.so")
+    key = os.path.realpath(binary)
+    if key in _DEFUSED:
+        return
+    try:
+        # the handle is taken now, while the file certainly exists: hosts often delete the
+        # extracted FMU before they exit, and the library stays loaded (NODELETE) anyway
+        release = ctypes.CDLL(binary, mode=os.RTLD_NOLOAD).finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return  # not pythonfmu's wrapper loaded from this FMU's binaries/ (e.g. pythonfmu's builder)
+    _DEFUSED.add(key)
+    atexit.register(_release_at_exit, release)
+
+
+def _release_at_exit(release):
+    if threading.get_native_id() == os.getpid():
+        release()
+
+
 class AdapterSlave(Fmi2Slave):
     """A slave whose variables come from a library's parameter and signal tables.
 
@@ -66,6 +110,7 @@ class AdapterSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         repay_pythonfmu_reference(self.resources)
+        defuse_wrapper_exit(self.resources, self.modelName)
         self._params = {p.name: p.default for p in self.parameter_table}
         # inputs as a list in the order of input_table, which is the order the library takes them
         self._input_names = tuple(name for name, _ in self.input_table)
