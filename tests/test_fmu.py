@@ -567,7 +567,7 @@ EXPECTED = {
     "parameter_bad_choice": ([0, 0, 2], "law"),
     "step_zero": ([2], "communicationStepSize"),
     "step_negative": ([2], "communicationStepSize"),
-    "step_before_init": ([2], "before fmi2ExitInitializationMode"),
+    "step_before_init": ([2], "fmi2DoStep is not allowed in state instantiated"),
     "wrong_time": ([0, 2], "currentCommunicationPoint = 0.5"),
     "fixed_parameter_after_init": ([0, 2], "gain.k1"),
     "set_an_output": ([0, 2], "tau.right"),

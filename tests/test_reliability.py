@@ -69,7 +69,8 @@ def test_a_second_exit_initialization_mode_is_an_error_not_a_silent_restart(fmu_
     # before the fix it rebuilt the controller and moved its time back to the start
     result = _host(EXIT_TWICE, fmu_paths, tmp_path)
     assert result["statuses"] == [0, 0, 2]
-    assert any("already initialised" in e for e in result["errors"]), result["errors"]
+    assert any("fmi2ExitInitializationMode is not allowed in state stepComplete" in e for e in result["errors"]), \
+        result["errors"]
 
 
 # -- the exit of a host process ----------------------------------------------------------------

@@ -8,9 +8,14 @@ What pythonfmu 0.7.0's C wrapper can report decides the error handling here: a P
 exception in any callback becomes fmi2Fatal and destroys the instance; ``do_step`` returning
 False becomes fmi2Discard; every other callback can only return fmi2OK. So no callback lets
 an exception escape. A bad call logs a message with status fmi2Error that names the variable
-and latches the instance into an error state (FMI 2.0: after fmi2Error only reset, restoring
-an earlier state or freeing is allowed); every later ``doStep`` then returns fmi2Discard, until
-fmi2Reset or fmi2SetFMUstate with a state saved before the error.
+and puts the instance into FMI's ``error`` state, as if it had returned fmi2Error.
+
+The instance follows the FMI 2.0 co-simulation calling sequence (FMI 2.0.4, section 4.2.4):
+a call the standard forbids in the current state (:data:`ALLOWED_IN`) is not carried out; it
+logs an error naming the call and the state and moves the instance to ``error``. There every
+later ``doStep`` returns fmi2Discard and logs why, until fmi2Reset or fmi2SetFMUstate with a
+state saved before the error. A step refused for its arguments or by the model returns
+fmi2Discard and leaves the instance in ``stepFailed`` (fmi2Terminate is still allowed there).
 """
 
 import atexit
@@ -25,8 +30,30 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, 
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
-STATE_FORMAT = 1  # bump when the layout of the saved FMU state changes
+STATE_FORMAT = 2  # bump when the layout of the saved FMU state changes
 MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
+
+# FMI 2.0 co-simulation states; stepInProgress and stepCanceled are never entered (no
+# asynchronous steps). Interned strings: the per-step checks compare them by identity.
+INSTANTIATED, INITIALIZATION, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR = (
+    "instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error")
+_ANY = frozenset((INSTANTIATED, INITIALIZATION, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR))
+_GETTABLE = _ANY - {INSTANTIATED}
+_SETTABLE = frozenset((INSTANTIATED, INITIALIZATION, STEP_COMPLETE))
+# the states in which FMI 2.0 allows each call the slave is asked about (fmi2Reset,
+# fmi2SetDebugLogging, fmi2FreeFMUstate and the serialisation are answered by the wrapper and
+# allowed in every state reached here); which variables a setter may set in each state
+# (footnotes of the standard's table) is checked per variable
+ALLOWED_IN = {
+    "fmi2SetupExperiment": frozenset((INSTANTIATED,)),
+    "fmi2EnterInitializationMode": frozenset((INSTANTIATED,)),
+    "fmi2ExitInitializationMode": frozenset((INITIALIZATION,)),
+    "fmi2DoStep": frozenset((STEP_COMPLETE,)),
+    "fmi2Terminate": frozenset((STEP_COMPLETE, STEP_FAILED)),
+    "fmi2GetFMUstate": _ANY, "fmi2SetFMUstate": _ANY,
+    **{f"fmi2Get{kind}": _GETTABLE for kind in ("Real", "Integer", "Boolean", "String")},
+    **{f"fmi2Set{kind}": _SETTABLE for kind in ("Real", "Integer", "Boolean", "String")},
+}
 
 
 def repay_pythonfmu_reference(resources):
@@ -116,8 +143,9 @@ class AdapterSlave(Fmi2Slave):
         self._input_names = tuple(name for name, _ in self.input_table)
         self._inputs = [0.0] * len(self._input_names)
         self._start_time = 0.0
-        self._time = None  # None until exitInitializationMode succeeds: the "initialised" flag
-        self._error = None  # first error message; set = the instance refuses to step
+        self._time = None  # the FMU's time, None until exitInitializationMode succeeds
+        self._state = INSTANTIATED  # FMI 2.0 co-simulation state
+        self._error = None  # the first error or refused step: why the instance is in error or stepFailed
         # a model built from the defaults, so that outputs read as the library's reset values
         # before exitInitializationMode; it is rebuilt from the actual parameters there
         self._model_params = dict(self._params)
@@ -135,6 +163,15 @@ class AdapterSlave(Fmi2Slave):
             kind = Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str) else Real
             self._add(kind, spec.name, spec.description, Fmi2Causality.parameter, Fmi2Variability.fixed,
                       (lambda n=spec.name: self._params[n]), (lambda value, n=spec.name: self._set_parameter(n, value)))
+
+    def to_xml(self, model_options=None):
+        # pythonfmu's builder reads the start values through the getters of a just instantiated
+        # slave, which FMI forbids a host; the builder is not a host, so it may
+        state, self._state = self._state, INITIALIZATION
+        try:
+            return super().to_xml(model_options or {})
+        finally:
+            self._state = state
 
     # -- hooks for the subclasses ------------------------------------------------------------
 
@@ -191,7 +228,19 @@ class AdapterSlave(Fmi2Slave):
         var = self.vars.get(vr)
         return f"{var.name} (valueReference {vr})" if var is not None else f"valueReference {vr}"
 
+    def _refused(self, call):
+        """Whether FMI 2.0 forbids ``call`` in the current state; if so it is logged as an error
+        and the instance goes to ``error`` (what fmi2Error would mean, had pythonfmu let us return it)."""
+        if self._state in ALLOWED_IN[call]:
+            return False
+        since = f" (since: {self._error})" if self._error is not None else ""
+        self._fail(f"{call} is not allowed in state {self._state}{since}: refused (FMI 2.0 co-simulation "
+                   "calling sequence; fmi2Reset or fmi2SetFMUstate leave it)")
+        return True
+
     def _set(self, kind, vrs, values):
+        if self._refused(f"fmi2Set{kind.__name__}"):
+            return
         for vr, value in zip(vrs, values):
             try:
                 entry = self._setters.get(vr)
@@ -203,6 +252,8 @@ class AdapterSlave(Fmi2Slave):
                 self._fail(f"fmi2Set{kind.__name__}: {error}")
 
     def _get(self, kind, vrs, fallback):
+        if self._refused(f"fmi2Get{kind.__name__}"):
+            return [fallback] * len(vrs)
         values = []
         for vr in vrs:
             try:
@@ -221,6 +272,8 @@ class AdapterSlave(Fmi2Slave):
         # values set before the fallback are set again there, with the same result.
         slots, inputs = self._input_slots, self._inputs
         try:
+            if self._state not in _SETTABLE:
+                raise ValueError
             for vr, value in zip(vrs, values):
                 if value - value != 0.0:  # NaN or infinite
                     raise ValueError
@@ -235,10 +288,14 @@ class AdapterSlave(Fmi2Slave):
         self._set(String, vrs, values)
 
     def set_integer(self, vrs, values):
+        if self._refused("fmi2SetInteger"):
+            return
         for vr in vrs:
             self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
 
     def get_real(self, vrs):
+        if self._state is INSTANTIATED:
+            return self._get(Real, vrs, math.nan)  # refused, logged
         key = tuple(vrs)
         reader = self._readers.get(key)
         if reader is None:
@@ -273,6 +330,8 @@ class AdapterSlave(Fmi2Slave):
         return self._get(String, vrs, "")
 
     def get_integer(self, vrs):
+        if self._refused("fmi2GetInteger"):
+            return [0] * len(vrs)
         for vr in vrs:
             self._fail(f"fmi2GetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
         return [0] * len(vrs)
@@ -283,19 +342,21 @@ class AdapterSlave(Fmi2Slave):
         # the wrapper passes the text to the host logger as a printf format string
         self.log(str(message).replace("%", "%%"), status)
 
-    def _fail(self, message):
-        """Log ``message`` as an error and latch it; returns False for do_step."""
+    def _fail(self, message, state=ERROR):
+        """Log ``message`` as an error and move to ``state`` (error, or stepFailed for a refused
+        step); the first such message is kept as the reason. Returns False for do_step."""
         self._log(message, Fmi2Status.error)
         if self._error is None:
             self._error = str(message)
+        self._state = state
         return False
 
     # -- life cycle ----------------------------------------------------------------------------
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._refused("fmi2SetupExperiment"):
+            return
         try:
-            if self._time is not None:
-                raise ValueError("fmi2SetupExperiment after exitInitializationMode is not allowed")
             if not math.isfinite(start_time):
                 raise ValueError(f"fmi2SetupExperiment: startTime = {start_time!r} must be finite")
             self._start_time = float(start_time)
@@ -303,47 +364,48 @@ class AdapterSlave(Fmi2Slave):
             self._fail(str(error))
 
     def enter_initialization_mode(self):
-        if self._time is not None:
-            self._fail("fmi2EnterInitializationMode: the instance is already initialised")
+        if not self._refused("fmi2EnterInitializationMode"):
+            self._state = INITIALIZATION
 
     def exit_initialization_mode(self):
+        # refused outside initialisation mode: a second call would otherwise rebuild the model
+        # and silently restart it at the start time in the middle of a run
+        if self._refused("fmi2ExitInitializationMode"):
+            return
         try:
-            if self._error is not None:
-                raise ValueError(f"not initialised because of an earlier error: {self._error}")
-            if self._time is not None:
-                # FMI 2.0 allows it only in initialisation mode; rebuilding here would silently
-                # restart the model at the start time in the middle of a run
-                raise ValueError("the instance is already initialised (use fmi2Reset to start again)")
             params = dict(self._params)
             model = self._build(params)
             self._start(model, self._start_time)
             self._model, self._model_params = model, params
             self._time = self._start_time
+            self._state = STEP_COMPLETE
         except Exception as error:
             self._fail(f"fmi2ExitInitializationMode: {error}")
+
+    def terminate(self):
+        if not self._refused("fmi2Terminate"):
+            self._state = TERMINATED
 
     def do_step(self, current_time, step_size):
         try:
             now = self._time
-            # the common case in one test: no error, initialised, a positive finite step that starts
-            # where the last one ended (NaN fails every comparison); anything else is diagnosed below
-            if (self._error is None and now is not None and 0.0 < step_size < math.inf
+            # the common case in one test: stepComplete, a positive finite step that starts where
+            # the last one ended (NaN fails every comparison); anything else is diagnosed below
+            if (self._state is STEP_COMPLETE and 0.0 < step_size < math.inf
                     and abs(current_time - now) <= TIME_TOLERANCE * max(1.0, abs(now))):
                 self._step(current_time, step_size)
                 self._time = current_time + step_size  # the master's clock, not a running sum
                 return True
-            if self._error is not None:
-                self._log(f"fmi2DoStep refused: the instance is in error since: {self._error}", Fmi2Status.error)
+            if self._refused("fmi2DoStep"):
                 return False
-            if self._time is None:
-                return self._fail("fmi2DoStep before fmi2ExitInitializationMode")
             if not (math.isfinite(step_size) and step_size > 0.0):
-                return self._fail(f"fmi2DoStep: communicationStepSize = {step_size!r} s must be positive and finite")
+                return self._fail(f"fmi2DoStep: communicationStepSize = {step_size!r} s must be positive and finite",
+                                  STEP_FAILED)
             # what the common case leaves: a start that is not where the last step ended
             return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
-                              f"the time of this FMU, {self._time!r} s")
+                              f"the time of this FMU, {self._time!r} s", STEP_FAILED)
         except Exception as error:
-            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}")
+            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}", STEP_FAILED)
 
     # -- FMU state -----------------------------------------------------------------------------
 
@@ -351,7 +413,7 @@ class AdapterSlave(Fmi2Slave):
         # plain values only (tuples, floats, strings, bools, None), so a state can be restored
         # any number of times and serialises through JSON without loss
         try:
-            return {"fmu": self.modelName, "format": STATE_FORMAT, "time": self._time,
+            return {"fmu": self.modelName, "format": STATE_FORMAT, "time": self._time, "state": self._state,
                     "start_time": self._start_time, "error": self._error, "parameters": dict(self._params),
                     "model_parameters": dict(self._model_params),
                     "inputs": dict(zip(self._input_names, self._inputs)),
@@ -375,7 +437,11 @@ class AdapterSlave(Fmi2Slave):
             self._restore_model(state["model"])
             self._params = dict(state["parameters"])
             self._inputs = [float(state["inputs"][name]) for name in self._input_names]
+            fmi_state = sys.intern(state["state"])
+            if fmi_state not in _ANY:
+                raise ValueError(f"unknown FMI state {fmi_state!r} in the saved state")
             self._time, self._start_time, self._error = state["time"], state["start_time"], state["error"]
+            self._state = fmi_state
         except Exception as error:
             self._fail(f"fmi2SetFMUstate: {error}")
 
