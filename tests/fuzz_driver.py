@@ -12,29 +12,37 @@ library is loaded into this process through fmpy, and the raw ctypes functions a
 so every status comes back as the integer the FMU returned (fmpy's wrappers would raise).
 
 Each hypothesis example instantiates the FMU, runs a sequence of calls drawn from
-:data:`OPERATIONS` with random value references, values (NaN, +-inf, huge, tiny, subnormal)
-and step sizes (0, negative, NaN, huge, tiny), then frees it. A small model of the FMU (its
-mode, time, error latch, inputs, parameters and saved states) predicts what each call must
-return; :data:`ALLOWED` is the table of statuses per call. The checks:
+:data:`OPERATIONS` with random value references, values (NaN, +-inf, huge, tiny, subnormal,
+strings that are not UTF-8), step sizes (0, negative, NaN, huge, tiny) and serialized states
+(empty, garbage, oversized), then frees it. Most sequences initialise and run a batch of
+100-400 good steps first, so that saving, restoring, resetting and failing happen deep in a
+run. A model of the FMU (its FMI state, time, inputs, parameters and saved states) predicts
+what each call must do:
 
-- every call returns a status in :data:`ALLOWED` (pythonfmu 0.7.0 can only return fmi2OK
-  from calls other than fmi2DoStep, and OK or fmi2Discard from fmi2DoStep; fmi2Error is
-  impossible, fmi2Fatal means a Python exception escaped, which the adapters never allow);
+- every call is checked against the FMI 2.0 co-simulation calling sequence
+  (:mod:`fmi2_states`): a call the standard forbids in the current state must be refused:
+  it returns the runtime's refusal status (:class:`fmi2_states.StatusPolicy`: fmi2Error for
+  native FMUs; for pythonfmu fmi2Discard from fmi2DoStep, fmi2OK from the rest), logs an
+  error, and leaves the instance in ``error``; there every fmi2DoStep is refused until
+  fmi2Reset or fmi2SetFMUstate with a state saved before;
 - a bad call (non-finite input, bad or late parameter, output or unknown variable, wrong
-  type, bad step) logs an error, and every later fmi2DoStep returns fmi2Discard until
-  fmi2Reset or fmi2SetFMUstate with a state saved before the error;
-- a healthy instance (initialised, no error, the right communication point, 0 < h <= 1 s)
-  steps with fmi2OK, and with default parameters, finite inputs in range (:data:`IN_RANGE`)
-  and such steps every output is finite;
+  type) does the same; a refused step (bad size, wrong communication point) leaves the
+  instance in stepFailed (fmi2Discard) and logs why;
+- a healthy instance (stepComplete, the right communication point, 0 < h <= 1 s) steps with
+  fmi2OK, and with default parameters, finite inputs in range (:data:`IN_RANGE`) and such
+  steps every output is finite;
 - get/set FMU state and serialize/deserialize round trips are bit-identical: replaying the
   same calls after restoring gives the same outputs, and a restored state serializes to the
-  same bytes;
-- after fmi2Reset the instance serializes to the same bytes as a fresh instance.
+  same bytes; restoring brings back the FMI state it was saved in;
+- after fmi2Reset the instance serializes to the same bytes as a fresh instance;
+- a call that loses the instance (pythonfmu: fmi2Fatal for a non-UTF-8 string) does not
+  crash the process nor harm another instance, which then runs normally.
 
 With ``--keep-going`` a failing sequence is counted and the run continues (no shrinking),
 which gives the failure count of the benchmark; without it the first failure is shrunk by
 hypothesis to a minimal sequence and reported. The JSON report holds the examples run, the
-failures (with their call sequences), and the count of every (call, status) pair seen.
+failures (with their call sequences), the count of every (call, status) pair seen and the
+depth statistics (successful steps per sequence, restores and resets after >= 100 steps).
 """
 
 import argparse
@@ -42,6 +50,7 @@ import copy
 import ctypes
 import json
 import math
+import statistics
 import sys
 import tempfile
 import time
@@ -53,25 +62,14 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2String,
                        fmi2ValueReference, free)
 from fmpy.logging import addLoggerProxy
-from hypothesis import HealthCheck, given, seed as hypothesis_seed, settings
+from hypothesis import HealthCheck, example, given, seed as hypothesis_seed, settings
 from hypothesis import strategies as st
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
-STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
-CO_SIMULATION = 1
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fmi2_states import (ALLOWED_IN, DISCARD, ERROR, ERROR_STATE, FATAL, INITIALIZATION, INSTANTIATED,  # noqa: E402
+                         NEXT_STATE, OK, POLICIES, STATUS_NAMES, STEP_COMPLETE, STEP_FAILED, TERMINATED)
 
-# Statuses each call may return, whatever the state of the instance, given pythonfmu 0.7.0:
-# its wrapper turns a Python exception into fmi2Fatal (forbidden: the adapters catch
-# everything) and a False from do_step into fmi2Discard; other callbacks only return OK.
-# Which of the allowed statuses a call must return in a given state is decided by the model.
-ALLOWED = {
-    "fmi2SetupExperiment": {OK}, "fmi2EnterInitializationMode": {OK}, "fmi2ExitInitializationMode": {OK},
-    "fmi2SetReal": {OK}, "fmi2GetReal": {OK}, "fmi2SetBoolean": {OK}, "fmi2GetBoolean": {OK},
-    "fmi2SetInteger": {OK}, "fmi2GetInteger": {OK}, "fmi2SetString": {OK}, "fmi2GetString": {OK},
-    "fmi2DoStep": {OK, DISCARD}, "fmi2GetFMUstate": {OK}, "fmi2SetFMUstate": {OK}, "fmi2FreeFMUstate": {OK},
-    "fmi2SerializedFMUstateSize": {OK}, "fmi2SerializeFMUstate": {OK}, "fmi2DeSerializeFMUstate": {OK},
-    "fmi2Reset": {OK}, "fmi2Terminate": {OK},
-}
+CO_SIMULATION = 1
 
 # "in range" for the no-NaN property: physically plausible measurements and commands
 IN_RANGE = {"pose.x": 100.0, "pose.y": 100.0, "pose.theta": 100.0, "velocity.v": 10.0, "velocity.w": 100.0,
@@ -79,6 +77,8 @@ IN_RANGE = {"pose.x": 100.0, "pose.y": 100.0, "pose.theta": 100.0, "velocity.v":
 MAX_GOOD_STEP = 1.0  # s; a larger step may be refused (fmi2Discard), a smaller one must succeed
 MIN_GOOD_STEP = 1e-6  # s; the no-NaN property is claimed for steps in [MIN_GOOD_STEP, MAX_GOOD_STEP]
 TIME_TOLERANCE = 1e-9  # the FMU's (fmu_src/python/_slave_base.py): relative, absolute below 1 s
+DEEP = 100  # successful steps after which a restore or reset counts as "deep in a run"
+RUN_STEP = 1e-3  # s, the step of the batched runs
 
 SPECIAL_FLOATS = (math.nan, -math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308,
                   1e-300, 1e300, -1e300, 1.7976931348623157e308, -1.7976931348623157e308, 1.0, -1.0)
@@ -88,6 +88,17 @@ reals = st.one_of(st.sampled_from(SPECIAL_FLOATS), st.floats(-10.0, 10.0), st.fl
 steps = st.one_of(st.sampled_from((1e-3, 1e-3, 1e-3, 0.01, 0.0, -0.0, -1e-3, math.nan, math.inf, -math.inf,
                                    5e-324, 1e-12, 0.5, 1.0, 50.0, 1e300, 1.7976931348623157e308)),
                   st.floats(1e-6, 0.05), st.floats(allow_nan=True, allow_infinity=True))
+# byte strings that are not UTF-8: a lone continuation byte, an overlong encoding, an encoded
+# surrogate, a truncated sequence, bytes that never occur (C strings: no NUL inside)
+NOT_UTF8 = st.one_of(st.sampled_from((b"\xff", b"\x80", b"\xc0\xaf", b"\xed\xa0\x80", b"\xe2\x82", b"paper\xfe",
+                                      b"\xf8\x88\x80\x80\x80")),
+                     st.binary(min_size=1, max_size=12).map(lambda b: b.replace(b"\0", b"\x80") + b"\xff"))
+# serialized states that are not one, each kind as often: empty, random bytes, JSON that is
+# not a saved state, and oversized blobs of 1-4 MB
+GARBAGE_STATES = st.sampled_from(("empty", "bytes", "json", "huge")).flatmap(lambda kind: {
+    "empty": st.just(b""), "bytes": st.binary(min_size=1, max_size=40),
+    "json": st.sampled_from((b"{}", b"[]", b"null", b'{"fmu": 1}', b"\0" * 64)),
+    "huge": st.integers(1, 4).map(lambda mb: b"{" + b"\x01" * (mb << 20))}[kind])
 
 
 class Failure(AssertionError):
@@ -113,17 +124,24 @@ def library_checks(model_name):
     raise ValueError(f"no library model for the FMU {model_name!r}")
 
 
+def runtime_of(unzip_dir):
+    """'pythonfmu' if the extracted FMU is a pythonfmu one (its wrapper reads slavemodule.txt), else 'native'."""
+    return "pythonfmu" if (Path(unzip_dir) / "resources" / "slavemodule.txt").is_file() else "native"
+
+
 class Host:
     """The FMU's library loaded once; instances are made and freed with the raw FMI calls."""
 
-    def __init__(self, fmu_path, unzip_dir):
+    def __init__(self, fmu_path, unzip_dir, runtime=None):
         self.md = read_model_description(str(fmu_path))
         self.unzip_dir = unzip_dir
+        self.policy = POLICIES[runtime or runtime_of(unzip_dir)]
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip_dir, instanceName="fuzz",
                                modelIdentifier=self.md.coSimulation.modelIdentifier)
         self.fn = self.slave._functions
         self.variables = {v.valueReference: v for v in self.md.modelVariables}
         self.by_name = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.check_value, self.start_model = library_checks(self.md.modelName)
         self.messages = []  # (status, text) logged by the instance being fuzzed
         self.callbacks = fmi2CallbackFunctions()
@@ -147,16 +165,15 @@ class Host:
     def call(self, component, function, *args):
         status = self.fn[function](component, *args)
         self.counts[function, STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)] += 1
-        if status not in ALLOWED[function]:
-            raise Failure(f"{function} returned {status} ({STATUS_NAMES[status] if 0 <= status < 6 else '?'}), "
-                          f"allowed: {sorted(ALLOWED[function])}; logged: {self.messages[-3:]}")
         return status
 
     def serialize(self, component, state):
         size = ctypes.c_size_t()
-        self.call(component, "fmi2SerializedFMUstateSize", state, ctypes.byref(size))
+        statuses = [self.call(component, "fmi2SerializedFMUstateSize", state, ctypes.byref(size))]
         buffer = (ctypes.c_char * size.value)()
-        self.call(component, "fmi2SerializeFMUstate", state, buffer, size)
+        statuses.append(self.call(component, "fmi2SerializeFMUstate", state, buffer, size))
+        if statuses != [OK, OK]:
+            raise Failure(f"serializing a saved state returned {[STATUS_NAMES[s] for s in statuses]}")
         return bytes(buffer)
 
     def snapshot(self, component):
@@ -167,21 +184,21 @@ class Host:
         self.call(component, "fmi2FreeFMUstate", ctypes.byref(state))
         return data
 
+    def errors_since(self, mark):
+        return [text for status, text in self.messages[mark:] if status >= ERROR]
+
 
 class Model:
     """What the FMU should be doing: the expected state of one instance.
 
-    ``mode`` is 'instantiated', 'init' (initialisation mode), 'stepping' or 'terminated';
-    ``error`` is the latch; ``clean`` says whether the no-NaN property is claimed (default
-    parameters, in-range inputs and steps only); ``undefined`` is set after a call FMI does
-    not allow in the current mode whose effect the FMU does not promise (then statuses and
-    crashes are still checked, values and exact outcomes are not).
+    ``state`` is the FMI 2.0 co-simulation state (:mod:`fmi2_states`); ``clean`` says whether
+    the no-NaN property is claimed (default parameters, in-range inputs and steps only);
+    ``defaults``, whether every parameter is at its start value (then a good step must succeed).
     """
 
     def __init__(self, host):
         self.host = host
-        self.mode, self.error, self.clean, self.undefined = "instantiated", False, True, False
-        self.defaults = True  # every parameter at its start value
+        self.state, self.clean, self.defaults = INSTANTIATED, True, True
         self.start_time, self.time = 0.0, None
         self.params = {v.name: v.start for v in host.md.modelVariables if v.causality == "parameter"}
         self.typed_params = {}  # name -> value as the library takes it, for the exitInit prediction
@@ -192,13 +209,14 @@ class Model:
         other.params, other.typed_params, other.inputs = dict(self.params), dict(self.typed_params), dict(self.inputs)
         return other
 
+    @property
+    def healthy(self):
+        return self.state == STEP_COMPLETE
+
     def expect_setting(self, v, value):
-        """Whether setting variable ``v`` to ``value`` must log an error (None: not predicted)."""
+        """Whether setting variable ``v`` to ``value`` (allowed in this state) must fail."""
         if v is None or v.causality not in ("input", "parameter"):
             return True
-        if self.mode == "terminated":
-            self.undefined = True  # FMI allows no fmi2Set* after fmi2Terminate
-            return None
         if v.causality == "input":
             if not math.isfinite(value):
                 return True
@@ -222,6 +240,17 @@ def _typed_start(v):
     if v.type == "Boolean":
         return v.start in ("true", "1", True)
     return float(v.start) if v.type == "Real" else v.start
+
+
+class Sequence:
+    """One call sequence in progress: the instance, its model, saved states and depth counters."""
+
+    def __init__(self, host):
+        self.host, self.component, self.model = host, host.instantiate(), Model(host)
+        self.states = []  # (handle, model copy) of the saved states, at most 4
+        self.steps_ok = 0  # successful doSteps of this sequence
+        self.deep_restores = self.deep_resets = 0
+        self.lost = False  # the runtime ended the instance (fmi2Fatal): no call is allowed any more
 
 
 # --------------------------------------------------------------------------------- operations
@@ -252,272 +281,415 @@ def _get(kind):
     return lambda host: st.tuples(st.just(f"get{kind}"), st.lists(_vr_strategy(host), min_size=1, max_size=4))
 
 
+def _in_range_inputs(host):
+    names = [v.name for v in host.md.modelVariables if v.causality == "input"]
+    return st.dictionaries(st.sampled_from(names), st.floats(-1.0, 1.0), max_size=len(names))
+
+
+INQUIRIES = ("fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
+             "fmi2GetStringStatus", "fmi2CancelStep", "fmi2SetDebugLogging", "fmi2GetDirectionalDerivative",
+             "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives")
+
 OPERATIONS = {
     "setupExperiment": lambda host: st.tuples(st.just("setupExperiment"), st.one_of(st.just(0.0), reals)),
     "enterInit": lambda host: st.just(("enterInit",)),
     "exitInit": lambda host: st.just(("exitInit",)),
     "setReal": _set("Real"), "setBoolean": _set("Boolean"), "setInteger": _set("Integer"),
     "setString": _set("String"),
+    "setNotUtf8": lambda host: st.tuples(st.just("setNotUtf8"), _vr_strategy(host), NOT_UTF8),
     "getReal": _get("Real"), "getBoolean": _get("Boolean"), "getInteger": _get("Integer"), "getString": _get("String"),
     # mostly at the right communication point, sometimes anywhere
     "doStep": lambda host: st.tuples(st.just("doStep"), st.one_of(st.none(), st.none(), st.none(), reals), steps),
+    # good steps in a batch (new in-range inputs first): cheap depth
+    "run": lambda host: st.tuples(st.just("run"), st.integers(1, 300), _in_range_inputs(host)),
     "getState": lambda host: st.just(("getState",)),
     "setState": lambda host: st.tuples(st.just("setState"), st.integers(0, 3)),
     "freeState": lambda host: st.tuples(st.just("freeState"), st.integers(0, 3)),
     "serializeRoundTrip": lambda host: st.tuples(st.just("serializeRoundTrip"), st.integers(0, 3)),
-    "deserializeGarbage": lambda host: st.tuples(st.just("deserializeGarbage"), st.binary(max_size=40)),
+    "deserializeGarbage": lambda host: st.tuples(st.just("deserializeGarbage"), GARBAGE_STATES),
+    # a saved state with up to 2 MB of trailing bytes: whitespace keeps it valid JSON, other bytes do not
+    "deserializeOversized": lambda host: st.tuples(st.just("deserializeOversized"), st.integers(0, 3),
+                                                   st.sampled_from((b" ", b"\n", b"\0", b"x")),
+                                                   st.integers(1, 2 << 20)),
     "replay": lambda host: st.tuples(st.just("replay"), st.integers(1, 5)),
+    "inquire": lambda host: st.tuples(st.just("inquire"), st.sampled_from(INQUIRIES)),
     "reset": lambda host: st.just(("reset",)),
     "terminate": lambda host: st.just(("terminate",)),
 }
-# the legal life cycle is drawn more often than the rest, so sequences get deep into stepping
-WEIGHTS = {"setupExperiment": 2, "enterInit": 3, "exitInit": 3, "setReal": 6, "getReal": 3, "doStep": 10,
-           "getState": 2, "setState": 2, "serializeRoundTrip": 1, "replay": 1}
+# the legal life cycle and good steps are drawn more often than the rest, so that sequences
+# stay healthy long enough to save, restore and reset deep in a run
+WEIGHTS = {"setupExperiment": 2, "enterInit": 3, "exitInit": 3, "setReal": 6, "getReal": 3, "doStep": 8, "run": 6,
+           "getState": 4, "setState": 4, "serializeRoundTrip": 2, "replay": 3, "reset": 2, "terminate": 2,
+           "deserializeGarbage": 2, "deserializeOversized": 2, "setNotUtf8": 2}
+START = [("setupExperiment", 0.0), ("enterInit",), ("exitInit",)]
+
+
+def fixed_sequences(host):
+    """Sequences every run starts with, so that each run covers the edge cases for sure: an empty,
+    an oversized and a 4 MB serialized state, and a string that is not UTF-8, deep in a run."""
+    deep = START + [("run", 150, {})]
+    string = min(v.valueReference for v in host.md.modelVariables)
+    return [deep + [("getState",), ("deserializeGarbage", b""), ("setState", 0), ("run", 10, {}), ("reset",)],
+            deep + [("getState",), ("deserializeOversized", 0, b" ", 3 << 20), ("run", 5, {}),
+                    ("deserializeOversized", 0, b"x", 3 << 20), ("setState", 0), ("run", 5, {})],
+            deep + [("deserializeGarbage", b"{" + b"\x01" * (4 << 20)), ("reset",)],
+            deep + [("setNotUtf8", string, b"\xff")]]
 
 
 def sequences(host, max_size):
     ops = [OPERATIONS[name](host) for name in OPERATIONS for _ in range(WEIGHTS.get(name, 1))]
-    # a prefix that reaches stepping mode half of the time, so that the deep states are covered
-    prefix = st.sampled_from(([], [("setupExperiment", 0.0), ("enterInit",), ("exitInit",)]))
+    # seven in nine sequences start with a healthy initialisation and a batch of 100-400 good
+    # steps before anything random happens; one in nine only initialises, one in nine not even
+    deep = st.tuples(st.integers(DEEP, 400), _in_range_inputs(host)).map(lambda a: START + [("run", *a)])
+    prefix = st.sampled_from(("deep",) * 7 + ("start", "none")).flatmap(
+        lambda kind: deep if kind == "deep" else st.just(list(START) if kind == "start" else []))
     return st.builds(lambda p, rest: p + rest, prefix, st.lists(st.one_of(ops), max_size=max_size))
 
 
 # ------------------------------------------------------------------------------------ running
 
 def run_sequence(host, sequence):
-    """Run one call sequence on a fresh instance, checking every call; raises :class:`Failure`."""
+    """Run one call sequence on a fresh instance, checking every call; raises :class:`Failure`.
+
+    Returns the :class:`Sequence` (its depth counters)."""
     del host.messages[:]
-    component = host.instantiate()
-    model = Model(host)
-    states = []  # (handle, model copy) of the saved states, at most 4
+    seq = Sequence(host)
     try:
         for index, op in enumerate(sequence):
             try:
-                _apply(host, component, model, states, op)
+                _apply(seq, op)
             except Failure as failure:
-                raise Failure(f"call {index} {op!r}: {failure}") from None
+                raise Failure(f"call {index} {op!r} (state {seq.model.state}): {failure}") from None
+            if seq.lost:
+                _check_another_instance_runs(host)
+                break
     finally:
-        for handle, _ in states:
-            host.fn["fmi2FreeFMUstate"](component, ctypes.byref(handle))
-        host.fn["fmi2FreeInstance"](component)
+        if not seq.lost:  # after fmi2Fatal FMI allows no call at all, not even the frees
+            for handle, _ in seq.states:
+                host.fn["fmi2FreeFMUstate"](seq.component, ctypes.byref(handle))
+            host.fn["fmi2FreeInstance"](seq.component)
+    return seq
 
 
-def _errors_since(host, mark):
-    return [text for status, text in host.messages[mark:] if status >= ERROR]
+def _forbidden(model, call):
+    return model.state not in ALLOWED_IN[call]
 
 
-def _apply(host, component, model, states, op):
+def _outcome(seq, call, status, mark, failed):
+    """Check a call's status and log against the prediction ``failed`` and update the state.
+
+    ``failed`` is True (the call must fail: refused, or bad arguments), False (it must
+    succeed) or None (either: the model does not predict it); the runtime's policy gives the
+    status of a failure, and a failure must log an error.
+    """
+    policy, model = seq.host.policy, seq.model
+    errors = seq.host.errors_since(mark)
+    error_status = policy.error_status(call)
+    if failed is None:
+        failed = bool(errors) or status >= ERROR
+    if failed:
+        if status != error_status:
+            raise Failure(f"{call} failed (state {model.state}) and returned {STATUS_NAMES[status]}, "
+                          f"expected {STATUS_NAMES[error_status]} ({policy.name}); logged: {errors[-2:]}")
+        if not errors:
+            raise Failure(f"{call} failed (state {model.state}) without logging an error")
+        model.state = ERROR_STATE
+    else:
+        if status != OK:
+            raise Failure(f"{call} returned {STATUS_NAMES[status]} where it must succeed; logged: {errors[-2:]}")
+        if errors:
+            raise Failure(f"{call} succeeded but logged an error: {errors[-2:]}")
+        model.state = NEXT_STATE.get(call, model.state)
+
+
+def _apply(seq, op):
+    host, component, model = seq.host, seq.component, seq.model
     name, args = op[0], op[1:]
     mark = len(host.messages)
-    expect_error = False  # must this call log an error (None: not predicted)
     if name == "setupExperiment":
         t0 = args[0]
-        host.call(component, "fmi2SetupExperiment", fmi2Boolean(0), fmi2Real(0.0), fmi2Real(t0), fmi2Boolean(0),
-                  fmi2Real(0.0))
-        if model.mode == "terminated":
-            model.undefined, expect_error = True, None
-        elif model.time is not None or not math.isfinite(t0):
-            expect_error = True
-        else:
+        status = host.call(component, "fmi2SetupExperiment", fmi2Boolean(0), fmi2Real(0.0), fmi2Real(t0),
+                           fmi2Boolean(0), fmi2Real(0.0))
+        failed = _forbidden(model, "fmi2SetupExperiment") or not math.isfinite(t0)
+        if not failed:
             model.start_time = t0
             model.clean = model.clean and abs(t0) <= 1e6
-    elif name == "enterInit":
-        host.call(component, "fmi2EnterInitializationMode")
-        if model.time is not None:
-            expect_error = True
-        elif model.mode == "terminated":
-            model.undefined, expect_error = True, None
-        else:
-            model.mode = "init"
-    elif name == "exitInit":
-        host.call(component, "fmi2ExitInitializationMode")
-        expect_error = _exit_init(model)
+        _outcome(seq, "fmi2SetupExperiment", status, mark, failed)
+    elif name in ("enterInit", "exitInit", "terminate"):
+        call = {"enterInit": "fmi2EnterInitializationMode", "exitInit": "fmi2ExitInitializationMode",
+                "terminate": "fmi2Terminate"}[name]
+        status = host.call(component, call)
+        failed = _forbidden(model, call) or (name == "exitInit" and not _starts(model))
+        _outcome(seq, call, status, mark, failed)
+        if name == "exitInit" and not failed:
+            model.time = model.start_time
     elif name.startswith("set") and name[3:] in ("Real", "Boolean", "Integer", "String"):
-        expect_error = _set_call(host, component, model, name[3:], *args)
+        _set_call(seq, name[3:], *args, mark=mark)
+    elif name == "setNotUtf8":
+        _set_not_utf8(seq, *args, mark=mark)
     elif name.startswith("get") and name[3:] in ("Real", "Boolean", "Integer", "String"):
-        expect_error = _get_call(host, component, model, name[3:], args[0])
+        _get_call(seq, name[3:], args[0], mark)
     elif name == "doStep":
-        expect_error = _do_step(host, component, model, *args)
+        _do_step(seq, *args, mark=mark)
+    elif name == "run":
+        _run(seq, *args)
     elif name == "getState":
-        if len(states) < 4:
+        if len(seq.states) < 4:
             handle = ctypes.c_void_p()
-            host.call(component, "fmi2GetFMUstate", ctypes.byref(handle))
-            states.append((handle, model.copy()))
+            _outcome(seq, "fmi2GetFMUstate", host.call(component, "fmi2GetFMUstate", ctypes.byref(handle)), mark,
+                     False)
+            seq.states.append((handle, model.copy()))
     elif name == "setState":
-        if states:
-            handle, saved = states[args[0] % len(states)]
+        if seq.states:
+            handle, saved = seq.states[args[0] % len(seq.states)]
             before = host.serialize(component, handle)
-            host.call(component, "fmi2SetFMUstate", handle)
+            _restore(seq, handle, saved, mark)
             if host.snapshot(component) != before:
                 raise Failure("the restored state does not serialize to the bytes of the saved one")
-            _restore(model, saved)
     elif name == "freeState":
-        if states:
-            handle, _ = states.pop(args[0] % len(states))
-            host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
+        if seq.states:
+            handle, _ = seq.states.pop(args[0] % len(seq.states))
+            if host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle)) != OK:
+                raise Failure("fmi2FreeFMUstate of a saved state failed")
     elif name == "serializeRoundTrip":
-        if states:
-            handle, saved = states[args[0] % len(states)]
+        if seq.states:
+            handle, saved = seq.states[args[0] % len(seq.states)]
             data = host.serialize(component, handle)
-            buffer = (ctypes.c_char * len(data)).from_buffer_copy(data)
-            copy_handle = ctypes.c_void_p()
-            host.call(component, "fmi2DeSerializeFMUstate", buffer, ctypes.c_size_t(len(data)),
-                      ctypes.byref(copy_handle))
+            copy_handle = _deserialize(host, component, data)
             again = host.serialize(component, copy_handle)
-            host.call(component, "fmi2SetFMUstate", copy_handle)
+            _restore(seq, copy_handle, saved, mark)
             host.call(component, "fmi2FreeFMUstate", ctypes.byref(copy_handle))
             if again != data or host.snapshot(component) != data:
                 raise Failure("serialize -> deserialize -> serialize is not bit-identical")
-            _restore(model, saved)
     elif name == "deserializeGarbage":
-        expect_error = _deserialize_garbage(host, component, model, args[0])
+        _restore_garbage(seq, args[0], mark)
+    elif name == "deserializeOversized":
+        _deserialize_oversized(seq, *args, mark=mark)
     elif name == "replay":
-        _replay(host, component, model, args[0])
+        _replay(seq, args[0])
+    elif name == "inquire":
+        _inquire(seq, args[0], mark)
     elif name == "reset":
-        host.call(component, "fmi2Reset")
+        if seq.steps_ok >= DEEP:
+            seq.deep_resets += 1
+        _outcome(seq, "fmi2Reset", host.call(component, "fmi2Reset"), mark, False)
         _check_reset(host, component)
         model.__init__(host)
-    elif name == "terminate":
-        host.call(component, "fmi2Terminate")
-        model.mode = "terminated"
     else:
         raise ValueError(f"unknown operation {name!r}")
-    errors = _errors_since(host, mark)
-    if expect_error and not errors:
-        raise Failure("a bad call logged no error")
-    if expect_error is False and errors and not model.undefined and name != "doStep":
-        raise Failure(f"a good call logged an error: {errors}")
-    if errors:
-        model.error = True
 
 
-def _restore(model, saved):
-    # the FMU state holds everything but the FMI mode: after fmi2Terminate that stays unknown
-    terminated = model.mode == "terminated"
-    model.__dict__.update(saved.copy().__dict__)
-    model.undefined = model.undefined or terminated
-
-
-def _exit_init(model):
-    if model.mode == "terminated":
-        model.undefined = True
-        return None
-    if model.time is not None:
-        return True  # FMI allows fmi2ExitInitializationMode only in initialisation mode
-    if model.error:
-        return None  # refused: the error is latched already
+def _starts(model):
+    """Whether fmi2ExitInitializationMode must succeed: the library accepts the parameters."""
     try:
         model.host.start_model(dict(model.typed_params), model.start_time, list(model.inputs.values()))
     except (ValueError, KeyError, OSError, ZeroDivisionError, OverflowError):
-        return True
-    model.mode, model.time = "stepping", model.start_time
-    return False
+        return False
+    return True
 
 
-def _set_call(host, component, model, kind, vr, value):
+def _restore(seq, handle, saved, mark):
+    """fmi2SetFMUstate with a state saved with model ``saved``: everything comes back, the FMI state too."""
+    status = seq.host.call(seq.component, "fmi2SetFMUstate", handle)
+    if seq.steps_ok >= DEEP:
+        seq.deep_restores += 1
+    _outcome(seq, "fmi2SetFMUstate", status, mark, False)
+    seq.model.__dict__.update(saved.copy().__dict__)
+
+
+def _deserialize(host, component, data):
+    buffer = (ctypes.c_char * max(1, len(data))).from_buffer_copy(data or b"\0")
+    handle = ctypes.c_void_p()
+    status = host.call(component, "fmi2DeSerializeFMUstate", buffer, ctypes.c_size_t(len(data)), ctypes.byref(handle))
+    if status != OK or not handle:
+        raise Failure(f"fmi2DeSerializeFMUstate of {len(data)} bytes returned {STATUS_NAMES[status]}, no handle")
+    return handle
+
+
+def _restore_garbage(seq, data, mark):
+    """Deserialize bytes that are no saved state and restore them: fmi2SetFMUstate must fail."""
+    host, component = seq.host, seq.component
+    handle = _deserialize(host, component, data)  # the check happens when the state is used
+    status = host.call(component, "fmi2SetFMUstate", handle)
+    host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
+    host.counts["deserialized states", "empty" if not data else "over 1 MB" if len(data) > 1 << 20 else "garbage"] += 1
+    _outcome(seq, "fmi2SetFMUstate", status, mark, True)
+
+
+def _deserialize_oversized(seq, index, filler, size, mark):
+    """A saved state followed by ``size`` filler bytes: valid JSON (whitespace) restores, else fails."""
+    if not seq.states:
+        return _restore_garbage(seq, filler * size, mark)
+    host, component = seq.host, seq.component
+    handle, saved = seq.states[index % len(seq.states)]
+    data = host.serialize(component, handle)
+    handle = _deserialize(host, component, data + filler * size)
+    host.counts["deserialized states", f"oversized with {filler!r}"] += 1
+    if filler.isspace():
+        _restore(seq, handle, saved, mark)
+        if host.snapshot(component) != data:
+            raise Failure("a saved state with trailing whitespace does not restore to the same bytes")
+    else:
+        status = host.call(component, "fmi2SetFMUstate", handle)
+        _outcome(seq, "fmi2SetFMUstate", status, mark, True)
+    host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
+
+
+def _set_call(seq, kind, vr, value, mark):
+    host, model = seq.host, seq.model
     v = host.variables.get(vr)
     ctype = {"Real": fmi2Real, "Boolean": fmi2Boolean, "Integer": fmi2Integer}.get(kind)
     if kind == "String":
-        encoded = value.encode("utf-8")
-        host.call(component, "fmi2SetString", (fmi2ValueReference * 1)(vr), ctypes.c_size_t(1),
-                  (fmi2String * 1)(encoded))
+        encoded = value.encode("utf-8", errors="surrogatepass").replace(b"\0", b"")
+        status = host.call(seq.component, "fmi2SetString", (fmi2ValueReference * 1)(vr), ctypes.c_size_t(1),
+                           (fmi2String * 1)(encoded))
+        if not _is_utf8(encoded):  # st.text may draw a lone surrogate
+            return _not_utf8_outcome(seq, status, mark)
+        value = encoded.decode()
     else:
-        host.call(component, f"fmi2Set{kind}", (fmi2ValueReference * 1)(vr), ctypes.c_size_t(1),
-                  (ctype * 1)(value))
+        status = host.call(seq.component, f"fmi2Set{kind}", (fmi2ValueReference * 1)(vr), ctypes.c_size_t(1),
+                           (ctype * 1)(value))
+    call = f"fmi2Set{kind}"
+    if _forbidden(model, call):
+        return _outcome(seq, call, status, mark, True)
     if v is None or v.type != kind:
-        return True
+        return _outcome(seq, call, status, mark, True)
     if kind == "Boolean":
         value = value != 0  # fmi2Boolean: any non-zero int is true
-    return model.expect_setting(v, value)
+    _outcome(seq, call, status, mark, model.expect_setting(v, value))
 
 
-def _get_call(host, component, model, kind, vrs):
+def _is_utf8(data):
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
+def _set_not_utf8(seq, vr, data, mark):
+    status = seq.host.call(seq.component, "fmi2SetString", (fmi2ValueReference * 1)(vr), ctypes.c_size_t(1),
+                           (fmi2String * 1)(data))
+    _not_utf8_outcome(seq, status, mark)
+
+
+def _not_utf8_outcome(seq, status, mark):
+    policy = seq.host.policy
+    seq.host.counts["fmi2SetString", "not UTF-8"] += 1
+    if status != policy.invalid_utf8:
+        raise Failure(f"fmi2SetString with bytes that are not UTF-8 returned {STATUS_NAMES[status]}, "
+                      f"expected {STATUS_NAMES[policy.invalid_utf8]} ({policy.name})")
+    if not any(s >= ERROR for s, _ in seq.host.messages[mark:]):
+        raise Failure("fmi2SetString with bytes that are not UTF-8 logged nothing")
+    if policy.lost_after_invalid_utf8:
+        seq.lost = True
+    else:
+        seq.model.state = ERROR_STATE
+
+
+def _get_call(seq, kind, vrs, mark):
+    host, model = seq.host, seq.model
     n = len(vrs)
     ctype = {"Real": fmi2Real, "Boolean": fmi2Boolean, "Integer": fmi2Integer, "String": fmi2String}[kind]
     values = (ctype * n)()
-    host.call(component, f"fmi2Get{kind}", (fmi2ValueReference * n)(*vrs), ctypes.c_size_t(n), values)
+    call = f"fmi2Get{kind}"
+    status = host.call(seq.component, call, (fmi2ValueReference * n)(*vrs), ctypes.c_size_t(n), values)
     bad = any(host.variables.get(vr) is None or host.variables[vr].type != kind for vr in vrs)
-    if not bad and kind == "Real" and not model.undefined:
+    forbidden = _forbidden(model, call)
+    if not bad and not forbidden and kind == "Real":
         for vr, value in zip(vrs, values):
             v = host.variables[vr]
             if v.causality == "input" and value != model.inputs[v.name]:
                 raise Failure(f"input {v.name} reads {value!r}, last accepted value {model.inputs[v.name]!r}")
-            if v.causality == "output" and model.clean and not model.error and not math.isfinite(value):
+            if v.causality == "output" and model.clean and model.healthy and not math.isfinite(value):
                 raise Failure(f"output {v.name} = {value!r} after finite in-range inputs and steps")
-    return bad
+    _outcome(seq, call, status, mark, bad or forbidden)
 
 
-def _do_step(host, component, model, t, h):
+def _right_time(model, t):
+    return (model.time is not None and math.isfinite(t)
+            and abs(t - model.time) <= TIME_TOLERANCE * max(1.0, abs(model.time)))
+
+
+def _do_step(seq, t, h, mark, check_outputs=True):
+    """One fmi2DoStep at ``t`` (None: the model's time) with size ``h``; True if it succeeded."""
+    host, model = seq.host, seq.model
     t = model.time if t is None and model.time is not None else (0.0 if t is None else t)
-    status = host.call(component, "fmi2DoStep", fmi2Real(t), fmi2Real(h), fmi2Boolean(1))
-    if model.undefined:
-        return None
-    right_time = (model.time is not None and math.isfinite(t)
-                  and abs(t - model.time) <= TIME_TOLERANCE * max(1.0, abs(model.time)))
-    good_step = math.isfinite(h) and h > 0.0
-    if model.error or model.mode == "terminated" or model.time is None or not good_step or not right_time:
-        if model.mode == "terminated" and not model.error and model.time is not None and good_step and right_time:
-            model.undefined = True  # FMI does not allow fmi2DoStep after fmi2Terminate
-            return None
-        if status != DISCARD:
-            raise Failure(f"fmi2DoStep(t={t!r}, h={h!r}) returned {status}, expected discard "
-                          f"(error latched: {model.error}, time {model.time!r})")
-        return not model.error  # the refusal itself must log why (a latched one logs again)
+    status = host.call(seq.component, "fmi2DoStep", fmi2Real(t), fmi2Real(h), fmi2Boolean(1))
+    if _forbidden(model, "fmi2DoStep"):
+        _outcome(seq, "fmi2DoStep", status, mark, True)
+        return False
+    if not (math.isfinite(h) and h > 0.0 and _right_time(model, t)):
+        return _step_refused(seq, t, h, status, mark)
     # a healthy instance must take a step of at most MAX_GOOD_STEP from a moderate time, with
     # default parameters (others, e.g. a tiny solver.max_step, may make any step too costly);
     # a step that does not end after the FMU's time may be refused (t + h == t in double
     # precision, or h below the 1e-9 s tolerance on the communication point)
     must_succeed = model.defaults and h <= MAX_GOOD_STEP and abs(model.time) <= 1e9 and t + h > model.time
-    if status == DISCARD:
+    if status != OK:
         if must_succeed:
-            raise Failure(f"fmi2DoStep(t={t!r}, h={h!r}) of a healthy instance was refused: "
-                          f"{_errors_since(host, 0)[-2:]}")
-        return True  # refused, and it must say why
+            raise Failure(f"fmi2DoStep(t={t!r}, h={h!r}) of a healthy instance returned {STATUS_NAMES[status]}: "
+                          f"{host.errors_since(0)[-2:]}")
+        return _step_refused(seq, t, h, status, mark)
+    if host.errors_since(mark):
+        raise Failure(f"a successful fmi2DoStep logged an error: {host.errors_since(mark)}")
+    seq.steps_ok += 1
     model.time = t + h
     model.clean = model.clean and MIN_GOOD_STEP <= h <= MAX_GOOD_STEP and abs(model.time) <= 1e9
-    if model.clean:
-        _check_outputs_finite(host, component)
-    elif not _outputs_finite(host, component):
-        host.counts["fmi2DoStep", "ok with non-finite outputs (inputs, steps or parameters out of range)"] += 1
+    if check_outputs:
+        _check_outputs(seq)
+    return True
+
+
+def _step_refused(seq, t, h, status, mark):
+    """A step refused in stepComplete (its arguments, or the model): stepFailed after fmi2Discard."""
+    policy = seq.host.policy
+    if status not in policy.step_refused:
+        raise Failure(f"fmi2DoStep(t={t!r}, h={h!r}) returned {STATUS_NAMES[status]}, expected one of "
+                      f"{sorted(STATUS_NAMES[s] for s in policy.step_refused)} (time {seq.model.time!r})")
+    if not seq.host.errors_since(mark):
+        raise Failure(f"the refused fmi2DoStep(t={t!r}, h={h!r}) logged no reason")
+    seq.model.state = STEP_FAILED if status == DISCARD else ERROR_STATE
     return False
 
 
-def _real_outputs(host, component):
-    outputs = [v for v in host.md.modelVariables if v.causality == "output" and v.type == "Real"]
-    values = (fmi2Real * len(outputs))()
-    host.call(component, "fmi2GetReal", (fmi2ValueReference * len(outputs))(*(v.valueReference for v in outputs)),
-              ctypes.c_size_t(len(outputs)), values)
-    return [(v.name, x) for v, x in zip(outputs, values)]
-
-
-def _outputs_finite(host, component):
-    return all(math.isfinite(x) for _, x in _real_outputs(host, component))
-
-
-def _check_outputs_finite(host, component):
-    bad = [f"{name}={x!r}" for name, x in _real_outputs(host, component) if not math.isfinite(x)]
-    if bad:
+def _check_outputs(seq):
+    """Outputs finite where the model claims it; counts the other non-finite ones."""
+    host, model = seq.host, seq.model
+    values = (fmi2Real * len(host.outputs))()
+    host.call(seq.component, "fmi2GetReal", (fmi2ValueReference * len(host.outputs))(
+        *(v.valueReference for v in host.outputs)), ctypes.c_size_t(len(host.outputs)), values)
+    bad = [f"{v.name}={x!r}" for v, x in zip(host.outputs, values) if not math.isfinite(x)]
+    if bad and model.clean:
         raise Failure(f"non-finite outputs after finite in-range inputs and steps: {', '.join(bad)}")
+    if bad:
+        host.counts["fmi2DoStep", "ok with non-finite outputs (inputs, steps or parameters out of range)"] += 1
 
 
-def _deserialize_garbage(host, component, model, data):
-    buffer = (ctypes.c_char * max(1, len(data))).from_buffer_copy(data or b"\0")
-    handle = ctypes.c_void_p()
-    host.call(component, "fmi2DeSerializeFMUstate", buffer, ctypes.c_size_t(len(data)), ctypes.byref(handle))
-    host.call(component, "fmi2SetFMUstate", handle)
-    host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
-    if model.mode == "terminated":
-        model.undefined = True
-        return None
-    return True  # random bytes are never a saved state of this FMU
+def _run(seq, n, inputs):
+    """Set in-range inputs, then ``n`` steps of :data:`RUN_STEP`; outputs are checked after the last."""
+    host, model = seq.host, seq.model
+    if inputs:
+        names = list(inputs)
+        mark = len(host.messages)
+        vrs = (fmi2ValueReference * len(names))(*(host.by_name[name].valueReference for name in names))
+        status = host.call(seq.component, "fmi2SetReal", vrs, ctypes.c_size_t(len(names)),
+                           (fmi2Real * len(names))(*(inputs[name] for name in names)))
+        forbidden = _forbidden(model, "fmi2SetReal")
+        if not forbidden:
+            model.inputs.update(inputs)
+        _outcome(seq, "fmi2SetReal", status, mark, forbidden)
+    for k in range(n):
+        if not _do_step(seq, None, RUN_STEP, len(host.messages), check_outputs=k == n - 1):
+            return
 
 
-def _replay(host, component, model, n):
+def _replay(seq, n):
     """Save, take ``n`` good steps, restore, take them again: the outputs must be identical."""
-    if (model.error or model.undefined or model.time is None or model.mode == "terminated"
-            or not model.defaults or not abs(model.time) <= 1e9):
+    host, component, model = seq.host, seq.component, seq.model
+    if not model.healthy or not model.defaults or not abs(model.time) <= 1e9:
         return
-    outputs = [v.valueReference for v in host.md.modelVariables if v.causality == "output" and v.type == "Real"]
+    outputs = [v.valueReference for v in host.outputs]
     vrs, values = (fmi2ValueReference * len(outputs))(*outputs), (fmi2Real * len(outputs))()
     handle = ctypes.c_void_p()
     host.call(component, "fmi2GetFMUstate", ctypes.byref(handle))
@@ -525,16 +697,48 @@ def _replay(host, component, model, n):
     for _ in range(2):
         t, rows = model.time, []
         for _ in range(n):
-            if host.call(component, "fmi2DoStep", fmi2Real(t), fmi2Real(1e-3), fmi2Boolean(1)) != OK:
+            if host.call(component, "fmi2DoStep", fmi2Real(t), fmi2Real(RUN_STEP), fmi2Boolean(1)) != OK:
                 raise Failure(f"a 1 ms step at t = {t!r} of a healthy instance was refused during the replay")
-            t += 1e-3
+            seq.steps_ok += 1
+            t += RUN_STEP
             host.call(component, "fmi2GetReal", vrs, ctypes.c_size_t(len(outputs)), values)
             rows.append(bytes(values))  # the bytes, so NaN == NaN and -0.0 != 0.0
         runs.append(rows)
+        if seq.steps_ok >= DEEP:
+            seq.deep_restores += 1
         host.call(component, "fmi2SetFMUstate", handle)
     host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
     if runs[0] != runs[1]:
         raise Failure(f"replaying {n} steps after fmi2SetFMUstate gives other outputs")
+
+
+def inquiry_args(call):
+    """Valid arguments (after the instance) for one of :data:`INQUIRIES`."""
+    vr, order, value = (fmi2ValueReference * 1)(0), (fmi2Integer * 1)(1), (fmi2Real * 1)(1.0)
+    return {
+        "fmi2GetStatus": (0, ctypes.byref(ctypes.c_int())),  # fmi2DoStepStatus
+        "fmi2GetRealStatus": (2, ctypes.byref(fmi2Real())),  # fmi2LastSuccessfulTime
+        "fmi2GetIntegerStatus": (0, ctypes.byref(fmi2Integer())),
+        "fmi2GetBooleanStatus": (3, ctypes.byref(fmi2Integer())),  # fmi2Terminated
+        "fmi2GetStringStatus": (1, ctypes.byref(ctypes.c_char_p())),  # fmi2PendingStatus
+        "fmi2CancelStep": (),
+        "fmi2SetDebugLogging": (fmi2Boolean(1), ctypes.c_size_t(0), None),
+        "fmi2GetDirectionalDerivative": (vr, ctypes.c_size_t(1), vr, ctypes.c_size_t(1), value, (fmi2Real * 1)()),
+        "fmi2SetRealInputDerivatives": (vr, ctypes.c_size_t(1), order, value),
+        "fmi2GetRealOutputDerivatives": (vr, ctypes.c_size_t(1), order, (fmi2Real * 1)()),
+    }[call]
+
+
+def _inquire(seq, call, mark):
+    """One of the calls the FMI table lists that these FMUs do not implement themselves."""
+    status = seq.host.call(seq.component, call, *inquiry_args(call))
+    fixed = seq.host.policy.answered_by_runtime.get(call)
+    if fixed is not None:
+        if status != fixed:
+            raise Failure(f"{call} returned {STATUS_NAMES[status]}, the runtime answers {STATUS_NAMES[fixed]}")
+        return
+    if _forbidden(seq.model, call) or status >= ERROR:  # a native FMU: refused, or not provided
+        _outcome(seq, call, status, mark, True)
 
 
 def _check_reset(host, component):
@@ -547,9 +751,30 @@ def _check_reset(host, component):
         raise Failure("after fmi2Reset the state differs from a fresh instance's")
 
 
+def _check_another_instance_runs(host):
+    """After an instance was lost, a new one initialises and steps normally."""
+    seq = Sequence(host)
+    try:
+        for op in START + [("run", 10, {})]:
+            _apply(seq, op)
+        if seq.steps_ok != 10:
+            raise Failure(f"a new instance after a lost one took {seq.steps_ok} of 10 steps")
+    finally:
+        host.fn["fmi2FreeInstance"](seq.component)
+
+
 # ------------------------------------------------------------------------------------- driver
 
-def fuzz(fmu_path, seed, examples, max_calls=40, keep_going=False, journal=None):
+def _distribution(values):
+    ordered = sorted(values)
+    if not ordered:
+        return {}
+    at = lambda q: ordered[min(len(ordered) - 1, int(q * len(ordered)))]  # noqa: E731
+    return {"min": ordered[0], "p10": at(0.1), "p25": at(0.25), "median": statistics.median(ordered),
+            "p75": at(0.75), "p90": at(0.9), "max": ordered[-1], "mean": statistics.fmean(ordered)}
+
+
+def fuzz(fmu_path, seed, examples, max_calls=40, keep_going=False, journal=None, runtime=None):
     """Run ``examples`` random call sequences against the FMU; returns the report dict.
 
     Parameters
@@ -558,17 +783,20 @@ def fuzz(fmu_path, seed, examples, max_calls=40, keep_going=False, journal=None)
     seed : int
         Hypothesis seed: the same seed gives the same sequences.
     examples : int
-        Number of sequences.
+        Number of random sequences (:func:`fixed_sequences` run first, in addition).
     max_calls : int
         Longest random tail of a sequence.
     keep_going : bool
         Count failing sequences and go on (no shrinking), instead of stopping at the first.
     journal : path, optional
         Each sequence is written here before it runs, so a crash leaves the culprit behind.
+    runtime : {'pythonfmu', 'native'}, optional
+        The status policy (:mod:`fmi2_states`); by default recognised from the FMU.
     """
     with tempfile.TemporaryDirectory(prefix="wmr-fuzz-") as tmp:
-        host = Host(fmu_path, extract(str(fmu_path), unzipdir=tmp))
+        host = Host(fmu_path, extract(str(fmu_path), unzipdir=tmp), runtime)
         failures, ran, last_failing = [], [0], [None]
+        depth = {"steps": [], "deep_restores": 0, "deep_resets": 0}
 
         @settings(max_examples=examples, database=None, deadline=None, derandomize=False,
                   suppress_health_check=list(HealthCheck), print_blob=False)
@@ -578,27 +806,45 @@ def fuzz(fmu_path, seed, examples, max_calls=40, keep_going=False, journal=None)
             if journal is not None:
                 Path(journal).write_text(json.dumps(_jsonable(sequence)))
             try:
-                run_sequence(host, sequence)
+                seq = run_sequence(host, sequence)
             except Failure as failure:
                 if not keep_going:
                     last_failing[0] = _jsonable(sequence)  # hypothesis re-runs the shrunk one last
                     raise
                 failures.append({"error": str(failure), "sequence": _jsonable(sequence)})
+                return
+            depth["steps"].append(seq.steps_ok)
+            depth["deep_restores"] += seq.deep_restores
+            depth["deep_resets"] += seq.deep_resets
 
+        for sequence in fixed_sequences(host):
+            property_ = example(sequence)(property_)
         started = time.perf_counter()
         try:
             hypothesis_seed(seed)(property_)()
         except Failure as failure:
             failures.append({"error": str(failure), "sequence": last_failing[0]})
         host.slave.freeLibrary()
-        return {"fmu": host.md.modelName, "seed": seed, "examples": ran[0], "failures": len(failures),
-                "first_failures": failures[:5], "seconds": time.perf_counter() - started,
+        steps_per_sequence = depth["steps"]
+        return {"fmu": host.md.modelName, "runtime": host.policy.name, "seed": seed, "examples": ran[0],
+                "failures": len(failures), "first_failures": failures[:5], "seconds": time.perf_counter() - started,
+                "successful_steps": _distribution(steps_per_sequence),
+                "share_with_100_steps": (sum(n >= DEEP for n in steps_per_sequence) / len(steps_per_sequence)
+                                         if steps_per_sequence else 0.0),
+                "restores_after_100_steps": depth["deep_restores"], "resets_after_100_steps": depth["deep_resets"],
                 "statuses": {f"{call} {status}": n for (call, status), n in sorted(host.counts.items())}}
 
 
 def _jsonable(sequence):
-    return [[x.hex() if isinstance(x, bytes) else (repr(x) if isinstance(x, float) else x) for x in op]
-            for op in sequence]
+    def plain(x):
+        if isinstance(x, bytes):
+            return x.hex() if len(x) <= 64 else f"{len(x)} bytes, starting {x[:16].hex()}"
+        if isinstance(x, float):
+            return repr(x)
+        if isinstance(x, dict):
+            return {k: repr(v) for k, v in x.items()}
+        return x
+    return [[plain(x) for x in op] for op in sequence]
 
 
 def main(argv=None):
@@ -608,10 +854,11 @@ def main(argv=None):
     parser.add_argument("--examples", type=int, default=100)
     parser.add_argument("--max-calls", type=int, default=40)
     parser.add_argument("--keep-going", action="store_true", help="count failures instead of stopping at the first")
+    parser.add_argument("--runtime", choices=sorted(POLICIES), help="status policy (default: from the FMU)")
     parser.add_argument("--report", help="write the JSON report here (default: stdout)")
     parser.add_argument("--journal", help="write each sequence here before it runs")
     args = parser.parse_args(argv)
-    report = fuzz(args.fmu, args.seed, args.examples, args.max_calls, args.keep_going, args.journal)
+    report = fuzz(args.fmu, args.seed, args.examples, args.max_calls, args.keep_going, args.journal, args.runtime)
     text = json.dumps(report, indent=1)
     if args.report:
         Path(args.report).write_text(text)

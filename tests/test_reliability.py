@@ -167,9 +167,45 @@ def test_a_host_exits_cleanly_with_freed_cpp_memory_guarded(fmu_paths, heap_guar
     assert result["finite"] > 0
 
 
+# -- the FMI 2.0 calling sequence -----------------------------------------------------------------
+
+def _state_table(fmu, tmp_path):
+    out = tmp_path / f"{Path(fmu).stem}.json"
+    run = subprocess.run([sys.executable, str(HERE / "state_table.py"), str(fmu), "--json", str(out), "--markdown"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, f"the host crashed (rc {run.returncode}): {run.stderr[-2000:]}"
+    print(run.stdout)  # every (state, call) pair with its status and log line (pytest -s)
+    return json.loads(out.read_text())
+
+
+def test_every_call_the_fmi_state_machine_forbids_is_refused_and_logged(fmu_paths, tmp_path):
+    from fmi2_states import ALLOWED_IN, POLICIES, REACHABLE, STATUS_NAMES
+    from state_table import markdown
+
+    tables = {key: _state_table(fmu_paths[key], tmp_path) for key in ("controller", "plant")}
+    for key, table in tables.items():
+        policy = POLICIES[table["runtime"]]
+        assert policy.name == "pythonfmu"
+        rows = {(r["state"], r["call"]): r for r in table["rows"]}
+        assert set(rows) == {(state, call) for state in REACHABLE for call in ALLOWED_IN}
+        for (state, call), row in rows.items():
+            fixed = policy.answered_by_runtime.get(call)
+            if fixed is not None:  # pythonfmu's wrapper answers it without asking the slave
+                assert row["status"] == STATUS_NAMES[fixed], row
+            elif row["allowed"]:
+                assert (row["status"], row["errors"]) == ("ok", []), (key, row)
+            else:
+                assert row["status"] == STATUS_NAMES[policy.error_status(call)], (key, row)
+                said = row["errors"][0] if row["errors"] else ""
+                assert said.startswith(f"{call} is not allowed in state {state}") and "refused" in said, (key, row)
+    # both FMUs answer the same way, and docs/fmu.md shows that table
+    assert markdown(tables["controller"]) == markdown(tables["plant"])
+    assert markdown(tables["plant"]) in (ROOT / "docs" / "fmu.md").read_text(), markdown(tables["plant"])
+
+
 # -- interface fuzzing -----------------------------------------------------------------------------
 
-FUZZ_EXAMPLES = 250  # per FMU in CI, about 2 s each; the benchmark runs 10,000
+FUZZ_EXAMPLES = 250  # per FMU in CI, about 6 s each; the benchmark runs 10,000
 
 
 @pytest.mark.parametrize("key", ["controller", "plant"])
@@ -182,12 +218,22 @@ def test_random_fmi_call_sequences_are_answered_as_fmi_and_pythonfmu_allow(fmu_p
                                      f"{tmp_path / 'last.json'}: {out.stderr[-2000:]}"
     result = json.loads(report.read_text())
     assert result["failures"] == 0, json.dumps(result["first_failures"], indent=1)
-    assert result["examples"] == FUZZ_EXAMPLES
+    assert result["examples"] >= FUZZ_EXAMPLES  # and the fixed sequences of fuzz_driver.fixed_sequences
+    # deep: at least half of the sequences take 100 good steps, and states are restored and
+    # instances reset after that many
+    assert result["share_with_100_steps"] >= 0.5, result["successful_steps"]
+    assert result["restores_after_100_steps"] > 10 and result["resets_after_100_steps"] > 3
     statuses = result["statuses"]
-    # the sequences reach stepping, refusals and state handling, not just the first calls
-    assert statuses["fmi2DoStep ok"] > 20 and statuses["fmi2DoStep discard"] > 50
+    assert statuses["fmi2DoStep ok"] > 100 * FUZZ_EXAMPLES / 2 and statuses["fmi2DoStep discard"] > 50
     assert statuses["fmi2SetFMUstate ok"] > 10 and statuses["fmi2Reset ok"] > 5
-    assert not any(s.split()[-1] in ("error", "fatal") for s in statuses)
+    # strings that are not UTF-8, empty and oversized serialized states were tried
+    assert statuses["fmi2SetString not UTF-8"] > 0
+    assert statuses["deserialized states empty"] > 0 and statuses["deserialized states over 1 MB"] > 0
+    assert statuses["deserialized states oversized with b' '"] > 0 and statuses["deserialized states oversized with b'x'"] > 0
+    # fmi2Fatal only from pythonfmu's UTF-8 decoding; fmi2Error only from the calls its wrapper answers itself
+    assert {k for k in statuses if k.endswith(" fatal")} <= {"fmi2SetString fatal"}
+    from fmi2_states import PYTHONFMU
+    assert {k.split()[0] for k in statuses if k.endswith(" error")} <= set(PYTHONFMU.answered_by_runtime)
 
 
 # -- master faults: a small C FMU that fails on purpose ------------------------------------------------
