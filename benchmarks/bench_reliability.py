@@ -1,9 +1,11 @@
 """Reliability at scale: 10,000 fuzzed call sequences per FMU, 1,000 instantiate/free cycles, a 1 h run.
 
 Run: python benchmarks/bench_reliability.py [--examples N] [--cycles N] [--hours H] [--fmu-dir DIR]
+     [--parts fuzz cycles long]
 
 1. tests/fuzz_driver.py with ``--keep-going`` on each FMU, in its own process: prints the number
-   of failing sequences (must be 0) and the statuses seen.
+   of failing sequences (must be 0), the successful doSteps per sequence (at least half of the
+   sequences must reach 100), the restores and resets after >= 100 steps, and the statuses seen.
 2. In one fresh process per FMU: instantiate, initialise, take 10 steps and free, ``--cycles``
    times; prints the resident-memory growth after a warm-up of 50 cycles (must be < 20 MB).
 3. paper-circle for ``--hours`` of simulated time at 1 ms through both FMUs with the fmpy master,
@@ -72,7 +74,7 @@ def fuzz(paths, examples):
         with tempfile.TemporaryDirectory() as tmp:
             report = Path(tmp) / "report.json"
             started = time.perf_counter()
-            out = subprocess.run([sys.executable, str(ROOT / "tests" / "fuzz_driver.py"), str(paths[key]),
+            out = subprocess.run([sys.executable, str(ROOT / "tests" / "fuzz_driver.py"), str(Path(paths[key]).resolve()),
                                   "--seed", "1", "--examples", str(examples), "--keep-going", "--report", str(report),
                                   "--journal", str(Path(tmp) / "last.json")], cwd=tmp, capture_output=True, text=True)
             if not report.is_file():
@@ -81,8 +83,17 @@ def fuzz(paths, examples):
                 continue
             result = json.loads(report.read_text())
         failed += result["failures"]
+        steps = result["successful_steps"]
         print(f"fuzz {key}: {result['examples']} sequences, {result['failures']} failures, "
               f"{time.perf_counter() - started:.0f} s")
+        print(f"  successful doSteps per sequence: min {steps['min']}, p10 {steps['p10']}, p25 {steps['p25']}, "
+              f"median {steps['median']:g}, p75 {steps['p75']}, p90 {steps['p90']}, max {steps['max']}, "
+              f"mean {steps['mean']:.1f}; {result['share_with_100_steps']:.1%} of the sequences reach 100")
+        print(f"  restores after >= 100 steps: {result['restores_after_100_steps']}, "
+              f"resets after >= 100 steps: {result['resets_after_100_steps']}")
+        if result["share_with_100_steps"] < 0.5:
+            print("  FAILED: fewer than half of the sequences reach 100 successful steps")
+            failed += 1
         print("  statuses: " + ", ".join(f"{k}: {v}" for k, v in result["statuses"].items()))
         for failure in result["first_failures"]:
             print("  FAILED: " + failure["error"][:300])
@@ -151,9 +162,12 @@ def main():
     parser.add_argument("--cycles", type=int, default=1_000)
     parser.add_argument("--hours", type=float, default=1.0)
     parser.add_argument("--fmu-dir", default=str(FMU_DIR))
+    parser.add_argument("--parts", nargs="+", choices=("fuzz", "cycles", "long"), default=("fuzz", "cycles", "long"))
     args = parser.parse_args()
     paths = ensure_fmus(args.fmu_dir)
-    failed = fuzz(paths, args.examples) + cycles(paths, args.cycles) + long_run(paths, args.hours)
+    parts = {"fuzz": lambda: fuzz(paths, args.examples), "cycles": lambda: cycles(paths, args.cycles),
+             "long": lambda: long_run(paths, args.hours)}
+    failed = sum(parts[name]() for name in args.parts)
     print("OK" if not failed else f"{failed} limit(s) broken")
     return 1 if failed else 0
 
