@@ -184,8 +184,8 @@ class Host:
         self.call(component, "fmi2FreeFMUstate", ctypes.byref(state))
         return data
 
-    def errors_since(self, mark):
-        return [text for status, text in self.messages[mark:] if status >= ERROR]
+    def errors_since(self, mark, worst=ERROR):
+        return [text for status, text in self.messages[mark:] if status >= worst]
 
 
 class Model:
@@ -647,7 +647,7 @@ def _step_refused(seq, t, h, status, mark):
     if status not in policy.step_refused:
         raise Failure(f"fmi2DoStep(t={t!r}, h={h!r}) returned {STATUS_NAMES[status]}, expected one of "
                       f"{sorted(STATUS_NAMES[s] for s in policy.step_refused)} (time {seq.model.time!r})")
-    if not seq.host.errors_since(mark):
+    if not seq.host.errors_since(mark, worst=DISCARD if status == DISCARD else ERROR):
         raise Failure(f"the refused fmi2DoStep(t={t!r}, h={h!r}) logged no reason")
     seq.model.state = STEP_FAILED if status == DISCARD else ERROR_STATE
     return False
