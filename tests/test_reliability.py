@@ -503,3 +503,82 @@ def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_pat
         run_command.run("paper-circle", stop=2.0, out=tmp_path / out, fmu_dir=fmu_dir, plot=False)
     first, second = ((tmp_path / out / "results.csv").read_bytes() for out in ("first", "second"))
     assert len(first) > 10_000 and first == second
+
+
+# -- sweeps that cannot hang ------------------------------------------------------------------------
+
+# plant.solver.max_step decides the RK4 substeps of a 1 ms step: 1e-5 s makes a case slow
+# (100 substeps, about 1 ms per step: 2 s for the 2 s run), 1e-9 s makes it run for hours
+# (10^6 substeps per step, the most the plant accepts). Real FMUs, real parameter values.
+SLOW, HANGS = 1e-5, 1e-9
+SWEEP_WITH_A_HANG = f"""
+[parameters.max_step]
+targets = ["plant.solver.max_step"]
+values = [0.001, 0.0005, {SLOW!r}, 0.00025, {HANGS!r}]
+"""
+CASE_TIMEOUT = 10.0  # s: several times the slow case on a loaded 2-core machine
+
+
+def _sweep_files_on(client):
+    import tempfile as worker_tempfile
+
+    folders = set(client.run(worker_tempfile.gettempdir).values())
+    return {p for folder in folders for p in Path(folder).glob("wmr-sweep-*")}
+
+
+def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_run(fmu_paths, tmp_path):
+    import signal
+    import threading
+    import time
+
+    from distributed import Client, LocalCluster
+
+    from wmr_ismc.cosim import sweep
+    from wmr_ismc.cosim.config import scenario
+    from wmr_ismc.cosim.sweep.worker import CASE_STARTED
+
+    base = scenario.load("paper-circle").replace(stop_time=2.0)
+    faulty = sweep.parse_spec(SWEEP_WITH_A_HANG, name="hang")
+    clean = sweep.parse_spec(SWEEP_WITH_A_HANG.replace(f", {HANGS!r}", ""), name="clean")
+    fmu_dir = Path(fmu_paths["controller"]).parent
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        before = _sweep_files_on(client)
+        result = {}
+        runner = threading.Thread(target=lambda: result.update(sweep.run(
+            base, faulty, out=tmp_path / "faulty", fmu_dir=fmu_dir, client=client, progress=False, report=False,
+            case_timeout=CASE_TIMEOUT)))
+        runner.start()
+        # kill -9 the worker process of the slow case a second into it
+        slow_index = [float(v) for v in faulty.parameters[0].values].index(SLOW)
+        deadline, victim = time.monotonic() + 120, None
+        while victim is None and time.monotonic() < deadline:
+            for _, event in client.get_events(CASE_STARTED):
+                if event["key"].startswith(f"wmr-case-{slow_index}-"):
+                    victim = event
+            time.sleep(0.05)
+        assert victim is not None, "the slow case never started"
+        time.sleep(1.0)
+        os.kill(victim["pid"], signal.SIGKILL)
+        runner.join(timeout=240)
+        assert not runner.is_alive(), "the sweep hung"
+        starts = [e for _, e in client.get_events(CASE_STARTED) if e["key"] == victim["key"]]
+        clean_summary = sweep.run(base, clean, out=tmp_path / "clean", fmu_dir=fmu_dir, client=client,
+                                  progress=False, report=False, case_timeout=CASE_TIMEOUT)
+        after = _sweep_files_on(client)
+    rows, _ = sweep.read_rows(tmp_path / "faulty" / "sweep.csv")
+    reference, _ = sweep.read_rows(tmp_path / "clean" / "sweep.csv")
+    by_id = {r["case_id"]: r for r in rows}
+    hung = [r for r in rows if float(r["max_step"]) == HANGS]
+    # the hanging case: an error with the reason; its worker was replaced
+    assert len(hung) == 1 and hung[0]["status"] == "error", hung
+    assert hung[0]["error"].startswith(f"time-out: still running after {CASE_TIMEOUT:g} s"), hung[0]["error"]
+    # the killed case ran twice, in two processes, and its row is the clean run's
+    assert len(starts) == 2 and starts[0]["pid"] == victim["pid"] != starts[1]["pid"], starts
+    # the rest of the sweep is complete and identical to a clean run
+    assert result["cases"] == 5 and result["counts"]["error"] == 1 and clean_summary["counts"]["error"] == 0
+    assert len(reference) == 4 and all(r["pos_err_late_max_m"] != "" for r in reference)  # finished runs
+    for expected in reference:
+        got = dict(by_id[expected["case_id"]])
+        assert {k: v for k, v in got.items() if k != "index"} == {k: v for k, v in expected.items() if k != "index"}
+    # the workers' FMU copies (and the killed worker's extracted FMUs) are gone
+    assert after <= before, after - before

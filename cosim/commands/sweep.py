@@ -21,6 +21,9 @@ def register(subparsers):
     p.add_argument("--stop", type=float, help="override the scenario's stop time (s)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     p.add_argument("--retry-errors", action="store_true", help="rerun the cases recorded with status 'error'")
+    p.add_argument("--case-timeout", type=float, default=sweep.CASE_TIMEOUT_S,
+                   help="seconds a case may run; past it the case is an error and its worker is replaced "
+                        f"(default {sweep.CASE_TIMEOUT_S:g})")
     p.add_argument("--no-report", dest="report", action="store_false", help="do not write sweep.md and figures")
     p.set_defaults(func=_main)
 
@@ -33,6 +36,7 @@ def _main(args):
         logging.getLogger("distributed").setLevel(logging.WARNING)
     summary = sweep.run(scenario=args.scenario, spec=args.spec, out=args.out, workers=args.workers,
                         scheduler=args.scheduler, stop=args.stop, fmu_dir=args.fmu_dir,
-                        retry_errors=args.retry_errors, progress=True, report=args.report)
+                        retry_errors=args.retry_errors, progress=True, report=args.report,
+                        case_timeout=args.case_timeout)
     print(json.dumps(summary, indent=2))
     return 0

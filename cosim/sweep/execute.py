@@ -1,4 +1,15 @@
-"""Running a sweep on Dask: the cluster, the cases not yet done, sweep.csv as they finish, the report."""
+"""Running a sweep on Dask: the cluster, the cases not yet done, sweep.csv as they finish, the report.
+
+A sweep cannot hang on one case: :class:`_Watchdog` times every running case from its start
+event (:data:`worker.CASE_STARTED`); a case still running after ``case_timeout`` seconds is
+recorded as ``error`` with the reason, cancelled, and its worker process is restarted (Dask's
+nanny starts a fresh one), and the sweep goes on. A worker process that dies in the middle of a
+case (killed, out of memory) costs that case a rerun on another worker: Dask reschedules it,
+up to its ``distributed.scheduler.allowed-failures`` (3 by default, then the case is an
+``error``). The FMUs reach the workers as the result of a task, not as scattered data, so a
+lost copy is recomputed instead of failing every case that needs it. The workers' FMU copies
+are removed when the sweep ends.
+"""
 
 import contextlib
 import csv
@@ -6,16 +17,20 @@ import hashlib
 import json
 import logging
 import os
+import threading
 import time
+import uuid
 from pathlib import Path
 
 from ..config import scenario as scenarios
 from .cases import cases
 from .spec import FMU_NAMES, STATUSES, Spec, is_int, load_spec
 from .table import columns, format_value, resume_rows, write_rows
-from .worker import run_case, task_of
+from .worker import CASE_STARTED, remove_sweep_files, run_case, task_of
 
 log = logging.getLogger(__name__)
+
+CASE_TIMEOUT_S = 600.0  # default time-out of one case; the built-in scenarios take seconds
 
 
 @contextlib.contextmanager
@@ -50,7 +65,7 @@ def file_entry(path):
 
 
 def run(scenario="paper-circle", spec="robustness", out=None, workers=None, scheduler=None, stop=None,
-        fmu_dir=None, retry_errors=False, progress=True, report=True, client=None):
+        fmu_dir=None, retry_errors=False, progress=True, report=True, client=None, case_timeout=CASE_TIMEOUT_S):
     """Run a sweep: every case of ``spec`` on ``scenario``, through the FMUs, on Dask.
 
     Parameters
@@ -78,6 +93,9 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
         Write sweep.md and its figures.
     client : distributed.Client, optional
         Use this client instead of ``workers``/``scheduler``.
+    case_timeout : float
+        Seconds a case may run (from its start on a worker); a case past it is an ``error``
+        and its worker process is replaced. None: no time-out.
 
     Returns
     -------
@@ -90,6 +108,8 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     if stop is not None:
         sc = sc.replace(stop_time=stop)
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    if case_timeout is not None and not case_timeout > 0:
+        raise ValueError(f"case_timeout must be a positive number of seconds, got {case_timeout!r}")
     cases(spec, sc)  # every problem of the file is an error before the FMUs are built
     paths = ensure_fmus(FMU_DIR if fmu_dir is None else fmu_dir)
     files = {key: file_entry(paths[key]) for key in FMU_NAMES}
@@ -110,7 +130,12 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
         with contextlib.ExitStack() as stack:
             if client is None:
                 client = stack.enter_context(client_for(workers, scheduler))
-            new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done), progress)
+            files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
+            try:
+                new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
+                                          progress, case_timeout)
+            finally:
+                _remove_worker_files(client, files["sweep"])
     rows = list(done.values()) + new_rows
     write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
     counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
@@ -127,31 +152,109 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     return summary
 
 
-def _execute(client, todo, spec, files, csv_path, names, total, skipped, progress):
+def _hold(files):
+    return files
+
+
+def _remove_worker_files(client, token):
+    remove_sweep_files(token)  # the client's machine, when it runs workers too
+    try:
+        client.run(remove_sweep_files, token)
+    except Exception as error:  # a worker that is gone has nothing to remove, or is on a lost machine
+        log.warning("could not remove the sweep's files on every worker: %s", error)
+
+
+class _Watchdog:
+    """Times the running cases; cancels a case past ``timeout`` and restarts its worker.
+
+    The start of a case is taken when its start event reaches the client (events arrive within
+    milliseconds), so the worker's clock does not matter. A rerun after a lost worker starts
+    its clock again.
+    """
+
+    def __init__(self, client, futures, timeout, poll=0.2):
+        self.client, self.futures, self.timeout, self.poll = client, futures, timeout, poll
+        self.by_key = {future.key: future for future in futures}
+        self.running = {}  # key -> (start on the client's clock, worker address, pid)
+        self.timed_out = {}  # key -> reason
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="wmr-sweep-watchdog", daemon=True)
+
+    def __enter__(self):
+        self.client.subscribe_topic(CASE_STARTED, self._started)
+        if self.timeout is not None:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+        with contextlib.suppress(Exception):  # a closed client has no subscription left
+            self.client.unsubscribe_topic(CASE_STARTED)
+
+    def finished(self, future):
+        """Forget a case that has its row: holding its future would keep its result on the workers,
+        and a worker restarted later would then compute it again."""
+        with self._lock:
+            self.by_key.pop(future.key, None)
+            self.running.pop(future.key, None)
+
+    def _started(self, event):
+        _, message = event
+        if message.get("key") in self.by_key:
+            with self._lock:
+                self.running[message["key"]] = (time.monotonic(), message["worker"], message["pid"])
+
+    def _loop(self):
+        while not self._stop.wait(self.poll):
+            now = time.monotonic()
+            with self._lock:
+                late = [(key, worker, pid, self.by_key[key]) for key, (start, worker, pid) in self.running.items()
+                        if now - start > self.timeout and not self.by_key[key].done()]
+                for key, _, _, _ in late:
+                    del self.running[key]
+            for key, worker, pid, future in late:
+                self.timed_out[key] = (f"time-out: still running after {self.timeout:g} s on worker {worker} "
+                                       f"(pid {pid}), which was restarted")
+                log.warning("case %s: %s", key, self.timed_out[key])
+                self.client.cancel([future])
+                try:
+                    self.client.restart_workers([worker], raise_for_error=False)
+                except Exception as error:  # e.g. a worker without a nanny: it stays blocked
+                    log.warning("could not restart worker %s: %s", worker, error)
+
+
+def _execute(client, todo, spec, files, csv_path, names, total, skipped, progress, case_timeout):
     """Submit the cases, append each row to sweep.csv as it completes; returns the rows and the wall time."""
     from distributed import as_completed
     from tqdm import tqdm
 
     start = time.perf_counter()
-    # one copy of the FMU bytes per worker, not one per task. A fresh key per sweep (hash=False):
-    # with the default content key, a second sweep on the same cluster once hung with both
-    # workers fetching that key from each other, likely because it re-scattered the key that the
-    # first sweep was still releasing
-    shared = client.scatter([files], broadcast=True, hash=False)[0]
+    # one copy of the FMU bytes per worker, not one per task; as a task's result with a fresh key
+    # per sweep, not scattered: a worker restarted after a time-out or killed loses its copy, and
+    # the scheduler then recomputes it where scattered data would be gone. (With the default
+    # content key of scatter, a second sweep on the same cluster once hung with both workers
+    # fetching that key from each other.)
+    shared = client.submit(_hold, files, key=f"wmr-files-{files['sweep']}", pure=False)
     futures = {client.submit(run_case, task_of(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
                for c in todo}
     rows, failed = [], 0
     bar = tqdm(total=total, initial=skipped, unit="case", disable=None if progress else True, smoothing=0.1)
     try:
-        with open(csv_path, "a", newline="") as f:
+        with open(csv_path, "a", newline="") as f, _Watchdog(client, list(futures), case_timeout) as watchdog:
             writer = csv.writer(f)
             for future in as_completed(futures):
                 case = futures.pop(future)
                 try:
                     row = future.result()
-                except Exception as error:  # the worker died or the task was lost, not the case
+                except Exception as error:  # timed out, or the worker was lost too often: not the case's result
+                    reason = watchdog.timed_out.get(future.key, f"{type(error).__name__}: {error}")
                     row = {"index": case.index, "case_id": case.case_id, **case.values, "status": "error",
-                           "error": f"{type(error).__name__}: {error}", "wall_time_s": 0.0}
+                           "error": reason, "wall_time_s": 0.0}
+                watchdog.finished(future)
+                future.release()
                 writer.writerow([format_value(row.get(n)) for n in names])
                 f.flush()  # a row on disk is a case that a rerun will skip
                 rows.append(row)
@@ -164,4 +267,5 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
         bar.close()
         for future in futures:
             future.cancel()
+        shared.release()
     return rows, time.perf_counter() - start

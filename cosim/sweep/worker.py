@@ -1,8 +1,17 @@
-"""One case on a worker: the FMUs from the scattered bytes, one co-simulation, its metrics and status."""
+"""One case on a worker: the FMUs from the shared bytes, one co-simulation, its metrics and status.
 
+A case announces its start on the Dask event topic :data:`CASE_STARTED` (its task key, this
+process's id and the worker's address), so that the client can time it and replace the worker
+of a case that runs past its time-out. Everything a case writes to disk (the FMU copies and
+their extraction) lives in the sweep's own folder, :func:`sweep_dir`, which
+:func:`remove_sweep_files` deletes when the sweep ends, also after a worker was killed.
+"""
+
+import contextlib
 import logging
 import math
 import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -16,10 +25,51 @@ from .spec import FMU_NAMES, Diverged
 
 log = logging.getLogger(__name__)
 
+CASE_STARTED = "wmr-sweep-case-started"  # Dask event topic: {"key", "pid", "worker"} of a starting case
 
-def _local_file(name, digest, data):
-    """``data`` as a file in this machine's temp dir, written once per content hash."""
-    path = Path(tempfile.gettempdir()) / f"wmr-sweep-{digest}" / name
+
+def sweep_dir(token):
+    """This machine's folder of the sweep ``token``: its FMU copies and the cases' extracted FMUs."""
+    return Path(tempfile.gettempdir()) / f"wmr-sweep-{token}"
+
+
+def remove_sweep_files(token):
+    """Delete this machine's folder of the sweep ``token`` (run on every worker when the sweep ends)."""
+    shutil.rmtree(sweep_dir(token), ignore_errors=True)
+
+
+def _worker():
+    try:
+        from distributed import get_worker
+        return get_worker()
+    except (ImportError, ValueError):  # ValueError: not running on a worker
+        return None
+
+
+def _announce_start(worker):
+    if worker is not None:
+        worker.log_event(CASE_STARTED, {"key": worker.get_current_task(), "pid": os.getpid(),
+                                        "worker": worker.address})
+
+
+@contextlib.contextmanager
+def _temp_files_in(folder, worker):
+    """Temporary files of this case (the master's extracted FMUs) in ``folder``, if this process
+    runs one case at a time: tempfile's folder is per process, and a killed worker cannot clean up."""
+    if worker is None or worker.state.nthreads != 1:
+        yield
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    saved, tempfile.tempdir = tempfile.tempdir, str(folder)
+    try:
+        yield
+    finally:
+        tempfile.tempdir = saved
+
+
+def _local_file(folder, name, digest, data):
+    """``data`` as a file in ``folder``, written once per content hash."""
+    path = folder / digest / name
     if not path.is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
         # worker processes of one machine share the temp dir: write aside, then rename atomically
@@ -38,8 +88,9 @@ def run_case(task, files):
         ``index``, ``case_id``, ``values`` (by label), ``name``, ``stop_time``, ``step``,
         ``record_interval``, ``controller``, ``plant``, ``divergence_m``, ``success``,
         ``override_constraints``.
-    files : dict of str to (file name, sha256, bytes)
-        The FMUs (``controller``, ``plant``) and, for a CSV trajectory, ``trajectory``.
+    files : dict
+        ``controller``, ``plant`` and, for a CSV trajectory, ``trajectory``: (file name, sha256,
+        bytes); ``sweep``: the sweep's token, naming its folder (default: one folder for all).
 
     Returns
     -------
@@ -52,12 +103,15 @@ def run_case(task, files):
     from ..engine import master
 
     start = time.perf_counter()
+    worker = _worker()
+    _announce_start(worker)
+    folder = sweep_dir(files.get("sweep", "shared"))
     row = {"index": task["index"], "case_id": task["case_id"], **task["values"], "status": "ok", "error": ""}
     try:
-        paths = {key: _local_file(*files[key]) for key in FMU_NAMES}
+        paths = {key: _local_file(folder, *files[key]) for key in FMU_NAMES}
         controller = dict(task["controller"])
         if "trajectory" in files:
-            controller["trajectory.file"] = str(_local_file(*files["trajectory"]))
+            controller["trajectory.file"] = str(_local_file(folder, *files["trajectory"]))
         sc = scenarios.make(task["name"], "", task["stop_time"], task["step"], task["record_interval"],
                             controller, task["plant"])
         if not task["override_constraints"]:
@@ -75,7 +129,8 @@ def run_case(task, files):
                 raise Diverged(f"position error {error:.4g} m > {bound:g} m at t = {t:.6g} s")
             rows.append((t, *values))
 
-        master.run(sc, fmus=paths, on_row=keep)
+        with _temp_files_in(folder / "cases", worker):
+            master.run(sc, fmus=paths, on_row=keep)
         data = np.rec.fromarrays(np.array(rows).T, names=("time",) + inprocess.RECORDED)
         summary = metrics.summarize(data, sc.plant["limit.tau_max"])
         row.update(summary)
