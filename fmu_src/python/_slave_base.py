@@ -40,17 +40,16 @@ INSTANTIATED, INITIALIZATION, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR = (
 _ANY = frozenset((INSTANTIATED, INITIALIZATION, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR))
 _GETTABLE = _ANY - {INSTANTIATED}
 _SETTABLE = frozenset((INSTANTIATED, INITIALIZATION, STEP_COMPLETE))
-# the states in which FMI 2.0 allows each call the slave is asked about (fmi2Reset,
-# fmi2SetDebugLogging, fmi2FreeFMUstate and the serialisation are answered by the wrapper and
-# allowed in every state reached here); which variables a setter may set in each state
-# (footnotes of the standard's table) is checked per variable
+# the states in which FMI 2.0 allows each call the slave is asked about that some state forbids
+# (fmi2Reset and the FMU-state functions are allowed in every state reached here;
+# fmi2SetDebugLogging and the serialisation are answered by the wrapper); which variables a
+# setter may set in each state (footnotes of the standard's table) is checked per variable
 ALLOWED_IN = {
     "fmi2SetupExperiment": frozenset((INSTANTIATED,)),
     "fmi2EnterInitializationMode": frozenset((INSTANTIATED,)),
     "fmi2ExitInitializationMode": frozenset((INITIALIZATION,)),
     "fmi2DoStep": frozenset((STEP_COMPLETE,)),
     "fmi2Terminate": frozenset((STEP_COMPLETE, STEP_FAILED)),
-    "fmi2GetFMUstate": _ANY, "fmi2SetFMUstate": _ANY,
     **{f"fmi2Get{kind}": _GETTABLE for kind in ("Real", "Integer", "Boolean", "String")},
     **{f"fmi2Set{kind}": _SETTABLE for kind in ("Real", "Integer", "Boolean", "String")},
 }
