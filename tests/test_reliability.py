@@ -69,12 +69,143 @@ def test_a_second_exit_initialization_mode_is_an_error_not_a_silent_restart(fmu_
     # before the fix it rebuilt the controller and moved its time back to the start
     result = _host(EXIT_TWICE, fmu_paths, tmp_path)
     assert result["statuses"] == [0, 0, 2]
-    assert any("already initialised" in e for e in result["errors"]), result["errors"]
+    assert any("fmi2ExitInitializationMode is not allowed in state stepComplete" in e for e in result["errors"]), \
+        result["errors"]
+
+
+# -- the exit of a host process ----------------------------------------------------------------
+
+# Every C++ operator new gets pages of its own; operator delete makes them inaccessible and never
+# reuses them. A later access to freed C++ memory (here: pythonfmu's wrapper at process exit)
+# faults on the spot, instead of corrupting glibc's free lists now and then.
+HEAP_GUARD_C = r"""
+#include <stdint.h>
+#include <stdlib.h>
+#include <sys/mman.h>
+#define PAGE 4096UL
+#define REGION (1UL << 30)
+#define HEADER 16UL
+static char *region;
+static uintptr_t next_offset;
+__attribute__((constructor)) static void reserve(void) {
+    void *p = mmap(NULL, REGION, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+    region = p == MAP_FAILED ? NULL : p;
+}
+static void *allocate(size_t n) {
+    size_t length = (n + HEADER + PAGE - 1) / PAGE * PAGE;
+    uintptr_t offset = region ? __atomic_fetch_add(&next_offset, length, __ATOMIC_RELAXED) : REGION;
+    if (offset + length > REGION) return malloc(n ? n : 1);
+    char *base = region + offset;
+    if (mprotect(base, length, PROT_READ | PROT_WRITE) != 0) abort();
+    *(size_t *)base = length;
+    return base + HEADER;
+}
+static void release(void *p) {
+    char *c = p;
+    if (region && c >= region && c < region + REGION) mprotect(c - HEADER, *(size_t *)(c - HEADER), PROT_NONE);
+    else free(p);
+}
+void *_Znwm(size_t n) { return allocate(n); }
+void *_Znam(size_t n) { return allocate(n); }
+void _ZdlPv(void *p) { release(p); }
+void _ZdaPv(void *p) { release(p); }
+void _ZdlPvm(void *p, size_t n) { (void)n; release(p); }
+void _ZdaPvm(void *p, size_t n) { (void)n; release(p); }
+"""
+
+# the sequence of issue 14: a refused step after a non-finite input, then exit (with or
+# without fmi2Terminate + fmi2FreeInstance, which in fmpy also dlcloses the library)
+EXIT_AFTER_REFUSED_STEP = r"""
+import ctypes, json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+args = json.loads(sys.argv[1])
+md = read_model_description(args["fmu"])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(args["fmu"], unzipdir=args["dir"]),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="exit")
+slave.instantiate()
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+slave.setReal([vr[args["input"]]], [float(args["value"])])
+status = slave.dll.fmi2DoStep(slave.component, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1)  # no raise
+values = slave.getReal(outputs)
+if args["free"]:
+    slave.terminate()
+    slave.freeInstance()
+print(json.dumps({"status": status, "finite": sum(v == v for v in values)}))
+"""
+
+
+@pytest.fixture(scope="module")
+def heap_guard(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc to build the C++ heap guard")
+    tmp = tmp_path_factory.mktemp("guard")
+    (tmp / "guard.c").write_text(HEAP_GUARD_C)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(tmp / "guard.so"), str(tmp / "guard.c")],
+                   check=True, capture_output=True, timeout=60)
+    return tmp / "guard.so"
+
+
+@pytest.mark.parametrize("key, name, value, free", [("plant", "tau.left", "nan", False),
+                                                    ("plant", "tau.right", "inf", True),
+                                                    ("controller", "pose.x", "nan", False)])
+def test_a_host_exits_cleanly_with_freed_cpp_memory_guarded(fmu_paths, heap_guard, tmp_path, key, name, value, free):
+    # pythonfmu's wrapper used freed memory at every process exit (the static shared_ptr freed
+    # by its destructor, then reset by the library's destructor function); the guard turns
+    # that into a certain SIGSEGV. Fixed by fmu_src/_slave_base.py, defuse_wrapper_exit.
+    args = {"fmu": str(fmu_paths[key]), "dir": str(tmp_path / "fmu"), "input": name, "value": value, "free": free}
+    out = subprocess.run([sys.executable, "-c", EXIT_AFTER_REFUSED_STEP, json.dumps(args)], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ, LD_PRELOAD=str(heap_guard)))
+    assert out.returncode == 0, f"the host died at exit (rc {out.returncode}): {out.stderr[-2000:]}"
+    result = json.loads(out.stdout)
+    assert result["status"] == 2  # the step was refused: the input was not finite
+    assert result["finite"] > 0
+
+
+# -- the FMI 2.0 calling sequence -----------------------------------------------------------------
+
+def _state_table(fmu, tmp_path):
+    out = tmp_path / f"{Path(fmu).stem}.json"
+    run = subprocess.run([sys.executable, str(HERE / "state_table.py"), str(fmu), "--json", str(out), "--markdown"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, f"the host crashed (rc {run.returncode}): {run.stderr[-2000:]}"
+    print(run.stdout)  # every (state, call) pair with its status and log line (pytest -s)
+    return json.loads(out.read_text())
+
+
+def test_every_call_the_fmi_state_machine_forbids_is_refused_and_logged(fmu_paths, tmp_path):
+    from fmi2_states import ALLOWED_IN, POLICIES, REACHABLE, STATUS_NAMES
+    from state_table import markdown
+
+    tables = {key: _state_table(fmu_paths[key], tmp_path) for key in ("controller", "plant")}
+    for key, table in tables.items():
+        policy = POLICIES[table["runtime"]]
+        assert policy.name == "pythonfmu"
+        rows = {(r["state"], r["call"]): r for r in table["rows"]}
+        assert set(rows) == {(state, call) for state in REACHABLE for call in ALLOWED_IN}
+        for (state, call), row in rows.items():
+            fixed = policy.answered_by_runtime.get(call)
+            if fixed is not None:  # pythonfmu's wrapper answers it without asking the slave
+                assert row["status"] == STATUS_NAMES[fixed], row
+            elif row["allowed"]:
+                assert (row["status"], row["errors"]) == ("ok", []), (key, row)
+            else:
+                assert row["status"] == STATUS_NAMES[policy.error_status(call)], (key, row)
+                said = row["errors"][0] if row["errors"] else ""
+                assert said.startswith(f"{call} is not allowed in state {state}") and "refused" in said, (key, row)
+    # both FMUs answer the same way, and docs/fmu.md shows that table
+    assert markdown(tables["controller"]) == markdown(tables["plant"])
+    assert markdown(tables["plant"]) in (ROOT / "docs" / "fmu.md").read_text(), markdown(tables["plant"])
 
 
 # -- interface fuzzing -----------------------------------------------------------------------------
 
-FUZZ_EXAMPLES = 250  # per FMU in CI, about 2 s each; the benchmark runs 10,000
+FUZZ_EXAMPLES = 250  # per FMU in CI, about 6 s each; the benchmark runs 10,000
 
 
 @pytest.mark.parametrize("key", ["controller", "plant"])
@@ -87,12 +218,22 @@ def test_random_fmi_call_sequences_are_answered_as_fmi_and_pythonfmu_allow(fmu_p
                                      f"{tmp_path / 'last.json'}: {out.stderr[-2000:]}"
     result = json.loads(report.read_text())
     assert result["failures"] == 0, json.dumps(result["first_failures"], indent=1)
-    assert result["examples"] == FUZZ_EXAMPLES
+    assert result["examples"] >= FUZZ_EXAMPLES  # and the fixed sequences of fuzz_driver.fixed_sequences
+    # deep: at least half of the sequences take 100 good steps, and states are restored and
+    # instances reset after that many
+    assert result["share_with_100_steps"] >= 0.5, result["successful_steps"]
+    assert result["restores_after_100_steps"] > 10 and result["resets_after_100_steps"] > 3
     statuses = result["statuses"]
-    # the sequences reach stepping, refusals and state handling, not just the first calls
-    assert statuses["fmi2DoStep ok"] > 20 and statuses["fmi2DoStep discard"] > 50
+    assert statuses["fmi2DoStep ok"] > 100 * FUZZ_EXAMPLES / 2 and statuses["fmi2DoStep discard"] > 50
     assert statuses["fmi2SetFMUstate ok"] > 10 and statuses["fmi2Reset ok"] > 5
-    assert not any(s.split()[-1] in ("error", "fatal") for s in statuses)
+    # strings that are not UTF-8, empty and oversized serialized states were tried
+    assert statuses["fmi2SetString not UTF-8"] > 0
+    assert statuses["deserialized states empty"] > 0 and statuses["deserialized states over 1 MB"] > 0
+    assert statuses["deserialized states oversized with b' '"] > 0 and statuses["deserialized states oversized with b'x'"] > 0
+    # fmi2Fatal only from pythonfmu's UTF-8 decoding; fmi2Error only from the calls its wrapper answers itself
+    assert {k for k in statuses if k.endswith(" fatal")} <= {"fmi2SetString fatal"}
+    from fmi2_states import PYTHONFMU
+    assert {k.split()[0] for k in statuses if k.endswith(" error")} <= set(PYTHONFMU.answered_by_runtime)
 
 
 # -- master faults: a small C FMU that fails on purpose ------------------------------------------------
@@ -362,3 +503,82 @@ def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_pat
         run_command.run("paper-circle", stop=2.0, out=tmp_path / out, fmu_dir=fmu_dir, plot=False)
     first, second = ((tmp_path / out / "results.csv").read_bytes() for out in ("first", "second"))
     assert len(first) > 10_000 and first == second
+
+
+# -- sweeps that cannot hang ------------------------------------------------------------------------
+
+# plant.solver.max_step decides the RK4 substeps of a 1 ms step: 1e-5 s makes a case slow
+# (100 substeps, about 1 ms per step: 2 s for the 2 s run), 1e-9 s makes it run for hours
+# (10^6 substeps per step, the most the plant accepts). Real FMUs, real parameter values.
+SLOW, HANGS = 1e-5, 1e-9
+SWEEP_WITH_A_HANG = f"""
+[parameters.max_step]
+targets = ["plant.solver.max_step"]
+values = [0.001, 0.0005, {SLOW!r}, 0.00025, {HANGS!r}]
+"""
+CASE_TIMEOUT = 10.0  # s: several times the slow case on a loaded 2-core machine
+
+
+def _sweep_files_on(client):
+    import tempfile as worker_tempfile
+
+    folders = set(client.run(worker_tempfile.gettempdir).values())
+    return {p for folder in folders for p in Path(folder).glob("wmr-sweep-*")}
+
+
+def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_run(fmu_paths, tmp_path):
+    import signal
+    import threading
+    import time
+
+    from distributed import Client, LocalCluster
+
+    from wmr_ismc.cosim import sweep
+    from wmr_ismc.cosim.config import scenario
+    from wmr_ismc.cosim.sweep.worker import CASE_STARTED
+
+    base = scenario.load("paper-circle").replace(stop_time=2.0)
+    faulty = sweep.parse_spec(SWEEP_WITH_A_HANG, name="hang")
+    clean = sweep.parse_spec(SWEEP_WITH_A_HANG.replace(f", {HANGS!r}", ""), name="clean")
+    fmu_dir = Path(fmu_paths["controller"]).parent
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        before = _sweep_files_on(client)
+        result = {}
+        runner = threading.Thread(target=lambda: result.update(sweep.run(
+            base, faulty, out=tmp_path / "faulty", fmu_dir=fmu_dir, client=client, progress=False, report=False,
+            case_timeout=CASE_TIMEOUT)))
+        runner.start()
+        # kill -9 the worker process of the slow case a second into it
+        slow_index = [float(v) for v in faulty.parameters[0].values].index(SLOW)
+        deadline, victim = time.monotonic() + 120, None
+        while victim is None and time.monotonic() < deadline:
+            for _, event in client.get_events(CASE_STARTED):
+                if event["key"].startswith(f"wmr-case-{slow_index}-"):
+                    victim = event
+            time.sleep(0.05)
+        assert victim is not None, "the slow case never started"
+        time.sleep(1.0)
+        os.kill(victim["pid"], signal.SIGKILL)
+        runner.join(timeout=240)
+        assert not runner.is_alive(), "the sweep hung"
+        starts = [e for _, e in client.get_events(CASE_STARTED) if e["key"] == victim["key"]]
+        clean_summary = sweep.run(base, clean, out=tmp_path / "clean", fmu_dir=fmu_dir, client=client,
+                                  progress=False, report=False, case_timeout=CASE_TIMEOUT)
+        after = _sweep_files_on(client)
+    rows, _ = sweep.read_rows(tmp_path / "faulty" / "sweep.csv")
+    reference, _ = sweep.read_rows(tmp_path / "clean" / "sweep.csv")
+    by_id = {r["case_id"]: r for r in rows}
+    hung = [r for r in rows if float(r["max_step"]) == HANGS]
+    # the hanging case: an error with the reason; its worker was replaced
+    assert len(hung) == 1 and hung[0]["status"] == "error", hung
+    assert hung[0]["error"].startswith(f"time-out: still running after {CASE_TIMEOUT:g} s"), hung[0]["error"]
+    # the killed case ran twice, in two processes, and its row is the clean run's
+    assert len(starts) == 2 and starts[0]["pid"] == victim["pid"] != starts[1]["pid"], starts
+    # the rest of the sweep is complete and identical to a clean run
+    assert result["cases"] == 5 and result["counts"]["error"] == 1 and clean_summary["counts"]["error"] == 0
+    assert len(reference) == 4 and all(r["pos_err_late_max_m"] != "" for r in reference)  # finished runs
+    for expected in reference:
+        got = dict(by_id[expected["case_id"]])
+        assert {k: v for k, v in got.items() if k != "index"} == {k: v for k, v in expected.items() if k != "index"}
+    # the workers' FMU copies (and the killed worker's extracted FMUs) are gone
+    assert after <= before, after - before
