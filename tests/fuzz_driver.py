@@ -66,8 +66,8 @@ from hypothesis import HealthCheck, example, given, seed as hypothesis_seed, set
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fmi2_states import (ALLOWED_IN, DISCARD, ERROR, ERROR_STATE, FATAL, INITIALIZATION, INSTANTIATED,  # noqa: E402
-                         NEXT_STATE, OK, POLICIES, STATUS_NAMES, STEP_COMPLETE, STEP_FAILED, TERMINATED)
+from fmi2_states import (ALLOWED_IN, DISCARD, ERROR, ERROR_STATE, INSTANTIATED,  # noqa: E402
+                         NEXT_STATE, OK, POLICIES, STATUS_NAMES, STEP_COMPLETE, STEP_FAILED)
 
 CO_SIMULATION = 1
 

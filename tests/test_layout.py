@@ -162,9 +162,12 @@ def test_the_wheel_installs_only_its_own_top_level_name(wheel):
     top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert top == {"wmr_ismc"}
     # what a run needs beyond the Python modules: packaged data and the bundled adapters
-    for required in ("wmr_ismc/cosim/scenarios/paper-circle.toml", "wmr_ismc/cosim/sweeps/robustness.toml",
-                     "wmr_ismc/fmu_src/python/_slave_base.py", "wmr_ismc/fmu_src/python/controller_fmu.py"):
-        assert required in names
+    data = [p for folder, patterns in (("cosim/scenarios", ("*.toml", "*.csv")), ("cosim/sweeps", ("*.toml",)),
+                                       ("fmu_src/python", ("*.py",)))
+            for pattern in patterns for p in (ROOT / folder).glob(pattern)]
+    assert len(data) > 10
+    missing = [p for p in data if f"wmr_ismc/{p.relative_to(ROOT).as_posix()}" not in names]
+    assert not missing, f"the wheel lacks {missing}"
 
 
 def test_pip_install_of_the_wheel_then_wmr_cosim_run_works(wheel, tmp_path):

@@ -4,7 +4,6 @@ import json
 import math
 import subprocess
 import sys
-import zipfile
 
 import pytest
 from fmpy.util import read_csv
@@ -90,14 +89,3 @@ def test_run_command_rejects_violating_gains_unless_overridden(tmp_path):
     forced = run_cli("run", "--engine", "inprocess", "--scenario", "k2.toml", "--out", "o",
                      "--override-constraints", cwd=tmp_path)
     assert forced.returncode == 0 and "override" in forced.stderr
-
-
-def test_wheel_ships_the_scenarios(tmp_path):
-    root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                           "-w", str(tmp_path), str(root)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    wheel = next(tmp_path.glob("*.whl"))
-    names = zipfile.ZipFile(wheel).namelist()
-    assert "cosim/scenarios/paper-circle.toml" in names
-    assert {"controller/sampled.py", "plant/robot.py", "cosim/cli.py"} <= set(names)
