@@ -28,6 +28,8 @@ PARAMETERS = (
     Parameter("trajectory.heading", 0.0, "rad", -inf, inf, "direction of the line"),
     Parameter("trajectory.speed", 0.6, "m/s", 0.0, inf, "speed along the line", True),
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
+    Parameter("trajectory.fit_time_scale", 2.0, "s", 0.0, inf,
+              "knot spacing of the least-squares quintic fit of a CSV path: features faster than this are smoothed", True),
     # kinematic law (13)-(14); sigma_1..3 follow from (19)
     Parameter("gain.k1", 0.9, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
     Parameter("gain.k2", 5.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2)", True),

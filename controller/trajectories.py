@@ -13,10 +13,12 @@ this runs in the controller FMU step.
 """
 
 import csv
-from bisect import bisect_right
 from math import atan2, cos, hypot, sin
 
+from . import bspline
+
 STOPPED_SPEED = 1e-3  # m/s: slower than this, theta_d is undefined
+STOP_CHECKS_PER_INTERVAL = 16  # speed checked this often per knot interval of a fitted trajectory
 
 
 def unicycle_reference(x, y, dx, dy, ddx, ddy, dddx, dddy):
@@ -72,42 +74,14 @@ class Line:
         return unicycle_reference(self.x0 + self.dx * t, self.y0 + self.dy * t, self.dx, self.dy, 0.0, 0.0, 0.0, 0.0)
 
 
-class NaturalCubicSpline:
-    """Natural cubic spline through (t_i, y_i), with derivatives up to the third."""
-
-    def __init__(self, ts, ys):
-        n = len(ts) - 1
-        h = [ts[i + 1] - ts[i] for i in range(n)]
-        # Thomas algorithm for the second derivatives m_1..m_{n-1}; m_0 = m_n = 0 (natural ends)
-        m = [0.0] * (n + 1)
-        diag, rhs = [0.0] * (n + 1), [0.0] * (n + 1)
-        for i in range(1, n):
-            diag[i] = 2.0 * (h[i - 1] + h[i])
-            rhs[i] = 6.0 * ((ys[i + 1] - ys[i]) / h[i] - (ys[i] - ys[i - 1]) / h[i - 1])
-        for i in range(2, n):
-            f = h[i - 1] / diag[i - 1]
-            diag[i] -= f * h[i - 1]
-            rhs[i] -= f * rhs[i - 1]
-        for i in range(n - 1, 0, -1):
-            m[i] = (rhs[i] - h[i] * m[i + 1]) / diag[i]
-        self.ts, self.ys, self.h, self.m = list(ts), list(ys), h, m
-
-    def derivatives(self, t):
-        """(y, y', y'', y''') at t; t must lie within the sample times."""
-        i = min(max(bisect_right(self.ts, t) - 1, 0), len(self.h) - 1)
-        h, m0, m1 = self.h[i], self.m[i], self.m[i + 1]
-        a, b = self.ts[i + 1] - t, t - self.ts[i]
-        y0, y1 = self.ys[i], self.ys[i + 1]
-        y = (m0 * a ** 3 + m1 * b ** 3) / (6.0 * h) + (y0 / h - m0 * h / 6.0) * a + (y1 / h - m1 * h / 6.0) * b
-        dy = (-m0 * a * a + m1 * b * b) / (2.0 * h) + (y1 - y0) / h - (m1 - m0) * h / 6.0
-        ddy = (m0 * a + m1 * b) / h
-        return y, dy, ddy, (m1 - m0) / h
-
-
 class Sampled:
-    """A user trajectory: natural cubic splines through (t, x, y) samples."""
+    """A user trajectory: least-squares quintic B-splines of (t, x, y) samples (controller/bspline.py).
 
-    def __init__(self, ts, xs, ys, source="samples"):
+    The knots are ``time_scale`` apart whatever the sample rate, so 10 Hz and 1 kHz samples of
+    one path, rounded or noisy, give the same reference to within the samples' own error.
+    """
+
+    def __init__(self, ts, xs, ys, time_scale, source="samples"):
         if len(ts) < 4:
             raise ValueError(f"{source}: a trajectory needs at least 4 samples of (t, x, y), got {len(ts)}")
         for i in range(1, len(ts)):
@@ -115,26 +89,32 @@ class Sampled:
                 raise ValueError(f"{source}: time must increase strictly, but sample {i} has t = {ts[i]!r} "
                                  f"after t = {ts[i - 1]!r}")
         self.t_start, self.t_end = ts[0], ts[-1]
-        self.x, self.y = NaturalCubicSpline(ts, xs), NaturalCubicSpline(ts, ys)
-        for i in range(len(ts) - 1):
-            # a stop shows as two samples in one place, or as a slow spline between or at samples
-            mean_speed = hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) / (ts[i + 1] - ts[i])
-            speeds = [hypot(self.x.derivatives(t)[1], self.y.derivatives(t)[1])
-                      for t in (ts[i], 0.5 * (ts[i] + ts[i + 1]), ts[i + 1])]
-            if min(mean_speed, *speeds) < STOPPED_SPEED:
-                raise ValueError(f"{source}: the trajectory stops between samples {i} and {i + 1} "
-                                 f"(t = {ts[i]!r} to {ts[i + 1]!r}): theta_d is undefined where the speed is zero")
+        try:
+            self._t0, self._h, (self._x, self._y) = bspline.fit(ts, [xs, ys], time_scale)
+        except ValueError as error:
+            raise ValueError(f"{source}: {error}") from None
+        checks = STOP_CHECKS_PER_INTERVAL * len(self._x)
+        for i in range(checks + 1):
+            t = self.t_start + (self.t_end - self.t_start) * i / checks
+            speed = hypot(bspline.evaluate(self._x, self._t0, self._h, t)[1],
+                          bspline.evaluate(self._y, self._t0, self._h, t)[1])
+            if speed < STOPPED_SPEED:
+                raise ValueError(f"{source}: the fitted trajectory stops near t = {t:.6g} s (speed {speed:.3g} m/s): "
+                                 "theta_d is undefined where the speed is zero")
 
     def sample(self, t):
         if not self.t_start <= t <= self.t_end:
             raise ValueError(f"t = {t!r} s is outside the trajectory samples [{self.t_start}, {self.t_end}] s")
-        x, dx, ddx, dddx = self.x.derivatives(t)
-        y, dy, ddy, dddy = self.y.derivatives(t)
+        x, dx, ddx, dddx = bspline.evaluate(self._x, self._t0, self._h, t)
+        y, dy, ddy, dddy = bspline.evaluate(self._y, self._t0, self._h, t)
         return unicycle_reference(x, y, dx, dy, ddx, ddy, dddx, dddy)
 
 
-def read_csv(path):
-    """A :class:`Sampled` trajectory from a CSV file with columns t, x, y (a header row is allowed)."""
+def read_csv(path, time_scale):
+    """A :class:`Sampled` trajectory from a CSV file with columns t, x, y (a header row is allowed).
+
+    ``time_scale`` (s) is the knot spacing of the fit (``trajectory.fit_time_scale``).
+    """
     ts, xs, ys = [], [], []
     try:
         with open(path, newline="") as f:
@@ -152,7 +132,7 @@ def read_csv(path):
                 ys.append(y)
     except OSError as error:
         raise ValueError(f"cannot read trajectory file {path!r}: {error.strerror}") from None
-    return Sampled(ts, xs, ys, source=str(path))
+    return Sampled(ts, xs, ys, time_scale, source=str(path))
 
 
 def from_parameters(p):
@@ -169,5 +149,5 @@ def from_parameters(p):
     if kind == "csv":
         if not p["trajectory.file"]:
             raise ValueError("trajectory.kind = 'csv' needs trajectory.file, the path of a CSV of t, x, y")
-        return read_csv(p["trajectory.file"])
+        return read_csv(p["trajectory.file"], p["trajectory.fit_time_scale"])
     raise ValueError(f"unknown trajectory.kind {kind!r}")

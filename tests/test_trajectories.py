@@ -44,29 +44,32 @@ def test_csv_trajectory_of_a_circle_reproduces_its_speeds(tmp_path):
     ts = np.linspace(0.0, 20.0, 401)
     rows = ["t,x,y"] + [f"{t},{2 * math.cos(0.3 * t)},{2 * math.sin(0.3 * t)}" for t in ts]
     path.write_text("\n".join(rows) + "\n")
-    sampled = trajectories.read_csv(path)
+    sampled = trajectories.read_csv(path, time_scale=2.0)
     for t in (5.0, 10.3, 15.0):
         _, _, _, vd, wd, _, _ = sampled.sample(t)
-        assert vd == pytest.approx(0.6, rel=1e-5)
-        assert wd == pytest.approx(0.3, rel=1e-4)
+        # a quintic with knots 2 s apart approximates cos(0.3 t) to about (0.3 * 2)^6 / 6! ~ 6e-5
+        assert vd == pytest.approx(0.6, rel=1e-4)
+        assert wd == pytest.approx(0.3, rel=1e-3)
     with pytest.raises(ValueError, match="outside the trajectory samples"):
         sampled.sample(20.5)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("", "at least 4 samples"),
-    ("t,x,y\n0,0,0\n1,1,0\n", "at least 4 samples"),
-    ("0,0,0\n1,1,0\n0.5,2,0\n3,3,0\n", "time must increase"),
-    ("0,0,0\n1,1,0\n2,1,0\n3,1,0\n4,1,0\n", "stops"),
-    ("0,0,0\n1,1,0\nfoo,2,0\n3,3,0\n", "expected three numbers"),
+@pytest.mark.parametrize("text, time_scale, message", [
+    ("", 2.0, "at least 4 samples"),
+    ("t,x,y\n0,0,0\n1,1,0\n", 2.0, "at least 4 samples"),
+    ("0,0,0\n1,1,0\n0.5,2,0\n3,3,0\n", 2.0, "time must increase"),
+    ("".join(f"{t / 10},{min(t, 50) / 10},0\n" for t in range(101)), 1.0, "stops near t"),  # halts at t = 5 s
+    ("".join(f"{t / 10},{t / 10},0\n" for t in range(31)), 0.1, "31 samples cannot determine a spline of 35"),
+    ("".join(f"{t / 10},{t / 10},0\n" for t in [*range(40), *range(120, 160)]), 1.0, r"\[3.975, 4.96875\] s holds no sample"),  # 16 intervals of 15.9/16 s
+    ("0,0,0\n1,1,0\nfoo,2,0\n3,3,0\n", 2.0, "expected three numbers"),
 ])
-def test_bad_trajectory_files_are_clear_errors(tmp_path, text, message):
+def test_bad_trajectory_files_are_clear_errors(tmp_path, text, time_scale, message):
     path = tmp_path / "bad.csv"
     path.write_text(text)
     with pytest.raises(ValueError, match=message):
-        trajectories.read_csv(path)
+        trajectories.read_csv(path, time_scale)
 
 
 def test_missing_trajectory_file():
     with pytest.raises(ValueError, match="cannot read trajectory file"):
-        trajectories.read_csv("/nonexistent/trajectory.csv")
+        trajectories.read_csv("/nonexistent/trajectory.csv", time_scale=2.0)
