@@ -9,8 +9,9 @@ The path x = 0.4 t + 0.5 sin 0.3t, y = sin 0.15t + 0.3 sin(0.4t + 1), 0 <= t <= 
   max |w_d'_fit - w_d'_exact| / max |w_d'_exact| (w_d' crosses zero, so relative to its peak),
   and the same w_d' figure over the whole run;
 - whether condition (25) holds with the scenario's gains and the smallest margin;
-- a 60 s co-simulation through the FMUs (fmpy master, 1 ms): settle time within 1 cm, the
-  largest position error after the settle time and in the last quarter, max |tau applied|.
+- a 60 s co-simulation through the FMUs (fmpy master, 1 ms) from a start 0.36 m and 0.3 rad off
+  the path: settle time within 1 cm, the largest position error in the last quarter (t >= 45 s),
+  max |tau applied|.
 
 Usage: ``python benchmarks/bench_csv_paths.py [--engine fmpy|inprocess] [--time-scale S] [--k1 K1 ...]``.
 Writes the CSV files and results under results/bench_csv_paths/.
@@ -103,8 +104,8 @@ def main():
     print(f"engine {args.engine}, fit_time_scale {args.time_scale} s, gains {gains}, "
           f"agreement over [{END_MARGIN}, {STOP - END_MARGIN}] s\n")
     print("| samples | written | v agreement | w_d' agreement (whole run) | (25) smallest margin | settle 1 cm (s) "
-          "| max error after settle (mm) | late error (mm) | max abs tau (N m) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| late error, t >= 45 s (mm) | max abs tau (N m) |")
+    print("|---|---|---|---|---|---|---|---|")
     for rate in RATES:
         for writing in WRITINGS:
             path = write_variant(OUT / f"path-{rate}Hz-{writing.replace(' ', '-')}.csv", rate, writing, rng)
@@ -117,10 +118,8 @@ def main():
                 run(sc, on_row=writer.write)
             data = results.read(OUT / f"{path.stem}-results.csv")
             summary = metrics.summarize(data, sc.plant["limit.tau_max"])
-            settle = summary["settle_time_1cm_s"]
-            after = np.hypot(data["error.x"], data["error.y"])[data["time"] >= settle] if math.isfinite(settle) else [math.nan]
             print(f"| {rate} Hz | {writing} | {100 * v_agree:.3f} % | {100 * wd_agree:.2f} % ({100 * wd_all:.1f} %) "
-                  f"| {passed} {worst.label} {check.margin(worst):.3g} | {settle:.2f} | {1e3 * np.max(after):.2f} "
+                  f"| {passed} {worst.label} {check.margin(worst):.3g} | {summary['settle_time_1cm_s']:.2f} "
                   f"| {1e3 * summary['pos_err_late_max_m']:.2f} | {summary['tau_applied_abs_max_Nm']:.3f} |", flush=True)
 
 

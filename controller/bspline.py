@@ -36,6 +36,22 @@ def clamped_knots(t_start, t_end, intervals, degree=DEGREE):
     return [t_start] * (degree + 1) + interior + [t_end] * (degree + 1)
 
 
+def basis_values(knots, span, t, degree):
+    """[N_{span-degree}(t), ..., N_span(t)]: de Boor's recurrence, knots[span] <= t < knots[span+1]."""
+    values = [1.0] + [0.0] * degree
+    left, right = [0.0] * (degree + 1), [0.0] * (degree + 1)
+    for j in range(1, degree + 1):
+        left[j] = t - knots[span + 1 - j]
+        right[j] = knots[span + j] - t
+        saved = 0.0
+        for r in range(j):
+            temp = values[r] / (right[r + 1] + left[j - r])
+            values[r] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        values[j] = saved
+    return values
+
+
 def basis_derivatives(knots, span, t, degree, order):
     """ders[k][r] = k-th derivative of N_{span-degree+r} at t, k = 0..order, r = 0..degree.
 
@@ -100,12 +116,13 @@ def normal_equations(ts, columns, t_start, h, intervals, knots, degree=DEGREE):
     rhs = [[0.0] * size for _ in columns]
     for i, t in enumerate(ts):
         j = interval_of(t, t_start, h, intervals)
-        values = basis_derivatives(knots, j + degree, t, degree, 0)[0]
+        values = basis_values(knots, j + degree, t, degree)
         for r in range(degree + 1):
+            row, nr = band[j + r], values[r]
             for q in range(r, degree + 1):
-                band[j + r][q - r] += values[r] * values[q]
+                row[q - r] += nr * values[q]
             for column, ys in zip(rhs, columns):
-                column[j + r] += values[r] * ys[i]
+                column[j + r] += nr * ys[i]
     return band, rhs
 
 
