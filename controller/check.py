@@ -42,14 +42,15 @@ def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
                             max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
 
 
-def conditions(params, t_end, bounds=None):
+def conditions(params, t_end, bounds=None, trajectory=None):
     """Every condition with its value, bound and margin, for controller parameters ``params``.
 
     Returns a list of :data:`Condition`; ``kind`` is '<=' or '>='; ``enforced`` is False for the
-    informational rows.
+    informational rows. ``bounds`` and ``trajectory``, if given, are those of ``params`` (a caller
+    that checks many gains for one reference passes them to fit a CSV path once).
     """
     p = resolve(params)
-    trajectory = trajectories.from_parameters(p)
+    trajectory = trajectory or trajectories.from_parameters(p)
     # a sampled (CSV) trajectory is defined on its samples only; the others for all t
     first, last = getattr(trajectory, "t_start", 0.0), getattr(trajectory, "t_end", math.inf)
     b = bounds or trajectory_bounds(trajectory, max(0.0, first), min(t_end, last))
@@ -95,8 +96,9 @@ def enforce(params, t_end, override=False):
         elif override:
             log.warning("%s; running anyway because the override was given", message)
         else:
-            raise ConstraintError(message + "; change the gains (sigma1 = 1/(2 k2), sigma2 = k1/(4 k3), "
-                                  "sigma3 = 4/k1) or the limits, or pass the override to run anyway")
+            raise ConstraintError(message + "; `wmr-cosim tune --scenario NAME|FILE` chooses gains that meet (25) "
+                                  "for this trajectory and these limits (sigma1 = 1/(2 k2), sigma2 = k1/(4 k3), "
+                                  "sigma3 = 4/k1), or change the limits, or pass the override to run anyway")
     return rows
 
 
