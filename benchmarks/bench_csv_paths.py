@@ -23,9 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from controller import check, trajectories
-from controller.trajectories import unicycle_reference
-from cosim import inprocess, metrics, results, scenario
+from wmr_ismc.controller import check, trajectories
+from wmr_ismc.controller.trajectories import unicycle_reference
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.results import csv_file as results
+from wmr_ismc.cosim.results import metrics
 
 OUT = Path("results/bench_csv_paths")
 RATES = (10, 100, 1000)
@@ -81,8 +84,8 @@ def scenario_for(csv_path, gains, time_scale):
 def runner(engine):
     if engine == "inprocess":
         return inprocess.run
-    from cosim import master
-    from fmu_src.build import build
+    from wmr_ismc.cosim.engine import master
+    from wmr_ismc.fmu_src.build import build
     paths = build(OUT / "fmus")
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
     return lambda sc, on_row: master.run(sc, fmus=fmus, on_row=on_row)

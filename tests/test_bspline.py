@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import make_lsq_spline
 
-from controller import bspline
+from wmr_ismc.controller import bspline
 
 
 def test_fit_matches_scipys_least_squares_spline_with_its_derivatives():
