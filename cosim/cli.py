@@ -9,9 +9,9 @@ import argparse
 import logging
 import sys
 
-from .commands import analyze, build, compare, fmu_tools, run, sweep
+from .commands import analyze, build, compare, fmu_tools, run, sweep, tune
 
-COMMANDS = (run, compare, analyze, sweep, build, fmu_tools)
+COMMANDS = (run, compare, analyze, sweep, tune, build, fmu_tools)
 
 
 def main(argv=None):

@@ -25,8 +25,9 @@ ALLOWED = {
     "cosim.engine": {"fmu_src", "controller", "plant"},
     "cosim.linear": {"cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
     "cosim.sweep": {"cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
-    "cosim.commands": {"cosim.linear", "cosim.sweep", "cosim.engine", "cosim.results", "cosim.config", "fmu_src",
-                       "controller", "plant"},
+    "cosim.tune": {"cosim.linear", "cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
+    "cosim.commands": {"cosim.linear", "cosim.sweep", "cosim.tune", "cosim.engine", "cosim.results", "cosim.config",
+                       "fmu_src", "controller", "plant"},
     "cosim": {"cosim.commands"},  # cli.py
 }
 

@@ -12,7 +12,8 @@ def builtin_names(package):
 def read_toml_text(name_or_path, package, kind, error):
     """(text, name, folder) of a TOML file: a path, or the name of a file in ``package``.
 
-    ``folder`` is None for a shipped file. ``kind`` names the file in messages ("scenario");
+    ``folder`` holds the file (for a shipped file, the package's folder, so that a shipped
+    scenario can name a shipped CSV path beside it). ``kind`` names the file in messages ("scenario");
     ``error`` is the exception class raised for a missing or unreadable file.
     """
     path = Path(name_or_path)
@@ -24,4 +25,5 @@ def read_toml_text(name_or_path, package, kind, error):
     names = builtin_names(package)
     if name_or_path not in names:
         raise error(f"no {kind} {name_or_path!r}: give a .toml file or one of {', '.join(names)}")
-    return (resources.files(package) / f"{name_or_path}.toml").read_text(), name_or_path, None
+    folder = resources.files(package)
+    return (folder / f"{name_or_path}.toml").read_text(), name_or_path, Path(str(folder))

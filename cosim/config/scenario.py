@@ -116,6 +116,36 @@ def parse(text, name="<scenario>", base_dir=None):
                 data.get("record_interval", 0.01), controller, _flatten(data.get("plant", {})))
 
 
+def _toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(float(value))
+
+
+def dumps(sc, base_dir=None):
+    """TOML text of a :class:`Scenario` that :func:`parse` reads back to an equal scenario.
+
+    Only parameters that differ from their defaults are written; a trajectory file below
+    ``base_dir`` is written relative to it (``parse`` with the same ``base_dir`` resolves it).
+    """
+    lines = [f"{key} = {_toml_value(getattr(sc, key))}" for key in RUN_KEYS]
+    for section, values, defaults in (("controller", sc.controller, controller_parameters.DEFAULTS),
+                                      ("plant", sc.plant, plant_parameters.DEFAULTS)):
+        tables = {}
+        for name, value in values.items():
+            if value == defaults[name]:
+                continue
+            if name == "trajectory.file" and base_dir is not None and Path(value).is_relative_to(base_dir):
+                value = Path(value).relative_to(base_dir).as_posix()
+            table, _, key = name.rpartition(".")
+            tables.setdefault(table, []).append(f"{key} = {_toml_value(value)}")
+        for table, entries in tables.items():
+            lines += ["", f"[{section}{'.' + table if table else ''}]", *entries]
+    return "\n".join(lines) + "\n"
+
+
 def load(name_or_path):
     """Load a built-in scenario by name, or a scenario file by path."""
     text, name, folder = packaged.read_toml_text(name_or_path, "wmr_ismc.cosim.scenarios", "scenario", ScenarioError)

@@ -76,6 +76,17 @@ def render(d, files):
                                                             "disk_pm_deg")])
     out.append(_table(["loop", "cut", "max sigma(S)", "at (rad/s)", "max sigma(T)", "disk margin", "disk GM (dB)",
                        "disk PM (deg)"], rows))
+    km = d["kinematic_modes"]
+    frozen = ", the frozen reference point with the slowest mode" if km["frozen"] else ""
+    out += ["", "## Kinematic modes (velocity loop ideal)", "",
+            "The kinematic law linearised with nu = nu_r at (v_d, w_d) = "
+            f"({fmt(km['v_d'])} m/s, {fmt(km['w_d'])} rad/s){frozen}. "
+            f"Its trace is {fmt(km['trace'])} whatever the gains (the filters phi have unit rate), so the slowest "
+            f"mode decays at most at {fmt(km['decay_bound'])} 1/s. These are the slow modes of the whole loop "
+            "(docs/linear-analysis.md).", ""]
+    out.append(_table(["mode (1/s)", "frequency (rad/s)", "damping", "time constant (s)"],
+                      [[f"{fmt(m['real'])} +- {fmt(m['imag'])}j" if m["imag"] else fmt(m["real"]),
+                        fmt(m["frequency_radps"]), fmt(m["damping"]), fmt(m["time_constant_s"])] for m in km["modes"]]))
     if "whole_loop" in d:
         wl = d["whole_loop"]
         out += ["", "## Whole loop: the kinematic law closed", "",

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from ..config import scenario as scenarios
+from . import kinematic_modes
 from .channel import channel_closed_loop, channel_loop_gain
 from .checks import (
     fmu_backend,
@@ -178,6 +180,8 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
         entry["both_discrete"] = mimo_merits(mimo_loop_gain(lm, dt=True, aux_path=aux_path))
         loops[name] = entry
     d["loops"] = loops
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    d["kinematic_modes"] = kinematic_modes.modes_of(lm.controller_params, sc.stop_time)
     whole = has_whole_loop(lm)
     if whole:
         d["whole_loop"] = _whole_loop(lm)

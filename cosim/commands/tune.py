@@ -1,0 +1,56 @@
+"""``wmr-cosim tune``: kinematic gains for a scenario, verified through the FMUs, written as a scenario TOML."""
+
+import logging
+import sys
+
+from ..config import scenario as scenarios
+from ..engine.runners import ENGINES, FMU_DIR
+from ..tune import search
+from ..tune.verify import tune_and_verify
+
+log = logging.getLogger(__name__)
+
+
+def _progress_bar():
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(unit="run", leave=False)
+
+
+def register(subparsers):
+    p = subparsers.add_parser("tune", help="choose k1, k2, k3 for a scenario's trajectory and limits",
+                              description=tune_and_verify.__doc__.split("\n")[0])
+    p.add_argument("--scenario", default="paper-circle",
+                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+    p.add_argument("--out", help="the tuned scenario TOML (default results/tune/<scenario>.toml)")
+    p.add_argument("--margin", type=float, default=0.05,
+                   help="every row of (25) must hold by this fraction of its bound (default 0.05)")
+    p.add_argument("--late-error", type=float, default=0.005,
+                   help="largest acceptable late position error in m (default 0.005)")
+    p.add_argument("--engine", choices=ENGINES, default="fmpy",
+                   help="engine of the before/after verification (default fmpy: through the FMUs)")
+    p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
+    p.set_defaults(func=_main)
+
+
+def _main(args):
+    bar = _progress_bar()
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        before, after, out = tune_and_verify(scenario=args.scenario, out=args.out, margin=args.margin,
+                                             late_error=args.late_error, engine=args.engine, fmu_dir=args.fmu_dir,
+                                             progress=progress if bar is not None else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(search.table(before, after))
+    print(f"\nwrote {out}")
+    if not search.acceptable(after, args.late_error):
+        log.warning("the tuned gains do not settle within 1 cm with a late error <= %g m", args.late_error)
+        return 1
+    return 0

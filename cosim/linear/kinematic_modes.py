@@ -1,0 +1,89 @@
+"""Kinematic modes: the kinematic law (13)-(14) linearised with the velocity loop ideal.
+
+Along a reference of constant (v_d, w_d), with nu = nu_r (ideal velocity tracking), the error
+dynamics (12) and the filters (14) linearised at zero error are, in the state
+(x_e, y_e, theta_e, phi1, phi2)::
+
+    x_e'     =  w_d y_e - phi1
+    y_e'     = -w_d x_e + v_d theta_e
+    theta_e' = -phi2 - sigma3 v_d y_e
+    phi1'    = -phi1 + sigma1 x_e
+    phi2'    = -phi2 + (sigma2 / 2) theta_e
+
+(Gamma = 1, g = y_e, sin(theta_e/2) = theta_e/2 to first order). The trace is -2 whatever the
+gains: the filters of (14) have unit rate, so the five modes' decay rates sum to 2 and the
+slowest decays at most at 2/5 = 0.4 1/s (DECAY_BOUND). With w_d = 0 the loop splits into
+s^2 + s + sigma1 (along the path) and s^3 + s^2 + (sigma2/2 + sigma3 v_d^2) s + sigma3 v_d^2
+(across it). These are the slow modes of the whole loop (whole_loop.full_closed_loop): the velocity
+loop is 20-100 times faster, and the two agree to 1e-5 on paper-circle (tests/test_kinematic_modes.py).
+For a reference whose (v_d, w_d) change (figure-eight, CSV) the modes are evaluated frozen at
+reference samples: an indication, not a stability proof.
+"""
+
+import math
+
+import numpy as np
+
+from wmr_ismc.controller import trajectories
+from wmr_ismc.controller.kinematic import sigmas
+
+STATES = ("xe", "ye", "the", "phi1", "phi2")
+DECAY_BOUND = 2.0 / len(STATES)  # 1/s: minus the trace over the number of modes
+
+
+def kinematic_matrix(sigma1, sigma2, sigma3, v_d, w_d):
+    """A of the linearised kinematic loop in the state :data:`STATES`."""
+    return np.array([[0.0, w_d, 0.0, -1.0, 0.0],
+                     [-w_d, 0.0, v_d, 0.0, 0.0],
+                     [0.0, -sigma3 * v_d, 0.0, 0.0, -1.0],
+                     [sigma1, 0.0, 0.0, -1.0, 0.0],
+                     [0.0, 0.0, 0.5 * sigma2, 0.0, -1.0]])
+
+
+def kinematic_modes(k1, k2, k3, v_d, w_d):
+    """Eigenvalues of :func:`kinematic_matrix` for the gains (k1, k2, k3), slowest first."""
+    poles = np.linalg.eigvals(kinematic_matrix(*sigmas(k1, k2, k3), v_d, w_d))
+    return poles[np.lexsort((poles.imag, -poles.real))]
+
+
+def damping(pole):
+    """Damping ratio -Re p / |p| (1 for a real pole)."""
+    return -pole.real / abs(pole) if abs(pole) > 0 else 1.0
+
+
+def slowest_mode(k1, k2, k3, references):
+    """The slowest mode over frozen (v_d, w_d) pairs: the pole with the largest real part."""
+    return max((kinematic_modes(k1, k2, k3, v, w)[0] for v, w in references), key=lambda p: p.real)
+
+
+def reference_points(trajectory, t_start, t_end, samples=61):
+    """(v_d, w_d) at ``samples`` times of a trajectory (the frozen operating points)."""
+    return [tuple(trajectory.sample(t_start + (t_end - t_start) * i / (samples - 1))[3:5]) for i in range(samples)]
+
+
+def modes_of(params, t_end):
+    """The kinematic modes of controller parameters ``params`` over a run to ``t_end``: a JSON-ready dict.
+
+    ``modes`` are those of the frozen operating point (v_d, w_d) with the slowest mode (the only
+    one for a circle or a line).
+    """
+    trajectory = trajectories.from_parameters(params)
+    t_start = max(0.0, getattr(trajectory, "t_start", 0.0))
+    points = reference_points(trajectory, t_start, min(t_end, getattr(trajectory, "t_end", math.inf)))
+    gains = params["gain.k1"], params["gain.k2"], params["gain.k3"]
+    v_d, w_d = max(points, key=lambda point: kinematic_modes(*gains, *point)[0].real)
+    spread = np.ptp(np.array(points), axis=0).max()
+    return {"v_d": float(v_d), "w_d": float(w_d), "frozen": bool(spread > 1e-9), "decay_bound": DECAY_BOUND,
+            "trace": float(np.trace(kinematic_matrix(*sigmas(*gains), v_d, w_d))),
+            "modes": mode_rows(kinematic_modes(*gains, v_d, w_d))}
+
+
+def mode_rows(poles):
+    """Modes as dicts (real, imag, frequency, damping, time constant); one row per conjugate pair."""
+    rows = []
+    for p in poles:
+        if p.imag < -1e-12:
+            continue
+        rows.append({"real": float(p.real), "imag": float(abs(p.imag)), "frequency_radps": float(abs(p)),
+                     "damping": float(damping(p)), "time_constant_s": float(-1.0 / p.real) if p.real < 0 else math.inf})
+    return rows

@@ -1,0 +1,52 @@
+"""Tune, verify before and after through an engine, and write the tuned scenario TOML."""
+
+import logging
+from pathlib import Path
+
+from ..config import scenario as scenarios
+from ..engine.runners import FMU_DIR, engine_runner
+from . import search
+
+log = logging.getLogger(__name__)
+
+
+def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
+                    fmu_dir=FMU_DIR, progress=None):
+    """Choose (k1, k2, k3) for ``scenario``, verify before and after with ``engine``, write the tuned scenario.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        Built-in name or path of a TOML file.
+    out : path, optional
+        The tuned scenario TOML (default ``results/tune/<scenario>.toml``).
+    margin : float
+        Every row of (25) must hold by this fraction of its bound.
+    late_error : float
+        Largest acceptable late position error (m).
+    engine : {'fmpy', 'libcosim', 'inprocess'}
+        Engine of the before/after verification (the candidates are ranked in process).
+    fmu_dir : path
+        Where the FMUs are, or are built.
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    (Candidate, Candidate, Path)
+        Before and after, as verified, and the file written.
+    """
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress)
+    log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
+    runner = engine_runner(engine, fmu_dir)
+    problem = search.Problem(sc, margin)
+    p = sc.controller
+    before = search.evaluate(problem, (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
+    after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3), runner)
+    out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tuned = sc.replace(controller=after.gains)
+    tuned = scenarios.make(sc.name, f"{sc.description} (gains by wmr-cosim tune)", tuned.stop_time, tuned.step,
+                           tuned.record_interval, tuned.controller, tuned.plant)
+    out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
+    return before, after, out
