@@ -68,3 +68,18 @@ def test_dense_rounded_samples_pass_the_check_and_track(tmp_path):
 class _Exact:
     def sample(self, t):
         return unicycle_reference(*exact_derivatives(t))
+
+
+def test_the_controller_fmu_fits_the_shipped_path_as_the_library_does(fmu_paths):
+    from wmr_ismc.cosim.engine import master
+
+    sc = scenario.load("own-path").replace(stop_time=2.0)
+    through_fmus, in_process = [], []
+    master.run(sc, fmus={"controller": fmu_paths["controller"], "plant": fmu_paths["plant"]},
+               on_row=lambda t, values: through_fmus.append((t, *values)))
+    inprocess.run(sc, on_row=lambda t, values: in_process.append((t, *values)))
+    columns = [1 + inprocess.RECORDED.index(f"reference.{k}") for k in ("x", "y", "v", "w")]
+    fmu, lib = np.array(through_fmus), np.array(in_process)
+    assert fmu[:, columns] == pytest.approx(lib[:, columns], abs=1e-12)
+    fitted = trajectories.from_parameters(sc.controller)
+    assert fmu[-1, columns] == pytest.approx(np.array(fitted.sample(2.0))[[0, 1, 3, 4]], abs=1e-12)
