@@ -82,3 +82,10 @@ def test_the_command_prints_the_table_and_writes_the_file(tmp_path, capsys):
     assert "| | before | after |" in printed and "slowest kinematic mode" in printed
     assert (tmp_path / "t.toml").is_file()
     assert code in (0, 1)  # 1: no candidate settles within 6 s, said in the log
+
+
+def test_a_start_far_from_the_path_is_not_taken_for_divergence():
+    # the divergence stop is relative to the start: a start 6 m behind a line is a run to rank, not a failure
+    sc = scenario.load("line").replace(stop_time=3.0, plant={"initial.x": -6.0, "initial.y": 0.0})
+    summary = search.simulate(sc)
+    assert summary is not None and summary["pos_err_final_m"] < 6.0

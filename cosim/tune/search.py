@@ -34,7 +34,7 @@ from ..linear.kinematic_modes import damping, reference_points, slowest_mode
 from ..results import metrics
 
 log = logging.getLogger(__name__)
-DIVERGED_M = 5.0  # a candidate whose position error exceeds this is stopped: it has lost the path
+DIVERGED_M = 5.0  # a run whose position error grows this far beyond its start is stopped: it has lost the path
 
 K1_GRID = (0.9, 1.5, 2.5, 4.0, 6.0, 9.0)
 SIGMA1_FRACTIONS = (1.0, 0.7)
@@ -154,7 +154,8 @@ def simulate(sc, runner=inprocess.run):
     ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
 
     def keep(t, values):
-        if not math.hypot(values[ex], values[ey]) <= DIVERGED_M:
+        error = math.hypot(values[ex], values[ey])
+        if not error <= DIVERGED_M + (math.hypot(rows[0][1 + ex], rows[0][1 + ey]) if rows else error):
             raise _Diverged
         rows.append((t, *values))
 
