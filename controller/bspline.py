@@ -19,8 +19,8 @@ stored as its Taylor polynomial at its left end (de Boor's derivative recurrence
     y(t) = sum_{d=0..5} a_{j,d} u^d,   u = t - (t_0 + j h),   j = min(floor((t - t_0)/h), n - 1)
 
 so an evaluation is one index computation and a Horner scheme. Plain functions over plain lists,
-standard library only (it runs in the controller FMU); a C twin of each function has the same
-name and the same order of operations.
+standard library only (it runs in the controller FMU), written so that the C twin of the native
+runtime can give each function the same name and order of operations (/work/coord/msg-12.md).
 """
 
 from math import sqrt
