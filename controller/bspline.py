@@ -20,7 +20,7 @@ stored as its Taylor polynomial at its left end (de Boor's derivative recurrence
 
 so an evaluation is one index computation and a Horner scheme. Plain functions over plain lists,
 standard library only (it runs in the controller FMU), written so that the C twin of the native
-runtime can give each function the same name and order of operations (/work/coord/msg-12.md).
+runtime can give each function the same name and order of operations.
 """
 
 from math import sqrt
