@@ -12,12 +12,13 @@ from math import inf, isfinite
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
-LAWS = ("paper", "baseline")
+LAWS = ("damped", "paper", "baseline")
 TRAJECTORIES = ("circle", "figure-eight", "line", "csv")
 
 PARAMETERS = (
-    Parameter("law", "paper", "", None, None,
-              "control law: 'paper' (ISMC, observer, auxiliary system) or 'baseline' (Kanayama + computed torque)"),
+    Parameter("law", "damped", "", None, None,
+              "control law: 'damped' (the paper's with pole-placed filter rates and hysteresis heading), "
+              "'paper' (ISMC, observer, auxiliary system as printed, unit filter rates) or 'baseline' (Kanayama)"),
     # reference trajectory
     Parameter("trajectory.kind", "circle", "", None, None, "reference: circle, figure-eight, line or csv"),
     Parameter("trajectory.x0", 0.0, "m", -inf, inf, "centre of the circle or figure-eight, start of the line"),
@@ -28,10 +29,17 @@ PARAMETERS = (
     Parameter("trajectory.heading", 0.0, "rad", -inf, inf, "direction of the line"),
     Parameter("trajectory.speed", 0.6, "m/s", 0.0, inf, "speed along the line", True),
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
-    # kinematic law (13)-(14); sigma_1..3 follow from (19)
-    Parameter("gain.k1", 0.9, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
-    Parameter("gain.k2", 5.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2)", True),
-    Parameter("gain.k3", 1.4, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3)", True),
+    # kinematic law (13)-(14); sigma_1..3 follow from (19). Defaults: the damped law's pole placement
+    # (docs/derivation.md section 2); the paper's gains are k1 = 0.9, k2 = 5/3, k3 = 1.4
+    Parameter("gain.k1", 3.0, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
+    Parameter("gain.k2", 2.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2 beta1)", True),
+    Parameter("gain.k3", 0.1, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3 beta2)", True),
+    Parameter("gain.beta1", 2.0, "1/s", 0.0, inf, "rate of the filter phi1 (14), damped law (paper: 1)", True),
+    Parameter("gain.beta2", 3.75, "1/s", 0.0, inf, "rate of the filter phi2 (14), damped law (paper: 1)", True),
+    Parameter("heading.hysteresis", 0.5, "rad", 0.0, 3.0,
+              "damped law: the heading error may pass +-pi by this much before it jumps to the other side"),
+    Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
+              "damped law: decay rate of the offset that keeps the angular command continuous at a jump", True),
     # integral sliding mode (26)-(28), corrected
     Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
     Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),

@@ -14,7 +14,8 @@ from math import cos, exp, isfinite, sin
 
 from . import trajectories
 from .dynamic import auxiliary_step, commanded_torque, filter_step, observer_rate, sliding_variable
-from .kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_error
+from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
+from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
 from .parameters import resolve
 
@@ -44,7 +45,9 @@ OUTPUTS = (
     Signal("error.y", "ye", "m", "pose error y_e in the robot frame (11)"),
     Signal("error.theta", "the", "rad", "heading error theta_e, wrapped to (-pi, pi]"),
     Signal("error.v", "ev", "m/s", "linear velocity error v - v_r"),
-    Signal("error.w", "ew", "rad/s", "angular velocity error w - w_r"),
+    Signal("error.w", "ew", "rad/s", "angular velocity error w - w_r - o (o: bumpless offset)"),
+    Signal("heading.hybrid", "th_h", "rad", "heading error the law uses, in [-pi - delta, pi + delta] (damped law)"),
+    Signal("bumpless.w", "off_w", "rad/s", "offset o added to w_r after a hysteresis jump, fading (damped law)"),
     Signal("sliding.v", "s_v", "m/s", "sliding variable of the linear channel (26)"),
     Signal("sliding.w", "s_w", "rad/s", "sliding variable of the angular channel (26)"),
     Signal("estimate.right", "tauhat_r", "N.m", "disturbance estimate, right wheel (33)"),
@@ -107,15 +110,25 @@ class SampledController:
 
 
 class ISMCController(SampledController):
-    """The paper's controller: kinematic law (13)-(14), ISMC (26)-(28), observer (33), auxiliary system (35)-(36)."""
+    """The paper's controller: kinematic law (13)-(14), ISMC (26)-(28), observer (33), auxiliary system (35)-(36).
 
-    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "_held")
+    ``law = 'paper'``: as printed (unit filter rates, theta_e wrapped at +-pi). ``law = 'damped'``: filter
+    rates beta1, beta2 and the hysteresis heading error with bumpless transfer (controller/hybrid_heading.py).
+    """
+
+    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "off_w_dot", "_held")
 
     def __init__(self, params=None):
         super().__init__(params)
         p = self.params
         self.k1, self.k2, self.k3 = p["gain.k1"], p["gain.k2"], p["gain.k3"]
-        self.sigma1, self.sigma2, self.sigma3 = sigmas(self.k1, self.k2, self.k3)
+        self.hybrid = p["law"] == "damped"
+        if self.hybrid:
+            self.beta1, self.beta2 = p["gain.beta1"], p["gain.beta2"]
+        else:
+            self.beta1, self.beta2 = 1.0, 1.0
+        self.hysteresis, self.bumpless_rate = p["heading.hysteresis"], p["heading.bumpless_rate"]
+        self.sigma1, self.sigma2, self.sigma3 = filter_sigmas(self.k1, self.k2, self.k3, self.beta1, self.beta2)
         self.c_v, self.c_w = p["gain.c_v"], p["gain.c_w"]
         self.lambda1, self.lambda2, self.k_tanh = p["gain.lambda1"], p["gain.lambda2"], p["gain.k_tanh"]
         self.gain_v, self.gain_w = p["observer.gain_v"], p["observer.gain_w"]
@@ -129,15 +142,18 @@ class ISMCController(SampledController):
         self.phi1 = self.phi2 = 0.0
         self.int_v = self.int_w = 0.0
         self.e0_v = self.e0_w = 0.0
+        self.off_w_dot = 0.0
         self._held = None  # signals of the last sample, held over the next interval
 
     def _advance(self, dt, tau_applied_r, tau_applied_l):
         u1, u2 = self._held
         if dt != self._dt:
-            self._dt, self._decay, self._aux_decay = dt, exp(-dt), exp(-self.k_eps * dt)
-        decay = self._decay
-        self.phi1 = filter_step(self.phi1, u1, decay)
-        self.phi2 = filter_step(self.phi2, u2, decay)
+            self._dt, self._aux_decay = dt, exp(-self.k_eps * dt)
+            self._decay1, self._decay2 = exp(-self.beta1 * dt), exp(-self.beta2 * dt)
+        self.phi1 = filter_step(self.phi1, u1, self._decay1)
+        self.phi2 = filter_step(self.phi2, u2, self._decay2)
+        if self.hybrid:
+            self.off_w, self.off_w_dot = offset_step(self.off_w, self.off_w_dot, self.bumpless_rate, dt)
         if not (self.anti_windup and self.saturated):
             self.int_v += dt * self.ev
             self.int_w += dt * self.ew
@@ -149,10 +165,21 @@ class ISMCController(SampledController):
             self.eps_v, self.eps_w = auxiliary_step(self.eps_v, self.eps_w, tau_applied_r, tau_applied_l,
                                                     self.tau_r, self.tau_l, self.k_eps, self._aux_decay, self.model)
 
+    def _kinematic(self, xe, ye, th_h, v, w, vd, wd, vd_dot, wd_dot):
+        return kinematic_law_rates(xe, ye, th_h, v, w, vd, wd, vd_dot, wd_dot, self.phi1, self.phi2,
+                                   self.sigma1, self.sigma2, self.sigma3, self.beta1, self.beta2)
+
     def _law(self, xe, ye, the, v, w, vd, wd, vd_dot, wd_dot):
-        vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot,
-                                                       self.phi1, self.phi2, self.sigma1, self.sigma2, self.sigma3)
-        ev, ew = v - vr, w - wr
+        th_c = the if (self.t_prev is None or not self.hybrid) else continued_heading(the, self.th_h)
+        th_h = hysteresis_jump(th_c, self.hysteresis) if self.hybrid else th_c
+        vr, wr, vr_dot, wr_dot, u1, u2 = self._kinematic(xe, ye, th_h, v, w, vd, wd, vd_dot, wd_dot)
+        if th_h != th_c:
+            # bumpless transfer: the offset takes up the jump of w_r and w_r', so the command stays continuous
+            _, wr_c, _, wr_dot_c, _, _ = self._kinematic(xe, ye, th_c, v, w, vd, wd, vd_dot, wd_dot)
+            self.off_w += wr_c - wr
+            self.off_w_dot += wr_dot_c - wr_dot
+        wr_dot += self.off_w_dot
+        ev, ew = v - vr, w - (wr + self.off_w)
         if self.t_prev is None:
             self.e0_v, self.e0_w = ev, ew
         s_v = sliding_variable(ev, self.e0_v, self.int_v, self.c_v)
@@ -162,7 +189,8 @@ class ISMCController(SampledController):
                                                   self.tauhat_r, self.tauhat_l, self.c_v, self.c_w,
                                                   self.lambda1, self.lambda2, self.k_tanh, self.model)
         self.vr, self.wr, self.ev, self.ew, self.s_v, self.s_w = vr, wr, ev, ew, s_v, s_w
-        self.lyapunov = lyapunov(xe, ye, the, self.phi1, self.phi2, self.k1, self.k2, self.k3)
+        self.th_h = th_h
+        self.lyapunov = lyapunov(xe, ye, th_h, self.phi1, self.phi2, self.k1, self.k2, self.k3)
         self._held = (u1, u2)
 
 
@@ -201,4 +229,4 @@ class KanayamaController(SampledController):
 def make_controller(params=None):
     """The controller that ``params['law']`` names."""
     p = resolve(params)
-    return {"paper": ISMCController, "baseline": KanayamaController}[p["law"]](p)
+    return {"damped": ISMCController, "paper": ISMCController, "baseline": KanayamaController}[p["law"]](p)
