@@ -6,14 +6,17 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
     v_d_max + sigma1 <= v_max                                                   (25.1)
     v_d_min - sigma1 >= v_min                                                   (25.2)
     w_d_max + sigma2 + sigma3 v_d_max <= w_max                                  (25.3)
-    a_vd_max + 2 sigma1 <= a_v                                                  (25.4)
-    a_wd_max + 7 v_d_max + 3 sigma1 + 5 sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w   (25.5)
+    a_vd_max + 2 beta1 sigma1 <= a_v                                            (25.4)
+    a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w   (25.5)
 
-with sigma from (19), which makes V' of (17) negative semi-definite. Positivity of the gains is
+with sigma from (19), which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the
+paper's (|phi_i'| <= 2 beta_i sigma_i is where the rates enter). Positivity of the gains is
 enforced by the parameter table. The trajectory bounds are the extremes over samples of the
-run; two rows check that a sampled (CSV) reference covers the run. Two more rows say what the
-actuators can deliver (informational: (25) bounds only the virtual velocities, not what the
-torque limit allows).
+run; two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
+and a_w with what the actuators can deliver: the torque limit gives at most
+A_v = 2 tau_max / (r m) and A_w = 2 b tau_max / (r I), shared as |v'|/A_v + |w'|/A_w <= 1
+(2.8 m/s2 and 0.53 rad/s2 for the nominal robot). They are informational, logged as warnings
+naming the physical limit: (25) bounds only the virtual velocities, not what the torque allows.
 """
 
 import logging
@@ -21,8 +24,8 @@ import math
 from collections import namedtuple
 
 from . import trajectories
-from .kinematic import sigmas
-from .parameters import resolve
+from .kinematic import filter_sigmas
+from .parameters import filter_rates, resolve
 
 log = logging.getLogger(__name__)
 
@@ -53,24 +56,39 @@ def conditions(params, t_end, bounds=None):
     # a sampled (CSV) trajectory is defined on its samples only; the others for all t
     first, last = getattr(trajectory, "t_start", 0.0), getattr(trajectory, "t_end", math.inf)
     b = bounds or trajectory_bounds(trajectory, max(0.0, first), min(t_end, last))
-    s1, s2, s3 = sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"])
-    tau, r, m = p["limit.tau_max"], p["model.wheel_radius"], p["model.mass"]
-    a_v_drive = 2.0 * tau / (r * m)
-    a_w_drive = 2.0 * p["model.half_track"] * tau / (r * p["model.inertia"])
+    beta1, beta2 = filter_rates(p)
+    s1, s2, s3 = filter_sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"], beta1, beta2)
+    a_v_drive, a_w_drive = physical_accelerations(p)
     return [
         Condition("(25.1)", "v_d_max + sigma1 <= v_max", b.v_d_max + s1, p["limit.v_max"], "<=", True),
         Condition("(25.2)", "v_d_min - sigma1 >= v_min", b.v_d_min - s1, p["limit.v_min"], ">=", True),
         Condition("(25.3)", "w_d_max + sigma2 + sigma3 v_d_max <= w_max", b.w_d_max + s2 + s3 * b.v_d_max,
                   p["limit.w_max"], "<=", True),
-        Condition("(25.4)", "a_vd_max + 2 sigma1 <= a_v", b.a_vd_max + 2.0 * s1, p["limit.a_v"], "<=", True),
-        Condition("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + 5 sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
-                  b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + 5.0 * s2 + 3.0 * s3 * b.v_d_max + b.w_d_max,
-                  p["limit.a_w"], "<=", True),
+        Condition("(25.4)", "a_vd_max + 2 beta1 sigma1 <= a_v", b.a_vd_max + 2.0 * beta1 * s1, p["limit.a_v"],
+                  "<=", True),
+        Condition("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
+                  b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + (2.0 * beta2 + 3.0) * s2 + 3.0 * s3 * b.v_d_max
+                  + b.w_d_max, p["limit.a_w"], "<=", True),
         Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),
         Condition("stop", "reference defined until the stop time", last, t_end, ">=", True),
-        Condition("drive v", "a_v <= 2 tau_max / (r m)", p["limit.a_v"], a_v_drive, "<=", False),
-        Condition("drive w", "a_w <= 2 b tau_max / (r I)", p["limit.a_w"], a_w_drive, "<=", False),
+        Condition("drive v", "a_v <= A_v = 2 tau_max / (r m), the physical limit", p["limit.a_v"], a_v_drive,
+                  "<=", False),
+        Condition("drive w", "a_w <= A_w = 2 b tau_max / (r I), the physical limit", p["limit.a_w"], a_w_drive,
+                  "<=", False),
+        Condition("drive shared", "a_v / A_v + a_w / A_w <= 1, the physical limit (one torque budget)",
+                  p["limit.a_v"] / a_v_drive + p["limit.a_w"] / a_w_drive, 1.0, "<=", False),
     ]
+
+
+def physical_accelerations(params):
+    """(A_v, A_w): the largest |v'| and |w'| the torque limit allows with the nominal m, I, r, b.
+
+    Each wheel gives at most tau_max, so (5) gives v' = (tau_R + tau_L)/(r m) and
+    w' = b (tau_R - tau_L)/(r I): |v'|/A_v + |w'|/A_w <= 1 (friction and disturbance only take from it).
+    """
+    p = resolve(params)
+    tau, r = p["limit.tau_max"], p["model.wheel_radius"]
+    return 2.0 * tau / (r * p["model.mass"]), 2.0 * p["model.half_track"] * tau / (r * p["model.inertia"])
 
 
 def margin(condition):
@@ -91,7 +109,8 @@ def enforce(params, t_end, override=False):
         message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
                    f"fails by {-margin(c):.3g}")
         if not c.enforced:
-            log.info("%s (the torque limit, not the law, bounds the acceleration)", message)
+            log.warning("%s: the virtual acceleration limit exceeds what the torque limit allows, so the velocity "
+                        "loop will saturate (the torque limit, not the law, bounds the acceleration)", message)
         elif override:
             log.warning("%s; running anyway because the override was given", message)
         else:

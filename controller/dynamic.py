@@ -5,7 +5,11 @@ Per velocity channel j in (v, w), with e_v = nu - nu_r::
 
     s_j = e_j - e_j(0) + c_j int_0^t e_j dt                    (26): c multiplies the integral; s(0) = 0
     a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + K_s eps_j
+    a_v = min(a_v, g (v_max - v)),  a_v = max(a_v, -g (v_max + v))   speed limiter (damped law only)
     tau_c = Mbar a + Vbar nu + tau_hat                          (36)
+    above tau_max with |v| in [v_max - band, v_max] (damped law only): blended in with weight
+    (|v| - v_max + band)/band, the common mode (tau_R + tau_L)/2 is kept and the differential cut to what
+    the limit leaves, so the speed limiter's braking is not clipped away by the per-wheel saturation
     tau_hat' = -Mbar L s,   L = diag(L_v, L_w)                  (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
     eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
 
@@ -32,11 +36,44 @@ def commanded_torque(e_v, e_w, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, v, w, tau
                      c_v, c_w, lambda1, lambda2, k_tanh, model):
     """tau_c of (36) as (right, left): Mbar a + Vbar nu + tau_hat, with
     a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + aux_j (aux_j = K_s eps_j, or 0)."""
+    a_v, a_w = commanded_acceleration(e_v, e_w, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, c_v, c_w, lambda1, lambda2,
+                                      k_tanh)
+    return torque_for_acceleration(a_v, a_w, v, w, tauhat_r, tauhat_l, model)
+
+
+def commanded_acceleration(e_v, e_w, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, c_v, c_w, lambda1, lambda2, k_tanh):
+    """(a_v, a_w) of (28)/(36): a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + aux_j."""
     a_v = vr_dot + reaching_acceleration(e_v, s_v, c_v, lambda1, lambda2, k_tanh) + aux_v
     a_w = wr_dot + reaching_acceleration(e_w, s_w, c_w, lambda1, lambda2, k_tanh) + aux_w
+    return a_v, a_w
+
+
+def torque_for_acceleration(a_v, a_w, v, w, tauhat_r, tauhat_l, model):
+    """Mbar a + Vbar nu + tau_hat as (right, left)."""
     tau_r, tau_l = model.torque(a_v, a_w)
     f_r, f_l = model.friction(v, w)
     return tau_r + f_r + tauhat_r, tau_l + f_l + tauhat_l
+
+
+def linear_first(tau_r, tau_l, tau_max):
+    """(tau_r, tau_l) within +-tau_max keeping the common mode (linear acceleration) before the
+    differential (turning): per-wheel clipping of a turning command above the limit loses the former."""
+    common, differential = 0.5 * (tau_r + tau_l), 0.5 * (tau_r - tau_l)
+    common = max(-tau_max, min(tau_max, common))
+    room = tau_max - abs(common)
+    differential = max(-room, min(room, differential))
+    return common + differential, common - differential
+
+
+def speed_limited(a_v, v, v_max, rate):
+    """a_v cut so that v' <= rate (v_max - v) and v' >= -rate (v_max + v): |v| cannot pass v_max
+    while the actuator delivers the command. Returns (a_v, whether it was cut)."""
+    upper, lower = rate * (v_max - v), -rate * (v_max + v)
+    if a_v > upper:
+        return upper, True
+    if a_v < lower:
+        return lower, True
+    return a_v, False
 
 
 def observer_rate(s_v, s_w, gain_v, gain_w, model):

@@ -67,9 +67,15 @@ PARAMETERS = (
     Parameter("limit.tau_max", 0.7, "N.m", 0.0, inf, "wheel-torque limit the law is designed for", True),
     Parameter("limit.v_min", 0.1, "m/s", 0.0, inf, "lower bound of the virtual linear velocity", True),
     Parameter("limit.v_max", 1.0, "m/s", 0.0, inf, "upper bound of the virtual linear velocity", True),
+    Parameter("limit.speed_rate", 4.0, "1/s", 0.0, inf,
+              "damped law: v' <= rate (v_max - v) is the most the law commands, so |v| stays below v_max", True),
+    Parameter("limit.speed_band", 0.25, "m/s", 0.0, inf,
+              "damped law: over [v_max - band, v_max] a command above tau_max is blended into one that keeps its "
+              "linear part before turning", True),
     Parameter("limit.w_max", 3.5, "rad/s", 0.0, inf, "bound of the virtual angular velocity", True),
-    Parameter("limit.a_v", 1.0, "m/s2", 0.0, inf, "bound of the virtual linear acceleration", True),
-    Parameter("limit.a_w", 15.0, "rad/s2", 0.0, inf, "bound of the virtual angular acceleration", True),
+    Parameter("limit.a_v", 2.0, "m/s2", 0.0, inf, "bound of the virtual linear acceleration (25.4)", True),
+    Parameter("limit.a_w", 30.0, "rad/s2", 0.0, inf,
+              "bound of the virtual angular acceleration (25.5); far above the physical 0.53, see check.py", True),
     # switches for the comparisons
     Parameter("switch.observer", True, "", None, None, "use the disturbance observer"),
     Parameter("switch.aux", True, "", None, None, "use the auxiliary anti-saturation system"),
@@ -101,6 +107,13 @@ def check_value(name, value):
         bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
         raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
     return value
+
+
+def filter_rates(values):
+    """(beta1, beta2) of the filters (14): the table's for the damped law, the paper's 1/s otherwise."""
+    if values["law"] == "damped":
+        return values["gain.beta1"], values["gain.beta2"]
+    return 1.0, 1.0
 
 
 def resolve(overrides=None):

@@ -13,11 +13,12 @@ from collections import namedtuple
 from math import cos, exp, isfinite, sin
 
 from . import trajectories
-from .dynamic import auxiliary_step, commanded_torque, filter_step, observer_rate, sliding_variable
+from .dynamic import (auxiliary_step, commanded_acceleration, filter_step, observer_rate, sliding_variable,
+                      linear_first, speed_limited, torque_for_acceleration)
 from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
-from .parameters import resolve
+from .parameters import filter_rates, resolve
 
 Signal = namedtuple("Signal", "name attribute unit description")
 
@@ -104,8 +105,9 @@ class SampledController:
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the
+        self.saturated = False  # the law may set it from the command before it reshapes it (damped law)
         self._law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot)
-        self.saturated = abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
+        self.saturated = self.saturated or abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
         self.t_prev = t
 
 
@@ -116,18 +118,17 @@ class ISMCController(SampledController):
     rates beta1, beta2 and the hysteresis heading error with bumpless transfer (controller/hybrid_heading.py).
     """
 
-    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "off_w_dot", "_held")
+    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "off_w_dot", "speed_limited",
+                                       "_held")
 
     def __init__(self, params=None):
         super().__init__(params)
         p = self.params
         self.k1, self.k2, self.k3 = p["gain.k1"], p["gain.k2"], p["gain.k3"]
         self.hybrid = p["law"] == "damped"
-        if self.hybrid:
-            self.beta1, self.beta2 = p["gain.beta1"], p["gain.beta2"]
-        else:
-            self.beta1, self.beta2 = 1.0, 1.0
+        self.beta1, self.beta2 = filter_rates(p)
         self.hysteresis, self.bumpless_rate = p["heading.hysteresis"], p["heading.bumpless_rate"]
+        self.v_max, self.speed_rate, self.speed_band = p["limit.v_max"], p["limit.speed_rate"], p["limit.speed_band"]
         self.sigma1, self.sigma2, self.sigma3 = filter_sigmas(self.k1, self.k2, self.k3, self.beta1, self.beta2)
         self.c_v, self.c_w = p["gain.c_v"], p["gain.c_w"]
         self.lambda1, self.lambda2, self.k_tanh = p["gain.lambda1"], p["gain.lambda2"], p["gain.k_tanh"]
@@ -143,6 +144,7 @@ class ISMCController(SampledController):
         self.int_v = self.int_w = 0.0
         self.e0_v = self.e0_w = 0.0
         self.off_w_dot = 0.0
+        self.speed_limited = False
         self._held = None  # signals of the last sample, held over the next interval
 
     def _advance(self, dt, tau_applied_r, tau_applied_l):
@@ -154,7 +156,7 @@ class ISMCController(SampledController):
         self.phi2 = filter_step(self.phi2, u2, self._decay2)
         if self.hybrid:
             self.off_w, self.off_w_dot = offset_step(self.off_w, self.off_w_dot, self.bumpless_rate, dt)
-        if not (self.anti_windup and self.saturated):
+        if not (self.anti_windup and (self.saturated or self.speed_limited)):
             self.int_v += dt * self.ev
             self.int_w += dt * self.ew
             if self.use_observer:
@@ -185,9 +187,18 @@ class ISMCController(SampledController):
         s_v = sliding_variable(ev, self.e0_v, self.int_v, self.c_v)
         s_w = sliding_variable(ew, self.e0_w, self.int_w, self.c_w)
         aux_v, aux_w = (self.k_s * self.eps_v, self.k_s * self.eps_w) if self.use_aux else (0.0, 0.0)
-        self.tau_r, self.tau_l = commanded_torque(ev, ew, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, v, w,
-                                                  self.tauhat_r, self.tauhat_l, self.c_v, self.c_w,
-                                                  self.lambda1, self.lambda2, self.k_tanh, self.model)
+        a_v, a_w = commanded_acceleration(ev, ew, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, self.c_v, self.c_w,
+                                          self.lambda1, self.lambda2, self.k_tanh)
+        if self.hybrid:
+            a_v, self.speed_limited = speed_limited(a_v, v, self.v_max, self.speed_rate)
+        tau_r, tau_l = torque_for_acceleration(a_v, a_w, v, w, self.tauhat_r, self.tauhat_l, self.model)
+        self.saturated = abs(tau_r) > self.tau_max or abs(tau_l) > self.tau_max
+        if self.hybrid and self.saturated:
+            # blended in over the speed band so that the command stays continuous in v
+            weight = min(1.0, max(0.0, (abs(v) - self.v_max + self.speed_band) / self.speed_band))
+            first_r, first_l = linear_first(tau_r, tau_l, self.tau_max)
+            tau_r, tau_l = tau_r + weight * (first_r - tau_r), tau_l + weight * (first_l - tau_l)
+        self.tau_r, self.tau_l = tau_r, tau_l
         self.vr, self.wr, self.ev, self.ew, self.s_v, self.s_w = vr, wr, ev, ew, s_v, s_w
         self.th_h = th_h
         self.lyapunov = lyapunov(xe, ye, th_h, self.phi1, self.phi2, self.k1, self.k2, self.k3)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from wmr_ismc.controller.dynamic import auxiliary_step, observer_rate, reaching_acceleration, sliding_variable
-from wmr_ismc.controller.kinematic import error_rates, kinematic_law, lyapunov, sigmas, tracking_error, wrap_angle
+from wmr_ismc.controller.kinematic import (error_rates, filter_sigmas, kinematic_law, kinematic_law_rates, lyapunov,
+                                          sigmas, tracking_error, wrap_angle)
 from wmr_ismc.controller.nominal_model import NominalModel
 from wmr_ismc.controller.parameters import DEFAULTS
 from wmr_ismc.plant import derivatives
@@ -47,38 +48,45 @@ def test_kinematic_law_at_the_paper_start():
     assert u2 == pytest.approx(s2 * math.sin(math.pi / 4))
 
 
-def test_virtual_velocity_derivatives_match_finite_differences():
+@pytest.mark.parametrize("beta1, beta2", [(1.0, 1.0), (2.0, 3.75)])
+def test_virtual_velocity_derivatives_match_finite_differences(beta1, beta2):
     rng = np.random.default_rng(1)
     for _ in range(20):
         xe, ye, the, v, w, phi1, phi2 = rng.uniform(-1, 1, 7)
         vd, wd, vd_dot, wd_dot = 0.6, 0.3, 0.05, -0.02
         args = (vd, wd, vd_dot, wd_dot)
-        vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law(xe, ye, the, v, w, *args, phi1, phi2, *SIGMAS)
+        vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law_rates(xe, ye, the, v, w, *args, phi1, phi2, *SIGMAS,
+                                                             beta1, beta2)
         dxe, dye, dthe = error_rates(xe, ye, the, v, w, vd, wd)
         dt = 1e-6
-        later = kinematic_law(xe + dt * dxe, ye + dt * dye, the + dt * dthe, v, w, vd + dt * vd_dot,
-                              wd + dt * wd_dot, vd_dot, wd_dot, phi1 + dt * (u1 - phi1), phi2 + dt * (u2 - phi2),
-                              *SIGMAS)
+        later = kinematic_law_rates(xe + dt * dxe, ye + dt * dye, the + dt * dthe, v, w, vd + dt * vd_dot,
+                                    wd + dt * wd_dot, vd_dot, wd_dot, phi1 + dt * beta1 * (u1 - phi1),
+                                    phi2 + dt * beta2 * (u2 - phi2), *SIGMAS, beta1, beta2)
         assert (later[0] - vr) / dt == pytest.approx(vr_dot, abs=1e-5)
         assert (later[1] - wr) / dt == pytest.approx(wr_dot, abs=1e-5)
 
 
-def test_lyapunov_rate_is_exactly_the_negative_quadratic_under_ideal_tracking():
-    """Note 2 of the paper notes: with (19) and v = v_r, w = w_r, V' = -2 k2 phi1^2 - 2 k3 phi2^2."""
-    k1, k2, k3 = 0.9, 5.0 / 3.0, 1.4
+@pytest.mark.parametrize("k1, k2, k3, beta1, beta2", [(0.9, 5.0 / 3.0, 1.4, 1.0, 1.0),  # the paper's
+                                                       (3.0, 2.0 / 3.0, 0.1, 2.0, 3.75),  # the damped law's
+                                                       (2.0, 1.0, 0.5, 0.5, 7.0)])
+def test_lyapunov_rate_is_exactly_the_negative_quadratic_under_ideal_tracking(k1, k2, k3, beta1, beta2):
+    """Note 2 of the paper notes, with filter rates: with (19) as sigma1 = 1/(2 k2 beta1),
+    sigma2 = k1/(4 k3 beta2) and v = v_r, w = w_r, V' = -2 k2 beta1 phi1^2 - 2 k3 beta2 phi2^2."""
+    sig = filter_sigmas(k1, k2, k3, beta1, beta2)
     rng = np.random.default_rng(2)
     for _ in range(50):
         xe, ye = rng.uniform(-2, 2, 2)
         the = rng.uniform(-3, 3)
         phi1, phi2 = rng.uniform(-0.3, 0.3), rng.uniform(-0.16, 0.16)
         vd, wd = 0.6, 0.3
-        vr, wr, _, _, u1, u2 = kinematic_law(xe, ye, the, 0, 0, vd, wd, 0, 0, phi1, phi2, *SIGMAS)
+        vr, wr, _, _, u1, u2 = kinematic_law_rates(xe, ye, the, 0, 0, vd, wd, 0, 0, phi1, phi2, *sig, beta1, beta2)
         dxe, dye, dthe = error_rates(xe, ye, the, vr, wr, vd, wd)
         dt = 1e-7
         v_now = lyapunov(xe, ye, the, phi1, phi2, k1, k2, k3)
-        v_next = lyapunov(xe + dt * dxe, ye + dt * dye, the + dt * dthe, phi1 + dt * (u1 - phi1),
-                          phi2 + dt * (u2 - phi2), k1, k2, k3)
-        assert (v_next - v_now) / dt == pytest.approx(-2 * k2 * phi1 ** 2 - 2 * k3 * phi2 ** 2, abs=1e-5)
+        v_next = lyapunov(xe + dt * dxe, ye + dt * dye, the + dt * dthe, phi1 + dt * beta1 * (u1 - phi1),
+                          phi2 + dt * beta2 * (u2 - phi2), k1, k2, k3)
+        expected = -2 * k2 * beta1 * phi1 ** 2 - 2 * k3 * beta2 * phi2 ** 2
+        assert (v_next - v_now) / dt == pytest.approx(expected, abs=1e-5)
 
 
 def test_ismc_law_gives_the_designed_sliding_dynamics_on_the_plant():
@@ -139,7 +147,9 @@ def test_auxiliary_state_solves_its_linear_ode_exactly():
 
 
 def test_defaults_satisfy_the_constraints_of_the_paper_circle():
-    assert DEFAULTS["gain.k2"] >= 1.25  # sigma1 <= 0.4 (paper notes, 6)
+    sigma1 = filter_sigmas(DEFAULTS["gain.k1"], DEFAULTS["gain.k2"], DEFAULTS["gain.k3"], DEFAULTS["gain.beta1"],
+                           DEFAULTS["gain.beta2"])[0]
+    assert sigma1 <= 0.4  # v_d + sigma1 <= v_max with v_d = 0.6 m/s (paper notes, 6)
 
 
 def test_lyapunov_does_not_increase_along_an_ideally_tracked_run():

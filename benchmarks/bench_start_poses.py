@@ -1,0 +1,142 @@
+"""Region of attraction under the 0.7 N m torque limit: the 200 start poses of issue 10.
+
+Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--engine inprocess|fmu]
+     [--scenario NAME] [--stop S] [--mass-scale F --inertia-scale F] [--random N --seed S]
+
+Start positions x0, y0 in {-3, -1.5, 0, 1.5, 3} m and headings every 45 degrees (200 cases) on
+``paper-circle`` lengthened to 60 s (``--scenario`` for another reference; ``--random N`` draws N
+starts uniformly in the same box, x0, y0 in [-3, 3] m, heading in [-pi, pi), from ``--seed``).
+``--law damped`` is the default law with its default gains, ``--law paper`` the paper's law with
+the paper's gains (k1 = 0.9, k2 = 5/3, k3 = 1.4). A case is settled when the position error is below
+1 cm for every recorded t >= 30 s; settle time is the time after the last sample at or above 1 cm.
+``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
+a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
+Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
+"""
+
+import argparse
+import math
+import multiprocessing
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controller.parameters import DEFAULTS
+from cosim import inprocess, metrics, scenario
+
+XY = (-3.0, -1.5, 0.0, 1.5, 3.0)
+HEADINGS = tuple(k * math.pi / 4 for k in range(-3, 5))
+LAWS = {
+    "damped": {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")},
+    "paper": {"law": "paper", "gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4},
+}
+SETTLED_BY = 30.0  # s
+
+
+def starts(args):
+    """(x0, y0, theta0) of every case."""
+    if args.random:
+        rng = np.random.default_rng(args.seed)
+        return [tuple(row) for row in np.column_stack([rng.uniform(-3, 3, args.random), rng.uniform(-3, 3, args.random),
+                                                       rng.uniform(-math.pi, math.pi, args.random)])]
+    return [(x, y, th) for x in XY for y in XY for th in HEADINGS]
+
+
+def base_scenario(args):
+    plant = {}
+    if args.mass_scale != 1.0:
+        plant["robot.mass"] = args.mass_scale * DEFAULTS["model.mass"]
+    if args.inertia_scale != 1.0:
+        plant["robot.inertia"] = args.inertia_scale * DEFAULTS["model.inertia"]
+    return scenario.load(args.scenario).replace(stop_time=args.stop, record_interval=0.01,
+                                                controller=LAWS[args.law], plant=plant)
+
+
+def run_inprocess(task):
+    """Metrics of one case, computed from the rows recorded every 10 ms."""
+    sc, (x0, y0, th0) = task
+    sc = sc.replace(plant={"initial.x": x0, "initial.y": y0, "initial.theta": th0})
+    rows = []
+    inprocess.run(sc, on_row=lambda t, values: rows.append((t, *values)))
+    data = np.rec.fromrecords(rows, names=("time",) + inprocess.RECORDED)
+    summary = metrics.summarize(data, tau_max=sc.plant["limit.tau_max"])
+    return summary["settle_time_1cm_s"], summary["tau_applied_abs_max_Nm"], summary["v_abs_max_mps"]
+
+
+def run_fmu(sc, poses, folder):
+    """The same cases as a sweep through the FMUs on 2 Dask workers; rows as (settle, tau, v)."""
+    import csv
+
+    from cosim import sweep
+    from cosim.run_command import FMU_DIR, ensure_fmus
+
+    ensure_fmus(FMU_DIR)
+    spec = Path(folder) / "start-poses.toml"
+    # one case per start: a list parameter over the case index would need a grid of the three; the
+    # poses are a full grid unless --random, so write them as the three grid axes when they are
+    xs, ys, ths = sorted({p[0] for p in poses}), sorted({p[1] for p in poses}), sorted({p[2] for p in poses})
+    if len(xs) * len(ys) * len(ths) != len(poses):
+        raise SystemExit("--engine fmu runs the grid only (not --random)")
+    spec.write_text(f"""description = "start poses"
+[parameters.x0]
+targets = ["plant.initial.x"]
+values = {xs}
+[parameters.y0]
+targets = ["plant.initial.y"]
+values = {ys}
+[parameters.theta0]
+targets = ["plant.initial.theta"]
+values = {[repr(t) for t in ths]}
+[divergence]
+pos_err_m = 1000.0
+""".replace("'", ""))
+    sweep.run(sc, str(spec), out=Path(folder) / "out", workers=2, fmu_dir=FMU_DIR, progress=False, report=False)
+    with open(Path(folder) / "out" / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    bad = [r for r in rows if r["status"] not in ("ok", "failed")]
+    if bad:
+        raise SystemExit(f"{len(bad)} cases did not finish: {bad[0]['status']} {bad[0]['error']}")
+    return [(float(r["settle_time_1cm_s"] or "nan"), float(r["tau_applied_abs_max_Nm"]), float(r["v_abs_max_mps"]))
+            for r in rows]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--law", choices=sorted(LAWS), default="damped")
+    parser.add_argument("--engine", choices=("inprocess", "fmu"), default="inprocess")
+    parser.add_argument("--scenario", default="paper-circle")
+    parser.add_argument("--stop", type=float, default=60.0)
+    parser.add_argument("--mass-scale", type=float, default=1.0)
+    parser.add_argument("--inertia-scale", type=float, default=1.0)
+    parser.add_argument("--random", type=int, default=0, help="random starts instead of the grid")
+    parser.add_argument("--seed", type=int, default=10)
+    args = parser.parse_args()
+    sc, poses = base_scenario(args), starts(args)
+    start = time.perf_counter()
+    if args.engine == "inprocess":
+        with multiprocessing.Pool(2) as pool:
+            results = pool.map(run_inprocess, [(sc, pose) for pose in poses], chunksize=2)
+    else:
+        with tempfile.TemporaryDirectory(prefix="wmr-bench-start-poses-") as folder:
+            results = run_fmu(sc, poses, folder)
+    wall = time.perf_counter() - start
+    settle = np.array([r[0] for r in results])
+    settle_or_inf = np.where(np.isnan(settle), math.inf, settle)
+    settled = settle_or_inf <= SETTLED_BY
+    print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({LAWS[args.law]}), engine {args.engine}, "
+          f"{len(poses)} starts ({'random, seed %d' % args.seed if args.random else 'grid'}), "
+          f"mass x{args.mass_scale:g}, inertia x{args.inertia_scale:g}")
+    print(f"settled (< 1 cm for all t >= {SETTLED_BY:g} s): {settled.sum()}/{len(poses)}; "
+          f"settled by the end: {np.isfinite(settle_or_inf).sum()}/{len(poses)}")
+    print(f"settle time: median {np.median(settle_or_inf):.2f} s, worst {settle_or_inf.max():.2f} s")
+    print(f"max |tau applied| {max(r[1] for r in results):.4f} N m, max |v| {max(r[2] for r in results):.4f} m/s")
+    worst = np.argsort(-settle_or_inf)[:5]
+    print("slowest starts (x0, y0, theta0 -> settle):",
+          "; ".join(f"({poses[i][0]:g}, {poses[i][1]:g}, {poses[i][2]:.3f}) -> {settle_or_inf[i]:.2f} s" for i in worst))
+    print(f"wall time {wall:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
