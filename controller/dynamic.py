@@ -67,13 +67,8 @@ def linear_first(tau_r, tau_l, tau_max):
 
 def speed_limited(a_v, v, v_max, rate):
     """a_v cut so that v' <= rate (v_max - v) and v' >= -rate (v_max + v): |v| cannot pass v_max
-    while the actuator delivers the command. Returns (a_v, whether it was cut)."""
-    upper, lower = rate * (v_max - v), -rate * (v_max + v)
-    if a_v > upper:
-        return upper, True
-    if a_v < lower:
-        return lower, True
-    return a_v, False
+    while the actuator delivers the command."""
+    return max(-rate * (v_max + v), min(rate * (v_max - v), a_v))
 
 
 def observer_rate(s_v, s_w, gain_v, gain_w, model):

@@ -118,8 +118,7 @@ class ISMCController(SampledController):
     rates beta1, beta2 and the hysteresis heading error with bumpless transfer (controller/hybrid_heading.py).
     """
 
-    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "off_w_dot", "speed_limited",
-                                       "_held")
+    STATE = SampledController.STATE + ("phi1", "phi2", "int_v", "int_w", "e0_v", "e0_w", "off_w_dot", "_held")
 
     def __init__(self, params=None):
         super().__init__(params)
@@ -144,7 +143,6 @@ class ISMCController(SampledController):
         self.int_v = self.int_w = 0.0
         self.e0_v = self.e0_w = 0.0
         self.off_w_dot = 0.0
-        self.speed_limited = False
         self._held = None  # signals of the last sample, held over the next interval
 
     def _advance(self, dt, tau_applied_r, tau_applied_l):
@@ -156,7 +154,7 @@ class ISMCController(SampledController):
         self.phi2 = filter_step(self.phi2, u2, self._decay2)
         if self.hybrid:
             self.off_w, self.off_w_dot = offset_step(self.off_w, self.off_w_dot, self.bumpless_rate, dt)
-        if not (self.anti_windup and (self.saturated or self.speed_limited)):
+        if not (self.anti_windup and self.saturated):
             self.int_v += dt * self.ev
             self.int_w += dt * self.ew
             if self.use_observer:
@@ -190,7 +188,7 @@ class ISMCController(SampledController):
         a_v, a_w = commanded_acceleration(ev, ew, s_v, s_w, vr_dot, wr_dot, aux_v, aux_w, self.c_v, self.c_w,
                                           self.lambda1, self.lambda2, self.k_tanh)
         if self.hybrid:
-            a_v, self.speed_limited = speed_limited(a_v, v, self.v_max, self.speed_rate)
+            a_v = speed_limited(a_v, v, self.v_max, self.speed_rate)
         tau_r, tau_l = torque_for_acceleration(a_v, a_w, v, w, self.tauhat_r, self.tauhat_l, self.model)
         self.saturated = abs(tau_r) > self.tau_max or abs(tau_l) > self.tau_max
         if self.hybrid and self.saturated:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from wmr_ismc.controller import check
+from wmr_ismc.controller.parameters import DEFAULTS
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.results import metrics
 from wmr_ismc.cosim.config import scenario
@@ -102,6 +103,30 @@ def test_heading_error_near_pi_converges_without_chattering_or_a_full_turn(sign)
     assert summary(data)["pos_err_late_max_m"] < 0.01
 
 
+@pytest.fixture(scope="module")
+def damped():
+    """The paper's experiment with the default law and its default gains (the scenario file selects the paper's)."""
+    gains = {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}
+    return simulate(scenario.load("paper-circle").replace(controller=gains)), gains
+
+
+def test_default_law_keeps_the_paper_start(damped, paper):
+    """Issue 10's floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm
+    from <= 16.5 s, limits kept; and no worse than the paper's law on any of these."""
+    data, _ = damped
+    mine, theirs = summary(data), summary(paper)
+    assert mine["pos_err_late_max_m"] <= min(0.005, theirs["pos_err_late_max_m"])
+    assert mine["heading_err_late_max_rad"] <= min(0.01, theirs["heading_err_late_max_rad"])
+    assert mine["settle_time_1cm_s"] <= min(16.5, theirs["settle_time_1cm_s"])
+    assert mine["tau_applied_abs_max_Nm"] <= 0.7 and mine["v_abs_max_mps"] <= 1.0
+
+
+def test_default_law_auxiliary_system_halves_the_torque_excess(damped):
+    data, gains = damped
+    off = summary(simulate(scenario.load("paper-circle").replace(controller={**gains, "switch.aux": False})))
+    assert summary(data)["tau_excess_integral_Nms"] <= 0.5 * off["tau_excess_integral_Nms"]
+
+
 def test_paper_k2_is_rejected_against_one_metre_per_second():
     with pytest.raises(check.ConstraintError, match=r"\(25\.1\)"):
         check.enforce({"gain.k2": 0.2}, t_end=40.0)
@@ -112,7 +137,7 @@ def test_default_gains_pass_the_parameter_check_with_margins():
     enforced = [r for r in rows if r.enforced]
     assert len(enforced) == 7 and all(check.margin(r) >= 0 for r in enforced)
     v_limit = next(r for r in rows if r.label == "(25.1)")
-    assert v_limit.value == pytest.approx(0.6 + 0.3)  # v_d + sigma1
+    assert v_limit.value == pytest.approx(0.6 + 1 / (2 * (2 / 3) * 2.0))  # v_d + sigma1, sigma1 = 1/(2 k2 beta1)
 
 
 def test_override_runs_a_violating_set_with_a_warning(caplog):
