@@ -105,6 +105,7 @@ CONTROLLER_INITIAL_INPUTS = {
     "error.v": _POSE + _VELOCITY, "error.w": _POSE + _VELOCITY,
     "sliding.v": _POSE + _VELOCITY, "sliding.w": _POSE + _VELOCITY,
     "estimate.right": (), "estimate.left": (), "auxiliary.v": (), "auxiliary.w": (),
+    "heading.hybrid": _POSE, "bumpless.w": (),
     "lyapunov": _POSE,
 }
 
