@@ -1,7 +1,7 @@
 """Region of attraction under the 0.7 N m torque limit: the 200 start poses of issue 10.
 
 Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--engine inprocess|fmu]
-     [--scenario NAME] [--stop S] [--mass-scale F --inertia-scale F] [--random N --seed S]
+     [--scenario NAME] [--stop S] [--mass-scale F --inertia-scale F] [--random N --seed S] [--xy X...]
 
 Start positions x0, y0 in {-3, -1.5, 0, 1.5, 3} m and headings every 45 degrees (200 cases) on
 ``paper-circle`` lengthened to 60 s (``--scenario`` for another reference; ``--random N`` draws N
@@ -41,7 +41,7 @@ def starts(args):
         rng = np.random.default_rng(args.seed)
         return [tuple(row) for row in np.column_stack([rng.uniform(-3, 3, args.random), rng.uniform(-3, 3, args.random),
                                                        rng.uniform(-math.pi, math.pi, args.random)])]
-    return [(x, y, th) for x in XY for y in XY for th in HEADINGS]
+    return [(x, y, th) for x in args.xy for y in args.xy for th in HEADINGS]
 
 
 def base_scenario(args):
@@ -111,6 +111,7 @@ def main():
     parser.add_argument("--mass-scale", type=float, default=1.0)
     parser.add_argument("--inertia-scale", type=float, default=1.0)
     parser.add_argument("--random", type=int, default=0, help="random starts instead of the grid")
+    parser.add_argument("--xy", type=float, nargs="+", default=XY, help="grid positions x0 = y0 values (m)")
     parser.add_argument("--seed", type=int, default=10)
     args = parser.parse_args()
     sc, poses = base_scenario(args), starts(args)

@@ -133,7 +133,8 @@ def test_model_description_units_capabilities_and_structure(fmu_paths):
     assert (md.defaultExperiment.startTime, md.defaultExperiment.stopTime,
             md.defaultExperiment.stepSize) == ("0.0", "40.0", "0.001")
     by_name = {v.name: v for v in md.modelVariables}
-    assert by_name["gain.k2"].start == repr(5.0 / 3.0)  # all 17 digits, not pythonfmu's %.16g
+    k2 = controller.parameters.DEFAULTS["gain.k2"]  # 2/3: the shortest text that reads back exactly
+    assert by_name["gain.k2"].start == repr(k2) and float(by_name["gain.k2"].start) == k2
     assert by_name["gain.k2"].unit == "s2/m2" and by_name["gain.k2"].min == "0.0"
     assert by_name["saturated"].type == "Boolean" and by_name["switch.aux"].start == "true"
     assert all(v.variability for v in md.modelVariables) and all(v.description for v in md.modelVariables)
@@ -313,8 +314,9 @@ def test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(fmu_paths):
     # the same one-step-delayed loop, the same time points, the same code: identical
     assert worst(rows, jacobi, range(7)) == 0.0
     # against the zero-delay loop: the 1 ms delay in the measurement path changes the
-    # saturated start-up transient (torques by up to ~0.07 N.m, state by ~1e-3)
-    assert worst(rows, gauss_seidel, pose) < 5e-3 and worst(rows, gauss_seidel, torque) < 0.2
+    # saturated start-up transient (default law: torques by up to ~0.3 N.m, state by ~1.5e-2; the
+    # paper's law, whose start-up command is smaller, ~0.07 N.m and ~1e-3)
+    assert worst(rows, gauss_seidel, pose) < 3e-2 and worst(rows, gauss_seidel, torque) < 0.6
 
 
 # -- fmpy's own SSP runner and the README snippet ---------------------------------------------------------
