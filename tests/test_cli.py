@@ -60,13 +60,13 @@ def test_bare_run_builds_the_fmus_and_runs_paper_circle(tmp_path):
     assert summary["pos_err_late_max_m"] < 0.01  # the paper's claim, measured through the FMUs
 
 
-def test_compare_writes_four_runs_overlays_and_a_table(fmu_paths, tmp_path):
+def test_compare_writes_six_runs_overlays_and_a_table(fmu_paths, tmp_path):
     out = tmp_path / "cmp"
     done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent),
                    cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     table = (out / "comparison.md").read_text()
-    for variant in ("full", "no-aux", "no-observer", "baseline"):
+    for variant in ("full", "no-aux", "no-observer", "baseline", "damped", "printed"):
         assert f"| {variant} |" in table
         _check_summary(out / variant, "fmpy")
     assert (out / "cmp_trajectory.png").is_file() and (out / "cmp_torque_right.png").is_file()

@@ -11,11 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from controller import check
-from controller.hybrid_heading import continued_heading, hysteresis_jump, offset_step
-from controller.parameters import DEFAULTS
-from controller.sampled import ISMCController
-from cosim import inprocess, scenario
+from wmr_ismc.controller import check
+from wmr_ismc.controller.hybrid_heading import continued_heading, hysteresis_jump, offset_step
+from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.sampled import ISMCController
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine import inprocess
 
 #: the default law with its default gains (the paper-circle scenario file selects the paper's law)
 DAMPED = {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}

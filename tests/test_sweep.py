@@ -56,7 +56,15 @@ def _spec(text, name="test"):
 
 def test_builtin_sweep_files_give_their_cases():
     counts = {name: len(sweep.cases(sweep.load_spec(name), BASE)) for name in sweep.builtin_names()}
-    assert counts == {"gains": 12, "limits": 16, "monte-carlo": 40, "robustness": 5 * 5 * 4}
+    assert counts == {"gains": 12, "limits": 16, "monte-carlo": 40, "robustness": 5 * 5 * 4,
+                      "start-poses": 5 * 5 * 8}
+
+
+def test_divergence_is_growth_above_the_initial_error():
+    """A start 5 m away is not diverged before it moves (issue 10); growing 5 m beyond its start is."""
+    assert not sweep_worker.diverged(5.8, 5.8, 5.0)
+    assert not sweep_worker.diverged(10.8, 5.8, 5.0)
+    assert sweep_worker.diverged(10.81, 5.8, 5.0)
 
 
 def test_grid_is_the_product_in_file_order_and_scale_multiplies_the_scenario_value():
@@ -148,11 +156,16 @@ def _files(fmu_paths):
 @pytest.mark.fmu
 def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the worker writes the FMUs
-    spec = _spec("[parameters.step]\nvalues = [0.001]\n[divergence]\npos_err_m = 0.5")
+    spec = _spec("[parameters.step]\nvalues = [0.001]\n[divergence]\npos_err_m = 0.05")
     case = sweep.cases(spec, BASE.replace(stop_time=1.0))[0]
     row = sweep.run_case(sweep_worker.task_of(case, spec), _files(fmu_paths))
-    # paper-circle starts 0.707 m from the reference: sqrt(0.5**2 + 0.5**2)
-    assert row["status"] == "diverged" and "position error 0.7071 m > 0.5 m at t = 0 s" in row["error"]
+    # paper-circle starts 0.707 m from the reference, sqrt(0.5**2 + 0.5**2), with the robot at rest: the
+    # reference runs away at 0.6 m/s, so the error grows by 5 cm within the first second
+    assert row["status"] == "diverged" and "above its initial 0.7071 m" in row["error"]
+    assert "at t = 0 s" not in row["error"]
+    far = _spec("[parameters.x0]\ntargets = [\"plant.initial.x\"]\nvalues = [-4.0]")  # 6 m away, default 5 m
+    row = sweep.run_case(sweep_worker.task_of(sweep.cases(far, BASE.replace(stop_time=1.0))[0], far), _files(fmu_paths))
+    assert row["status"] in ("ok", "failed"), row["error"]
     files = _files(fmu_paths)
     files["plant"] = ("WMRPlant.fmu", hashlib.sha256(b"not a zip").hexdigest()[:16], b"not a zip")
     row = sweep.run_case(sweep_worker.task_of(case, spec), files)

@@ -1,13 +1,16 @@
 """``wmr-cosim compare``: the paper's comparisons in one go.
 
-Four runs of one scenario through the same engine: the full controller, the controller
-without the auxiliary anti-saturation system, without the disturbance observer, and the
-Kanayama + computed-torque baseline. Each run goes into its own subfolder (results.csv,
+Six runs of one scenario through the same engine: the scenario's controller, the same without the
+auxiliary anti-saturation system, without the disturbance observer, the Kanayama + computed-torque
+baseline, and side by side the default law with its default gains (``damped``, issue 10) and the
+printed law with the paper's gains (``printed``). Each run goes into its own subfolder (results.csv,
 summary.json); the overlays and ``comparison.md`` go into the output folder.
 """
 
 import logging
 from pathlib import Path
+
+from wmr_ismc.controller.parameters import DEFAULTS
 
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
@@ -23,6 +26,8 @@ VARIANTS = {
     "no-aux": {"aux": False},
     "no-observer": {"observer": False},
     "baseline": {"controller": "baseline"},
+    "damped": {"gains": {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}},
+    "printed": {"gains": {"law": "paper", "gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4}},
 }
 
 # (summary key, column title) of the table
@@ -40,7 +45,7 @@ TABLE = (
 
 def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
             override_constraints=False):
-    """Run the four variants of ``scenario``; write overlays and ``comparison.md`` into ``out``.
+    """Run the six variants of ``scenario``; write overlays and ``comparison.md`` into ``out``.
 
     Parameters
     ----------
@@ -63,8 +68,10 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
     out = Path(out) if out is not None else Path("results") / f"{Path(str(scenario)).stem}-comparison"
     out.mkdir(parents=True, exist_ok=True)
     summaries, runs = {}, {}
-    for label, options in VARIANTS.items():
-        summaries[label] = run_command.run(scenario=scenario, stop=stop, step=step, engine=engine, out=out / label,
+    for label, variant in VARIANTS.items():
+        options = {key: value for key, value in variant.items() if key != "gains"}
+        chosen = scenarios.load(scenario).replace(controller=variant["gains"]) if "gains" in variant else scenario
+        summaries[label] = run_command.run(scenario=chosen, stop=stop, step=step, engine=engine, out=out / label,
                                            fmu_dir=fmu_dir, override_constraints=override_constraints, plot=False,
                                            **options)
         runs[label] = results.read(out / label / "results.csv")
@@ -97,7 +104,7 @@ def _cell(value):
 
 
 def register(subparsers):
-    p = subparsers.add_parser("compare", help="full controller, no aux, no observer and baseline, overlaid",
+    p = subparsers.add_parser("compare", help="full controller, no aux, no observer, baseline, damped and printed laws",
                               description=compare.__doc__.split("\n")[0])
     p.add_argument("--scenario", default="paper-circle", help="built-in name or a TOML file")
     p.add_argument("--out", help="output folder (default results/<scenario>-comparison)")

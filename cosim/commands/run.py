@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from wmr_ismc.controller import check
+from wmr_ismc.controller.parameters import LAWS
 
 from ..config import scenario as scenarios
 from ..engine import inprocess
@@ -22,10 +23,10 @@ from ..results import csv_file as results
 from ..results import metrics, plots
 
 log = logging.getLogger(__name__)
-CONTROLLERS = ("paper", "baseline")
+CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline
 
 
-def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller="paper",
+def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
         fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
@@ -38,7 +39,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         Override the scenario's communication step, stop time and record interval (s).
     observer, aux : bool
         Switch the disturbance observer and the auxiliary anti-saturation system.
-    controller : {'paper', 'baseline'}
+    controller : {'damped', 'paper', 'baseline'}, optional
+        The law (``law`` of the parameter table); default the scenario's own.
     engine : {'fmpy', 'libcosim', 'inprocess'}
     out : path, optional
         Output folder, default ``results/<scenario>``.
@@ -56,11 +58,13 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     dict
         The summary that was written.
     """
-    if controller not in CONTROLLERS:
+    if controller is not None and controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    law = {} if controller is None else {"law": controller}
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
-                    controller={"switch.observer": observer, "switch.aux": aux, "law": controller})
+                    controller={"switch.observer": observer, "switch.aux": aux, **law})
+    controller = sc.controller["law"]
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
     runner = engine_runner(engine, fmu_dir, algorithm)
     out = Path(out) if out is not None else Path("results") / sc.name
@@ -111,7 +115,7 @@ def register(subparsers):
     p.add_argument("--record-interval", type=float, help="time between recorded rows (s)")
     p.add_argument("--no-observer", dest="observer", action="store_false", help="switch the disturbance observer off")
     p.add_argument("--no-aux", dest="aux", action="store_false", help="switch the auxiliary anti-saturation system off")
-    p.add_argument("--controller", choices=CONTROLLERS, default="paper")
+    p.add_argument("--controller", choices=CONTROLLERS, help="the law (default: the scenario's)")
     p.add_argument("--engine", choices=ENGINES, default="fmpy",
                    help="fmpy: the FMUs by this master (default); libcosim: the SSP by libcosim; "
                         "inprocess: the libraries without FMUs")

@@ -3,7 +3,9 @@
 Sections: the counts per status and the success rate; the distribution of each metric over
 the finished cases (``ok`` and ``failed``) with a histogram PNG per metric; the worst cases
 (cases that did not finish first, then the finished ones by the report metric, largest first);
-and for two grid parameters a heat map of the report metric. When the sweep varies more than
+for a sweep over start poses (``plant.initial.x``, ``.y`` and ``.theta`` all varied) the region of
+attraction, one arrow per start pose coloured by its settle time; and for two grid parameters a heat
+map of the report metric. When the sweep varies more than
 those two, each cell shows the worst (largest) value over the cases that share it, and a cell
 with a case that did not finish shows that case's status instead of a number.
 """
@@ -85,6 +87,9 @@ def write(out, spec, scenario_name):
                      + f" | {r['status']} | {_short(r[metric])} | {error.replace('|', '/')} |")
     lines += [""]
 
+    pose_labels = _start_pose_labels(spec)
+    if pose_labels is not None:
+        lines += _start_pose_arrows(rows, pose_labels, figures)
     axes = _heatmap_axes(spec)
     if axes is not None:
         lines += _heatmap(rows, spec, axes, metric, figures)
@@ -137,6 +142,56 @@ def _worst(rows, metric):
 
     finished = sorted((r for r in rows if r["status"] in FINISHED), key=key)
     return broken + finished
+
+
+START_POSE_TARGETS = ("plant.initial.x", "plant.initial.y", "plant.initial.theta")
+
+
+def _start_pose_labels(spec):
+    """Labels of the parameters that set x0, y0 and theta0, if the sweep varies all three."""
+    labels = []
+    for target in START_POSE_TARGETS:
+        found = [p.label for p in spec.parameters if target in p.targets]
+        if not found:
+            return None
+        labels.append(found[0])
+    return labels
+
+
+def _start_pose_arrows(rows, labels, figures):
+    """One arrow per start pose, at (x0, y0) along theta0, coloured by settle_time_1cm_s: Markdown and a PNG."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    settled, unsettled = [], []
+    for r in rows:
+        x, y, theta = (float(r[label]) for label in labels)
+        value = float(r["settle_time_1cm_s"]) if r["status"] in FINISHED and r["settle_time_1cm_s"] != "" else math.nan
+        (settled if math.isfinite(value) else unsettled).append((x, y, theta, value))
+    length = 0.55
+    if settled:
+        x, y, theta, value = (np.array(column) for column in zip(*settled))
+        arrows = ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), value, cmap="viridis",
+                           angles="xy", scale_units="xy", scale=1.0, width=0.006)
+        fig.colorbar(arrows, ax=ax, label="settle time (s): within 1 cm from then on")
+    if unsettled:
+        x, y, theta, _ = (np.array(column) for column in zip(*unsettled))
+        ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), color="red", angles="xy", scale_units="xy",
+                  scale=1.0, width=0.006, label="never within 1 cm, or did not finish")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{labels[0]} (m)")
+    ax.set_ylabel(f"{labels[1]} (m)")
+    ax.set_title("start poses: arrow = initial heading, colour = settle time", fontsize=9)
+    fig.tight_layout()
+    path = figures / "start_poses.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    values = sorted(v for *_, v in settled)
+    summary = (f"settled {len(settled)}/{len(rows)}; settle time median {np.median(values):.2f} s, "
+               f"worst {values[-1]:.2f} s" if values else f"settled 0/{len(rows)}")
+    return ["## Region of attraction", "",
+            f"One arrow per start pose at (x0, y0) along its initial heading, coloured by `settle_time_1cm_s`; "
+            f"red: never within 1 cm by the stop time, or the case did not finish. {summary}.", "",
+            f"![start poses](figures/{path.name})", ""]
 
 
 def _heatmap_axes(spec):

@@ -27,7 +27,7 @@ value::
     high = 2.0
 
     [divergence]
-    pos_err_m = 5.0     # a case whose position error exceeds this (m) is stopped as diverged
+    pos_err_m = 5.0     # a case whose position error grows this much (m) above its initial error is stopped
 
     [success]
     pos_err_late_max_m = 0.1   # a finished case is 'ok' when every listed metric is <= its bound
@@ -51,7 +51,8 @@ and the label, not on the order of the file, the number of workers or the order 
 
 Statuses of a case: ``ok`` (ran to the stop time and met ``[success]``), ``failed`` (ran to
 the stop time, missed ``[success]``; the error column says which bound), ``diverged`` (stopped
-early: position error above ``[divergence] pos_err_m`` or a non-finite recorded value),
+early: position error more than ``[divergence] pos_err_m`` above its initial error, or a non-finite
+recorded value),
 ``rejected`` (the gains violate condition (25); not run), ``error`` (the case raised, e.g. an
 FMU call failed, or the worker was lost). Metrics are written for ``ok`` and ``failed`` cases.
 

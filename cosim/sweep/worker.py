@@ -79,6 +79,14 @@ def _local_file(folder, name, digest, data):
     return path
 
 
+def diverged(error, initial_error, growth_m):
+    """Whether a position error has grown by more than ``growth_m`` above the case's initial error.
+
+    Relative to the start, so a case that starts far from the reference is not diverged before it moves.
+    """
+    return error > initial_error + growth_m
+
+
 def run_case(task, files):
     """Co-simulate one case through the FMUs; runs on a worker and never raises.
 
@@ -118,15 +126,19 @@ def run_case(task, files):
             check.enforce(sc.controller, sc.stop_time)
         rows = []
         ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
-        bound = task["divergence_m"]
+        growth = task["divergence_m"]
+        initial = []  # the first recorded position error
 
         def keep(t, values):
             # sum() is non-finite when any value is: one cheap test per recorded row
             if not math.isfinite(sum(values)):
                 raise Diverged(f"non-finite value at t = {t:.6g} s")
             error = math.hypot(values[ex], values[ey])
-            if error > bound:
-                raise Diverged(f"position error {error:.4g} m > {bound:g} m at t = {t:.6g} s")
+            if not initial:
+                initial.append(error)
+            if diverged(error, initial[0], growth):
+                raise Diverged(f"position error {error:.4g} m, more than {growth:g} m above its initial "
+                               f"{initial[0]:.4g} m, at t = {t:.6g} s")
             rows.append((t, *values))
 
         with _temp_files_in(folder / "cases", worker):
