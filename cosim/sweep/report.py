@@ -171,12 +171,17 @@ def _start_pose_arrows(rows, labels, figures):
         x, y, theta, value = (np.array(column) for column in zip(*settled))
         arrows = ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), value, cmap="viridis",
                            angles="xy", scale_units="xy", scale=1.0, width=0.006)
+        arrows.set_clim(0.0, max(value))
         fig.colorbar(arrows, ax=ax, label="settle time (s): within 1 cm from then on")
     if unsettled:
         x, y, theta, _ = (np.array(column) for column in zip(*unsettled))
         ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), color="red", angles="xy", scale_units="xy",
                   scale=1.0, width=0.006, label="never within 1 cm, or did not finish")
         ax.legend(loc="upper right", fontsize=8)
+    xs = [float(r[labels[0]]) for r in rows]
+    ys = [float(r[labels[1]]) for r in rows]
+    ax.set_xlim(min(xs) - 1.5 * length, max(xs) + 1.5 * length)
+    ax.set_ylim(min(ys) - 1.5 * length, max(ys) + 1.5 * length)
     ax.set_aspect("equal")
     ax.set_xlabel(f"{labels[0]} (m)")
     ax.set_ylabel(f"{labels[1]} (m)")
@@ -186,8 +191,8 @@ def _start_pose_arrows(rows, labels, figures):
     fig.savefig(path, dpi=100)
     plt.close(fig)
     values = sorted(v for *_, v in settled)
-    summary = (f"settled {len(settled)}/{len(rows)}; settle time median {np.median(values):.2f} s, "
-               f"worst {values[-1]:.2f} s" if values else f"settled 0/{len(rows)}")
+    summary = (f"Within 1 cm by the stop time: {len(settled)}/{len(rows)}; settle time median "
+               f"{np.median(values):.2f} s, worst {values[-1]:.2f} s" if values else f"Settled: 0/{len(rows)}")
     return ["## Region of attraction", "",
             f"One arrow per start pose at (x0, y0) along its initial heading, coloured by `settle_time_1cm_s`; "
             f"red: never within 1 cm by the stop time, or the case did not finish. {summary}.", "",
