@@ -23,8 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.parameters import DEFAULTS
-from cosim import inprocess, metrics, scenario
+from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.results import metrics
 
 XY = (-3.0, -1.5, 0.0, 1.5, 3.0)
 HEADINGS = tuple(k * math.pi / 4 for k in range(-3, 5))
@@ -69,8 +71,8 @@ def run_fmu(sc, poses, folder):
     """The same cases as a sweep through the FMUs on 2 Dask workers; rows as (settle, tau, v)."""
     import csv
 
-    from cosim import sweep
-    from cosim.run_command import FMU_DIR, ensure_fmus
+    from wmr_ismc.cosim import sweep
+    from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
 
     ensure_fmus(FMU_DIR)
     spec = Path(folder) / "start-poses.toml"
