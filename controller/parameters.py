@@ -12,12 +12,13 @@ from math import inf, isfinite
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
-LAWS = ("paper", "baseline")
+LAWS = ("damped", "paper", "baseline")
 TRAJECTORIES = ("circle", "figure-eight", "line", "csv")
 
 PARAMETERS = (
-    Parameter("law", "paper", "", None, None,
-              "control law: 'paper' (ISMC, observer, auxiliary system) or 'baseline' (Kanayama + computed torque)"),
+    Parameter("law", "damped", "", None, None,
+              "control law: 'damped' (the paper's with pole-placed filter rates and hysteresis heading), "
+              "'paper' (ISMC, observer, auxiliary system as printed, unit filter rates) or 'baseline' (Kanayama)"),
     # reference trajectory
     Parameter("trajectory.kind", "circle", "", None, None, "reference: circle, figure-eight, line or csv"),
     Parameter("trajectory.x0", 0.0, "m", -inf, inf, "centre of the circle or figure-eight, start of the line"),
@@ -30,10 +31,17 @@ PARAMETERS = (
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
     Parameter("trajectory.fit_time_scale", 2.0, "s", 0.0, inf,
               "knot spacing of the least-squares quintic fit of a CSV path: features faster than this are smoothed", True),
-    # kinematic law (13)-(14); sigma_1..3 follow from (19)
-    Parameter("gain.k1", 0.9, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
-    Parameter("gain.k2", 5.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2)", True),
-    Parameter("gain.k3", 1.4, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3)", True),
+    # kinematic law (13)-(14); sigma_1..3 follow from (19). Defaults: the damped law's pole placement
+    # (docs/derivation.md section 2); the paper's gains are k1 = 0.9, k2 = 5/3, k3 = 1.4
+    Parameter("gain.k1", 3.0, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
+    Parameter("gain.k2", 2.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2 beta1)", True),
+    Parameter("gain.k3", 0.1, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3 beta2)", True),
+    Parameter("gain.beta1", 2.0, "1/s", 0.0, inf, "rate of the filter phi1 (14), damped law (paper: 1)", True),
+    Parameter("gain.beta2", 3.75, "1/s", 0.0, inf, "rate of the filter phi2 (14), damped law (paper: 1)", True),
+    Parameter("heading.hysteresis", 0.5, "rad", 0.0, 3.0,
+              "damped law: the heading error may pass +-pi by this much before it jumps to the other side"),
+    Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
+              "damped law: decay rate of the offset that keeps the angular command continuous at a jump", True),
     # integral sliding mode (26)-(28), corrected
     Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
     Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),
@@ -61,9 +69,15 @@ PARAMETERS = (
     Parameter("limit.tau_max", 0.7, "N.m", 0.0, inf, "wheel-torque limit the law is designed for", True),
     Parameter("limit.v_min", 0.1, "m/s", 0.0, inf, "lower bound of the virtual linear velocity", True),
     Parameter("limit.v_max", 1.0, "m/s", 0.0, inf, "upper bound of the virtual linear velocity", True),
+    Parameter("limit.speed_rate", 4.0, "1/s", 0.0, inf,
+              "damped law: v' <= rate (v_max - v) is the most the law commands, so |v| stays below v_max", True),
+    Parameter("limit.speed_band", 0.25, "m/s", 0.0, inf,
+              "damped law: over [v_max - band, v_max] a command above tau_max is blended into one that keeps its "
+              "linear part before turning", True),
     Parameter("limit.w_max", 3.5, "rad/s", 0.0, inf, "bound of the virtual angular velocity", True),
-    Parameter("limit.a_v", 1.0, "m/s2", 0.0, inf, "bound of the virtual linear acceleration", True),
-    Parameter("limit.a_w", 15.0, "rad/s2", 0.0, inf, "bound of the virtual angular acceleration", True),
+    Parameter("limit.a_v", 2.0, "m/s2", 0.0, inf, "bound of the virtual linear acceleration (25.4)", True),
+    Parameter("limit.a_w", 30.0, "rad/s2", 0.0, inf,
+              "bound of the virtual angular acceleration (25.5); far above the physical 0.53, see check.py", True),
     # switches for the comparisons
     Parameter("switch.observer", True, "", None, None, "use the disturbance observer"),
     Parameter("switch.aux", True, "", None, None, "use the auxiliary anti-saturation system"),
@@ -95,6 +109,13 @@ def check_value(name, value):
         bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
         raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
     return value
+
+
+def filter_rates(values):
+    """(beta1, beta2) of the filters (14): the table's for the damped law, the paper's 1/s otherwise."""
+    if values["law"] == "damped":
+        return values["gain.beta1"], values["gain.beta2"]
+    return 1.0, 1.0
 
 
 def resolve(overrides=None):
