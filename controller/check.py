@@ -116,8 +116,9 @@ def enforce(params, t_end, override=False):
             log.warning("%s; running anyway because the override was given", message)
         else:
             raise ConstraintError(message + "; `wmr-cosim tune --scenario NAME|FILE` chooses gains that meet (25) "
-                                  "for this trajectory and these limits (sigma1 = 1/(2 k2), sigma2 = k1/(4 k3), "
-                                  "sigma3 = 4/k1), or change the limits, or pass the override to run anyway")
+                                  "for this trajectory and these limits (sigma1 = 1/(2 k2 beta1), sigma2 = k1/(4 k3 beta2), "
+                                  "sigma3 = 4/k1; beta = 1 for the paper's law), or change the limits, or pass the override "
+                                  "to run anyway")
     return rows
 
 

@@ -5,7 +5,7 @@ import pytest
 
 from wmr_ismc.controller import trajectories
 from wmr_ismc.controller.kinematic import sigmas
-from wmr_ismc.controller.parameters import resolve
+from wmr_ismc.controller.parameters import filter_rates, resolve
 from wmr_ismc.cosim.linear import full_closed_loop, kinematic_modes, loop_model
 
 
@@ -43,5 +43,15 @@ def test_modes_of_a_figure_eight_are_frozen_at_its_slowest_point():
     slowest = max(d["modes"], key=lambda m: m["real"])["real"]
     # no frozen point has a slower mode than the one reported
     points = kinematic_modes.reference_points(trajectories.from_parameters(params), 0.0, 60.0)
-    worst = kinematic_modes.slowest_mode(params["gain.k1"], params["gain.k2"], params["gain.k3"], points)
+    worst = kinematic_modes.slowest_mode(params["gain.k1"], params["gain.k2"], params["gain.k3"], points,
+                                         filter_rates(params))
     assert slowest == pytest.approx(worst.real)
+
+
+def test_filter_rates_scale_the_trace_and_the_decay_bound():
+    # the damped law's filters (14) of rates beta1, beta2: trace -(beta1 + beta2) whatever the gains
+    rates = (2.0, 3.75)
+    poles = kinematic_modes.kinematic_modes(3.0, 2 / 3, 0.1, 0.6, 0.3, rates)
+    assert -poles.real.sum() == pytest.approx(sum(rates))
+    assert kinematic_modes.decay_bound(rates) == pytest.approx(5.75 / 5)
+    assert -poles[0].real <= kinematic_modes.decay_bound(rates) + 1e-12

@@ -10,9 +10,10 @@ dynamics (12) and the filters (14) linearised at zero error are, in the state
     phi1'    = -phi1 + sigma1 x_e
     phi2'    = -phi2 + (sigma2 / 2) theta_e
 
-(Gamma = 1, g = y_e, sin(theta_e/2) = theta_e/2 to first order). The trace is -2 whatever the
-gains: the filters of (14) have unit rate, so the five modes' decay rates sum to 2 and the
-slowest decays at most at 2/5 = 0.4 1/s (DECAY_BOUND). With w_d = 0 the loop splits into
+(Gamma = 1, g = y_e, sin(theta_e/2) = theta_e/2 to first order). With filters of rates beta1,
+beta2 (the damped law; the paper's have unit rate) the phi rows are multiplied by beta_i, and the
+trace is -(beta1 + beta2) whatever the gains: the five modes' decay rates sum to it, so the
+slowest decays at most at (beta1 + beta2)/5 (:func:`decay_bound`; 0.4 1/s for the paper's law). With w_d = 0 the loop splits into
 s^2 + s + sigma1 (along the path) and s^3 + s^2 + (sigma2/2 + sigma3 v_d^2) s + sigma3 v_d^2
 (across it). These are the slow modes of the whole loop (whole_loop.full_closed_loop): the velocity
 loop is 20-100 times faster, and the two agree to 1e-5 on paper-circle (tests/test_kinematic_modes.py).
@@ -25,24 +26,30 @@ import math
 import numpy as np
 
 from wmr_ismc.controller import trajectories
-from wmr_ismc.controller.kinematic import sigmas
+from wmr_ismc.controller.kinematic import filter_sigmas
+from wmr_ismc.controller.parameters import filter_rates
 
 STATES = ("xe", "ye", "the", "phi1", "phi2")
-DECAY_BOUND = 2.0 / len(STATES)  # 1/s: minus the trace over the number of modes
 
 
-def kinematic_matrix(sigma1, sigma2, sigma3, v_d, w_d):
-    """A of the linearised kinematic loop in the state :data:`STATES`."""
+def decay_bound(rates=(1.0, 1.0)):
+    """The fastest decay the slowest mode can have: minus the trace over the number of modes (1/s)."""
+    return (rates[0] + rates[1]) / len(STATES)
+
+
+def kinematic_matrix(sigma1, sigma2, sigma3, v_d, w_d, rates=(1.0, 1.0)):
+    """A of the linearised kinematic loop in the state :data:`STATES`, filters of rates (beta1, beta2)."""
+    beta1, beta2 = rates
     return np.array([[0.0, w_d, 0.0, -1.0, 0.0],
                      [-w_d, 0.0, v_d, 0.0, 0.0],
                      [0.0, -sigma3 * v_d, 0.0, 0.0, -1.0],
-                     [sigma1, 0.0, 0.0, -1.0, 0.0],
-                     [0.0, 0.0, 0.5 * sigma2, 0.0, -1.0]])
+                     [beta1 * sigma1, 0.0, 0.0, -beta1, 0.0],
+                     [0.0, 0.0, beta2 * 0.5 * sigma2, 0.0, -beta2]])
 
 
-def kinematic_modes(k1, k2, k3, v_d, w_d):
+def kinematic_modes(k1, k2, k3, v_d, w_d, rates=(1.0, 1.0)):
     """Eigenvalues of :func:`kinematic_matrix` for the gains (k1, k2, k3), slowest first."""
-    poles = np.linalg.eigvals(kinematic_matrix(*sigmas(k1, k2, k3), v_d, w_d))
+    poles = np.linalg.eigvals(kinematic_matrix(*filter_sigmas(k1, k2, k3, *rates), v_d, w_d, rates))
     return poles[np.lexsort((poles.imag, -poles.real))]
 
 
@@ -51,9 +58,9 @@ def damping(pole):
     return -pole.real / abs(pole) if abs(pole) > 0 else 1.0
 
 
-def slowest_mode(k1, k2, k3, references):
+def slowest_mode(k1, k2, k3, references, rates=(1.0, 1.0)):
     """The slowest mode over frozen (v_d, w_d) pairs: the pole with the largest real part."""
-    return max((kinematic_modes(k1, k2, k3, v, w)[0] for v, w in references), key=lambda p: p.real)
+    return max((kinematic_modes(k1, k2, k3, v, w, rates)[0] for v, w in references), key=lambda p: p.real)
 
 
 def reference_points(trajectory, t_start, t_end, samples=61):
@@ -71,11 +78,12 @@ def modes_of(params, t_end):
     t_start = max(0.0, getattr(trajectory, "t_start", 0.0))
     points = reference_points(trajectory, t_start, min(t_end, getattr(trajectory, "t_end", math.inf)))
     gains = params["gain.k1"], params["gain.k2"], params["gain.k3"]
-    v_d, w_d = max(points, key=lambda point: kinematic_modes(*gains, *point)[0].real)
+    rates = filter_rates(params)
+    v_d, w_d = max(points, key=lambda point: kinematic_modes(*gains, *point, rates)[0].real)
     spread = np.ptp(np.array(points), axis=0).max()
-    return {"v_d": float(v_d), "w_d": float(w_d), "frozen": bool(spread > 1e-9), "decay_bound": DECAY_BOUND,
-            "trace": float(np.trace(kinematic_matrix(*sigmas(*gains), v_d, w_d))),
-            "modes": mode_rows(kinematic_modes(*gains, v_d, w_d))}
+    return {"v_d": float(v_d), "w_d": float(w_d), "frozen": bool(spread > 1e-9), "decay_bound": decay_bound(rates),
+            "trace": float(np.trace(kinematic_matrix(*filter_sigmas(*gains, *rates), v_d, w_d, rates))),
+            "modes": mode_rows(kinematic_modes(*gains, v_d, w_d, rates))}
 
 
 def mode_rows(poles):

@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
-from wmr_ismc.controller import check, trajectories
-from wmr_ismc.controller.kinematic import sigmas
+from wmr_ismc.controller import check, parameters, trajectories
+from wmr_ismc.controller.kinematic import filter_sigmas
 
 from ..engine import inprocess
 from ..linear.kinematic_modes import damping, reference_points, slowest_mode
@@ -56,6 +56,11 @@ class Candidate:
     settle_time: float = math.nan
     late_error: float = math.nan
     tau_max: float = math.nan
+    rates: tuple = (1.0, 1.0)  # (beta1, beta2) of the filters (14) in the law the gains are for
+
+    @property
+    def sigmas(self):
+        return filter_sigmas(self.k1, self.k2, self.k3, *self.rates)
 
     @property
     def gains(self):
@@ -68,10 +73,11 @@ class Candidate:
         return (0 if settled else 1, self.settle_time if settled else self.late_error)
 
 
-def from_sigmas(sigma1, sigma2, sigma3):
-    """(k1, k2, k3) with the given sigmas of (19)."""
+def from_sigmas(sigma1, sigma2, sigma3, rates=(1.0, 1.0)):
+    """(k1, k2, k3) with the given sigmas of (19) for filters of rates (beta1, beta2): the inverse of filter_sigmas."""
+    beta1, beta2 = rates
     k1 = 4.0 / sigma3
-    return k1, 1.0 / (2.0 * sigma1), k1 / (4.0 * sigma2)
+    return k1, 1.0 / (2.0 * sigma1 * beta1), k1 / (4.0 * sigma2 * beta2)
 
 
 class Problem:
@@ -79,6 +85,7 @@ class Problem:
 
     def __init__(self, sc, margin):
         self.scenario, self.margin = sc, margin
+        self.rates = parameters.filter_rates(parameters.resolve(sc.controller))  # (1, 1) but for the damped law
         self.trajectory = trajectories.from_parameters(sc.controller)
         first = getattr(self.trajectory, "t_start", 0.0)
         last = min(sc.stop_time, getattr(self.trajectory, "t_end", math.inf))
@@ -113,12 +120,12 @@ def largest(passes, low, high, iterations=40):
 
 def largest_sigma1(problem):
     """The largest sigma1 that (25.1), (25.2), (25.4) allow with the problem's margin, or None."""
-    return largest(lambda s1: problem.passes(*from_sigmas(s1, TINY, TINY), labels=SIGMA1_ROWS), TINY, 10.0)
+    return largest(lambda s1: problem.passes(*from_sigmas(s1, TINY, TINY, problem.rates), labels=SIGMA1_ROWS), TINY, 10.0)
 
 
 def largest_sigma2(problem, sigma1, sigma3):
     """The largest sigma2 with which every row of (25) holds with margin, or None."""
-    return largest(lambda s2: problem.passes(*from_sigmas(sigma1, s2, sigma3)), TINY, 100.0)
+    return largest(lambda s2: problem.passes(*from_sigmas(sigma1, s2, sigma3, problem.rates)), TINY, 100.0)
 
 
 def candidates(problem):
@@ -136,7 +143,7 @@ def candidates(problem):
             sigma2_max = largest_sigma2(problem, sigma1, sigma3)
             if sigma2_max is None:
                 continue
-            grid += [from_sigmas(sigma1, f * sigma2_max, sigma3) for f in SIGMA2_FRACTIONS]
+            grid += [from_sigmas(sigma1, f * sigma2_max, sigma3, problem.rates) for f in SIGMA2_FRACTIONS]
     if not grid:
         raise ValueError(f"no gains meet (25) with a margin of {problem.margin:.0%} for this trajectory and limits: "
                          "its turn rate or angular acceleration leaves no room for sigma2 and sigma3; widen w_max "
@@ -170,7 +177,8 @@ def simulate(sc, runner=inprocess.run):
 def evaluate(problem, gains, runner=inprocess.run):
     """A :class:`Candidate` for gains (k1, k2, k3): margin, slowest kinematic mode and, if stable, a run."""
     k1, k2, k3 = gains
-    c = Candidate(k1, k2, k3, problem.relative_margin(k1, k2, k3), complex(slowest_mode(k1, k2, k3, problem.references)))
+    c = Candidate(k1, k2, k3, problem.relative_margin(k1, k2, k3),
+                  complex(slowest_mode(k1, k2, k3, problem.references, problem.rates)), rates=problem.rates)
     if c.slowest_mode.real >= 0:
         return c
     summary = simulate(problem.scenario.replace(controller=c.gains), runner)
@@ -191,10 +199,11 @@ def best(evaluated, late_error_max):
 
 def neighbours(c):
     """Coordinate steps around a candidate in (k1, sigma2, sigma1)."""
-    s1, s2, s3 = sigmas(c.k1, c.k2, c.k3)
-    steps = [from_sigmas(s1 * min(REFINE_FACTORS), s2, s3)]  # the grid's sigma1 is at its largest already
+    s1, s2, s3 = c.sigmas
+    rates = c.rates
+    steps = [from_sigmas(s1 * min(REFINE_FACTORS), s2, s3, rates)]  # the grid's sigma1 is at its largest already
     for f in REFINE_FACTORS:
-        steps += [from_sigmas(s1, s2, s3 / f), from_sigmas(s1, s2 * f, s3)]
+        steps += [from_sigmas(s1, s2, s3 / f, rates), from_sigmas(s1, s2 * f, s3, rates)]
     return steps
 
 
@@ -256,8 +265,7 @@ def format_value(x, digits=4):
 def table(before, after):
     """Before/after as a Markdown table (two :class:`Candidate`, e.g. verified through the FMUs)."""
     rows = [("k1", before.k1, after.k1), ("k2", before.k2, after.k2), ("k3", before.k3, after.k3)]
-    s_before, s_after = sigmas(before.k1, before.k2, before.k3), sigmas(after.k1, after.k2, after.k3)
-    rows += [(f"sigma{i + 1}", a, b) for i, (a, b) in enumerate(zip(s_before, s_after))]
+    rows += [(f"sigma{i + 1}", a, b) for i, (a, b) in enumerate(zip(before.sigmas, after.sigmas))]
     rows += [("slowest kinematic mode (1/s)", before.slowest_mode, after.slowest_mode),
              ("its damping", damping(before.slowest_mode), damping(after.slowest_mode)),
              ("settle within 1 cm (s)", before.settle_time, after.settle_time),
