@@ -128,8 +128,9 @@ def main():
     settle = np.array([r[0] for r in results])
     settle_or_inf = np.where(np.isnan(settle), math.inf, settle)
     settled = settle_or_inf <= SETTLED_BY
+    drawn = f"random, seed {args.seed}" if args.random else "grid"
     print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({LAWS[args.law]}), engine {args.engine}, "
-          f"{len(poses)} starts ({'random, seed %d' % args.seed if args.random else 'grid'}), "
+          f"{len(poses)} starts ({drawn}), "
           f"mass x{args.mass_scale:g}, inertia x{args.inertia_scale:g}")
     print(f"settled (< 1 cm for all t >= {SETTLED_BY:g} s): {settled.sum()}/{len(poses)}; "
           f"settled by the end: {np.isfinite(settle_or_inf).sum()}/{len(poses)}")
@@ -137,7 +138,8 @@ def main():
     print(f"max |tau applied| {max(r[1] for r in results):.4f} N m, max |v| {max(r[2] for r in results):.4f} m/s")
     worst = np.argsort(-settle_or_inf)[:5]
     print("slowest starts (x0, y0, theta0 -> settle):",
-          "; ".join(f"({poses[i][0]:g}, {poses[i][1]:g}, {poses[i][2]:.3f}) -> {settle_or_inf[i]:.2f} s" for i in worst))
+          "; ".join(f"({poses[i][0]:g}, {poses[i][1]:g}, {poses[i][2]:.3f}) -> {settle_or_inf[i]:.2f} s"
+                    for i in worst))
     print(f"wall time {wall:.1f} s")
 
 

@@ -67,7 +67,8 @@ def conditions(params, t_end, bounds=None, trajectory=None):
                   p["limit.w_max"], "<=", True),
         Condition("(25.4)", "a_vd_max + 2 beta1 sigma1 <= a_v", b.a_vd_max + 2.0 * beta1 * s1, p["limit.a_v"],
                   "<=", True),
-        Condition("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
+        Condition("(25.5)",
+                  "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
                   b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + (2.0 * beta2 + 3.0) * s2 + 3.0 * s3 * b.v_d_max
                   + b.w_d_max, p["limit.a_w"], "<=", True),
         Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),
@@ -98,10 +99,12 @@ def margin(condition):
     return c.bound - c.value if c.kind == "<=" else c.value - c.bound
 
 
-def enforce(params, t_end, override=False):
+def enforce(params, t_end, override=False, physics_warnings=True):
     """Raise :class:`ConstraintError` naming the first violated condition of (25), unless ``override``.
 
-    With ``override`` every violation is logged as a warning instead. Returns the conditions.
+    With ``override`` every violation is logged as a warning instead. An informational row that fails
+    (a virtual acceleration limit above the physical one) is a warning, or with ``physics_warnings=False``
+    a debug message (a sweep would repeat it for every case). Returns the conditions.
     """
     rows = conditions(params, t_end)
     for c in rows:
@@ -110,14 +113,16 @@ def enforce(params, t_end, override=False):
         message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
                    f"fails by {-margin(c):.3g}")
         if not c.enforced:
-            log.warning("%s: the virtual acceleration limit exceeds what the torque limit allows, so the velocity "
-                        "loop will saturate (the torque limit, not the law, bounds the acceleration)", message)
+            level = logging.WARNING if physics_warnings else logging.DEBUG
+            log.log(level, "%s: the virtual acceleration limit exceeds what the torque limit allows, so the "
+                    "velocity loop will saturate (the torque limit, not the law, bounds the acceleration)", message)
         elif override:
             log.warning("%s; running anyway because the override was given", message)
         else:
             raise ConstraintError(message + "; `wmr-cosim tune --scenario NAME|FILE` chooses gains that meet (25) "
-                                  "for this trajectory and these limits (sigma1 = 1/(2 k2), sigma2 = k1/(4 k3), "
-                                  "sigma3 = 4/k1), or change the limits, or pass the override to run anyway")
+                                  "for this trajectory and these limits (sigma1 = 1/(2 k2 beta1), sigma2 = "
+                                  "k1/(4 k3 beta2), sigma3 = 4/k1; beta = 1 for the paper's law), or change the "
+                                  "limits, or pass the override to run anyway")
     return rows
 
 

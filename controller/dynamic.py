@@ -10,7 +10,7 @@ Per velocity channel j in (v, w), with e_v = nu - nu_r::
     above tau_max with |v| in [v_max - band, v_max] (damped law only): blended in with weight
     (|v| - v_max + band)/band, the common mode (tau_R + tau_L)/2 is kept and the differential cut to what
     the limit leaves, so the speed limiter's braking is not clipped away by the per-wheel saturation
-    tau_hat' = -Mbar L s,   L = diag(L_v, L_w)                  (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
+    tau_hat' = -Mbar L s,   L = diag(L_v, L_w)             (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
     eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
 
 so that, with tau = tau_c and tau_hat = tau_d, s_j' = -lambda1 tanh(k s_j) - lambda2 s_j.

@@ -13,8 +13,16 @@ from collections import namedtuple
 from math import cos, exp, isfinite, sin
 
 from . import trajectories
-from .dynamic import (auxiliary_step, commanded_acceleration, filter_step, observer_rate, sliding_variable,
-                      linear_first, speed_limited, torque_for_acceleration)
+from .dynamic import (
+    auxiliary_step,
+    commanded_acceleration,
+    filter_step,
+    linear_first,
+    observer_rate,
+    sliding_variable,
+    speed_limited,
+    torque_for_acceleration,
+)
 from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel

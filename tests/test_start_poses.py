@@ -47,7 +47,7 @@ def test_offset_step_solves_the_critically_damped_ode():
     a, o, o_dot, dt = 2.0, 0.7, -0.3, 0.37
     exact = offset_step(o, o_dot, a, dt)
     state, n = np.array([o, o_dot]), 10000
-    f = lambda s: np.array([s[1], -2 * a * s[1] - a * a * s[0]])  # noqa: E731
+    f = lambda s: np.array([s[1], -2 * a * s[1] - a * a * s[0]])
     for _ in range(n):
         h = dt / n
         k1 = f(state); k2 = f(state + h / 2 * k1); k3 = f(state + h / 2 * k2); k4 = f(state + h * k3)
@@ -141,3 +141,7 @@ def test_check_names_the_physical_acceleration_limits(caplog):
     with caplog.at_level(logging.WARNING):
         check.enforce({}, t_end=40.0)  # the default a_w = 30 rad/s2
     assert "drive w" in caplog.text and "physical limit" in caplog.text and "0.532" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        check.enforce({}, t_end=40.0, physics_warnings=False)  # what a sweep's cases do
+    assert "drive" not in caplog.text

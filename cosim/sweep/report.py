@@ -193,10 +193,9 @@ def _start_pose_arrows(rows, labels, figures):
     values = sorted(v for *_, v in settled)
     summary = (f"Within 1 cm by the stop time: {len(settled)}/{len(rows)}; settle time median "
                f"{np.median(values):.2f} s, worst {values[-1]:.2f} s" if values else f"Settled: 0/{len(rows)}")
-    return ["## Region of attraction", "",
-            f"One arrow per start pose at (x0, y0) along its initial heading, coloured by `settle_time_1cm_s`; "
-            f"red: never within 1 cm by the stop time, or the case did not finish. {summary}.", "",
-            f"![start poses](figures/{path.name})", ""]
+    text = (f"One arrow per start pose at (x0, y0) along its initial heading, coloured by `settle_time_1cm_s`; "
+            f"red: never within 1 cm by the stop time, or the case did not finish. {summary}.")
+    return ["## Region of attraction", "", text, "", f"![start poses](figures/{path.name})", ""]
 
 
 def _heatmap_axes(spec):
