@@ -86,7 +86,7 @@ PARAMETERS = (
 
 DEFAULTS = {p.name: p.default for p in PARAMETERS}
 BY_NAME = {p.name: p for p in PARAMETERS}
-_CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES}
+CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES}
 
 
 def check_value(name, value):
@@ -100,8 +100,8 @@ def check_value(name, value):
         return bool(value)
     if isinstance(spec.default, str):
         value = str(value)
-        if name in _CHOICES and value not in _CHOICES[name]:
-            raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(_CHOICES[name])}")
+        if name in CHOICES and value not in CHOICES[name]:
+            raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(CHOICES[name])}")
         return value
     value = float(value)
     too_low = value <= spec.low if spec.strict else value < spec.low

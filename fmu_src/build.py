@@ -1,4 +1,7 @@
-"""Build WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp, reproducibly.
+"""Build WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp of either runtime, reproducibly.
+
+This module builds the python runtime (pythonfmu); fmu_src/native_build.py the native one (C),
+with the same model descriptions (fmu_src/description.py), SSP and zip writer.
 
 Each FMU bundles its library under a name derived from the content hash of everything it
 ships (``resources/wmr_controller_<hash>/`` holding a copy of controller/ plus the adapter),
@@ -29,7 +32,7 @@ from pathlib import Path
 
 import pythonfmu
 
-from . import description, ssp
+from . import description, native_build, ssp
 
 log = logging.getLogger(__name__)
 
@@ -162,27 +165,62 @@ def build_ssp(out_dir, controller_fmu, plant_fmu):
     return path
 
 
-def build(out_dir="build/fmus"):
-    """Build both FMUs and the SSP into ``out_dir``.
+RUNTIMES = ("native", "python")
+
+
+def build(out_dir="build/fmus", runtime="python"):
+    """Build both FMUs of one runtime and the SSP into ``out_dir``.
+
+    Parameters
+    ----------
+    runtime : {'python', 'native'}
+        pythonfmu FMUs, or C FMUs (:mod:`fmu_src.native_build`; raises
+        :class:`fmu_src.native_build.CompilerMissing` without a C compiler).
 
     Returns
     -------
     dict
         ``{"controller": Path, "plant": Path, "ssp": Path}``.
     """
+    if runtime not in RUNTIMES:
+        raise ValueError(f"unknown runtime {runtime!r}; known: {', '.join(RUNTIMES)}")
+    make = native_build.build_fmu if runtime == "native" else build_fmu
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {"controller": build_fmu("WMRController", out_dir), "plant": build_fmu("WMRPlant", out_dir)}
+    paths = {"controller": make("WMRController", out_dir), "plant": make("WMRPlant", out_dir)}
     paths["ssp"] = build_ssp(out_dir, paths["controller"], paths["plant"])
     return paths
+
+
+def build_runtimes(out_dir="build/fmus", runtime="all"):
+    """Build ``out_dir/native/`` and ``out_dir/python/`` (or one of them, ``runtime``).
+
+    Without a C compiler the native part is skipped with a warning that says what to install.
+
+    Returns
+    -------
+    dict
+        ``{runtime: {"controller": Path, "plant": Path, "ssp": Path}}`` of what was built.
+    """
+    built = {}
+    for name in RUNTIMES if runtime == "all" else (runtime,):
+        if name == "native" and not native_build.available():
+            if runtime == "native":
+                raise native_build.CompilerMissing(f"no C compiler found: {native_build.INSTALL_HINT}")
+            log.warning("native FMUs skipped: no C compiler found; %s", native_build.INSTALL_HINT)
+            continue
+        built[name] = build(Path(out_dir) / name, runtime=name)
+    return built
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description="Build WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp.")
     parser.add_argument("--out", default="build/fmus", help="output directory (default: build/fmus)")
+    parser.add_argument("--runtime", choices=("all",) + RUNTIMES, default="all",
+                        help="which FMUs: native (C), python (pythonfmu) or all (default), in OUT/<runtime>/")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    build(args.out)
+    build_runtimes(args.out, args.runtime)
     return 0
 
 

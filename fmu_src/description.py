@@ -1,9 +1,12 @@
-"""What the model descriptions say beyond what pythonfmu writes: units, bounds, dependencies.
+"""The model descriptions of both runtimes, from the parameter and signal tables.
 
 pythonfmu 0.7.0 writes names, value references, causality, variability and descriptions (the
 slaves pass them), but no units, no min/max, start values with only 16 digits, no
 dependencies and no InitialUnknowns. :func:`rewrite` completes the XML from the same
-parameter and signal tables that the slaves read, and checks that the two agree.
+parameter and signal tables that the slaves read, and checks that the two agree. The native
+runtime (fmu_src/native_build.py) has no builder that writes XML: :func:`skeleton` writes what
+pythonfmu would, and the same :func:`rewrite` completes it, so both runtimes' descriptions come
+from one generator and differ only where the runtimes do (generationTool, SourceFiles, GUID).
 """
 
 import re
@@ -30,7 +33,26 @@ CAPABILITIES = {
     "canInterpolateInputs": "false",
 }
 
-Variable = namedtuple("Variable", "name causality variability type unit description start low high")
+Variable = namedtuple("Variable", "name causality variability type unit description start low high strict",
+                      defaults=(False,))
+
+# the text of fmiModelDescription/@description, for both runtimes
+MODEL_TEXT = {
+    "WMRController": ("Integral sliding mode control of a wheeled mobile robot with disturbance observer "
+                      "and auxiliary anti-saturation system, sampled once per communication point"),
+    "WMRPlant": ("Differential-drive wheeled mobile robot with wheel-torque saturation and the paper's "
+                 "disturbances, integrated with RK4"),
+}
+
+# the log categories pythonfmu 0.7.0 declares, in its order; the native glue uses the same
+# (the generated config.h), so a host can select them by name with either runtime
+LOG_CATEGORIES = (
+    ("logStatusWarning", "Log messages with fmi2Warning status."),
+    ("logStatusDiscard", "Log messages with fmi2Discard status."),
+    ("logStatusError", "Log messages with fmi2Error status."),
+    ("logStatusFatal", "Log messages with fmi2Fatal status."),
+    ("logAll", "Log all messages."),
+)
 
 # SI base-unit exponents of the unit symbols used in the tables (FMI 2.0 BaseUnit attributes)
 _SYMBOLS = {"m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "rad": {"rad": 1}, "N": {"kg": 1, "m": 1, "s": -2}}
@@ -61,7 +83,7 @@ def _type_of(default):
 def _parameters(table):
     return [Variable(p.name, "parameter", "fixed", _type_of(p.default), p.unit, p.description, p.default,
                      p.low if p.low is not None and isfinite(p.low) else None,
-                     p.high if p.high is not None and isfinite(p.high) else None) for p in table]
+                     p.high if p.high is not None and isfinite(p.high) else None, p.strict) for p in table]
 
 
 def controller_variables():
@@ -150,6 +172,7 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
     root = ET.fromstring(xml_bytes)
     root.attrib.pop("generationDateAndTime", None)  # reproducible builds
     root.set("guid", guid)
+    root.set("description", MODEL_TEXT[root.get("modelName")])
     root.set("generationTool", f"{root.get('generationTool')} + fmu_src/build.py")
     cosim = root.find("CoSimulation")
     for key, value in CAPABILITIES.items():
@@ -207,3 +230,28 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
     root.extend(children)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def skeleton(model_name, variables, generation_tool, source_files=()):
+    """The model description that pythonfmu would write for ``variables``, as bytes, for
+    :func:`rewrite` to complete: the native runtime's description.
+
+    ``source_files`` are listed in CoSimulation/SourceFiles (a source FMU).
+    """
+    root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=model_name, guid="",
+                      generationTool=generation_tool, variableNamingConvention="structured")
+    cosim = ET.SubElement(root, "CoSimulation", modelIdentifier=model_name, canNotUseMemoryManagementFunctions="true")
+    if source_files:
+        files = ET.SubElement(cosim, "SourceFiles")
+        for name in source_files:
+            ET.SubElement(files, "File", name=name)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name, description=text)
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for reference, var in enumerate(variables):
+        element = ET.SubElement(model_variables, "ScalarVariable", name=var.name, valueReference=str(reference),
+                                causality=var.causality)
+        ET.SubElement(element, var.type)
+    ET.SubElement(root, "ModelStructure")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

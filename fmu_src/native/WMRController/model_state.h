@@ -1,0 +1,16 @@
+/* WMRController: what the next sample depends on (controller/sampled.py, STATE), as plain data. */
+#ifndef MODEL_STATE_H
+#define MODEL_STATE_H
+
+typedef struct {
+    int has_prev;  /* t_prev is not None */
+    double t_prev;
+    Outputs out;   /* the OUTPUTS attributes of SampledController */
+    /* ISMCController */
+    double phi1, phi2, int_v, int_w, e0_v, e0_w;
+    double held_u1, held_u2; /* _held: the filter inputs of the last sample */
+    /* the exponentials of the last sample interval (a cache: recomputed when dt changes) */
+    double dt, decay, aux_decay;
+} ModelState;
+
+#endif

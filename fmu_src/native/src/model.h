@@ -1,0 +1,56 @@
+/* What the generic FMI 2.0 glue (fmi2Functions.c) needs from a model, and nothing else.
+
+   A model folder (WMRController/, WMRPlant/) holds model.c, which implements the functions
+   below with only the equations of its Python twin (controller/, plant/) and calls no FMI
+   function, and model_state.h, which defines ModelState: every value the next step depends
+   on, as plain data (copied with memcpy for fmi2GetFMUstate and serialized byte for byte).
+   config.h is generated at build time from the Python parameter and signal tables
+   (fmu_src/native_build.py): the Inputs, Outputs and Parameters structs, and the variable
+   table with names, value references, types, starts and bounds. */
+#ifndef MODEL_H
+#define MODEL_H
+
+#include <stddef.h>
+
+#include "fmi2TypesPlatform.h"
+
+typedef enum { TYPE_REAL, TYPE_BOOLEAN, TYPE_STRING } VariableType;
+typedef enum { CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_PARAMETER } Causality;
+
+/* One row of the generated variable table; its index is the value reference. */
+typedef struct {
+    const char *name;
+    VariableType type;
+    Causality causality;
+    size_t offset;               /* into Inputs, Outputs or Parameters, by causality */
+    double start;                /* Real and Boolean */
+    const char *start_string;    /* String */
+    double low, high;            /* inclusive bounds of a Real parameter (-inf, inf: none) */
+    int strict;                  /* the lower bound is exclusive */
+    const char *const *choices;  /* NULL-terminated allowed values of a String, or NULL */
+    const char *unit;
+} VariableInfo;
+
+#include "config.h"
+#include "model_state.h"
+
+typedef enum { MODEL_OK, MODEL_DISCARD, MODEL_ERROR } ModelStatus;
+
+/* Constants computed once from the parameters (opaque to the glue; may own memory). */
+typedef struct ModelConstants ModelConstants;
+
+/* Build the constants for checked parameters (each within its table bounds); on failure
+   write the reason to why[n] and return MODEL_ERROR. */
+ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *why, size_t n);
+void model_free(ModelConstants *constants);
+/* The library's reset values, at ``time`` (what a freshly built Python object holds). */
+void model_reset(const ModelConstants *c, ModelState *s, double time);
+/* fmi2ExitInitializationMode: from reset values to the start time, with the current inputs. */
+ModelStatus model_start(const ModelConstants *c, ModelState *s, double start_time, const Inputs *u,
+                        char *why, size_t n);
+/* fmi2DoStep over [t, t + h] with the inputs held; h > 0 and finite. */
+ModelStatus model_step(const ModelConstants *c, ModelState *s, double t, double h, const Inputs *u,
+                       char *why, size_t n);
+void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *y);
+
+#endif
