@@ -40,8 +40,8 @@ MODEL_FILES = ("model.c", "model_state.h")
 SOURCE_FILES = ("fmi2Functions.c", "model.c", "variables.c")  # the translation units
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
 LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")
-# no PE timestamp (reproducible); the gcc runtime linked in, so the DLL needs only Windows' own
-WINDOWS_FLAGS = ("-shared", "-static-libgcc", "-Wl,--no-insert-timestamp")
+# no PE timestamp, no symbol table, no image base hashed from the path: reproducible; the gcc runtime linked in, so the DLL needs only Windows' own
+WINDOWS_FLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
 MINGW = "x86_64-w64-mingw32-gcc"
 INSTALL_HINT = ("install a C compiler to build the native FMUs (Debian/Ubuntu: apt-get install gcc; "
                 "or set CC); the win64 binary needs MinGW-w64 (apt-get install gcc-mingw-w64-x86-64)")
@@ -151,14 +151,15 @@ def hand_written_sources(model_name):
 # -- compiling ------------------------------------------------------------------------------
 
 def compile_binary(sources_dir, output, compiler, flags, extra_flags=()):
-    """Compile the translation units in ``sources_dir`` into the shared library ``output``."""
-    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *SOURCE_FILES, "-o", str(output), "-lm"]
+    """Compile the translation units in ``sources_dir`` into the shared library ``sources_dir/output``
+    (a bare file name: the linker may hash the path it is given into the binary)."""
+    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *SOURCE_FILES, "-o", output, "-lm"]
     result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed in {sources_dir}:\n{result.stderr.strip()}")
     if result.stderr.strip():
         log.warning("%s: %s", Path(compiler).name, result.stderr.strip())
-    return output
+    return Path(sources_dir) / output
 
 
 def build_fmu(model_name, out_dir, extra_cflags=()):
@@ -196,11 +197,11 @@ def build_fmu(model_name, out_dir, extra_cflags=()):
         work.mkdir()
         for name, data in sources.items():
             (work / name).write_bytes(data)
-        linux = compile_binary(work, Path(tmp) / f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
+        linux = compile_binary(work, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
         entries[f"binaries/linux64/{model_name}.so"] = linux.read_bytes()
         mingw = shutil.which(MINGW)
         if mingw is not None:
-            dll = compile_binary(work, Path(tmp) / f"{model_name}.dll", mingw, WINDOWS_FLAGS)
+            dll = compile_binary(work, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
             entries[f"binaries/win64/{model_name}.dll"] = dll.read_bytes()
         else:
             log.warning("%s not found: %s.fmu has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",

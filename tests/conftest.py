@@ -18,3 +18,14 @@ def private_temp_dir(tmp_path_factory, monkeypatch):
     """Each test's tempfile folder is its own, so a check that a run removed its temporary
     folders cannot see those of another process on the same machine."""
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path_factory.mktemp("tempfile")))
+
+
+@pytest.fixture(scope="session")
+def native_fmu_paths(tmp_path_factory):
+    """The native (C) WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp; skipped without a C compiler."""
+    from wmr_ismc.fmu_src import native_build
+    from wmr_ismc.fmu_src.build import build
+
+    if not native_build.available():
+        pytest.skip(f"no C compiler: {native_build.INSTALL_HINT}")
+    return build(tmp_path_factory.mktemp("native"), runtime="native")

@@ -410,8 +410,10 @@ fmi2Status fmi2Terminate(fmi2Component c)
     Instance *in = c;
     if (in == NULL)
         return fmi2Error;
-    if (in->now.error)
-        return fmi2OK; /* allowed after an error: the host is shutting down */
+    if (in->now.error) {
+        in->now.mode = MODE_TERMINATED; /* allowed after an error: the host is shutting down */
+        return fmi2OK;
+    }
     if (in->now.mode != MODE_STEPPING)
         return fail(in, "fmi2Terminate", "only allowed after initialisation, once");
     in->now.mode = MODE_TERMINATED;
@@ -584,10 +586,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         const VariableInfo *v = lookup(in, "fmi2SetBoolean", vr[i], TYPE_BOOLEAN);
         if (v == NULL || !can_set(in, "fmi2SetBoolean", v))
             return fmi2Error;
-        if (value[i] != fmi2True && value[i] != fmi2False)
-            return fail(in, "fmi2SetBoolean", "switch %s = %d must be fmi2True (1) or fmi2False (0)", v->name,
-                        (int)value[i]);
-        *(fmi2Boolean *)((char *)&in->now.parameters + v->offset) = value[i];
+        /* any non-zero value is true, as in C (and in pythonfmu) */
+        *(fmi2Boolean *)((char *)&in->now.parameters + v->offset) = value[i] != fmi2False;
     }
     return fmi2OK;
 }

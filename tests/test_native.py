@@ -1,0 +1,426 @@
+"""The native (C) runtime: equivalence with pythonfmu and the library, portability, statuses.
+
+The FMU-level checks that hold for any runtime are test_fmu.py's, run here on the native FMUs;
+what is native only (a C host without Python, building from sources/, the win64 exports,
+fmi2Error statuses, sanitizers, memory) follows.
+"""
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.validation import validate_fmu
+
+import controller
+import test_fmu as common
+from cosim import inprocess, master, scenario as scenarios
+from fmu_src import native_build
+
+pytestmark = pytest.mark.fmu
+HERE = Path(__file__).resolve().parent
+FMI2_FUNCTIONS = [line.split()[-1].rstrip(";") for line in
+                  (native_build.NATIVE / "include" / "fmi2Functions.h").read_text().splitlines()
+                  if line.strip().startswith("FMI2_Export fmi2")]
+
+
+@pytest.fixture(scope="module")
+def native_unzipped(native_fmu_paths, tmp_path_factory):
+    return {key: extract(str(native_fmu_paths[key]), unzipdir=str(tmp_path_factory.mktemp("n" + key)))
+            for key in ("controller", "plant")}
+
+
+def source_files(fmu):
+    """The files of CoSimulation/SourceFiles in the FMU's modelDescription.xml."""
+    import xml.etree.ElementTree as ET
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    return [f.get("name") for f in root.findall("CoSimulation/SourceFiles/File")]
+
+
+def _rows(run):
+    rows = []
+    run(lambda t, values: rows.append((t,) + tuple(float(v) for v in values)))
+    return np.array(rows)
+
+
+# -- equivalence ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", scenarios.builtin_names())
+def test_native_cosimulation_equals_pythonfmu_and_the_library(name, native_fmu_paths, fmu_paths):
+    """Every recorded column, every row: native == pythonfmu bit for bit (same operations, same
+    libm, and CPython's own hypot, % and ** spelled out in C); both differ from the in-process
+    loop by rounding only, because the master's time t_k + h is not the loop's (k + 1) h."""
+    full = scenarios.load(name)
+    short = full.replace(stop_time=min(full.stop_time, 8.0))  # the python FMUs cost 60 us a step
+    native = {k: native_fmu_paths[k] for k in ("controller", "plant")}
+    python = {k: fmu_paths[k] for k in ("controller", "plant")}
+    a = _rows(lambda cb: master.run(full, fmus=native, on_row=cb))
+    c = _rows(lambda cb: inprocess.run(full, on_row=cb))
+    b = _rows(lambda cb: master.run(short, fmus=python, on_row=cb))
+    print(f"{name}: native vs in-process over {full.stop_time} s: max |diff| {np.abs(a - c).max():.3g}; "
+          f"native vs pythonfmu over {short.stop_time} s: max |diff| {np.abs(a[:len(b)] - b).max():.3g}")
+    assert a.shape == c.shape and np.abs(a - c).max() <= 1e-9
+    assert np.array_equal(a[:len(b)], b)
+
+
+# -- what test_fmu.py checks for the python runtime, on the native FMUs -------------------------------
+
+def test_validate_fmu_reports_no_problem(native_fmu_paths):
+    common.test_validate_fmu_reports_no_problem(native_fmu_paths)
+
+
+def test_model_description_units_capabilities_and_structure(native_fmu_paths, fmu_paths):
+    common.test_model_description_units_capabilities_and_structure(native_fmu_paths)
+    native, python = (read_model_description(str(p["controller"])) for p in (native_fmu_paths, fmu_paths))
+    variables = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.type, v.unit, v.start, v.min,
+                             v.max, v.description) for v in md.modelVariables]
+    assert variables(native) == variables(python)  # one generator for both runtimes
+    assert source_files(native_fmu_paths["controller"]) == list(native_build.SOURCE_FILES)
+
+
+def test_gauss_seidel_loop_matches_the_library_bit_for_bit(native_fmu_paths, native_unzipped):
+    common.test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(native_fmu_paths, native_unzipped)
+
+
+def test_state_round_trip_is_bit_identical(native_fmu_paths, native_unzipped):
+    common.test_state_round_trip_is_bit_identical(native_fmu_paths, native_unzipped)
+
+
+def test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unzipped):
+    common.test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unzipped)
+
+
+@pytest.mark.parametrize("law", controller.parameters.LAWS)
+def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law):
+    common.test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law)
+
+
+def test_plant_initial_unknowns_and_no_direct_feedthrough(native_fmu_paths, native_unzipped):
+    common.test_plant_initial_unknowns_depend_only_on_the_declared_parameters(native_fmu_paths, native_unzipped)
+    common.test_outputs_do_not_depend_directly_on_inputs(native_fmu_paths, native_unzipped)
+
+
+def test_libcosim_runs_the_native_ssp_like_the_in_process_jacobi_loop(native_fmu_paths):
+    common.test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(native_fmu_paths)
+
+
+def test_build_is_reproducible(native_fmu_paths, tmp_path):
+    from fmu_src.build import build
+
+    again = build(tmp_path, runtime="native")
+    for key in ("controller", "plant", "ssp"):
+        assert Path(again[key]).read_bytes() == Path(native_fmu_paths[key]).read_bytes(), key
+
+
+# -- portability --------------------------------------------------------------------------------------
+
+def _compile_host(tmp_path):
+    host = tmp_path / "native_host"
+    compiler = native_build.c_compiler()
+    subprocess.run([compiler, "-std=c99", "-O2", f"-I{native_build.NATIVE / 'include'}", str(HERE / "native_host.c"),
+                    "-o", str(host), "-ldl"], check=True, capture_output=True, text=True)
+    return host
+
+
+def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzipped, tmp_path):
+    for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
+        ldd = subprocess.run(["ldd", f"{native_unzipped[key]}/binaries/linux64/{model}.so"], capture_output=True,
+                             text=True, check=True).stdout
+        assert "python" not in ldd.lower(), ldd
+    scenario = scenarios.load("paper-circle")
+    args = []
+    for role, values in (("controller", scenario.controller), ("plant", scenario.plant)):
+        for name, value in values.items():
+            text = ("true" if value else "false") if isinstance(value, bool) else value if isinstance(value, str) \
+                else repr(float(value))
+            args += [role, f"{name}={text}"]
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
+    result = subprocess.run([str(_compile_host(tmp_path)), native_unzipped["controller"], native_unzipped["plant"],
+                             repr(scenario.stop_time), repr(scenario.step), *args],
+                            capture_output=True, text=True, env=env, timeout=120)
+    assert result.returncode == 0, result.stderr
+    pose = [float(x) for x in result.stdout.split()]
+    rows = _rows(lambda cb: master.run(scenario, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
+                                       on_row=cb))
+    python_pose = rows[-1, 1:4]
+    print(f"C host final pose {pose}, Python master {list(python_pose)}")
+    assert np.abs(np.array(pose) - python_pose).max() <= 1e-9
+
+
+def test_fmu_compiles_from_its_own_sources(native_fmu_paths, native_unzipped, tmp_path):
+    sources = tmp_path / "sources"
+    with zipfile.ZipFile(native_fmu_paths["plant"]) as archive:
+        for name in archive.namelist():
+            if name.startswith("sources/"):
+                (sources / Path(name).name).parent.mkdir(exist_ok=True)
+                (sources / Path(name).name).write_bytes(archive.read(name))
+    unzipped = tmp_path / "rebuilt"
+    shutil.copytree(native_unzipped["plant"], unzipped)
+    binary = unzipped / "binaries" / "linux64" / "WMRPlant.so"
+    binary.unlink()
+    # only what the model description lists, no flags of ours beyond what C99 and a shared library need
+    subprocess.run([native_build.c_compiler(), "-std=c99", "-shared", "-fPIC", "-ffp-contract=off", "-O2",
+                    *source_files(native_fmu_paths["plant"]), "-o", str(binary), "-lm"], cwd=sources, check=True)
+    rows = {}
+    for label, directory in (("shipped", native_unzipped["plant"]), ("rebuilt", str(unzipped))):
+        s = common.Slave(native_fmu_paths["plant"], directory, label)
+        s.init()
+        s.set(**{"tau.right": 0.4, "tau.left": -0.2})
+        s.fmu.exitInitializationMode()
+        for k in range(100):
+            s.fmu.doStep(k * 1e-3, 1e-3)
+        rows[label] = s.get(*s.outputs)
+        s.free()
+    assert rows["rebuilt"] == rows["shipped"] and rows["shipped"][0] != 1.5  # and it moved
+
+
+def test_win64_dll_exports_every_fmi2_function(native_fmu_paths, tmp_path):
+    if shutil.which(native_build.MINGW) is None or shutil.which("x86_64-w64-mingw32-objdump") is None:
+        pytest.skip("no MinGW-w64 cross compiler (apt-get install gcc-mingw-w64-x86-64)")
+    assert len(FMI2_FUNCTIONS) == 44
+    for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
+        with zipfile.ZipFile(native_fmu_paths[key]) as archive:
+            dll = tmp_path / f"{model}.dll"
+            dll.write_bytes(archive.read(f"binaries/win64/{model}.dll"))
+        table = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(dll)], capture_output=True, text=True,
+                               check=True).stdout
+        exported = set(table.split("[Ordinal/Name Pointer] Table")[1].split()) if "Name Pointer" in table else set()
+        missing = [f for f in FMI2_FUNCTIONS if f not in exported]
+        assert not missing, f"{model}.dll does not export {missing}"
+        assert "python" not in table.lower()
+
+
+# -- statuses -----------------------------------------------------------------------------------------
+
+class Raw:
+    """One native instance through the raw FMI functions: statuses and logged messages."""
+
+    def __init__(self, paths, unzipped, key, logging_on=True):
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.logging import addLoggerProxy
+
+        md = read_model_description(str(paths[key]))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped[key], modelIdentifier=md.coSimulation.modelIdentifier)
+        self.fn = self.slave._functions
+        self.messages = []
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, name, status, category, message: self.messages.append((status, category.decode(),
+                                                                               message.decode())))
+        addLoggerProxy(ctypes.byref(self.callbacks))
+        self.c = self.fn["fmi2Instantiate"](b"raw", 1, md.guid.encode(), b"", ctypes.byref(self.callbacks), 0,
+                                            int(logging_on))
+        assert self.c
+
+    def __call__(self, function, *args):
+        return self.fn[function](self.c, *args)
+
+    def set_real(self, name, value):
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+        return self("fmi2SetReal", (fmi2ValueReference * 1)(self.vr[name]), ctypes.c_size_t(1), (fmi2Real * 1)(value))
+
+    def set_string(self, name, value):
+        from fmpy.fmi2 import fmi2String, fmi2ValueReference
+        return self("fmi2SetString", (fmi2ValueReference * 1)(self.vr[name]), ctypes.c_size_t(1),
+                    (fmi2String * 1)(value.encode()))
+
+    def init(self):
+        assert self("fmi2SetupExperiment", 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(0.0)) == 0
+        assert self("fmi2EnterInitializationMode") == 0
+        return self("fmi2ExitInitializationMode")
+
+    def step(self, t, h):
+        return self("fmi2DoStep", ctypes.c_double(t), ctypes.c_double(h), 1)
+
+    def free(self):
+        self.fn["fmi2FreeInstance"](self.c)
+
+
+OK, DISCARD, ERROR = 0, 2, 3
+
+
+def test_bad_calls_are_fmi2_error_naming_the_variable(native_fmu_paths, native_unzipped):
+    cases = [
+        ("plant", lambda r: r.set_real("tau.right", float("nan")), "tau.right"),
+        ("plant", lambda r: r.set_real("solver.max_step", 2.0), "solver.max_step"),
+        ("plant", lambda r: r.set_real("pose.x", 1.0), "pose.x is an output"),
+        ("controller", lambda r: r.set_string("law", "pid"), "law"),
+        ("controller", lambda r: r.set_real("gain.k1", 0.0), "gain.k1"),
+        ("plant", lambda r: r.step(0.0, 1e-3), "before fmi2ExitInitializationMode"),
+        ("plant", lambda r: (r.init(), r("fmi2Terminate"), r.step(0.0, 1e-3))[-1], "after fmi2Terminate"),
+        ("plant", lambda r: (r.init(), r.step(0.5, 1e-3))[-1], "does not match"),
+        ("plant", lambda r: (r.init(), r.set_real("robot.mass", 5.0))[-1], "robot.mass is fixed"),
+        ("controller", lambda r: (r.set_real("trajectory.rate", 0.0), r.init())[-1], "trajectory.rate"),
+    ]
+    for key, call, reason in cases:
+        r = Raw(native_fmu_paths, native_unzipped, key)
+        assert call(r) == ERROR, reason
+        errors = [m for status, category, m in r.messages if status == ERROR and category == "logStatusError"]
+        assert any(reason in m for m in errors), (reason, r.messages)
+        assert r.step(0.0, 1e-3) == ERROR  # latched until fmi2Reset
+        assert r("fmi2Reset") == OK and r.init() == OK and r.step(0.0, 1e-3) == OK
+        r.free()
+
+
+def test_a_step_the_model_cannot_take_is_discarded(native_fmu_paths, native_unzipped):
+    r = Raw(native_fmu_paths, native_unzipped, "plant")
+    assert r.init() == OK and r.step(0.0, 2e3) == DISCARD  # 2e6 RK4 substeps
+    assert any(status == DISCARD and "substeps" in m for status, _, m in r.messages)
+    r.free()
+
+
+def test_logging_honours_logging_on_and_the_categories(native_fmu_paths, native_unzipped):
+    from fmpy.fmi2 import fmi2String
+    quiet = Raw(native_fmu_paths, native_unzipped, "plant", logging_on=False)
+    assert quiet.set_real("tau.left", float("inf")) == ERROR and quiet.messages == []
+    quiet.free()
+    r = Raw(native_fmu_paths, native_unzipped, "plant")
+    only = (fmi2String * 1)(b"logStatusDiscard")
+    assert r("fmi2SetDebugLogging", 1, ctypes.c_size_t(1), only) == OK
+    assert r.set_real("tau.left", float("inf")) == ERROR and r.messages == []  # errors deselected
+    assert r("fmi2SetDebugLogging", 1, ctypes.c_size_t(1), (fmi2String * 1)(b"noSuchCategory")) == ERROR
+    r.free()
+
+
+HOSTILE_CSV = {
+    "binary": (b"t,x,y\n0,0,0\n\x00\x01\x02\xff\xfe\n", ":3: NUL byte"),
+    "non-monotone": (b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n2,3,0\n3,4,0\n", "time must increase strictly"),
+    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected three finite numbers"),
+    "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer"),
+    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected three finite numbers"),
+    "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples"),
+    "stop": (b"0,0,0\n1,1,0\n2,1,0\n3,2,0\n", "stops between samples 1 and 2"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_CSV))
+def test_hostile_trajectory_files_are_an_error_naming_the_line(case, native_fmu_paths, native_unzipped, tmp_path):
+    data, reason = HOSTILE_CSV[case]
+    path = tmp_path / "hostile.csv"
+    path.write_bytes(data)
+    r = Raw(native_fmu_paths, native_unzipped, "controller")
+    assert r.set_string("trajectory.kind", "csv") == OK and r.set_string("trajectory.file", str(path)) == OK
+    assert r.init() == ERROR
+    assert any(reason in m for _, _, m in r.messages), r.messages
+    r.free()
+
+
+def test_csv_trajectory_matches_the_library(native_fmu_paths, tmp_path):
+    path = tmp_path / "wiggle.csv"
+    ts = np.arange(0.0, 12.01, 0.25)
+    path.write_text("t,x,y\n" + "".join(f"{float(t)!r},{float(2 * np.cos(0.3 * t))!r},{float(np.sin(0.3 * t) + 0.1 * np.sin(t))!r}\n"
+                                        for t in ts))
+    scenario = scenarios.load("paper-circle").replace(stop_time=10.0, controller={"trajectory.kind": "csv",
+                                                                                   "trajectory.file": str(path)})
+    a = _rows(lambda cb: master.run(scenario, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
+                                    on_row=cb))
+    b = _rows(lambda cb: inprocess.run(scenario, on_row=cb))
+    print(f"csv trajectory: native vs in-process max |diff| {np.abs(a - b).max():.3g}")
+    assert np.abs(a - b).max() <= 1e-9
+
+
+# -- sanitizers and memory --------------------------------------------------------------------------
+
+def _runtime_library(name):
+    path = subprocess.run([native_build.c_compiler(), f"-print-file-name={name}"], capture_output=True,
+                          text=True).stdout.strip()
+    return path if os.path.isabs(path) and os.path.exists(path) else None
+
+
+@pytest.fixture(scope="module")
+def sanitized_fmus(tmp_path_factory):
+    """Both native FMUs built with AddressSanitizer and UndefinedBehaviorSanitizer (linux64)."""
+    if _runtime_library("libasan.so") is None:
+        pytest.skip("the compiler has no AddressSanitizer runtime")
+    out = tmp_path_factory.mktemp("asan")
+    flags = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
+    return {model: native_build.build_fmu(model, out, extra_cflags=flags) for model in ("WMRController", "WMRPlant")}
+
+
+def sanitizer_env():
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = " ".join(filter(None, (_runtime_library("libasan.so"), _runtime_library("libubsan.so"))))
+    env["ASAN_OPTIONS"] = "detect_leaks=0:abort_on_error=1"  # the interpreter itself leaks by design
+    env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
+    return env
+
+
+SANITIZER_REPORTS = ("AddressSanitizer", "runtime error:", "UndefinedBehaviorSanitizer", "LeakSanitizer")
+
+
+@pytest.mark.parametrize("model", ("WMRController", "WMRPlant"))
+def test_fuzzer_under_sanitizers_finds_nothing(model, sanitized_fmus, tmp_path):
+    report = tmp_path / "report.json"
+    result = subprocess.run([sys.executable, str(HERE / "fuzz_driver.py"), str(sanitized_fmus[model]), "--seed", "3",
+                             "--examples", "150", "--report", str(report)], capture_output=True, text=True,
+                            env=sanitizer_env(), timeout=600)
+    found = [line for line in result.stderr.splitlines() if any(s in line for s in SANITIZER_REPORTS)]
+    assert not found, "\n".join(found[:20])
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+
+
+HOSTILE_UNDER_SANITIZERS = r"""
+import ctypes, sys
+sys.path.insert(0, sys.argv[1])
+import test_native
+from fmpy import extract
+paths = {"controller": sys.argv[2]}
+unzipped = {"controller": extract(sys.argv[2])}
+for i, (data, reason) in enumerate(test_native.HOSTILE_CSV.values()):
+    path = f"{sys.argv[3]}/{i}.csv"
+    open(path, "wb").write(data)
+    r = test_native.Raw(paths, unzipped, "controller")
+    r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
+    assert r.init() == 3, reason
+    r.free()
+big = f"{sys.argv[3]}/big.csv"
+with open(big, "w") as f:  # more samples than the reader takes
+    f.write("t,x,y\n")
+    for k in range(1_000_001):
+        f.write(f"{k},{k},0\n")
+r = test_native.Raw(paths, unzipped, "controller")
+r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
+assert r.init() == 3 and any("more than 1000000 samples" in m for _, _, m in r.messages), r.messages[-1:]
+r.free()
+print("ok")
+"""
+
+
+def test_hostile_csv_files_under_sanitizers(sanitized_fmus, tmp_path):
+    result = subprocess.run([sys.executable, "-c", HOSTILE_UNDER_SANITIZERS, str(HERE),
+                             str(sanitized_fmus["WMRController"]), str(tmp_path)], capture_output=True, text=True,
+                            env=sanitizer_env(), timeout=300)
+    found = [line for line in result.stderr.splitlines() if any(s in line for s in SANITIZER_REPORTS)]
+    assert not found and result.stdout.strip() == "ok", result.stderr[-3000:]
+
+
+def _rss_kib():
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+
+
+def test_instantiate_free_cycles_do_not_grow_memory(native_fmu_paths, native_unzipped):
+    def cycles(n):
+        for _ in range(n):
+            for key in ("controller", "plant"):
+                r = Raw(native_fmu_paths, native_unzipped, key, logging_on=False)
+                assert r.init() == OK and r.step(0.0, 1e-3) == OK
+                state = ctypes.c_void_p()
+                assert r("fmi2GetFMUstate", ctypes.byref(state)) == OK
+                assert r("fmi2FreeFMUstate", ctypes.byref(state)) == OK
+                r.free()
+
+    cycles(50)  # warm up the allocator and fmpy's caches
+    before = _rss_kib()
+    cycles(1000)
+    grown = (_rss_kib() - before) / 1024
+    print(f"1000 instantiate/init/step/state/free cycles per FMU: RSS grew {grown:.2f} MB")
+    assert grown < 5.0
