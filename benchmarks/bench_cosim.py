@@ -10,7 +10,10 @@ FMU pair from WMRSystem.ssp; at about 0.3 ms per step it is timed over a shorter
 (``--libcosim-stop``), which does not change a cost per step.
 Goals (issue 4): real-time factor >= 50, overhead <= 10 us/step, master >= 3x faster than libcosim.
 
-The last row is the floor that pythonfmu sets: two FMUs with the same inputs and outputs whose
+The native rows are the same runs with the C FMUs (fmu_src/native, built here), and the floor
+of that runtime: the same generic C glue and variables with a model that does nothing, so what
+is left is the fmpy master's own Python loop (ctypes calls, the finiteness check), which no FMU
+can go below. The pythonfmu floor row is the floor that pythonfmu sets: two FMUs with the same inputs and outputs whose
 slaves do nothing (no values are even stored), built here with pythonfmu and stepped by the same
 master loop. What it costs
 per step is the C++-to-Python bridge of pythonfmu's six FMI calls plus the master loop; no
@@ -31,6 +34,7 @@ from wmr_ismc.cosim.engine import libcosim as libcosim_engine
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
+from wmr_ismc.fmu_src import native_build
 
 
 def _drop(t, values):
@@ -82,6 +86,39 @@ def build_no_op_fmus(directory):
     return paths
 
 
+NO_OP_MODEL = """/* a model that does nothing: the floor of the native runtime (benchmarks/bench_cosim.py) */
+#include <stdlib.h>
+#include <string.h>
+#include "model.h"
+struct ModelConstants { char unused; };
+ModelStatus model_build(const Parameters *p, ModelConstants **c, char *why, size_t n)
+{ (void)p; (void)why; (void)n; *c = calloc(1, sizeof **c); return *c ? MODEL_OK : MODEL_ERROR; }
+void model_free(ModelConstants *c) { free(c); }
+void model_reset(const ModelConstants *c, ModelState *s, double t) { (void)c; (void)t; memset(s, 0, sizeof *s); }
+ModelStatus model_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, char *why, size_t n)
+{ (void)c; (void)s; (void)t; (void)u; (void)why; (void)n; return MODEL_OK; }
+ModelStatus model_step(const ModelConstants *c, ModelState *s, double t, double h, const Inputs *u, char *why,
+                       size_t n)
+{ (void)c; (void)s; (void)t; (void)h; (void)u; (void)why; (void)n; return MODEL_OK; }
+void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *y) { (void)c; (void)s; (void)y; }
+"""
+
+
+def build_native_fmus(directory, no_op=False):
+    """The native FMUs, or (``no_op``) the same glue and variables around a model that does nothing."""
+    paths = {}
+    for role, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
+        model_dir = None
+        if no_op:
+            model_dir = Path(directory) / f"{model}-no-op"
+            model_dir.mkdir()
+            (model_dir / "model.c").write_text(NO_OP_MODEL)
+            (model_dir / "model_state.h").write_bytes((native_build.NATIVE / model / "model_state.h").read_bytes())
+        paths[role] = native_build.build_fmu(model, Path(directory) / ("no-op" if no_op else "native"),
+                                             model_dir=model_dir)
+    return paths
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -99,19 +136,32 @@ def main():
         no_op = build_no_op_fmus(tmp)
         floor = best_of(args.repeat, lambda: master.simulate(no_op, sc.stop_time, step=sc.step,
                                                               order=("plant", "controller"))) / sc.steps
+        native = build_native_fmus(tmp)
+        native_cosim = best_of(args.repeat, lambda: master.run(sc, fmus=native, on_row=_drop)) / sc.steps
+        native_no_op = build_native_fmus(tmp, no_op=True)
+        native_floor = best_of(args.repeat, lambda: master.run(sc, fmus=native_no_op, on_row=_drop)) / sc.steps
+        native_steps = lambda: master.simulate(native_no_op, sc.stop_time, step=sc.step, order=("plant", "controller"))
+        native_bare = best_of(args.repeat, native_steps) / sc.steps
     us = 1e6
     print(f"paper-circle at {sc.step * 1e3:g} ms, recording every {sc.record_interval * 1e3:g} ms, "
           f"best of {args.repeat} (libcosim over {lc.stop_time:g} s)")
-    print(f"{'engine':24s} {'us/step':>9s} {'real-time factor':>17s}")
-    for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 FMUs", cosim), ("libcosim, 2 FMUs", libcosim),
-                        ("master, 2 no-op FMUs", floor)):
-        print(f"{label:24s} {cost * us:9.2f} {sc.step / cost:17.1f}")
-    print(f"FMI overhead of the master: {(cosim - loop) * us:.2f} us/step (goal <= 10)")
+    print(f"{'engine':40s} {'us/step':>9s} {'real-time factor':>17s}")
+    for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 pythonfmu FMUs", cosim),
+                        ("fmpy master, 2 native FMUs", native_cosim), ("libcosim, 2 pythonfmu FMUs", libcosim),
+                        ("master, 2 no-op pythonfmu FMUs", floor),
+                        ("master, 2 no-op native FMUs, recording", native_floor),
+                        ("master, 2 no-op native FMUs, no recording", native_bare)):
+        print(f"{label:40s} {cost * us:9.2f} {sc.step / cost:17.1f}")
+    print(f"FMI overhead of the master (pythonfmu): {(cosim - loop) * us:.2f} us/step (goal <= 10)")
     print(f"master real-time factor {sc.step / cosim:.1f} (goal >= 50); "
           f"libcosim / master = {libcosim / cosim:.1f}x (goal >= 3)")
     print(f"pythonfmu floor (bridge + master loop): {floor * us:.2f} us/step; in-process + floor = "
           f"{(loop + floor) * us:.2f}; remainder (the adapters' Python, and whatever else differs from "
           f"the no-op FMUs): {(cosim - loop - floor) * us:.2f} us/step")
+    print(f"native: real-time factor {sc.step / native_cosim:.1f} (goal >= 200, stretch 400), "
+          f"{cosim / native_cosim:.1f}x the pythonfmu FMUs (goal >= 5), {loop / native_cosim:.2f}x the in-process "
+          f"loop (goal > 1); the master's own loop with no-op native FMUs costs {native_floor * us:.2f} us/step "
+          f"(RTF {sc.step / native_floor:.0f}): the native FMUs' work is {(native_cosim - native_floor) * us:.2f} us/step")
 
 
 if __name__ == "__main__":

@@ -140,11 +140,12 @@ def _field_name(name):
     return name.replace(".", "_").replace("-", "_")
 
 
-def hand_written_sources(model_name):
-    """{file name: bytes} of the glue, the model and the standard headers (flat, as in sources/)."""
+def hand_written_sources(model_name, model_dir=None):
+    """{file name: bytes} of the glue, the model and the standard headers (flat, as in sources/);
+    the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
     files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS}
     files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE})
-    files.update({name: (NATIVE / model_name / name).read_bytes() for name in MODEL_FILES})
+    files.update({name: (Path(model_dir or NATIVE / model_name) / name).read_bytes() for name in MODEL_FILES})
     return files
 
 
@@ -162,10 +163,11 @@ def compile_binary(sources_dir, output, compiler, flags, extra_flags=()):
     return Path(sources_dir) / output
 
 
-def build_fmu(model_name, out_dir, extra_cflags=()):
+def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
     """Build the native ``model_name``.fmu into ``out_dir``; returns its path.
 
-    ``extra_cflags`` are added to the linux64 compile only (e.g. sanitizers for the tests).
+    ``extra_cflags`` are added to the linux64 compile only (e.g. sanitizers for the tests);
+    ``model_dir`` replaces ``fmu_src/native/<model_name>/`` (model.c and model_state.h).
 
     Raises
     ------
@@ -182,7 +184,7 @@ def build_fmu(model_name, out_dir, extra_cflags=()):
     def xml(guid):
         return description.rewrite(skeleton, variables, dependencies, guid=guid)
 
-    sources = hand_written_sources(model_name)
+    sources = hand_written_sources(model_name, model_dir)
     digest = hashlib.sha256(xml(""))
     for name, data in sorted({**sources, **generated_sources(model_name, "")}.items()):
         digest.update(name.encode() + b"\0" + data + b"\0")

@@ -408,17 +408,22 @@ def _rss_kib():
 
 
 def test_instantiate_free_cycles_do_not_grow_memory(native_fmu_paths, native_unzipped):
+    raws = {key: Raw(native_fmu_paths, native_unzipped, key, logging_on=False) for key in ("controller", "plant")}
+    guids = {key: read_model_description(str(native_fmu_paths[key])).guid.encode() for key in raws}
+
     def cycles(n):
         for _ in range(n):
-            for key in ("controller", "plant"):
-                r = Raw(native_fmu_paths, native_unzipped, key, logging_on=False)
+            for key, r in raws.items():
+                r.c = r.fn["fmi2Instantiate"](b"cycle", 1, guids[key], b"", ctypes.byref(r.callbacks), 0, 0)
                 assert r.init() == OK and r.step(0.0, 1e-3) == OK
                 state = ctypes.c_void_p()
                 assert r("fmi2GetFMUstate", ctypes.byref(state)) == OK
                 assert r("fmi2FreeFMUstate", ctypes.byref(state)) == OK
                 r.free()
 
-    cycles(50)  # warm up the allocator and fmpy's caches
+    for r in raws.values():
+        r.free()
+    cycles(50)  # warm up the allocator
     before = _rss_kib()
     cycles(1000)
     grown = (_rss_kib() - before) / 1024
