@@ -76,6 +76,10 @@ def test_validate_fmu_reports_no_problem(native_fmu_paths):
     common.test_validate_fmu_reports_no_problem(native_fmu_paths)
 
 
+def test_readme_snippet_simulates_the_native_controller(native_fmu_paths, tmp_path):
+    common.test_readme_snippet_simulates_the_controller(native_fmu_paths, tmp_path)
+
+
 def test_model_description_units_capabilities_and_structure(native_fmu_paths, fmu_paths):
     common.test_model_description_units_capabilities_and_structure(native_fmu_paths)
     native, python = (read_model_description(str(p["controller"])) for p in (native_fmu_paths, fmu_paths))
