@@ -33,12 +33,12 @@ from pathlib import Path
 import pythonfmu
 
 from . import description, native_build, ssp
+from .archive import write_zip
 
 log = logging.getLogger(__name__)
 
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON_RUNTIME = Path(__file__).resolve().parent / "python"  # the pythonfmu adapters
-ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # earliest time a zip can store
 
 FMUS = {
     # FMU name: (library package, adapter module, variables, initial dependencies)
@@ -115,18 +115,6 @@ def _entries(path):
     with zipfile.ZipFile(path) as archive:
         return {info.filename: archive.read(info) for info in archive.infolist()
                 if not info.is_dir() and "__pycache__" not in info.filename}
-
-
-def write_zip(path, entries):
-    """Write ``entries`` (name -> bytes) as a zip whose bytes depend only on the entries."""
-    with zipfile.ZipFile(path, "w") as archive:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.create_system = 3  # unix, so the permission bits below are honoured
-            executable = name.startswith("binaries/")
-            info.external_attr = (0o755 if executable else 0o644) << 16
-            archive.writestr(info, entries[name], compresslevel=9)
 
 
 def build_fmu(model_name, out_dir):

@@ -25,11 +25,11 @@ import tempfile
 import uuid
 from pathlib import Path
 
-import controller
-import plant
-from controller.parameters import CHOICES
+from wmr_ismc import controller
+from wmr_ismc.controller.parameters import CHOICES
 
 from . import description
+from .archive import write_zip
 
 log = logging.getLogger(__name__)
 
@@ -208,8 +208,6 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
         else:
             log.warning("%s not found: %s.fmu has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
                         MINGW, model_name)
-    from .build import write_zip  # build.py imports this module for the runtimes
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{model_name}.fmu"

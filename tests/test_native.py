@@ -18,10 +18,11 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.validation import validate_fmu
 
-import controller
 import test_fmu as common
-from cosim import inprocess, master, scenario as scenarios
-from fmu_src import native_build
+from wmr_ismc import controller
+from wmr_ismc.cosim.config import scenario as scenarios
+from wmr_ismc.cosim.engine import inprocess, master
+from wmr_ismc.fmu_src import native_build
 
 pytestmark = pytest.mark.fmu
 HERE = Path(__file__).resolve().parent
@@ -116,7 +117,7 @@ def test_libcosim_runs_the_native_ssp_like_the_in_process_jacobi_loop(native_fmu
 
 
 def test_build_is_reproducible(native_fmu_paths, tmp_path):
-    from fmu_src.build import build
+    from wmr_ismc.fmu_src.build import build
 
     again = build(tmp_path, runtime="native")
     for key in ("controller", "plant", "ssp"):
