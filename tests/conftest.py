@@ -6,11 +6,17 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def fmu_paths(tmp_path_factory):
-    """WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp, built once per session into a temp dir."""
+def fmu_root(tmp_path_factory):
+    """The --fmu-dir of the session: the FMUs of each runtime in its subfolder (native/, python/)."""
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.fixture(scope="session")
+def fmu_paths(fmu_root):
+    """The pythonfmu WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp, built once per session."""
     from wmr_ismc.fmu_src.build import build
 
-    return build(tmp_path_factory.mktemp("fmus"))
+    return build(fmu_root / "python")
 
 
 @pytest.fixture(autouse=True)
@@ -21,11 +27,11 @@ def private_temp_dir(tmp_path_factory, monkeypatch):
 
 
 @pytest.fixture(scope="session")
-def native_fmu_paths(tmp_path_factory):
+def native_fmu_paths(fmu_root):
     """The native (C) WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp; skipped without a C compiler."""
     from wmr_ismc.fmu_src import native_build
     from wmr_ismc.fmu_src.build import build
 
     if not native_build.available():
         pytest.skip(f"no C compiler: {native_build.INSTALL_HINT}")
-    return build(tmp_path_factory.mktemp("native"), runtime="native")
+    return build(fmu_root / "native", runtime="native")

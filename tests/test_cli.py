@@ -11,6 +11,7 @@ import pytest
 from fmpy.util import read_csv
 
 from wmr_ismc.cosim.results import metrics
+from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.results.plots import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
@@ -40,7 +41,7 @@ def _check_summary(out, engine):
 def test_run_through_the_fmus_writes_results_summary_and_figures(fmu_paths, tmp_path, engine):
     out = tmp_path / "out"
     done = run_cli("run", "--engine", engine, "--stop", "2", "--out", str(out),
-                   "--fmu-dir", str(Path(fmu_paths["ssp"]).parent), cwd=tmp_path)
+                   "--fmu-dir", str(Path(fmu_paths["ssp"]).parent.parent), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     data = _check_summary(out, engine)
     assert data.dtype.names[0] == "time" and len(data) == 201
@@ -51,18 +52,20 @@ def test_run_through_the_fmus_writes_results_summary_and_figures(fmu_paths, tmp_
 def test_bare_run_builds_the_fmus_and_runs_paper_circle(tmp_path):
     done = run_cli("run", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert {p.name for p in (tmp_path / "build" / "fmus").iterdir()} >= {"WMRController.fmu", "WMRPlant.fmu",
-                                                                         "WMRSystem.ssp"}
+    runtime = "native" if native_build.available() else "python"  # the default, or its fallback
+    assert {p.name for p in (tmp_path / "build" / "fmus" / runtime).iterdir()} >= {"WMRController.fmu", "WMRPlant.fmu",
+                                                                                   "WMRSystem.ssp"}
     out = tmp_path / "results" / "paper-circle"
     data = _check_summary(out, "fmpy")
     assert data["time"][-1] == 40.0
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["runtime"] == runtime
     assert summary["pos_err_late_max_m"] < 0.01  # the paper's claim, measured through the FMUs
 
 
 def test_compare_writes_six_runs_overlays_and_a_table(fmu_paths, tmp_path):
     out = tmp_path / "cmp"
-    done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent),
+    done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent.parent),
                    cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     table = (out / "comparison.md").read_text()

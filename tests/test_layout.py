@@ -1,6 +1,7 @@
 """The layout of docs/architecture.md holds in the code: rooms, one-way imports, sizes, installed names."""
 
 import ast
+import json
 import re
 import shutil
 import subprocess
@@ -185,4 +186,6 @@ def test_pip_install_of_the_wheel_then_wmr_cosim_run_works(wheel, tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "out" / "results.csv").is_file() and (tmp_path / "out" / "summary.json").is_file()
-    assert (tmp_path / "build" / "fmus" / "WMRController.fmu").is_file()  # built from the installed copy
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    # built from the installed copy (the native FMUs from the C files the wheel ships)
+    assert (tmp_path / "build" / "fmus" / summary["runtime"] / "WMRController.fmu").is_file()

@@ -471,13 +471,14 @@ def _cli(args, cwd, timeout=120):
 
 
 def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_paths, tmp_path):
-    fmu_dir = tmp_path / "fmus"
-    fmu_dir.mkdir()
+    fmu_dir = tmp_path / "fmus" / "python"
+    fmu_dir.mkdir(parents=True)
     for key in ("controller", "plant", "ssp"):
         shutil.copy(fmu_paths[key], fmu_dir)
     data = (fmu_dir / "WMRPlant.fmu").read_bytes()
     (fmu_dir / "WMRPlant.fmu").write_bytes(data[:1000])  # truncated
-    out = _cli(["run", "--stop", "0.1", "--no-plot", "--fmu-dir", str(fmu_dir), "--out", "broken"], tmp_path)
+    out = _cli(["run", "--stop", "0.1", "--no-plot", "--runtime", "python", "--fmu-dir", str(fmu_dir.parent), "--out",
+                "broken"], tmp_path)
     assert out.returncode == 1, out.stderr
     assert "FMU 'plant' at t = 0 s" in out.stderr and "not a zip archive" in out.stderr
 
@@ -487,8 +488,8 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
     (tmp_path / "short.toml").write_text('stop_time = 3.0\n[controller.trajectory]\nkind = "csv"\n'
                                          'file = "short.csv"\n[plant.initial]\nx = 2.0\ny = 0.0\ntheta = 1.5707963\n')
     shutil.copy(fmu_paths["plant"], fmu_dir)
-    out = _cli(["run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--fmu-dir", str(fmu_dir),
-                "--out", "failing"], tmp_path)
+    out = _cli(["run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--runtime", "python",
+                "--fmu-dir", str(fmu_dir.parent), "--out", "failing"], tmp_path)
     assert out.returncode == 1, out.stderr
     assert "FMU 'controller': fmi2DoStep returned discard at t = 1 s" in out.stderr
     partial = np.loadtxt(tmp_path / "failing" / "results.csv", delimiter=",", skiprows=1)
@@ -498,7 +499,7 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
 def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_path):
     from wmr_ismc.cosim.commands import run as run_command
 
-    fmu_dir = Path(fmu_paths["controller"]).parent
+    fmu_dir = Path(fmu_paths["controller"]).parent.parent
     for out in ("first", "second"):
         run_command.run("paper-circle", stop=2.0, out=tmp_path / out, fmu_dir=fmu_dir, plot=False)
     first, second = ((tmp_path / out / "results.csv").read_bytes() for out in ("first", "second"))

@@ -13,6 +13,7 @@ import pytest
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim import sweep
 from wmr_ismc.cosim.sweep import execute as sweep_execute
+from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.sweep import worker as sweep_worker
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -158,17 +159,17 @@ def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_p
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the worker writes the FMUs
     spec = _spec("[parameters.step]\nvalues = [0.001]\n[divergence]\npos_err_m = 0.05")
     case = sweep.cases(spec, BASE.replace(stop_time=1.0))[0]
-    row = sweep.run_case(sweep_worker.task_of(case, spec), _files(fmu_paths))
+    row = sweep.run_case(sweep_worker.task_of(case, spec, "python"), _files(fmu_paths))
     # paper-circle starts 0.707 m from the reference, sqrt(0.5**2 + 0.5**2), with the robot at rest: the
     # reference runs away at 0.6 m/s, so the error grows by 5 cm within the first second
     assert row["status"] == "diverged" and "above its initial 0.7071 m" in row["error"]
     assert "at t = 0 s" not in row["error"]
     far = _spec("[parameters.x0]\ntargets = [\"plant.initial.x\"]\nvalues = [-4.0]")  # 6 m away, default 5 m
-    row = sweep.run_case(sweep_worker.task_of(sweep.cases(far, BASE.replace(stop_time=1.0))[0], far), _files(fmu_paths))
+    row = sweep.run_case(sweep_worker.task_of(sweep.cases(far, BASE.replace(stop_time=1.0))[0], far, "python"), _files(fmu_paths))
     assert row["status"] in ("ok", "failed"), row["error"]
     files = _files(fmu_paths)
     files["plant"] = ("WMRPlant.fmu", hashlib.sha256(b"not a zip").hexdigest()[:16], b"not a zip")
-    row = sweep.run_case(sweep_worker.task_of(case, spec), files)
+    row = sweep.run_case(sweep_worker.task_of(case, spec, "python"), files)
     assert row["status"] == "error" and "WMRPlant.fmu" in row["error"]  # the master names the bad file
 
 
@@ -176,7 +177,7 @@ def test_run_case_reports_divergence_and_errors_without_raising(fmu_paths, tmp_p
 def test_local_cluster_records_a_failing_case_resumes_and_is_reproducible(fmu_paths, tmp_path):
     from distributed import Client, LocalCluster
 
-    fmu_dir = Path(fmu_paths["controller"]).parent
+    fmu_dir = Path(fmu_paths["controller"]).parent.parent
     base = BASE.replace(stop_time=1.0)
     failing = _spec(WITH_A_FAILING_CASE, name="failing")
     monte_carlo = _spec(MONTE_CARLO, name="mc")
@@ -217,7 +218,7 @@ def test_local_cluster_records_a_failing_case_resumes_and_is_reproducible(fmu_pa
 def test_cli_sweep_on_two_workers(fmu_paths, tmp_path):
     spec = tmp_path / "tiny.toml"
     spec.write_text('[parameters.mass_scale]\ntargets = ["plant.robot.mass"]\nscale = true\nvalues = [0.9, 1.1]\n')
-    fmu_dir = Path(fmu_paths["controller"]).parent
+    fmu_dir = Path(fmu_paths["controller"]).parent.parent
     result = subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", "sweep", "--spec", str(spec), "--stop", "1",
                              "--workers", "2", "--out", str(tmp_path / "out"), "--fmu-dir", str(fmu_dir)],
                             cwd=tmp_path, capture_output=True, text=True, timeout=120,
@@ -225,5 +226,6 @@ def test_cli_sweep_on_two_workers(fmu_paths, tmp_path):
     assert result.returncode == 0, result.stderr
     rows, header = sweep.read_rows(tmp_path / "out" / "sweep.csv")
     assert [r["mass_scale"] for r in rows] == ["0.9", "1.1"]
-    assert header[:5] == ("index", "case_id", "mass_scale", "status", "error")
+    assert header[:6] == ("index", "case_id", "runtime", "mass_scale", "status", "error")
+    assert {r["runtime"] for r in rows} == {"native" if native_build.available() else "python"}
     assert (tmp_path / "out" / "sweep.md").is_file() and (tmp_path / "out" / "sweep.json").is_file()

@@ -3,6 +3,7 @@
 import logging
 
 from ..config import scenario as scenarios
+from .run import add_runtime_argument
 
 log = logging.getLogger(__name__)
 
@@ -18,6 +19,7 @@ def register(subparsers):
                    help="nonlinear checks: co-simulate the FMUs (default; built into --fmu-dir when missing or "
                         "stale) or run the library loop in process")
     p.add_argument("--fmu-dir", default="build/fmus", help="folder of the FMUs (default build/fmus)")
+    add_runtime_argument(p)
     p.set_defaults(func=_main)
 
 
@@ -26,7 +28,7 @@ def _main(args):
     from ..linear.summary import resolve_backend  # matplotlib and python-control load only for this command
 
     d = analyze(scenario=args.scenario, out=args.out, quick=args.quick,
-                backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir))
+                backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime))
     st = d["step_size"]
     log.info("largest stable step %.4g s; PM (v, as wired) %.3g deg; wrote %s/report.md",
              st["h_stable"], d["loops"]["as_wired"]["v"]["pm_deg"], args.out)

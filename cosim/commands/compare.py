@@ -44,7 +44,7 @@ TABLE = (
 
 
 def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
-            override_constraints=False):
+            override_constraints=False, runtime="native"):
     """Run the six variants of ``scenario``; write overlays and ``comparison.md`` into ``out``.
 
     Parameters
@@ -59,6 +59,8 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
     fmu_dir : path
     override_constraints : bool
         Passed on to each run.
+    runtime : {'native', 'python'}
+        The FMUs, as for :func:`cosim.commands.run.run`.
 
     Returns
     -------
@@ -73,7 +75,7 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
         chosen = scenarios.load(scenario).replace(controller=variant["gains"]) if "gains" in variant else scenario
         summaries[label] = run_command.run(scenario=chosen, stop=stop, step=step, engine=engine, out=out / label,
                                            fmu_dir=fmu_dir, override_constraints=override_constraints, plot=False,
-                                           **options)
+                                           runtime=runtime, **options)
         runs[label] = results.read(out / label / "results.csv")
     plots.plot_comparison(runs, out, tau_max=scenarios.load(scenario).plant["limit.tau_max"])
     (out / "comparison.md").write_text(table(summaries))
@@ -112,12 +114,13 @@ def register(subparsers):
     p.add_argument("--step", type=float, help="communication step (s)")
     p.add_argument("--engine", choices=ENGINES, default="fmpy")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built")
+    run_command.add_runtime_argument(p)
     p.add_argument("--override-constraints", action="store_true", help="run even if condition (25) is violated")
     p.set_defaults(func=_main)
 
 
 def _main(args):
     summaries = compare(scenario=args.scenario, out=args.out, stop=args.stop, step=args.step, engine=args.engine,
-                        fmu_dir=args.fmu_dir, override_constraints=args.override_constraints)
+                        fmu_dir=args.fmu_dir, override_constraints=args.override_constraints, runtime=args.runtime)
     print(table(summaries), end="")
     return 0

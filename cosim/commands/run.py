@@ -3,8 +3,8 @@
 Engines: ``fmpy`` (the default) co-simulates the controller and plant FMUs with
 :mod:`cosim.engine.master`, Gauss-Seidel plant then controller; ``libcosim`` runs the same FMUs from
 ``WMRSystem.ssp`` with libcosim (Jacobi, so one step of delay); ``inprocess`` calls the
-libraries directly, no FMU. The FMUs are built into ``fmu_dir`` when missing or older than
-their sources.
+libraries directly, no FMU. The FMUs (``--runtime native``, the default, or ``python``) are
+built into ``fmu_dir/<runtime>`` when missing or older than their sources.
 """
 
 import json
@@ -18,7 +18,7 @@ from wmr_ismc.controller.parameters import LAWS
 
 from ..config import scenario as scenarios
 from ..engine import inprocess
-from ..engine.runners import ENGINES, FMU_DIR, engine_runner
+from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
 from ..results import csv_file as results
 from ..results import metrics, plots
 
@@ -28,7 +28,7 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -47,11 +47,14 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     override_constraints : bool
         Run even if the gains violate condition (25) for the scenario's limits (logs a warning).
     fmu_dir : path
-        Where the FMUs are, or are built (fmpy and libcosim engines).
+        Where the FMUs are, or are built (fmpy and libcosim engines), in ``<runtime>/``.
     algorithm : {'gauss-seidel', 'jacobi'}
         Ordering of the fmpy engine.
     plot : bool
         Write the PNG figures too.
+    runtime : {'native', 'python'}
+        The FMUs of the fmpy and libcosim engines: C, or pythonfmu; 'native' falls back to
+        'python' with a warning where it cannot be built. summary.json records which ran.
 
     Returns
     -------
@@ -66,12 +69,13 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
                     controller={"switch.observer": observer, "switch.aux": aux, **law})
     controller = sc.controller["law"]
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
-    runner = engine_runner(engine, fmu_dir, algorithm)
+    runtime = resolve_runtime(runtime) if engine != "inprocess" else None
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
-    log.info("running %s (%s engine, %s controller, step %g s, %g s) into %s",
-             sc.name, engine, controller, sc.step, sc.stop_time, out)
+    log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
+             sc.name, engine, f", {runtime} FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
     bar = _progress_bar(sc.steps) if progress else None
     try:
         with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
@@ -86,6 +90,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
                    record_interval_s=sc.record_interval)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
+    if runtime is not None:
+        summary["runtime"] = runtime
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
         plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"])
@@ -105,6 +111,13 @@ def _progress_bar(total):
     return tqdm(total=total, unit="step", unit_scale=True, leave=False)
 
 
+def add_runtime_argument(parser):
+    """The ``--runtime`` option of the commands that run the FMUs."""
+    parser.add_argument("--runtime", choices=RUNTIMES, default="native",
+                        help="FMUs to run: native (C, default; python where no C compiler is found) or python "
+                             "(pythonfmu)")
+
+
 def register(subparsers):
     p = subparsers.add_parser("run", help="simulate a scenario, write results.csv, summary.json and figures",
                               description=run.__doc__.split("\n")[0])
@@ -119,6 +132,7 @@ def register(subparsers):
     p.add_argument("--engine", choices=ENGINES, default="fmpy",
                    help="fmpy: the FMUs by this master (default); libcosim: the SSP by libcosim; "
                         "inprocess: the libraries without FMUs")
+    add_runtime_argument(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="ordering of the fmpy engine (default gauss-seidel: plant, then controller)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
@@ -134,6 +148,6 @@ def _main(args):
                   controller=args.controller, engine=args.engine, out=args.out,
                   record_interval=args.record_interval, progress=True,
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
-                  algorithm=args.algorithm, plot=args.plot)
+                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime)
     print(json.dumps(_json_safe(summary), indent=2))
     return 0

@@ -6,6 +6,7 @@ import logging
 from .. import sweep
 from ..config import scenario as scenarios
 from ..engine.runners import FMU_DIR
+from .run import add_runtime_argument
 
 
 def register(subparsers):
@@ -20,6 +21,7 @@ def register(subparsers):
     p.add_argument("--out", help="output folder (default results/sweep-<spec>); a rerun skips the cases done")
     p.add_argument("--stop", type=float, help="override the scenario's stop time (s)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
+    add_runtime_argument(p)
     p.add_argument("--retry-errors", action="store_true", help="rerun the cases recorded with status 'error'")
     p.add_argument("--case-timeout", type=float, default=sweep.CASE_TIMEOUT_S,
                    help="seconds a case may run; past it the case is an error and its worker is replaced "
@@ -37,6 +39,6 @@ def _main(args):
     summary = sweep.run(scenario=args.scenario, spec=args.spec, out=args.out, workers=args.workers,
                         scheduler=args.scheduler, stop=args.stop, fmu_dir=args.fmu_dir,
                         retry_errors=args.retry_errors, progress=True, report=args.report,
-                        case_timeout=args.case_timeout)
+                        case_timeout=args.case_timeout, runtime=args.runtime)
     print(json.dumps(summary, indent=2))
     return 0

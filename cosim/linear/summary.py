@@ -104,22 +104,24 @@ def _euler_step_limit(poles):
     return float(min(lim))
 
 
-def resolve_backend(backend, fmu_dir="build/fmus"):
+def resolve_backend(backend, fmu_dir="build/fmus", runtime="native"):
     """The simulation backend of the nonlinear checks.
 
     Parameters
     ----------
     backend : {'fmu', 'inprocess'} or callable
-        'fmu': co-simulate WMRController.fmu and WMRPlant.fmu (built into ``fmu_dir`` when missing
-        or stale); 'inprocess': the library loop; a callable is used as it is.
+        'fmu': co-simulate WMRController.fmu and WMRPlant.fmu (built into ``fmu_dir/<runtime>``
+        when missing or stale); 'inprocess': the library loop; a callable is used as it is.
+    runtime : {'native', 'python'}
+        The FMUs of the 'fmu' backend ('native' falls back to 'python' where it cannot be built).
     """
     if callable(backend):
         return backend
     if backend == "inprocess":
         return inprocess_backend
     if backend == "fmu":
-        from ..engine.runners import ensure_fmus
-        return fmu_backend(ensure_fmus(fmu_dir))
+        from ..engine.runners import ensure_fmus, resolve_runtime
+        return fmu_backend(ensure_fmus(fmu_dir, resolve_runtime(runtime)))
     raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)} or pass a function")
 
 

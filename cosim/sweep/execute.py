@@ -65,7 +65,8 @@ def file_entry(path):
 
 
 def run(scenario="paper-circle", spec="robustness", out=None, workers=None, scheduler=None, stop=None,
-        fmu_dir=None, retry_errors=False, progress=True, report=True, client=None, case_timeout=CASE_TIMEOUT_S):
+        fmu_dir=None, retry_errors=False, progress=True, report=True, client=None, case_timeout=CASE_TIMEOUT_S,
+        runtime="native"):
     """Run a sweep: every case of ``spec`` on ``scenario``, through the FMUs, on Dask.
 
     Parameters
@@ -96,13 +97,16 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     case_timeout : float
         Seconds a case may run (from its start on a worker); a case past it is an ``error``
         and its worker process is replaced. None: no time-out.
+    runtime : {'native', 'python'}
+        The FMUs: C (default; 'python' where no C compiler is found) or pythonfmu. sweep.csv
+        and sweep.json record which ran.
 
     Returns
     -------
     dict
         What sweep.json holds: counts per status, success rate, wall time, paths.
     """
-    from ..engine.runners import FMU_DIR, ensure_fmus
+    from ..engine.runners import FMU_DIR, ensure_fmus, resolve_runtime
 
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     if stop is not None:
@@ -111,7 +115,8 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     if case_timeout is not None and not case_timeout > 0:
         raise ValueError(f"case_timeout must be a positive number of seconds, got {case_timeout!r}")
     cases(spec, sc)  # every problem of the file is an error before the FMUs are built
-    paths = ensure_fmus(FMU_DIR if fmu_dir is None else fmu_dir)
+    runtime = resolve_runtime(runtime)
+    paths = ensure_fmus(FMU_DIR if fmu_dir is None else fmu_dir, runtime)
     files = {key: file_entry(paths[key]) for key in FMU_NAMES}
     trajectory = sc.controller.get("trajectory.file")
     if trajectory and sc.controller["trajectory.kind"] == "csv":
@@ -133,13 +138,14 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
             files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
             try:
                 new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
-                                          progress, case_timeout)
+                                          progress, case_timeout, runtime)
             finally:
                 _remove_worker_files(client, files["sweep"])
     rows = list(done.values()) + new_rows
     write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
     counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
-    summary = {"sweep": spec.name, "scenario": sc.name, "cases": len(all_cases), "run_now": len(todo),
+    summary = {"sweep": spec.name, "scenario": sc.name, "runtime": runtime, "cases": len(all_cases),
+               "run_now": len(todo),
                "skipped": len(done), "counts": counts, "success_rate": counts["ok"] / len(all_cases),
                "wall_time_s": wall, "case_time_s": sum(r["wall_time_s"] for r in new_rows),
                "csv": str(csv_path)}
@@ -226,7 +232,7 @@ class _Watchdog:
                     log.warning("could not restart worker %s: %s", worker, error)
 
 
-def _execute(client, todo, spec, files, csv_path, names, total, skipped, progress, case_timeout):
+def _execute(client, todo, spec, files, csv_path, names, total, skipped, progress, case_timeout, runtime):
     """Submit the cases, append each row to sweep.csv as it completes; returns the rows and the wall time."""
     from distributed import as_completed
     from tqdm import tqdm
@@ -238,7 +244,7 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
     # content key of scatter, a second sweep on the same cluster once hung with both workers
     # fetching that key from each other.)
     shared = client.submit(_hold, files, key=f"wmr-files-{files['sweep']}", pure=False)
-    futures = {client.submit(run_case, task_of(c, spec), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
+    futures = {client.submit(run_case, task_of(c, spec, runtime), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
                for c in todo}
     rows, failed = [], 0
     bar = tqdm(total=total, initial=skipped, unit="case", disable=None if progress else True, smoothing=0.1)

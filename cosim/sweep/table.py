@@ -11,7 +11,7 @@ log = logging.getLogger(__name__)
 
 def columns(spec):
     """Column names of sweep.csv."""
-    return ("index", "case_id", *(p.label for p in spec.parameters), "status", "error", *metric_names())
+    return ("index", "case_id", "runtime", *(p.label for p in spec.parameters), "status", "error", *metric_names())
 
 
 def format_value(value):

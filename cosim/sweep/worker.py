@@ -93,7 +93,7 @@ def run_case(task, files):
     Parameters
     ----------
     task : dict
-        ``index``, ``case_id``, ``values`` (by label), ``name``, ``stop_time``, ``step``,
+        ``index``, ``case_id``, ``runtime`` (of the FMUs), ``values`` (by label), ``name``, ``stop_time``, ``step``,
         ``record_interval``, ``controller``, ``plant``, ``divergence_m``, ``success``,
         ``override_constraints``.
     files : dict
@@ -114,7 +114,8 @@ def run_case(task, files):
     worker = _worker()
     _announce_start(worker)
     folder = sweep_dir(files.get("sweep", "shared"))
-    row = {"index": task["index"], "case_id": task["case_id"], **task["values"], "status": "ok", "error": ""}
+    row = {"index": task["index"], "case_id": task["case_id"], "runtime": task["runtime"], **task["values"],
+           "status": "ok", "error": ""}
     try:
         paths = {key: _local_file(folder, *files[key]) for key in FMU_NAMES}
         controller = dict(task["controller"])
@@ -160,9 +161,9 @@ def run_case(task, files):
     return row
 
 
-def task_of(case, spec):
+def task_of(case, spec, runtime):
     sc = case.scenario
-    return {"index": case.index, "case_id": case.case_id, "values": case.values, "name": sc.name,
+    return {"index": case.index, "case_id": case.case_id, "runtime": runtime, "values": case.values, "name": sc.name,
             "stop_time": sc.stop_time, "step": sc.step, "record_interval": sc.record_interval,
             "controller": sc.controller, "plant": sc.plant, "divergence_m": spec.divergence_m,
             "success": spec.success, "override_constraints": spec.override_constraints}

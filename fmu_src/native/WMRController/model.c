@@ -537,8 +537,8 @@ static void read_csv(Trajectory *tr, const char *path, Problem *problem)
     long len;
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
-        REFUSE(problem, MODEL_ERROR, "cannot read trajectory file '%s' (a relative path is relative to the host's "
-               "working directory)", path);
+        REFUSE(problem, MODEL_ERROR, "trajectory.file = '%s' cannot be read (a relative path is relative to the "
+               "host's working directory)", path);
         return;
     }
     while (problem->status == MODEL_OK && (len = read_line(f, line)) != -1) {
