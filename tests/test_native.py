@@ -279,6 +279,19 @@ def test_a_step_the_model_cannot_take_is_discarded(native_fmu_paths, native_unzi
     r = Raw(native_fmu_paths, native_unzipped, "plant")
     assert r.init() == OK and r.step(0.0, 2e3) == DISCARD  # 2e6 RK4 substeps
     assert any(status == DISCARD and "substeps" in m for status, _, m in r.messages)
+    # FMI's stepFailed: fmi2Terminate allowed; another step is a call in the wrong state
+    assert r("fmi2Terminate") == OK
+    assert r("fmi2Reset") == OK and r.init() == OK and r.step(0.0, 2e3) == DISCARD
+    assert r.step(0.0, 1e-3) == ERROR and any("after a discarded step" in m for _, _, m in r.messages)
+    r.free()
+
+
+def test_text_that_is_not_utf8_is_refused(native_fmu_paths, native_unzipped):
+    from fmpy.fmi2 import fmi2String, fmi2ValueReference
+    r = Raw(native_fmu_paths, native_unzipped, "controller")
+    bad = (fmi2String * 1)(b"path-\xff\xfe.csv")
+    assert r("fmi2SetString", (fmi2ValueReference * 1)(r.vr["trajectory.file"]), ctypes.c_size_t(1), bad) == ERROR
+    assert any("trajectory.file" in m and "UTF-8" in m for _, _, m in r.messages)
     r.free()
 
 

@@ -4,12 +4,13 @@
 
    The statuses follow the FMI 2.0 standard, which the pythonfmu runtime cannot:
    - a bad call (non-finite or out-of-range value, wrong type, unknown value reference, a
-     parameter after initialisation, a call in the wrong state) returns fmi2Error, logs the
-     reason with the variable's name, and latches the instance: from then on only getters,
-     fmi2GetFMUstate, fmi2SetFMUstate, fmi2DeSerializeFMUstate, fmi2Reset, fmi2Terminate and
-     fmi2FreeInstance are accepted (as FMI 2.0 allows after fmi2Error);
+     parameter after initialisation, a call in the wrong state, text that is not UTF-8)
+     returns fmi2Error, logs the reason with the variable's name, and latches the instance
+     (FMI's state "error"): from then on only getters, the FMU-state functions,
+     fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance are accepted;
    - fmi2DoStep returns fmi2Discard when the model cannot compute the step (the reference
-     ends, the plant would need too many substeps); the instance then refuses further steps;
+     ends, the plant would need too many substeps): FMI's state "stepFailed", in which
+     getters, fmi2Terminate, fmi2Reset and the FMU-state functions are accepted;
    - fmi2Fatal is never returned: no input can corrupt an instance.
    Messages go to the host's logger only if loggingOn is true and their category is enabled
    (fmi2SetDebugLogging); the categories are those of modelDescription.xml.
@@ -25,7 +26,7 @@
 #include "model.h"
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
-#define STATE_FORMAT 1u     /* bump when the serialized layout changes */
+#define STATE_FORMAT 2u     /* bump when the serialized layout or its meaning changes */
 #define MESSAGE_SIZE 512
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
@@ -36,7 +37,8 @@ static const char *const CATEGORIES[] = LOG_CATEGORIES;
 #define N_CATEGORIES (sizeof CATEGORIES / sizeof CATEGORIES[0])
 #define ALL_CATEGORIES ((1u << N_CATEGORIES) - 1u)
 
-typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED } Mode;
+/* the FMI 2.0 co-simulation states a synchronous FMU can be in (error is the latch below) */
+typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_STEP_FAILED, MODE_TERMINATED } Mode;
 
 /* everything an FMU state holds; an Instance holds one as its current state */
 typedef struct {
@@ -113,6 +115,29 @@ static char *copy_string(const char *text)
     if (copy != NULL)
         memcpy(copy, text, n);
     return copy;
+}
+
+/* whether text is well-formed UTF-8 (no overlong forms, surrogates or code points past U+10FFFF) */
+static int is_utf8(const char *text)
+{
+    const unsigned char *p = (const unsigned char *)text;
+    while (*p) {
+        int n = *p < 0x80 ? 0 : (*p & 0xE0) == 0xC0 ? 1 : (*p & 0xF0) == 0xE0 ? 2 : (*p & 0xF8) == 0xF0 ? 3 : -1;
+        unsigned long code = n == 0 ? *p : n == 1 ? *p & 0x1Fu : n == 2 ? *p & 0x0Fu : *p & 0x07u;
+        int k;
+        if (n < 0)
+            return 0;
+        for (k = 1; k <= n; k++) {
+            if ((p[k] & 0xC0) != 0x80)
+                return 0;
+            code = code << 6 | (p[k] & 0x3Fu);
+        }
+        if ((n == 1 && code < 0x80) || (n == 2 && code < 0x800) || (n == 3 && code < 0x10000) || code > 0x10FFFF
+            || (code >= 0xD800 && code <= 0xDFFF))
+            return 0;
+        p += n + 1;
+    }
+    return 1;
 }
 
 static const char **string_slot(Parameters *p, const VariableInfo *v)
@@ -410,11 +435,9 @@ fmi2Status fmi2Terminate(fmi2Component c)
     Instance *in = c;
     if (in == NULL)
         return fmi2Error;
-    if (in->now.error) {
-        in->now.mode = MODE_TERMINATED; /* allowed after an error: the host is shutting down */
-        return fmi2OK;
-    }
-    if (in->now.mode != MODE_STEPPING)
+    if (refuse_if_latched(in, "fmi2Terminate") != fmi2OK)
+        return fmi2Error;
+    if (in->now.mode != MODE_STEPPING && in->now.mode != MODE_STEP_FAILED)
         return fail(in, "fmi2Terminate", "only allowed after initialisation, once");
     in->now.mode = MODE_TERMINATED;
     return fmi2OK;
@@ -462,7 +485,7 @@ static fmi2Status can_get(Instance *in, const char *function, size_t n, const vo
 {
     if (n > 0 && (vr == NULL || value == NULL))
         return fail(in, function, "NULL array for %lu values", (unsigned long)n);
-    if (in->now.mode == MODE_INSTANTIATED)
+    if (in->now.mode == MODE_INSTANTIATED && !in->now.error) /* after an error: values for debugging */
         return fail(in, function, "not allowed before fmi2EnterInitializationMode");
     return fmi2OK;
 }
@@ -474,8 +497,9 @@ static int can_set(Instance *in, const char *function, const VariableInfo *v)
         fail(in, function, "%s is an output: it cannot be set", v->name);
         return 0;
     }
-    if (in->now.mode == MODE_TERMINATED) {
-        fail(in, function, "%s cannot be set after fmi2Terminate", v->name);
+    if (in->now.mode == MODE_TERMINATED || in->now.mode == MODE_STEP_FAILED) {
+        fail(in, function, "%s cannot be set %s", v->name, in->now.mode == MODE_TERMINATED ? "after fmi2Terminate"
+             : "after a discarded step (fmi2Reset, or fmi2SetFMUstate with an earlier state)");
         return 0;
     }
     if (v->causality == CAUSALITY_PARAMETER && in->now.mode == MODE_STEPPING) {
@@ -606,6 +630,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
             return fmi2Error;
         if (value[i] == NULL)
             return fail(in, "fmi2SetString", "parameter %s: NULL string", v->name);
+        if (!is_utf8(value[i]))
+            return fail(in, "fmi2SetString", "parameter %s: the text is not UTF-8", v->name);
         if (!check_string_parameter(v, value[i], why, sizeof why))
             return fail(in, "fmi2SetString", "%s", why);
         if ((copy = copy_string(value[i])) == NULL)
@@ -647,7 +673,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
             return fmi2Error;
         if (in->now.mode != MODE_STEPPING)
             return fail(in, "fmi2DoStep", in->now.mode == MODE_TERMINATED ? "not allowed after fmi2Terminate"
-                        : "not allowed before fmi2ExitInitializationMode");
+                        : in->now.mode == MODE_STEP_FAILED ? "not allowed after a discarded step (fmi2Reset, or "
+                        "fmi2SetFMUstate with an earlier state)" : "not allowed before fmi2ExitInitializationMode");
         if (!(h > 0.0 && h < INFINITY))
             return fail(in, "fmi2DoStep", "communicationStepSize = %.17g s must be positive and finite", h);
         return fail(in, "fmi2DoStep", "currentCommunicationPoint = %.17g s does not match the time of this FMU, "
@@ -659,8 +686,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     if (status == MODEL_DISCARD) {
         /* the model state may be half advanced: latch, so that it never steps again */
         log_message(in, fmi2Discard, "fmi2DoStep", "step discarded at t = %.17g s, h = %.17g s: %s", t, h, why);
-        in->now.error = 1;
-        snprintf(in->now.error_message, sizeof in->now.error_message, "fmi2DoStep discarded: %s", why);
+        in->now.mode = MODE_STEP_FAILED;
         return fmi2Discard;
     }
     in->now.time = t + h; /* the master's clock, not a running sum */
@@ -676,10 +702,20 @@ fmi2Status fmi2CancelStep(fmi2Component c)
     return fail(in, "fmi2CancelStep", "fmi2DoStep is synchronous here: there is no step to cancel");
 }
 
+/* the status inquiries: FMI allows them after a step (complete or failed) and after fmi2Terminate */
+static fmi2Status can_inquire(Instance *in, const char *function)
+{
+    if (refuse_if_latched(in, function) != fmi2OK)
+        return fmi2Error;
+    if (in->now.mode != MODE_STEPPING && in->now.mode != MODE_STEP_FAILED && in->now.mode != MODE_TERMINATED)
+        return fail(in, function, "only allowed after fmi2ExitInitializationMode");
+    return fmi2OK;
+}
+
 static fmi2Status no_status(fmi2Component c, const char *function)
 {
     Instance *in = c;
-    if (in == NULL)
+    if (in == NULL || can_inquire(in, function) != fmi2OK)
         return fmi2Error;
     log_message(in, fmi2Discard, function, "fmi2DoStep never returns fmi2Pending here: there is no "
                 "asynchronous status to report");
@@ -697,6 +733,8 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 {
     Instance *in = c;
     if (in != NULL && s == fmi2LastSuccessfulTime && value != NULL) {
+        if (can_inquire(in, "fmi2GetRealStatus") != fmi2OK)
+            return fmi2Error;
         *value = in->now.time;
         return fmi2OK;
     }
