@@ -1,7 +1,7 @@
 """Reliability at scale: 10,000 fuzzed call sequences per FMU, 1,000 instantiate/free cycles, a 1 h run.
 
 Run: python benchmarks/bench_reliability.py [--examples N] [--cycles N] [--hours H] [--fmu-dir DIR]
-     [--parts fuzz cycles long]
+     [--parts fuzz cycles long] [--runtime native|python] [--sanitize]
 
 1. tests/fuzz_driver.py with ``--keep-going`` on each FMU, in its own process: prints the number
    of failing sequences (must be 0), the successful doSteps per sequence (at least half of the
@@ -13,6 +13,8 @@ Run: python benchmarks/bench_reliability.py [--examples N] [--cycles N] [--hours
    first and the last 10 minutes (observer error, sliding variables, auxiliary states) to show
    whether anything drifts. The tests do not run this: at about 40 us per step even 10
    simulated minutes would take longer than the whole reliability test file's budget.
+With ``--sanitize`` (native runtime) step 1 fuzzes AddressSanitizer + UndefinedBehaviorSanitizer
+builds of the native FMUs and counts every sanitizer report in the host's stderr (must be 0).
 Exit code 1 if a limit is broken.
 """
 
@@ -29,7 +31,8 @@ import numpy as np
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.config import scenario
-from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim.engine.runners import FMU_DIR, RUNTIMES, ensure_fmus, resolve_runtime
+from wmr_ismc.fmu_src import native_build
 
 ROOT = Path(__file__).resolve().parent.parent
 RSS_LIMIT_MB = 20.0
@@ -68,7 +71,8 @@ print(json.dumps({"cycles": cycles, "rss_growth_mb": (process.memory_info().rss 
 '''
 
 
-def fuzz(paths, examples):
+def fuzz(paths, examples, env=None):
+    """Fuzz both FMUs; with ``env`` (sanitizer_environment) sanitizer reports count as failures."""
     failed = 0
     for key in ("controller", "plant"):
         with tempfile.TemporaryDirectory() as tmp:
@@ -76,7 +80,12 @@ def fuzz(paths, examples):
             started = time.perf_counter()
             out = subprocess.run([sys.executable, str(ROOT / "tests" / "fuzz_driver.py"), str(Path(paths[key]).resolve()),
                                   "--seed", "1", "--examples", str(examples), "--keep-going", "--report", str(report),
-                                  "--journal", str(Path(tmp) / "last.json")], cwd=tmp, capture_output=True, text=True)
+                                  "--journal", str(Path(tmp) / "last.json")], cwd=tmp, capture_output=True, text=True,
+                                 env=env)
+            reports = [line for line in out.stderr.splitlines() if any(s in line for s in native_build.SANITIZER_REPORTS)]
+            if env is not None:
+                failed += bool(reports)
+                print(f"fuzz {key}: {len(reports)} sanitizer report lines" + "".join(f"\n  {r}" for r in reports[:10]))
             if not report.is_file():
                 print(f"fuzz {key}: the host crashed (rc {out.returncode}): {out.stderr[-1000:]}")
                 failed += 1
@@ -163,11 +172,25 @@ def main():
     parser.add_argument("--hours", type=float, default=1.0)
     parser.add_argument("--fmu-dir", default=str(FMU_DIR))
     parser.add_argument("--parts", nargs="+", choices=("fuzz", "cycles", "long"), default=("fuzz", "cycles", "long"))
+    parser.add_argument("--runtime", choices=RUNTIMES, default="native")
+    parser.add_argument("--sanitize", action="store_true",
+                        help="fuzz AddressSanitizer + UndefinedBehaviorSanitizer builds of the native FMUs")
     args = parser.parse_args()
-    paths = ensure_fmus(args.fmu_dir)
-    parts = {"fuzz": lambda: fuzz(paths, args.examples), "cycles": lambda: cycles(paths, args.cycles),
-             "long": lambda: long_run(paths, args.hours)}
-    failed = sum(parts[name]() for name in args.parts)
+    runtime = resolve_runtime(args.runtime)
+    paths = ensure_fmus(args.fmu_dir, runtime)
+    print(f"{runtime} FMUs")
+    with tempfile.TemporaryDirectory() as tmp:
+        fuzzed, env = paths, None
+        if args.sanitize:
+            env = native_build.sanitizer_environment()
+            if runtime != "native" or env is None:
+                print("--sanitize needs the native runtime and a compiler with AddressSanitizer")
+                return 1
+            fuzzed = {key: native_build.build_fmu(model, tmp, extra_cflags=native_build.SANITIZER_FLAGS)
+                      for key, model in (("controller", "WMRController"), ("plant", "WMRPlant"))}
+        parts = {"fuzz": lambda: fuzz(fuzzed, args.examples, env), "cycles": lambda: cycles(paths, args.cycles),
+                 "long": lambda: long_run(paths, args.hours)}
+        failed = sum(parts[name]() for name in args.parts)
     print("OK" if not failed else f"{failed} limit(s) broken")
     return 1 if failed else 0
 

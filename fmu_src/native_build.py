@@ -54,6 +54,12 @@ MODELS = {
 }
 
 
+# AddressSanitizer + UndefinedBehaviorSanitizer builds (extra_cflags of build_fmu), for the tests
+# and benchmarks/bench_reliability.py; a host process must preload the runtimes (sanitizer_environment)
+SANITIZER_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
+SANITIZER_REPORTS = ("AddressSanitizer", "runtime error:", "UndefinedBehaviorSanitizer", "LeakSanitizer")
+
+
 class CompilerMissing(RuntimeError):
     """No C compiler: the native FMUs cannot be built here."""
 
@@ -69,6 +75,28 @@ def c_compiler():
 def available():
     """Whether the native FMUs can be built on this machine."""
     return c_compiler() is not None
+
+
+def _runtime_library(name):
+    compiler = c_compiler()
+    if compiler is None:
+        return None
+    path = subprocess.run([compiler, f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
+    return path if os.path.isabs(path) and os.path.exists(path) else None
+
+
+def sanitizer_environment(base=None):
+    """``base`` (default os.environ) with the sanitizer runtimes preloaded, so that a Python host
+    can load a SANITIZER_FLAGS build; None if the compiler has no AddressSanitizer runtime.
+    Leak detection is off: the interpreter keeps memory until exit by design."""
+    asan = _runtime_library("libasan.so")
+    if asan is None:
+        return None
+    env = dict(os.environ if base is None else base)
+    env["LD_PRELOAD"] = " ".join(filter(None, (asan, _runtime_library("libubsan.so"))))
+    env["ASAN_OPTIONS"] = "detect_leaks=0:abort_on_error=1"
+    env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
+    return env
 
 
 # -- generated C ------------------------------------------------------------------------------

@@ -102,6 +102,28 @@ def test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unz
     common.test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unzipped)
 
 
+def test_instances_in_their_own_threads_are_independent(native_fmu_paths, native_unzipped):
+    """No globals: four closed loops stepped at the same time from four threads (ctypes releases
+    the GIL in every FMI call) give exactly what each gives alone."""
+    import threading
+
+    n, other = 1000, {"trajectory.kind": "figure-eight", "gain.c_v": 5.0}
+    results = {}
+
+    def loop(label, params):
+        ctrl, robot = common.start_loop(native_fmu_paths, native_unzipped, "-" + label, controller_params=params)
+        results[label] = common.fmpy_loop(ctrl, robot, common.times(n))
+        ctrl.free(), robot.free()
+
+    threads = [threading.Thread(target=loop, args=(f"t{i}", other if i % 2 else None)) for i in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert results["t0"] == results["t2"] == common.library_loop(n, jacobi=False)
+    assert results["t1"] == results["t3"] == common.library_loop(n, jacobi=False, controller_params=other)
+
+
 @pytest.mark.parametrize("law", controller.parameters.LAWS)
 def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law):
     common.test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law)
@@ -347,31 +369,21 @@ def test_csv_trajectory_matches_the_library(native_fmu_paths, tmp_path):
 
 # -- sanitizers and memory --------------------------------------------------------------------------
 
-def _runtime_library(name):
-    path = subprocess.run([native_build.c_compiler(), f"-print-file-name={name}"], capture_output=True,
-                          text=True).stdout.strip()
-    return path if os.path.isabs(path) and os.path.exists(path) else None
-
-
 @pytest.fixture(scope="module")
 def sanitized_fmus(tmp_path_factory):
     """Both native FMUs built with AddressSanitizer and UndefinedBehaviorSanitizer (linux64)."""
-    if _runtime_library("libasan.so") is None:
+    if native_build.sanitizer_environment() is None:
         pytest.skip("the compiler has no AddressSanitizer runtime")
     out = tmp_path_factory.mktemp("asan")
-    flags = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
-    return {model: native_build.build_fmu(model, out, extra_cflags=flags) for model in ("WMRController", "WMRPlant")}
+    return {model: native_build.build_fmu(model, out, extra_cflags=native_build.SANITIZER_FLAGS)
+            for model in ("WMRController", "WMRPlant")}
+
+
+SANITIZER_REPORTS = native_build.SANITIZER_REPORTS
 
 
 def sanitizer_env():
-    env = dict(os.environ)
-    env["LD_PRELOAD"] = " ".join(filter(None, (_runtime_library("libasan.so"), _runtime_library("libubsan.so"))))
-    env["ASAN_OPTIONS"] = "detect_leaks=0:abort_on_error=1"  # the interpreter itself leaks by design
-    env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
-    return env
-
-
-SANITIZER_REPORTS = ("AddressSanitizer", "runtime error:", "UndefinedBehaviorSanitizer", "LeakSanitizer")
+    return native_build.sanitizer_environment()
 
 
 @pytest.mark.parametrize("model", ("WMRController", "WMRPlant"))
