@@ -104,18 +104,15 @@ void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *y) { (
 """
 
 
-def build_native_fmus(directory, no_op=False):
-    """The native FMUs, or (``no_op``) the same glue and variables around a model that does nothing."""
+def build_no_op_native_fmus(directory):
+    """The native glue and variables of both FMUs around a model that does nothing."""
     paths = {}
     for role, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
-        model_dir = None
-        if no_op:
-            model_dir = Path(directory) / f"{model}-no-op"
-            model_dir.mkdir()
-            (model_dir / "model.c").write_text(NO_OP_MODEL)
-            (model_dir / "model_state.h").write_bytes((native_build.NATIVE / model / "model_state.h").read_bytes())
-        paths[role] = native_build.build_fmu(model, Path(directory) / ("no-op" if no_op else "native"),
-                                             model_dir=model_dir)
+        model_dir = Path(directory) / f"{model}-no-op"
+        model_dir.mkdir()
+        (model_dir / "model.c").write_text(NO_OP_MODEL)
+        (model_dir / "model_state.h").write_bytes((native_build.NATIVE / model / "model_state.h").read_bytes())
+        paths[role] = native_build.build_fmu(model, Path(directory) / "no-op", model_dir=model_dir)
     return paths
 
 
@@ -125,20 +122,22 @@ def main():
     parser.add_argument("--libcosim-stop", type=float, default=10.0, help="stop time of the libcosim run (s)")
     parser.add_argument("--fmu-dir", default=str(FMU_DIR))
     args = parser.parse_args()
-    paths = ensure_fmus(args.fmu_dir)
+    paths = ensure_fmus(args.fmu_dir, "python")
+    native_paths = ensure_fmus(args.fmu_dir, "native")
+    native = {"controller": native_paths["controller"], "plant": native_paths["plant"]}
     sc = scenario.load("paper-circle")
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
     lc = sc.replace(stop_time=args.libcosim_stop)
     loop = best_of(args.repeat, lambda: inprocess.run(sc, on_row=_drop)) / sc.steps
     cosim = best_of(args.repeat, lambda: master.run(sc, fmus=fmus, on_row=_drop)) / sc.steps
     libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, paths["ssp"], on_row=_drop)) / lc.steps
+    native_libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, native_paths["ssp"], on_row=_drop)) / lc.steps
     with tempfile.TemporaryDirectory() as tmp:
         no_op = build_no_op_fmus(tmp)
         floor = best_of(args.repeat, lambda: master.simulate(no_op, sc.stop_time, step=sc.step,
                                                               order=("plant", "controller"))) / sc.steps
-        native = build_native_fmus(tmp)
         native_cosim = best_of(args.repeat, lambda: master.run(sc, fmus=native, on_row=_drop)) / sc.steps
-        native_no_op = build_native_fmus(tmp, no_op=True)
+        native_no_op = build_no_op_native_fmus(tmp)
         native_floor = best_of(args.repeat, lambda: master.run(sc, fmus=native_no_op, on_row=_drop)) / sc.steps
         native_steps = lambda: master.simulate(native_no_op, sc.stop_time, step=sc.step, order=("plant", "controller"))
         native_bare = best_of(args.repeat, native_steps) / sc.steps
@@ -148,6 +147,7 @@ def main():
     print(f"{'engine':40s} {'us/step':>9s} {'real-time factor':>17s}")
     for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 pythonfmu FMUs", cosim),
                         ("fmpy master, 2 native FMUs", native_cosim), ("libcosim, 2 pythonfmu FMUs", libcosim),
+                        ("libcosim, 2 native FMUs", native_libcosim),
                         ("master, 2 no-op pythonfmu FMUs", floor),
                         ("master, 2 no-op native FMUs, recording", native_floor),
                         ("master, 2 no-op native FMUs, no recording", native_bare)):
@@ -158,6 +158,8 @@ def main():
     print(f"pythonfmu floor (bridge + master loop): {floor * us:.2f} us/step; in-process + floor = "
           f"{(loop + floor) * us:.2f}; remainder (the adapters' Python, and whatever else differs from "
           f"the no-op FMUs): {(cosim - loop - floor) * us:.2f} us/step")
+    print(f"native: libcosim with the native SSP {native_libcosim * us:.2f} us/step, {libcosim / native_libcosim:.1f}x "
+          f"faster than with the pythonfmu SSP")
     print(f"native: real-time factor {sc.step / native_cosim:.1f} (goal >= 200, stretch 400), "
           f"{cosim / native_cosim:.1f}x the pythonfmu FMUs (goal >= 5), {loop / native_cosim:.2f}x the in-process "
           f"loop (goal > 1); the master's own loop with no-op native FMUs costs {native_floor * us:.2f} us/step "

@@ -1,6 +1,6 @@
 """Parallel efficiency of sweeps: the same 40-case sweep on 1 and on 2 workers of an embedded LocalCluster.
 
-Run: python benchmarks/bench_sweep.py [--stop S] [--spec NAME|FILE] [--fmu-dir DIR]
+Run: python benchmarks/bench_sweep.py [--stop S] [--spec NAME|FILE] [--fmu-dir DIR] [--runtime native|python]
 
 The sweep is ``monte-carlo`` (40 seeded draws of model error, disturbance and initial pose) on
 ``paper-circle`` through the FMUs, each case ``--stop`` seconds of simulated time (default 20 s,
@@ -22,13 +22,13 @@ import time
 from pathlib import Path
 
 from wmr_ismc.cosim import sweep
-from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim.engine.runners import FMU_DIR, RUNTIMES, ensure_fmus, resolve_runtime
 
 
 def timed_sweep(workers, out, args):
     start = time.perf_counter()
     summary = sweep.run("paper-circle", args.spec, out=out, workers=workers, stop=args.stop, fmu_dir=args.fmu_dir,
-                        progress=False, report=False)
+                        progress=False, report=False, runtime=args.runtime)
     total = time.perf_counter() - start
     return summary, total
 
@@ -38,15 +38,18 @@ def main():
     parser.add_argument("--stop", type=float, default=20.0, help="simulated time per case (s)")
     parser.add_argument("--spec", default="monte-carlo", help="sweep file (default monte-carlo, 40 cases)")
     parser.add_argument("--fmu-dir", default=str(FMU_DIR))
+    parser.add_argument("--runtime", choices=RUNTIMES, default="native", help="the FMUs of the cases (default native)")
     args = parser.parse_args()
-    ensure_fmus(args.fmu_dir)  # a build must not be timed
+    args.runtime = resolve_runtime(args.runtime)
+    ensure_fmus(args.fmu_dir, args.runtime)  # a build must not be timed
     load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="wmr-bench-sweep-") as tmp:
         runs = {n: timed_sweep(n, Path(tmp) / f"w{n}", args) for n in (1, 2)}
         same = (Path(tmp) / "w1" / "sweep.csv").read_bytes() == (Path(tmp) / "w2" / "sweep.csv").read_bytes()
     load_after = os.getloadavg()[0]
     cases = runs[1][0]["cases"]
-    print(f"{args.spec} on paper-circle, {cases} cases of {args.stop:g} s simulated, {os.cpu_count()} CPUs, "
+    print(f"{args.spec} on paper-circle, {cases} cases of {args.stop:g} s simulated, {args.runtime} FMUs, "
+          f"{os.cpu_count()} CPUs, "
           f"load average (1 min) {load_before:.2f} before, {load_after:.2f} after")
     print(f"{'workers':>7s} {'sweep (s)':>10s} {'with cluster start (s)':>23s} {'case compute (s)':>17s} "
           f"{'cases/s':>8s} {'utilisation':>12s}")
