@@ -21,9 +21,11 @@ adapter can go below it.
 """
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from wmr_ismc.controller import INPUTS as CONTROLLER_INPUTS, OUTPUTS as CONTROLLER_OUTPUTS
@@ -41,8 +43,16 @@ def _drop(t, values):
     pass
 
 
-def best_of(repeat, function):
-    return min(function() for _ in range(repeat))
+def best_of(repeat, function, steps):
+    """(wall, CPU) seconds per step, each the minimum over ``repeat`` runs. Wall is the stepping
+    loop's own time (what ``function`` returns); CPU is this process's CPU time of the whole call
+    (set-up included, so an upper bound), which other processes on the machine barely change."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        cpu = time.process_time()
+        walls.append(function())
+        cpus.append(time.process_time() - cpu)
+    return min(walls) / steps, min(cpus) / steps
 
 
 NO_OP_SLAVE = """
@@ -128,30 +138,37 @@ def main():
     sc = scenario.load("paper-circle")
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
     lc = sc.replace(stop_time=args.libcosim_stop)
-    loop = best_of(args.repeat, lambda: inprocess.run(sc, on_row=_drop)) / sc.steps
-    cosim = best_of(args.repeat, lambda: master.run(sc, fmus=fmus, on_row=_drop)) / sc.steps
-    libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, paths["ssp"], on_row=_drop)) / lc.steps
-    native_libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, native_paths["ssp"], on_row=_drop)) / lc.steps
+    loop = best_of(args.repeat, lambda: inprocess.run(sc, on_row=_drop), sc.steps)
+    cosim = best_of(args.repeat, lambda: master.run(sc, fmus=fmus, on_row=_drop), sc.steps)
+    libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, paths["ssp"], on_row=_drop), lc.steps)
+    native_libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, native_paths["ssp"], on_row=_drop), lc.steps)
     with tempfile.TemporaryDirectory() as tmp:
         no_op = build_no_op_fmus(tmp)
         floor = best_of(args.repeat, lambda: master.simulate(no_op, sc.stop_time, step=sc.step,
-                                                              order=("plant", "controller"))) / sc.steps
-        native_cosim = best_of(args.repeat, lambda: master.run(sc, fmus=native, on_row=_drop)) / sc.steps
+                                                              order=("plant", "controller")), sc.steps)
+        native_cosim = best_of(args.repeat, lambda: master.run(sc, fmus=native, on_row=_drop), sc.steps)
         native_no_op = build_no_op_native_fmus(tmp)
-        native_floor = best_of(args.repeat, lambda: master.run(sc, fmus=native_no_op, on_row=_drop)) / sc.steps
+        native_floor = best_of(args.repeat, lambda: master.run(sc, fmus=native_no_op, on_row=_drop), sc.steps)
         native_steps = lambda: master.simulate(native_no_op, sc.stop_time, step=sc.step, order=("plant", "controller"))
-        native_bare = best_of(args.repeat, native_steps) / sc.steps
+        native_bare = best_of(args.repeat, native_steps, sc.steps)
     us = 1e6
     print(f"paper-circle at {sc.step * 1e3:g} ms, recording every {sc.record_interval * 1e3:g} ms, "
-          f"best of {args.repeat} (libcosim over {lc.stop_time:g} s)")
-    print(f"{'engine':40s} {'us/step':>9s} {'real-time factor':>17s}")
+          f"best of {args.repeat} (libcosim over {lc.stop_time:g} s); load average (1 min) {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} CPUs")
+    print(f"{'engine':40s} {'us/step':>9s} {'real-time factor':>17s} {'CPU us/step':>12s} {'CPU RTF':>8s}")
     for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 pythonfmu FMUs", cosim),
                         ("fmpy master, 2 native FMUs", native_cosim), ("libcosim, 2 pythonfmu FMUs", libcosim),
                         ("libcosim, 2 native FMUs", native_libcosim),
                         ("master, 2 no-op pythonfmu FMUs", floor),
                         ("master, 2 no-op native FMUs, recording", native_floor),
                         ("master, 2 no-op native FMUs, no recording", native_bare)):
-        print(f"{label:40s} {cost * us:9.2f} {sc.step / cost:17.1f}")
+        print(f"{label:40s} {cost[0] * us:9.2f} {sc.step / cost[0]:17.1f} {cost[1] * us:12.2f} {sc.step / cost[1]:8.1f}")
+    wall = {name: value[0] for name, value in (("loop", loop), ("cosim", cosim), ("libcosim", libcosim),
+                                               ("floor", floor))}
+    cpu = {name: value[1] for name, value in (("native_cosim", native_cosim), ("native_floor", native_floor),
+                                              ("cosim", cosim), ("loop", loop))}
+    loop, cosim, libcosim, floor = wall["loop"], wall["cosim"], wall["libcosim"], wall["floor"]
+    native_cosim, native_libcosim, native_floor = native_cosim[0], native_libcosim[0], native_floor[0]
     print(f"FMI overhead of the master (pythonfmu): {(cosim - loop) * us:.2f} us/step (goal <= 10)")
     print(f"master real-time factor {sc.step / cosim:.1f} (goal >= 50); "
           f"libcosim / master = {libcosim / cosim:.1f}x (goal >= 3)")
@@ -164,6 +181,9 @@ def main():
           f"{cosim / native_cosim:.1f}x the pythonfmu FMUs (goal >= 5), {loop / native_cosim:.2f}x the in-process "
           f"loop (goal > 1); the master's own loop with no-op native FMUs costs {native_floor * us:.2f} us/step "
           f"(RTF {sc.step / native_floor:.0f}): the native FMUs' work is {(native_cosim - native_floor) * us:.2f} us/step")
+    print(f"native by CPU time: real-time factor {sc.step / cpu['native_cosim']:.1f}, "
+          f"{cpu['cosim'] / cpu['native_cosim']:.1f}x the pythonfmu FMUs, {cpu['loop'] / cpu['native_cosim']:.2f}x the "
+          f"in-process loop; master floor {cpu['native_floor'] * us:.2f} us/step (RTF {sc.step / cpu['native_floor']:.0f})")
 
 
 if __name__ == "__main__":
