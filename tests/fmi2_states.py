@@ -76,6 +76,10 @@ class StatusPolicy:
     answered_by_runtime : dict
         call -> status for calls the runtime answers itself, the same in every state, without
         asking the FMU's code (so the FMU cannot refuse them); they change no state.
+    deserialize_validates : bool
+        fmi2DeSerializeFMUstate itself refuses bytes that are not exactly one saved state
+        (native: magic, format, size, GUID, every field; trailing bytes too), instead of handing
+        back a handle that fmi2SetFMUstate then refuses (pythonfmu: JSON, whitespace tolerated).
     """
 
     name: str
@@ -84,6 +88,7 @@ class StatusPolicy:
     invalid_utf8: int = ERROR
     lost_after_invalid_utf8: bool = False
     answered_by_runtime: dict = field(default_factory=dict)
+    deserialize_validates: bool = False
 
     def error_status(self, call):
         return self.error.get(call, ERROR)
@@ -114,5 +119,5 @@ PYTHONFMU = StatusPolicy(
         "fmi2GetRealOutputDerivatives": ERROR,
     },
 )
-NATIVE = StatusPolicy(name="native")
+NATIVE = StatusPolicy(name="native", deserialize_validates=True)
 POLICIES = {policy.name: policy for policy in (PYTHONFMU, NATIVE)}

@@ -506,9 +506,24 @@ def _deserialize(host, component, data):
     return handle
 
 
+def _refused_deserialization(seq, data, mark, kind):
+    """Bytes that are no saved state, to a runtime whose fmi2DeSerializeFMUstate checks them."""
+    host = seq.host
+    handle = ctypes.c_void_p()
+    buffer = (ctypes.c_char * max(1, len(data))).from_buffer_copy(data or b"\0")
+    status = host.call(seq.component, "fmi2DeSerializeFMUstate", buffer, ctypes.c_size_t(len(data)),
+                       ctypes.byref(handle))
+    host.counts["deserialized states", kind] += 1
+    if handle:
+        raise Failure(f"fmi2DeSerializeFMUstate of {len(data)} bytes that are no saved state gave a handle")
+    _outcome(seq, "fmi2DeSerializeFMUstate", status, mark, True)
+
+
 def _restore_garbage(seq, data, mark):
     """Deserialize bytes that are no saved state and restore them: fmi2SetFMUstate must fail."""
     host, component = seq.host, seq.component
+    if host.policy.deserialize_validates:
+        return _refused_deserialization(seq, data, mark, "empty" if not data else "garbage")
     handle = _deserialize(host, component, data)  # the check happens when the state is used
     status = host.call(component, "fmi2SetFMUstate", handle)
     host.call(component, "fmi2FreeFMUstate", ctypes.byref(handle))
@@ -523,6 +538,8 @@ def _deserialize_oversized(seq, index, filler, size, mark):
     host, component = seq.host, seq.component
     handle, saved = seq.states[index % len(seq.states)]
     data = host.serialize(component, handle)
+    if host.policy.deserialize_validates:
+        return _refused_deserialization(seq, data + filler * size, mark, f"oversized with {filler!r}")
     handle = _deserialize(host, component, data + filler * size)
     host.counts["deserialized states", f"oversized with {filler!r}"] += 1
     if filler.isspace():

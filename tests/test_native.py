@@ -459,3 +459,30 @@ def test_instantiate_free_cycles_do_not_grow_memory(native_fmu_paths, native_unz
     grown = (_rss_kib() - before) / 1024
     print(f"1000 instantiate/init/step/state/free cycles per FMU: RSS grew {grown:.2f} MB")
     assert grown < 5.0
+
+
+def test_every_call_the_fmi_state_machine_forbids_is_refused_and_logged(native_fmu_paths, tmp_path):
+    """tests/state_table.py tries every (state, call) pair: what FMI 2.0 forbids is fmi2Error with
+    a logged reason; what it allows and the FMU provides is fmi2OK (status inquiries: fmi2Discard
+    for the statuses that do not exist here; derivatives: fmi2Error, not provided)."""
+    from fmi2_states import ALLOWED_IN, REACHABLE
+    from test_reliability import _state_table
+
+    inquiries = ("fmi2GetStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus")
+    not_provided = ("fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives")
+    for key in ("controller", "plant"):
+        table = _state_table(native_fmu_paths[key], tmp_path)
+        assert table["runtime"] == "native"
+        rows = {(r["state"], r["call"]): r for r in table["rows"]}
+        assert set(rows) == {(state, call) for state in REACHABLE for call in ALLOWED_IN}
+        for (state, call), row in rows.items():
+            if not row["allowed"] or call in not_provided:
+                assert row["status"] == "error" and row["errors"], (key, row)
+            elif call in inquiries and row["status"] == "discard":
+                continue
+            elif state == "stepFailed":
+                # the table reaches stepFailed by a doStep with bad arguments, which is fmi2Error
+                # here (pythonfmu: fmi2Discard): the native instance is in FMI's error state
+                assert row["status"] in ("ok", "error"), (key, row)
+            else:
+                assert row["status"] == "ok" and not row["errors"], (key, row)

@@ -497,11 +497,6 @@ static int can_set(Instance *in, const char *function, const VariableInfo *v)
         fail(in, function, "%s is an output: it cannot be set", v->name);
         return 0;
     }
-    if (in->now.mode == MODE_TERMINATED || in->now.mode == MODE_STEP_FAILED) {
-        fail(in, function, "%s cannot be set %s", v->name, in->now.mode == MODE_TERMINATED ? "after fmi2Terminate"
-             : "after a discarded step (fmi2Reset, or fmi2SetFMUstate with an earlier state)");
-        return 0;
-    }
     if (v->causality == CAUSALITY_PARAMETER && in->now.mode == MODE_STEPPING) {
         fail(in, function, "parameter %s is fixed: it cannot be set after fmi2ExitInitializationMode "
              "(use fmi2Reset, then set it before initialisation)", v->name);
@@ -514,6 +509,9 @@ static fmi2Status begin_set(Instance *in, const char *function, size_t n, const 
 {
     if (refuse_if_latched(in, function) != fmi2OK)
         return fmi2Error;
+    if (in->now.mode == MODE_TERMINATED || in->now.mode == MODE_STEP_FAILED)
+        return fail(in, function, "not allowed %s", in->now.mode == MODE_TERMINATED ? "after fmi2Terminate"
+                    : "after a discarded step (fmi2Reset, or fmi2SetFMUstate with an earlier state)");
     if (n > 0 && (vr == NULL || value == NULL))
         return fail(in, function, "NULL array for %lu values", (unsigned long)n);
     return fmi2OK;
