@@ -541,13 +541,14 @@ def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_
     base = scenario.load("paper-circle").replace(stop_time=2.0)
     faulty = sweep.parse_spec(SWEEP_WITH_A_HANG, name="hang")
     clean = sweep.parse_spec(SWEEP_WITH_A_HANG.replace(f", {HANGS!r}", ""), name="clean")
-    fmu_dir = Path(fmu_paths["controller"]).parent
+    # the pythonfmu FMUs: the slow case is slow enough to be killed in the middle only with them
+    fmu_dir, runtime = Path(fmu_paths["controller"]).parent.parent, "python"
     with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
         before = _sweep_files_on(client)
         result = {}
         runner = threading.Thread(target=lambda: result.update(sweep.run(
             base, faulty, out=tmp_path / "faulty", fmu_dir=fmu_dir, client=client, progress=False, report=False,
-            case_timeout=CASE_TIMEOUT)))
+            case_timeout=CASE_TIMEOUT, runtime=runtime)))
         runner.start()
         # kill -9 the worker process of the slow case a second into it
         slow_index = [float(v) for v in faulty.parameters[0].values].index(SLOW)
@@ -564,7 +565,7 @@ def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_
         assert not runner.is_alive(), "the sweep hung"
         starts = [e for _, e in client.get_events(CASE_STARTED) if e["key"] == victim["key"]]
         clean_summary = sweep.run(base, clean, out=tmp_path / "clean", fmu_dir=fmu_dir, client=client,
-                                  progress=False, report=False, case_timeout=CASE_TIMEOUT)
+                                  progress=False, report=False, case_timeout=CASE_TIMEOUT, runtime=runtime)
         after = _sweep_files_on(client)
     rows, _ = sweep.read_rows(tmp_path / "faulty" / "sweep.csv")
     reference, _ = sweep.read_rows(tmp_path / "clean" / "sweep.csv")
