@@ -337,7 +337,11 @@ HOSTILE_CSV = {
     "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer"),
     "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected three finite numbers"),
     "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples"),
-    "stop": (b"0,0,0\n1,1,0\n2,1,0\n3,2,0\n", "stops between samples 1 and 2"),
+    "too few for the fit": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7"),
+    "gap": (b"".join(b"%g,%g,0\n" % (t, t) for t in (0, 1, 2, 3, 4, 5, 6, 7, 8, 14, 15, 16, 17, 18, 19, 20)),
+            "holds no sample"),
+    "standing still": (b"".join(b"%g,1.0,2.0\n" % (0.1 * k) for k in range(201)),
+                       "the fitted trajectory stops near t = 0 s"),
 }
 
 

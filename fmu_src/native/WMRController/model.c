@@ -1,8 +1,8 @@
 /* WMRController: the C twin of controller/, function for function and in the same order of
    operations, so that both compute bit-identical results (compiled with -ffp-contract=off, the
    same libm). The sections follow the Python modules: kinematic.py, dynamic.py,
-   nominal_model.py, trajectories.py, sampled.py; the equations are at the top of each of them.
-   Python's ``a % b``, ``a ** 3`` and ``math.hypot`` are spelled out (py_mod, py_cube, py_hypot):
+   nominal_model.py, hybrid_heading.py, bspline.py, trajectories.py, sampled.py; the equations are at the top of each of them.
+   Python's ``a % b``, ``math.hypot``, ``min`` and ``max`` are spelled out (py_mod, py_hypot, py_min, py_max):
    CPython computes them itself, not by the libm call of the same name. No FMI call here: fmi2Functions.c is the glue. */
 #include <math.h>
 #include <stdio.h>
@@ -44,10 +44,11 @@ static double wrap_angle(double angle)
     return angle > PI ? angle - TWO_PI : angle;
 }
 
-static void sigmas(double k1, double k2, double k3, double *sigma1, double *sigma2, double *sigma3)
+static void filter_sigmas(double k1, double k2, double k3, double beta1, double beta2, double *sigma1,
+                          double *sigma2, double *sigma3)
 {
-    *sigma1 = 1.0 / (2.0 * k2);
-    *sigma2 = k1 / (4.0 * k3);
+    *sigma1 = 1.0 / (2.0 * k2 * beta1);
+    *sigma2 = k1 / (4.0 * k3 * beta2);
     *sigma3 = 4.0 / k1;
 }
 
@@ -73,9 +74,9 @@ typedef struct {
     double vr, wr, vr_dot, wr_dot, u1, u2;
 } KinematicLaw;
 
-static KinematicLaw kinematic_law(double xe, double ye, double the, double v, double w, double vd, double wd,
-                                  double vd_dot, double wd_dot, double phi1, double phi2, double sigma1,
-                                  double sigma2, double sigma3)
+static KinematicLaw kinematic_law_rates(double xe, double ye, double the, double v, double w, double vd, double wd,
+                                        double vd_dot, double wd_dot, double phi1, double phi2, double sigma1,
+                                        double sigma2, double sigma3, double beta1, double beta2)
 {
     KinematicLaw r;
     double sh = sin(0.5 * the), ch = cos(0.5 * the);
@@ -90,8 +91,8 @@ static KinematicLaw kinematic_law(double xe, double ye, double the, double v, do
              - g * (xe * dxe + ye * dye) / gamma2);
     r.vr = vd + phi1;
     r.wr = wd + phi2 + sigma3 * vd * g;
-    r.vr_dot = vd_dot + r.u1 - phi1;
-    r.wr_dot = wd_dot + r.u2 - phi2 + sigma3 * (vd_dot * g + vd * g_dot);
+    r.vr_dot = vd_dot + beta1 * (r.u1 - phi1);
+    r.wr_dot = wd_dot + beta2 * (r.u2 - phi2) + sigma3 * (vd_dot * g + vd * g_dot);
     return r;
 }
 
@@ -149,18 +150,42 @@ static double reaching_acceleration(double e, double s, double c, double lambda1
     return -c * e - lambda1 * tanh(k_tanh * s) - lambda2 * s;
 }
 
-static void commanded_torque(double e_v, double e_w, double s_v, double s_w, double vr_dot, double wr_dot,
-                             double aux_v, double aux_w, double v, double w, double tauhat_r, double tauhat_l,
-                             double c_v, double c_w, double lambda1, double lambda2, double k_tanh,
-                             const NominalModel *model, double *tau_c_r, double *tau_c_l)
+static void commanded_acceleration(double e_v, double e_w, double s_v, double s_w, double vr_dot, double wr_dot,
+                                   double aux_v, double aux_w, double c_v, double c_w, double lambda1,
+                                   double lambda2, double k_tanh, double *a_v, double *a_w)
 {
-    double a_v = vr_dot + reaching_acceleration(e_v, s_v, c_v, lambda1, lambda2, k_tanh) + aux_v;
-    double a_w = wr_dot + reaching_acceleration(e_w, s_w, c_w, lambda1, lambda2, k_tanh) + aux_w;
+    *a_v = vr_dot + reaching_acceleration(e_v, s_v, c_v, lambda1, lambda2, k_tanh) + aux_v;
+    *a_w = wr_dot + reaching_acceleration(e_w, s_w, c_w, lambda1, lambda2, k_tanh) + aux_w;
+}
+
+static void torque_for_acceleration(double a_v, double a_w, double v, double w, double tauhat_r, double tauhat_l,
+                                    const NominalModel *model, double *tau_c_r, double *tau_c_l)
+{
     double tau_r, tau_l, f_r, f_l;
     torque(model, a_v, a_w, &tau_r, &tau_l);
     friction(model, v, w, &f_r, &f_l);
     *tau_c_r = tau_r + f_r + tauhat_r;
     *tau_c_l = tau_l + f_l + tauhat_l;
+}
+
+/* Python's min(a, b) and max(a, b): the first unless the second is smaller (larger) */
+static double py_min(double a, double b) { return b < a ? b : a; }
+
+static double py_max(double a, double b) { return b > a ? b : a; }
+
+static void linear_first(double tau_r, double tau_l, double tau_max, double *first_r, double *first_l)
+{
+    double common = 0.5 * (tau_r + tau_l), differential = 0.5 * (tau_r - tau_l), room;
+    common = py_max(-tau_max, py_min(tau_max, common));
+    room = tau_max - fabs(common);
+    differential = py_max(-room, py_min(room, differential));
+    *first_r = common + differential;
+    *first_l = common - differential;
+}
+
+static double speed_limited(double a_v, double v, double v_max, double rate)
+{
+    return py_max(-rate * (v_max + v), py_min(rate * (v_max - v), a_v));
 }
 
 static void observer_rate(double s_v, double s_w, double gain_v, double gain_w, const NominalModel *model,
@@ -189,6 +214,31 @@ static void auxiliary_step(double *eps_v, double *eps_w, double tau_applied_r, d
     acceleration(model, tau_applied_r - tau_cmd_r, tau_applied_l - tau_cmd_l, &deficit_v, &deficit_w);
     *eps_v = flush(filter_step(*eps_v, deficit_v / k_eps, decay));
     *eps_w = flush(filter_step(*eps_w, deficit_w / k_eps, decay));
+}
+
+/* ------------------------------------------------------------- hybrid_heading.py */
+
+static double continued_heading(double theta_e, double theta_h_prev)
+{
+    return theta_h_prev + wrap_angle(theta_e - theta_h_prev);
+}
+
+static double hysteresis_jump(double theta_c, double delta)
+{
+    if (theta_c > PI + delta)
+        return theta_c - TWO_PI;
+    if (theta_c < -PI - delta)
+        return theta_c + TWO_PI;
+    return theta_c;
+}
+
+static void offset_step(double *offset, double *offset_dot, double rate, double dt)
+{
+    double decay = exp(-rate * dt);
+    double slope = *offset_dot + rate * *offset;
+    double next = (*offset + slope * dt) * decay;
+    *offset_dot = (*offset_dot - rate * slope * dt) * decay;
+    *offset = next;
 }
 
 /* --------------------------------------------------------------- trajectories.py */
@@ -284,20 +334,287 @@ static void unicycle_reference(double x, double y, double dx, double dy, double 
 
 typedef enum { KIND_CIRCLE, KIND_FIGURE_EIGHT, KIND_LINE, KIND_CSV } TrajectoryKind;
 
-typedef struct {
-    size_t n;        /* intervals; n + 1 samples */
-    const double *ts;
-    double *ys, *h, *m;
-} NaturalCubicSpline;
+/* --------------------------------------------------------------------- bspline.py */
+
+#define DEGREE 5               /* quintic: the third derivative (w_d' needs the jerk) is smooth */
+#define PIVOT_TOLERANCE 1e-10  /* a Cholesky pivot below this fraction of its diagonal entry: singular */
+#define STOP_CHECKS_PER_INTERVAL 16
+
+typedef double Piece[DEGREE + 1]; /* Taylor coefficients of one knot interval at its left end */
+typedef double Band[DEGREE + 1];  /* one row of a symmetric band matrix: band[k][d] = A[k][k+d] */
+
+/* the knot vector: DEGREE + 1 copies of each end, intervals - 1 uniform interior knots */
+static void clamped_knots(double t_start, double t_end, long intervals, double *knots)
+{
+    double h = (t_end - t_start) / (double)intervals;
+    long j, k = 0;
+    for (j = 0; j <= DEGREE; j++)
+        knots[k++] = t_start;
+    for (j = 1; j < intervals; j++)
+        knots[k++] = t_start + (double)j * h;
+    for (j = 0; j <= DEGREE; j++)
+        knots[k++] = t_end;
+}
+
+static void basis_values(const double *knots, long span, double t, double values[DEGREE + 1])
+{
+    double left[DEGREE + 1] = {0.0}, right[DEGREE + 1] = {0.0};
+    int j, r;
+    values[0] = 1.0;
+    for (j = 1; j <= DEGREE; j++)
+        values[j] = 0.0;
+    for (j = 1; j <= DEGREE; j++) {
+        double saved = 0.0;
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        for (r = 0; r < j; r++) {
+            double temp = values[r] / (right[r + 1] + left[j - r]);
+            values[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        values[j] = saved;
+    }
+}
+
+static void basis_derivatives(const double *knots, long span, double t, int order,
+                              double ders[DEGREE + 1][DEGREE + 1])
+{
+    const int p = DEGREE;
+    double ndu[DEGREE + 1][DEGREE + 1] = {{0.0}}, left[DEGREE + 1] = {0.0}, right[DEGREE + 1] = {0.0};
+    double a[2][DEGREE + 1], factor;
+    int j, r, k;
+    ndu[0][0] = 1.0;
+    for (j = 1; j <= p; j++) {
+        double saved = 0.0;
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        for (r = 0; r < j; r++) {
+            double temp;
+            ndu[j][r] = right[r + 1] + left[j - r];
+            temp = ndu[r][j - 1] / ndu[j][r];
+            ndu[r][j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    for (k = 0; k <= order; k++)
+        for (r = 0; r <= p; r++)
+            ders[k][r] = 0.0;
+    for (r = 0; r <= p; r++)
+        ders[0][r] = ndu[r][p];
+    for (r = 0; r <= p; r++) {
+        int s1 = 0, s2 = 1;
+        for (j = 0; j <= p; j++)
+            a[0][j] = a[1][j] = 0.0;
+        a[0][0] = 1.0;
+        for (k = 1; k <= order; k++) {
+            double d = 0.0;
+            int rk = r - k, pk = p - k, j1, j2, swap;
+            if (r >= k) {
+                a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
+                d = a[s2][0] * ndu[rk][pk];
+            }
+            j1 = rk >= -1 ? 1 : -rk;
+            j2 = r - 1 <= pk ? k - 1 : p - r;
+            for (j = j1; j <= j2; j++) {
+                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rk + j];
+                d += a[s2][j] * ndu[rk + j][pk];
+            }
+            if (r <= pk) {
+                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                d += a[s2][k] * ndu[r][pk];
+            }
+            ders[k][r] = d;
+            swap = s1;
+            s1 = s2;
+            s2 = swap;
+        }
+    }
+    factor = (double)p;
+    for (k = 1; k <= order; k++) {
+        for (r = 0; r <= p; r++)
+            ders[k][r] *= factor;
+        factor *= (double)(p - k);
+    }
+}
+
+/* j of the knot interval [t_start + j h, t_start + (j+1) h) holding t (the last is closed):
+   Python's int() truncates towards zero, then the clamp */
+static long interval_of(double t, double t_start, double h, long intervals)
+{
+    double q = (t - t_start) / h;
+    long j = q >= (double)intervals ? intervals : q <= -1.0 ? -1 : (long)q;
+    return j < 0 ? 0 : j > intervals - 1 ? intervals - 1 : j;
+}
+
+static void normal_equations(const double *ts, const double *xs, const double *ys, size_t count, double t_start,
+                             double h, long intervals, const double *knots, Band *band, double *rhs_x,
+                             double *rhs_y)
+{
+    size_t i;
+    for (i = 0; i < count; i++) {
+        long j = interval_of(ts[i], t_start, h, intervals);
+        double values[DEGREE + 1];
+        int r, q;
+        basis_values(knots, j + DEGREE, ts[i], values);
+        for (r = 0; r <= DEGREE; r++) {
+            double nr = values[r];
+            for (q = r; q <= DEGREE; q++)
+                band[j + r][q - r] += nr * values[q];
+            rhs_x[j + r] += nr * xs[i];
+            rhs_y[j + r] += nr * ys[i];
+        }
+    }
+}
+
+/* the lower factor (factor[i][d] = L[i][i-d]); the index of a pivot that is not positive, or -1 */
+static long banded_cholesky(const Band *band, long size, Band *factor)
+{
+    long i, j, k;
+    for (i = 0; i < size; i++) {
+        for (j = i - DEGREE > 0 ? i - DEGREE : 0; j <= i; j++) {
+            double s = band[j][i - j];
+            for (k = i - DEGREE > 0 ? i - DEGREE : 0; k < j; k++)
+                s -= factor[i][i - k] * factor[j][j - k];
+            if (i == j) {
+                if (!(s > PIVOT_TOLERANCE * band[i][0]))
+                    return i;
+                factor[i][0] = sqrt(s);
+            } else {
+                factor[i][i - j] = s / factor[j][0];
+            }
+        }
+    }
+    return -1;
+}
+
+static void banded_solve(const Band *factor, long size, const double *rhs, double *z, double *x)
+{
+    long i, k;
+    for (i = 0; i < size; i++) {
+        double s = rhs[i];
+        for (k = i - DEGREE > 0 ? i - DEGREE : 0; k < i; k++)
+            s -= factor[i][i - k] * z[k];
+        z[i] = s / factor[i][0];
+    }
+    for (i = size - 1; i >= 0; i--) {
+        double s = z[i];
+        for (k = i + 1; k < (size < i + DEGREE + 1 ? size : i + DEGREE + 1); k++)
+            s -= factor[k][k - i] * x[k];
+        x[i] = s / factor[i][0];
+    }
+}
+
+static void taylor_pieces(const double *coefficients, const double *knots, double t_start, double h, long intervals,
+                          Piece *pieces)
+{
+    long j;
+    for (j = 0; j < intervals; j++) {
+        double ders[DEGREE + 1][DEGREE + 1], factorial = 1.0;
+        int d, r;
+        basis_derivatives(knots, j + DEGREE, t_start + (double)j * h, DEGREE, ders);
+        for (d = 0; d <= DEGREE; d++) {
+            double sum = 0.0;
+            if (d > 0)
+                factorial *= (double)d;
+            for (r = 0; r <= DEGREE; r++)
+                sum += ders[d][r] * coefficients[j + r];
+            pieces[j][d] = sum / factorial;
+        }
+    }
+}
+
+/* y and its first three derivatives at t: Horner on the piece's Taylor polynomial */
+static void evaluate(const Piece *pieces, long intervals, double t_start, double h, double t, double d[4])
+{
+    long j = interval_of(t, t_start, h, intervals);
+    double a0 = pieces[j][0], a1 = pieces[j][1], a2 = pieces[j][2], a3 = pieces[j][3], a4 = pieces[j][4],
+           a5 = pieces[j][5];
+    double u = t - (t_start + (double)j * h);
+    d[0] = a0 + u * (a1 + u * (a2 + u * (a3 + u * (a4 + u * a5))));
+    d[1] = a1 + u * (2.0 * a2 + u * (3.0 * a3 + u * (4.0 * a4 + u * 5.0 * a5)));
+    d[2] = 2.0 * a2 + u * (6.0 * a3 + u * (12.0 * a4 + u * 20.0 * a5));
+    d[3] = 6.0 * a3 + u * (24.0 * a4 + u * 60.0 * a5);
+}
 
 typedef struct {
     TrajectoryKind kind;
     double x0, y0, radius, rate, phase; /* Circle, FigureEight */
     double dx, dy;                      /* Line */
-    double t_start, t_end;              /* Sampled */
-    double *ts;
-    NaturalCubicSpline x, y;
+    double t_start, t_end, t0, h;       /* Sampled */
+    long intervals;
+    Piece *x, *y;
 } Trajectory;
+
+/* bspline.fit of the x and y samples into tr */
+static void fit(Trajectory *tr, const double *ts, const double *xs, const double *ys, size_t count,
+                double time_scale, const char *source, Problem *problem)
+{
+    double t_start = ts[0], t_end = ts[count - 1], span = t_end - t_start, steps = nearbyint(span / time_scale);
+    double *knots, *rhs_x, *rhs_y, *cx, *cy, *z, h;
+    long intervals = steps < 1.0 ? 1 : (long)steps, size, singular, j;
+    size_t i;
+    long *counts;
+    Band *band, *factor;
+    if (!((steps < 1.0 ? 1.0 : steps) + DEGREE <= (double)count)) { /* this also bounds intervals */
+        REFUSE(problem, MODEL_ERROR, "%s: %lu samples cannot determine a spline of %.17g coefficients (time scale "
+               "%.17g s over %.17g s): give more samples or a longer trajectory.fit_time_scale", source,
+               (unsigned long)count, (steps < 1.0 ? 1.0 : steps) + DEGREE, time_scale, span);
+        return;
+    }
+    size = intervals + DEGREE;
+    h = span / (double)intervals;
+    counts = calloc((size_t)intervals, sizeof *counts);
+    knots = calloc((size_t)(intervals + 2 * DEGREE + 1), sizeof *knots);
+    band = calloc((size_t)size, sizeof *band);
+    factor = calloc((size_t)size, sizeof *factor);
+    rhs_x = calloc((size_t)size, sizeof *rhs_x);
+    rhs_y = calloc((size_t)size, sizeof *rhs_y);
+    cx = calloc((size_t)size, sizeof *cx);
+    cy = calloc((size_t)size, sizeof *cy);
+    z = calloc((size_t)size, sizeof *z);
+    tr->x = calloc((size_t)intervals, sizeof *tr->x);
+    tr->y = calloc((size_t)intervals, sizeof *tr->y);
+    if (!counts || !knots || !band || !factor || !rhs_x || !rhs_y || !cx || !cy || !z || !tr->x || !tr->y) {
+        REFUSE(problem, MODEL_ERROR, "%s: out of memory for the fit of %lu samples", source, (unsigned long)count);
+        goto done;
+    }
+    for (i = 0; i < count; i++)
+        counts[interval_of(ts[i], t_start, h, intervals)] += 1;
+    for (j = 0; j < intervals; j++) {
+        if (counts[j] == 0) {
+            REFUSE(problem, MODEL_ERROR, "%s: the knot interval [%.6g, %.6g] s holds no sample: use a "
+                   "trajectory.fit_time_scale longer than the gap (now %.17g s)", source, t_start + (double)j * h,
+                   t_start + (double)(j + 1) * h, time_scale);
+            goto done;
+        }
+    }
+    clamped_knots(t_start, t_end, intervals, knots);
+    normal_equations(ts, xs, ys, count, t_start, h, intervals, knots, band, rhs_x, rhs_y);
+    if ((singular = banded_cholesky(band, size, factor)) >= 0) {
+        REFUSE(problem, MODEL_ERROR, "%s: the normal equations are singular at coefficient %ld: some knot intervals "
+               "of %.3g s hold too few samples; use a longer trajectory.fit_time_scale than %.17g s", source,
+               singular, h, time_scale);
+        goto done;
+    }
+    banded_solve(factor, size, rhs_x, z, cx);
+    taylor_pieces(cx, knots, t_start, h, intervals, tr->x);
+    banded_solve(factor, size, rhs_y, z, cy);
+    taylor_pieces(cy, knots, t_start, h, intervals, tr->y);
+    tr->t0 = t_start;
+    tr->h = h;
+    tr->intervals = intervals;
+done:
+    free(counts);
+    free(knots);
+    free(band);
+    free(factor);
+    free(rhs_x);
+    free(rhs_y);
+    free(cx);
+    free(cy);
+    free(z);
+}
 
 static void circle_sample(const Trajectory *c, double t, Reference *ref, Problem *problem)
 {
@@ -325,85 +642,13 @@ static void line_sample(const Trajectory *l, double t, Reference *ref, Problem *
     unicycle_reference(l->x0 + l->dx * t, l->y0 + l->dy * t, l->dx, l->dy, 0.0, 0.0, 0.0, 0.0, ref, problem);
 }
 
-/* Python's ``a ** 3``: pow of the magnitude, the sign restored (CPython float_pow) */
-static double py_cube(double a)
-{
-    return a < 0.0 ? -pow(-a, 3.0) : pow(a, 3.0);
-}
-
-/* the second derivatives by the Thomas algorithm; m_0 = m_n = 0 (natural ends); 0 if out of memory */
-static int natural_cubic_spline(NaturalCubicSpline *sp, const double *ts, double *ys, size_t n)
+/* Sampled.__init__: at least 4 samples, strictly increasing t, the fit, and no stop of the fit */
+static void sampled_trajectory(Trajectory *tr, const double *ts, const double *xs, const double *ys, size_t count,
+                               double time_scale, const char *source, Problem *problem)
 {
     size_t i;
-    double *diag = calloc(n + 1, sizeof(double)), *rhs = calloc(n + 1, sizeof(double));
-    sp->n = n;
-    sp->ts = ts;
-    sp->ys = ys;
-    sp->h = calloc(n, sizeof(double));
-    sp->m = calloc(n + 1, sizeof(double));
-    if (diag == NULL || rhs == NULL || sp->h == NULL || sp->m == NULL) {
-        free(diag);
-        free(rhs);
-        return 0;
-    }
-    for (i = 0; i < n; i++)
-        sp->h[i] = ts[i + 1] - ts[i];
-    for (i = 1; i < n; i++) {
-        diag[i] = 2.0 * (sp->h[i - 1] + sp->h[i]);
-        rhs[i] = 6.0 * ((ys[i + 1] - ys[i]) / sp->h[i] - (ys[i] - ys[i - 1]) / sp->h[i - 1]);
-    }
-    for (i = 2; i < n; i++) {
-        double f = sp->h[i - 1] / diag[i - 1];
-        diag[i] -= f * sp->h[i - 1];
-        rhs[i] -= f * rhs[i - 1];
-    }
-    for (i = n - 1; i > 0; i--)
-        sp->m[i] = (rhs[i] - sp->h[i] * sp->m[i + 1]) / diag[i];
-    free(diag);
-    free(rhs);
-    return 1;
-}
-
-static size_t bisect_right(const double *a, size_t len, double x)
-{
-    size_t lo = 0, hi = len;
-    while (lo < hi) {
-        size_t mid = (lo + hi) / 2;
-        if (x < a[mid])
-            hi = mid;
-        else
-            lo = mid + 1;
-    }
-    return lo;
-}
-
-static void derivatives(const NaturalCubicSpline *sp, double t, double d[4])
-{
-    size_t k = bisect_right(sp->ts, sp->n + 1, t);
-    size_t i = k == 0 ? 0 : k - 1 > sp->n - 1 ? sp->n - 1 : k - 1;
-    double h = sp->h[i], m0 = sp->m[i], m1 = sp->m[i + 1];
-    double a = sp->ts[i + 1] - t, b = t - sp->ts[i];
-    double y0 = sp->ys[i], y1 = sp->ys[i + 1];
-    d[0] = (m0 * py_cube(a) + m1 * py_cube(b)) / (6.0 * h) + (y0 / h - m0 * h / 6.0) * a
-           + (y1 / h - m1 * h / 6.0) * b;
-    d[1] = (-m0 * a * a + m1 * b * b) / (2.0 * h) + (y1 - y0) / h - (m1 - m0) * h / 6.0;
-    d[2] = (m0 * a + m1 * b) / h;
-    d[3] = (m1 - m0) / h;
-}
-
-static double min_of(double a, double b)
-{
-    return b < a ? b : a; /* Python's min(a, b): the first unless the second is smaller */
-}
-
-static void sampled_trajectory(Trajectory *tr, double *ts, double *xs, double *ys, size_t count, const char *source,
-                               Problem *problem)
-{
-    size_t i;
+    long checks, k;
     tr->kind = KIND_CSV;
-    tr->ts = ts;
-    tr->x.ys = xs; /* owned by the trajectory from here on, even on failure */
-    tr->y.ys = ys;
     if (count < 4) {
         REFUSE(problem, MODEL_ERROR, "%s: a trajectory needs at least 4 samples of (t, x, y), got %lu", source,
                (unsigned long)count);
@@ -418,27 +663,18 @@ static void sampled_trajectory(Trajectory *tr, double *ts, double *xs, double *y
     }
     tr->t_start = ts[0];
     tr->t_end = ts[count - 1];
-    if (!natural_cubic_spline(&tr->x, ts, xs, count - 1) || !natural_cubic_spline(&tr->y, ts, ys, count - 1)) {
-        REFUSE(problem, MODEL_ERROR, "%s: out of memory for %lu samples", source, (unsigned long)count);
+    fit(tr, ts, xs, ys, count, time_scale, source, problem);
+    if (problem->status != MODEL_OK)
         return;
-    }
-    for (i = 0; i + 1 < count; i++) {
-        /* a stop shows as two samples in one place, or as a slow spline between or at samples */
-        double mean_speed = py_hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) / (ts[i + 1] - ts[i]);
-        double at[3], slowest = mean_speed, dx[4], dy[4];
-        size_t k;
-        at[0] = ts[i];
-        at[1] = 0.5 * (ts[i] + ts[i + 1]);
-        at[2] = ts[i + 1];
-        for (k = 0; k < 3; k++) {
-            derivatives(&tr->x, at[k], dx);
-            derivatives(&tr->y, at[k], dy);
-            slowest = min_of(slowest, py_hypot(dx[1], dy[1]));
-        }
-        if (slowest < STOPPED_SPEED) {
-            REFUSE(problem, MODEL_ERROR, "%s: the trajectory stops between samples %lu and %lu (t = %.17g to "
-                   "%.17g): theta_d is undefined where the speed is zero", source, (unsigned long)i,
-                   (unsigned long)(i + 1), ts[i], ts[i + 1]);
+    checks = STOP_CHECKS_PER_INTERVAL * tr->intervals;
+    for (k = 0; k <= checks; k++) {
+        double t = tr->t_start + (tr->t_end - tr->t_start) * (double)k / (double)checks, dx[4], dy[4], speed;
+        evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, dx);
+        evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, dy);
+        speed = py_hypot(dx[1], dy[1]);
+        if (speed < STOPPED_SPEED) {
+            REFUSE(problem, MODEL_ERROR, "%s: the fitted trajectory stops near t = %.6g s (speed %.3g m/s): theta_d "
+                   "is undefined where the speed is zero", source, t, speed);
             return;
         }
     }
@@ -452,8 +688,8 @@ static void sampled_sample(const Trajectory *tr, double t, Reference *ref, Probl
                tr->t_start, tr->t_end);
         return;
     }
-    derivatives(&tr->x, t, x);
-    derivatives(&tr->y, t, y);
+    evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, x);
+    evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, y);
     unicycle_reference(x[0], y[0], x[1], y[1], x[2], y[2], x[3], y[3], ref, problem);
 }
 
@@ -528,7 +764,7 @@ static long read_line(FILE *f, char *line)
     return len;
 }
 
-static void read_csv(Trajectory *tr, const char *path, Problem *problem)
+static void read_csv(Trajectory *tr, const char *path, double time_scale, Problem *problem)
 {
     double *ts = NULL, *xs = NULL, *ys = NULL;
     size_t count = 0, capacity = 0;
@@ -585,24 +821,17 @@ static void read_csv(Trajectory *tr, const char *path, Problem *problem)
     if (problem->status == MODEL_OK && ferror(f))
         REFUSE(problem, MODEL_ERROR, "cannot read trajectory file '%s'", path);
     fclose(f);
-    if (problem->status != MODEL_OK) {
-        free(ts);
-        free(xs);
-        free(ys);
-        return;
-    }
-    sampled_trajectory(tr, ts, xs, ys, count, path, problem);
+    if (problem->status == MODEL_OK)
+        sampled_trajectory(tr, ts, xs, ys, count, time_scale, path, problem);
+    free(ts);
+    free(xs);
+    free(ys);
 }
 
 static void free_trajectory(Trajectory *tr)
 {
-    free(tr->ts);
-    free(tr->x.ys);
-    free(tr->y.ys);
-    free(tr->x.h);
-    free(tr->x.m);
-    free(tr->y.h);
-    free(tr->y.m);
+    free(tr->x);
+    free(tr->y);
 }
 
 static void from_parameters(Trajectory *tr, const Parameters *p, Problem *problem)
@@ -632,7 +861,7 @@ static void from_parameters(Trajectory *tr, const Parameters *p, Problem *proble
             REFUSE(problem, MODEL_ERROR, "trajectory.kind = 'csv' needs trajectory.file, the path of a CSV of t, x, y");
             return;
         }
-        read_csv(tr, p->trajectory_file, problem);
+        read_csv(tr, p->trajectory_file, p->trajectory_fit_time_scale, problem);
     } else {
         REFUSE(problem, MODEL_ERROR, "unknown trajectory.kind '%.64s'", kind);
     }
@@ -651,12 +880,14 @@ static void trajectory_sample(const Trajectory *tr, double t, Reference *ref, Pr
 /* -------------------------------------------------------------------- sampled.py */
 
 struct ModelConstants {
-    int paper; /* law: ISMCController (1) or KanayamaController (0) */
+    int paper;  /* law: ISMCController (1: 'damped' or 'paper') or KanayamaController (0) */
+    int hybrid; /* law = 'damped': filter rates, hysteresis heading, speed limiter */
     Trajectory trajectory;
     NominalModel model;
     double tau_max;
     /* ISMCController */
-    double k1, k2, k3, sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, k_eps, k_s;
+    double k1, k2, k3, beta1, beta2, hysteresis, bumpless_rate, v_max, speed_rate, speed_band;
+    double sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, k_eps, k_s;
     int use_observer, use_aux, anti_windup;
     /* KanayamaController */
     double k_x, k_y, k_theta, k_p;
@@ -680,11 +911,20 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->model = nominal_model(p->model_mass, p->model_inertia, p->model_wheel_radius, p->model_half_track,
                              p->model_wheel_friction);
     c->tau_max = p->limit_tau_max;
-    c->paper = strcmp(p->law, "paper") == 0;
+    c->paper = strcmp(p->law, "baseline") != 0;
+    c->hybrid = strcmp(p->law, "damped") == 0;
     c->k1 = p->gain_k1;
     c->k2 = p->gain_k2;
     c->k3 = p->gain_k3;
-    sigmas(c->k1, c->k2, c->k3, &c->sigma1, &c->sigma2, &c->sigma3);
+    /* parameters.filter_rates: the table's for the damped law, the paper's 1/s otherwise */
+    c->beta1 = c->hybrid ? p->gain_beta1 : 1.0;
+    c->beta2 = c->hybrid ? p->gain_beta2 : 1.0;
+    c->hysteresis = p->heading_hysteresis;
+    c->bumpless_rate = p->heading_bumpless_rate;
+    c->v_max = p->limit_v_max;
+    c->speed_rate = p->limit_speed_rate;
+    c->speed_band = p->limit_speed_band;
+    filter_sigmas(c->k1, c->k2, c->k3, c->beta1, c->beta2, &c->sigma1, &c->sigma2, &c->sigma3);
     c->c_v = p->gain_c_v;
     c->c_w = p->gain_c_w;
     c->lambda1 = p->gain_lambda1;
@@ -723,15 +963,17 @@ void model_reset(const ModelConstants *c, ModelState *s, double time)
 static void ismc_advance(const ModelConstants *c, ModelState *s, double dt, double tau_applied_r,
                          double tau_applied_l)
 {
-    double u1 = s->held_u1, u2 = s->held_u2, decay;
+    double u1 = s->held_u1, u2 = s->held_u2;
     if (dt != s->dt) {
         s->dt = dt;
-        s->decay = exp(-dt);
         s->aux_decay = exp(-c->k_eps * dt);
+        s->decay1 = exp(-c->beta1 * dt);
+        s->decay2 = exp(-c->beta2 * dt);
     }
-    decay = s->decay;
-    s->phi1 = filter_step(s->phi1, u1, decay);
-    s->phi2 = filter_step(s->phi2, u2, decay);
+    s->phi1 = filter_step(s->phi1, u1, s->decay1);
+    s->phi2 = filter_step(s->phi2, u2, s->decay2);
+    if (c->hybrid)
+        offset_step(&s->out.off_w, &s->off_w_dot, c->bumpless_rate, dt);
     if (!(c->anti_windup && s->out.saturated)) {
         s->int_v += dt * s->out.ev;
         s->int_w += dt * s->out.ew;
@@ -747,12 +989,29 @@ static void ismc_advance(const ModelConstants *c, ModelState *s, double dt, doub
                        c->k_eps, s->aux_decay, &c->model);
 }
 
+static KinematicLaw ismc_kinematic(const ModelConstants *c, const ModelState *s, double xe, double ye, double th_h,
+                                   double v, double w, double vd, double wd, double vd_dot, double wd_dot)
+{
+    return kinematic_law_rates(xe, ye, th_h, v, w, vd, wd, vd_dot, wd_dot, s->phi1, s->phi2, c->sigma1, c->sigma2,
+                               c->sigma3, c->beta1, c->beta2);
+}
+
 static void ismc_law(const ModelConstants *c, ModelState *s, double xe, double ye, double the, double v, double w,
                      double vd, double wd, double vd_dot, double wd_dot)
 {
-    KinematicLaw k = kinematic_law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot, s->phi1, s->phi2, c->sigma1,
-                                   c->sigma2, c->sigma3);
-    double ev = v - k.vr, ew = w - k.wr, s_v, s_w, aux_v, aux_w;
+    double th_c = (!s->has_prev || !c->hybrid) ? the : continued_heading(the, s->out.th_h);
+    double th_h = c->hybrid ? hysteresis_jump(th_c, c->hysteresis) : th_c;
+    KinematicLaw k = ismc_kinematic(c, s, xe, ye, th_h, v, w, vd, wd, vd_dot, wd_dot);
+    double ev, ew, s_v, s_w, aux_v, aux_w, a_v, a_w, tau_r, tau_l;
+    if (th_h != th_c) {
+        /* bumpless transfer: the offset takes up the jump of w_r and w_r', so the command stays continuous */
+        KinematicLaw before = ismc_kinematic(c, s, xe, ye, th_c, v, w, vd, wd, vd_dot, wd_dot);
+        s->out.off_w += before.wr - k.wr;
+        s->off_w_dot += before.wr_dot - k.wr_dot;
+    }
+    k.wr_dot += s->off_w_dot;
+    ev = v - k.vr;
+    ew = w - (k.wr + s->out.off_w);
     if (!s->has_prev) {
         s->e0_v = ev;
         s->e0_w = ew;
@@ -761,15 +1020,30 @@ static void ismc_law(const ModelConstants *c, ModelState *s, double xe, double y
     s_w = sliding_variable(ew, s->e0_w, s->int_w, c->c_w);
     aux_v = c->use_aux ? c->k_s * s->out.eps_v : 0.0;
     aux_w = c->use_aux ? c->k_s * s->out.eps_w : 0.0;
-    commanded_torque(ev, ew, s_v, s_w, k.vr_dot, k.wr_dot, aux_v, aux_w, v, w, s->out.tauhat_r, s->out.tauhat_l,
-                     c->c_v, c->c_w, c->lambda1, c->lambda2, c->k_tanh, &c->model, &s->out.tau_r, &s->out.tau_l);
+    commanded_acceleration(ev, ew, s_v, s_w, k.vr_dot, k.wr_dot, aux_v, aux_w, c->c_v, c->c_w, c->lambda1,
+                           c->lambda2, c->k_tanh, &a_v, &a_w);
+    if (c->hybrid)
+        a_v = speed_limited(a_v, v, c->v_max, c->speed_rate);
+    torque_for_acceleration(a_v, a_w, v, w, s->out.tauhat_r, s->out.tauhat_l, &c->model, &tau_r, &tau_l);
+    s->out.saturated = fabs(tau_r) > c->tau_max || fabs(tau_l) > c->tau_max;
+    if (c->hybrid && s->out.saturated) {
+        /* blended in over the speed band so that the command stays continuous in v */
+        double weight = py_min(1.0, py_max(0.0, (fabs(v) - c->v_max + c->speed_band) / c->speed_band));
+        double first_r, first_l;
+        linear_first(tau_r, tau_l, c->tau_max, &first_r, &first_l);
+        tau_r = tau_r + weight * (first_r - tau_r);
+        tau_l = tau_l + weight * (first_l - tau_l);
+    }
+    s->out.tau_r = tau_r;
+    s->out.tau_l = tau_l;
     s->out.vr = k.vr;
     s->out.wr = k.wr;
     s->out.ev = ev;
     s->out.ew = ew;
     s->out.s_v = s_v;
     s->out.s_w = s_w;
-    s->out.lyapunov = lyapunov(xe, ye, the, s->phi1, s->phi2, c->k1, c->k2, c->k3);
+    s->out.th_h = th_h;
+    s->out.lyapunov = lyapunov(xe, ye, th_h, s->phi1, s->phi2, c->k1, c->k2, c->k3);
     s->held_u1 = k.u1;
     s->held_u2 = k.u2;
 }
@@ -828,11 +1102,12 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     s->out.xe = xe;
     s->out.ye = ye;
     s->out.the = the;
+    s->out.saturated = 0; /* the law may set it from the command before it reshapes it (damped law) */
     if (c->paper)
         ismc_law(c, s, xe, ye, the, u->v, u->w, ref.vd, ref.wd, ref.vd_dot, ref.wd_dot);
     else
         kanayama_law(c, s, xe, ye, the, u->v, u->w, ref.vd, ref.wd, ref.vd_dot, ref.wd_dot);
-    s->out.saturated = fabs(s->out.tau_r) > c->tau_max || fabs(s->out.tau_l) > c->tau_max;
+    s->out.saturated = s->out.saturated || fabs(s->out.tau_r) > c->tau_max || fabs(s->out.tau_l) > c->tau_max;
     s->t_prev = t;
     s->has_prev = 1;
     return MODEL_OK;

@@ -7,10 +7,10 @@ typedef struct {
     double t_prev;
     Outputs out;   /* the OUTPUTS attributes of SampledController */
     /* ISMCController */
-    double phi1, phi2, int_v, int_w, e0_v, e0_w;
+    double phi1, phi2, int_v, int_w, e0_v, e0_w, off_w_dot;
     double held_u1, held_u2; /* _held: the filter inputs of the last sample */
     /* the exponentials of the last sample interval (a cache: recomputed when dt changes) */
-    double dt, decay, aux_decay;
+    double dt, aux_decay, decay1, decay2;
 } ModelState;
 
 #endif
