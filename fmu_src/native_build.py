@@ -1,0 +1,244 @@
+"""Build the native (C) WMRController.fmu and WMRPlant.fmu, reproducibly.
+
+The C sources are in ``fmu_src/native/``: the generic FMI 2.0 glue (``src/``), one model folder
+per FMU (``WMRController/``, ``WMRPlant/``) and the standard FMI 2.0 headers (``include/``).
+What the C code must agree on with the Python tables is generated here, never written by hand:
+``config.h`` (the Inputs, Outputs and Parameters structs, model name, GUID, log categories) and
+``variables.c`` (the variable table: names, value references, types, starts, bounds, units),
+from :mod:`fmu_src.description`, which also writes modelDescription.xml for both runtimes.
+
+Each FMU carries ``binaries/linux64`` (the C compiler, ``$CC`` or cc/gcc/clang), ``binaries/win64``
+where ``x86_64-w64-mingw32-gcc`` is found, and ``sources/`` (all files flat, listed in
+``<SourceFiles>``), so a tool can compile it for another platform. The compile flags keep the
+arithmetic that of Python's: ``-ffp-contract=off`` (no fused multiply-add), no fast-math.
+The GUID is a hash of the sources and the description; the zip is written like the python
+runtime's (sorted entries, fixed times), and the compilers run on fixed relative paths, so two
+builds are byte-identical.
+"""
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+from pathlib import Path
+
+from wmr_ismc import controller
+from wmr_ismc.controller.parameters import CHOICES
+
+from . import description
+from .archive import write_zip
+
+log = logging.getLogger(__name__)
+
+NATIVE = Path(__file__).resolve().parent / "native"
+STANDARD_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+GLUE = ("fmi2Functions.c", "model.h")
+MODEL_FILES = ("model.c", "model_state.h")
+SOURCE_FILES = ("fmi2Functions.c", "model.c", "variables.c")  # the translation units
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
+LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")
+# no PE timestamp, no symbol table, no image base hashed from the path: reproducible; the gcc runtime linked in, so the DLL needs only Windows' own
+WINDOWS_FLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
+MINGW = "x86_64-w64-mingw32-gcc"
+INSTALL_HINT = ("install a C compiler to build the native FMUs (Debian/Ubuntu: apt-get install gcc; "
+                "or set CC); the win64 binary needs MinGW-w64 (apt-get install gcc-mingw-w64-x86-64)")
+
+MODELS = {
+    # FMU name: (variables, initial dependencies, signal tables whose attributes name the C fields)
+    "WMRController": (description.controller_variables, description.controller_initial_dependencies,
+                      controller.INPUTS + controller.OUTPUTS),
+    "WMRPlant": (description.plant_variables, description.plant_initial_dependencies, ()),
+}
+
+
+# AddressSanitizer + UndefinedBehaviorSanitizer builds (extra_cflags of build_fmu), for the tests
+# and benchmarks/bench_reliability.py; a host process must preload the runtimes (sanitizer_environment)
+SANITIZER_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
+SANITIZER_REPORTS = ("AddressSanitizer", "runtime error:", "UndefinedBehaviorSanitizer", "LeakSanitizer")
+
+
+class CompilerMissing(RuntimeError):
+    """No C compiler: the native FMUs cannot be built here."""
+
+
+def c_compiler():
+    """The C compiler for this platform (``$CC``, else cc, gcc or clang), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def available():
+    """Whether the native FMUs can be built on this machine."""
+    return c_compiler() is not None
+
+
+def _runtime_library(name):
+    compiler = c_compiler()
+    if compiler is None:
+        return None
+    path = subprocess.run([compiler, f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
+    return path if os.path.isabs(path) and os.path.exists(path) else None
+
+
+def sanitizer_environment(base=None):
+    """``base`` (default os.environ) with the sanitizer runtimes preloaded, so that a Python host
+    can load a SANITIZER_FLAGS build; None if the compiler has no AddressSanitizer runtime.
+    Leak detection is off: the interpreter keeps memory until exit by design."""
+    asan = _runtime_library("libasan.so")
+    if asan is None:
+        return None
+    env = dict(os.environ if base is None else base)
+    env["LD_PRELOAD"] = " ".join(filter(None, (asan, _runtime_library("libubsan.so"))))
+    env["ASAN_OPTIONS"] = "detect_leaks=0:abort_on_error=1"
+    env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
+    return env
+
+
+# -- generated C ------------------------------------------------------------------------------
+
+def _c_string(text):
+    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _c_double(value):
+    if value == float("inf"):
+        return "INFINITY"
+    if value == float("-inf"):
+        return "-INFINITY"
+    return float(value).hex()  # exact: the C double is the Python float
+
+
+def _field(var, attributes):
+    return attributes.get(var.name, var.name.replace(".", "_").replace("-", "_"))
+
+
+def _struct(name, variables, attributes):
+    c_types = {"Real": "double", "Boolean": "fmi2Boolean", "String": "const char *"}
+    lines = [f"typedef struct {{"]
+    lines += [f"    {c_types[v.type]} {_field(v, attributes)}; /* {v.name} [{v.unit}] */" for v in variables]
+    if not variables:
+        lines.append("    char unused;")
+    return lines + [f"}} {name};", ""]
+
+
+def generated_sources(model_name, guid):
+    """{file name: bytes} of config.h and variables.c for ``model_name``."""
+    make_variables, _, signals = MODELS[model_name]
+    variables = make_variables()
+    attributes = {s.name: s.attribute for s in signals}
+    by_causality = {c: [v for v in variables if v.causality == c] for c in ("input", "output", "parameter")}
+    header = ["/* generated by fmu_src/native_build.py from the Python parameter and signal tables: do not edit */",
+              "#ifndef CONFIG_H", "#define CONFIG_H", "", "#include <stddef.h>", "",
+              '#include "fmi2TypesPlatform.h"', "",
+              f"#define MODEL_NAME {_c_string(model_name)}", f"#define INSTANTIATION_TOKEN {_c_string(guid)}",
+              f"#define N_VARIABLES {len(variables)}",
+              "#define LOG_CATEGORIES {" + ", ".join(_c_string(name) for name, _ in description.LOG_CATEGORIES) + "}",
+              ""]
+    for struct, causality in (("Inputs", "input"), ("Outputs", "output"), ("Parameters", "parameter")):
+        header += _struct(struct, by_causality[causality], attributes)
+    header += ["extern const VariableInfo VARIABLES[N_VARIABLES];", "", "#endif", ""]
+
+    struct_of = {"input": "Inputs", "output": "Outputs", "parameter": "Parameters"}
+    table = ["/* generated by fmu_src/native_build.py from the Python parameter and signal tables: do not edit */",
+             "#include <math.h>", "", '#include "model.h"', ""]
+    for name, choices in CHOICES.items():
+        if any(v.name == name for v in variables):
+            table.append(f"static const char *const CHOICES_{_field_name(name)}[] = "
+                         "{" + ", ".join(_c_string(c) for c in choices) + ", NULL};")
+    table += ["", "const VariableInfo VARIABLES[N_VARIABLES] = {"]
+    for reference, v in enumerate(variables):
+        start = v.start if v.type == "Real" and v.start is not None else (1.0 if v.type == "Boolean" and v.start else 0.0)
+        low = -float("inf") if v.low is None else v.low
+        high = float("inf") if v.high is None else v.high
+        choices = f"CHOICES_{_field_name(v.name)}" if v.name in CHOICES else "NULL"
+        table.append(f"    /* {reference} */ {{{_c_string(v.name)}, TYPE_{v.type.upper()}, "
+                     f"CAUSALITY_{v.causality.upper()}, offsetof({struct_of[v.causality]}, {_field(v, attributes)}), "
+                     f"{_c_double(start)}, {_c_string(v.start if v.type == 'String' else '')}, "
+                     f"{_c_double(low)}, {_c_double(high)}, {int(bool(v.strict))}, {choices}, {_c_string(v.unit)}}},")
+    table += ["};", ""]
+    return {"config.h": "\n".join(header).encode(), "variables.c": "\n".join(table).encode()}
+
+
+def _field_name(name):
+    return name.replace(".", "_").replace("-", "_")
+
+
+def hand_written_sources(model_name, model_dir=None):
+    """{file name: bytes} of the glue, the model and the standard headers (flat, as in sources/);
+    the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
+    files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS}
+    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE})
+    files.update({name: (Path(model_dir or NATIVE / model_name) / name).read_bytes() for name in MODEL_FILES})
+    return files
+
+
+# -- compiling ------------------------------------------------------------------------------
+
+def compile_binary(sources_dir, output, compiler, flags, extra_flags=()):
+    """Compile the translation units in ``sources_dir`` into the shared library ``sources_dir/output``
+    (a bare file name: the linker may hash the path it is given into the binary)."""
+    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *SOURCE_FILES, "-o", output, "-lm"]
+    result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed in {sources_dir}:\n{result.stderr.strip()}")
+    if result.stderr.strip():
+        log.warning("%s: %s", Path(compiler).name, result.stderr.strip())
+    return Path(sources_dir) / output
+
+
+def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
+    """Build the native ``model_name``.fmu into ``out_dir``; returns its path.
+
+    ``extra_cflags`` are added to the linux64 compile only (e.g. sanitizers for the tests);
+    ``model_dir`` replaces ``fmu_src/native/<model_name>/`` (model.c and model_state.h).
+
+    Raises
+    ------
+    CompilerMissing
+        If there is no C compiler.
+    """
+    compiler = c_compiler()
+    if compiler is None:
+        raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
+    make_variables, make_dependencies, _ = MODELS[model_name]
+    variables, dependencies = make_variables(), make_dependencies()
+    skeleton = description.skeleton(model_name, variables, "wmr-ismc native (C99)", SOURCE_FILES)
+
+    def xml(guid):
+        return description.rewrite(skeleton, variables, dependencies, guid=guid)
+
+    sources = hand_written_sources(model_name, model_dir)
+    digest = hashlib.sha256(xml(""))
+    for name, data in sorted({**sources, **generated_sources(model_name, "")}.items()):
+        digest.update(name.encode() + b"\0" + data + b"\0")
+    digest.update(" ".join(CFLAGS + tuple(extra_cflags)).encode())
+    guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+    sources.update(generated_sources(model_name, guid))
+
+    entries = {"modelDescription.xml": xml(guid)}
+    entries.update({f"sources/{name}": data for name, data in sources.items()})
+    with tempfile.TemporaryDirectory(prefix="wmr_native_") as tmp:
+        work = Path(tmp) / "sources"
+        work.mkdir()
+        for name, data in sources.items():
+            (work / name).write_bytes(data)
+        linux = compile_binary(work, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
+        entries[f"binaries/linux64/{model_name}.so"] = linux.read_bytes()
+        mingw = shutil.which(MINGW)
+        if mingw is not None:
+            dll = compile_binary(work, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
+            entries[f"binaries/win64/{model_name}.dll"] = dll.read_bytes()
+        else:
+            log.warning("%s not found: %s.fmu has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
+                        MINGW, model_name)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{model_name}.fmu"
+    write_zip(path, entries)
+    log.info("wrote %s (native, guid %s)", path, guid)
+    return path
