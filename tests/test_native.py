@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.validation import validate_fmu
 
 import test_fmu as common
 from wmr_ismc import controller
