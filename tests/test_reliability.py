@@ -511,7 +511,8 @@ def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_pat
 # plant.solver.max_step decides the RK4 substeps of a 1 ms step: 1e-5 s makes a case slow
 # (100 substeps, about 1 ms per step: 2 s for the 2 s run), 1e-9 s makes it run for hours
 # (10^6 substeps per step, the most the plant accepts). Real FMUs, real parameter values.
-SLOW, HANGS = 1e-5, 1e-9
+# SLOW: 200 RK4 substeps per 1 ms step, about 1 s on an idle machine, 4-5 s loaded; HANGS: 10^6
+SLOW, HANGS = 5e-6, 1e-9
 SWEEP_WITH_A_HANG = f"""
 [parameters.max_step]
 targets = ["plant.solver.max_step"]
@@ -550,7 +551,7 @@ def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_
             base, faulty, out=tmp_path / "faulty", fmu_dir=fmu_dir, client=client, progress=False, report=False,
             case_timeout=CASE_TIMEOUT, runtime=runtime)))
         runner.start()
-        # kill -9 the worker process of the slow case a second into it
+        # kill -9 the worker process of the slow case while it runs
         slow_index = [float(v) for v in faulty.parameters[0].values].index(SLOW)
         deadline, victim = time.monotonic() + 120, None
         while victim is None and time.monotonic() < deadline:
@@ -559,7 +560,7 @@ def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_
                     victim = event
             time.sleep(0.05)
         assert victim is not None, "the slow case never started"
-        time.sleep(1.0)
+        time.sleep(0.2)  # into the case, well before it can finish even on an idle machine
         os.kill(victim["pid"], signal.SIGKILL)
         runner.join(timeout=240)
         assert not runner.is_alive(), "the sweep hung"
