@@ -37,7 +37,8 @@ NATIVE = Path(__file__).resolve().parent / "native"
 STANDARD_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 GLUE = ("fmi2Functions.c", "model.h")
 MODEL_FILES = ("model.c", "model_state.h")
-SOURCE_FILES = ("fmi2Functions.c", "model.c", "variables.c")  # the translation units
+# src/ files only some models use: the B-spline fit of CSV references (controller/bspline.py's twin)
+LIBRARIES = {"WMRController": ("bspline.c", "bspline.h"), "WMRPlant": ()}
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
 LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")
 # no PE timestamp, no symbol table, no image base hashed from the path: reproducible; the gcc runtime linked in, so the DLL needs only Windows' own
@@ -168,21 +169,27 @@ def _field_name(name):
     return name.replace(".", "_").replace("-", "_")
 
 
+def source_files(model_name):
+    """The translation units of ``model_name`` (listed in <SourceFiles>, compiled in this order)."""
+    return ("fmi2Functions.c", "model.c", *(name for name in LIBRARIES[model_name] if name.endswith(".c")),
+            "variables.c")
+
+
 def hand_written_sources(model_name, model_dir=None):
-    """{file name: bytes} of the glue, the model and the standard headers (flat, as in sources/);
-    the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
+    """{file name: bytes} of the glue, the model, its libraries and the standard headers (flat, as in
+    sources/); the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
     files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS}
-    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE})
+    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE + LIBRARIES[model_name]})
     files.update({name: (Path(model_dir or NATIVE / model_name) / name).read_bytes() for name in MODEL_FILES})
     return files
 
 
 # -- compiling ------------------------------------------------------------------------------
 
-def compile_binary(sources_dir, output, compiler, flags, extra_flags=()):
-    """Compile the translation units in ``sources_dir`` into the shared library ``sources_dir/output``
+def compile_binary(sources_dir, units, output, compiler, flags, extra_flags=()):
+    """Compile the translation units ``units`` in ``sources_dir`` into the shared library ``sources_dir/output``
     (a bare file name: the linker may hash the path it is given into the binary)."""
-    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *SOURCE_FILES, "-o", output, "-lm"]
+    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *units, "-o", output, "-lm"]
     result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed in {sources_dir}:\n{result.stderr.strip()}")
@@ -207,7 +214,8 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
         raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
     make_variables, make_dependencies, _ = MODELS[model_name]
     variables, dependencies = make_variables(), make_dependencies()
-    skeleton = description.skeleton(model_name, variables, "wmr-ismc native (C99)", SOURCE_FILES)
+    units = source_files(model_name)
+    skeleton = description.skeleton(model_name, variables, "wmr-ismc native (C99)", units)
 
     def xml(guid):
         return description.rewrite(skeleton, variables, dependencies, guid=guid)
@@ -227,11 +235,11 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
         work.mkdir()
         for name, data in sources.items():
             (work / name).write_bytes(data)
-        linux = compile_binary(work, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
+        linux = compile_binary(work, units, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
         entries[f"binaries/linux64/{model_name}.so"] = linux.read_bytes()
         mingw = shutil.which(MINGW)
         if mingw is not None:
-            dll = compile_binary(work, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
+            dll = compile_binary(work, units, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
             entries[f"binaries/win64/{model_name}.dll"] = dll.read_bytes()
         else:
             log.warning("%s not found: %s.fmu has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",

@@ -1,7 +1,8 @@
 /* WMRController: the C twin of controller/, function for function and in the same order of
    operations, so that both compute bit-identical results (compiled with -ffp-contract=off, the
    same libm). The sections follow the Python modules: kinematic.py, dynamic.py,
-   nominal_model.py, hybrid_heading.py, bspline.py, trajectories.py, sampled.py; the equations are at the top of each of them.
+   nominal_model.py, hybrid_heading.py, trajectories.py, sampled.py (bspline.py's twin is src/bspline.c); the
+   equations are at the top of each of them.
    Python's ``a % b``, ``math.hypot``, ``min`` and ``max`` are spelled out (py_mod, py_hypot, py_min, py_max):
    CPython computes them itself, not by the libm call of the same name. No FMI call here: fmi2Functions.c is the glue. */
 #include <math.h>
@@ -9,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bspline.h"
 #include "model.h"
 
 typedef struct {
@@ -334,287 +336,16 @@ static void unicycle_reference(double x, double y, double dx, double dy, double 
 
 typedef enum { KIND_CIRCLE, KIND_FIGURE_EIGHT, KIND_LINE, KIND_CSV } TrajectoryKind;
 
-/* --------------------------------------------------------------------- bspline.py */
-
-#define DEGREE 5               /* quintic: the third derivative (w_d' needs the jerk) is smooth */
-#define PIVOT_TOLERANCE 1e-10  /* a Cholesky pivot below this fraction of its diagonal entry: singular */
-#define STOP_CHECKS_PER_INTERVAL 16
-
-typedef double Piece[DEGREE + 1]; /* Taylor coefficients of one knot interval at its left end */
-typedef double Band[DEGREE + 1];  /* one row of a symmetric band matrix: band[k][d] = A[k][k+d] */
-
-/* the knot vector: DEGREE + 1 copies of each end, intervals - 1 uniform interior knots */
-static void clamped_knots(double t_start, double t_end, long intervals, double *knots)
-{
-    double h = (t_end - t_start) / (double)intervals;
-    long j, k = 0;
-    for (j = 0; j <= DEGREE; j++)
-        knots[k++] = t_start;
-    for (j = 1; j < intervals; j++)
-        knots[k++] = t_start + (double)j * h;
-    for (j = 0; j <= DEGREE; j++)
-        knots[k++] = t_end;
-}
-
-static void basis_values(const double *knots, long span, double t, double values[DEGREE + 1])
-{
-    double left[DEGREE + 1] = {0.0}, right[DEGREE + 1] = {0.0};
-    int j, r;
-    values[0] = 1.0;
-    for (j = 1; j <= DEGREE; j++)
-        values[j] = 0.0;
-    for (j = 1; j <= DEGREE; j++) {
-        double saved = 0.0;
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        for (r = 0; r < j; r++) {
-            double temp = values[r] / (right[r + 1] + left[j - r]);
-            values[r] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        values[j] = saved;
-    }
-}
-
-static void basis_derivatives(const double *knots, long span, double t, int order,
-                              double ders[DEGREE + 1][DEGREE + 1])
-{
-    const int p = DEGREE;
-    double ndu[DEGREE + 1][DEGREE + 1] = {{0.0}}, left[DEGREE + 1] = {0.0}, right[DEGREE + 1] = {0.0};
-    double a[2][DEGREE + 1], factor;
-    int j, r, k;
-    ndu[0][0] = 1.0;
-    for (j = 1; j <= p; j++) {
-        double saved = 0.0;
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        for (r = 0; r < j; r++) {
-            double temp;
-            ndu[j][r] = right[r + 1] + left[j - r];
-            temp = ndu[r][j - 1] / ndu[j][r];
-            ndu[r][j] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        ndu[j][j] = saved;
-    }
-    for (k = 0; k <= order; k++)
-        for (r = 0; r <= p; r++)
-            ders[k][r] = 0.0;
-    for (r = 0; r <= p; r++)
-        ders[0][r] = ndu[r][p];
-    for (r = 0; r <= p; r++) {
-        int s1 = 0, s2 = 1;
-        for (j = 0; j <= p; j++)
-            a[0][j] = a[1][j] = 0.0;
-        a[0][0] = 1.0;
-        for (k = 1; k <= order; k++) {
-            double d = 0.0;
-            int rk = r - k, pk = p - k, j1, j2, swap;
-            if (r >= k) {
-                a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
-                d = a[s2][0] * ndu[rk][pk];
-            }
-            j1 = rk >= -1 ? 1 : -rk;
-            j2 = r - 1 <= pk ? k - 1 : p - r;
-            for (j = j1; j <= j2; j++) {
-                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rk + j];
-                d += a[s2][j] * ndu[rk + j][pk];
-            }
-            if (r <= pk) {
-                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-                d += a[s2][k] * ndu[r][pk];
-            }
-            ders[k][r] = d;
-            swap = s1;
-            s1 = s2;
-            s2 = swap;
-        }
-    }
-    factor = (double)p;
-    for (k = 1; k <= order; k++) {
-        for (r = 0; r <= p; r++)
-            ders[k][r] *= factor;
-        factor *= (double)(p - k);
-    }
-}
-
-/* j of the knot interval [t_start + j h, t_start + (j+1) h) holding t (the last is closed):
-   Python's int() truncates towards zero, then the clamp */
-static long interval_of(double t, double t_start, double h, long intervals)
-{
-    double q = (t - t_start) / h;
-    long j = q >= (double)intervals ? intervals : q <= -1.0 ? -1 : (long)q;
-    return j < 0 ? 0 : j > intervals - 1 ? intervals - 1 : j;
-}
-
-static void normal_equations(const double *ts, const double *xs, const double *ys, size_t count, double t_start,
-                             double h, long intervals, const double *knots, Band *band, double *rhs_x,
-                             double *rhs_y)
-{
-    size_t i;
-    for (i = 0; i < count; i++) {
-        long j = interval_of(ts[i], t_start, h, intervals);
-        double values[DEGREE + 1];
-        int r, q;
-        basis_values(knots, j + DEGREE, ts[i], values);
-        for (r = 0; r <= DEGREE; r++) {
-            double nr = values[r];
-            for (q = r; q <= DEGREE; q++)
-                band[j + r][q - r] += nr * values[q];
-            rhs_x[j + r] += nr * xs[i];
-            rhs_y[j + r] += nr * ys[i];
-        }
-    }
-}
-
-/* the lower factor (factor[i][d] = L[i][i-d]); the index of a pivot that is not positive, or -1 */
-static long banded_cholesky(const Band *band, long size, Band *factor)
-{
-    long i, j, k;
-    for (i = 0; i < size; i++) {
-        for (j = i - DEGREE > 0 ? i - DEGREE : 0; j <= i; j++) {
-            double s = band[j][i - j];
-            for (k = i - DEGREE > 0 ? i - DEGREE : 0; k < j; k++)
-                s -= factor[i][i - k] * factor[j][j - k];
-            if (i == j) {
-                if (!(s > PIVOT_TOLERANCE * band[i][0]))
-                    return i;
-                factor[i][0] = sqrt(s);
-            } else {
-                factor[i][i - j] = s / factor[j][0];
-            }
-        }
-    }
-    return -1;
-}
-
-static void banded_solve(const Band *factor, long size, const double *rhs, double *z, double *x)
-{
-    long i, k;
-    for (i = 0; i < size; i++) {
-        double s = rhs[i];
-        for (k = i - DEGREE > 0 ? i - DEGREE : 0; k < i; k++)
-            s -= factor[i][i - k] * z[k];
-        z[i] = s / factor[i][0];
-    }
-    for (i = size - 1; i >= 0; i--) {
-        double s = z[i];
-        for (k = i + 1; k < (size < i + DEGREE + 1 ? size : i + DEGREE + 1); k++)
-            s -= factor[k][k - i] * x[k];
-        x[i] = s / factor[i][0];
-    }
-}
-
-static void taylor_pieces(const double *coefficients, const double *knots, double t_start, double h, long intervals,
-                          Piece *pieces)
-{
-    long j;
-    for (j = 0; j < intervals; j++) {
-        double ders[DEGREE + 1][DEGREE + 1], factorial = 1.0;
-        int d, r;
-        basis_derivatives(knots, j + DEGREE, t_start + (double)j * h, DEGREE, ders);
-        for (d = 0; d <= DEGREE; d++) {
-            double sum = 0.0;
-            if (d > 0)
-                factorial *= (double)d;
-            for (r = 0; r <= DEGREE; r++)
-                sum += ders[d][r] * coefficients[j + r];
-            pieces[j][d] = sum / factorial;
-        }
-    }
-}
-
-/* y and its first three derivatives at t: Horner on the piece's Taylor polynomial */
-static void evaluate(const Piece *pieces, long intervals, double t_start, double h, double t, double d[4])
-{
-    long j = interval_of(t, t_start, h, intervals);
-    double a0 = pieces[j][0], a1 = pieces[j][1], a2 = pieces[j][2], a3 = pieces[j][3], a4 = pieces[j][4],
-           a5 = pieces[j][5];
-    double u = t - (t_start + (double)j * h);
-    d[0] = a0 + u * (a1 + u * (a2 + u * (a3 + u * (a4 + u * a5))));
-    d[1] = a1 + u * (2.0 * a2 + u * (3.0 * a3 + u * (4.0 * a4 + u * 5.0 * a5)));
-    d[2] = 2.0 * a2 + u * (6.0 * a3 + u * (12.0 * a4 + u * 20.0 * a5));
-    d[3] = 6.0 * a3 + u * (24.0 * a4 + u * 60.0 * a5);
-}
+#define STOP_CHECKS_PER_INTERVAL 16 /* speed checked this often per knot interval of a fitted trajectory */
 
 typedef struct {
     TrajectoryKind kind;
     double x0, y0, radius, rate, phase; /* Circle, FigureEight */
     double dx, dy;                      /* Line */
     double t_start, t_end, t0, h;       /* Sampled */
-    long intervals;
-    Piece *x, *y;
+    size_t intervals;
+    double *x, *y;                      /* Sampled: the fit's pieces (bspline.h) */
 } Trajectory;
-
-/* bspline.fit of the x and y samples into tr */
-static void fit(Trajectory *tr, const double *ts, const double *xs, const double *ys, size_t count,
-                double time_scale, const char *source, Problem *problem)
-{
-    double t_start = ts[0], t_end = ts[count - 1], span = t_end - t_start, steps = nearbyint(span / time_scale);
-    double *knots, *rhs_x, *rhs_y, *cx, *cy, *z, h;
-    long intervals = steps < 1.0 ? 1 : (long)steps, size, singular, j;
-    size_t i;
-    long *counts;
-    Band *band, *factor;
-    if (!((steps < 1.0 ? 1.0 : steps) + DEGREE <= (double)count)) { /* this also bounds intervals */
-        REFUSE(problem, MODEL_ERROR, "%s: %lu samples cannot determine a spline of %.17g coefficients (time scale "
-               "%.17g s over %.17g s): give more samples or a longer trajectory.fit_time_scale", source,
-               (unsigned long)count, (steps < 1.0 ? 1.0 : steps) + DEGREE, time_scale, span);
-        return;
-    }
-    size = intervals + DEGREE;
-    h = span / (double)intervals;
-    counts = calloc((size_t)intervals, sizeof *counts);
-    knots = calloc((size_t)(intervals + 2 * DEGREE + 1), sizeof *knots);
-    band = calloc((size_t)size, sizeof *band);
-    factor = calloc((size_t)size, sizeof *factor);
-    rhs_x = calloc((size_t)size, sizeof *rhs_x);
-    rhs_y = calloc((size_t)size, sizeof *rhs_y);
-    cx = calloc((size_t)size, sizeof *cx);
-    cy = calloc((size_t)size, sizeof *cy);
-    z = calloc((size_t)size, sizeof *z);
-    tr->x = calloc((size_t)intervals, sizeof *tr->x);
-    tr->y = calloc((size_t)intervals, sizeof *tr->y);
-    if (!counts || !knots || !band || !factor || !rhs_x || !rhs_y || !cx || !cy || !z || !tr->x || !tr->y) {
-        REFUSE(problem, MODEL_ERROR, "%s: out of memory for the fit of %lu samples", source, (unsigned long)count);
-        goto done;
-    }
-    for (i = 0; i < count; i++)
-        counts[interval_of(ts[i], t_start, h, intervals)] += 1;
-    for (j = 0; j < intervals; j++) {
-        if (counts[j] == 0) {
-            REFUSE(problem, MODEL_ERROR, "%s: the knot interval [%.6g, %.6g] s holds no sample: use a "
-                   "trajectory.fit_time_scale longer than the gap (now %.17g s)", source, t_start + (double)j * h,
-                   t_start + (double)(j + 1) * h, time_scale);
-            goto done;
-        }
-    }
-    clamped_knots(t_start, t_end, intervals, knots);
-    normal_equations(ts, xs, ys, count, t_start, h, intervals, knots, band, rhs_x, rhs_y);
-    if ((singular = banded_cholesky(band, size, factor)) >= 0) {
-        REFUSE(problem, MODEL_ERROR, "%s: the normal equations are singular at coefficient %ld: some knot intervals "
-               "of %.3g s hold too few samples; use a longer trajectory.fit_time_scale than %.17g s", source,
-               singular, h, time_scale);
-        goto done;
-    }
-    banded_solve(factor, size, rhs_x, z, cx);
-    taylor_pieces(cx, knots, t_start, h, intervals, tr->x);
-    banded_solve(factor, size, rhs_y, z, cy);
-    taylor_pieces(cy, knots, t_start, h, intervals, tr->y);
-    tr->t0 = t_start;
-    tr->h = h;
-    tr->intervals = intervals;
-done:
-    free(counts);
-    free(knots);
-    free(band);
-    free(factor);
-    free(rhs_x);
-    free(rhs_y);
-    free(cx);
-    free(cy);
-    free(z);
-}
 
 static void circle_sample(const Trajectory *c, double t, Reference *ref, Problem *problem)
 {
@@ -646,8 +377,10 @@ static void line_sample(const Trajectory *l, double t, Reference *ref, Problem *
 static void sampled_trajectory(Trajectory *tr, const double *ts, const double *xs, const double *ys, size_t count,
                                double time_scale, const char *source, Problem *problem)
 {
-    size_t i;
-    long checks, k;
+    size_t i, checks, k;
+    char reason[512]; /* the glue's message buffer is as long */
+    const double *columns[2];
+    double *pieces[2];
     tr->kind = KIND_CSV;
     if (count < 4) {
         REFUSE(problem, MODEL_ERROR, "%s: a trajectory needs at least 4 samples of (t, x, y), got %lu", source,
@@ -663,14 +396,20 @@ static void sampled_trajectory(Trajectory *tr, const double *ts, const double *x
     }
     tr->t_start = ts[0];
     tr->t_end = ts[count - 1];
-    fit(tr, ts, xs, ys, count, time_scale, source, problem);
-    if (problem->status != MODEL_OK)
+    columns[0] = xs;
+    columns[1] = ys;
+    if (!bspline_fit(ts, count, columns, 2, time_scale, &tr->t0, &tr->h, &tr->intervals, pieces, reason,
+                     sizeof reason)) {
+        REFUSE(problem, MODEL_ERROR, "%s: %s", source, reason);
         return;
+    }
+    tr->x = pieces[0]; /* owned by the trajectory from here on */
+    tr->y = pieces[1];
     checks = STOP_CHECKS_PER_INTERVAL * tr->intervals;
     for (k = 0; k <= checks; k++) {
         double t = tr->t_start + (tr->t_end - tr->t_start) * (double)k / (double)checks, dx[4], dy[4], speed;
-        evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, dx);
-        evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, dy);
+        bspline_evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, dx);
+        bspline_evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, dy);
         speed = py_hypot(dx[1], dy[1]);
         if (speed < STOPPED_SPEED) {
             REFUSE(problem, MODEL_ERROR, "%s: the fitted trajectory stops near t = %.6g s (speed %.3g m/s): theta_d "
@@ -688,8 +427,8 @@ static void sampled_sample(const Trajectory *tr, double t, Reference *ref, Probl
                tr->t_start, tr->t_end);
         return;
     }
-    evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, x);
-    evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, y);
+    bspline_evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, x);
+    bspline_evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, y);
     unicycle_reference(x[0], y[0], x[1], y[1], x[2], y[2], x[3], y[3], ref, problem);
 }
 
