@@ -86,7 +86,8 @@ def test_model_description_units_capabilities_and_structure(native_fmu_paths, fm
     variables = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.type, v.unit, v.start, v.min,
                              v.max, v.description) for v in md.modelVariables]
     assert variables(native) == variables(python)  # one generator for both runtimes
-    assert source_files(native_fmu_paths["controller"]) == list(native_build.SOURCE_FILES)
+    for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
+        assert source_files(native_fmu_paths[key]) == list(native_build.source_files(model))
 
 
 def test_gauss_seidel_loop_matches_the_library_bit_for_bit(native_fmu_paths, native_unzipped):
@@ -329,45 +330,140 @@ def test_logging_honours_logging_on_and_the_categories(native_fmu_paths, native_
     r.free()
 
 
+def _rows_text(times, x):
+    return "".join(f"{t!r},{x(t)!r},0\n" for t in times).encode()
+
+
+# (file, what the message says, trajectory.fit_time_scale); the fit's refusals mirror tests/test_trajectories.py
 HOSTILE_CSV = {
-    "binary": (b"t,x,y\n0,0,0\n\x00\x01\x02\xff\xfe\n", ":3: NUL byte"),
-    "non-monotone": (b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n2,3,0\n3,4,0\n", "time must increase strictly"),
-    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected three finite numbers"),
-    "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer"),
-    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected three finite numbers"),
-    "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples"),
-    "too few for the fit": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7"),
-    "gap": (b"".join(b"%g,%g,0\n" % (t, t) for t in (0, 1, 2, 3, 4, 5, 6, 7, 8, 14, 15, 16, 17, 18, 19, 20)),
-            "holds no sample"),
+    "binary": (b"t,x,y\n0,0,0\n\x00\x01\x02\xff\xfe\n", ":3: NUL byte", 2.0),
+    "non-monotone": (b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n2,3,0\n3,4,0\n", "time must increase strictly", 2.0),
+    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected three finite numbers", 2.0),
+    "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer", 2.0),
+    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected three finite numbers", 2.0),
+    "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples", 2.0),
+    "too few for the fit": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine a spline "
+                            "of 35 coefficients (time scale 0.1 s over 3.0 s)", 0.1),
+    "gap": (_rows_text([k / 10 for k in [*range(40), *range(120, 160)]], lambda t: t),
+            "the knot interval [3.975, 4.96875] s holds no sample", 1.0),  # 16 intervals of 15.9/16 s
+    "stop": (_rows_text([k / 10 for k in range(101)], lambda t: min(t, 5.0)), "the fitted trajectory stops near t = ",
+             1.0),  # halts at t = 5 s
+    # 3 s / 1e-310 s is inf intervals: the library's round() raises OverflowError, the C fit refuses it
+    "tiny time scale": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine", 1e-310),
+    "four samples for seven coefficients": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7",
+                                            2.0),
     "standing still": (b"".join(b"%g,1.0,2.0\n" % (0.1 * k) for k in range(201)),
-                       "the fitted trajectory stops near t = 0 s"),
+                       "the fitted trajectory stops near t = 0 s", 2.0),
 }
+
+
+# refused by Sampled and bspline.fit with the library's message word for word (the reader's differ:
+# Python's csv module reads NUL bytes and nan, the C reader refuses them itself)
+SAME_MESSAGE = ("too short", "too few for the fit", "gap", "stop", "four samples for seven coefficients",
+                "standing still")
+
+
+def _library_refusal(path, time_scale):
+    from wmr_ismc.controller import trajectories
+    with pytest.raises(ValueError) as refused:
+        trajectories.read_csv(str(path), time_scale)
+    return str(refused.value)
 
 
 @pytest.mark.parametrize("case", sorted(HOSTILE_CSV))
 def test_hostile_trajectory_files_are_an_error_naming_the_line(case, native_fmu_paths, native_unzipped, tmp_path):
-    data, reason = HOSTILE_CSV[case]
+    """fmi2Error naming the file and the problem; the trajectory's and the fit's refusals in the library's words."""
+    data, reason, time_scale = HOSTILE_CSV[case]
     path = tmp_path / "hostile.csv"
     path.write_bytes(data)
     r = Raw(native_fmu_paths, native_unzipped, "controller")
     assert r.set_string("trajectory.kind", "csv") == OK and r.set_string("trajectory.file", str(path)) == OK
+    assert r.set_real("trajectory.fit_time_scale", time_scale) == OK
     assert r.init() == ERROR
-    assert any(reason in m for _, _, m in r.messages), r.messages
+    errors = [m for status, _, m in r.messages if status == ERROR]
+    assert any(reason in m for m in errors), r.messages
+    if case in SAME_MESSAGE:
+        library = _library_refusal(path, time_scale)
+        assert any(m.endswith(library) for m in errors), (library, errors)
     r.free()
-
-
-def test_csv_trajectory_matches_the_library(native_fmu_paths, tmp_path):
+@pytest.mark.parametrize("law", controller.parameters.LAWS)
+def test_csv_trajectory_matches_the_library(law, native_fmu_paths, fmu_paths, tmp_path):
+    """A CSV path (0.25 s samples, knots 1.3 s apart) in closed loop under each law: native == pythonfmu
+    bit for bit, both == the in-process loop to rounding (the master's time is t_k + h)."""
     path = tmp_path / "wiggle.csv"
     ts = np.arange(0.0, 12.01, 0.25)
     path.write_text("t,x,y\n" + "".join(f"{float(t)!r},{float(2 * np.cos(0.3 * t))!r},{float(np.sin(0.3 * t) + 0.1 * np.sin(t))!r}\n"
                                         for t in ts))
-    scenario = scenarios.load("paper-circle").replace(stop_time=10.0, controller={"trajectory.kind": "csv",
-                                                                                   "trajectory.file": str(path)})
+    scenario = scenarios.load("paper-circle").replace(stop_time=10.0, controller={
+        "law": law, "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.3})
     a = _rows(lambda cb: master.run(scenario, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
                                     on_row=cb))
     b = _rows(lambda cb: inprocess.run(scenario, on_row=cb))
-    print(f"csv trajectory: native vs in-process max |diff| {np.abs(a - b).max():.3g}")
-    assert np.abs(a - b).max() <= 1e-9
+    c = _rows(lambda cb: master.run(scenario.replace(stop_time=4.0), on_row=cb,
+                                    fmus={k: fmu_paths[k] for k in ("controller", "plant")}))
+    print(f"csv trajectory, law {law}: native vs in-process max |diff| {np.abs(a - b).max():.3g}, "
+          f"native vs pythonfmu over 4 s {np.abs(a[:len(c)] - c).max():.3g}")
+    assert a.shape == b.shape and np.abs(a - b).max() <= 1e-9
+    assert np.array_equal(a[:len(c)], c)
+
+
+def _path(t):
+    """The shipped own-path example's curve (cosim/scenarios/own-path.csv) and its velocity."""
+    x, y = 0.4 * t + 0.5 * np.sin(0.3 * t), np.sin(0.15 * t) + 0.3 * np.sin(0.4 * t + 1.0)
+    dx, dy = 0.4 + 0.15 * np.cos(0.3 * t), 0.15 * np.cos(0.15 * t) + 0.12 * np.cos(0.4 * t + 1.0)
+    return x, y, dx, dy
+
+
+# (sample times, time scale, noise): 10 Hz, 100 Hz, 1 kHz, irregular with 1 mm noise; 25 s / 2 s = 12.5
+# knot intervals rounds half to even (12), 25 s / 1.4 s = 17.86 to 18
+FIT_CASES = {
+    "10 Hz": (np.arange(251) / 10.0, 2.0, 0.0),
+    "100 Hz": (np.arange(2501) / 100.0, 1.4, 0.0),
+    "1 kHz": (np.arange(25001) / 1000.0, 2.0, 0.0),
+    "irregular, noisy": (np.concatenate([[0.0], np.sort(np.random.default_rng(5).uniform(0.0, 25.0, 700)), [25.0]]),
+                         2.0, 1e-3),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FIT_CASES))
+def test_the_c_fit_gives_the_library_reference_bit_for_bit(case, native_fmu_paths, native_unzipped, tmp_path):
+    """The controller FMU alone, open loop, sampled at steps that cross every knot: reference.* (x_d, y_d;
+    theta_d and v_d from x', y'; w_d from x'', y'') and, with the baseline law, tau.* (which hold v_d' and
+    w_d', so x''' and y''') equal the library's controller on its own fit of the same file."""
+    ts, time_scale, noise = FIT_CASES[case]
+    x, y, _, _ = _path(ts)
+    rng = np.random.default_rng(11)
+    x, y = x + noise * rng.standard_normal(len(ts)), y + noise * rng.standard_normal(len(ts))
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y\n" + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(ts, x, y)))
+    params = {"law": "baseline", "trajectory.kind": "csv", "trajectory.file": str(path),
+              "trajectory.fit_time_scale": time_scale}
+    pose = {"pose.x": 0.1, "pose.y": -0.2, "pose.theta": 0.3, "velocity.v": 0.2, "velocity.w": -0.1}
+    names = ("reference.x", "reference.y", "reference.theta", "reference.v", "reference.w", "tau.right", "tau.left")
+    fmu = common.Slave(native_fmu_paths["controller"], native_unzipped["controller"], "fit-" + case)
+    fmu.init(**params)
+    fmu.set(**pose)
+    fmu.fmu.exitInitializationMode()
+    library = controller.make_controller(params)
+    step, t = 0.0173, 0.0  # no divisor of a knot spacing: the samples fall everywhere in the intervals
+    native, python, times = [], [], []
+    while True:
+        native.append(fmu.get(*names))
+        library.sample(t, *pose.values())
+        python.append([library.xd, library.yd, library.thd, library.vd, library.wd, library.tau_r, library.tau_l])
+        times.append(t)
+        if t + step > ts[-1]:
+            break
+        fmu.fmu.doStep(t, step)
+        t += step
+    fmu.free()
+    native, python = np.array(native), np.array(python)
+    exact = _path(np.array(times))
+    speed_error = np.abs(native[:, 3] - np.hypot(exact[2], exact[3])).max()
+    print(f"{case}: {len(native)} samples, native vs library max |diff| {np.abs(native - python).max():.3g}, "
+          f"|v_d - exact| <= {speed_error:.3g} m/s")
+    assert np.array_equal(native, python)
+    assert speed_error < 5e-3  # and it is the path: a check of what both fitted, independent of the code
 
 
 # -- sanitizers and memory --------------------------------------------------------------------------
@@ -407,18 +503,25 @@ import test_native
 from fmpy import extract
 paths = {"controller": sys.argv[2]}
 unzipped = {"controller": extract(sys.argv[2])}
-for i, (data, reason) in enumerate(test_native.HOSTILE_CSV.values()):
+for i, (data, reason, time_scale) in enumerate(test_native.HOSTILE_CSV.values()):
     path = f"{sys.argv[3]}/{i}.csv"
     open(path, "wb").write(data)
     r = test_native.Raw(paths, unzipped, "controller")
     r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
-    assert r.init() == 3, reason
+    r.set_real("trajectory.fit_time_scale", time_scale)
+    assert r.init() == 3 and any(reason in m for _, _, m in r.messages), (reason, r.messages[-1:])
     r.free()
 big = f"{sys.argv[3]}/big.csv"
-with open(big, "w") as f:  # more samples than the reader takes
+with open(big, "w") as f:  # the most samples the reader takes: fitted (500,000 knot intervals) and stepped
     f.write("t,x,y\n")
-    for k in range(1_000_001):
+    for k in range(1_000_000):
         f.write(f"{k},{k},0\n")
+r = test_native.Raw(paths, unzipped, "controller")
+r.set_string("law", "baseline"); r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
+assert r.init() == 0 and all(r.step(k * 0.5, 0.5) == 0 for k in range(100)), r.messages[-1:]
+r.free()
+with open(big, "a") as f:  # one more than the reader takes
+    f.write("1000000,1000000,0\n")
 r = test_native.Raw(paths, unzipped, "controller")
 r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
 assert r.init() == 3 and any("more than 1000000 samples" in m for _, _, m in r.messages), r.messages[-1:]
