@@ -181,31 +181,41 @@ def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzi
     assert np.abs(np.array(pose) - python_pose).max() <= 1e-9
 
 
-def test_fmu_compiles_from_its_own_sources(native_fmu_paths, native_unzipped, tmp_path):
+OWN_PATH = scenarios.load("own-path").controller["trajectory.file"]  # the shipped CSV, an absolute path
+# (model, parameters, inputs held over the steps); the controller's through the CSV fit (bspline.c)
+REBUILT = {"plant": ("WMRPlant", {}, {"tau.right": 0.4, "tau.left": -0.2}),
+           "controller": ("WMRController", {"law": "baseline", "trajectory.kind": "csv", "trajectory.file": OWN_PATH},
+                          {"pose.x": 0.1, "pose.y": 0.2})}
+
+
+@pytest.mark.parametrize("key", sorted(REBUILT))
+def test_fmu_compiles_from_its_own_sources(key, native_fmu_paths, native_unzipped, tmp_path):
+    model, params, inputs = REBUILT[key]
     sources = tmp_path / "sources"
-    with zipfile.ZipFile(native_fmu_paths["plant"]) as archive:
+    with zipfile.ZipFile(native_fmu_paths[key]) as archive:
         for name in archive.namelist():
             if name.startswith("sources/"):
                 (sources / Path(name).name).parent.mkdir(exist_ok=True)
                 (sources / Path(name).name).write_bytes(archive.read(name))
     unzipped = tmp_path / "rebuilt"
-    shutil.copytree(native_unzipped["plant"], unzipped)
-    binary = unzipped / "binaries" / "linux64" / "WMRPlant.so"
+    shutil.copytree(native_unzipped[key], unzipped)
+    binary = unzipped / "binaries" / "linux64" / f"{model}.so"
     binary.unlink()
     # only what the model description lists, no flags of ours beyond what C99 and a shared library need
     subprocess.run([native_build.c_compiler(), "-std=c99", "-shared", "-fPIC", "-ffp-contract=off", "-O2",
-                    *source_files(native_fmu_paths["plant"]), "-o", str(binary), "-lm"], cwd=sources, check=True)
+                    *source_files(native_fmu_paths[key]), "-o", str(binary), "-lm"], cwd=sources, check=True)
     rows = {}
-    for label, directory in (("shipped", native_unzipped["plant"]), ("rebuilt", str(unzipped))):
-        s = common.Slave(native_fmu_paths["plant"], directory, label)
-        s.init()
-        s.set(**{"tau.right": 0.4, "tau.left": -0.2})
+    for label, directory in (("shipped", native_unzipped[key]), ("rebuilt", str(unzipped))):
+        s = common.Slave(native_fmu_paths[key], directory, label)
+        s.init(**params)
+        s.set(**inputs)
         s.fmu.exitInitializationMode()
+        rows["start"] = s.get(*s.outputs)
         for k in range(100):
             s.fmu.doStep(k * 1e-3, 1e-3)
         rows[label] = s.get(*s.outputs)
         s.free()
-    assert rows["rebuilt"] == rows["shipped"] and rows["shipped"][0] != 1.5  # and it moved
+    assert rows["rebuilt"] == rows["shipped"] and rows["shipped"] != rows["start"]  # and it moved
 
 
 def test_win64_dll_exports_every_fmi2_function(native_fmu_paths, tmp_path):
