@@ -165,7 +165,8 @@ def test_the_wheel_installs_only_its_own_top_level_name(wheel):
     assert top == {"wmr_ismc"}
     # what a run needs beyond the Python modules: packaged data and the bundled adapters
     data = [p for folder, patterns in (("cosim/scenarios", ("*.toml", "*.csv")), ("cosim/sweeps", ("*.toml",)),
-                                       ("fmu_src/python", ("*.py",)))
+                                       ("fmu_src/python", ("*.py",)), ("fmu_src/native/src", ("*.c", "*.h")),
+                                       ("fmu_src/native/WMRController", ("*.c", "*.h")))
             for pattern in patterns for p in (ROOT / folder).glob(pattern)]
     assert len(data) > 10
     missing = [p for p in data if f"wmr_ismc/{p.relative_to(ROOT).as_posix()}" not in names]
