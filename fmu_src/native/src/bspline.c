@@ -7,7 +7,7 @@
        (B^T B) c = B^T y,   B_ik = N_k(t_i)                          banded Cholesky, bandwidth p
        y(t) = sum_{d=0..5} a_{j,d} u^d,   u = t - (t_0 + j h)        Taylor piece of interval j
 
-   Python's round() is round-half-even: rint under the default rounding mode. Python 3.11's sum()
+   Python's round() is round-half-even: nearbyint under the default rounding mode. Python 3.11's sum()
    of floats adds left to right from 0 (3.12 compensates, and would no longer match). */
 #include "bspline.h"
 
@@ -239,7 +239,7 @@ static void free_columns(double **pieces, size_t n_columns)
 int bspline_fit(const double *ts, size_t count, const double *const *columns, size_t n_columns, double time_scale,
                 double *t_start_out, double *h_out, size_t *intervals_out, double **pieces, char *why, size_t n)
 {
-    double t_start = ts[0], t_end = ts[count - 1], ratio = rint((t_end - t_start) / time_scale), h;
+    double t_start = ts[0], t_end = ts[count - 1], ratio = nearbyint((t_end - t_start) / time_scale), h;
     double *knots = NULL, (*band)[DEGREE + 1] = NULL, (*factor)[DEGREE + 1] = NULL, *scratch = NULL;
     double **rhs = NULL;
     size_t intervals, size, i, c, *counts = NULL;
