@@ -360,6 +360,10 @@ HOSTILE_CSV = {
              1.0),  # halts at t = 5 s
     # 3 s / 1e-310 s is inf intervals: the library's round() raises OverflowError, the C fit refuses it
     "tiny time scale": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine", 1e-310),
+    # t_end - t_start overflows to inf: the library's round() raises OverflowError again
+    "span beyond the largest double": (b"-1e308,0,0\n-1e300,1,0\n1e300,2,0\n1e308,3,0\n",
+                                       "4 samples cannot determine a spline of inf coefficients (time scale 2.0 s "
+                                       "over inf s)", 2.0),
     "four samples for seven coefficients": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7",
                                             2.0),
     "standing still": (b"".join(b"%g,1.0,2.0\n" % (0.1 * k) for k in range(201)),

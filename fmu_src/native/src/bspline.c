@@ -19,11 +19,15 @@
 #define DEGREE BSPLINE_DEGREE
 #define PIVOT_TOLERANCE 1e-10 /* a Cholesky pivot below this fraction of its diagonal entry: singular */
 
-/* Python's repr of a finite float: the fewest significant digits that read back as x, in fixed
-   notation with at least one decimal for exponents -4..15, else as %e writes them ('1e-05') */
+/* Python's repr of a float: the fewest significant digits that read back as x, in fixed notation
+   with at least one decimal for exponents -4..15, else as %e writes them ('1e-05'); 'inf', 'nan' */
 static const char *py_repr(double x, char text[32])
 {
     int precision, exponent;
+    if (!isfinite(x)) {
+        snprintf(text, 32, "%s", isnan(x) ? "nan" : x > 0.0 ? "inf" : "-inf");
+        return text;
+    }
     for (precision = 1; precision <= 17; precision++) {
         snprintf(text, 32, "%.*e", precision - 1, x);
         if (strtod(text, NULL) == x)
