@@ -120,7 +120,7 @@ def _field(var, attributes):
 
 def _struct(name, variables, attributes):
     c_types = {"Real": "double", "Boolean": "fmi2Boolean", "String": "const char *"}
-    lines = [f"typedef struct {{"]
+    lines = ["typedef struct {"]
     lines += [f"    {c_types[v.type]} {_field(v, attributes)}; /* {v.name} [{v.unit}] */" for v in variables]
     if not variables:
         lines.append("    char unused;")
