@@ -27,8 +27,8 @@ from wmr_ismc.controller import check, trajectories
 from wmr_ismc.controller.trajectories import unicycle_reference
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
-from wmr_ismc.cosim.results import csv_file as results
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import csv_file as results
+from wmr_ismc.cosim.records import metrics
 
 OUT = Path("results/bench_csv_paths")
 RATES = (10, 100, 1000)

@@ -26,7 +26,7 @@ import numpy as np
 from wmr_ismc.controller.parameters import DEFAULTS
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import metrics
 
 XY = (-3.0, -1.5, 0.0, 1.5, 3.0)
 HEADINGS = tuple(k * math.pi / 4 for k in range(-3, 5))

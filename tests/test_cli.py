@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from fmpy.util import read_csv
 
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import metrics
 from wmr_ismc.fmu_src import native_build
-from wmr_ismc.cosim.results.plots import RUN_FIGURES
+from wmr_ismc.cosim.records.plots import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
 

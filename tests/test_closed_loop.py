@@ -8,7 +8,7 @@ import pytest
 from wmr_ismc.controller import check
 from wmr_ismc.controller.parameters import DEFAULTS
 from wmr_ismc.cosim.engine import inprocess
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import metrics
 from wmr_ismc.cosim.config import scenario
 
 

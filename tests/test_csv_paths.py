@@ -9,7 +9,7 @@ from wmr_ismc.controller import check, trajectories
 from wmr_ismc.controller.trajectories import unicycle_reference
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import metrics
 
 STOP = 60.0
 END_MARGIN = 5.0  # s, about two knot spacings of the default fit

@@ -22,12 +22,12 @@ ALLOWED = {
     "plant": set(),
     "fmu_src": {"controller", "plant"},
     "cosim.config": {"controller", "plant"},
-    "cosim.results": set(),
+    "cosim.records": set(),
     "cosim.engine": {"fmu_src", "controller", "plant"},
-    "cosim.linear": {"cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
-    "cosim.sweep": {"cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
-    "cosim.tune": {"cosim.linear", "cosim.engine", "cosim.results", "cosim.config", "fmu_src", "controller", "plant"},
-    "cosim.commands": {"cosim.linear", "cosim.sweep", "cosim.tune", "cosim.engine", "cosim.results", "cosim.config",
+    "cosim.linear": {"cosim.engine", "cosim.records", "cosim.config", "fmu_src", "controller", "plant"},
+    "cosim.sweep": {"cosim.engine", "cosim.records", "cosim.config", "fmu_src", "controller", "plant"},
+    "cosim.tune": {"cosim.linear", "cosim.engine", "cosim.records", "cosim.config", "fmu_src", "controller", "plant"},
+    "cosim.commands": {"cosim.linear", "cosim.sweep", "cosim.tune", "cosim.engine", "cosim.records", "cosim.config",
                        "fmu_src", "controller", "plant"},
     "cosim": {"cosim.commands"},  # cli.py
 }
@@ -133,7 +133,7 @@ def test_every_package_has_a_docstring_and_every_named_package_exists():
     missing = [str(p.relative_to(ROOT)) for p in packages if not ast.get_docstring(ast.parse((p / "__init__.py").read_text()))]
     assert not missing, f"packages without a docstring: {missing}"
     named = set(re.findall(r"`((?:cosim|fmu_src|controller|plant)(?:/[a-z_]+)*)/`", ARCHITECTURE.read_text()))
-    assert {"cosim/engine", "cosim/linear", "cosim/sweep", "cosim/results", "cosim/commands", "cosim/config"} <= named
+    assert {"cosim/engine", "cosim/linear", "cosim/sweep", "cosim/records", "cosim/commands", "cosim/config"} <= named
     absent = [n for n in named if not (ROOT / n / "__init__.py").is_file()]
     assert not absent, f"docs/architecture.md names packages that do not exist: {absent}"
     rooms = {p.relative_to(ROOT).as_posix() for p in packages if p.parent.name == "cosim"} - {"cosim/scenarios",

@@ -14,7 +14,7 @@ from fmpy.util import read_csv
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.engine import libcosim as libcosim_engine
 from wmr_ismc.cosim.engine import master
-from wmr_ismc.cosim.results import csv_file as results
+from wmr_ismc.cosim.records import csv_file as results
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine.master import Connection, FmuError, SspError, WiringError
 

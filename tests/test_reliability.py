@@ -20,7 +20,7 @@ import pytest
 from fmpy import platform, sharedLibraryExtension
 
 from wmr_ismc.cosim.engine import master
-from wmr_ismc.cosim.results import csv_file as results
+from wmr_ismc.cosim.records import csv_file as results
 from test_fmu import HOST, run_host
 
 pytestmark = pytest.mark.fmu

@@ -8,7 +8,7 @@ import sys
 import pytest
 from fmpy.util import read_csv
 
-from wmr_ismc.cosim.results import metrics
+from wmr_ismc.cosim.records import metrics
 from wmr_ismc.cosim.config import scenario
 
 

@@ -14,8 +14,8 @@ from wmr_ismc.controller.parameters import DEFAULTS
 
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
-from ..results import csv_file as results
-from ..results import metrics, plots
+from ..records import csv_file as results
+from ..records import metrics, plots
 from . import run as run_command
 
 log = logging.getLogger(__name__)
@@ -92,7 +92,7 @@ def table(summaries):
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     first = next(iter(summaries.values()))
     lines += ["", f"Scenario `{first['scenario']}`, engine {first['engine']}, step {first['step_s']} s, "
-                  f"stop {first['stop_time_s']} s. Metrics as defined in `cosim/results/metrics.py` "
+                  f"stop {first['stop_time_s']} s. Metrics as defined in `cosim/records/metrics.py` "
                   f"(late = last quarter of the run; settling band {metrics.SETTLE_BAND} m)."]
     return "\n".join(lines) + "\n"
 

@@ -19,8 +19,8 @@ from wmr_ismc.controller.parameters import LAWS
 from ..config import scenario as scenarios
 from ..engine import inprocess
 from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
-from ..results import csv_file as results
-from ..results import metrics, plots
+from ..records import csv_file as results
+from ..records import metrics, plots
 
 log = logging.getLogger(__name__)
 CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline

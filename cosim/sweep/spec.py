@@ -81,7 +81,7 @@ import wmr_ismc.plant.parameters as plant_parameters
 
 from ..config import packaged
 from ..engine import inprocess
-from ..results import metrics
+from ..records import metrics
 
 log = logging.getLogger(__name__)
 
@@ -119,7 +119,7 @@ Case.__doc__ = "One co-simulation: its position, id, the swept values by label a
 
 
 def metric_names():
-    """Names of the fields of :func:`cosim.results.metrics.summarize`, in its order."""
+    """Names of the fields of :func:`cosim.records.metrics.summarize`, in its order."""
     # summarize is the one definition of the metrics; ask it rather than repeat the list
     probe = np.zeros(2, dtype=[(n, float) for n in ("time",) + inprocess.RECORDED])
     probe["time"] = (0.0, 1.0)

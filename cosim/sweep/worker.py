@@ -20,7 +20,7 @@ import numpy as np
 
 from ..config import scenario as scenarios
 from ..engine import inprocess
-from ..results import metrics
+from ..records import metrics
 from .spec import FMU_NAMES, Diverged
 
 log = logging.getLogger(__name__)

@@ -31,7 +31,7 @@ from wmr_ismc.controller.kinematic import filter_sigmas
 
 from ..engine import inprocess
 from ..linear.kinematic_modes import damping, reference_points, slowest_mode
-from ..results import metrics
+from ..records import metrics
 
 log = logging.getLogger(__name__)
 DIVERGED_M = 5.0  # a run whose position error grows this far beyond its start is stopped: it has lost the path

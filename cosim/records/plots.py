@@ -1,6 +1,6 @@
 """PNG figures of runs, in the layout of the paper's Figs. 5-16.
 
-Every function takes result arrays as read by :func:`cosim.results.csv_file.read` (columns of
+Every function takes result arrays as read by :func:`cosim.records.csv_file.read` (columns of
 :data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
 paths. matplotlib runs on the Agg backend, so no display is needed.
 """
