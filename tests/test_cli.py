@@ -2,27 +2,25 @@
 
 import json
 import math
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
 
+import cli_runner
 from wmr_ismc.cosim.records import metrics
 from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.records.plots import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
 
-ROOT = Path(__file__).resolve().parent.parent
 FIGURES = ["fig05_trajectory.png"] + [f"{stem}.png" for stem, *_ in RUN_FIGURES]
 
 
 def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})
+    # a bare environment: nothing of this shell's is needed
+    return cli_runner.run_cli(*args, cwd=cwd, env={"PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})
 
 
 def _check_summary(out, engine):

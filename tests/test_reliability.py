@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from fmpy import platform, sharedLibraryExtension
 
+from cli_runner import run_cli
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.records import csv_file as results
 from test_fmu import HOST, run_host
@@ -139,15 +140,19 @@ print(json.dumps({"status": status, "finite": sum(v == v for v in values)}))
 """
 
 
+def _shared_library(folder, name, source):
+    """``folder/name.so`` compiled by gcc from the C text ``source``."""
+    (folder / f"{name}.c").write_text(source)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(folder / f"{name}.so"), str(folder / f"{name}.c")],
+                   check=True, capture_output=True, timeout=60)
+    return folder / f"{name}.so"
+
+
 @pytest.fixture(scope="module")
 def heap_guard(tmp_path_factory):
     if shutil.which("gcc") is None:
         pytest.skip("needs gcc to build the C++ heap guard")
-    tmp = tmp_path_factory.mktemp("guard")
-    (tmp / "guard.c").write_text(HEAP_GUARD_C)
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(tmp / "guard.so"), str(tmp / "guard.c")],
-                   check=True, capture_output=True, timeout=60)
-    return tmp / "guard.so"
+    return _shared_library(tmp_path_factory.mktemp("guard"), "guard", HEAP_GUARD_C)
 
 
 @pytest.mark.parametrize("key, name, value, free", [("plant", "tau.left", "nan", False),
@@ -329,9 +334,7 @@ def faulty_fmu(tmp_path_factory):
     if shutil.which("gcc") is None:
         pytest.skip("needs gcc to build the failing C FMU")
     tmp = tmp_path_factory.mktemp("faulty")
-    (tmp / "faulty.c").write_text(FAULTY_C)
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", str(tmp / "Faulty.so"), str(tmp / "faulty.c")],
-                   check=True, capture_output=True, timeout=60)
+    _shared_library(tmp, "Faulty", FAULTY_C)
     return _zip(tmp / "Faulty.fmu", {"modelDescription.xml": FAULTY_XML,
                                      f"binaries/{platform}/Faulty{sharedLibraryExtension}":
                                          (tmp / "Faulty.so").read_bytes()})
@@ -465,9 +468,6 @@ def test_hostile_ssps_are_refused_and_nothing_is_written_outside(fmu_paths, tmp_
 
 # -- the command line: failures exit non-zero, results are deterministic --------------------------------
 
-def _cli(args, cwd, timeout=120):
-    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
 
 def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_paths, tmp_path):
@@ -477,8 +477,8 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
         shutil.copy(fmu_paths[key], fmu_dir)
     data = (fmu_dir / "WMRPlant.fmu").read_bytes()
     (fmu_dir / "WMRPlant.fmu").write_bytes(data[:1000])  # truncated
-    out = _cli(["run", "--stop", "0.1", "--no-plot", "--runtime", "python", "--fmu-dir", str(fmu_dir.parent), "--out",
-                "broken"], tmp_path)
+    out = run_cli("run", "--stop", "0.1", "--no-plot", "--runtime", "python", "--fmu-dir", str(fmu_dir.parent), "--out",
+                  "broken", cwd=tmp_path, timeout=120)
     assert out.returncode == 1, out.stderr
     assert "FMU 'plant' at t = 0 s" in out.stderr and "not a zip archive" in out.stderr
 
@@ -488,8 +488,8 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
     (tmp_path / "short.toml").write_text('stop_time = 3.0\n[controller.trajectory]\nkind = "csv"\n'
                                          'file = "short.csv"\n[plant.initial]\nx = 2.0\ny = 0.0\ntheta = 1.5707963\n')
     shutil.copy(fmu_paths["plant"], fmu_dir)
-    out = _cli(["run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--runtime", "python",
-                "--fmu-dir", str(fmu_dir.parent), "--out", "failing"], tmp_path)
+    out = run_cli("run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--runtime", "python",
+                  "--fmu-dir", str(fmu_dir.parent), "--out", "failing", cwd=tmp_path, timeout=120)
     assert out.returncode == 1, out.stderr
     assert "FMU 'controller': fmi2DoStep returned discard at t = 1 s" in out.stderr
     partial = np.loadtxt(tmp_path / "failing" / "results.csv", delimiter=",", skiprows=1)

@@ -2,12 +2,11 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 from fmpy.util import read_csv
 
+from cli_runner import run_cli
 from wmr_ismc.cosim.records import metrics
 from wmr_ismc.cosim.config import scenario
 
@@ -51,9 +50,6 @@ def test_unknown_scenario_name_lists_the_builtins():
         scenario.load("paper-circel")
 
 
-def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
 
 
 def test_run_command_writes_results_and_a_summary_that_the_csv_reproduces(tmp_path):
