@@ -12,6 +12,16 @@ import numpy as np
 SETTLE_BAND = 0.01  # m
 
 
+def settle_time(t, position_error, band=SETTLE_BAND):
+    """The time from which the position error stays below ``band`` to the end; NaN if it never does."""
+    outside = np.flatnonzero(position_error >= band)
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] + 1 < len(t):
+        return float(t[outside[-1] + 1])
+    return math.nan  # never settled
+
+
 def summarize(data, tau_max):
     """Metrics of a structured array with the columns that the runners record.
 
@@ -34,13 +44,7 @@ def summarize(data, tau_max):
     excess = np.abs(commanded - np.clip(commanded, -tau_max, tau_max)).sum(axis=0)
     observer_error = np.maximum(np.abs(data["estimate.right"] - data["disturbance.right"]),
                                 np.abs(data["estimate.left"] - data["disturbance.left"]))
-    outside = np.flatnonzero(position_error >= SETTLE_BAND)
-    if outside.size == 0:
-        settle = float(t[0])
-    elif outside[-1] + 1 < len(t):
-        settle = float(t[outside[-1] + 1])
-    else:
-        settle = math.nan  # never settled
+    settle = settle_time(t, position_error)
     applied = np.stack([data["tau_applied.right"], data["tau_applied.left"]])
     return {
         "pos_err_late_max_m": float(position_error[late].max()),

@@ -1,77 +1,64 @@
-"""PNG figures of runs, in the layout of the paper's Figs. 5-16.
+"""PNG figures of runs, in the layout of the paper's Figs. 5-16, drawn to be read (see :mod:`.drawing`).
 
 Every function takes result arrays as read by :func:`cosim.records.csv_file.read` (columns of
 :data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
-paths. matplotlib runs on the Agg backend, so no display is needed.
+paths. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
+that the millimetres of the late error show beside the metres of the start; the reference is drawn
+on top in black dashes; limits are lines with a legend entry.
 """
 
-import logging
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+from . import drawing
+from .drawing import LIMIT, REFERENCE
+from .metrics import SETTLE_BAND, settle_time
 
-log = logging.getLogger(__name__)
-
-# one figure per paper figure of a single run: (file stem, title, y label, [(column, label)])
-RUN_FIGURES = (
-    ("fig06_pose_errors", "Pose errors in the robot frame", "error",
-     [("error.x", "x_e (m)"), ("error.y", "y_e (m)"), ("error.theta", "theta_e (rad)")]),
-    ("fig07_linear_velocity", "Linear velocity: desired, virtual, actual", "v (m/s)",
-     [("reference.v", "v_d"), ("virtual.v", "v_r"), ("velocity.v", "v")]),
-    ("fig08_angular_velocity", "Angular velocity: desired, virtual, actual", "w (rad/s)",
-     [("reference.w", "w_d"), ("virtual.w", "w_r"), ("velocity.w", "w")]),
-    ("fig09_velocity_errors", "Velocity errors", "error",
-     [("error.v", "v - v_r (m/s)"), ("error.w", "w - w_r (rad/s)")]),
-    ("fig10_torques", "Wheel torques: commanded and applied", "torque (N.m)",
-     [("tau.right", "commanded right"), ("tau.left", "commanded left"),
-      ("tau_applied.right", "applied right"), ("tau_applied.left", "applied left")]),
-    ("fig11_disturbance_right", "Disturbance at the right wheel: estimate and truth", "torque (N.m)",
-     [("disturbance.right", "true"), ("estimate.right", "estimate")]),
-    ("fig12_disturbance_left", "Disturbance at the left wheel: estimate and truth", "torque (N.m)",
-     [("disturbance.left", "true"), ("estimate.left", "estimate")]),
-    ("fig13_sliding_variables", "Sliding variables", "s",
-     [("sliding.v", "s_v (m/s)"), ("sliding.w", "s_w (rad/s)")]),
-)
-
-# overlays of several runs: (file stem, title, y label, column)
+# the figures of one run (paper Figs. 5-13), by file stem
+RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity", "fig08_angular_velocity",
+               "fig09_velocity_errors", "fig10_torques", "fig11_disturbance_right", "fig12_disturbance_left",
+               "fig13_sliding_variables")
+# overlays of several runs (paper Figs. 14-16 and more): (file stem, title, quantity, unit, column)
 COMPARISON_FIGURES = (
-    ("cmp_error_x", "Longitudinal error x_e", "x_e (m)", "error.x"),
-    ("cmp_error_y", "Lateral error y_e", "y_e (m)", "error.y"),
-    ("cmp_error_theta", "Heading error theta_e", "theta_e (rad)", "error.theta"),
-    ("cmp_velocity_v", "Linear velocity", "v (m/s)", "velocity.v"),
-    ("cmp_velocity_w", "Angular velocity", "w (rad/s)", "velocity.w"),
-    ("cmp_torque_right", "Commanded torque, right wheel", "tau_r (N.m)", "tau.right"),
-    ("cmp_torque_left", "Commanded torque, left wheel", "tau_l (N.m)", "tau.left"),
-    ("cmp_estimate_right", "Disturbance estimate, right wheel", "N.m", "estimate.right"),
+    ("cmp_error_x", "Longitudinal error x_e", "x_e", "m", "error.x"),
+    ("cmp_error_y", "Lateral error y_e", "y_e", "m", "error.y"),
+    ("cmp_error_theta", "Heading error theta_e", "theta_e", "rad", "error.theta"),
+    ("cmp_velocity_v", "Linear velocity", "v", "m/s", "velocity.v"),
+    ("cmp_velocity_w", "Angular velocity", "w", "rad/s", "velocity.w"),
+    ("cmp_torque_right", "Commanded torque, right wheel", "tau_r", "N m", "tau.right"),
+    ("cmp_torque_left", "Commanded torque, left wheel", "tau_l", "N m", "tau.left"),
+    ("cmp_estimate_right", "Disturbance estimate, right wheel", "tau_d,r", "N m", "estimate.right"),
 )
-
-
-def _save(fig, path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    log.debug("wrote %s", path)
-    return path
+REFERENCE_OF = {"velocity.v": ("reference.v", "v_d (reference)"), "velocity.w": ("reference.w", "w_d (reference)"),
+                "estimate.right": ("disturbance.right", "true disturbance")}
+WHEELS = (("right", "tab:blue"), ("left", "tab:orange"))
 
 
 def trajectory(runs, path, title="Trajectory in the plane"):
-    """Fig. 5: the reference and each run's path in the x-y plane."""
-    fig, ax = plt.subplots(figsize=(6, 6))
+    """Fig. 5: the reference and each run's path in the x-y plane, at equal scale in a frame fitted to them.
+
+    Runs whose paths coincide at the figure's resolution are one line, named together in the legend.
+    """
     first = next(iter(runs.values()))
-    ax.plot(first["reference.x"], first["reference.y"], "k--", lw=1, label="reference")
-    for label, data in runs.items():
-        ax.plot(data["pose.x"], data["pose.y"], lw=1.2, label=label)
-        ax.plot(data["pose.x"][:1], data["pose.y"][:1], "o", ms=4, color=ax.lines[-1].get_color())
-    ax.set(xlabel="x (m)", ylabel="y (m)", title=title, aspect="equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, path)
+    reference = (first["reference.x"], first["reference.y"])
+    fig, ax, legend = drawing.plane_axes([reference] + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
+    colours = dict(zip(runs, drawing.COLOURS))
+    groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
+    for (labels, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
+        data = runs[labels[0]]
+        colour = colours[labels[0]]
+        ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
+        drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour, name="robot" if len(groups) == 1 else None,
+                          below=True)
+    ax.plot(*reference, label="reference", **REFERENCE)
+    drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", hollow=True, zorder=12)
+    handles, _ = ax.get_legend_handles_labels()
+    drawing.plane_legend(fig, handles + drawing.end_marker_handles(), legend)
+    return drawing.save(fig, path)
 
 
-def plot_run(data, out_dir, tau_max=None):
+def plot_run(data, out_dir, tau_max=None, controller=None):
     """The paper's figures of one run; returns the paths written.
 
     Parameters
@@ -79,38 +66,254 @@ def plot_run(data, out_dir, tau_max=None):
     data : numpy structured array
     out_dir : path
     tau_max : float, optional
-        Torque limit drawn on the torque figure.
+        Torque limit of the plant, drawn on the torque figure.
+    controller : dict, optional
+        The run's controller parameters: the bounds of v_r and whether the observer ran and
+        was held while saturated, which the figures then say.
     """
     out_dir = Path(out_dir)
-    paths = [trajectory({"robot": data}, out_dir / "fig05_trajectory.png")]
+    controller = controller or {}
+    figures = [trajectory({"robot": data}, out_dir / "fig05_trajectory.png"),
+               _pose_errors(data, out_dir / "fig06_pose_errors.png"),
+               _velocity(data, out_dir / "fig07_linear_velocity.png", "v", "m/s", controller),
+               _velocity(data, out_dir / "fig08_angular_velocity.png", "w", "rad/s", controller),
+               _signed_and_log(data["time"], out_dir / "fig09_velocity_errors.png", "Velocity errors",
+                               [("v - v_r", "m/s", {"v - v_r": data["error.v"]}),
+                                ("w - w_r", "rad/s", {"w - w_r": data["error.w"]})]),
+               _torques(data, out_dir / "fig10_torques.png", tau_max)]
+    figures += [_disturbance(data, out_dir / f"fig{11 + k}_disturbance_{wheel}.png", wheel, controller)
+                for k, (wheel, _) in enumerate(WHEELS)]
+    figures.append(_signed_and_log(data["time"], out_dir / "fig13_sliding_variables.png", "Sliding variables (26)",
+                                   [("s_v", "m/s", {"s_v": data["sliding.v"]}),
+                                    ("s_w", "rad/s", {"s_w": data["sliding.w"]})]))
+    return figures
+
+
+def _signed_and_log(t, path, title, rows, band=None):
+    """One row per quantity: the signed values (left) and their magnitude on a log axis (right).
+
+    ``rows`` are (quantity, unit, curves label -> values); curves that coincide are drawn once.
+    ``band`` (value, label) is a horizontal line on the log axes of the first row.
+    """
+    fig, axes = drawing.figure(len(rows), 2, size=(11.5, 2.7 * len(rows) + 0.6), sharex=True)
+    palette = iter(drawing.COLOURS)
+    for k, ((quantity, unit, curves), (linear, logarithmic)) in enumerate(zip(rows, axes)):
+        magnitudes = []
+        for labels, difference in drawing.coinciding(curves):
+            colour = next(palette)
+            label = drawing.group_label(labels, difference, unit)
+            linear.plot(t, curves[labels[0]], color=colour, lw=1.2, label=label)
+            magnitudes.append(drawing.log_magnitude(logarithmic, t, curves[labels[0]], f"|{label}|", color=colour,
+                                                    lw=1.2))
+        if band is not None and k == 0:
+            logarithmic.axhline(band[0], **{**LIMIT, "label": band[1]})
+        drawing.log_limits(logarithmic, magnitudes)
+        linear.set_ylabel(f"{quantity} ({unit})")
+        logarithmic.set_ylabel(f"|{quantity}| ({unit}), log scale")
+        for ax in (linear, logarithmic):
+            ax.grid(True, which="both" if ax is logarithmic else "major", alpha=0.3)
+        linear.legend(fontsize=8, loc="best")
+        logarithmic.legend(fontsize=8, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(title)
+    return drawing.save(fig, path)
+
+
+def _pose_errors(data, path):
+    """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
     t = data["time"]
-    for stem, title, ylabel, columns in RUN_FIGURES:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for column, label in columns:
-            ax.plot(t, data[column], lw=1, label=label)
-        if stem == "fig10_torques" and tau_max is not None:
-            for sign in (1, -1):
-                ax.axhline(sign * tau_max, color="k", ls=":", lw=0.8)
-        ax.set(xlabel="time (s)", ylabel=ylabel, title=title)
+    position = np.hypot(data["error.x"], data["error.y"])
+    fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
+    (signed_m, log_m), (signed_rad, log_rad) = axes
+    signed_m.plot(t, data["error.x"], color="tab:blue", lw=1.2, label="x_e (along the path)")
+    signed_m.plot(t, data["error.y"], color="tab:orange", lw=1.2, label="y_e (across)")
+    signed_m.set_ylabel("position error (m)")
+    drawing.log_magnitude(log_m, t, position, "|e| = hypot(x_e, y_e)", color="tab:blue", lw=1.2)
+    log_m.axhline(SETTLE_BAND, **{**LIMIT, "label": f"settling band {100 * SETTLE_BAND:g} cm"})
+    settled = settle_time(t, position)
+    if np.isfinite(settled):
+        log_m.axvline(settled, color="gray", lw=1.0, ls="--", label=f"within the band from t = {drawing.fmt(settled)} s")
+    drawing.log_limits(log_m, [position])
+    log_m.set_ylabel("|e| (m), log scale")
+    signed_rad.plot(t, data["error.theta"], color="tab:green", lw=1.2, label="theta_e")
+    signed_rad.set_ylabel("heading error (rad)")
+    heading = drawing.log_magnitude(log_rad, t, data["error.theta"], "|theta_e|", color="tab:green", lw=1.2)
+    drawing.log_limits(log_rad, [heading])
+    log_rad.set_ylabel("|theta_e| (rad), log scale")
+    for ax in axes.ravel():
+        ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle("Pose errors in the robot frame")
+    return drawing.save(fig, path)
+
+
+def _velocity(data, path, name, unit, controller):
+    """Figs. 7-8: the desired velocity (the reference, on top), the virtual one of the kinematic law, the actual one."""
+    t = data["time"]
+    fig, ((ax,),) = drawing.figure(size=(9.0, 3.6))
+    ax.plot(t, data[f"velocity.{name}"], color="tab:blue", lw=1.5, label=f"{name} (actual)")
+    ax.plot(t, data[f"virtual.{name}"], color="tab:orange", lw=1.1, label=f"{name}_r (virtual, kinematic law)")
+    ax.plot(t, data[f"reference.{name}"], label=f"{name}_d (reference)", **REFERENCE)
+    if name == "v" and "limit.v_max" in controller:
+        for k, bound in enumerate((controller["limit.v_min"], controller["limit.v_max"])):
+            ax.axhline(bound, **{**LIMIT, "label": f"bounds of v_r in (25): {drawing.fmt(controller['limit.v_min'])}, "
+                                                   f"{drawing.fmt(controller['limit.v_max'])} m/s" if k == 0 else None})
+    ax.set(xlabel="time (s)", ylabel=f"{name} ({unit})",
+           title=f"{'Linear' if name == 'v' else 'Angular'} velocity: desired, virtual, actual")
+    ax.grid(True, alpha=0.3)
+    drawing.legend_outside(ax)
+    return drawing.save(fig, path)
+
+
+def _torque_limits(ax, tau_max):
+    for sign in (1, -1):
+        ax.axhline(sign * tau_max, **{**LIMIT, "label": f"limit +-{drawing.fmt(tau_max)} N m" if sign > 0 else None})
+
+
+def _startup_axes(rows, t, flag, size):
+    """Axes of a time figure: the whole run (left) and, if it is short against the run, a zoom on the
+    start-up up to past the last ``flag`` (right). Returns the figure, the axes and the zoom window."""
+    window = drawing.startup_window(t, flag)
+    columns = 1 if window is None else 2
+    fig, axes = drawing.figure(rows, columns, size=size, sharex="col",
+                               **({"width_ratios": (2.4, 1)} if columns == 2 else {}))
+    return fig, axes, window
+
+
+def _finish_zoom(axes, t, window):
+    if window is None:
+        return
+    for ax in axes[:, 1]:
+        ax.set_xlim(t[0], window)
+        drawing.fit_y(ax, t[0], window)
+    axes[0, 1].set_title(f"start-up, t <= {drawing.fmt(window)} s", fontsize=9)
+
+
+def _torques(data, path, tau_max):
+    """Fig. 10: commanded (thin) and applied (broad, = commanded within the limit) torques.
+
+    The whole run is clipped to a scale that the bulk of the samples sets (the command's spike at
+    t = 0 is marked at the edge with its peak in the legend); the zoom on the start-up shows it whole.
+    """
+    t = data["time"]
+    saturated = data["saturated"] > 0.5
+    fig, axes, window = _startup_axes(1, t, saturated, size=(11.5, 4.4))
+    for ax in axes[0]:
+        drawing.shade(ax, t, saturated, "command beyond the limit")
+        for wheel, colour in WHEELS:
+            ax.plot(t, data[f"tau_applied.{wheel}"], color=colour, lw=4, alpha=0.3,
+                    label=f"{wheel}, applied (broad line; = commanded within the limit)")
+            ax.plot(t, data[f"tau.{wheel}"], color=colour, lw=1.0, label=f"{wheel}, commanded")
+        if tau_max is not None:
+            _torque_limits(ax, tau_max)
+        ax.set(xlabel="time (s)", ylabel="torque (N m)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
-        paths.append(_save(fig, out_dir / f"{stem}.png"))
-    return paths
+    whole = axes[0, 0]
+    limits = drawing.robust_limits([data["tau.right"], data["tau.left"]], floor=1.5 * tau_max if tau_max else 0.0)
+    for wheel, colour in WHEELS:
+        drawing.mark_off_scale(whole, t, data[f"tau.{wheel}"], f"{wheel}, commanded", colour, "N m", limits)
+    whole.set_ylim(*limits)
+    whole.set_title("Wheel torques: commanded and applied")
+    _finish_zoom(axes, t, window)
+    drawing.legend_below(fig, axes[0])
+    return drawing.save(fig, path)
+
+
+def _observer_note(controller):
+    """What the figure of the estimate must say about how it was produced."""
+    if controller.get("law") == "baseline":
+        return "the baseline law has no observer: the estimate stays 0"
+    if controller.get("switch.observer") is False:
+        return "observer switched off: the estimate stays 0"
+    return None
+
+
+def _disturbance(data, path, wheel, controller):
+    """Figs. 11-12: estimate against the truth, and the observer error on a log axis.
+
+    While the command saturates, the controller holds the observer's integrator (anti-windup by
+    conditional integration, controller/sampled.py): the estimate stays at its start value 0
+    until the command is first back within the limit. The shaded intervals say so.
+    """
+    t = data["time"]
+    saturated = data["saturated"] > 0.5
+    truth, estimate = data[f"disturbance.{wheel}"], data[f"estimate.{wheel}"]
+    fig, axes, window = _startup_axes(2, t, saturated, size=(11.5, 6.2))
+    note = _observer_note(controller)
+    held = note is None and controller.get("switch.anti_windup", True)
+    for ax, error_ax in axes.T:
+        for a in (ax, error_ax):
+            drawing.shade(a, t, saturated, "command saturated: the observer holds its estimate (anti-windup)"
+                          if held else "command saturated")
+        ax.plot(t, estimate, color="tab:blue", lw=1.3, label="estimate")
+        ax.plot(t, truth, label="true disturbance", **REFERENCE)
+        error = drawing.log_magnitude(error_ax, t, estimate - truth, "|estimate - true|", color="tab:green", lw=1.2)
+        drawing.log_limits(error_ax, [error])
+        ax.set_ylabel("torque (N m)")
+        error_ax.set(xlabel="time (s)", ylabel="|estimate - true| (N m), log")
+        ax.grid(True, alpha=0.3)
+        error_ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].set_title(f"Disturbance at the {wheel} wheel: estimate and truth" + (f" ({note})" if note else ""))
+    _finish_zoom(axes, t, window)
+    drawing.legend_below(fig, axes.ravel())
+    return drawing.save(fig, path)
 
 
 def plot_comparison(runs, out_dir, tau_max=None):
-    """Overlays of several runs (dict label -> data): trajectories and one figure per signal."""
+    """Overlays of several runs (dict label -> data): trajectories and one figure per signal.
+
+    Each run keeps its colour in every figure; runs that coincide on a figure are one line, named
+    together in its legend. Errors and the estimate have a log panel of their magnitude (of the
+    estimate's error); when the runs saturate only at the start, a zoom shows the start-up.
+    """
     out_dir = Path(out_dir)
+    colours = dict(zip(runs, drawing.COLOURS))
+    first = next(iter(runs.values()))
+    t = first["time"]
+    saturated = np.any([data["saturated"] > 0.5 for data in runs.values()], axis=0)
     paths = [trajectory(runs, out_dir / "cmp_trajectory.png", title="Trajectories")]
-    for stem, title, ylabel, column in COMPARISON_FIGURES:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for label, data in runs.items():
-            ax.plot(data["time"], data[column], lw=1, label=label)
+    for stem, title, quantity, unit, column in COMPARISON_FIGURES:
+        curves = {label: data[column] for label, data in runs.items()}
+        reference = REFERENCE_OF.get(column)
+        logged = None
+        if column.startswith("error."):
+            logged = (f"|{quantity}| ({unit}), log", curves)
+        elif column.startswith("estimate."):
+            logged = (f"|estimate - true| ({unit}), log",
+                      {label: data[column] - data[reference[0]] for label, data in runs.items()})
+        fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
+        groups = drawing.coinciding(curves)
+        for ax in axes[0]:
+            for (labels, difference), width in zip(groups, drawing.widths(groups)):
+                ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
+                        label=drawing.group_label(labels, difference, unit))
+            if reference is not None:
+                ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
+            if column.startswith("tau.") and tau_max is not None:
+                _torque_limits(ax, tau_max)
+            ax.set_ylabel(f"{quantity} ({unit})")
+        if logged is not None:
+            log_groups = drawing.coinciding(logged[1])
+            for ax in axes[1]:
+                magnitudes = [drawing.log_magnitude(ax, t, logged[1][labels[0]], None, color=colours[labels[0]],
+                                                    lw=width)
+                              for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
+                drawing.log_limits(ax, magnitudes)
+                ax.set_ylabel(logged[0])
         if column.startswith("tau.") and tau_max is not None:
-            for sign in (1, -1):
-                ax.axhline(sign * tau_max, color="k", ls=":", lw=0.8)
-        ax.set(xlabel="time (s)", ylabel=ylabel, title=title)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-        paths.append(_save(fig, out_dir / f"{stem}.png"))
+            limits = drawing.robust_limits(curves.values(), floor=1.5 * tau_max)
+            for label, values in curves.items():
+                drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
+            axes[0, 0].set_ylim(*limits)
+        for ax in axes.ravel():
+            ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
+        for ax in axes[-1]:
+            ax.set_xlabel("time (s)")
+        axes[0, 0].set_title(title)
+        _finish_zoom(axes, t, window)
+        drawing.legend_below(fig, axes[0, :1])
+        paths.append(drawing.save(fig, out_dir / f"{stem}.png"))
     return paths

@@ -1,0 +1,277 @@
+"""How every figure of the tool is drawn so that it can be read: the shared pieces.
+
+The reference on top in one style (:data:`REFERENCE`), planar paths in a frame fitted to them
+at equal scale (:func:`plane_axes`), magnitudes on a log axis so that millimetres show next to
+metres (:func:`log_magnitude`), a scale that an initial spike does not set (:func:`robust_limits`,
+:func:`mark_off_scale`), curves that coincide at the figure's resolution drawn once and named
+together (:func:`coinciding`), intervals of a flag shaded (:func:`shade`), legends outside the
+data (:func:`legend_outside`). matplotlib runs on the Agg backend, so no display is needed.
+"""
+
+import logging
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+
+log = logging.getLogger(__name__)
+
+# the path to track: black, dashed, above every robot's line (whose colour shows in the gaps)
+REFERENCE = {"color": "black", "linestyle": (0, (5, 3)), "linewidth": 1.6, "zorder": 10}
+# the limits a signal must stay within
+LIMIT = {"color": "tab:red", "linestyle": ":", "linewidth": 1.2, "zorder": 9}
+# the colours of runs; black is the reference's, red the limits'
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
+           "tab:gray")
+RESOLUTION = 0.002  # curves closer than this fraction of the plotted range are one line on the figure
+DPI = 100
+
+
+def figure(rows=1, columns=1, size=(9.0, 3.4), **kwargs):
+    """A figure whose layout keeps legends and notes outside the data (constrained layout)."""
+    return plt.subplots(rows, columns, figsize=size, layout="constrained", squeeze=False, **kwargs)
+
+
+def save(fig, path):
+    """Write ``fig`` as PNG and close it; returns ``path``."""
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    log.debug("wrote %s", path)
+    return path
+
+
+def legend_outside(ax, **kwargs):
+    """The axes' legend to the right of it, in readable type."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
+
+
+def fmt(value):
+    """A number for a label: 3 significant digits."""
+    return f"{value:.3g}"
+
+
+def amount(value, unit):
+    """A value with its unit for a label; metres below 10 cm in millimetres."""
+    if unit == "m" and abs(value) < 0.1:
+        return f"{fmt(1e3 * value)} mm"
+    return f"{fmt(value)} {unit}"
+
+
+def coinciding(curves, resolution=RESOLUTION):
+    """Group curves that are one line at the figure's resolution.
+
+    Parameters
+    ----------
+    curves : dict
+        Label -> array (a 1-D signal, or 2-D with one row per coordinate, as x and y of a path).
+    resolution : float
+        Curves whose largest difference is at most this fraction of the range of all curves
+        coincide.
+
+    Returns
+    -------
+    list of (list of labels, float)
+        Groups in the order of their first label, each with the largest difference between its
+        first curve and the others (0 when identical).
+    """
+    arrays = {label: np.atleast_2d(np.asarray(values, dtype=float)) for label, values in curves.items()}
+    finite = np.concatenate([a[np.isfinite(a)] for a in arrays.values()] or [np.zeros(1)])
+    spans = [np.ptp(a[i][np.isfinite(a[i])]) if np.isfinite(a[i]).any() else 0.0
+             for a in arrays.values() for i in range(a.shape[0])]
+    tolerance = resolution * max(max(spans, default=0.0), np.abs(finite).max() * 1e-9, 1e-300)
+    groups = []
+    for label, a in arrays.items():
+        for members in groups:
+            first = arrays[members[0][0]]
+            if first.shape == a.shape:
+                difference = np.nanmax(np.abs(first - a)) if a.size else 0.0
+                if difference <= tolerance:
+                    members[0].append(label)
+                    members[1] = max(members[1], float(difference))
+                    break
+        else:
+            groups.append([[label], 0.0])
+    return [(labels, difference) for labels, difference in groups]
+
+
+def widths(groups, thinnest=1.2, step=0.5):
+    """Line widths of overlaid groups, the first the broadest: where curves overlap, each stays visible."""
+    return [thinnest + step * (len(groups) - 1 - k) for k in range(len(groups))]
+
+
+def group_label(labels, difference, unit):
+    """Legend text of a group from :func:`coinciding`."""
+    if len(labels) == 1:
+        return labels[0]
+    how = "identical" if difference == 0.0 else f"coincide, within {amount(difference, unit)}"
+    return f"{', '.join(labels)} ({how})"
+
+
+def plane_axes(paths, title, width=7.5, longest=6.0, shortest=1.6):
+    """A figure whose axes are fitted to ``paths`` (arrays of x and y, m) at equal scale, and where its
+    legend goes ("right" for a wide path, "below" otherwise; see :func:`plane_legend`).
+
+    The figure takes the shape of the paths' bounding box, so an 18 m x 3 m path fills a wide,
+    low frame instead of a thin strip across a square one; only a path narrower than
+    ``shortest``/``longest`` widens its short side.
+    """
+    xs = np.concatenate([np.asarray(x, dtype=float) for x, _ in paths])
+    ys = np.concatenate([np.asarray(y, dtype=float) for _, y in paths])
+    pad = 0.05 * max(np.ptp(xs), np.ptp(ys), 1e-3)
+    ratio = (np.ptp(ys) + 2 * pad) / (np.ptp(xs) + 2 * pad)
+    w, h = (min(width, longest / ratio), min(max(width * ratio, shortest), longest)) if ratio <= 1 else \
+        (min(max(longest / ratio, shortest), width), longest)
+    legend = "right" if ratio < 0.5 else "below"
+    fig = plt.figure(figsize=(w + 0.9 + 2.6 * (legend == "right"), h + 0.8 + 0.8 * (legend == "below")),
+                     layout="constrained")
+    ax = fig.add_subplot()
+    ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
+    ax.margins(pad / max(np.ptp(xs), pad), pad / max(np.ptp(ys), pad))
+    ax.set_aspect("equal", adjustable="datalim")  # the limits, not the box, give way: the frame keeps its shape
+    ax.grid(True, alpha=0.3)
+    return fig, ax, legend
+
+
+def plane_legend(fig, handles, where):
+    """The legend of a figure of :func:`plane_axes`: right of a wide path, below the others."""
+    if where == "right":
+        return fig.legend(handles=handles, loc="outside right upper", fontsize=8)
+    return fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
+
+
+def mark_ends(ax, x, y, colour, name=None, below=False, hollow=False, zorder=11):
+    """A circle at the start of a path and a square at its end, labelled in the plot when ``name`` is given.
+
+    A label sits on the side of its marker toward the middle of the path (so it stays in the frame),
+    above the marker or, with ``below``, under it: a robot's and the reference's labels then do not
+    cover each other where their ends meet. ``hollow`` markers (the reference's, on top) let a
+    robot's filled marker at the same place show through.
+    """
+    face, edge = ("none", colour) if hollow else (colour, "white")
+    for k, marker in ((0, "o"), (-1, "s")):
+        ax.plot(x[k], y[k], marker, ms=9 if hollow else 7, mfc=face, mec=edge, mew=1.5 if hollow else 1.0,
+                zorder=zorder)
+    if name:
+        middle = 0.5 * (np.min(x) + np.max(x))
+        for k, where in ((0, "start"), (-1, "end")):
+            inward = 1 if x[k] <= middle else -1
+            ax.annotate(f"{name} {where}", (x[k], y[k]), xytext=(7 * inward, -8 if below else 8),
+                        textcoords="offset points", fontsize=8, ha="left" if inward > 0 else "right",
+                        va="top" if below else "bottom", color=colour, zorder=zorder,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+
+
+def end_marker_handles(colour="dimgray"):
+    """Legend entries of the start and end markers of :func:`mark_ends`."""
+    from matplotlib.lines import Line2D
+    return [Line2D([], [], ls="none", marker="o", ms=7, mfc=colour, mec="white", label="start"),
+            Line2D([], [], ls="none", marker="s", ms=7, mfc=colour, mec="white", label="end")]
+
+
+def log_magnitude(ax, t, values, label, **style):
+    """|values| on a log axis; exact zeros (a start on the path) are left out rather than drawn at -inf."""
+    magnitude = np.abs(np.asarray(values, dtype=float))
+    ax.plot(t, np.where(magnitude > 0, magnitude, np.nan), label=label, **style)
+    log_axis(ax.yaxis)
+    return magnitude
+
+
+def log_axis(axis):
+    """A log scale labelled 1e-05, 0.001, ..., 10 at the decades: plain text, which renders several times
+    faster than matplotlib's default mathtext labels."""
+    axis.axes.set_yscale("log") if axis.axis_name == "y" else axis.axes.set_xscale("log")
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def log_limits(ax, magnitudes, decades=6):
+    """Bottom of a log axis: the smallest late value shown, but at most ``decades`` below the peak."""
+    values = np.concatenate([np.asarray(m, dtype=float).ravel() for m in magnitudes])
+    positive = values[np.isfinite(values) & (values > 0)]
+    if positive.size == 0:
+        return
+    top = positive.max()
+    bottom = max(np.quantile(positive, 0.01) / 2, top * 10.0 ** -decades)
+    ax.set_ylim(bottom, top * 2)
+
+
+def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
+    """Symmetric limits +-L that the bulk of the samples sets, not a short spike.
+
+    L is ``pad`` times the ``quantile`` of |value| over every array, at least ``floor`` (e.g.
+    1.5 times a limit line, so the line is inside the frame) and never more than the peak.
+    """
+    values = np.abs(np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]))
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return -1.0, 1.0
+    peak = values.max()
+    bound = min(max(pad * np.quantile(values, quantile), floor), pad * peak) or 1.0
+    return -bound, bound
+
+
+def mark_off_scale(ax, t, values, label, colour, unit, limits):
+    """Clip ``values`` to ``limits``: a triangle at the edge where it leaves the frame and the peak in the legend."""
+    lo, hi = limits
+    values = np.asarray(values, dtype=float)
+    outside = (values > hi) | (values < lo)
+    if not outside.any():
+        return False
+    k = int(np.nanargmax(np.abs(values)))
+    top = values[k] > 0
+    edge = hi if top else lo
+    ax.plot(t[k], edge, "^" if top else "v", ms=8, color=colour, clip_on=False, zorder=12,
+            label=f"{label}: off scale, peak {fmt(values[k])} {unit} at t = {fmt(t[k])} s")
+    return True
+
+
+def startup_window(t, flag, fraction=0.1):
+    """End of the start-up shown in a zoom panel: past the last sample where ``flag`` holds (e.g. the
+    torque saturated), at least ``fraction`` of the run; None when that is most of the run anyway."""
+    t = np.asarray(t, dtype=float)
+    flagged = t[np.asarray(flag, dtype=bool)]
+    duration = t[-1] - t[0]
+    span = max(fraction * duration, 1.5 * (flagged.max() - t[0]) if flagged.size else 0.0)
+    decade = 10.0 ** np.floor(np.log10(span))
+    span = np.ceil(span / decade) * decade  # a round number of seconds: 7 s, not 6.99 s
+    return t[0] + span if span < 0.5 * duration else None
+
+
+def fit_y(ax, start, end, pad=0.05):
+    """y limits of ``ax`` fitted to the curves over start <= x <= end (a zoom; limit lines stay in view)."""
+    values = []
+    for line in ax.lines:
+        x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+        if x.size > 2:
+            values.append(y[(x >= start) & (x <= end) & np.isfinite(y)])
+        elif line.get_transform() is not ax.transData and np.isfinite(y).all():
+            values.append(y)  # an axhline: its y is in data units
+    values = np.concatenate(values) if values else np.zeros(0)
+    if ax.get_yscale() == "log":
+        values = values[values > 0]
+        if values.size:
+            ax.set_ylim(values.min() / 1.5, values.max() * 1.5)
+    elif values.size:
+        span = max(np.ptp(values), 1e-12)
+        ax.set_ylim(values.min() - pad * span, values.max() + pad * span)
+
+
+def legend_below(fig, axes, ncol=3):
+    """One legend for all ``axes`` under the figure, each label once."""
+    entries = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    return fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncol=ncol, fontsize=8)
+
+
+def shade(ax, t, mask, label, colour="tab:red", alpha=0.12):
+    """Shade the intervals where ``mask`` holds (one artist, however many intervals)."""
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return None
+    return ax.fill_between(t, 0, 1, where=mask, step="post", transform=ax.get_xaxis_transform(), color=colour,
+                           alpha=alpha, lw=0, label=label)
