@@ -9,15 +9,17 @@ import argparse
 import logging
 import sys
 
-from .commands import analyze, build, compare, fmu_tools, run, sweep, tune
+from .commands import analyze, build, common, compare, fmu_tools, run, sweep, tune
 
 COMMANDS = (run, compare, analyze, sweep, tune, build, fmu_tools)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(
-        prog="wmr-cosim",
-        description="Integral sliding mode control of a wheeled mobile robot: run, build, analyse.")
+        prog="wmr-cosim", formatter_class=common.PlainFormatter,
+        description="Integral sliding mode control of a wheeled mobile robot as FMUs: run, compare, analyse, sweep, "
+                    "tune, build. 'wmr-cosim COMMAND --help' tells more.",
+        epilog=common.builtins_text())
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMANDS:

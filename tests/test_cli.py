@@ -9,13 +9,14 @@ import pytest
 from fmpy.util import read_csv
 
 import cli_runner
+from wmr_ismc.cosim.commands import compare
 from wmr_ismc.cosim.records import metrics
 from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.records.plots import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
 
-FIGURES = ["fig05_trajectory.png"] + [f"{stem}.png" for stem, *_ in RUN_FIGURES]
+FIGURES = [f"{stem}.png" for stem in RUN_FIGURES]
 
 
 def run_cli(*args, cwd):
@@ -66,10 +67,20 @@ def test_compare_writes_six_runs_overlays_and_a_table(fmu_paths, tmp_path):
     done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent.parent),
                    cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    table = (out / "comparison.md").read_text()
-    for variant in ("full", "no-aux", "no-observer", "baseline", "damped", "printed"):
-        assert f"| {variant} |" in table
+    text = (out / "comparison.md").read_text()
+    (rows,) = cli_runner.markdown_tables(text)
+    header, body = rows[0], {row[0]: dict(zip(rows[0], row)) for row in rows[2:]}
+    assert list(body) == [variant.name for variant in compare.VARIANTS]
+    assert {"late position error (mm)", "settled < 1 cm (s)", "max \\|v\\| (m/s)", "torque excess (N m s)"} <= set(header)
+    for variant in body:
         _check_summary(out / variant, "fmpy")
+        summary = json.loads((out / variant / "summary.json").read_text())
+        assert float(body[variant]["max \\|v\\| (m/s)"]) == pytest.approx(summary["v_abs_max_mps"], rel=5e-4)
+        has_observer = summary["observer"] and summary["controller"] != "baseline"
+        assert (body[variant]["late observer error (N m)"] == "n/a") == (not has_observer), variant
+        assert f"- `{variant}`: " in text  # each variant described
+    # paper-circle sets the printed law and gains itself: its own controller and `printed` are one run
+    assert "`full` and `printed` ran identically" in text and "which the scenario already has" in text
     assert (out / "cmp_trajectory.png").is_file() and (out / "cmp_torque_right.png").is_file()
 
 

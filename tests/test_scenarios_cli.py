@@ -2,6 +2,8 @@
 
 import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
@@ -66,6 +68,43 @@ def test_run_command_writes_results_and_a_summary_that_the_csv_reproduces(tmp_pa
             assert summary[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
     assert summary["scenario"] == "paper-circle" and summary["engine"] == "inprocess"
     assert summary["real_time_factor"] > 0
+    # stdout is one line with the numbers of summary.json (4 digits), not summary.json itself
+    (line,) = done.stdout.splitlines()
+    found = re.fullmatch(r"paper-circle: not settled within 1 cm; late position error (\S+) (mm|m), late heading "
+                         r"error (\S+) rad; max \|tau applied\| (\S+) N m \(commanded (\S+) N m\); files in (.+)/",
+                         line)
+    assert found, line
+    late, unit, heading, applied, commanded, folder = found.groups()
+    assert float(late) * (1e-3 if unit == "mm" else 1.0) == pytest.approx(summary["pos_err_late_max_m"], rel=5e-4)
+    assert [float(heading), float(applied), float(commanded)] == pytest.approx(
+        [summary["heading_err_late_max_rad"], summary["tau_applied_abs_max_Nm"], summary["tau_commanded_abs_max_Nm"]],
+        rel=5e-4)
+    assert folder == str(out)
+
+
+def test_a_settled_run_says_when_in_its_result_line(tmp_path):
+    done = run_cli("run", "--engine", "inprocess", "--scenario", "observer-check", "--stop", "4", "--no-plot",
+                   cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "results" / "observer-check" / "summary.json").read_text())
+    settled = re.search(r"within 1 cm from t = (\S+) s;", done.stdout)
+    assert settled and float(settled.group(1)) == pytest.approx(summary["settle_time_1cm_s"], rel=5e-4, abs=1e-12)
+    assert done.stdout.rstrip().endswith(f"files in {Path('results') / 'observer-check'}/")
+
+
+@pytest.mark.parametrize("command", ["", "run", "compare", "analyze", "sweep", "tune", "build", "info", "validate"])
+def test_every_help_is_plain_text_and_lists_the_builtin_scenarios(command, capsys, monkeypatch):
+    from wmr_ismc.cosim import cli
+
+    monkeypatch.setenv("COLUMNS", "80")  # the width of a plain terminal, where argparse wraps the lines
+    with pytest.raises(SystemExit) as done:
+        cli.main([*command.split(), "--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    assert not re.search(r"``|:(func|mod|class|data):", text), text
+    if command not in ("build", "info", "validate"):  # every command that takes a scenario, and the overview
+        missing = set(scenario.builtin_names()) - set(re.findall(r"[\w-]+", text))
+        assert not missing, f"'wmr-cosim {command} --help' does not list {missing}"
 
 
 def test_run_command_switches_reach_the_controller(tmp_path):

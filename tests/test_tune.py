@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from cli_runner import markdown_tables
 
 from wmr_ismc.controller import check
 from wmr_ismc.controller.kinematic import sigmas
@@ -80,8 +81,14 @@ def test_the_command_prints_the_table_and_writes_the_file(tmp_path, capsys):
     code = cli.main(["tune", "--scenario", str(path), "--engine", "inprocess", "--out", str(tmp_path / "t.toml")])
     printed = capsys.readouterr().out
     assert "| | before | after |" in printed and "slowest kinematic mode" in printed
-    assert (tmp_path / "t.toml").is_file()
+    (rows,) = markdown_tables(printed)
+    assert [row[0] for row in rows[2:5]] == ["k1", "k2", "k3"] and "max \\|tau applied\\| (N m)" in printed
     assert code in (0, 1)  # 1: no candidate settles within 6 s, said in the log
+    tuned = scenario.load(tmp_path / "t.toml")
+    # the file had no description: the tuned one names the scenario and the gains, without a stray blank
+    k1, k2, k3 = (float(row[2]) for row in rows[2:5])
+    assert tuned.description.startswith("short with k1 = ") and "chosen by wmr-cosim tune" in tuned.description
+    assert [tuned.controller[f"gain.k{i}"] for i in (1, 2, 3)] == pytest.approx([k1, k2, k3], rel=1e-3)
 
 
 def test_a_start_far_from_the_path_is_not_taken_for_divergence():

@@ -1,19 +1,27 @@
-"""``wmr-cosim analyze``: linear analysis of the velocity loop, report.md and linear.json."""
+"""``wmr-cosim analyze``: linear analysis of the loop of each scenario, into results/analysis/<scenario>/."""
 
 import logging
+from pathlib import Path
 
 from ..config import scenario as scenarios
+from . import common
 from .run import add_runtime_argument
 
 log = logging.getLogger(__name__)
 
 
 def register(subparsers):
-    p = subparsers.add_parser("analyze", help="linear analysis of the velocity loop: report.md, linear.json, figures",
-                              description="Linear analysis of the velocity loop of a scenario (python-control).")
-    p.add_argument("--scenario", default="paper-circle",
-                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
-    p.add_argument("--out", default="results/analysis", help="output folder (default results/analysis)")
+    p = subparsers.add_parser("analyze", help="linear analysis of the loop: report.md with a verdict, linear.json, "
+                                              "figures",
+                              description="Linear analysis of the loop of a scenario with python-control, checked "
+                                          "against the co-simulated FMUs. Each scenario goes into its own folder, "
+                                          "OUT/<scenario>/: report.md (a verdict first: stable or not at the "
+                                          "scenario's step, margins, the largest stable step, what to do), "
+                                          "linear.json and the figures.",
+                              formatter_class=common.PlainFormatter)
+    common.add_scenario(p, many=True)
+    p.add_argument("--out", default="results/analysis",
+                   help="parent folder: each scenario into OUT/<scenario>/ (default results/analysis)")
     p.add_argument("--quick", action="store_true", help="fewer sweep points and shorter nonlinear checks")
     p.add_argument("--backend", choices=("fmu", "inprocess"), default="fmu",
                    help="nonlinear checks: co-simulate the FMUs (default; built into --fmu-dir when missing or "
@@ -25,11 +33,22 @@ def register(subparsers):
 
 def _main(args):
     from ..linear.report import analyze
-    from ..linear.summary import resolve_backend  # matplotlib and python-control load only for this command
+    from ..linear.summary import STAGES, resolve_backend  # matplotlib and python-control load only for this command
 
-    d = analyze(scenario=args.scenario, out=args.out, quick=args.quick,
-                backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime))
-    st = d["step_size"]
-    log.info("largest stable step %.4g s; PM (v, as wired) %.3g deg; wrote %s/report.md",
-             st["h_stable"], d["loops"]["as_wired"]["v"]["pm_deg"], args.out)
+    backend = resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime)
+    chosen = [(name, scenarios.load(name)) for name in args.scenario]  # a typo fails before any analysis
+    for name, sc in chosen:
+        out = Path(args.out) / sc.name
+        bar = common.progress_bar(len(STAGES) + 1, sc.name, unit="stage")
+        try:
+            d = analyze(scenario=name, out=out, quick=args.quick, backend=backend,
+                        progress=bar and (lambda stage, bar=bar: (bar.set_postfix_str(stage), bar.update(1))))
+        finally:
+            if bar is not None:
+                bar.close()
+        v = d["verdict"]
+        print(f"{sc.name}: {'stable' if v['stable'] else 'UNSTABLE'} at h = {v['h']:.4g} s (largest stable step "
+              f"{v['h_stable']:.4g} s); PM v {v['margins']['v']['pm_deg']:.3g} deg, w "
+              f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors; "
+              f"report in {out / 'report.md'}")
     return 0

@@ -2,10 +2,16 @@
 
 from wmr_ismc.fmu_src import build
 
+from . import common
+
 
 def register(subparsers):
     p = subparsers.add_parser("build", help="build the controller and plant FMUs and the SSP that wires them",
-                              description=build.build_runtimes.__doc__.split("\n")[0])
+                              description="Build WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp of each runtime "
+                                          "into OUT/native/ (C) and OUT/python/ (pythonfmu); the builds are "
+                                          "reproducible, byte for byte. run, compare, analyze, sweep and tune build "
+                                          "them into build/fmus/ of the current folder when missing or stale.",
+                              formatter_class=common.PlainFormatter)
     p.add_argument("--runtime", choices=("all",) + build.RUNTIMES, default="all",
                    help="native (C), python (pythonfmu) or all (default); each into OUT/<runtime>/")
     p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")

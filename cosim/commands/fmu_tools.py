@@ -33,12 +33,14 @@ def validate(fmus):
 
 def register(subparsers):
     p = subparsers.add_parser("info", help="print the model information and variables of an FMU",
-                              description=info.__doc__)
+                              description="Print the model information and the inputs, outputs and parameters of "
+                                          "an FMU (fmpy's fmu_info).")
     p.add_argument("fmu", help="FMU file")
     p.add_argument("--all", action="store_true", help="list every variable, not only inputs, outputs, parameters")
     p.set_defaults(func=_info)
     p = subparsers.add_parser("validate", help="validate FMUs (model description, structure); exit 1 on problems",
-                              description=validate.__doc__.split("\n")[0])
+                              description="Check each FMU with fmpy.validation (model description, structure); "
+                                          "prints the problems and exits with 1 if there are any.")
     p.add_argument("fmus", nargs="+", metavar="FMU", help="FMU files")
     p.set_defaults(func=_validate)
 

@@ -10,7 +10,6 @@ built into ``fmu_dir/<runtime>`` when missing or older than their sources.
 import json
 import logging
 import math
-import sys
 from pathlib import Path
 
 from wmr_ismc.controller import check
@@ -21,6 +20,7 @@ from ..engine import inprocess
 from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
+from . import common
 
 log = logging.getLogger(__name__)
 CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline
@@ -71,12 +71,12 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
     runtime = resolve_runtime(runtime) if engine != "inprocess" else None
     runner = engine_runner(engine, fmu_dir, algorithm, runtime)
-    out = Path(out) if out is not None else Path("results") / sc.name
+    out = Path(out) if out is not None else default_out(sc.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
              sc.name, engine, f", {runtime} FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
-    bar = _progress_bar(sc.steps) if progress else None
+    bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
     try:
         with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
             wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
@@ -94,21 +94,28 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         summary["runtime"] = runtime
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
-        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"])
-    log.info("position error late max %.4g m, settled within 1 cm at %s s; wrote %s",
-             summary["pos_err_late_max_m"], summary["settle_time_1cm_s"], out)
+        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
     return summary
+
+
+def default_out(name):
+    """The output folder of a run of scenario ``name`` without --out."""
+    return Path("results") / name
+
+
+def result_line(summary, out):
+    """What a run found, in one line: settled, late errors, torques, where the files are."""
+    settle, late = summary["settle_time_1cm_s"], summary["pos_err_late_max_m"]
+    settled = f"within 1 cm from t = {settle:.4g} s" if math.isfinite(settle) else "not settled within 1 cm"
+    late = f"{1e3 * late:.4g} mm" if late < 0.1 else f"{late:.4g} m"
+    return (f"{summary['scenario']}: {settled}; late position error {late}, "
+            f"late heading error {summary['heading_err_late_max_rad']:.4g} rad; max |tau applied| "
+            f"{summary['tau_applied_abs_max_Nm']:.4g} N m (commanded {summary['tau_commanded_abs_max_Nm']:.4g} N m); "
+            f"files in {Path(out)}/")
 
 
 def _json_safe(summary):
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()}
-
-
-def _progress_bar(total):
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, unit="step", unit_scale=True, leave=False)
 
 
 def add_runtime_argument(parser):
@@ -120,9 +127,10 @@ def add_runtime_argument(parser):
 
 def register(subparsers):
     p = subparsers.add_parser("run", help="simulate a scenario, write results.csv, summary.json and figures",
-                              description=run.__doc__.split("\n")[0])
-    p.add_argument("--scenario", default="paper-circle",
-                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+                              description="Simulate a scenario and write results.csv, summary.json and the figures "
+                                          "(paper Figs. 5-13) into results/<scenario>/ or --out.",
+                              formatter_class=common.PlainFormatter)
+    common.add_scenario(p)
     p.add_argument("--step", type=float, help="communication step and controller sample time (s)")
     p.add_argument("--stop", type=float, help="stop time (s)")
     p.add_argument("--record-interval", type=float, help="time between recorded rows (s)")
@@ -149,5 +157,5 @@ def _main(args):
                   record_interval=args.record_interval, progress=True,
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
                   algorithm=args.algorithm, plot=args.plot, runtime=args.runtime)
-    print(json.dumps(_json_safe(summary), indent=2))
+    print(result_line(summary, args.out or default_out(summary["scenario"])))
     return 0

@@ -1,28 +1,24 @@
 """``wmr-cosim tune``: kinematic gains for a scenario, verified through the FMUs, written as a scenario TOML."""
 
 import logging
-import sys
 
-from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..tune import search
 from ..tune.verify import tune_and_verify
+from . import common
 
 log = logging.getLogger(__name__)
 
 
-def _progress_bar():
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    return tqdm(unit="run", leave=False)
-
-
 def register(subparsers):
     p = subparsers.add_parser("tune", help="choose k1, k2, k3 for a scenario's trajectory and limits",
-                              description=tune_and_verify.__doc__.split("\n")[0])
-    p.add_argument("--scenario", default="paper-circle",
-                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+                              description="Choose the kinematic gains k1, k2, k3 for a scenario's trajectory and "
+                                          "limits: candidates that meet condition (25) with a margin, ranked by "
+                                          "simulating the scenario in process; the scenario's own gains and the "
+                                          "winner are then verified through the FMUs. Writes the tuned scenario "
+                                          "TOML and prints a before/after table (Markdown).",
+                              formatter_class=common.PlainFormatter)
+    common.add_scenario(p)
     p.add_argument("--out", help="the tuned scenario TOML (default results/tune/<scenario>.toml)")
     p.add_argument("--margin", type=float, default=0.05,
                    help="every row of (25) must hold by this fraction of its bound (default 0.05)")
@@ -35,10 +31,11 @@ def register(subparsers):
 
 
 def _main(args):
-    bar = _progress_bar()
+    bar = common.progress_bar(desc="tune", unit="run")
 
-    def progress(done, total):
+    def progress(done, total, stage):
         bar.total = total
+        bar.set_postfix_str(stage, refresh=False)
         bar.update(done - bar.n)
 
     try:

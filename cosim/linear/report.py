@@ -13,6 +13,7 @@ import numpy as np
 
 from .figures import draw_figures
 from .loop import CHANNELS, loop_model
+from . import verdict
 from .summary import LOOPS, compute, fmt, fmt_pole
 
 log = logging.getLogger(__name__)
@@ -28,6 +29,8 @@ def render(d, files):
     """report.md text from the dict of :func:`compute` (numbers only through :func:`fmt`)."""
     op, g, fl = d["operating_point"], d["gains"], d["floors"]
     out = [f"# Linear analysis of the velocity loop: {d['scenario']}", ""]
+    if "verdict" in d:
+        out += verdict.render(d["verdict"], fl)
     out.append(f"Sample time h = {fmt(d['sample_time_s'])} s. Operating point: v = {fmt(op['v'])} m/s, "
                f"w = {fmt(op['w'])} rad/s, applied torque ({fmt(op['tau_right'])}, {fmt(op['tau_left'])}) N.m "
                f"(limit {fmt(op['tau_max'])} N.m, unsaturated), s = ({fmt(op['s_v'])}, {fmt(op['s_w'])}). "
@@ -185,8 +188,8 @@ def _json_safe(x):
     return x
 
 
-def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend="fmu"):
-    """Write report.md, linear.json and the figures of the velocity-loop analysis into ``out``.
+def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=False, backend="fmu", progress=None):
+    """Write report.md (the verdict first), linear.json and the figures of the analysis into ``out``.
 
     Parameters
     ----------
@@ -196,6 +199,8 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
         Fewer sweep points and shorter nonlinear checks.
     backend : {'fmu', 'inprocess'} or callable
         Simulation backend of the nonlinear checks (default: the FMUs, see :func:`resolve_backend`).
+    progress : callable(stage), optional
+        Called with the name of each stage of :data:`cosim.linear.summary.STAGES` as it starts.
 
     Returns
     -------
@@ -204,7 +209,10 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    d = compute(scenario, quick=quick, backend=backend)
+    d = compute(scenario, quick=quick, backend=backend, progress=progress)
+    d["verdict"] = verdict.assess(d, scenario if isinstance(scenario, str) else d["scenario"])
+    if progress is not None:
+        progress("figures")
     files = draw_figures(d, loop_model(scenario), out)
     d["figures"] = files
     (out / "report.md").write_text(render(d, files))

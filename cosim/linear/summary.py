@@ -51,6 +51,9 @@ QUICK_STEP_FACTORS = (0.9, 1.1)
 BACKENDS = ("fmu", "inprocess")
 LOOPS = ("as_wired", "actuator")  # aux_path True / False in cosim.linear.channel
 BANDWIDTH_DB = -3
+# the stages of compute(), in order, for a progress bar (report.analyze adds "figures")
+STAGES = ("poles", "loop gains and margins", "the whole loop and step responses", "step-size sweep", "gain sweeps",
+          "nonlinear step checks", "nonlinear frequency checks", "nonlinear stability checks")
 
 
 def fmt(x):
@@ -139,7 +142,7 @@ def _whole_loop(lm):
             "h_stable": full_largest_stable_step(lm), "loops": loops}
 
 
-def compute(scenario="paper-circle", quick=False, backend="fmu"):
+def compute(scenario="paper-circle", quick=False, backend="fmu", progress=None):
     """Every figure of merit of the velocity loop of ``scenario``, as a JSON-ready dict.
 
     Parameters
@@ -149,7 +152,11 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
         Fewer sweep points and nonlinear checks (for tests).
     backend : {'fmu', 'inprocess'} or callable
         Simulation backend for the nonlinear checks (see :func:`resolve_backend`).
+    progress : callable(stage), optional
+        Called with each name of :data:`STAGES` as that stage starts.
     """
+    stage = progress or (lambda name: None)
+    stage(STAGES[0])
     backend = resolve_backend(backend)
     lm = loop_model(scenario)
     h = lm.h
@@ -170,6 +177,7 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
     except ValueError:
         pass
     d["agreement"] = _agreement(lm)
+    stage(STAGES[1])
     loops = {}
     for name, aux_path in zip(LOOPS, (True, False)):
         entry = {}
@@ -185,10 +193,12 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     d["kinematic_modes"] = kinematic_modes.modes_of(lm.controller_params, sc.stop_time)
     whole = has_whole_loop(lm)
+    stage(STAGES[2])
     if whole:
         d["whole_loop"] = _whole_loop(lm)
     d["steps"] = {ch: {"continuous": step_metrics(lm, j), "discrete": step_metrics(lm, j, dt=True)}
                   for j, ch in enumerate(CHANNELS)}
+    stage(STAGES[3])
     h_stable = largest_stable_step(lm)
     sizes = {"h_stable": h_stable, "h_stable_euler": _euler_step_limit(cont_poles)}
     for name, aux_path in zip(LOOPS, (True, False)):
@@ -205,19 +215,23 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
     sizes["sweep"] = sweep
     d["step_size"] = sizes
     factors = QUICK_SWEEP_FACTORS if quick else SWEEP_FACTORS
+    stage(STAGES[4])
     d["gain_sweeps"] = {p: gain_sweep(lm, p, factors) for p in SWEEPS}
     # nonlinear checks with the backend
     nl = {"step": {}, "frequency": {}, "stability": None}
+    stage(STAGES[5])
     for ch in CHANNELS:
         r = step_check(scenario, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
         nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
                                             "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
     freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
+    stage(STAGES[6])
     for ch in CHANNELS:
         nl["frequency"][ch] = frequency_check(scenario, channel=ch, frequencies=freqs, backend=backend,
                                                      periods=2 if quick else 3)
     h_star = d["whole_loop"]["h_stable"] if whole else h_stable
+    stage(STAGES[7])
     nl["stability"] = stability_check(scenario, h_star=h_star, stop_time=1.5 if quick else 3.0,
                                              factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
     d["nonlinear"] = nl

@@ -10,10 +10,10 @@ May import: dask.distributed, numpy, scipy, matplotlib, ``engine``, ``results``,
 """
 
 from .cases import cases, draw
-from .execute import CASE_TIMEOUT_S, client_for, run
+from .execute import CASE_TIMEOUT_S, client_for, plan, run
 from .spec import FMU_NAMES, STATUSES, SweepError, builtin_names, load_spec, parse_spec
 from .table import read_rows
 from .worker import run_case
 
 __all__ = ["CASE_TIMEOUT_S", "FMU_NAMES", "STATUSES", "SweepError", "builtin_names", "cases", "client_for", "draw", "load_spec",
-           "parse_spec", "read_rows", "run", "run_case"]
+           "parse_spec", "plan", "read_rows", "run", "run_case"]

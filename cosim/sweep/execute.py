@@ -64,6 +64,20 @@ def file_entry(path):
     return (Path(path).name, hashlib.sha256(data).hexdigest()[:16], data)
 
 
+def plan(scenario="paper-circle", spec="robustness", stop=None):
+    """The scenario, the sweep file and the cases that :func:`run` would run, without running anything.
+
+    Returns
+    -------
+    (Scenario, Spec, list of Case)
+    """
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    if stop is not None:
+        sc = sc.replace(stop_time=stop)
+    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    return sc, spec, cases(spec, sc)
+
+
 def run(scenario="paper-circle", spec="robustness", out=None, workers=None, scheduler=None, stop=None,
         fmu_dir=None, retry_errors=False, progress=True, report=True, client=None, case_timeout=CASE_TIMEOUT_S,
         runtime="native"):
@@ -108,13 +122,9 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     """
     from ..engine.runners import FMU_DIR, ensure_fmus, resolve_runtime
 
-    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
-    if stop is not None:
-        sc = sc.replace(stop_time=stop)
-    spec = spec if isinstance(spec, Spec) else load_spec(spec)
     if case_timeout is not None and not case_timeout > 0:
         raise ValueError(f"case_timeout must be a positive number of seconds, got {case_timeout!r}")
-    cases(spec, sc)  # every problem of the file is an error before the FMUs are built
+    sc, spec, _ = plan(scenario, spec, stop)  # every problem of the file is an error before the FMUs are built
     runtime = resolve_runtime(runtime)
     paths = ensure_fmus(FMU_DIR if fmu_dir is None else fmu_dir, runtime)
     files = {key: file_entry(paths[key]) for key in FMU_NAMES}

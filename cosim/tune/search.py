@@ -270,7 +270,7 @@ def table(before, after):
              ("its damping", damping(before.slowest_mode), damping(after.slowest_mode)),
              ("settle within 1 cm (s)", before.settle_time, after.settle_time),
              ("late position error (mm)", 1e3 * before.late_error, 1e3 * after.late_error),
-             ("max |tau applied| (N m)", before.tau_max, after.tau_max),
+             ("max \\|tau applied\\| (N m)", before.tau_max, after.tau_max),
              ("smallest (25) margin (of its bound)", before.smallest_margin, after.smallest_margin)]
     lines = ["| | before | after |", "|---|---|---|"]
     lines += [f"| {name} | {format_value(a)} | {format_value(b)} |" for name, a, b in rows]

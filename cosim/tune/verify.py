@@ -28,25 +28,37 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         Engine of the before/after verification (the candidates are ranked in process).
     fmu_dir : path
         Where the FMUs are, or are built.
-    progress : callable(done, total), optional
+    progress : callable(done, total, stage), optional
+        Called after each simulation: the candidates ranked in process, then the two verifications.
 
     Returns
     -------
     (Candidate, Candidate, Path)
         Before and after, as verified, and the file written.
     """
+    report = progress or (lambda done, total, stage: None)
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
-    choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress)
+    choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error,
+                                    progress=lambda done, total: report(done, total + 2, "ranking candidates"))
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
     runner = engine_runner(engine, fmu_dir)
     problem = search.Problem(sc, margin)
     p = sc.controller
+    total = len(evaluated) + 2
     before = search.evaluate(problem, (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
+    report(total - 1, total, f"verified the gains before ({engine})")
     after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3), runner)
+    report(total, total, f"verified the gains after ({engine})")
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
     tuned = sc.replace(controller=after.gains)
-    tuned = scenarios.make(sc.name, f"{sc.description} (gains by wmr-cosim tune)", tuned.stop_time, tuned.step,
+    tuned = scenarios.make(sc.name, tuned_description(sc.description, sc.name, after), tuned.stop_time, tuned.step,
                            tuned.record_interval, tuned.controller, tuned.plant)
     out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
     return before, after, out
+
+
+def tuned_description(description, name, after):
+    """The description of the tuned scenario: the original's (or its name), then which gains tune chose."""
+    gains = f"k1 = {after.k1:.4g}, k2 = {after.k2:.4g}, k3 = {after.k3:.4g} chosen by wmr-cosim tune"
+    return f"{description.strip().rstrip('.')}; {gains}" if description.strip() else f"{name} with {gains}"

@@ -1,0 +1,73 @@
+"""The verdict at the top of report.md: stable or not at the scenario's step, the margins against the
+floors, the largest stable step, the slowest kinematic mode, and what to do when something fails.
+
+:func:`assess` computes it from the dict of :func:`cosim.linear.summary.compute` into a dict that goes
+into linear.json too, so every number of the verdict is one of linear.json (tests/test_linear.py).
+"""
+
+from .loop import CHANNELS
+from .summary import fmt
+
+DAMPING_FLOOR = 0.1  # a slowest kinematic mode damped less than this rings for many periods: tune the gains
+MARGINS = ("pm_deg", "gm_upper", "gm_lower", "ms")
+
+
+def assess(d, scenario):
+    """The verdict of the analysis ``d``; ``scenario`` is what the user named (filled into the advice)."""
+    whole = "whole_loop" in d
+    loops = (d["whole_loop"] if whole else d)["loops"]["as_wired"]
+    radius = d["whole_loop"]["discrete_spectral_radius"] if whole else d["poles"]["discrete_spectral_radius"]
+    h_stable = d["whole_loop"]["h_stable"] if whole else d["step_size"]["h_stable"]
+    floors = d["floors"]
+    margins = {ch: {k: loops[f"{ch}_discrete"][k] for k in MARGINS} for ch in CHANNELS}
+    weak = [ch for ch, m in margins.items() if not (m["pm_deg"] >= floors["pm_deg"] and m["ms"] <= floors["ms"])]
+    slowest = max(d["kinematic_modes"]["modes"], key=lambda m: m["real"])
+    best = max(((param, r) for param, rows in d["gain_sweeps"].items() for r in rows), key=lambda pr: pr[1]["pm_deg"])
+    return {"scenario": str(scenario), "model": "whole loop" if whole else "velocity loop", "stable": radius < 1.0,
+            "spectral_radius": radius, "h": d["sample_time_s"], "h_stable": h_stable,
+            "h_stable_over_h": h_stable / d["sample_time_s"], "h_floor": d["step_size"]["h_floor_as_wired"],
+            "margins": margins, "meets_floors": not weak, "weak_channels": weak, "slowest_mode": slowest,
+            "damping_floor": DAMPING_FLOOR, "best_pm": {"gain": best[0], "factor": best[1]["factor"],
+                                                        "pm_deg": best[1]["pm_deg"]}}
+
+
+def render(v, floors):
+    """Markdown lines of the verdict ``v`` from :func:`assess` (numbers only through :func:`fmt`)."""
+    h = fmt(v["h"])
+    word = "stable" if v["stable"] else "UNSTABLE"
+    floor_text = "meets the floors" if v["meets_floors"] else f"below the floors on channel {', '.join(v['weak_channels'])}"
+    lines = [f"**Verdict: {word}** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
+             f"{fmt(v['spectral_radius'])}); margins at the plant input (as wired, discrete) {floor_text} "
+             f"(PM >= {fmt(floors['pm_deg'])} deg, Ms <= {fmt(floors['ms'])}).", "",
+             "| channel | PM (deg) | GM up | GM down | Ms |", "|---|---|---|---|---|"]
+    lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]
+    mode = v["slowest_mode"]
+    mode_text = f"{fmt(mode['real'])} +- {fmt(mode['imag'])}j" if mode["imag"] else fmt(mode["real"])
+    lines += ["", f"Largest stable step {fmt(v['h_stable'])} s ({fmt(v['h_stable_over_h'])} times h); the floors "
+                  f"hold up to h = {fmt(v['h_floor'])} s. Slowest kinematic mode {mode_text} 1/s, damping "
+                  f"{fmt(mode['damping'])}, time constant {fmt(mode['time_constant_s'])} s: the pose error's "
+                  "slowest decay along this reference.", "", "**What to do:** " + " ".join(_advice(v)), ""]
+    return lines
+
+
+def _advice(v):
+    tune = f"`wmr-cosim tune --scenario {v['scenario']}`"
+    said = []
+    if not v["stable"]:
+        said.append(f"the loop diverges at h = {fmt(v['h'])} s: set a step below {fmt(v['h_stable'])} s "
+                    "(`step` in the scenario file).")
+    elif not v["meets_floors"]:
+        best = v["best_pm"]
+        said.append(f"stable, but with little margin for model error and delay: keep the step at most "
+                    f"{fmt(v['h_floor'])} s; of the gain sweeps below, {best['gain']} x{fmt(best['factor'])} "
+                    f"gives the most phase margin ({fmt(best['pm_deg'])} deg).")
+    mode = v["slowest_mode"]
+    if mode["real"] >= 0:
+        said.append(f"the kinematic gains do not converge along this reference: {tune} chooses gains that do.")
+    elif mode["damping"] < v["damping_floor"]:
+        said.append(f"the kinematic gains leave a mode damped less than {fmt(v['damping_floor'])}, so the pose "
+                    f"error rings for a long time: {tune} chooses better damped gains.")
+    if not said:
+        said.append("nothing: the loop is stable with margin at this step. The analysis is linear about the "
+                    "reference without saturation; the start-up under the torque limit is judged by `wmr-cosim run`.")
+    return said
