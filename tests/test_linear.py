@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from scipy import optimize
 
+from cli_runner import markdown_tables, run_cli
 from wmr_ismc.cosim import linear
-from wmr_ismc.cosim.linear.report import analyze, fmt
+from wmr_ismc.cosim.linear.figures import crossover_branch
+from wmr_ismc.cosim.linear.report import fmt
 
 
 @pytest.fixture(scope="module")
@@ -215,17 +217,50 @@ def _leaves(x):
         yield x
 
 
-def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path, fmu_paths):
-    from wmr_ismc.cosim.commands import analyze as analyze_command  # noqa: F401  (the subcommand module imports cleanly)
+def test_analyze_writes_a_folder_per_scenario_with_the_verdict_first_and_numbers_of_its_json(tmp_path, fmu_paths,
+                                                                                          fmu_root):
+    # the paper's experiment, and the same at a 40 ms step: past the largest stable step of about 30 ms
+    (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
+                                          'law = "paper"\n[controller.gain]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
+                                          'k3 = 1.4\n')
+    done = run_cli("analyze", "--scenario", "paper-circle", "coarse.toml", "--quick", "--out", "out", "--fmu-dir",
+                   str(fmu_root), "--runtime", "python", cwd=tmp_path, timeout=900)
+    assert done.returncode == 0, done.stderr
+    verdicts = {}
+    for name in ("paper-circle", "coarse"):
+        out = tmp_path / "out" / name
+        for figure in ("report.md", "linear.json", "bode.png", "sensitivity.png", "nyquist.png", "pzmap.png",
+                       "steps.png", "step_size.png", "gain_sweeps.png"):
+            assert (out / figure).stat().st_size > 0, (name, figure)
+        data = json.loads((out / "linear.json").read_text())
+        assert data["backend"] == "fmu_backend" and data["scenario"] == name
+        report = (out / "report.md").read_text()
+        markdown_tables(report)  # every table parses: no cell count broken by a stray pipe
+        allowed = {fmt(v) for v in _leaves(data)}
+        numbers = NUMBER.findall(report)
+        assert len(numbers) > 100
+        missing = sorted(set(n for n in numbers if n not in allowed))
+        assert not missing, f"numbers in {name}/report.md not in linear.json: {missing[:20]}"
+        title, blank, verdict = report.splitlines()[:3]
+        assert title == f"# Linear analysis of the velocity loop: {name}" and blank == ""
+        verdicts[name] = (verdict, data["verdict"])
+    text, v = verdicts["paper-circle"]
+    assert text.startswith("**Verdict: stable** at the scenario's step h = 0.001 s") and v["stable"]
+    assert v["model"] == "whole loop" and v["spectral_radius"] < 1.0  # what the FMUs run: the kinematic law closed
+    text, v = verdicts["coarse"]
+    assert text.startswith("**Verdict: UNSTABLE** at the scenario's step h = 0.04 s") and not v["stable"]
+    assert v["h_stable"] < 0.04 and v["spectral_radius"] > 1.0
+    report = (tmp_path / "out" / "coarse" / "report.md").read_text()
+    assert f"set a step below {fmt(v['h_stable'])} s" in report and "--scenario coarse.toml" in report
+    assert "coarse: UNSTABLE at h = 0.04 s" in done.stdout and "paper-circle: stable at h = 0.001 s" in done.stdout
 
-    analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
-    for name in ("report.md", "linear.json", "bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
-                 "gain_sweeps.png"):
-        assert (tmp_path / name).stat().st_size > 0, name
-    data = json.loads((tmp_path / "linear.json").read_text())
-    assert data["backend"] == "fmu_backend"
-    allowed = {fmt(v) for v in _leaves(data)}
-    numbers = NUMBER.findall((tmp_path / "report.md").read_text())
-    assert len(numbers) > 100
-    missing = sorted(set(n for n in numbers if n not in allowed))
-    assert not missing, f"numbers in report.md not in linear.json: {missing[:20]}"
+
+def test_the_phase_is_shown_on_the_branch_of_its_crossover():
+    # L(s) = 1000 / (s^2 (s + 1)): phase -180 - atan(w), crossover where w^2 sqrt(1 + w^2) = 1000
+    omega = np.logspace(-2, 3, 4000)
+    s = 1j * omega
+    gain, phase = crossover_branch(omega, 1000.0 / (s ** 2 * (s + 1)))
+    w_c = optimize.brentq(lambda w: w ** 2 * math.sqrt(1 + w ** 2) - 1000.0, 1.0, 100.0)
+    at = np.interp(w_c, omega, phase)
+    assert at == pytest.approx(-180.0 - math.degrees(math.atan(w_c)), abs=0.05)  # -264.3 deg, not +95.7
+    np.testing.assert_allclose(phase, -180.0 - np.degrees(np.arctan(omega)), atol=1e-9)

@@ -2,6 +2,7 @@
 LocalCluster runs them, records failures, resumes and gives the same sweep.csv on 1 or 2 workers."""
 
 import hashlib
+import re
 import subprocess
 import sys
 import tempfile
@@ -219,12 +220,21 @@ def test_cli_sweep_on_two_workers(fmu_paths, tmp_path):
     spec = tmp_path / "tiny.toml"
     spec.write_text('[parameters.mass_scale]\ntargets = ["plant.robot.mass"]\nscale = true\nvalues = [0.9, 1.1]\n')
     fmu_dir = Path(fmu_paths["controller"]).parent.parent
-    result = subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", "sweep", "--spec", str(spec), "--stop", "1",
-                             "--workers", "2", "--out", str(tmp_path / "out"), "--fmu-dir", str(fmu_dir)],
-                            cwd=tmp_path, capture_output=True, text=True, timeout=120,
-                            env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"})
+    command = [sys.executable, "-m", "wmr_ismc.cosim.cli", "sweep", "--spec", str(spec), "--stop", "1", "--workers",
+               "2", "--out", str(tmp_path / "out"), "--fmu-dir", str(fmu_dir)]
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"}
+    planned = subprocess.run(command + ["--dry-run"], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                             env=env)
+    assert planned.returncode == 0, planned.stderr
+    assert not (tmp_path / "out").exists()  # nothing run, nothing written
+    count = int(re.match(r"sweep tiny on paper-circle: (\d+) cases", planned.stdout).group(1))
+    listed = [line.split() for line in planned.stdout.splitlines()[2:]]
+    assert listed[0] == ["case", "mass_scale"] and listed[1:] == [["0", "0.9"], ["1", "1.1"]]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env)
     assert result.returncode == 0, result.stderr
     rows, header = sweep.read_rows(tmp_path / "out" / "sweep.csv")
+    assert len(rows) == count
+    assert result.stdout.startswith(f"sweep tiny on paper-circle: {count} cases (")
     assert [r["mass_scale"] for r in rows] == ["0.9", "1.1"]
     assert header[:6] == ("index", "case_id", "runtime", "mass_scale", "status", "error")
     assert {r["runtime"] for r in rows} == {"native" if native_build.available() else "python"}

@@ -1,155 +1,229 @@
-"""The figures of the linear-analysis report: Bode, Nyquist, pole-zero maps, steps, step-size and gain sweeps."""
-
+"""The figures of the linear-analysis report: Bode of L, sensitivities, Nyquist, pole-zero maps, steps,
+step-size and gain sweeps. Each axis holds one quantity with its unit, every line has a legend entry,
+and the phase of L is unwrapped onto the branch where its gain crossover lies in (-360, 0] deg, so the
+phase margin is read against the -180 deg line.
+"""
 
 import numpy as np
 
+from ..records import drawing
+from ..records.drawing import LIMIT
 from .channel import channel_loop_gain
 from .loop import CHANNELS
 from .merit import frequency_grid
 from .summary import LOOPS, fmt
-from .two_wheel import mimo_closed_loop
 from .whole_loop import full_loop_gain
+
+WIRINGS = (("as wired", True, "-"), ("actuator", False, "--"))
 
 
 def draw_figures(d, lm, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Write every figure of the analysis ``d`` of the loop model ``lm`` into ``out``; returns name -> file name."""
+    figures = {"bode": _bode(d, lm), "sensitivity": _sensitivity(d, lm), "nyquist": _nyquist(d, lm),
+               "pzmap": _pzmap(d, lm), "steps": _steps(d), "step_size": _step_size(d), "gain_sweeps": _gain_sweeps(d)}
+    return {name: drawing.save(fig, out / f"{name}.png").name for name, fig in figures.items()}
 
-    files = {}
+
+def crossover_branch(omega, response):
+    """Gain (dB) and phase (deg) of a frequency response, the phase unwrapped and shifted by whole turns
+    so that at the first gain crossover (or, without one, at the lowest frequency) it lies in (-360, 0]."""
+    gain = 20 * np.log10(np.abs(response))
+    phase = np.degrees(np.unwrap(np.angle(response)))
+    crossing = np.flatnonzero((gain[:-1] >= 0) & (gain[1:] < 0))
+    at = phase[crossing[0]] if crossing.size else phase[0]
+    return gain, phase - 360.0 * np.ceil(at / 360.0)
+
+
+def _bode(d, lm):
     omega = frequency_grid(0)
-    # Bode of L, S, T for channel v (velocity loop), and L of the whole loop per channel with the measured points
-    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    for name, aux_path, style in (("as wired", True, "-"), ("actuator", False, "--")):
-        L = channel_loop_gain(lm, 0, aux_path=aux_path)
-        Lw = np.squeeze(L(1j * omega))
-        S = 1.0 / (1.0 + Lw)
-        T = Lw * S
-        for val, lab, col in ((Lw, "L", "C0"), (S, "S", "C1"), (T, "T", "C2")):
-            ax_m.semilogx(omega, 20 * np.log10(np.abs(val)), style, color=col, label=f"{lab} v ({name})")
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(Lw))), style, color="C0", label=f"L v ({name})")
+    fig, ((ax_m,), (ax_p,)) = drawing.figure(2, 1, size=(10.0, 7.0), sharex=True)
+    for name, aux_path, style in WIRINGS:
+        gain, phase = crossover_branch(omega, np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega)))
+        ax_m.plot(omega, gain, style, color="tab:blue", lw=1.5, label=f"L v, velocity loop ({name})")
+        ax_p.plot(omega, phase, style, color="tab:blue", lw=1.5)
     whole = "whole_loop" in d
     for ch, rows in d["nonlinear"]["frequency"].items():
-        col, marker = ("C3", "x") if ch == "v" else ("C4", "+")
+        colour, marker = ("tab:red", "x") if ch == "v" else ("tab:purple", "+")
         j = CHANNELS.index(ch)
-        Lwhole = full_loop_gain(lm, j, aux_path=True) if whole else channel_loop_gain(lm, j)
-        resp = np.squeeze(Lwhole(1j * omega))
-        label = "whole loop" if whole else "velocity loop"
-        ax_m.semilogx(omega, 20 * np.log10(np.abs(resp)), ":", color=col, label=f"L {ch} ({label}, as wired)")
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), ":", color=col, label=f"L {ch} ({label})")
-        w = [r["omega"] for r in rows]
-        ax_m.semilogx(w, [r["gain_db_measured"] for r in rows], marker, color="k",
-                      label=f"L {ch} measured ({d['backend']})")
-        lin_phase = np.interp(np.log(w), np.log(omega), np.degrees(np.unwrap(np.angle(resp))))
-        meas = np.array([r["phase_deg_measured"] for r in rows])
-        # put the measured phase on the same branch as the unwrapped linear phase
-        meas = meas + 360.0 * np.round((lin_phase - meas) / 360.0)
-        ax_p.semilogx(w, meas, marker, color="k", label=f"L {ch} measured")
-    ax_m.set_ylim(-40, 80)
-    ax_m.set_ylabel("gain (dB)")
-    ax_p.set_ylabel("phase of L (deg)")
-    ax_p.set_xlabel("frequency (rad/s)")
-    ax_m.legend(fontsize=6, ncol=2)
-    ax_p.legend(fontsize=6)
-    ax_m.grid(True, which="both", alpha=0.3)
-    ax_p.grid(True, which="both", alpha=0.3)
-    ax_m.set_title(f"loop broken at the plant input ({d['scenario']})")
-    files["bode"] = _save(fig, out, "bode.png")
-    # Nyquist
-    fig, ax = plt.subplots(figsize=(6, 6))
-    for name, aux_path, style in (("as wired", True, "-"), ("actuator", False, "--")):
-        Lw = np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * np.logspace(0, 4, 3000)))
-        ax.plot(Lw.real, Lw.imag, style, label=f"L ({name})")
-        ax.plot(Lw.real, -Lw.imag, style, alpha=0.3)
+        loop = full_loop_gain(lm, j, aux_path=True) if whole else channel_loop_gain(lm, j)
+        gain, phase = crossover_branch(omega, np.squeeze(loop(1j * omega)))
+        label = f"L {ch}, {'whole loop' if whole else 'velocity loop'} (as wired)"
+        ax_m.plot(omega, gain, ":", color=colour, lw=1.8, label=label)
+        ax_p.plot(omega, phase, ":", color=colour, lw=1.8)
+        w = np.array([r["omega"] for r in rows])
+        measured = np.array([r["phase_deg_measured"] for r in rows])
+        on_branch = np.interp(np.log(w), np.log(omega), phase)
+        measured = measured + 360.0 * np.round((on_branch - measured) / 360.0)  # the linear curve's branch
+        ax_m.plot(w, [r["gain_db_measured"] for r in rows], marker, color="black", ms=9, mew=1.6,
+                  label=f"L {ch} measured through the {d['backend'].replace('_backend', '')} backend")
+        ax_p.plot(w, measured, marker, color="black", ms=9, mew=1.6)
+    ax_m.axhline(0.0, color="gray", lw=0.8)
+    ax_p.axhline(-180.0, **{**LIMIT, "label": "-180 deg: the phase margin is the distance to it at the crossover"})
+    ax_m.set(ylim=(-40, 80), ylabel="|L| (dB)", title=f"Loop gain L at the plant input ({d['scenario']})")
+    ax_p.set(ylabel="phase of L (deg)", xlabel="frequency (rad/s)")
+    for ax in (ax_m, ax_p):
+        ax.set_xscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    drawing.legend_below(fig, (ax_m, ax_p), ncol=2)
+    return fig
+
+
+def _sensitivity(d, lm):
+    omega = frequency_grid(0)
+    fig, ((ax,),) = drawing.figure(size=(10.0, 4.2))
+    for name, aux_path, style in WIRINGS:
+        L = np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega))
+        S = 1.0 / (1.0 + L)
+        ax.plot(omega, 20 * np.log10(np.abs(S)), style, color="tab:orange", lw=1.5, label=f"|S| v ({name})")
+        ax.plot(omega, 20 * np.log10(np.abs(L * S)), style, color="tab:green", lw=1.5, label=f"|T| v ({name})")
+    ms = d["floors"]["ms"]
+    ax.axhline(20 * np.log10(ms), **{**LIMIT, "label": f"Ms floor {fmt(ms)} ({fmt(20 * np.log10(ms))} dB)"})
+    ax.set(xscale="log", ylim=(-40, 15), xlabel="frequency (rad/s)", ylabel="gain (dB)",
+           title=f"Sensitivity S = 1/(1 + L) and T = L/(1 + L), channel v ({d['scenario']})")
+    ax.grid(True, which="both", alpha=0.3)
+    drawing.legend_outside(ax)
+    return fig
+
+
+def _nyquist(d, lm):
+    fig, ((ax,),) = drawing.figure(size=(9.0, 5.6))
+    for (name, aux_path, style), colour in zip(WIRINGS, ("tab:blue", "tab:green")):
+        L = np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * np.logspace(0, 4, 3000)))
+        ax.plot(L.real, L.imag, style, color=colour, lw=1.5, label=f"L v ({name}), w from 1 rad/s up")
+        ax.plot(L.real, -L.imag, style, color=colour, lw=0.8, alpha=0.4, label="its mirror (negative w)")
     t = np.linspace(0, 2 * np.pi, 200)
     ms = d["floors"]["ms"]
-    ax.plot(-1 + np.cos(t) / ms, np.sin(t) / ms, "k:", label="|S| = Ms floor")
-    ax.plot([-1], [0], "r+", markersize=12)
-    ax.set_xlim(-4, 2)
-    ax.set_ylim(-3, 3)
+    ax.plot(-1 + np.cos(t) / ms, np.sin(t) / ms, color=LIMIT["color"], ls=":",
+            label=f"|1 + L| = 1/{fmt(ms)}: outside, |S| < {fmt(ms)} (Ms floor)")
+    ax.plot([-1], [0], "+", color="black", ms=14, mew=2, label="critical point -1")
+    ax.set(xlim=(-4, 2), ylim=(-3, 3), xlabel="Re L", ylabel="Im L", title="Nyquist of L, channel v, near -1")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Nyquist of L, channel v (w >= 1 rad/s)")
-    files["nyquist"] = _save(fig, out, "nyquist.png")
-    # pole-zero maps
-    fig, (ax_c, ax_d) = plt.subplots(1, 2, figsize=(10, 4.5))
-    cl = mimo_closed_loop(lm)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside right upper", fontsize=8)
+    return fig
+
+
+def _fit_plane(ax, points, extra=(), pad=0.15):
+    """Limits around ``points`` (complex); ``extra`` points outside them are marked at the edge with their value."""
+    points = np.asarray(points, dtype=complex)
+    re0, re1, im0, im1 = points.real.min(), points.real.max(), points.imag.min(), points.imag.max()
+    span = max(re1 - re0, im1 - im0, 1e-9)
+    box = (re0 - pad * span, re1 + pad * span, im0 - pad * span, im1 + pad * span)
+    ax.set(xlim=box[:2], ylim=box[2:])
+    for p in extra:
+        if not (box[0] <= p.real <= box[1] and box[2] <= p.imag <= box[3]):
+            x, y = min(max(p.real, box[0]), box[1]), min(max(p.imag, box[2]), box[3])
+            ax.annotate(f"zero at {fmt(p.real)}{'' if p.imag == 0 else f' {fmt(p.imag)}j'} (off the frame)",
+                        (x, y), xytext=(-8 if x == box[1] else 8, 12), textcoords="offset points", fontsize=8,
+                        ha="right" if x == box[1] else "left", arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+
+
+def _pzmap(d, lm):
+    fig, ((ax_c, ax_d),) = drawing.figure(1, 2, size=(12.0, 5.0))
     p = np.array([complex(*x) for x in d["poles"]["continuous"]])
-    ax_c.plot(p.real, p.imag, "kx", label="closed-loop poles")
-    z = channel_loop_gain(lm, 0).zeros()
-    ax_c.plot(z.real, z.imag, "o", mfc="none", label="zeros of L (v)")
-    ax_c.set_title("continuous")
-    ax_c.grid(True, alpha=0.3)
-    ax_c.legend(fontsize=8)
+    z = np.asarray(channel_loop_gain(lm, 0).zeros(), dtype=complex)
+    ax_c.plot(p.real, p.imag, "x", color="black", ms=9, mew=1.6, label="closed-loop poles")
+    ax_c.plot(z.real, z.imag, "o", mfc="none", color="tab:blue", ms=8, label="zeros of L (v)")
+    _fit_plane(ax_c, np.concatenate([p, [0j]]), extra=z)
+    ax_c.axvline(0.0, color="gray", lw=0.8)
+    ax_c.set(title="continuous", xlabel="Re (1/s)", ylabel="Im (1/s)")
     pd = np.array([complex(*x) for x in d["poles"]["discrete"]])
-    ax_d.plot(pd.real, pd.imag, "kx")
-    t = np.linspace(0, 2 * np.pi, 400)
-    ax_d.plot(np.cos(t), np.sin(t), "k:", lw=0.8)
-    ax_d.set_xlim(0.9, 1.01)
-    ax_d.set_ylim(-0.05, 0.05)
-    ax_d.set_title(f"discrete, h = {fmt(d['sample_time_s'])} s")
-    ax_d.grid(True, alpha=0.3)
-    del cl
-    files["pzmap"] = _save(fig, out, "pzmap.png")
-    # linear vs nonlinear steps
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for ax, (ch, r) in zip(axes, d["nonlinear"]["step"].items()):
-        s = r["series"]
-        a = r["amplitude"]
-        ax.plot(s["time"], np.array(s["qc_linear"]) / a, label="linear (discrete, whole loop)")
-        ax.plot(s["time"], np.array(s["qc_nonlinear"]) / a, "--", label=f"nonlinear ({d['backend']})")
-        ax.set_title(f"channel {ch}: command response to a torque step at the plant input")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("q_c / step")
+    ax_d.plot(pd.real, pd.imag, "x", color="black", ms=9, mew=1.6, label="closed-loop poles")
+    t = np.linspace(0, 2 * np.pi, 4000)
+    ax_d.plot(np.cos(t), np.sin(t), color=LIMIT["color"], ls=":", label="unit circle: stable inside")
+    _fit_plane(ax_d, np.concatenate([pd, [1 + 0j]]))
+    ax_d.set(title=f"discrete, h = {fmt(d['sample_time_s'])} s", xlabel="Re z", ylabel="Im z")
+    for ax in (ax_c, ax_d):
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    files["steps"] = _save(fig, out, "steps.png")
-    # step-size sweep
-    sw = d["step_size"]["sweep"]
-    hs = [r["h"] for r in sw]
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-    a1.semilogx(hs, [r["spectral_radius"] for r in sw], "o-")
-    a1.axhline(1.0, color="k", lw=0.8)
+        ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _steps(d):
+    steps = d["nonlinear"]["step"]
+    fig, axes = drawing.figure(1, len(steps), size=(12.0, 4.2))
+    for ax, (ch, r) in zip(axes[0], steps.items()):
+        s, a = r["series"], r["amplitude"]
+        ax.plot(s["time"], np.array(s["qc_linear"]) / a, color="tab:blue", lw=3, alpha=0.5,
+                label=f"linear ({'whole loop' if r['whole_loop'] else 'velocity loop'}, discrete)")
+        ax.plot(s["time"], np.array(s["qc_nonlinear"]) / a, "--", color="black", lw=1.2,
+                label=f"nonlinear ({d['backend']}); they coincide: largest difference {fmt(r['max_error_ratio'])}")
+        ax.set(title=f"channel {ch}", xlabel="time (s)", ylabel="q_c per unit step")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle("Command q_c after a torque step at the plant input")
+    return fig
+
+
+def _step_size(d):
+    st = d["step_size"]
+    sweep = st["sweep"]
+    hs = np.array([r["h"] for r in sweep])
+    radius = np.array([r["spectral_radius"] for r in sweep])
+    stable = radius < 1.0
+    fig, ((a1,), (a2,), (a3,)) = drawing.figure(3, 1, size=(9.5, 8.5), sharex=True)
+    a1.plot(hs, radius, "o-", color="black", label="max |z| of the discrete loop")
+    a1.axhline(1.0, **{**LIMIT, "label": "|z| = 1: the stability limit"})
+    for name, colour in zip(LOOPS, ("tab:blue", "tab:green")):
+        a2.plot(hs[stable], [r[f"pm_deg_{name}"] for r, ok in zip(sweep, stable) if ok], "o-", color=colour,
+                label=name.replace("_", " "))
+        a3.plot(hs[stable], [r[f"ms_{name}"] for r, ok in zip(sweep, stable) if ok], "o-", color=colour,
+                label=name.replace("_", " "))
+    pm = [r[f"pm_deg_{name}"] for name in LOOPS for r, ok in zip(sweep, stable) if ok]
+    limits = (max(min(pm), d["floors"]["pm_deg"] - 60.0), max(pm) + 5.0)  # a margin next to instability is no scale
+    for name, colour in zip(LOOPS, ("tab:blue", "tab:green")):
+        drawing.mark_off_scale(a2, hs[stable], [r[f"pm_deg_{name}"] for r, ok in zip(sweep, stable) if ok],
+                               name.replace("_", " "), colour, "deg", limits, x_unit="s", x_name="h")
+    a2.set_ylim(*limits)
+    a2.axhline(d["floors"]["pm_deg"], **{**LIMIT, "label": f"floor {fmt(d['floors']['pm_deg'])} deg"})
+    a3.axhline(d["floors"]["ms"], **{**LIMIT, "label": f"floor {fmt(d['floors']['ms'])}"})
+    drawing.log_axis(a3.yaxis)
     a1.set_ylabel("max |z|")
-    for name in LOOPS:
-        a2.semilogx(hs, [r[f"pm_deg_{name}"] for r in sw], "o-", label=name)
-        a3.semilogx(hs, [r[f"ms_{name}"] for r in sw], "o-", label=name)
-    a2.axhline(d["floors"]["pm_deg"], color="k", lw=0.8)
-    a3.axhline(d["floors"]["ms"], color="k", lw=0.8)
-    a3.set_yscale("log")
-    a2.set_ylabel("PM (deg)")
-    a3.set_ylabel("Ms")
-    a3.set_xlabel("sample time h (s)")
+    a2.set_ylabel("phase margin (deg)")
+    a3.set(ylabel="Ms, log scale", xlabel="sample time h (s)")
+    fig.suptitle(f"Stability and margins against the step ({d['scenario']}); margins drawn where the loop is stable")
     for a in (a1, a2, a3):
-        a.axvline(d["step_size"]["h_stable"], color="r", lw=0.8)
+        a.set_xscale("log")
+        a.axvline(st["h_stable"], color="tab:red", lw=1.2, label=f"largest stable step {fmt(st['h_stable'])} s")
+        a.axvline(d["sample_time_s"], color="gray", lw=1.2, ls="--",
+                  label=f"the scenario's step {fmt(d['sample_time_s'])} s")
         a.grid(True, which="both", alpha=0.3)
-    a2.legend(fontsize=8)
-    files["step_size"] = _save(fig, out, "step_size.png")
-    # gain sweeps
-    fig, axes = plt.subplots(2, 4, figsize=(14, 6))
-    for k, (param, rows) in enumerate(d["gain_sweeps"].items()):
-        ax = axes[0, k]
-        for r in rows:
+        drawing.legend_outside(a)
+    return fig
+
+
+def _gain_sweeps(d):
+    sweeps = d["gain_sweeps"]
+    rows = (("PM (deg)", "pm_deg", 1.0), ("Ms", "ms", 1.0), ("largest stable step (ms)", "h_stable", 1e3))
+    floors = {key: d["floors"][key] for key in ("pm_deg", "ms")}
+    fig, axes = drawing.figure(1 + len(rows), len(sweeps), size=(3.4 * len(sweeps) + 1.0, 11.0))
+    factors = sorted({r["factor"] for rs in sweeps.values() for r in rs})
+    colours = dict(zip(factors, drawing.plt.cm.viridis(np.linspace(0, 0.9, len(factors)))))
+    for k, (param, rs) in enumerate(sweeps.items()):
+        for r in rs:
             pp = np.array(r["poles"])
-            ax.plot(pp[:, 0], pp[:, 1], "x", label=f"x{fmt(r['factor'])}")
-        ax.set_title(f"poles (v) vs {param}")
+            axes[0, k].plot(pp[:, 0], pp[:, 1], "x", color=colours[r["factor"]], ms=8, mew=1.5,
+                            label=f"x{fmt(r['factor'])}")
+        axes[0, k].set(title=f"{param}: closed-loop poles (v)", xlabel="Re (1/s)")
+        f = [r["factor"] for r in rs]
+        for (title, key, scale), ax in zip(rows, axes[1:, k]):
+            values = np.array([scale * r[key] for r in rs])
+            ax.plot(f, values, "o-", color="black")
+            ax.ticklabel_format(axis="y", useOffset=False)
+            if np.ptp(values) < 1e-6 * np.abs(values).max():  # constant: a frame around it, not around float noise
+                ax.set_ylim(0.8 * values.min(), 1.2 * values.max())
+            if key in floors:
+                ax.axhline(floors[key], **LIMIT)
+            ax.axvline(1.0, color="gray", lw=0.8, ls="--")
+            ax.set_xscale("log")
+            ax.set_xticks(f, [fmt(x) for x in f])
+            ax.minorticks_off()
+        axes[-1, k].set_xlabel(f"factor on {param}")
+    for ax, (title, _, _) in zip(axes[:, 0], (("Im (1/s)", None, None),) + rows):
+        ax.set_ylabel(title)
+    for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6)
-        ax = axes[1, k]
-        f = [r["factor"] for r in rows]
-        ax.semilogx(f, [r["pm_deg"] for r in rows], "o-", label="PM (deg)")
-        ax.semilogx(f, [10 * r["ms"] for r in rows], "s-", label="10 Ms")
-        ax.semilogx(f, [1000 * r["h_stable"] for r in rows], "^-", label="h_stable (ms)")
-        ax.set_xlabel(f"{param} factor")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6)
-    files["gain_sweeps"] = _save(fig, out, "gain_sweeps.png")
-    plt.close("all")
-    return files
-
-
-def _save(fig, out, name):
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
-    return name
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside right upper", fontsize=8, title="factor")
+    fig.suptitle(f"Gain sweeps, channel v as wired ({d['scenario']}); red dotted: the floors, grey dashed: the "
+                 "scenario's gains")
+    return fig

@@ -110,7 +110,8 @@ def render(d, files):
                                                                 "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
                                                                 "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
-    out += ["", f"![Bode of L, S, T]({files['bode']})", "", f"![Nyquist]({files['nyquist']})", "",
+    out += ["", f"![Bode of L]({files['bode']})", "", f"![S and T]({files['sensitivity']})", "",
+            f"![Nyquist]({files['nyquist']})", "",
             "## Step responses (linear)", "",
             "Reference step: r -> nu with the feedforward r' = 0; disturbance step: a torque step at the plant "
             "input -> the command q_c (the law learning the disturbance). For a single-input loop both are "

@@ -34,19 +34,25 @@ def assess(d, scenario):
 def render(v, floors):
     """Markdown lines of the verdict ``v`` from :func:`assess` (numbers only through :func:`fmt`)."""
     h = fmt(v["h"])
-    word = "stable" if v["stable"] else "UNSTABLE"
-    floor_text = "meets the floors" if v["meets_floors"] else f"below the floors on channel {', '.join(v['weak_channels'])}"
-    lines = [f"**Verdict: {word}** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
-             f"{fmt(v['spectral_radius'])}); margins at the plant input (as wired, discrete) {floor_text} "
-             f"(PM >= {fmt(floors['pm_deg'])} deg, Ms <= {fmt(floors['ms'])}).", "",
-             "| channel | PM (deg) | GM up | GM down | Ms |", "|---|---|---|---|---|"]
-    lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]
+    floor_text = (f"(PM >= {fmt(floors['pm_deg'])} deg, Ms <= {fmt(floors['ms'])})")
+    if v["stable"]:
+        weak = ", ".join(v["weak_channels"])
+        lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
+                 f"{fmt(v['spectral_radius'])} < 1); the margins at the plant input (as wired, discrete) "
+                 + ("meet the floors " if v["meets_floors"] else f"are below the floors on channel {weak} ")
+                 + floor_text + ".", "", "| channel | PM (deg) | GM up | GM down | Ms |", "|---|---|---|---|---|"]
+        lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]
+    else:
+        lines = [f"**Verdict: UNSTABLE** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
+                 f"{fmt(v['spectral_radius'])}, not below 1): the loop diverges, and margins do not apply "
+                 f"{floor_text}."]
     mode = v["slowest_mode"]
     mode_text = f"{fmt(mode['real'])} +- {fmt(mode['imag'])}j" if mode["imag"] else fmt(mode["real"])
     lines += ["", f"Largest stable step {fmt(v['h_stable'])} s ({fmt(v['h_stable_over_h'])} times h); the floors "
                   f"hold up to h = {fmt(v['h_floor'])} s. Slowest kinematic mode {mode_text} 1/s, damping "
                   f"{fmt(mode['damping'])}, time constant {fmt(mode['time_constant_s'])} s: the pose error's "
-                  "slowest decay along this reference.", "", "**What to do:** " + " ".join(_advice(v)), ""]
+                  "slowest decay along this reference.", "",
+              "**What to do:** " + " ".join(a[0].upper() + a[1:] for a in _advice(v)), ""]
     return lines
 
 

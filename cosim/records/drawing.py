@@ -213,18 +213,19 @@ def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
     return -bound, bound
 
 
-def mark_off_scale(ax, t, values, label, colour, unit, limits):
-    """Clip ``values`` to ``limits``: a triangle at the edge where it leaves the frame and the peak in the legend."""
+def mark_off_scale(ax, t, values, label, colour, unit, limits, x_name="t", x_unit="s"):
+    """Clip ``values`` to ``limits``: a triangle at the edge where the farthest value leaves the frame, and
+    that value in the legend."""
     lo, hi = limits
-    values = np.asarray(values, dtype=float)
-    outside = (values > hi) | (values < lo)
-    if not outside.any():
+    values, t = np.asarray(values, dtype=float), np.asarray(t, dtype=float)
+    beyond = np.maximum(values - hi, lo - values)
+    if not (beyond > 0).any():
         return False
-    k = int(np.nanargmax(np.abs(values)))
-    top = values[k] > 0
-    edge = hi if top else lo
-    ax.plot(t[k], edge, "^" if top else "v", ms=8, color=colour, clip_on=False, zorder=12,
-            label=f"{label}: off scale, peak {fmt(values[k])} {unit} at t = {fmt(t[k])} s")
+    k = int(np.nanargmax(beyond))
+    top = values[k] > hi
+    ax.plot(t[k], hi if top else lo, "^" if top else "v", ms=8, color=colour, clip_on=False, zorder=12,
+            label=f"{label}: off scale, {'peak' if top else 'down to'} {fmt(values[k])} {unit} at "
+                  f"{x_name} = {fmt(t[k])} {x_unit}")
     return True
 
 

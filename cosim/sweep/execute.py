@@ -161,8 +161,8 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
                "csv": str(csv_path)}
     (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
     if report:
-        from .report import write as write_sweep_md
-        summary["report"] = str(write_sweep_md(out, spec, sc.name))
+        from .report import reference_path, write as write_sweep_md
+        summary["report"] = str(write_sweep_md(out, spec, sc.name, reference=reference_path(all_cases)))
     log.info("sweep %s: %d/%d ok (%s) in %.1f s; wrote %s", spec.name, counts["ok"], len(all_cases),
              ", ".join(f"{n} {s}" for s, n in counts.items() if n and s != "ok") or "no other", wall, out)
     return summary

@@ -29,7 +29,7 @@ FINISHED = ("ok", "failed")
 ERROR_TEXT = 160  # characters of an error shown in the worst-case table
 
 
-def write(out, spec, scenario_name):
+def write(out, spec, scenario_name, reference=None):
     """Write ``out/sweep.md`` and its figures from ``out/sweep.csv``; returns the path of sweep.md.
 
     Parameters
@@ -38,6 +38,9 @@ def write(out, spec, scenario_name):
         The sweep's folder.
     spec : cosim.Spec
     scenario_name : str
+    reference : (array, array), optional
+        x and y (m) of the reference path every case tracks (:func:`reference_path`), drawn under
+        the start poses.
     """
     out = Path(out)
     rows, _ = read_rows(out / "sweep.csv")
@@ -89,7 +92,7 @@ def write(out, spec, scenario_name):
 
     pose_labels = _start_pose_labels(spec)
     if pose_labels is not None:
-        lines += _start_pose_arrows(rows, pose_labels, figures)
+        lines += _start_pose_arrows(rows, pose_labels, figures, reference)
     axes = _heatmap_axes(spec)
     if axes is not None:
         lines += _heatmap(rows, spec, axes, metric, figures)
@@ -118,15 +121,46 @@ def _short(text):
         return text
 
 
+UNITS = (("_Nms", "N m s"), ("_Nm", "N m"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rad", "rad"), ("_m", "m"),
+         ("_s", "s"), ("_fraction", "of the run"))
+
+
+def metric_label(name):
+    """A metric's name with its unit, read from the name's suffix (``pos_err_late_max_m`` is in m)."""
+    unit = next((u for suffix, u in UNITS if name.endswith(suffix)), None)
+    return f"{name} ({unit})" if unit else name
+
+
+def parameter_label(parameter):
+    """A sweep parameter's label with the unit of what it sets (a scale factor has none)."""
+    from wmr_ismc.controller import parameters as controller_parameters
+    from wmr_ismc.plant import parameters as plant_parameters
+
+    if parameter.scale:
+        return f"{parameter.label} (x the scenario's value)"
+    section, _, name = parameter.targets[0].partition(".")
+    table = {"controller": controller_parameters, "plant": plant_parameters}.get(section)
+    row = next((p for p in table.PARAMETERS if p.name == name), None) if table else None
+    unit = "s" if parameter.targets[0] in ("step", "stop_time") else (row.unit if row else "")
+    return f"{parameter.label} ({unit})" if unit and unit != "1" else parameter.label
+
+
 def _histogram(values, name, path):
+    """Cases per bin; on log bins when the values span more than two decades (millimetres beside metres)."""
     if values.size == 0:
         return None
-    fig, ax = plt.subplots(figsize=(5, 3.2))
-    ax.hist(values, bins=min(30, max(5, values.size // 3)))
-    ax.set_xlabel(name)
+    fig, ax = plt.subplots(figsize=(5.5, 3.4), layout="constrained")
+    bins = min(30, max(5, values.size // 3))
+    low, high = values.min(), values.max()
+    wide = low > 0 and high / low > 100
+    if wide:
+        bins = np.geomspace(low, high, bins + 1)
+        ax.set_xscale("log")
+    ax.hist(values, bins=bins)
+    ax.set_xlabel(metric_label(name) + (", log scale" if wide else ""))
     ax.set_ylabel("cases")
-    ax.set_title(f"{name} ({values.size} cases)")
-    fig.tight_layout()
+    same = " all equal" if low == high else ""
+    ax.set_title(f"{name}: {values.size} finished cases{same}", fontsize=10)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -158,9 +192,30 @@ def _start_pose_labels(spec):
     return labels
 
 
-def _start_pose_arrows(rows, labels, figures):
-    """One arrow per start pose, at (x0, y0) along theta0, coloured by settle_time_1cm_s: Markdown and a PNG."""
-    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+def reference_path(cases, samples=2000):
+    """x and y (m) of the reference every case tracks over its run, or None if the cases' references differ."""
+    from wmr_ismc.controller import trajectories
+
+    def key(case):
+        return sorted((k, v) for k, v in case.scenario.controller.items() if k.startswith("trajectory."))
+
+    if not cases or any(key(c) != key(cases[0]) for c in cases):
+        return None
+    sc = cases[0].scenario
+    trajectory = trajectories.from_parameters(sc.controller)
+    end = min(max(c.scenario.stop_time for c in cases), getattr(trajectory, "t_end", np.inf))
+    points = [trajectory.sample(t)[:2] for t in np.linspace(0.0, end, samples)]
+    return tuple(np.array(column) for column in zip(*points))
+
+
+def _start_pose_arrows(rows, labels, figures, reference=None):
+    """One arrow per start pose, at (x0, y0) along theta0, coloured by settle_time_1cm_s, over the reference
+    path: Markdown and a PNG."""
+    fig, ax = plt.subplots(figsize=(8, 6.5), layout="constrained")
+    if reference is not None:
+        ax.plot(*reference, color="black", ls=(0, (5, 3)), lw=1.4, label="reference path", zorder=1)
+        ax.plot(reference[0][0], reference[1][0], "o", mfc="none", mec="black", ms=9, mew=1.5,
+                label="reference start")
     settled, unsettled = [], []
     for r in rows:
         x, y, theta = (float(r[label]) for label in labels)
@@ -177,16 +232,16 @@ def _start_pose_arrows(rows, labels, figures):
         x, y, theta, _ = (np.array(column) for column in zip(*unsettled))
         ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), color="red", angles="xy", scale_units="xy",
                   scale=1.0, width=0.006, label="never within 1 cm, or did not finish")
-        ax.legend(loc="upper right", fontsize=8)
-    xs = [float(r[labels[0]]) for r in rows]
-    ys = [float(r[labels[1]]) for r in rows]
+    xs = [float(r[labels[0]]) for r in rows] + (list(reference[0]) if reference is not None else [])
+    ys = [float(r[labels[1]]) for r in rows] + (list(reference[1]) if reference is not None else [])
     ax.set_xlim(min(xs) - 1.5 * length, max(xs) + 1.5 * length)
     ax.set_ylim(min(ys) - 1.5 * length, max(ys) + 1.5 * length)
     ax.set_aspect("equal")
-    ax.set_xlabel(f"{labels[0]} (m)")
-    ax.set_ylabel(f"{labels[1]} (m)")
-    ax.set_title("start poses: arrow = initial heading, colour = settle time", fontsize=9)
-    fig.tight_layout()
+    ax.set_xlabel(f"{labels[0]}: start x (m)")
+    ax.set_ylabel(f"{labels[1]}: start y (m)")
+    ax.set_title("Start poses: arrow = initial heading, colour = settle time")
+    if ax.get_legend_handles_labels()[0]:
+        fig.legend(loc="outside lower center", ncol=3, fontsize=8)
     path = figures / "start_poses.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -219,12 +274,12 @@ def _heatmap(rows, spec, axes, metric, figures):
             grid[i, j] = max(grid[i, j], value if not math.isnan(value) else np.inf)
         elif not marks[i][j]:
             marks[i][j] = r["status"]  # the first unfinished status decides the cell's label
-    others = [p.label for p in spec.parameters if p.label not in axes]
+    others = [p.label for p in spec.parameters if p.label not in axes and (p.values is None or len(p.values) > 1)]
     over = f", worst over {', '.join(others)}" if others else ""
-    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 2.5, 0.8 * len(ys) + 2))
+    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3.0, 0.8 * len(ys) + 2), layout="constrained")
     shown = np.ma.masked_where(~np.isfinite(grid) | np.array([[bool(m) for m in row] for row in marks]), grid)
     image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis")
-    fig.colorbar(image, ax=ax, label=metric)
+    fig.colorbar(image, ax=ax, label=metric_label(metric))
     def cell(i, j):
         if marks[i][j]:
             return marks[i][j]
@@ -235,10 +290,9 @@ def _heatmap(rows, spec, axes, metric, figures):
             ax.text(j, i, cell(i, j), ha="center", va="center", color="w" if not marks[i][j] else "k", fontsize=8)
     ax.set_xticks(range(len(xs)), [_short(k) for k in keys[0]])
     ax.set_yticks(range(len(ys)), [_short(k) for k in keys[1]])
-    ax.set_xlabel(axes[0])
-    ax.set_ylabel(axes[1])
+    ax.set_xlabel(parameter_label(by_label[axes[0]]))
+    ax.set_ylabel(parameter_label(by_label[axes[1]]))
     ax.set_title(f"{metric}{over}", fontsize=9)
-    fig.tight_layout()
     path = figures / f"heatmap_{axes[0]}_{axes[1]}.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
