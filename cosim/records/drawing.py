@@ -15,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
-from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -184,7 +184,14 @@ def log_axis(axis):
     faster than matplotlib's default mathtext labels."""
     axis.axes.set_yscale("log") if axis.axis_name == "y" else axis.axes.set_xscale("log")
     axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
-    axis.set_minor_formatter(NullFormatter())
+
+    def minor(value, _):
+        """2 and 5 of each decade, when the axis spans less than two decades (else the decades suffice)."""
+        low, high = sorted(axis.get_view_interval())
+        mantissa = round(value / 10.0 ** np.floor(np.log10(value)), 6)
+        return f"{value:g}" if low > 0 and high / low < 100 and mantissa in (2.0, 5.0) else ""
+
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def log_limits(ax, magnitudes, decades=6):
