@@ -45,14 +45,17 @@ def trajectory(runs, path, title="Trajectory in the plane"):
     fig, ax, legend = drawing.plane_axes([reference] + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
     colours = dict(zip(runs, drawing.COLOURS))
     groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
+    # the robot's labels on the side of the reference's away from them (only one robot's are named)
+    below = tuple(bool(first["pose.y"][k] < reference[1][k]) for k in (0, -1))
     for (labels, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
         data = runs[labels[0]]
         colour = colours[labels[0]]
         ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
         drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour, name="robot" if len(groups) == 1 else None,
-                          below=True)
+                          below=below)
     ax.plot(*reference, label="reference", **REFERENCE)
-    drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", hollow=True, zorder=12)
+    drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", below=tuple(not b for b in below),
+                      hollow=True, zorder=12)
     handles, _ = ax.get_legend_handles_labels()
     drawing.plane_legend(fig, handles + drawing.end_marker_handles(), legend)
     return drawing.save(fig, path)
