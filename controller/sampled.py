@@ -13,6 +13,7 @@ from collections import namedtuple
 from math import cos, exp, isfinite, sin
 
 from . import trajectories
+from .check import SampleCheck
 from .dynamic import (
     auxiliary_step,
     commanded_acceleration,
@@ -23,12 +24,14 @@ from .dynamic import (
     speed_limited,
     torque_for_acceleration,
 )
+from .dynamic import saturate
 from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
 from .parameters import filter_rates, resolve
+from .step_bound import Diverged, divergence_limits, divergence_reason, largest_sample_period, step_warning
 
-Signal = namedtuple("Signal", "name attribute unit description")
+Signal = namedtuple("Signal", "name attribute unit description start", defaults=(0.0,))
 
 INPUTS = (
     Signal("pose.x", "x", "m", "measured x position"),
@@ -38,7 +41,10 @@ INPUTS = (
     Signal("velocity.w", "w", "rad/s", "measured angular velocity"),
     Signal("tau_applied.right", "tau_applied_r", "N.m", "torque the right actuator applied since the last sample"),
     Signal("tau_applied.left", "tau_applied_l", "N.m", "torque the left actuator applied since the last sample"),
+    # the reference, read only with trajectory.kind = 'input'
+    *(Signal(*signal) for signal in trajectories.SIGNALS),
 )
+N_MEASURED = 7  # the inputs before the reference: pose, velocities, applied torque
 
 OUTPUTS = (
     Signal("tau.right", "tau_r", "N.m", "commanded torque, right wheel, before saturation"),
@@ -65,6 +71,8 @@ OUTPUTS = (
     Signal("auxiliary.w", "eps_w", "rad/s", "auxiliary state of the angular channel (35)"),
     Signal("saturated", "saturated", "", "the command exceeds limit.tau_max at a wheel"),
     Signal("lyapunov", "lyapunov", "1", "V of (17)"),
+    Signal("step.max", "step_max", "s", "largest communication step (sample period) the gains tolerate under the "
+           "torque limit; a longer step is reported once as a warning (docs/derivation.md)"),
 )
 
 
@@ -73,12 +81,19 @@ class SampledController:
 
     def __init__(self, params=None):
         self.params = p = resolve(params)
-        self.trajectory = trajectories.from_parameters(p)
+        # None: the reference comes from the inputs, each sample checked against (25)
+        self.trajectory = None if p["trajectory.kind"] == "input" else trajectories.from_parameters(p)
+        self.check_sample = SampleCheck(p) if self.trajectory is None else None
         self.model = NominalModel.from_parameters(p)
         self.tau_max = p["limit.tau_max"]
+        self.step_bound, self.step_bound_label = largest_sample_period(p)
         self.reset()
 
-    STATE = ("t_prev",) + tuple(signal.attribute for signal in OUTPUTS)
+    # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
+    # v_div, w_div, tau_div: the divergence limits, set at the first sample from its speeds;
+    # step_warned: the step beyond the bound has been reported
+    STATE = (("t_prev", "excursions") + tuple(signal.attribute for signal in OUTPUTS)
+             + ("v_div", "w_div", "tau_div", "step_warned"))
 
     def get_state(self):
         """Every value that the next sample depends on, as a tuple of plain Python values."""
@@ -93,33 +108,82 @@ class SampledController:
 
     def reset(self):
         self.t_prev = None
+        self.excursions = 0
         for signal in OUTPUTS:
             setattr(self, signal.attribute, 0.0)
         self.saturated = False
+        self.step_max = self.step_bound
+        self.v_div = self.w_div = self.tau_div = 0.0
+        self.step_warned = False
         # messages for the host about the last sample (it ran, but the host should know why it may
         # not do what was asked); the FMU adapters log and empty it after every sample
         self.warnings = []
 
-    def sample(self, t, x, y, th, v, w, tau_applied_r=0.0, tau_applied_l=0.0):
-        """Take the sample at time t and update every output."""
+    def sample(self, t, x, y, th, v, w, tau_applied_r=0.0, tau_applied_l=0.0, *reference):
+        """Take the sample at time t and update every output.
+
+        ``reference`` is (x_d, y_d, theta_d, v_d, w_d, v_d', w_d'), read with trajectory.kind = 'input' only.
+        """
         if not isfinite(x + y + th + v + w + tau_applied_r + tau_applied_l):  # one test for the common case
             for signal, value in zip(INPUTS, (x, y, th, v, w, tau_applied_r, tau_applied_l)):
                 if not isfinite(value):
                     raise ValueError(f"controller input {signal.name} is {value!r} at t = {t!r}: "
                                      "inputs must be finite")
+        dt = None
         if self.t_prev is not None:
             dt = t - self.t_prev
             if not dt > 0.0:
                 raise ValueError(f"controller samples must advance in time: t = {t!r} after {self.t_prev!r}")
+            if dt > self.step_max and not self.step_warned:
+                self.step_warned = True
+                self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
             self._advance(dt, tau_applied_r, tau_applied_l)
-        xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t)
+        else:
+            self.v_div, self.w_div, self.tau_div = divergence_limits(self.params, v, w)
+        if self.trajectory is None:
+            xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)
+        else:
+            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t)
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the
         self.saturated = False  # the law may set it from the command before it reshapes it (damped law)
         self._law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot)
         self.saturated = self.saturated or abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
+        self._check_divergence(t, v, w, dt)
         self.t_prev = t
+
+    def _check_divergence(self, t, v, w, dt):
+        """Raise :class:`Diverged` when the speeds or the command leave the limits of divergence_limits."""
+        tau = max(abs(self.tau_r), abs(self.tau_l))
+        if abs(v) <= self.v_div and abs(w) <= self.w_div and tau <= self.tau_div:  # NaN fails too
+            return
+        if not abs(v) <= self.v_div:
+            what, value, limit = "|velocity.v| (m/s)", abs(v), self.v_div
+        elif not abs(w) <= self.w_div:
+            what, value, limit = "|velocity.w| (rad/s)", abs(w), self.w_div
+        else:
+            what, value, limit = "commanded |tau| (N.m)", tau, self.tau_div
+        raise Diverged(divergence_reason(t, what, value, limit, dt, self.step_max))
+
+    def _reference_input(self, t, reference):
+        """The reference inputs of the sample at t, checked: finite, v_d >= 0, and against (25)."""
+        if len(reference) != len(trajectories.SIGNALS):
+            raise ValueError(f"trajectory.kind = 'input' needs the {len(trajectories.SIGNALS)} reference inputs "
+                             f"at t = {t!r}, got {len(reference)}")
+        for signal, value in zip(INPUTS[N_MEASURED:], reference):
+            if not isfinite(value):
+                raise ValueError(f"controller input {signal.name} is {value!r} at t = {t!r}: inputs must be finite")
+        vd = reference[3]
+        if vd < 0.0:
+            not_set = (" (its start value: are the desired.* inputs connected, and set before "
+                       "fmi2ExitInitializationMode?)" if vd == trajectories.NOT_SET_SPEED else "")
+            raise ValueError(f"controller input desired.v = {vd!r} m/s at t = {t!r}{not_set}: the reference speed "
+                             "must be >= 0 (the law tracks forward motion; reverse the path's heading instead)")
+        self.excursions, message = self.check_sample(t, vd, reference[4], reference[5], reference[6], self.excursions)
+        if message is not None:
+            self.warnings.append(message)
+        return reference
 
 
 class ISMCController(SampledController):
@@ -145,6 +209,7 @@ class ISMCController(SampledController):
         self.gain_v, self.gain_w = p["observer.gain_v"], p["observer.gain_w"]
         self.k_eps, self.k_s = p["aux.k_eps"], p["aux.k_s"]
         self.use_observer, self.use_aux = p["switch.observer"], p["switch.aux"]
+        self.applied_from_model = p["aux.applied_torque"] == "model"
         self.anti_windup = p["switch.anti_windup"]
         self._dt = None  # the exponentials of the last sample interval, recomputed when it changes
 
@@ -173,6 +238,8 @@ class ISMCController(SampledController):
                 self.tauhat_r += dt * rate_r
                 self.tauhat_l += dt * rate_l
         if self.use_aux:
+            if self.applied_from_model:  # what the actuators applied, if they saturate at limit.tau_max
+                tau_applied_r, tau_applied_l = saturate(self.tau_r, self.tau_max), saturate(self.tau_l, self.tau_max)
             self.eps_v, self.eps_w = auxiliary_step(self.eps_v, self.eps_w, tau_applied_r, tau_applied_l,
                                                     self.tau_r, self.tau_l, self.k_eps, self._aux_decay, self.model)
 

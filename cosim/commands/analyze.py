@@ -1,13 +1,10 @@
 """``wmr-cosim analyze``: linear analysis of the loop of each scenario, into results/analysis/<scenario>/."""
 
-import logging
 from pathlib import Path
 
 from ..config import scenario as scenarios
 from . import common
 from .run import add_runtime_argument
-
-log = logging.getLogger(__name__)
 
 
 def register(subparsers):
@@ -48,7 +45,8 @@ def _main(args):
                 bar.close()
         v = d["verdict"]
         print(f"{sc.name}: {'stable' if v['stable'] else 'UNSTABLE'} at h = {v['h']:.4g} s (largest stable step "
-              f"{v['h_stable']:.4g} s); PM v {v['margins']['v']['pm_deg']:.3g} deg, w "
+              f"{v['h_stable']:.4g} s small signal, {d['step_size']['h_bound_torque_limit']:.4g} s under the torque "
+              f"limit); PM v {v['margins']['v']['pm_deg']:.3g} deg, w "
               f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors; "
               f"report in {out / 'report.md'}")
     return 0

@@ -14,10 +14,11 @@ from pathlib import Path
 
 from wmr_ismc.controller import check
 from wmr_ismc.controller.parameters import LAWS
+from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
 from ..config import scenario as scenarios
 from ..engine import inprocess
-from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
+from ..engine.runners import ENGINES, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
 from . import common
@@ -28,7 +29,7 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native"):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -55,6 +56,9 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     runtime : {'native', 'python'}
         The FMUs of the fmpy and libcosim engines: C, or pythonfmu; 'native' falls back to
         'python' with a warning where it cannot be built. summary.json records which ran.
+    reference : {'internal', 'fmu'}
+        The controller's own trajectory (two FMUs), or WMRReference.fmu generating it into the
+        controller's desired.* inputs (three FMUs: reference -> controller <- plant).
 
     Returns
     -------
@@ -65,12 +69,16 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     law = {} if controller is None else {"law": controller}
+    stop, record_interval = _fit_to_step(sc, step, stop, record_interval)
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, **law})
     controller = sc.controller["law"]
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
+    bound, label = largest_sample_period(sc.controller)
+    if sc.step > bound:
+        log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
     runtime = resolve_runtime(runtime) if engine != "inprocess" else None
-    runner = engine_runner(engine, fmu_dir, algorithm, runtime)
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference)
     out = Path(out) if out is not None else default_out(sc.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
@@ -87,11 +95,12 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     summary = metrics.summarize(data, sc.plant["limit.tau_max"])
     summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
                    controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
-                   record_interval_s=sc.record_interval)
+                   record_interval_s=sc.record_interval, step_bound_s=bound)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
     if runtime is not None:
         summary["runtime"] = runtime
+        summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
         plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
@@ -112,6 +121,24 @@ def result_line(summary, out):
             f"late heading error {summary['heading_err_late_max_rad']:.4g} rad; max |tau applied| "
             f"{summary['tau_applied_abs_max_Nm']:.4g} N m (commanded {summary['tau_commanded_abs_max_Nm']:.4g} N m); "
             f"files in {Path(out)}/")
+
+
+def _fit_to_step(sc, step, stop, record_interval):
+    """(stop time, record interval) that a step given alone can run: recording follows the step when the
+    scenario records more often, and the stop time is cut to a whole number of steps; each change is logged."""
+    if step is None:
+        return stop, record_interval
+    if record_interval is None and sc.record_interval < step * (1 - 1e-9):
+        log.info("%s records every %g s, more often than the step: recording every step (%g s)",
+                 sc.name, sc.record_interval, step)
+        record_interval = step
+    stop_time = sc.stop_time if stop is None else stop
+    steps = stop_time / step
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        whole = math.floor(steps) * step
+        log.info("%g s is not a whole number of steps of %g s: stopping at %g s", stop_time, step, whole)
+        stop = whole
+    return stop, record_interval
 
 
 def _json_safe(summary):
@@ -143,6 +170,9 @@ def register(subparsers):
     add_runtime_argument(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="ordering of the fmpy engine (default gauss-seidel: plant, then controller)")
+    p.add_argument("--reference", choices=REFERENCES, default="internal",
+                   help="internal: the controller's own trajectory (WMRSystem.ssp, default); fmu: WMRReference.fmu "
+                        "generates it into the controller's inputs (WMRReferenceSystem.ssp: three FMUs)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     p.add_argument("--no-plot", dest="plot", action="store_false", help="do not write the PNG figures")
     p.add_argument("--out", help="output folder (default results/<scenario>)")
@@ -156,6 +186,6 @@ def _main(args):
                   controller=args.controller, engine=args.engine, out=args.out,
                   record_interval=args.record_interval, progress=True,
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
-                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime)
+                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime, reference=args.reference)
     print(result_line(summary, args.out or default_out(summary["scenario"])))
     return 0

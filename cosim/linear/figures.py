@@ -184,7 +184,10 @@ def _step_size(d):
     fig.suptitle(f"Stability and margins against the step ({d['scenario']}); margins drawn where the loop is stable")
     for a in (a1, a2, a3):
         a.set_xscale("log")
-        a.axvline(st["h_stable"], color="tab:red", lw=1.2, label=f"largest stable step {fmt(st['h_stable'])} s")
+        a.axvline(st["h_stable"], color="tab:red", lw=1.2,
+                  label=f"largest stable step {fmt(st['h_stable'])} s (small signal)")
+        a.axvline(st["h_bound_torque_limit"], color="tab:red", lw=1.2, ls="--",
+                  label=f"largest sample period under the torque limit {fmt(st['h_bound_torque_limit'])} s")
         a.axvline(d["sample_time_s"], color="gray", lw=1.2, ls="--",
                   label=f"the scenario's step {fmt(d['sample_time_s'])} s")
         a.grid(True, which="both", alpha=0.3)

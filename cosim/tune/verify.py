@@ -6,12 +6,13 @@ from pathlib import Path
 from ..config import scenario as scenarios
 from ..engine.runners import FMU_DIR, engine_runner
 from . import search
+from .step import GAINS_PER_SECOND_SQUARED, RATES, for_step
 
 log = logging.getLogger(__name__)
 
 
 def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
-                    fmu_dir=FMU_DIR, progress=None):
+                    fmu_dir=FMU_DIR, progress=None, step=None):
     """Choose (k1, k2, k3) for ``scenario``, verify before and after with ``engine``, write the tuned scenario.
 
     Parameters
@@ -30,6 +31,10 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         Where the FMUs are, or are built.
     progress : callable(done, total, stage), optional
         Called after each simulation: the candidates ranked in process, then the two verifications.
+    step : float, optional
+        The host's communication step H (s): the velocity loop is slowed until H is within its
+        sample-period bound (:func:`cosim.tune.step.for_step`) and every run is at H; "before" is
+        the scenario's own gains at H.
 
     Returns
     -------
@@ -38,6 +43,10 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     """
     report = progress or (lambda done, total, stage: None)
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    original = sc
+    if step is not None:
+        sc, _ = for_step(sc, step)
+        original = sc.replace(controller={name: original.controller[name] for name in RATES + GAINS_PER_SECOND_SQUARED})
     choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error,
                                     progress=lambda done, total: report(done, total + 2, "ranking candidates"))
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
@@ -45,7 +54,7 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     problem = search.Problem(sc, margin)
     p = sc.controller
     total = len(evaluated) + 2
-    before = search.evaluate(problem, (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
+    before = search.evaluate(search.Problem(original, margin), (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
     report(total - 1, total, f"verified the gains before ({engine})")
     after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3), runner)
     report(total, total, f"verified the gains after ({engine})")

@@ -5,12 +5,16 @@
 typedef struct {
     int has_prev;  /* t_prev is not None */
     double t_prev;
+    int excursions; /* the conditions of (25) the last reference input broke (trajectory.kind = 'input') */
     Outputs out;   /* the OUTPUTS attributes of SampledController */
     /* ISMCController */
     double phi1, phi2, int_v, int_w, e0_v, e0_w, off_w_dot;
     double held_u1, held_u2; /* _held: the filter inputs of the last sample */
     /* the exponentials of the last sample interval (a cache: recomputed when dt changes) */
     double dt, aux_decay, decay1, decay2;
+    /* SampledController: the divergence limits (set at the first sample) and whether the step was reported */
+    double v_div, w_div, tau_div;
+    int step_warned;
 } ModelState;
 
 #endif

@@ -26,7 +26,7 @@
 #include "model.h"
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
-#define STATE_FORMAT 2u     /* bump when the serialized layout or its meaning changes */
+#define STATE_FORMAT 3u     /* bump when the serialized layout or its meaning changes */
 #define MESSAGE_SIZE 512
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
@@ -201,6 +201,15 @@ static int default_parameters(Parameters *p)
     return 1;
 }
 
+/* the inputs at their start values (modelDescription.xml), what they hold until a host sets them */
+static void start_inputs(Inputs *u)
+{
+    size_t i;
+    for (i = 0; i < N_VARIABLES; i++)
+        if (VARIABLES[i].causality == CAUSALITY_INPUT)
+            *(double *)((char *)u + VARIABLES[i].offset) = VARIABLES[i].start;
+}
+
 static int same_parameters(const Parameters *a, const Parameters *b)
 {
     size_t i;
@@ -271,6 +280,7 @@ static Instance *fresh(Instance *in)
     memset(&in->now, 0, sizeof in->now);
     in->constants = NULL;
     in->now.mode = MODE_INSTANTIATED;
+    start_inputs(&in->now.inputs);
     if (!default_parameters(&in->now.parameters) || !copy_parameters(&in->now.model_parameters, &in->now.parameters)
         || model_build(&in->now.model_parameters, &in->constants, why, sizeof why) != MODEL_OK)
         return NULL;
@@ -485,12 +495,34 @@ static const char *field(const Instance *in, const VariableInfo *v)
     return base + v->offset;
 }
 
+#ifdef MODEL_OUTPUTS_IN_INITIALIZATION
+/* A model whose outputs need no inputs (model_state.h defines MODEL_OUTPUTS_IN_INITIALIZATION) reads in
+   initialisation mode as its reset values for the parameters set so far, at the start time: hosts that
+   pass values before fmi2ExitInitializationMode pass these. A refusal leaves the outputs as they were;
+   fmi2ExitInitializationMode reports it. */
+static void initial_outputs(Instance *in)
+{
+    char why[MESSAGE_SIZE];
+    ModelConstants *constants = NULL;
+    ModelState model;
+    if (model_build(&in->now.parameters, &constants, why, sizeof why) != MODEL_OK)
+        return;
+    model_reset(constants, &model, in->now.start_time);
+    model_outputs(constants, &model, &in->outputs);
+    model_free(constants);
+}
+#endif
+
 static fmi2Status can_get(Instance *in, const char *function, size_t n, const void *vr, const void *value)
 {
     if (n > 0 && (vr == NULL || value == NULL))
         return fail(in, function, "NULL array for %lu values", (unsigned long)n);
     if (in->now.mode == MODE_INSTANTIATED && !in->now.error) /* after an error: values for debugging */
         return fail(in, function, "not allowed before fmi2EnterInitializationMode");
+#ifdef MODEL_OUTPUTS_IN_INITIALIZATION
+    if (in->now.mode == MODE_INITIALIZATION && !in->now.error)
+        initial_outputs(in);
+#endif
     return fmi2OK;
 }
 
