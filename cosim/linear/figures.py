@@ -17,6 +17,18 @@ from .whole_loop import full_loop_gain
 WIRINGS = (("as wired", True, "-"), ("actuator", False, "--"))
 
 
+def _wirings(lm, omega):
+    """(label, line style, L(j omega)) of channel v for each wiring; wirings whose loop gains are the same
+    (the auxiliary system not fed by the measured torque: it cannot see a torque injected at the plant)
+    are one curve, named together."""
+    responses = {name: np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega))
+                 for name, aux_path, _ in WIRINGS}
+    styles = {name: style for name, _, style in WIRINGS}
+    groups = drawing.coinciding({name: np.stack([r.real, r.imag]) for name, r in responses.items()}, resolution=1e-9)
+    return [(" = ".join(names) + (", the same loop" if len(names) > 1 else ""), styles[names[0]],
+             responses[names[0]]) for names, _ in groups]
+
+
 def draw_figures(d, lm, out):
     """Write every figure of the analysis ``d`` of the loop model ``lm`` into ``out``; returns name -> file name."""
     figures = {"bode": _bode(d, lm), "sensitivity": _sensitivity(d, lm), "nyquist": _nyquist(d, lm),
@@ -37,8 +49,8 @@ def crossover_branch(omega, response):
 def _bode(d, lm):
     omega = frequency_grid(0)
     fig, ((ax_m,), (ax_p,)) = drawing.figure(2, 1, size=(10.0, 7.0), sharex=True)
-    for name, aux_path, style in WIRINGS:
-        gain, phase = crossover_branch(omega, np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega)))
+    for name, style, response in _wirings(lm, omega):
+        gain, phase = crossover_branch(omega, response)
         ax_m.plot(omega, gain, style, color="tab:blue", lw=1.5, label=f"L v, velocity loop ({name})")
         ax_p.plot(omega, phase, style, color="tab:blue", lw=1.5)
     whole = "whole_loop" in d
@@ -71,8 +83,7 @@ def _bode(d, lm):
 def _sensitivity(d, lm):
     omega = frequency_grid(0)
     fig, ((ax,),) = drawing.figure(size=(10.0, 4.2))
-    for name, aux_path, style in WIRINGS:
-        L = np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega))
+    for name, style, L in _wirings(lm, omega):
         S = 1.0 / (1.0 + L)
         ax.plot(omega, 20 * np.log10(np.abs(S)), style, color="tab:orange", lw=1.5, label=f"|S| v ({name})")
         ax.plot(omega, 20 * np.log10(np.abs(L * S)), style, color="tab:green", lw=1.5, label=f"|T| v ({name})")
@@ -87,8 +98,7 @@ def _sensitivity(d, lm):
 
 def _nyquist(d, lm):
     fig, ((ax,),) = drawing.figure(size=(9.0, 5.6))
-    for (name, aux_path, style), colour in zip(WIRINGS, ("tab:blue", "tab:green")):
-        L = np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * np.logspace(0, 4, 3000)))
+    for (name, style, L), colour in zip(_wirings(lm, np.logspace(0, 4, 3000)), ("tab:blue", "tab:green")):
         ax.plot(L.real, L.imag, style, color=colour, lw=1.5, label=f"L v ({name}), w from 1 rad/s up")
         ax.plot(L.real, -L.imag, style, color=colour, lw=0.8, alpha=0.4, label="its mirror (negative w)")
     t = np.linspace(0, 2 * np.pi, 200)
@@ -164,11 +174,11 @@ def _step_size(d):
     fig, ((a1,), (a2,), (a3,)) = drawing.figure(3, 1, size=(9.5, 8.5), sharex=True)
     a1.plot(hs, radius, "o-", color="black", label="max |z| of the discrete loop")
     a1.axhline(1.0, **{**LIMIT, "label": "|z| = 1: the stability limit"})
-    for name, colour in zip(LOOPS, ("tab:blue", "tab:green")):
-        a2.plot(hs[stable], [r[f"pm_deg_{name}"] for r, ok in zip(sweep, stable) if ok], "o-", color=colour,
-                label=name.replace("_", " "))
-        a3.plot(hs[stable], [r[f"ms_{name}"] for r, ok in zip(sweep, stable) if ok], "o-", color=colour,
-                label=name.replace("_", " "))
+    for ax, key in ((a2, "pm_deg"), (a3, "ms")):
+        curves = {name: np.array([r[f"{key}_{name}"] for r, ok in zip(sweep, stable) if ok]) for name in LOOPS}
+        for (names, _), colour in zip(drawing.coinciding(curves, resolution=1e-9), ("tab:blue", "tab:green")):
+            ax.plot(hs[stable], curves[names[0]], "o-", color=colour,
+                    label=" = ".join(n.replace("_", " ") for n in names) + (", the same" if len(names) > 1 else ""))
     pm = [r[f"pm_deg_{name}"] for name in LOOPS for r, ok in zip(sweep, stable) if ok]
     limits = (max(min(pm), d["floors"]["pm_deg"] - 60.0), max(pm) + 5.0)  # a margin next to instability is no scale
     for name, colour in zip(LOOPS, ("tab:blue", "tab:green")):

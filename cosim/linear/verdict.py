@@ -24,8 +24,10 @@ def assess(d, scenario):
     slowest = max(d["kinematic_modes"]["modes"], key=lambda m: m["real"])
     best = max(((param, r) for param, rows in d["gain_sweeps"].items() for r in rows), key=lambda pr: pr[1]["pm_deg"])
     return {"scenario": str(scenario), "model": "whole loop" if whole else "velocity loop", "stable": radius < 1.0,
-            "spectral_radius": radius, "h": d["sample_time_s"], "h_stable": h_stable,
+            "spectral_radius": radius, "distance_from_one": abs(1.0 - radius), "h": d["sample_time_s"],
+            "h_stable": h_stable,
             "h_stable_over_h": h_stable / d["sample_time_s"], "h_floor": d["step_size"]["h_floor_as_wired"],
+            "h_bound": d["step_size"]["h_bound_torque_limit"],
             "margins": margins, "meets_floors": not weak, "weak_channels": weak, "slowest_mode": slowest,
             "damping_floor": DAMPING_FLOOR, "best_pm": {"gain": best[0], "factor": best[1]["factor"],
                                                         "pm_deg": best[1]["pm_deg"]}}
@@ -37,8 +39,8 @@ def render(v, floors):
     floor_text = (f"(PM >= {fmt(floors['pm_deg'])} deg, Ms <= {fmt(floors['ms'])})")
     if v["stable"]:
         weak = ", ".join(v["weak_channels"])
-        lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
-                 f"{fmt(v['spectral_radius'])} < 1); the margins at the plant input (as wired, discrete) "
+        lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: max abs z is "
+                 f"{fmt(v['distance_from_one'])} below 1); the margins at the plant input (as wired, discrete) "
                  + ("meet the floors " if v["meets_floors"] else f"are below the floors on channel {weak} ")
                  + floor_text + ".", "", "| channel | PM (deg) | GM up | GM down | Ms |", "|---|---|---|---|---|"]
         lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]
@@ -48,8 +50,9 @@ def render(v, floors):
                  f"{floor_text}."]
     mode = v["slowest_mode"]
     mode_text = f"{fmt(mode['real'])} +- {fmt(mode['imag'])}j" if mode["imag"] else fmt(mode["real"])
-    lines += ["", f"Largest stable step {fmt(v['h_stable'])} s ({fmt(v['h_stable_over_h'])} times h); the floors "
-                  f"hold up to h = {fmt(v['h_floor'])} s. Slowest kinematic mode {mode_text} 1/s, damping "
+    lines += ["", f"Largest stable step {fmt(v['h_stable'])} s ({fmt(v['h_stable_over_h'])} times h) about the "
+                  f"operating point, {fmt(v['h_bound'])} s under the torque limit (the controller's step.max); the "
+                  f"floors hold up to h = {fmt(v['h_floor'])} s. Slowest kinematic mode {mode_text} 1/s, damping "
                   f"{fmt(mode['damping'])}, time constant {fmt(mode['time_constant_s'])} s: the pose error's "
                   "slowest decay along this reference.", "",
               "**What to do:** " + " ".join(a[0].upper() + a[1:] for a in _advice(v)), ""]
@@ -57,11 +60,17 @@ def render(v, floors):
 
 
 def _advice(v):
-    tune = f"`wmr-cosim tune --scenario {v['scenario']}`"
+    command = f"wmr-cosim tune --scenario {v['scenario']}"
+    tune = f"`{command}`"
     said = []
     if not v["stable"]:
-        said.append(f"the loop diverges at h = {fmt(v['h'])} s: set a step below {fmt(v['h_stable'])} s "
-                    "(`step` in the scenario file).")
+        said.append(f"the loop diverges at h = {fmt(v['h'])} s: set a step below {fmt(v['h_stable'])} s, at most "
+                    f"{fmt(v['h_bound'])} s for a start under the torque limit (`step` in the scenario file), or "
+                    f"`{command} --step {fmt(v['h'])}` for gains that work at this step.")
+    elif v["h"] > v["h_bound"]:
+        said.append(f"stable about the operating point, but the step is beyond the controller's bound under the "
+                    f"torque limit, {fmt(v['h_bound'])} s: a saturated start may diverge; set a shorter step or "
+                    f"`{command} --step {fmt(v['h'])}`.")
     elif not v["meets_floors"]:
         best = v["best_pm"]
         said.append(f"stable, but with little margin for model error and delay: keep the step at most "
