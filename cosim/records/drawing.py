@@ -15,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
-from matplotlib.ticker import FuncFormatter  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -192,6 +192,16 @@ def log_axis(axis):
         return f"{value:g}" if low > 0 and high / low < 100 and mantissa in (2.0, 5.0) else ""
 
     axis.set_minor_formatter(FuncFormatter(minor))
+    axis.set_minor_locator(_MinorWhenNarrow(subs=np.arange(2, 10)))
+
+
+class _MinorWhenNarrow(LogLocator):
+    """Minor ticks of a log axis only when it spans less than two decades: over more, the decades are
+    read well enough, and matplotlib's many minor ticks cost more time than the rest of the figure."""
+
+    def __call__(self):
+        low, high = sorted(self.axis.get_view_interval())
+        return super().__call__() if low > 0 and high / low < 100 else []
 
 
 def log_limits(ax, magnitudes, decades=6):
