@@ -92,15 +92,14 @@ def plot_run(data, out_dir, tau_max=None, controller=None):
     return figures
 
 
-def _signed_and_log(t, path, title, rows, band=None):
+def _signed_and_log(t, path, title, rows):
     """One row per quantity: the signed values (left) and their magnitude on a log axis (right).
 
     ``rows`` are (quantity, unit, curves label -> values); curves that coincide are drawn once.
-    ``band`` (value, label) is a horizontal line on the log axes of the first row.
     """
     fig, axes = drawing.figure(len(rows), 2, size=(11.5, 2.7 * len(rows) + 0.6), sharex=True)
     palette = iter(drawing.COLOURS)
-    for k, ((quantity, unit, curves), (linear, logarithmic)) in enumerate(zip(rows, axes)):
+    for (quantity, unit, curves), (linear, logarithmic) in zip(rows, axes):
         magnitudes = []
         for labels, difference in drawing.coinciding(curves):
             colour = next(palette)
@@ -108,8 +107,6 @@ def _signed_and_log(t, path, title, rows, band=None):
             linear.plot(t, curves[labels[0]], color=colour, lw=1.2, label=label)
             magnitudes.append(drawing.log_magnitude(logarithmic, t, curves[labels[0]], f"|{label}|", color=colour,
                                                     lw=1.2))
-        if band is not None and k == 0:
-            logarithmic.axhline(band[0], **{**LIMIT, "label": band[1]})
         drawing.log_limits(logarithmic, magnitudes)
         linear.set_ylabel(f"{quantity} ({unit})")
         logarithmic.set_ylabel(f"|{quantity}| ({unit}), log scale")
