@@ -11,7 +11,13 @@ The fit (docs/derivation.md, section "Sampled references")::
     c = argmin sum_i (y(t_i) - y_i)^2,   i.e.   (B^T B) c = B^T y,   B_ik = N_k(t_i)
 
 B^T B is symmetric positive definite with bandwidth p when the samples determine the spline
-(Schoenberg-Whitney), and is solved by a banded Cholesky factorisation. The ends are free: the
+(Schoenberg-Whitney), and is solved by a banded Cholesky factorisation. An end may be held at
+rest at a given value P (a part of a path between two stops, trajectories.Sampled): its three
+outer coefficients are P, so y = P and y' = y'' = 0 there (at a clamped end y = c_0, y' is
+proportional to c_1 - c_0 and y'' to a combination of c_0, c_1, c_2 that vanishes when they are
+equal), and the least squares run over the other coefficients::
+
+    (B_F^T B_F) c_F = B_F^T y - B_F^T B_R P      F: the free coefficients, R: the three held at rest The ends are free: the
 fit imposes no end condition (a natural spline forces y'' = 0 there), so near the ends it is the
 least-squares polynomial piece of the samples it has. After the fit each knot interval j is
 stored as its Taylor polynomial at its left end (de Boor's derivative recurrence evaluated there)::
@@ -27,6 +33,7 @@ from math import sqrt
 
 DEGREE = 5  # quintic: the third derivative (w_d' needs the jerk) is continuously differentiable
 PIVOT_TOLERANCE = 1e-10  # a Cholesky pivot below this fraction of its diagonal entry: singular
+AT_REST = 3  # coefficients an end at rest holds: c_0 = c_1 = c_2 = P gives y = P, y' = y'' = 0 there
 
 
 def clamped_knots(t_start, t_end, intervals, degree=DEGREE):
@@ -179,14 +186,39 @@ def taylor_pieces(coefficients, knots, t_start, h, intervals, degree=DEGREE):
     return pieces
 
 
-def fit(ts, columns, time_scale, degree=DEGREE):
+def held_at_rest(band, rhs, start, end, degree=DEGREE):
+    """The normal equations of the free coefficients when an end is held at rest.
+
+    ``start`` (``end``): None, or the value of each column at which the first (last) :data:`AT_REST`
+    coefficients are held; their columns of B^T B move to the right-hand side. Returns the band
+    and right-hand sides of the free coefficients.
+    """
+    size = len(band)
+    low = 0 if start is None else AT_REST
+    high = size if end is None else size - AT_REST
+    free_rhs = []
+    for c, column in enumerate(rhs):
+        free = []
+        for i in range(low, high):
+            s = column[i]
+            for j in range(max(0, i - degree), low):
+                s -= band[j][i - j] * start[c]
+            for j in range(high, min(size, i + degree + 1)):
+                s -= band[i][j - i] * end[c]
+            free.append(s)
+        free_rhs.append(free)
+    return band[low:high], free_rhs
+
+
+def fit(ts, columns, time_scale, degree=DEGREE, start=None, end=None):
     """Least-squares splines of every column of samples over ``ts``; returns (t_start, h, pieces per column).
 
+    ``start`` and ``end`` hold an end at rest (:func:`held_at_rest`): None, or one value per column.
     Raises ValueError naming the remedy when the samples do not determine the spline.
     """
     t_start, t_end = ts[0], ts[-1]
     intervals = max(1, round((t_end - t_start) / time_scale))
-    size = intervals + degree
+    size = intervals + degree - (0 if start is None else AT_REST) - (0 if end is None else AT_REST)
     if len(ts) < size:
         raise ValueError(f"{len(ts)} samples cannot determine a spline of {size} coefficients "
                          f"(time scale {time_scale} s over {t_end - t_start} s): give more samples "
@@ -201,12 +233,21 @@ def fit(ts, columns, time_scale, degree=DEGREE):
                          f"use a trajectory.fit_time_scale longer than the gap (now {time_scale} s)")
     knots = clamped_knots(t_start, t_end, intervals, degree)
     band, rhs = normal_equations(ts, columns, t_start, h, intervals, knots, degree)
+    if start is not None or end is not None:
+        band, rhs = held_at_rest(band, rhs, start, end, degree)
     try:
         factor = banded_cholesky(band, degree)
     except ValueError as error:
         raise ValueError(f"{error}: some knot intervals of {h:.3g} s hold too few samples; "
                          f"use a longer trajectory.fit_time_scale than {time_scale} s") from None
-    pieces = [taylor_pieces(banded_solve(factor, degree, b), knots, t_start, h, intervals, degree) for b in rhs]
+    pieces = []
+    for c, b in enumerate(rhs):
+        coefficients = banded_solve(factor, degree, b)
+        if start is not None:
+            coefficients = [start[c]] * AT_REST + coefficients
+        if end is not None:
+            coefficients = coefficients + [end[c]] * AT_REST
+        pieces.append(taylor_pieces(coefficients, knots, t_start, h, intervals, degree))
     return t_start, h, pieces
 
 

@@ -30,7 +30,7 @@ from .parameters import filter_rates, resolve
 log = logging.getLogger(__name__)
 
 Condition = namedtuple("Condition", "label expression value bound kind enforced")
-TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max")
+TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max stops", defaults=(False,))
 
 
 class ConstraintError(ValueError):
@@ -38,11 +38,16 @@ class ConstraintError(ValueError):
 
 
 def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
-    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end]."""
-    span = t_end - t_start
-    rows = [trajectory.sample(t_start + span * i / (samples - 1)) for i in range(samples)]
-    return TrajectoryBounds(max(r[3] for r in rows), min(r[3] for r in rows), max(abs(r[4]) for r in rows),
-                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
+    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end].
+
+    v_d_min is taken where the reference cruises (trajectories.cruising): a reference that stops
+    passes through every speed down to 0 on its way, where no v_min > 0 can bound it.
+    """
+    rows = trajectories.sample_run(trajectory, t_start, t_end, samples)
+    speeds = [r[3] for r in rows]
+    cruise = [v for v, cruises in zip(speeds, trajectories.cruising(speeds)) if cruises]
+    return TrajectoryBounds(max(speeds), min(cruise) if cruise else math.inf, max(abs(r[4]) for r in rows),
+                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows), len(cruise) < len(rows))
 
 
 def conditions(params, t_end, bounds=None, trajectory=None):
@@ -62,7 +67,9 @@ def conditions(params, t_end, bounds=None, trajectory=None):
     a_v_drive, a_w_drive = physical_accelerations(p)
     return [
         Condition("(25.1)", "v_d_max + sigma1 <= v_max", b.v_d_max + s1, p["limit.v_max"], "<=", True),
-        Condition("(25.2)", "v_d_min - sigma1 >= v_min", b.v_d_min - s1, p["limit.v_min"], ">=", True),
+        Condition("(25.2)", "v_d_min - sigma1 >= v_min" + (" (v_d_min where the reference cruises: it stops)"
+                                                            if b.stops else ""),
+                  b.v_d_min - s1, p["limit.v_min"], ">=", True),
         Condition("(25.3)", "w_d_max + sigma2 + sigma3 v_d_max <= w_max", b.w_d_max + s2 + s3 * b.v_d_max,
                   p["limit.w_max"], "<=", True),
         Condition("(25.4)", "a_vd_max + 2 beta1 sigma1 <= a_v", b.a_vd_max + 2.0 * beta1 * s1, p["limit.a_v"],

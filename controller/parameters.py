@@ -31,6 +31,9 @@ PARAMETERS = (
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
     Parameter("trajectory.fit_time_scale", 2.0, "s", 0.0, inf,
               "knot spacing of the least-squares quintic fit of a CSV path: features faster than this are smoothed", True),
+    Parameter("trajectory.stop_radius", 0.001, "m", 0.0, inf,
+              "a CSV path stops where its samples stay this close for 0.5 s (about 5 times the noise of samples "
+              "logged at rest)"),
     # kinematic law (13)-(14); sigma_1..3 follow from (19). Defaults: the damped law's pole placement
     # (docs/derivation.md section 2); the paper's gains are k1 = 0.9, k2 = 5/3, k3 = 1.4
     Parameter("gain.k1", 3.0, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),

@@ -112,7 +112,9 @@ class SampledController:
             if not dt > 0.0:
                 raise ValueError(f"controller samples must advance in time: t = {t!r} after {self.t_prev!r}")
             self._advance(dt, tau_applied_r, tau_applied_l)
-        xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t)
+        # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
+        held = None if self.t_prev is None else self.thd
+        xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t, held)
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the

@@ -67,7 +67,7 @@ def test_dense_rounded_samples_pass_the_check_and_track(tmp_path):
 
 
 class _Exact:
-    def sample(self, t):
+    def sample(self, t, heading=None):
         return unicycle_reference(*exact_derivatives(t))
 
 

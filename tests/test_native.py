@@ -6,6 +6,7 @@ fmi2Error statuses, sanitizers, memory) follows.
 """
 
 import ctypes
+import math
 import os
 import shutil
 import subprocess
@@ -348,16 +349,21 @@ def _rows_text(times, x):
 HOSTILE_CSV = {
     "binary": (b"t,x,y\n0,0,0\n\x00\x01\x02\xff\xfe\n", ":3: NUL byte", 2.0),
     "non-monotone": (b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n2,3,0\n3,4,0\n", "time must increase strictly", 2.0),
-    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected three finite numbers", 2.0),
+    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected a finite number in column 2 (x), got 'nan'", 2.0),
     "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer", 2.0),
-    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected three finite numbers", 2.0),
+    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected a finite number in column 1 (t), got 'hello'", 2.0),
+    "short row": (b"y,t,x\n0,0,0\n1,1\n", ":3: the row ends before column 3 (x)", 2.0),
+    "header names none": (b"# from a logger\na,b,c\n0,0,0\n", ":2: the header 'a,b,c' does not name t (or time), x or y",
+                          2.0),
+    "header without y": (b"Time [s],X [m],z\n0,0,0\n", ":1: the header 'Time [s],X [m],z' does not name y", 2.0),
+    "header names t twice": (b"t,x,y,time\n0,0,0,0\n", "names t twice (columns 1 and 4)", 2.0),
+    "header in mm": (b'"t","x (mm)","y (mm)"\n0,0,0\n', "gives x in 'mm' (column 2)", 2.0),
+    "long header": (b"t," + b"w" * 120 + b",x\n0,0,0\n", ":1: the header 't," + "w" * 78 + "...' does not name y", 2.0),
     "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples", 2.0),
     "too few for the fit": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine a spline "
                             "of 35 coefficients (time scale 0.1 s over 3.0 s)", 0.1),
     "gap": (_rows_text([k / 10 for k in [*range(40), *range(120, 160)]], lambda t: t),
             "the knot interval [3.975, 4.96875] s holds no sample", 1.0),  # 16 intervals of 15.9/16 s
-    "stop": (_rows_text([k / 10 for k in range(101)], lambda t: min(t, 5.0)), "the fitted trajectory stops near t = ",
-             1.0),  # halts at t = 5 s
     # 3 s / 1e-310 s is inf intervals: the library's round() raises OverflowError, the C fit refuses it
     "tiny time scale": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine", 1e-310),
     # t_end - t_start overflows to inf: the library's round() raises OverflowError again
@@ -366,15 +372,17 @@ HOSTILE_CSV = {
                                        "over inf s)", 2.0),
     "four samples for seven coefficients": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7",
                                             2.0),
+    "too few between stops": (_rows_text([k / 10 for k in range(61)], lambda t: min(max(t - 1.0, 0.0), 1.0)),
+                              "(the part from 1 s to 2 s between stops): 11 samples cannot determine a spline of 19", 0.05),
     "standing still": (b"".join(b"%g,1.0,2.0\n" % (0.1 * k) for k in range(201)),
-                       "the fitted trajectory stops near t = 0 s", 2.0),
+                       "the fitted trajectory never moves (its speed stays below 0.01 m/s)", 2.0),
 }
 
 
-# refused by Sampled and bspline.fit with the library's message word for word (the reader's differ:
-# Python's csv module reads NUL bytes and nan, the C reader refuses them itself)
-SAME_MESSAGE = ("too short", "too few for the fit", "gap", "stop", "four samples for seven coefficients",
-                "standing still")
+# refused by the reader, Sampled and bspline.fit with the library's message word for word (not the
+# reader's limits of the C runtime, and not the times of the library's repr)
+SAME_MESSAGE = tuple(sorted(set(HOSTILE_CSV) - {"long line", "non-monotone", "tiny time scale",
+                                                "span beyond the largest double"}))
 
 
 def _library_refusal(path, time_scale):
@@ -439,11 +447,36 @@ FIT_CASES = {
 }
 
 
+def _open_loop(native_fmu_paths, native_unzipped, params, t_end, name):
+    """The controller FMU alone and the library's controller at the same samples, open loop, stepped by a step
+    that divides no knot spacing (the samples fall everywhere in the intervals): (native, library, times) of
+    reference.* (x_d, y_d; theta_d and v_d from x', y'; w_d from x'', y'') and, with the baseline law, tau.*
+    (which hold v_d' and w_d', so the third derivatives)."""
+    pose = {"pose.x": 0.1, "pose.y": -0.2, "pose.theta": 0.3, "velocity.v": 0.2, "velocity.w": -0.1}
+    names = ("reference.x", "reference.y", "reference.theta", "reference.v", "reference.w", "tau.right", "tau.left")
+    fmu = common.Slave(native_fmu_paths["controller"], native_unzipped["controller"], name)
+    fmu.init(**params)
+    fmu.set(**pose)
+    fmu.fmu.exitInitializationMode()
+    library = controller.make_controller(params)
+    step, t = 0.0173, 0.0
+    native, python, times = [], [], []
+    while True:
+        native.append(fmu.get(*names))
+        library.sample(t, *pose.values())
+        python.append([library.xd, library.yd, library.thd, library.vd, library.wd, library.tau_r, library.tau_l])
+        times.append(t)
+        if t + step > t_end:
+            break
+        fmu.fmu.doStep(t, step)
+        t += step
+    fmu.free()
+    return np.array(native), np.array(python), np.array(times)
+
+
 @pytest.mark.parametrize("case", sorted(FIT_CASES))
 def test_the_c_fit_gives_the_library_reference_bit_for_bit(case, native_fmu_paths, native_unzipped, tmp_path):
-    """The controller FMU alone, open loop, sampled at steps that cross every knot: reference.* (x_d, y_d;
-    theta_d and v_d from x', y'; w_d from x'', y'') and, with the baseline law, tau.* (which hold v_d' and
-    w_d', so x''' and y''') equal the library's controller on its own fit of the same file."""
+    """The C fit and the library's of one file: the controller FMU's reference equals the library controller's."""
     ts, time_scale, noise = FIT_CASES[case]
     x, y, _, _ = _path(ts)
     rng = np.random.default_rng(11)
@@ -452,32 +485,65 @@ def test_the_c_fit_gives_the_library_reference_bit_for_bit(case, native_fmu_path
     path.write_text("t,x,y\n" + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(ts, x, y)))
     params = {"law": "baseline", "trajectory.kind": "csv", "trajectory.file": str(path),
               "trajectory.fit_time_scale": time_scale}
-    pose = {"pose.x": 0.1, "pose.y": -0.2, "pose.theta": 0.3, "velocity.v": 0.2, "velocity.w": -0.1}
-    names = ("reference.x", "reference.y", "reference.theta", "reference.v", "reference.w", "tau.right", "tau.left")
-    fmu = common.Slave(native_fmu_paths["controller"], native_unzipped["controller"], "fit-" + case)
-    fmu.init(**params)
-    fmu.set(**pose)
-    fmu.fmu.exitInitializationMode()
-    library = controller.make_controller(params)
-    step, t = 0.0173, 0.0  # no divisor of a knot spacing: the samples fall everywhere in the intervals
-    native, python, times = [], [], []
-    while True:
-        native.append(fmu.get(*names))
-        library.sample(t, *pose.values())
-        python.append([library.xd, library.yd, library.thd, library.vd, library.wd, library.tau_r, library.tau_l])
-        times.append(t)
-        if t + step > ts[-1]:
-            break
-        fmu.fmu.doStep(t, step)
-        t += step
-    fmu.free()
-    native, python = np.array(native), np.array(python)
-    exact = _path(np.array(times))
+    native, python, times = _open_loop(native_fmu_paths, native_unzipped, params, ts[-1], "fit-" + case)
+    exact = _path(times)
     speed_error = np.abs(native[:, 3] - np.hypot(exact[2], exact[3])).max()
     print(f"{case}: {len(native)} samples, native vs library max |diff| {np.abs(native - python).max():.3g}, "
           f"|v_d - exact| <= {speed_error:.3g} m/s")
     assert np.array_equal(native, python)
     assert speed_error < 5e-3  # and it is the path: a check of what both fitted, independent of the code
+
+
+STOPPING = {  # (file text, trajectory.fit_time_scale, trajectory.stop_radius)
+    "halts": (_rows_text([k / 10 for k in range(101)], lambda t: min(t, 5.0)), 1.0, 0.001),
+    # rest, 2 m at 0.5 m/s, a 1 s stop, back the same way (it turns half round on the spot), rest
+    "there and back": (_rows_text([k / 20 for k in range(241)], lambda t: min(max(0.5 * (t - 1.0), 0.0), 2.0)
+                                  - min(max(0.5 * (t - 7.0), 0.0), 2.0)), 0.7, 0.001),
+    # the shipped example with 1 mm of noise, its stops found with a 5 mm radius
+    "noisy example": (None, 1.0, 0.005),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STOPPING))
+def test_the_c_twin_stops_as_the_library_does(case, native_fmu_paths, native_unzipped, tmp_path):
+    """Stops found in the samples, the parts fitted between them, the headings held and turned, the memory
+    of the last heading: the controller FMU's reference through stops equals the library controller's."""
+    text, time_scale, radius = STOPPING[case]
+    if text is None:
+        ts, xs, ys = np.loadtxt(OWN_PATH.replace("own-path", "rest-to-rest"), delimiter=",", skiprows=1).T
+        rng = np.random.default_rng(7)
+        xs, ys = xs + 1e-3 * rng.standard_normal(len(ts)), ys + 1e-3 * rng.standard_normal(len(ts))
+        text = "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(ts, xs, ys)).encode()
+    path = tmp_path / "stops.csv"
+    path.write_bytes(text)
+    params = {"law": "baseline", "trajectory.kind": "csv", "trajectory.file": str(path),
+              "trajectory.fit_time_scale": time_scale, "trajectory.stop_radius": radius}
+    t_end = controller.trajectories.from_parameters(controller.parameters.resolve(params)).t_end
+    native, python, times = _open_loop(native_fmu_paths, native_unzipped, params, t_end, "stops-" + case)
+    stopped = native[:, 3] < controller.trajectories.STOPPED_SPEED
+    print(f"{case}: {len(native)} samples, {stopped.sum()} of them stopped, turning at up to "
+          f"{np.abs(native[stopped, 4]).max():.3g} rad/s")
+    assert stopped.sum() > 100  # the case has stops
+    assert np.array_equal(native, python)
+
+
+def test_a_header_is_read_by_both_runtimes_and_the_path_tracked_as_it_names_it(native_fmu_paths, fmu_paths, tmp_path):
+    """The issue's file: the header 'time,y,x' and x = 0.5 t; through the native and the pythonfmu FMUs, reference.x
+    is the x column and the robot follows it."""
+    path = tmp_path / "swapped.csv"
+    path.write_text("time,y,x\n" + "".join(f"{t / 10},{0.3 * math.sin(t / 40)},{0.5 * t / 10}\n" for t in range(301)))
+    sc = scenarios.load("line").replace(stop_time=4.0, controller={
+        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0})
+    runs = {}
+    for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths)):
+        runs[runtime] = _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
+    assert np.array_equal(runs["native"], runs["python"])
+    names = ("time",) + inprocess.RECORDED
+    data = {n: runs["native"][:, i] for i, n in enumerate(names)}
+    assert data["reference.x"] == pytest.approx(0.5 * data["time"], abs=1e-4)
+    assert data["reference.y"] == pytest.approx(0.3 * np.sin(data["time"] / 4), abs=1e-4)
+    assert data["reference.v"] == pytest.approx(np.hypot(0.5, 0.075 * np.cos(data["time"] / 4)), abs=1e-3)
+    assert data["pose.x"][-1] > 1.5  # the robot went along x, as the header says
 
 
 # -- sanitizers and memory --------------------------------------------------------------------------
@@ -524,6 +590,16 @@ for i, (data, reason, time_scale) in enumerate(test_native.HOSTILE_CSV.values())
     r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
     r.set_real("trajectory.fit_time_scale", time_scale)
     assert r.init() == 3 and any(reason in m for _, _, m in r.messages), (reason, r.messages[-1:])
+    r.free()
+for i, (data, time_scale, radius) in enumerate(test_native.STOPPING.values()):  # through stops, to the end
+    if data is None:
+        continue
+    path = f"{sys.argv[3]}/stops{i}.csv"
+    open(path, "wb").write(data)
+    r = test_native.Raw(paths, unzipped, "controller")
+    r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
+    r.set_real("trajectory.fit_time_scale", time_scale); r.set_real("trajectory.stop_radius", radius)
+    assert r.init() == 0 and all(r.step(k * 0.01, 0.01) == 0 for k in range(500)), r.messages[-1:]
     r.free()
 big = f"{sys.argv[3]}/big.csv"
 with open(big, "w") as f:  # the most samples the reader takes: fitted (500,000 knot intervals) and stepped

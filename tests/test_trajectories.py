@@ -1,4 +1,4 @@
-"""Reference trajectories: closed forms, finite differences, and the CSV reader's errors."""
+"""Reference trajectories: closed forms, finite differences, the CSV reader's header rule and errors."""
 
 import math
 
@@ -58,10 +58,12 @@ def test_csv_trajectory_of_a_circle_reproduces_its_speeds(tmp_path):
     ("", 2.0, "at least 4 samples"),
     ("t,x,y\n0,0,0\n1,1,0\n", 2.0, "at least 4 samples"),
     ("0,0,0\n1,1,0\n0.5,2,0\n3,3,0\n", 2.0, "time must increase"),
-    ("".join(f"{t / 10},{min(t, 50) / 10},0\n" for t in range(101)), 1.0, "stops near t"),  # halts at t = 5 s
+    ("".join(f"{t / 10},1.0,2.0\n" for t in range(101)), 1.0, "never moves"),
     ("".join(f"{t / 10},{t / 10},0\n" for t in range(31)), 0.1, "31 samples cannot determine a spline of 35"),
     ("".join(f"{t / 10},{t / 10},0\n" for t in [*range(40), *range(120, 160)]), 1.0, r"\[3.975, 4.96875\] s holds no sample"),  # 16 intervals of 15.9/16 s
-    ("0,0,0\n1,1,0\nfoo,2,0\n3,3,0\n", 2.0, "expected three numbers"),
+    ("0,0,0\n1,1,0\nfoo,2,0\n3,3,0\n", 2.0, r"bad.csv:3: expected a finite number in column 1 \(t\), got 'foo'"),
+    ("0,0,0\n1,1\n", 2.0, r"bad.csv:2: the row ends before column 3 \(y\)"),
+    ("0,0,0\n1,1,1_0\n", 2.0, r"column 3 \(y\), got '1_0'"),  # float() reads 1_0, the C reader does not
 ])
 def test_bad_trajectory_files_are_clear_errors(tmp_path, text, time_scale, message):
     path = tmp_path / "bad.csv"
@@ -73,3 +75,50 @@ def test_bad_trajectory_files_are_clear_errors(tmp_path, text, time_scale, messa
 def test_missing_trajectory_file():
     with pytest.raises(ValueError, match="cannot read trajectory file"):
         trajectories.read_csv("/nonexistent/trajectory.csv", time_scale=2.0)
+
+
+CIRCLE = [(t / 10, 2 * math.cos(0.03 * t), 2 * math.sin(0.03 * t)) for t in range(201)]  # 20 s, 0.6 m/s
+
+
+def table(header, names):
+    """CSV text: ``header`` (None: no header row), then the columns ``names`` of the circle's samples."""
+    lines = [] if header is None else [header]
+    for k, (t, x, y) in enumerate(CIRCLE):
+        cells = {"t": repr(t), "x": repr(x), "y": repr(y), "id": str(k), "label": f"note {k}"}
+        lines.append(",".join(cells[name] for name in names))
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("header, names", [
+    (None, "txy"),                                   # no header: t, x, y
+    ("t,x,y", "txy"),
+    ("time,y,x", "tyx"),                              # the issue's file: tracked as its header names it
+    ("Y, X , Time", "yxt"),                           # any case, spaces around the names
+    ('"x [m]","time (s)","y[m]"', "xty"),             # units in brackets, quoted cells
+    ("\ufeffid,x,label,y,t", ("id", "x", "label", "y", "t")),  # a byte order mark; other columns ignored by name
+])
+def test_a_header_names_the_columns_in_any_order(tmp_path, header, names):
+    path = tmp_path / "path.csv"
+    path.write_text("# logged by a planner\n\n" + table(header, names), encoding="utf-8")
+    fitted = trajectories.read_csv(path, time_scale=2.0)
+    for t in (5.0, 12.5):
+        x, y, _, vd, *_ = fitted.sample(t)
+        assert (x, y) == pytest.approx((2 * math.cos(0.03 * 10 * t), 2 * math.sin(0.03 * 10 * t)), abs=1e-4)
+        assert vd == pytest.approx(0.6, rel=1e-3)
+
+
+@pytest.mark.parametrize("header, message", [
+    ("a,b,c", "does not name t (or time), x or y"),
+    ("t,x,z", "does not name y"),
+    ("x,label", "does not name t (or time) or y"),
+    ("time,x,y,t", "names t twice (columns 1 and 4)"),
+    ("t,x,X", "names x twice (columns 2 and 3)"),
+    ("t [ms],x,y", "gives t in 'ms' (column 1)"),
+    ("t,x (mm),y", "gives x in 'mm' (column 2)"),
+])
+def test_a_header_that_does_not_name_the_columns_is_refused_naming_the_file_and_the_header(tmp_path, header, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(header + "\n" + table(None, "txy"))
+    with pytest.raises(ValueError) as refused:
+        trajectories.read_csv(path, time_scale=2.0)
+    assert str(refused.value).startswith(f"{path}:1: the header '{header}' {message}")

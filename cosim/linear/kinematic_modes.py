@@ -64,8 +64,13 @@ def slowest_mode(k1, k2, k3, references, rates=(1.0, 1.0)):
 
 
 def reference_points(trajectory, t_start, t_end, samples=61):
-    """(v_d, w_d) at ``samples`` times of a trajectory (the frozen operating points)."""
-    return [tuple(trajectory.sample(t_start + (t_end - t_start) * i / (samples - 1))[3:5]) for i in range(samples)]
+    """(v_d, w_d) at ``samples`` times of a trajectory where it cruises (the frozen operating points).
+
+    Where a reference stops (and on its ramps to and from a stop) the lateral error has no
+    feedback (v_d = 0 in (13)): that zero mode is the robot's, not the gains' (docs/derivation.md).
+    """
+    rows = trajectories.sample_run(trajectory, t_start, t_end, samples)
+    return [tuple(r[3:5]) for r, cruises in zip(rows, trajectories.cruising([r[3] for r in rows])) if cruises]
 
 
 def modes_of(params, t_end):

@@ -245,9 +245,14 @@ static void offset_step(double *offset, double *offset_dot, double rate, double 
 
 /* --------------------------------------------------------------- trajectories.py */
 
-#define STOPPED_SPEED 1e-3 /* m/s: slower than this, theta_d is undefined */
-#define MAX_SAMPLES 1000000 /* of a CSV trajectory; Python has no limit */
-#define MAX_LINE 4096       /* characters of a CSV line; Python's csv module allows 131072 per field */
+#define STOPPED_SPEED 0.01          /* m/s: slower than this the reference stands still (its heading is held) */
+#define STOP_CHECKS_PER_INTERVAL 16 /* speed checked this often per knot interval when looking for a heading */
+#define HEADING_BISECTIONS 40       /* halvings of the check interval where a fitted path starts to move */
+#define STOP_DURATION 0.5           /* s: samples that stay within trajectory.stop_radius this long are a stop */
+#define STOP_TRIM 0.25              /* a stop holds the samples within this fraction of the radius of its point */
+#define MAX_SAMPLES 1000000         /* of a CSV trajectory; Python has no limit */
+#define MAX_LINE 4096               /* characters of a CSV line; Python has no limit */
+#define SHOWN 80                    /* characters of a header or cell quoted in a message */
 
 typedef struct {
     double xd, yd, thd, vd, wd, vd_dot, wd_dot;
@@ -317,12 +322,28 @@ static double py_hypot(double x, double y)
     return (h + v / (2.0 * h)) / scale;
 }
 
+/* has_heading, heading: the previous theta_d, which a reference slower than STOPPED_SPEED keeps
+   (Python's heading is not None); it then moves only along it */
 static void unicycle_reference(double x, double y, double dx, double dy, double ddx, double ddy, double dddx,
-                               double dddy, Reference *r, Problem *problem)
+                               double dddy, int has_heading, double heading, Reference *r, Problem *problem)
 {
     double vd = py_hypot(dx, dy);
     if (vd < STOPPED_SPEED) {
-        REFUSE(problem, MODEL_DISCARD, "the reference trajectory stops (speed %.3g m/s): theta_d is undefined", vd);
+        double c, s;
+        if (!has_heading) {
+            REFUSE(problem, MODEL_DISCARD, "the reference trajectory stands still at its first sample (speed %.3g "
+                   "m/s): it has no heading yet", vd);
+            return;
+        }
+        c = cos(heading);
+        s = sin(heading);
+        r->xd = x;
+        r->yd = y;
+        r->thd = heading;
+        r->vd = dx * c + dy * s;
+        r->wd = 0.0;
+        r->vd_dot = ddx * c + ddy * s;
+        r->wd_dot = 0.0;
         return;
     }
     r->wd = (dx * ddy - dy * ddx) / (vd * vd);
@@ -336,28 +357,41 @@ static void unicycle_reference(double x, double y, double dx, double dy, double 
 
 typedef enum { KIND_CIRCLE, KIND_FIGURE_EIGHT, KIND_LINE, KIND_CSV } TrajectoryKind;
 
-#define STOP_CHECKS_PER_INTERVAL 16 /* speed checked this often per knot interval of a fitted trajectory */
+/* a part of a sampled trajectory: at rest at a stop, or moving along a fit */
+typedef struct {
+    double t_from, t_to;
+    int at_rest;
+    double x, y;          /* at rest: the stop point */
+    double heading, turn; /* the heading held; at rest it turns by turn from it over the stop */
+    double t0, h;         /* moving: the fit's pieces (bspline.h) */
+    size_t intervals;
+    double *px, *py;
+    int leaves, arrives;  /* moving: its speed reaches STOPPED_SPEED first at t_leaves, heading leaving, */
+    double t_leaves, leaving, t_arrives, arriving; /* last at t_arrives, heading arriving */
+} Part;
 
 typedef struct {
     TrajectoryKind kind;
     double x0, y0, radius, rate, phase; /* Circle, FigureEight */
     double dx, dy;                      /* Line */
-    double t_start, t_end, t0, h;       /* Sampled */
-    size_t intervals;
-    double *x, *y;                      /* Sampled: the fit's pieces (bspline.h) */
+    double t_start, t_end;              /* Sampled */
+    size_t n_parts;
+    Part *parts;                        /* Sampled: in time order */
 } Trajectory;
 
-static void circle_sample(const Trajectory *c, double t, Reference *ref, Problem *problem)
+static void circle_sample(const Trajectory *c, double t, int has_heading, double heading, Reference *ref,
+                          Problem *problem)
 {
     double u = c->rate * t + c->phase;
     double cu = cos(u), s = sin(u);
     double r = c->radius, w = c->rate;
     double r1 = r * w, r2 = r * w * w, r3 = r * w * w * w;
-    unicycle_reference(c->x0 + r * cu, c->y0 + r * s, -r1 * s, r1 * cu, -r2 * cu, -r2 * s, r3 * s, -r3 * cu, ref,
-                       problem);
+    unicycle_reference(c->x0 + r * cu, c->y0 + r * s, -r1 * s, r1 * cu, -r2 * cu, -r2 * s, r3 * s, -r3 * cu,
+                       has_heading, heading, ref, problem);
 }
 
-static void figure_eight_sample(const Trajectory *c, double t, Reference *ref, Problem *problem)
+static void figure_eight_sample(const Trajectory *c, double t, int has_heading, double heading, Reference *ref,
+                                Problem *problem)
 {
     double u = c->rate * t + c->phase;
     double r = c->radius, w = c->rate;
@@ -365,22 +399,162 @@ static void figure_eight_sample(const Trajectory *c, double t, Reference *ref, P
     unicycle_reference(c->x0 + r * s1, c->y0 + 0.5 * r * s2,
                        r * w * c1, r * w * c2,
                        -r * w * w * s1, -2.0 * r * w * w * s2,
-                       -r * w * w * w * c1, -4.0 * r * w * w * w * c2, ref, problem);
+                       -r * w * w * w * c1, -4.0 * r * w * w * w * c2, has_heading, heading, ref, problem);
 }
 
-static void line_sample(const Trajectory *l, double t, Reference *ref, Problem *problem)
+static void line_sample(const Trajectory *l, double t, int has_heading, double heading, Reference *ref,
+                        Problem *problem)
 {
-    unicycle_reference(l->x0 + l->dx * t, l->y0 + l->dy * t, l->dx, l->dy, 0.0, 0.0, 0.0, 0.0, ref, problem);
+    unicycle_reference(l->x0 + l->dx * t, l->y0 + l->dy * t, l->dx, l->dy, 0.0, 0.0, 0.0, 0.0, has_heading, heading,
+                       ref, problem);
 }
 
-/* Sampled.__init__: at least 4 samples, strictly increasing t, the fit, and no stop of the fit */
+static double mean(const double *values, size_t count)
+{
+    double total = 0.0;
+    size_t i;
+    for (i = 0; i < count; i++)
+        total += values[i];
+    return total / (double)count;
+}
+
+/* rest_spans: the runs (i, j) of samples that stand still, as spans[2 k], spans[2 k + 1] (spans holds
+   count entries: every run has two samples or more), each trimmed to the samples near its point;
+   returns their number */
+static size_t rest_spans(const double *ts, const double *xs, const double *ys, size_t count, double radius,
+                         size_t *spans)
+{
+    size_t n_spans = 0, i = 0, j, k;
+    while (i + 1 < count) {
+        j = i;
+        while (j + 1 < count && py_hypot(xs[j + 1] - xs[i], ys[j + 1] - ys[i]) <= radius)
+            j++;
+        if (ts[j] - ts[i] >= STOP_DURATION) {
+            if (n_spans > 0 && ts[i] - ts[spans[2 * n_spans - 1]] < STOP_DURATION)
+                i = spans[2 * --n_spans];
+            spans[2 * n_spans] = i;
+            spans[2 * n_spans + 1] = j;
+            n_spans++;
+            i = j + 1;
+        } else {
+            i++;
+        }
+    }
+    for (k = 0; k < n_spans; k++) {
+        size_t first = spans[2 * k], last = spans[2 * k + 1];
+        double x = mean(xs + first, last - first + 1), y = mean(ys + first, last - first + 1);
+        while (0 < first && first < last && py_hypot(xs[first] - x, ys[first] - y) > radius * STOP_TRIM)
+            first++;
+        while (first < last && last + 1 < count && py_hypot(xs[last] - x, ys[last] - y) > radius * STOP_TRIM)
+            last--;
+        if (ts[last] - ts[first] >= STOP_DURATION) {
+            spans[2 * k] = first;
+            spans[2 * k + 1] = last;
+        }
+    }
+    return n_spans;
+}
+
+static void turn_at_rest(double heading, double turn, double duration, double t, double *thd, double *wd,
+                         double *wd_dot)
+{
+    double u = t / duration;
+    double s = u * u * u * (10.0 + u * (-15.0 + u * 6.0));
+    double ds = 30.0 * u * u * (1.0 + u * (-2.0 + u));
+    double dds = 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u));
+    *thd = wrap_angle(heading + turn * s);
+    *wd = turn * ds / duration;
+    *wd_dot = turn * dds / (duration * duration);
+}
+
+static void part_derivatives(const Part *part, double t, double x[4], double y[4])
+{
+    bspline_evaluate(part->px, part->intervals, part->t0, part->h, t, x);
+    bspline_evaluate(part->py, part->intervals, part->t0, part->h, t, y);
+}
+
+static double part_speed(const Part *part, double t)
+{
+    double x[4], y[4];
+    part_derivatives(part, t, x, y);
+    return py_hypot(x[1], y[1]);
+}
+
+/* Sampled._moving_heading: 1 with *when and *heading where a fitted part's speed first (forward) or last
+   reaches STOPPED_SPEED, 0 if it never does or the part is at rest */
+static int moving_heading(const Part *part, int forward, double *when, double *heading)
+{
+    double t_from = forward ? part->t_from : part->t_to, t_to = forward ? part->t_to : part->t_from;
+    double below = t_from, x[4], y[4];
+    size_t checks = STOP_CHECKS_PER_INTERVAL * part->intervals, i;
+    int k;
+    if (part->at_rest)
+        return 0;
+    for (i = 0; i <= checks; i++) {
+        double t = t_from + (t_to - t_from) * (double)i / (double)checks;
+        if (part_speed(part, t) >= STOPPED_SPEED) {
+            for (k = 0; k < (i > 0 ? HEADING_BISECTIONS : 0); k++) { /* to where it starts to move */
+                double middle = 0.5 * (below + t);
+                if (part_speed(part, middle) >= STOPPED_SPEED)
+                    t = middle;
+                else
+                    below = middle;
+            }
+            part_derivatives(part, t, x, y);
+            *when = t;
+            *heading = atan2(y[1], x[1]);
+            return 1;
+        }
+        below = t;
+    }
+    return 0;
+}
+
+/* Sampled._hold_headings: the heading each part keeps while stopped, and the turn of a stop between moves */
+static void hold_headings(Trajectory *tr, const char *source, Problem *problem)
+{
+    size_t k, m;
+    for (k = 0; k < tr->n_parts; k++) {
+        Part *part = &tr->parts[k];
+        part->leaves = moving_heading(part, 1, &part->t_leaves, &part->leaving);
+        part->arrives = moving_heading(part, 0, &part->t_arrives, &part->arriving);
+    }
+    for (k = 0; k < tr->n_parts; k++) {
+        Part *part = &tr->parts[k];
+        double leaves = 0.0, arrives = 0.0;
+        int has_leaves = 0, has_arrives = 0;
+        for (m = k; m < tr->n_parts && !has_leaves; m++)
+            if (tr->parts[m].leaves) {
+                leaves = tr->parts[m].leaving;
+                has_leaves = 1;
+            }
+        for (m = k; m > 0 && !has_arrives; m--)
+            if (tr->parts[m - 1].arrives) {
+                arrives = tr->parts[m - 1].arriving;
+                has_arrives = 1;
+            }
+        if (!has_leaves && !has_arrives) {
+            REFUSE(problem, MODEL_ERROR, "%s: the fitted trajectory never moves (its speed stays below 0.01 m/s): "
+                   "there is no path to follow", source);
+            return;
+        }
+        if (!part->at_rest || !has_arrives) { /* a moving part, or the first stop */
+            part->heading = has_leaves ? leaves : arrives;
+        } else {
+            part->heading = arrives;
+            if (has_leaves)
+                part->turn = wrap_angle(leaves - arrives);
+        }
+    }
+}
+
+/* Sampled.__init__: at least 4 samples, strictly increasing t, the stops, a fit of each part between them */
 static void sampled_trajectory(Trajectory *tr, const double *ts, const double *xs, const double *ys, size_t count,
-                               double time_scale, const char *source, Problem *problem)
+                               double time_scale, double stop_radius, const char *source, Problem *problem)
 {
-    size_t i, checks, k;
-    char reason[512]; /* the glue's message buffer is as long */
-    const double *columns[2];
-    double *pieces[2];
+    size_t i, k, n_spans, first = 0, *spans = NULL;
+    double *stops = NULL; /* (x, y) of each stop */
+    char reason[512];     /* the glue's message buffer is as long */
     tr->kind = KIND_CSV;
     if (count < 4) {
         REFUSE(problem, MODEL_ERROR, "%s: a trajectory needs at least 4 samples of (t, x, y), got %lu", source,
@@ -396,60 +570,252 @@ static void sampled_trajectory(Trajectory *tr, const double *ts, const double *x
     }
     tr->t_start = ts[0];
     tr->t_end = ts[count - 1];
-    columns[0] = xs;
-    columns[1] = ys;
-    if (!bspline_fit(ts, count, columns, 2, time_scale, &tr->t0, &tr->h, &tr->intervals, pieces, reason,
-                     sizeof reason)) {
-        REFUSE(problem, MODEL_ERROR, "%s: %s", source, reason);
-        return;
+    spans = malloc(count * sizeof *spans);
+    if (spans == NULL)
+        goto out_of_memory;
+    n_spans = rest_spans(ts, xs, ys, count, stop_radius, spans);
+    stops = malloc((2 * n_spans + 1) * sizeof *stops);
+    tr->parts = calloc(2 * n_spans + 1, sizeof *tr->parts);
+    if (stops == NULL || tr->parts == NULL)
+        goto out_of_memory;
+    for (k = 0; k < n_spans; k++) {
+        stops[2 * k] = mean(xs + spans[2 * k], spans[2 * k + 1] - spans[2 * k] + 1);
+        stops[2 * k + 1] = mean(ys + spans[2 * k], spans[2 * k + 1] - spans[2 * k] + 1);
     }
-    tr->x = pieces[0]; /* owned by the trajectory from here on */
-    tr->y = pieces[1];
-    checks = STOP_CHECKS_PER_INTERVAL * tr->intervals;
-    for (k = 0; k <= checks; k++) {
-        double t = tr->t_start + (tr->t_end - tr->t_start) * (double)k / (double)checks, dx[4], dy[4], speed;
-        bspline_evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, dx);
-        bspline_evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, dy);
-        speed = py_hypot(dx[1], dy[1]);
-        if (speed < STOPPED_SPEED) {
-            REFUSE(problem, MODEL_ERROR, "%s: the fitted trajectory stops near t = %.6g s (speed %.3g m/s): theta_d "
-                   "is undefined where the speed is zero", source, t, speed);
-            return;
+    for (k = 0; k <= n_spans; k++) {
+        size_t last = k < n_spans ? spans[2 * k] : count - 1;
+        if (last > first) {
+            Part *part = &tr->parts[tr->n_parts];
+            const double *columns[2];
+            double *pieces[2];
+            columns[0] = xs + first;
+            columns[1] = ys + first;
+            if (!bspline_fit(ts + first, last - first + 1, columns, 2, time_scale, k > 0 ? stops + 2 * (k - 1) : NULL,
+                             k < n_spans ? stops + 2 * k : NULL, &part->t0, &part->h, &part->intervals, pieces, reason,
+                             sizeof reason)) {
+                if (n_spans > 0)
+                    REFUSE(problem, MODEL_ERROR, "%s (the part from %.6g s to %.6g s between stops): %s", source,
+                           ts[first], ts[last], reason);
+                else
+                    REFUSE(problem, MODEL_ERROR, "%s: %s", source, reason);
+                goto done;
+            }
+            part->t_from = ts[first];
+            part->t_to = ts[last];
+            part->px = pieces[0]; /* owned by the trajectory from here on */
+            part->py = pieces[1];
+            tr->n_parts++;
+        }
+        if (k < n_spans) {
+            Part *part = &tr->parts[tr->n_parts++];
+            part->at_rest = 1;
+            part->t_from = ts[spans[2 * k]];
+            part->t_to = ts[spans[2 * k + 1]];
+            part->x = stops[2 * k];
+            part->y = stops[2 * k + 1];
+            first = spans[2 * k + 1];
         }
     }
+    hold_headings(tr, source, problem);
+    goto done;
+out_of_memory:
+    REFUSE(problem, MODEL_ERROR, "%s: out of memory for %lu samples", source, (unsigned long)count);
+done:
+    free(spans);
+    free(stops);
 }
 
-static void sampled_sample(const Trajectory *tr, double t, Reference *ref, Problem *problem)
+/* _Part.held: the heading of a fit slower than STOPPED_SPEED: where it leaves before it leaves, where it
+   arrives after it arrives (a stop joins without a jump), else the previous theta_d */
+static double held_heading(const Part *part, double t, int has_heading, double heading)
+{
+    if (part->leaves) {
+        if (t < part->t_leaves)
+            return part->leaving;
+        if (t > part->t_arrives)
+            return part->arriving;
+    }
+    return has_heading ? heading : part->heading;
+}
+
+/* the part that holds t: Python's max(0, bisect_right(starts, t) - 1) */
+static const Part *part_of(const Trajectory *tr, double t)
+{
+    size_t low = 0, high = tr->n_parts;
+    while (low < high) {
+        size_t middle = low + (high - low) / 2;
+        if (t < tr->parts[middle].t_from)
+            high = middle;
+        else
+            low = middle + 1;
+    }
+    return &tr->parts[low > 0 ? low - 1 : 0];
+}
+
+static void sampled_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,
+                           Problem *problem)
 {
     double x[4], y[4];
+    const Part *part;
     if (!(tr->t_start <= t && t <= tr->t_end)) {
         REFUSE(problem, MODEL_DISCARD, "t = %.17g s is outside the trajectory samples [%.17g, %.17g] s", t,
                tr->t_start, tr->t_end);
         return;
     }
-    bspline_evaluate(tr->x, tr->intervals, tr->t0, tr->h, t, x);
-    bspline_evaluate(tr->y, tr->intervals, tr->t0, tr->h, t, y);
-    unicycle_reference(x[0], y[0], x[1], y[1], x[2], y[2], x[3], y[3], ref, problem);
+    part = part_of(tr, t);
+    if (part->at_rest) {
+        turn_at_rest(part->heading, part->turn, part->t_to - part->t_from, t - part->t_from, &ref->thd, &ref->wd,
+                     &ref->wd_dot);
+        ref->xd = part->x;
+        ref->yd = part->y;
+        ref->vd = 0.0;
+        ref->vd_dot = 0.0;
+        return;
+    }
+    part_derivatives(part, t, x, y);
+    unicycle_reference(x[0], y[0], x[1], y[1], x[2], y[2], x[3], y[3], 1, held_heading(part, t, has_heading, heading),
+                       ref, problem);
 }
 
-/* One number of a CSV cell as Python's float() reads it, finite (Python also takes nan and inf;
+/* ------------------------------------------------------------------ the CSV file */
+
+static int is_space(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; }
+
+static void strip(const char **text, size_t *len)
+{
+    while (*len > 0 && is_space(**text)) {
+        (*text)++;
+        (*len)--;
+    }
+    while (*len > 0 && is_space((*text)[*len - 1]))
+        (*len)--;
+}
+
+/* shown(): text[len] quoted for a message, cut after SHOWN characters (UTF-8 code points) */
+static const char *shown(const char *text, size_t len, char *out, size_t size)
+{
+    size_t end = 0, characters = 0;
+    while (end < len && characters < SHOWN) {
+        end++;
+        while (end < len && ((unsigned char)text[end] & 0xC0) == 0x80)
+            end++;
+        characters++;
+    }
+    snprintf(out, size, end < len ? "'%.*s...'" : "'%.*s'", (int)end, text);
+    return out;
+}
+
+/* csv_cells, one at a time: the next cell from *cursor (NULL after the last), split at a comma, stripped
+   of spaces and of one pair of double quotes; 0 when there is none */
+static int next_cell(const char **cursor, const char **cell, size_t *len)
+{
+    const char *comma;
+    if (*cursor == NULL)
+        return 0;
+    comma = strchr(*cursor, ',');
+    *cell = *cursor;
+    *len = comma != NULL ? (size_t)(comma - *cursor) : strlen(*cursor);
+    *cursor = comma != NULL ? comma + 1 : NULL;
+    strip(cell, len);
+    if (*len >= 2 && (*cell)[0] == '"' && (*cell)[*len - 1] == '"') {
+        (*cell)++;
+        *len -= 2;
+        strip(cell, len);
+    }
+    return 1;
+}
+
+/* csv_number: the finite number a cell holds, as Python's float() reads it (Python also takes nan and inf;
    a trajectory cannot use them). 0 if the cell is not such a number. */
 static int parse_number(const char *cell, size_t len, double *value)
 {
     char text[MAX_LINE + 1], *end;
-    while (len > 0 && (*cell == ' ' || *cell == '\t' || *cell == '\v' || *cell == '\f' || *cell == '\r')) {
-        cell++;
-        len--;
-    }
-    while (len > 0 && (cell[len - 1] == ' ' || cell[len - 1] == '\t' || cell[len - 1] == '\v'
-                       || cell[len - 1] == '\f' || cell[len - 1] == '\r'))
-        len--;
     if (len == 0 || len > MAX_LINE || memchr(cell, 'x', len) != NULL || memchr(cell, 'X', len) != NULL)
         return 0; /* strtod reads hexadecimal, Python's float() does not */
     memcpy(text, cell, len);
     text[len] = '\0';
     *value = strtod(text, &end);
     return *end == '\0' && isfinite(*value);
+}
+
+/* column_name: 't' (also "time"), 'x' or 'y' in any case that a header cell names, or 0; *unit the
+   text in brackets after the name (unit_len bytes), or NULL */
+static char column_name(const char *cell, size_t len, const char **unit, size_t *unit_len)
+{
+    char name[5];
+    size_t i;
+    *unit = NULL;
+    *unit_len = 0;
+    if (len > 0 && (cell[len - 1] == ']' || cell[len - 1] == ')')) {
+        char opening = cell[len - 1] == ']' ? '[' : '(';
+        for (i = len - 1; i > 0 && cell[i - 1] != opening; i--)
+            ;
+        if (i > 0) { /* the opening bracket is cell[i - 1] */
+            *unit = cell + i;
+            *unit_len = len - 1 - i;
+            strip(unit, unit_len);
+            for (len = i - 1; len > 0 && is_space(cell[len - 1]); len--)
+                ;
+        }
+    }
+    if (len == 0 || len > 4)
+        return 0;
+    for (i = 0; i < len; i++) {
+        unsigned char b = (unsigned char)cell[i];
+        if (b >= 0x80)
+            return 0;
+        name[i] = (char)(b >= 'A' && b <= 'Z' ? b + ('a' - 'A') : b);
+    }
+    name[len] = '\0';
+    if (strcmp(name, "t") == 0 || strcmp(name, "time") == 0)
+        return 't';
+    return strcmp(name, "x") == 0 ? 'x' : strcmp(name, "y") == 0 ? 'y' : 0;
+}
+
+/* header_columns: columns[0..2] (0-based) of t, x, y that a header row names; 0 with a refusal naming it */
+static int header_columns(const char *line, const char *path, unsigned long row, int columns[3], Problem *problem)
+{
+    static const char NAMES[] = "txy", UNITS[] = "smm";
+    const char *cursor = line, *cell, *unit;
+    size_t len, unit_len;
+    int k = 0, r;
+    char header[4 * SHOWN + 8], quoted[4 * SHOWN + 8], missing[32] = "";
+    shown(line, strlen(line), header, sizeof header);
+    columns[0] = columns[1] = columns[2] = -1;
+    while (next_cell(&cursor, &cell, &len)) {
+        char name = column_name(cell, len, &unit, &unit_len);
+        if (name != 0) {
+            r = (int)(strchr(NAMES, name) - NAMES);
+            if (columns[r] >= 0) {
+                REFUSE(problem, MODEL_ERROR, "%s:%lu: the header %s names %c twice (columns %d and %d): name each "
+                       "of t (or time), x and y once", path, row, header, name, columns[r] + 1, k + 1);
+                return 0;
+            }
+            if (unit != NULL && !(unit_len == 1 && unit[0] == UNITS[r])) {
+                REFUSE(problem, MODEL_ERROR, "%s:%lu: the header %s gives %c in %s (column %d), but the values are "
+                       "read as they are, t in s and x, y in m: convert the column", path, row, header, name,
+                       shown(unit, unit_len, quoted, sizeof quoted), k + 1);
+                return 0;
+            }
+            columns[r] = k;
+        }
+        k++;
+    }
+    for (r = 0, k = 0; r < 3; r++) { /* "t (or time), x or y" of the names not found */
+        if (columns[r] >= 0)
+            continue;
+        k++;
+        if (missing[0] != '\0')
+            strcat(missing, columns[2] >= 0 || r == 2 ? " or " : ", ");
+        strcat(missing, r == 0 ? "t (or time)" : r == 1 ? "x" : "y");
+    }
+    if (k > 0) {
+        REFUSE(problem, MODEL_ERROR, "%s:%lu: the header %s does not name %s: a header names the columns t (or time), "
+               "x and y, in any order and case, with [s] or [m] after them or not; a file without a header is read "
+               "as t, x, y", path, row, header, missing);
+        return 0;
+    }
+    return 1;
 }
 
 /* Append a sample, growing the arrays; 0 if out of memory. */
@@ -503,12 +869,16 @@ static long read_line(FILE *f, char *line)
     return len;
 }
 
-static void read_csv(Trajectory *tr, const char *path, double time_scale, Problem *problem)
+/* read_csv: the first row that is neither empty nor a # comment is a header if one of its first three
+   cells is not a number (header_columns); without one the first three columns are t, x, y */
+static void read_csv(Trajectory *tr, const char *path, double time_scale, double stop_radius, Problem *problem)
 {
+    static const char NAMES[] = "txy";
     double *ts = NULL, *xs = NULL, *ys = NULL;
     size_t count = 0, capacity = 0;
     unsigned long row_number = 0;
-    char line[MAX_LINE + 1];
+    char line[MAX_LINE + 1], quoted[4 * SHOWN + 8];
+    int columns[3], have_columns = 0;
     long len;
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
@@ -517,51 +887,64 @@ static void read_csv(Trajectory *tr, const char *path, double time_scale, Proble
         return;
     }
     while (problem->status == MODEL_OK && (len = read_line(f, line)) != -1) {
-        const char *cell = line, *comma;
+        const char *text = line, *p, *cursor, *cell, *cells[3] = {NULL, NULL, NULL};
+        size_t cell_len, lens[3] = {0, 0, 0};
         double row[3];
-        int k, numbers = 1;
+        int k, r;
         row_number++;
         if (len == -2 || len == -3) {
             REFUSE(problem, MODEL_ERROR, "%s:%lu: %s", path, row_number,
                    len == -2 ? "line longer than 4096 characters" : "NUL byte: not a text file");
             break;
         }
+        if (row_number == 1 && len >= 3 && memcmp(line, "\xef\xbb\xbf", 3) == 0)
+            text = line + 3; /* the byte order mark some spreadsheets write */
         if (len > 0 && line[len - 1] == '\r')
             line[--len] = '\0';
-        if (len == 0)
-            continue; /* an empty row */
-        {
-            const char *p = line;
-            while (*p == ' ' || *p == '\t' || *p == '\v' || *p == '\f' || *p == '\r')
-                p++;
-            if (*p == '#')
-                continue; /* a comment */
-        }
-        for (k = 0; k < 3 && numbers; k++) {
-            if (cell == NULL) {
-                numbers = 0;
-                break;
+        for (p = text; is_space(*p); p++)
+            ;
+        if (*p == '\0' || *p == '#')
+            continue; /* an empty row or a comment */
+        if (!have_columns) {
+            int numbers = 1;
+            for (cursor = text, k = 0; k < 3 && numbers && next_cell(&cursor, &cell, &cell_len); k++)
+                numbers = parse_number(cell, cell_len, &row[0]);
+            have_columns = 1;
+            if (numbers) {
+                columns[0] = 0;
+                columns[1] = 1;
+                columns[2] = 2;
+            } else {
+                header_columns(text, path, row_number, columns, problem);
+                continue;
             }
-            comma = strchr(cell, ',');
-            numbers = parse_number(cell, comma ? (size_t)(comma - cell) : strlen(cell), &row[k]);
-            cell = comma ? comma + 1 : NULL;
         }
-        if (!numbers) {
-            if (row_number == 1)
-                continue; /* header */
-            REFUSE(problem, MODEL_ERROR, "%s:%lu: expected three finite numbers t, x, y, got '%.80s'", path,
-                   row_number, line);
-        } else if (count >= MAX_SAMPLES) {
+        for (cursor = text, k = 0; next_cell(&cursor, &cell, &cell_len); k++)
+            for (r = 0; r < 3; r++)
+                if (columns[r] == k) {
+                    cells[r] = cell;
+                    lens[r] = cell_len;
+                }
+        for (r = 0; r < 3 && problem->status == MODEL_OK; r++) {
+            if (cells[r] == NULL)
+                REFUSE(problem, MODEL_ERROR, "%s:%lu: the row ends before column %d (%c)", path, row_number,
+                       columns[r] + 1, NAMES[r]);
+            else if (!parse_number(cells[r], lens[r], &row[r]))
+                REFUSE(problem, MODEL_ERROR, "%s:%lu: expected a finite number in column %d (%c), got %s", path,
+                       row_number, columns[r] + 1, NAMES[r], shown(cells[r], lens[r], quoted, sizeof quoted));
+        }
+        if (problem->status != MODEL_OK)
+            break;
+        if (count >= MAX_SAMPLES)
             REFUSE(problem, MODEL_ERROR, "%s:%lu: more than %d samples", path, row_number, MAX_SAMPLES);
-        } else if (!append(&ts, &xs, &ys, &count, &capacity, row)) {
+        else if (!append(&ts, &xs, &ys, &count, &capacity, row))
             REFUSE(problem, MODEL_ERROR, "%s:%lu: out of memory", path, row_number);
-        }
     }
     if (problem->status == MODEL_OK && ferror(f))
         REFUSE(problem, MODEL_ERROR, "cannot read trajectory file '%s'", path);
     fclose(f);
     if (problem->status == MODEL_OK)
-        sampled_trajectory(tr, ts, xs, ys, count, time_scale, path, problem);
+        sampled_trajectory(tr, ts, xs, ys, count, time_scale, stop_radius, path, problem);
     free(ts);
     free(xs);
     free(ys);
@@ -569,8 +952,12 @@ static void read_csv(Trajectory *tr, const char *path, double time_scale, Proble
 
 static void free_trajectory(Trajectory *tr)
 {
-    free(tr->x);
-    free(tr->y);
+    size_t k;
+    for (k = 0; k < tr->n_parts; k++) {
+        free(tr->parts[k].px);
+        free(tr->parts[k].py);
+    }
+    free(tr->parts);
 }
 
 static void from_parameters(Trajectory *tr, const Parameters *p, Problem *problem)
@@ -600,19 +987,21 @@ static void from_parameters(Trajectory *tr, const Parameters *p, Problem *proble
             REFUSE(problem, MODEL_ERROR, "trajectory.kind = 'csv' needs trajectory.file, the path of a CSV of t, x, y");
             return;
         }
-        read_csv(tr, p->trajectory_file, p->trajectory_fit_time_scale, problem);
+        read_csv(tr, p->trajectory_file, p->trajectory_fit_time_scale, p->trajectory_stop_radius, problem);
     } else {
         REFUSE(problem, MODEL_ERROR, "unknown trajectory.kind '%.64s'", kind);
     }
 }
 
-static void trajectory_sample(const Trajectory *tr, double t, Reference *ref, Problem *problem)
+/* trajectory.sample(t, heading): has_heading, heading the previous theta_d (a stopped reference keeps it) */
+static void trajectory_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,
+                              Problem *problem)
 {
     switch (tr->kind) {
-    case KIND_CIRCLE: circle_sample(tr, t, ref, problem); break;
-    case KIND_FIGURE_EIGHT: figure_eight_sample(tr, t, ref, problem); break;
-    case KIND_LINE: line_sample(tr, t, ref, problem); break;
-    case KIND_CSV: sampled_sample(tr, t, ref, problem); break;
+    case KIND_CIRCLE: circle_sample(tr, t, has_heading, heading, ref, problem); break;
+    case KIND_FIGURE_EIGHT: figure_eight_sample(tr, t, has_heading, heading, ref, problem); break;
+    case KIND_LINE: line_sample(tr, t, has_heading, heading, ref, problem); break;
+    case KIND_CSV: sampled_sample(tr, t, has_heading, heading, ref, problem); break;
     }
 }
 
@@ -829,7 +1218,8 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
         if (c->paper)
             ismc_advance(c, s, dt, u->tau_applied_r, u->tau_applied_l);
     }
-    trajectory_sample(&c->trajectory, t, &ref, &problem);
+    /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
+    trajectory_sample(&c->trajectory, t, s->has_prev, s->out.thd, &ref, &problem);
     if (problem.status != MODEL_OK)
         return problem.status;
     tracking_error(ref.xd, ref.yd, ref.thd, u->x, u->y, u->theta, &xe, &ye, &the);

@@ -7,6 +7,9 @@
        (B^T B) c = B^T y,   B_ik = N_k(t_i)                          banded Cholesky, bandwidth p
        y(t) = sum_{d=0..5} a_{j,d} u^d,   u = t - (t_0 + j h)        Taylor piece of interval j
 
+   An end held at rest at P has its three outer coefficients P (y = P, y' = y'' = 0 there); the others are
+   the least squares of the rest, their columns of B^T B moved to the right-hand side.
+
    Python's round() is round-half-even: nearbyint under the default rounding mode. Sums are written
    as loops from 0.0 on both sides (Python's sum() of floats is compensated from 3.12 on). */
 #include "bspline.h"
@@ -18,6 +21,7 @@
 
 #define DEGREE BSPLINE_DEGREE
 #define PIVOT_TOLERANCE 1e-10 /* a Cholesky pivot below this fraction of its diagonal entry: singular */
+#define AT_REST 3              /* coefficients an end at rest holds: c_0 = c_1 = c_2 = P: y = P, y' = y'' = 0 */
 
 /* Python's repr of a float: the fewest significant digits that read back as x, in fixed notation
    with at least one decimal for exponents -4..15, else as %e writes them ('1e-05'); 'inf', 'nan' */
@@ -170,6 +174,24 @@ static void normal_equations(const double *ts, size_t count, const double *const
     }
 }
 
+/* held_at_rest: the right-hand sides of the free coefficients low..high-1, in place, when the first (last)
+   AT_REST coefficients of each column c are held at start[c] (end[c]); start or end NULL: that end is free */
+static void held_at_rest(const double (*band)[DEGREE + 1], size_t size, double *const *rhs, size_t n_columns,
+                         const double *start, const double *end, size_t low, size_t high)
+{
+    size_t c, i, j;
+    for (c = 0; c < n_columns; c++) {
+        for (i = low; i < high; i++) {
+            double s = rhs[c][i];
+            for (j = i > DEGREE ? i - DEGREE : 0; j < low; j++)
+                s -= band[j][i - j] * start[c];
+            for (j = high; j < (size < i + DEGREE + 1 ? size : i + DEGREE + 1); j++)
+                s -= band[i][j - i] * end[c];
+            rhs[c][i] = s;
+        }
+    }
+}
+
 /* the lower factor L (factor[i][d] = L[i][i-d]) of the SPD band matrix of ``size`` rows; -1 if it is
    positive definite, else the coefficient whose pivot fails */
 static long banded_cholesky(const double (*band)[DEGREE + 1], size_t size, double (*factor)[DEGREE + 1])
@@ -241,12 +263,13 @@ static void free_columns(double **pieces, size_t n_columns)
 }
 
 int bspline_fit(const double *ts, size_t count, const double *const *columns, size_t n_columns, double time_scale,
-                double *t_start_out, double *h_out, size_t *intervals_out, double **pieces, char *why, size_t n)
+                const double *start, const double *end, double *t_start_out, double *h_out, size_t *intervals_out,
+                double **pieces, char *why, size_t n)
 {
     double t_start = ts[0], t_end = ts[count - 1], ratio = nearbyint((t_end - t_start) / time_scale), h;
     double *knots = NULL, (*band)[DEGREE + 1] = NULL, (*factor)[DEGREE + 1] = NULL, *scratch = NULL;
     double **rhs = NULL;
-    size_t intervals, size, i, c, *counts = NULL;
+    size_t intervals, size, n_free, low = start != NULL ? AT_REST : 0, i, c, *counts = NULL;
     long singular;
     int ok = 0;
     char scale_text[32], span_text[32];
@@ -255,16 +278,18 @@ int bspline_fit(const double *ts, size_t count, const double *const *columns, si
     py_repr(time_scale, scale_text);
     if (!(ratio <= (double)count)) { /* more coefficients than samples; also keeps the integer in range */
         snprintf(why, n, "%lu samples cannot determine a spline of %.0f coefficients (time scale %s s over %s s): "
-                 "give more samples or a longer trajectory.fit_time_scale", (unsigned long)count, ratio + DEGREE,
-                 scale_text, py_repr(t_end - t_start, span_text));
+                 "give more samples or a longer trajectory.fit_time_scale", (unsigned long)count,
+                 ratio + DEGREE - (double)low - (end != NULL ? AT_REST : 0), scale_text,
+                 py_repr(t_end - t_start, span_text));
         return 0;
     }
     intervals = ratio < 1.0 ? 1 : (size_t)ratio;
     size = intervals + DEGREE;
-    if (count < size) {
+    n_free = size - low - (end != NULL ? AT_REST : 0);
+    if (count < n_free) {
         snprintf(why, n, "%lu samples cannot determine a spline of %lu coefficients (time scale %s s over %s s): "
                  "give more samples or a longer trajectory.fit_time_scale", (unsigned long)count,
-                 (unsigned long)size, scale_text, py_repr(t_end - t_start, span_text));
+                 (unsigned long)n_free, scale_text, py_repr(t_end - t_start, span_text));
         return 0;
     }
     h = (t_end - t_start) / (double)intervals;
@@ -296,7 +321,9 @@ int bspline_fit(const double *ts, size_t count, const double *const *columns, si
     }
     clamped_knots(t_start, t_end, intervals, knots);
     normal_equations(ts, count, columns, n_columns, t_start, h, intervals, knots, band, rhs);
-    singular = banded_cholesky((const double (*)[DEGREE + 1])band, size, factor);
+    if (start != NULL || end != NULL)
+        held_at_rest((const double (*)[DEGREE + 1])band, size, rhs, n_columns, start, end, low, low + n_free);
+    singular = banded_cholesky((const double (*)[DEGREE + 1])(band + low), n_free, factor);
     if (singular >= 0) {
         snprintf(why, n, "the normal equations are singular at coefficient %ld: some knot intervals of %.3g s hold "
                  "too few samples; use a longer trajectory.fit_time_scale than %s s", singular, h, scale_text);
@@ -304,7 +331,11 @@ int bspline_fit(const double *ts, size_t count, const double *const *columns, si
     }
     for (c = 0; c < n_columns; c++) {
         double *coefficients = scratch + size;
-        banded_solve((const double (*)[DEGREE + 1])factor, size, rhs[c], scratch, coefficients);
+        banded_solve((const double (*)[DEGREE + 1])factor, n_free, rhs[c] + low, scratch, coefficients + low);
+        for (i = 0; i < low; i++)
+            coefficients[i] = start[c];
+        for (i = low + n_free; i < size; i++)
+            coefficients[i] = end[c];
         taylor_pieces(coefficients, knots, t_start, h, intervals, pieces[c]);
     }
     *t_start_out = t_start;

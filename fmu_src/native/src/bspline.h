@@ -12,11 +12,13 @@
 #define BSPLINE_PIECE (BSPLINE_DEGREE + 1)
 
 /* bspline.fit: the least-squares splines of columns[c][0..count-1] over ts (strictly increasing),
-   c = 0..n_columns-1. On success returns 1 with *t_start, *h, *intervals and pieces[c] (each an
+   c = 0..n_columns-1; start (end), if not NULL, holds the first (last) end of column c at rest at
+   start[c] (end[c]): y = start[c], y' = 0 there. On success returns 1 with *t_start, *h, *intervals and pieces[c] (each an
    array of *intervals * BSPLINE_PIECE doubles, malloc'ed: the caller frees them); on a refusal (the samples do not
    determine the spline) or out of memory returns 0, pieces[c] NULL, and writes the reason to why[n]. */
 int bspline_fit(const double *ts, size_t count, const double *const *columns, size_t n_columns, double time_scale,
-                double *t_start, double *h, size_t *intervals, double **pieces, char *why, size_t n);
+                const double *start, const double *end, double *t_start, double *h, size_t *intervals,
+                double **pieces, char *why, size_t n);
 
 /* bspline.evaluate: y[0..3] = (y, y', y'', y''') of the fitted quintic at t */
 void bspline_evaluate(const double *pieces, size_t intervals, double t_start, double h, double t, double y[4]);
