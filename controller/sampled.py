@@ -27,6 +27,7 @@ from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
 from .parameters import filter_rates, resolve
+from .trajectories import STOPPED_SPEED
 
 Signal = namedtuple("Signal", "name attribute unit description")
 
@@ -205,8 +206,10 @@ class ISMCController(SampledController):
         tau_r, tau_l = torque_for_acceleration(a_v, a_w, v, w, self.tauhat_r, self.tauhat_l, self.model)
         self.saturated = abs(tau_r) > self.tau_max or abs(tau_l) > self.tau_max
         if self.hybrid and self.saturated:
-            # blended in over the speed band so that the command stays continuous in v
-            weight = min(1.0, max(0.0, (abs(v) - self.v_max + self.speed_band) / self.speed_band))
+            # blended in over the speed band so that the command stays continuous in v, and as the reference
+            # comes to rest (|v_d| < STOPPED_SPEED): at a stop holding the place comes before turning
+            weight = min(1.0, max(0.0, (abs(v) - self.v_max + self.speed_band) / self.speed_band,
+                                  1.0 - abs(vd) / STOPPED_SPEED))
             first_r, first_l = linear_first(tau_r, tau_l, self.tau_max)
             tau_r, tau_l = tau_r + weight * (first_r - tau_r), tau_l + weight * (first_l - tau_l)
         self.tau_r, self.tau_l = tau_r, tau_l

@@ -527,6 +527,23 @@ def test_the_c_twin_stops_as_the_library_does(case, native_fmu_paths, native_unz
     assert np.array_equal(native, python)
 
 
+def test_a_turn_on_the_spot_under_the_torque_limit_is_the_same_in_both_runtimes(native_fmu_paths, fmu_paths, tmp_path):
+    """Half a turn in a 2 s stop saturates the actuators at rest, where the default law keeps the common mode
+    (linear-first allocation): closed loop, native == pythonfmu bit for bit, both == the in-process loop."""
+    path = tmp_path / "back.csv"
+    path.write_bytes(STOPPING["there and back"][0])
+    sc = scenarios.load("rest-to-rest").replace(stop_time=9.0, controller={
+        "trajectory.file": str(path), "trajectory.fit_time_scale": 0.7}, plant={"initial.y": 0.0})
+    runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
+            for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
+    in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
+    data = {n: runs["native"][:, i] for i, n in enumerate(("time",) + inprocess.RECORDED)}
+    at_rest = (data["time"] > 5.2) & (data["time"] < 6.8)
+    assert data["saturated"][at_rest].any() and np.all(data["reference.v"][at_rest] == 0.0)
+    assert np.array_equal(runs["native"], runs["python"])
+    assert np.abs(runs["native"] - in_process).max() <= 1e-9
+
+
 def test_a_header_is_read_by_both_runtimes_and_the_path_tracked_as_it_names_it(native_fmu_paths, fmu_paths, tmp_path):
     """The issue's file: the header 'time,y,x' and x = 0.5 t; through the native and the pythonfmu FMUs, reference.x
     is the x column and the robot follows it."""

@@ -1155,8 +1155,10 @@ static void ismc_law(const ModelConstants *c, ModelState *s, double xe, double y
     torque_for_acceleration(a_v, a_w, v, w, s->out.tauhat_r, s->out.tauhat_l, &c->model, &tau_r, &tau_l);
     s->out.saturated = fabs(tau_r) > c->tau_max || fabs(tau_l) > c->tau_max;
     if (c->hybrid && s->out.saturated) {
-        /* blended in over the speed band so that the command stays continuous in v */
-        double weight = py_min(1.0, py_max(0.0, (fabs(v) - c->v_max + c->speed_band) / c->speed_band));
+        /* blended in over the speed band so that the command stays continuous in v, and as the reference
+           comes to rest (|v_d| < STOPPED_SPEED): at a stop holding the place comes before turning */
+        double weight = py_min(1.0, py_max(py_max(0.0, (fabs(v) - c->v_max + c->speed_band) / c->speed_band),
+                                           1.0 - fabs(vd) / STOPPED_SPEED));
         double first_r, first_l;
         linear_first(tau_r, tau_l, c->tau_max, &first_r, &first_l);
         tau_r = tau_r + weight * (first_r - tau_r);
