@@ -12,7 +12,8 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
 with sigma from (19), which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the
 paper's (|phi_i'| <= 2 beta_i sigma_i is where the rates enter). Positivity of the gains is
 enforced by the parameter table. The trajectory bounds are the extremes over samples of the
-run; two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
+run, v_d_min where the reference cruises if it stops (docs/derivation.md, "References that
+stop"); two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
 and a_w with what the actuators can deliver: the torque limit gives at most
 A_v = 2 tau_max / (r m) and A_w = 2 b tau_max / (r I), shared as |v'|/A_v + |w'|/A_w <= 1
 (2.8 m/s2 and 0.53 rad/s2 for the nominal robot). They are informational, logged as warnings
