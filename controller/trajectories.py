@@ -11,16 +11,20 @@ unicycle reference follows from them where the curve moves::
 Where the curve is slower than STOPPED_SPEED it stands still (docs/derivation.md, "References
 that stop"): theta_d, w_d and w_d' are undefined at v_d = 0 (the formulas divide by v_d^2), so
 the reference keeps a heading, the one it had when it last moved (a memory of one angle, the
-previous theta_d), and turns no more::
+previous theta_d), turns no more and moves, if at all, only forward along it::
 
-    theta_d = theta_held,   u = (cos theta_held, sin theta_held)
-    v_d = (x', y') . u,   v_d' = (x'', y'') . u,   w_d = w_d' = 0
+    theta_d = theta_held,   u = (cos theta_held, sin theta_held),   w_d = w_d' = 0
+    v_d = (x', y') . u,   v_d' = (x'', y'') . u      where (x', y') . u > 0, else v_d = v_d' = 0
 
-(v_d and v_d' are the motion along the held heading, so they are the exact rates of each other
-and v_d is continuous where the reference comes to rest.) ``sample(t, heading)`` returns
+(v_d and v_d' are then the motion along the held heading, the exact rates of each other, and
+v_d is continuous where the reference comes to rest.) ``sample(t, heading)`` returns
 (x_d, y_d, theta_d, v_d, w_d, v_d', w_d'); ``heading`` is the previous theta_d, or None at the
 first sample. A sampled (CSV) path also finds where its samples stand still and holds those
-stops exactly (:class:`Sampled`). Standard library only: this runs in the controller FMU step.
+stops exactly (:class:`Sampled`). The same seven values are the ``desired.*`` signals
+(:data:`SIGNALS`): the outputs of WMRReference.fmu (:class:`Generator`, which keeps its own
+previous theta_d) and the controller's inputs for ``trajectory.kind = 'input'``, where a host's
+planner supplies them sample by sample (the heading given, at rest too). Standard library only:
+this runs in the FMU step.
 """
 
 from bisect import bisect_right
@@ -36,13 +40,28 @@ HEADING_BISECTIONS = 40  # halvings of the check interval that holds the time wh
 STOP_DURATION = 0.5  # s: samples that stay within trajectory.stop_radius this long are a stop
 STOP_TRIM = 0.25  # a stop holds the samples within this fraction of trajectory.stop_radius of its point
 
+# The seven values of sample(t) as signals (name, attribute, unit, description, start). The start of
+# desired.v, -1 m/s, is no reference (the law tracks forward motion, v_d >= 0): a controller with
+# trajectory.kind = 'input' whose inputs were never set refuses to start instead of driving to (0, 0).
+NOT_SET_SPEED = -1.0
+SIGNALS = (
+    ("desired.x", "x_d", "m", "reference x position x_d", 0.0),
+    ("desired.y", "y_d", "m", "reference y position y_d", 0.0),
+    ("desired.theta", "theta_d", "rad", "reference heading theta_d", 0.0),
+    ("desired.v", "v_d", "m/s", "reference linear velocity v_d >= 0 (start -1: not set)", NOT_SET_SPEED),
+    ("desired.w", "w_d", "rad/s", "reference angular velocity w_d", 0.0),
+    ("desired.v_dot", "v_d_dot", "m/s2", "reference linear acceleration v_d'", 0.0),
+    ("desired.w_dot", "w_d_dot", "rad/s2", "reference angular acceleration w_d'", 0.0),
+)
+
 
 def unicycle_reference(x, y, dx, dy, ddx, ddy, dddx, dddy, heading=None):
     """(x_d, y_d, theta_d, v_d, w_d, v_d', w_d') of a curve from its derivatives.
 
     ``heading`` is the heading a stopped reference keeps (the previous theta_d): where the speed is
-    below STOPPED_SPEED it is theta_d, and the reference moves only along it. The stop handling of
-    any reference sampled in time (a fitted path, the reference inputs of the controller FMU).
+    below STOPPED_SPEED it is theta_d, and the reference moves only forward along it. The stop
+    handling of any reference derived from a path sampled in time (a fitted path here and in
+    WMRReference.fmu, a planner of your own that gives positions and their derivatives).
     """
     vd = hypot(dx, dy)
     if vd < STOPPED_SPEED:
@@ -50,7 +69,10 @@ def unicycle_reference(x, y, dx, dy, ddx, ddy, dddx, dddy, heading=None):
             raise ValueError(f"the reference trajectory stands still at its first sample (speed {vd:.3g} m/s): "
                              "it has no heading yet")
         c, s = cos(heading), sin(heading)
-        return x, y, heading, dx * c + dy * s, 0.0, ddx * c + ddy * s, 0.0
+        along = dx * c + dy * s
+        if along > 0.0:
+            return x, y, heading, along, 0.0, ddx * c + ddy * s, 0.0
+        return x, y, heading, 0.0, 0.0, 0.0, 0.0
     wd = (dx * ddy - dy * ddx) / (vd * vd)
     vd_dot = (dx * ddx + dy * ddy) / vd
     wd_dot = (dx * dddy - dy * dddx) / (vd * vd) - 2.0 * wd * vd_dot / vd
@@ -450,4 +472,46 @@ def from_parameters(p):
         if not p["trajectory.file"]:
             raise ValueError("trajectory.kind = 'csv' needs trajectory.file, the path of a CSV of t, x, y")
         return read_csv(p["trajectory.file"], p["trajectory.fit_time_scale"], p["trajectory.stop_radius"])
+    if kind == "input":
+        raise ValueError("trajectory.kind = 'input' has no trajectory to generate: the reference is the "
+                         "controller's desired.* inputs (connect WMRReference.fmu or a planner to them)")
     raise ValueError(f"unknown trajectory.kind {kind!r}")
+
+
+class Generator:
+    """A trajectory as a signal source (WMRReference.fmu): the seven values of its last sample.
+
+    ``sample(t)`` evaluates the trajectory that the ``trajectory.*`` parameters ``p`` describe at t;
+    the attributes of :data:`SIGNALS` hold the result.
+    """
+
+    STATE = ("t",) + tuple(signal[1] for signal in SIGNALS)
+
+    def __init__(self, p_or_trajectory):
+        is_trajectory = hasattr(p_or_trajectory, "sample")
+        self.trajectory = p_or_trajectory if is_trajectory else from_parameters(p_or_trajectory)
+        self.t = None
+        for _, attribute, _, _, start in SIGNALS:
+            setattr(self, attribute, start)
+
+    def sample(self, t):
+        held = None if self.t is None else self.theta_d  # a reference that stands still keeps its heading
+        (self.x_d, self.y_d, self.theta_d, self.v_d, self.w_d, self.v_d_dot,
+         self.w_d_dot) = self.trajectory.sample(t, held)
+        self.t = t
+
+    def reset(self, t):
+        """The sample at t, or the start values where the trajectory is not defined at t."""
+        try:
+            self.sample(t)
+        except ValueError:
+            self.__init__(self.trajectory)
+
+    def get_state(self):
+        return tuple(getattr(self, name) for name in self.STATE)
+
+    def set_state(self, state):
+        if len(state) != len(self.STATE):
+            raise ValueError(f"reference state has {len(self.STATE)} values, got {len(state)}")
+        for name, value in zip(self.STATE, state):
+            setattr(self, name, value)
