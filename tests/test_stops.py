@@ -37,6 +37,9 @@ def test_a_stopped_reference_keeps_its_heading_and_moves_only_along_it():
     assert (x, y, th, wd, wd_dot) == (1.0, 2.0, 0.5, 0.0, 0.0)
     assert vd == pytest.approx(0.006 * math.cos(0.5) - 0.002 * math.sin(0.5))  # the motion along the held heading
     assert vd_dot == pytest.approx(0.2 * math.cos(0.5) + 0.1 * math.sin(0.5))
+    # creeping backwards below 1 cm/s, it stands (the law, and the reference inputs, take v_d >= 0)
+    assert trajectories.unicycle_reference(1.0, 2.0, -0.006, 0.0, 0.2, 0.0, 0.0, 0.0, heading=0.0)[3:] == (
+        0.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="stands still at its first sample"):
         trajectories.unicycle_reference(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -170,6 +173,11 @@ def test_the_rest_to_rest_example_through_both_runtimes(native_fmu_paths, fmu_pa
                    on_row=lambda t, values: rows.append((t, *values)))
         runs[runtime] = np.array(rows)
     assert np.array_equal(runs["native"], runs["python"])
+    # WMRReference.fmu keeps its own previous heading as the controller does: three FMUs equal two, stops too
+    three = []
+    master.run(EXAMPLE, fmus={k: native_fmu_paths[k] for k in ("controller", "plant", "reference")},
+               on_row=lambda t, values: three.append((t, *values)))
+    assert np.array_equal(np.array(three), runs["native"])
     measured = _must_show(runs["native"])
     print({k: f"{v:.3g}" for k, v in measured.items()})
     assert measured["late leg 1"] < 0.01 and measured["late leg 2"] < 0.01
