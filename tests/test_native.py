@@ -499,6 +499,10 @@ STOPPING = {  # (file text, trajectory.fit_time_scale, trajectory.stop_radius)
     # rest, 2 m at 0.5 m/s, a 1 s stop, back the same way (it turns half round on the spot), rest
     "there and back": (_rows_text([k / 20 for k in range(241)], lambda t: min(max(0.5 * (t - 1.0), 0.0), 2.0)
                                   - min(max(0.5 * (t - 7.0), 0.0), 2.0)), 0.7, 0.001),
+    # 0.4 m out at 0.1 m/s and back without a stop: below 1 cm/s the fit creeps backwards against its
+    # held heading, where the reference stands
+    "turns back": (_rows_text([k / 20 for k in range(241)], lambda t: 0.4 - abs(0.4 - min(max(0.1 * (t - 1.0), 0.0),
+                                                                                      0.8))), 0.7, 0.001),
     # the shipped example with 1 mm of noise, its stops found with a 5 mm radius
     "noisy example": (None, 1.0, 0.005),
 }
@@ -524,6 +528,8 @@ def test_the_c_twin_stops_as_the_library_does(case, native_fmu_paths, native_unz
     print(f"{case}: {len(native)} samples, {stopped.sum()} of them stopped, turning at up to "
           f"{np.abs(native[stopped, 4]).max():.3g} rad/s")
     assert stopped.sum() > 100  # the case has stops
+    if case == "turns back":  # and it stands where it creeps backwards
+        assert np.any((native[:, 3] == 0.0) & (times > 3.0) & (times < 7.0))
     assert np.array_equal(native, python)
 
 

@@ -107,13 +107,13 @@ static double py_hypot(double x, double y)
 }
 
 /* has_heading, heading: the previous theta_d, which a reference slower than STOPPED_SPEED keeps
-   (Python's heading is not None); it then moves only along it */
+   (Python's heading is not None); it then moves only forward along it */
 static void unicycle_reference(double x, double y, double dx, double dy, double ddx, double ddy, double dddx,
                                double dddy, int has_heading, double heading, Reference *r, Problem *problem)
 {
     double vd = py_hypot(dx, dy);
     if (vd < STOPPED_SPEED) {
-        double c, s;
+        double c, s, along;
         if (!has_heading) {
             REFUSE(problem, MODEL_DISCARD, "the reference trajectory stands still at its first sample (speed %.3g "
                    "m/s): it has no heading yet", vd);
@@ -121,12 +121,13 @@ static void unicycle_reference(double x, double y, double dx, double dy, double 
         }
         c = cos(heading);
         s = sin(heading);
+        along = dx * c + dy * s;
         r->xd = x;
         r->yd = y;
         r->thd = heading;
-        r->vd = dx * c + dy * s;
+        r->vd = along > 0.0 ? along : 0.0; /* forward along the held heading, or it stands */
         r->wd = 0.0;
-        r->vd_dot = ddx * c + ddy * s;
+        r->vd_dot = along > 0.0 ? ddx * c + ddy * s : 0.0;
         r->wd_dot = 0.0;
         return;
     }
