@@ -151,6 +151,7 @@ SYSTEMS = {
                                          ("plant", "WMRPlant"))),
 }
 SYSTEM_KEYS = {"two": "ssp", "three": "reference_ssp"}  # their keys among the paths build() returns
+MODEL_KEYS = {"controller": "WMRController", "plant": "WMRPlant", "reference": "WMRReference"}  # and the FMUs' keys
 
 
 def build_ssp(path, fmus, system, values=None, parameter_set="default", **experiment):
@@ -164,38 +165,47 @@ def build_ssp(path, fmus, system, values=None, parameter_set="default", **experi
     if values is None and system == "three":  # the controller reads the reference from its inputs
         controller, _ = ssp.with_reference(CONTROLLER_DEFAULTS)
         values = {"controller": controller}
-    components = [(element, f"resources/{model}.fmu", FMUS[model][3]()) for element, model in members]
+    components = [(element, f"resources/{Path(fmus[model]).name}", FMUS[model][3]()) for element, model in members]
     entries = {"SystemStructure.ssd": ssp.system_structure(components, Path(name).stem, values, parameter_set,
                                                            **experiment)}
-    entries.update({f"resources/{model}.fmu": Path(fmus[model]).read_bytes() for _, model in members})
+    entries.update({f"resources/{Path(fmus[model]).name}": Path(fmus[model]).read_bytes() for _, model in members})
     write_zip(path, entries)
     log.info("wrote %s", path)
     return Path(path)
 
 
-def build_scenario_ssps(out_dir, fmus, name, controller, plant, step, stop_time):
+def build_scenario_ssps(out_dir, fmus, name, controller, plant, step, stop_time, fmi=2):
     """``<name>.ssp`` and ``<name>-reference.ssp`` in ``out_dir``: both systems with the scenario's parameter
     values bound (``controller``, ``plant``: every parameter, as resolved), its step and stop time, in the
-    parameter set ``name``; returns {"two": path, "three": path}."""
+    parameter set ``name``; returns {"two": path, "three": path}. FMI 3.0: ``<name>-fmi3.ssp`` ..."""
     controller_of_three, reference = ssp.with_reference(controller)
     values = {"two": {"controller": controller, "plant": plant},
               "three": {"reference": reference, "controller": controller_of_three, "plant": plant}}
     suffix = {"two": "", "three": "-reference"}
-    return {system: build_ssp(Path(out_dir) / f"{name}{suffix[system]}.ssp", fmus, system, values[system], name,
-                              step_size=step, stop_time=stop_time) for system in SYSTEMS}
+    return {system: build_ssp(Path(out_dir) / ssp_name(f"{name}{suffix[system]}.ssp", fmi), fmus, system,
+                              values[system], name, step_size=step, stop_time=stop_time) for system in SYSTEMS}
 
 
 RUNTIMES = ("native", "python")
+FMI_VERSIONS = native_build.FMI_VERSIONS  # the python runtime is FMI 2.0 only (docs/fmu.md, "FMI 3.0")
 
 
-def build(out_dir="build/fmus", runtime="python"):
-    """Build both FMUs of one runtime and the SSP into ``out_dir``.
+def ssp_name(name, fmi=2):
+    """``WMRSystem.ssp`` (FMI 2.0) or ``WMRSystem-fmi3.ssp``: the FMU names carry the version likewise."""
+    return name if fmi == 2 else f"{Path(name).stem}-fmi{fmi}.ssp"
+
+
+def build(out_dir="build/fmus", runtime="python", fmi=2):
+    """Build the FMUs of one runtime and FMI version and the SSPs into ``out_dir``.
 
     Parameters
     ----------
     runtime : {'python', 'native'}
-        pythonfmu FMUs, or C FMUs (:mod:`fmu_src.native_build`; raises
+        pythonfmu FMUs (FMI 2.0), or C FMUs (:mod:`fmu_src.native_build`; raises
         :class:`fmu_src.native_build.CompilerMissing` without a C compiler).
+    fmi : {2, 3}
+        FMI version (3: native only); FMI 3.0 files are named ``<name>-fmi3.fmu``/``.ssp`` beside the
+        FMI 2.0 ones.
 
     Returns
     -------
@@ -206,34 +216,47 @@ def build(out_dir="build/fmus", runtime="python"):
     """
     if runtime not in RUNTIMES:
         raise ValueError(f"unknown runtime {runtime!r}; known: {', '.join(RUNTIMES)}")
-    make = native_build.build_fmu if runtime == "native" else build_fmu
+    if fmi not in FMI_VERSIONS or (runtime == "python" and fmi != 2):
+        raise ValueError(f"FMI {fmi}: the {runtime} runtime builds FMI "
+                         f"{'2.0 only (pythonfmu 0.7)' if runtime == 'python' else ' and '.join(map(str, FMI_VERSIONS))}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    fmus = {model: make(model, out_dir) for model in ("WMRController", "WMRPlant", "WMRReference")}
-    paths = {"controller": fmus["WMRController"], "plant": fmus["WMRPlant"], "reference": fmus["WMRReference"]}
+    if runtime == "native":  # every model folder of native_build.MODELS
+        fmus = {model: native_build.build_fmu(model, out_dir, fmi=fmi) for model in native_build.MODELS}
+    else:
+        fmus = {model: build_fmu(model, out_dir) for model in FMUS}
+    paths = {key: fmus[model] for key, model in MODEL_KEYS.items()}
     for system, (name, _) in SYSTEMS.items():
-        paths[SYSTEM_KEYS[system]] = build_ssp(out_dir / name, fmus, system)
+        paths[SYSTEM_KEYS[system]] = build_ssp(out_dir / ssp_name(name, fmi), fmus, system)
     return paths
 
 
-def build_runtimes(out_dir="build/fmus", runtime="all"):
-    """Build ``out_dir/native/`` and ``out_dir/python/`` (or one of them, ``runtime``).
+def build_runtimes(out_dir="build/fmus", runtime="all", fmi="all"):
+    """Build ``out_dir/native/`` and ``out_dir/python/`` (or one of them, ``runtime``), for FMI 2.0
+    and 3.0 (or one of them, ``fmi``: the python runtime is FMI 2.0 only).
 
     Without a C compiler the native part is skipped with a warning that says what to install.
 
     Returns
     -------
     dict
-        ``{runtime: {"controller": Path, "plant": Path, "ssp": Path}}`` of what was built.
+        ``{(runtime, fmi): {"controller": Path, "plant": Path, "ssp": Path, ...}}`` of what was built.
     """
+    runtimes = RUNTIMES if runtime == "all" else (runtime,)
+    versions = FMI_VERSIONS if fmi == "all" else (int(fmi),)
+    if versions == (3,) and runtimes == ("python",):
+        raise ValueError("the python (pythonfmu) runtime builds FMI 2.0 only: use --runtime native with --fmi 3")
     built = {}
-    for name in RUNTIMES if runtime == "all" else (runtime,):
+    for name in runtimes:
         if name == "native" and not native_build.available():
             if runtime == "native":
                 raise native_build.CompilerMissing(f"no C compiler found: {native_build.INSTALL_HINT}")
             log.warning("native FMUs skipped: no C compiler found; %s", native_build.INSTALL_HINT)
             continue
-        built[name] = build(Path(out_dir) / name, runtime=name)
+        for version in versions:
+            if name == "python" and version != 2:
+                continue  # pythonfmu 0.7 is FMI 2.0 (docs/fmu.md, "FMI 3.0")
+            built[name, version] = build(Path(out_dir) / name, runtime=name, fmi=version)
     return built
 
 
@@ -242,9 +265,11 @@ def main(argv=None):
     parser.add_argument("--out", default="build/fmus", help="output directory (default: build/fmus)")
     parser.add_argument("--runtime", choices=("all",) + RUNTIMES, default="all",
                         help="which FMUs: native (C), python (pythonfmu) or all (default), in OUT/<runtime>/")
+    parser.add_argument("--fmi", choices=("all",) + tuple(map(str, FMI_VERSIONS)), default="all",
+                        help="FMI version: 2, 3 (native only, <model>-fmi3.fmu) or all (default)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    build_runtimes(args.out, args.runtime)
+    build_runtimes(args.out, args.runtime, args.fmi)
     return 0
 
 

@@ -1,4 +1,5 @@
-"""``wmr-cosim build``: write the FMUs and SSPs of each runtime; with ``--scenario``, SSPs that run that scenario.
+"""``wmr-cosim build``: write the FMUs and SSPs of each runtime and FMI version; with ``--scenario``, SSPs
+that run that scenario.
 
 ``--scenario NAME|FILE`` writes, next to the FMUs of each runtime, ``<scenario>.ssp`` (controller and
 plant) and ``<scenario>-reference.ssp`` (reference -> controller <- plant) whose parameter bindings,
@@ -16,6 +17,9 @@ def register(subparsers):
                               description=build.build_runtimes.__doc__.split("\n")[0])
     p.add_argument("--runtime", choices=("all",) + build.RUNTIMES, default="all",
                    help="native (C), python (pythonfmu) or all (default); each into OUT/<runtime>/")
+    p.add_argument("--fmi", choices=("all",) + tuple(map(str, build.FMI_VERSIONS)), default="all",
+                   help="FMI version: 2, 3 (native only: WMRController-fmi3.fmu, ... beside the FMI 2.0 files) "
+                        "or all (default)")
     p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
     p.add_argument("--scenario",
                    help=f"also write SSPs bound to this scenario: a built-in name ({', '.join(scenarios.builtin_names())}) "
@@ -29,12 +33,12 @@ def _main(args):
         sc = scenarios.load(args.scenario) if args.scenario else None
     except scenarios.ScenarioError as error:
         raise scenarios.ScenarioError(f"--scenario {args.scenario}: {error}; nothing was built") from None
-    for paths in build.build_runtimes(args.out, args.runtime).values():
+    for (_, fmi), paths in build.build_runtimes(args.out, args.runtime, args.fmi).items():
         for path in paths.values():
             print(path)
         if sc is not None:
-            fmus = {path.stem: path for path in paths.values() if path.suffix == ".fmu"}
+            fmus = {model: paths[key] for key, model in build.MODEL_KEYS.items()}
             for path in build.build_scenario_ssps(paths["ssp"].parent, fmus, sc.name, sc.controller, sc.plant,
-                                                  sc.step, sc.stop_time).values():
+                                                  sc.step, sc.stop_time, fmi).values():
                 print(path)
     return 0

@@ -5,7 +5,7 @@
    src/trajectories.c, bspline.py's src/bspline.c); the equations are at the top of each of them.
    Python's ``min`` and ``max`` are spelled out (py_min, py_max): CPython computes them itself, not by the
    libm call of the same name; wrap_angle, with Python's ``%``, is src/trajectories.c's (the trajectories turn
-   at their stops with it). No FMI call here: fmi2Functions.c is the glue. */
+   at their stops with it). No FMI call here: src/instance.c and the fmiNFunctions.c entry points are the glue. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
