@@ -146,7 +146,8 @@ class SampledController:
         else:
             # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
             held = None if self.t_prev is None else self.thd
-            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t, held)
+            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(
+                trajectories.sample_time(self.trajectory, t, self.t_prev), held)
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the

@@ -39,6 +39,7 @@ STOP_CHECKS_PER_INTERVAL = 16  # speed checked this often per knot interval when
 HEADING_BISECTIONS = 40  # halvings of the check interval that holds the time where a fitted path starts to move
 STOP_DURATION = 0.5  # s: samples that stay within trajectory.stop_radius this long are a stop
 STOP_TRIM = 0.25  # a stop holds the samples within this fraction of trajectory.stop_radius of its point
+END_TOLERANCE = 1e-3  # of the sample period: how far past its last sample a sampled path reads as that sample
 
 # The seven values of sample(t) as signals (name, attribute, unit, description, start). The start of
 # desired.v, -1 m/s, is no reference (the law tracks forward motion, v_d >= 0): a controller with
@@ -339,6 +340,20 @@ class Sampled:
         return unicycle_reference(x, y, dx, dy, ddx, ddy, dddx, dddy, part.held(t, heading))
 
 
+def sample_time(trajectory, t, t_prev):
+    """The time to read ``trajectory`` at for a sample at t after one at t_prev (None at the first sample).
+
+    A host's communication points carry rounding: 29999 * 0.001 + 0.001 = 30.000000000000004 s, past
+    a path whose last sample is at 30 s, at the very step that ends the run there. A sample less than
+    END_TOLERANCE of its sample period past the last sample of a :class:`Sampled` path reads that
+    sample; later ones stay outside the path (Sampled.sample refuses them).
+    """
+    if isinstance(trajectory, Sampled) and t_prev is not None and trajectory.t_end < t <= (
+            trajectory.t_end + END_TOLERANCE * (t - t_prev)):
+        return trajectory.t_end
+    return t
+
+
 # -- the CSV file -----------------------------------------------------------------------------------
 
 SPACE = " \t\v\f\r"  # what a cell is stripped of (the C reader's isspace without the newline)
@@ -497,7 +512,7 @@ class Generator:
     def sample(self, t):
         held = None if self.t is None else self.theta_d  # a reference that stands still keeps its heading
         (self.x_d, self.y_d, self.theta_d, self.v_d, self.w_d, self.v_d_dot,
-         self.w_d_dot) = self.trajectory.sample(t, held)
+         self.w_d_dot) = self.trajectory.sample(sample_time(self.trajectory, t, self.t), held)
         self.t = t
 
     def reset(self, t):

@@ -575,6 +575,29 @@ def test_a_header_is_read_by_both_runtimes_and_the_path_tracked_as_it_names_it(n
     assert data["pose.x"][-1] > 1.5  # the robot went along x, as the header says
 
 
+def test_a_path_that_ends_at_the_stop_time_runs_to_it_in_both_runtimes(native_fmu_paths, fmu_paths, tmp_path):
+    """The last row of the file at the stop time, 1 ms steps: the last step samples at
+    4001 * 0.001 + 0.001 = 4.002000000000001 s, a rounding past the path that reads its last row (both
+    runtimes, the controller's own reference and WMRReference's), where the robot still moves along it."""
+    assert 4001 * 0.001 + 0.001 > 4.002  # the rounding this test is about
+    path = tmp_path / "ends.csv"
+    path.write_text("t,x,y\n" + "".join(f"{t},{0.5 * t},{0.3 * math.sin(t / 4)}\n"
+                                        for t in [k / 10 for k in range(41)] + [4.002]))
+    sc = scenarios.load("line").replace(stop_time=4.002, step=0.001, controller={
+        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0})
+    runs = {}
+    for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths)):
+        for models in (("controller", "plant"), ("controller", "plant", "reference")):
+            runs[runtime, len(models)] = _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in models}, on_row=cb))
+    first = runs["native", 2]
+    for run in runs.values():
+        assert np.array_equal(run, first)
+    data = {n: first[:, i] for i, n in enumerate(("time",) + inprocess.RECORDED)}
+    assert data["time"][-1] == 4.002
+    assert data["reference.x"][-1] == pytest.approx(0.5 * 4.002, abs=1e-4)  # the path's last row
+    assert data["reference.v"][-1] > 0.4
+
+
 # -- sanitizers and memory --------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

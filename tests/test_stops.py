@@ -8,6 +8,7 @@ import pytest
 
 from wmr_ismc.controller import check, trajectories
 from wmr_ismc.controller.kinematic import wrap_angle
+from wmr_ismc.controller.parameters import resolve
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess, master
 from wmr_ismc.cosim.linear import kinematic_modes
@@ -27,6 +28,26 @@ def wrapped(angles):
 def write(path, ts, xs, ys):
     path.write_text("t,x,y\n" + "".join(f"{t!r},{x!r},{y!r}\n" for t, x, y in zip(ts, xs, ys)))
     return path
+
+
+def test_a_sample_rounded_past_the_last_row_reads_it_and_one_further_is_refused(tmp_path):
+    """A host at 1 ms reaches 30 s as 29999 * 0.001 + 0.001 = 30.000000000000004: that sample reads the
+    path's last row (30 s); a sample 1 % of its period past the last row is outside the path."""
+    h, ts = 0.001, [k / 10 for k in range(301)]
+    path = write(tmp_path / "ends.csv", ts, [0.3 * t for t in ts], [math.sin(0.1 * t) for t in ts])
+    last = 29999 * h
+    assert last + h > 30.0  # the rounding this test is about
+    reference = trajectories.Generator(resolve({"trajectory.kind": "csv", "trajectory.file": str(path)}))
+    at_end = reference.trajectory.sample(30.0, 0.0)
+    reference.sample(last)
+    reference.sample(last + h)
+    assert (reference.x_d, reference.y_d, reference.theta_d, reference.v_d) == at_end[:4]
+    assert reference.x_d == pytest.approx(9.0, abs=1e-4)  # and it is the path's end: x = 0.3 t
+    reference.sample(last)
+    with pytest.raises(ValueError, match="outside the trajectory samples"):
+        reference.sample(30.0 + 0.01 * h)
+    with pytest.raises(ValueError, match="outside the trajectory samples"):  # a first sample has no period
+        trajectories.Generator(reference.trajectory).sample(last + h)
 
 
 def test_a_stopped_reference_keeps_its_heading_and_moves_only_along_it():

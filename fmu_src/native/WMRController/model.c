@@ -710,7 +710,8 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
             return problem.status;
     } else {
         /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
-        trajectory_sample(&c->trajectory, t, s->has_prev, s->out.thd, &ref, &problem);
+        trajectory_sample(&c->trajectory, sample_time(&c->trajectory, t, s->has_prev, s->t_prev), s->has_prev,
+                          s->out.thd, &ref, &problem);
         if (problem.status != MODEL_OK)
             return problem.status;
     }

@@ -52,7 +52,8 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, char
     problem.why = why;
     problem.n = n;
     /* a reference that stands still keeps the heading it had: the previous theta_d */
-    trajectory_sample(&c->trajectory, t, s->has_t, s->out.theta_d, &ref, &problem);
+    trajectory_sample(&c->trajectory, sample_time(&c->trajectory, t, s->has_t, s->t), s->has_t, s->out.theta_d,
+                      &ref, &problem);
     if (problem.status != MODEL_OK)
         return problem.status;
     s->out.x_d = ref.xd;

@@ -413,6 +413,13 @@ static const Part *part_of(const Trajectory *tr, double t)
     return &tr->parts[low > 0 ? low - 1 : 0];
 }
 
+double sample_time(const Trajectory *tr, double t, int has_prev, double t_prev)
+{
+    if (tr->kind == KIND_CSV && has_prev && tr->t_end < t && t <= tr->t_end + END_TOLERANCE * (t - t_prev))
+        return tr->t_end;
+    return t;
+}
+
 static void sampled_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,
                            Problem *problem)
 {

@@ -28,6 +28,7 @@ typedef struct {
 typedef enum { KIND_CIRCLE, KIND_FIGURE_EIGHT, KIND_LINE, KIND_CSV, KIND_INPUT } TrajectoryKind;
 
 #define STOPPED_SPEED 0.01 /* m/s: slower than this the reference stands still (its heading is held) */
+#define END_TOLERANCE 1e-3 /* of the sample period: how far past its last sample a CSV path reads as that sample */
 
 /* a part of a sampled trajectory: at rest at a stop, or moving along a fit */
 typedef struct {
@@ -59,6 +60,10 @@ void from_parameters(Trajectory *tr, const Parameters *p, Problem *problem);
    (Python's heading is not None) */
 void trajectory_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,
                        Problem *problem);
+/* trajectories.sample_time: the time to read tr at for a sample at t after one at t_prev (has_prev, Python's
+   t_prev is not None): a sample less than END_TOLERANCE of its sample period past the last sample of a CSV
+   path reads that sample (a host's communication points carry rounding) */
+double sample_time(const Trajectory *tr, double t, int has_prev, double t_prev);
 void free_trajectory(Trajectory *tr);
 /* kinematic.wrap_angle: the angle wrapped to (-pi, pi] */
 double wrap_angle(double angle);
