@@ -21,11 +21,11 @@ With the plant first and the controller second, Gauss-Seidel is the ordering of 
 in-process reference :mod:`cosim.engine.inprocess`: the controller's doStep(t, h) samples the plant at
 t + h, which the plant has just reached.
 
-Speed: the FMI calls go straight to the ctypes functions that fmpy loaded (``_functions``),
-with value references and values in preallocated ctypes arrays. A connection group (all
-variables from one component to another, of one type) shares a single array: the source's
-``fmi2Get*`` writes into it and the target's ``fmi2Set*`` reads from it, so no value passes
-through Python between the two calls.
+Speed: steps 4 and 5 run in the compiled stepping kernel (:mod:`.kernel`, C) on the plan of
+:mod:`.plan`, a chunk of communication points per call; where no C compiler is found, in the
+Python loop of :mod:`.plan` (one warning). Both call the FMI functions that fmpy loaded, with
+value references and values in preallocated ctypes arrays shared by the two ends of each
+connection group, and give bit-identical results (docs/fmu.md, "The master's stepping kernel").
 """
 
 
@@ -33,15 +33,12 @@ import collections
 import contextlib
 import ctypes
 import logging
-import math
 import tempfile
-import time
 from pathlib import Path
 
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
-    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -51,6 +48,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from . import kernel, plan
 from .errors import STATUS, FmuError, SspError, WiringError
 from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
 from .inprocess import RECORDED
@@ -63,7 +61,7 @@ log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
-NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
+LOOPS = ("auto", "kernel", "python")
 
 
 class _Instance:
@@ -93,10 +91,6 @@ class _Instance:
         return status
 
     def fail(self, function, status, time):
-        if status == NON_FINITE:  # ``function`` is the _Group whose values came back non-finite
-            bad = ", ".join(f"{n} = {v!r}" for n, v in zip(function.names, function.values) if not math.isfinite(v))
-            raise FmuError(self.name, function.getter, None, time, self.messages,
-                           detail=f"{function.getter} returned a non-finite output: {bad}")
         if status >= 3:  # after error or fatal only fmi2FreeInstance is allowed
             self.alive = False
         raise FmuError(self.name, function, status, time, self.messages)
@@ -106,85 +100,6 @@ class _Instance:
             self.fn["fmi2Terminate"](self.component)
         self.fn["fmi2FreeInstance"](self.component)
         self.slave.freeLibrary()
-
-
-class _Group:
-    """Variables of one type flowing from one component to another, through one shared array.
-
-    ``get``/``set`` are unprototyped pointers to the FMI functions, called with arguments
-    that are already ctypes objects: that skips ctypes' per-argument conversion, which
-    measured 0.2 us per call, a tenth of the cost of an FMI call into a pythonfmu FMU.
-    """
-
-    def __init__(self, source, target, kind, outputs, inputs, names):
-        ctype, getter, setter = FMI_TYPES[kind]
-        n = len(outputs)
-        self.source, self.target, self.getter, self.setter = source, target, getter, setter
-        self.names, self.is_real = tuple(names), kind == "Real"
-        self.values = (ctype * n)()
-        # the same memory as doubles without ctypes' per-element conversion: iterating the view
-        # costs a fifth of iterating the array, and the finiteness check runs every step
-        self._doubles = memoryview(self.values).cast("B").cast("d") if self.is_real else None
-        count = ctypes.c_size_t(n)
-        self.get_args = (source.handle, (fmi2ValueReference * n)(*outputs), count, self.values)
-        self.set_args = (target.handle, (fmi2ValueReference * n)(*inputs), count, self.values)
-        self.get = source.slave.dll[getter]
-        self.set = target.slave.dll[setter]
-
-    def check_finite(self):
-        """0, or :data:`NON_FINITE` if a Real the source returned is NaN or infinite.
-
-        A NaN passed on would make the target fail instead and hide the FMU that produced it.
-        One sum is the fast test; it can overflow to inf for huge finite values, so then
-        every value is looked at.
-        """
-        if math.isfinite(sum(self._doubles)) or all(map(math.isfinite, self._doubles)):
-            return 0
-        return NON_FINITE
-
-
-def _groups(instances, connections):
-    grouped = collections.defaultdict(lambda: ([], [], []))
-    for c in connections:
-        source, target = instances[c.source], instances[c.target]
-        out = {v.name: v for v in source.md.modelVariables}[c.output]
-        inp = {v.name: v for v in target.md.modelVariables}[c.input]
-        outputs, inputs, names = grouped[c.source, c.target, out.type]
-        outputs.append(out.valueReference)
-        inputs.append(inp.valueReference)
-        names.append(out.name)
-    return [_Group(instances[s], instances[t], kind, o, i, n) for (s, t, kind), (o, i, n) in grouped.items()]
-
-
-def _recorder(instances, recorded):
-    """A function returning the recorded values in order, one fmi2Get* call per component and type."""
-    calls, positions = [], []
-    by_call = collections.defaultdict(list)
-    for index, (component, v) in enumerate(recorded):
-        by_call[component, v.type].append((index, v.valueReference))
-    for (component, kind), items in by_call.items():
-        ctype, getter, _ = FMI_TYPES[kind]
-        n = len(items)
-        values = (ctype * n)()
-        instance = instances[component]
-        calls.append((instance, getter, ((fmi2ValueReference * n)(*(vr for _, vr in items)), n, values)))
-        positions.append(([i for i, _ in items], values, kind == "Real"))
-    row = [0.0] * len(recorded)
-
-    def read(t):
-        for instance, getter, args in calls:
-            instance.call(getter, *args, time=t)
-        for indices, values, is_real in positions:
-            for i, value in zip(indices, values):
-                row[i] = value if is_real else float(value)
-        if not math.isfinite(sum(row)) and not all(map(math.isfinite, row)):
-            index = next(i for i, x in enumerate(row) if not math.isfinite(x))
-            component, v = recorded[index]
-            raise FmuError(component, "fmi2GetReal", None, t, instances[component].messages,
-                           detail=f"fmi2GetReal returned a non-finite value: {v.name} = {row[index]!r}")
-        return row
-
-    return read
 
 
 def _callbacks(instances):
@@ -221,7 +136,8 @@ def _set_values(instance, md, values, time):
 
 
 def simulate(fmus, stop_time, step=None, connections=None, parameters=None, order=None, algorithm="gauss-seidel",
-             record=(), record_every=1, on_row=None, progress=None, start_time=0.0, inject=None):
+             record=(), record_every=1, on_row=None, progress=None, start_time=0.0, inject=None, on_rows=None,
+             loop="auto"):
     """Co-simulate FMUs at a fixed communication step.
 
     Parameters
@@ -245,13 +161,19 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     record_every : int
         Record every n-th communication point; the stop time is always recorded.
     on_row : callable(time, values), optional
-        Receives each recorded row, ``values`` in the order of ``record``. The list is reused.
+        Receives each recorded row, ``values`` in the order of ``record``. The list may be reused.
+    on_rows : callable(block), optional
+        Receives the recorded rows about a hundred times a run, as a float array of one row per
+        record point, time first (cheaper than ``on_row`` per row).
     progress : callable(steps_done), optional
         Called about a hundred times.
     inject : dict of (component, input) to callable(t) -> float, optional
         Test signals (Gauss-Seidel only): at each communication point t, ``inject[c, name](t)``
         is added to the value that the connection into input ``name`` of component ``c``
         carries, just before ``c`` receives it. Recorded outputs are the sources' own values.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop (:func:`stepping_loop`): 'auto' is the compiled kernel where a C
+        compiler is found, else the Python loop.
 
     Returns
     -------
@@ -263,7 +185,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     WiringError
         Before anything is instantiated, for a system that cannot run as wired.
     FmuError
-        When an FMU call fails; rows up to the failure have been passed to ``on_row``.
+        When an FMU call fails; rows up to the failure have been passed to ``on_row`` and ``on_rows``.
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
@@ -313,7 +235,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
                 unzip_dir = safe_extract(paths[name], workdir / name)
                 instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir, callbacks)
             wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
-                        record_every, on_row, progress, inject or {})
+                        record_every, on_row, on_rows, progress, inject or {}, loop)
         except FmuError as error:
             failed.append(error.component)
             raise
@@ -323,30 +245,24 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     return wall
 
 
-def _injector(group, connections, inject):
-    """An op that adds the test signals of ``inject`` to a group's shared array in place.
-
-    It is called like fmi2DoStep (arguments, time, step, flag), so the loop needs no new branch;
-    the source's fmi2Get* rewrites the array every step, so the addition never accumulates.
-    """
-    inputs = [c.input for c in connections if (c.source, c.target) == (group.source.name, group.target.name)
-              and {v.name: v for v in group.target.md.modelVariables}[c.input].type == "Real"]
-    target = group.target.name
-    terms = [(i, inject[target, name]) for i, name in enumerate(inputs) if (target, name) in inject]
-    values = group.values
-
-    def add(_args, t, _h, _flag):
-        for i, signal in terms:
-            values[i] += signal(t.value)
-        return 0
-
-    return (add, None, group.target, "inject") if terms and group.setter == "fmi2SetReal" else None
+def stepping_loop(loop="auto"):
+    """Which loop :func:`simulate` runs for ``loop``: 'kernel' (the compiled one, :mod:`.kernel`) or
+    'python' (:func:`.plan.python_loop`); 'auto' is the kernel where it can be built."""
+    if loop not in LOOPS:
+        raise ValueError(f"unknown loop {loop!r}; choose one of {', '.join(LOOPS)}")
+    if loop == "python":
+        return "python"
+    if kernel.library() is None:
+        if loop == "kernel":
+            raise RuntimeError("the stepping kernel cannot be built here (see the warning above); use loop='auto'")
+        return "python"
+    return "kernel"
 
 
-def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, progress,
-         inject=None):
-    groups = _groups(instances, connections)
-    read_row = _recorder(instances, recorded)
+def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, on_rows,
+         progress, inject, loop):
+    groups = plan.groups(instances, connections)
+    recorder = plan.Recorder(instances, recorded)
     # parameters before setupExperiment, input values in initialisation mode (as libcosim does)
     for name in order:
         inst = instances[name]
@@ -361,7 +277,7 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
             if into is None or g.target is into:
                 g.source.call(g.getter, *g.get_args[1:], time=t0)
                 if g.is_real and g.check_finite():
-                    g.source.fail(g, NON_FINITE, t0)
+                    raise g.non_finite_error(t0)
                 g.target.call(g.setter, *g.set_args[1:], time=t0)
 
     if algorithm == "gauss-seidel":
@@ -375,43 +291,10 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
             instances[name].call("fmi2ExitInitializationMode", time=t0)
         transfer()
 
-    # the stepping plan: (function, arguments, instance, FMI function name); a doStep has no
-    # arguments here because the time changes every step
-    plan = []
-    for name in order:
-        inst = instances[name]
-        sets = [(g.set, g.set_args, inst, g.setter) for g in groups if g.target is inst]
-        if inject:
-            adders = [_injector(g, connections, inject) for g in groups if g.target is inst]
-            sets = [op for op in adders if op is not None] + sets
-        gets = [op for g in groups if g.source is inst
-                for op in ((g.get, g.get_args, inst, g.getter),) + (((g.check_finite, (), inst, g),) if g.is_real else ())]
-        plan.append((sets, (inst.slave.dll["fmi2DoStep"], None, inst, "fmi2DoStep"), gets))
-    if algorithm == "gauss-seidel":
-        ops = [op for sets, do_step, gets in plan for op in (*sets, do_step, *gets)]
-    else:
-        ops = [p[1] for p in plan] + [op for p in plan for op in p[2]] + [op for p in plan for op in p[0]]
-    ops = tuple((fn, args if args is not None else inst.handle, args is None, inst, what)
-                for fn, args, inst, what in ops)
-    c_double, h_c, no_set_state_prior = ctypes.c_double, ctypes.c_double(h), fmi2Boolean(1)
-
-    report_every = max(1, steps // 100)
-    start = time.perf_counter()
-    t = t0
-    for k in range(steps + 1):
-        t = t0 + k * h
-        if on_row is not None and (k % every == 0 or k == steps):
-            on_row(t, read_row(t))
-        if k == steps:
-            break
-        t_c = c_double(t)
-        for fn, args, is_step, inst, what in ops:
-            status = fn(args, t_c, h_c, no_set_state_prior) if is_step else fn(*args)
-            if status > 1:
-                inst.fail(what, status, t)
-        if progress is not None and k % report_every == 0:
-            progress(k)
-    return time.perf_counter() - start
+    ops = plan.stepping_plan(instances, order, groups, algorithm, connections, inject)
+    if stepping_loop(loop) == "kernel":
+        return kernel.kernel_loop(kernel.library(), ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
+    return plan.python_loop(ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
 
 
 # ----------------------------------------------------------------------------- the WMR scenarios
@@ -436,7 +319,8 @@ def wmr_roles(descriptions):
     return roles
 
 
-def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED):
+def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED,
+        on_rows=None, loop="auto"):
     """Co-simulate a scenario through the controller and plant FMUs.
 
     The same contract as :func:`cosim.engine.inprocess.run`, so the two are interchangeable engines.
@@ -451,7 +335,7 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
         parameter values override the bindings).
     algorithm : {'gauss-seidel', 'jacobi'}
         Gauss-Seidel steps the plant first, then the controller.
-    on_row, progress, record
+    on_row, progress, record, on_rows, loop
         As for :func:`simulate`; ``record`` defaults to :data:`cosim.engine.inprocess.RECORDED`.
 
     Returns
@@ -473,4 +357,5 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
     parameters = {roles["controller"]: dict(scenario.controller), roles["plant"]: dict(scenario.plant)}
     return simulate(source, scenario.stop_time, scenario.step, parameters=parameters,
                     order=[roles["plant"], roles["controller"]], algorithm=algorithm, record=record,
-                    record_every=scenario.record_every, on_row=on_row, progress=progress)
+                    record_every=scenario.record_every, on_row=on_row, progress=progress, on_rows=on_rows,
+                    loop=loop)
