@@ -17,7 +17,8 @@ from wmr_ismc.controller import check
 from wmr_ismc.controller.parameters import LAWS
 
 from ..config import scenario as scenarios
-from ..engine import inprocess
+from ..engine import inprocess, kernel
+from ..engine.master import stepping_loop
 from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
@@ -28,7 +29,7 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native"):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", loop="auto"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -55,6 +56,9 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     runtime : {'native', 'python'}
         The FMUs of the fmpy and libcosim engines: C, or pythonfmu; 'native' falls back to
         'python' with a warning where it cannot be built. summary.json records which ran.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop of the fmpy engine (:func:`cosim.engine.master.stepping_loop`): the
+        compiled kernel where a C compiler is found; summary.json records which ran.
 
     Returns
     -------
@@ -70,7 +74,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     controller = sc.controller["law"]
     check.enforce(sc.controller, sc.stop_time, override=override_constraints)
     runtime = resolve_runtime(runtime) if engine != "inprocess" else None
-    runner = engine_runner(engine, fmu_dir, algorithm, runtime)
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, loop)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
@@ -78,8 +82,10 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
              sc.name, engine, f", {runtime} FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
     bar = _progress_bar(sc.steps) if progress else None
     try:
-        with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
-            wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+        with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
+            # the fmpy master hands over blocks of rows, which the kernel formats
+            rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
+            wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
     finally:
         if bar is not None:
             bar.close()
@@ -90,6 +96,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
                    record_interval_s=sc.record_interval)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
+        summary["master_loop"] = stepping_loop(loop)
     if runtime is not None:
         summary["runtime"] = runtime
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")

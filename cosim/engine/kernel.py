@@ -31,7 +31,6 @@ import os
 import shlex
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -105,23 +104,20 @@ def _compiler_identity(compiler):
 def build(compiler, extra_flags=()):
     """The path of the kernel library for ``compiler`` and ``extra_flags``, compiled if not cached."""
     suffix = ".dll" if sys.platform == "win32" else ".so"
-    flags = (*native_build.CFLAGS, "-shared", *(() if sys.platform == "win32" else ("-fPIC",)), *extra_flags)
+    flags = ("-shared",) if sys.platform == "win32" else ("-shared", "-fPIC")
+    extra = ("-I", str(native_build.NATIVE / "include"), *extra_flags)
     digest = hashlib.sha256(_compiler_identity(compiler).encode())
     for path in [HERE / name for name in SOURCES] + [native_build.NATIVE / "include" / name for name in HEADERS]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    digest.update("\0".join(flags).encode())
+    digest.update("\0".join(native_build.CFLAGS + flags + extra).encode())
     folder = cache_root() / "kernel" / digest.hexdigest()[:20]
     library = folder / f"wmr_kernel{suffix}"
     if library.is_file():
         return library
     folder.mkdir(parents=True, exist_ok=True)
     # compiled aside and renamed: processes that start at once (sweep workers) never load half a file
-    partial = folder / f".wmr_kernel.{os.getpid()}{suffix}"
-    command = [compiler, *flags, "-I", str(native_build.NATIVE / "include"), *(str(HERE / s) for s in SOURCES),
-               "-o", str(partial), "-lm"]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"{shlex.join(command)} failed:\n{done.stderr.strip()}")
+    partial = native_build.compile_binary(folder, [str(HERE / s) for s in SOURCES], f".wmr_kernel.{os.getpid()}{suffix}",
+                                          compiler, flags, extra)
     os.replace(partial, library)
     log.info("compiled the stepping kernel into %s", library)
     return library

@@ -3,10 +3,10 @@
    results.csv holds 17 significant digits, so that a file read back reproduces the run bit
    for bit (cosim/records/csv_file.py). Python's format() and glibc's printf both take about
    1 us per number for that, more than the whole co-simulation step of the native FMUs; this
-   takes a tenth of it. The digits are exact: for 1e-6 <= |x| < 1e17 the number x = m 2^e
-   times 10^p (p = 16 - floor(log10 |x|) <= 22) is an integer of at most 128 bits, which is
-   shifted by -e and rounded half to even like a correctly rounded printf; every other number
-   goes to snprintf. tests/test_kernel.py checks it against Python's format on random bit
+   takes a fraction of it. The digits are exact: for |x| < 1e17 the number x = m 2^e times
+   10^p (p = 16 - floor(log10 |x|)) is an integer (of at most 1216 bits, for the smallest
+   subnormal), which is shifted by -e and rounded half to even like a correctly rounded
+   printf; larger numbers, rare in a co-simulation, go to snprintf. tests/test_kernel.py checks it against Python's format on random bit
    patterns over the whole range of doubles. C99, no globals. */
 
 #include <math.h>
@@ -15,76 +15,87 @@
 #include <string.h>
 
 #define DIGITS 17
-#define MAX_POWER 22          /* 2^53 * 10^22 < 2^127 */
+#define LIMBS 38              /* 1216 bits: 2^53 10^340, the smallest subnormal's digits */
 #define NUMBER_CHARS 25       /* "-1.2345678901234567e-308" and a separator */
 
-/* a 128-bit unsigned integer as four 32-bit limbs, least significant first */
-typedef struct { uint64_t limb[4]; } U128;
+/* an unsigned integer in 32-bit limbs (kept in 64-bit words), least significant first */
+typedef struct { uint64_t limb[LIMBS]; int used; } Big;
 
-static void times_ten(U128 *x)
+/* x *= f for f < 2^32 */
+static void multiply(Big *x, uint64_t f)
 {
     uint64_t carry = 0;
-    for (int i = 0; i < 4; i++) {
-        uint64_t v = x->limb[i] * 10u + carry;
+    for (int i = 0; i < x->used; i++) {
+        uint64_t v = x->limb[i] * f + carry;
         x->limb[i] = v & 0xffffffffu;
         carry = v >> 32;
     }
+    if (carry && x->used < LIMBS) x->limb[x->used++] = carry;
 }
 
-/* x as two 64-bit halves */
-static void halves(const U128 *x, uint64_t *high, uint64_t *low)
+static uint64_t limb(const Big *x, int i) { return i < x->used ? x->limb[i] : 0u; }
+
+/* bits s .. s + 63 of x */
+static uint64_t bits_from(const Big *x, int s)
 {
-    *high = (x->limb[3] << 32) | x->limb[2];
-    *low = (x->limb[1] << 32) | x->limb[0];
+    int i = s / 32, r = s % 32;
+    uint64_t v = (limb(x, i + 1) << 32) | limb(x, i);
+    return r == 0 ? v : (v >> r) | (limb(x, i + 2) << (64 - r));
 }
 
-/* bits 0 .. s - 1 of x (1 <= s < 128) are not all zero */
-static int low_bits_set(uint64_t high, uint64_t low, int s)
+/* bits 0 .. s - 1 of x are not all zero */
+static int low_bits_set(const Big *x, int s)
 {
-    if (s <= 64) return (s == 64 ? low : low & ((UINT64_C(1) << s) - 1u)) != 0;
-    return low != 0 || (high & ((UINT64_C(1) << (s - 64)) - 1u)) != 0;
-}
-
-/* x >> s (0 <= s < 128) as a 64-bit integer (the caller knows it fits) */
-static uint64_t shifted(uint64_t high, uint64_t low, int s)
-{
-    if (s == 0) return low;
-    if (s < 64) return (low >> s) | (high << (64 - s));
-    return high >> (s - 64);
+    for (int i = 0; i < s / 32; i++)
+        if (limb(x, i)) return 1;
+    return s % 32 != 0 && (limb(x, s / 32) & ((UINT64_C(1) << (s % 32)) - 1u)) != 0;
 }
 
 /* the 17 significant digits of a > 0 as an integer in [10^16, 10^17) and the decimal exponent
-   of the first digit; 0 if a is outside the exact range */
+   of the first digit; 0 if a >= 1e17 (left to snprintf) */
 static int exact_digits(double a, uint64_t *digits, int *exponent)
 {
-    if (!(a >= 1e-6 && a < 1e17)) return 0;
-    int e2;
-    double f = frexp(a, &e2);                 /* a = f 2^e2, 0.5 <= f < 1 */
-    uint64_t m = (uint64_t)ldexp(f, 53);      /* exact: a = m 2^(e2 - 53) */
-    int shift = 53 - e2;                      /* a = m / 2^shift; shift >= -4 for a < 1e17 */
+    if (!(a < 1e17)) return 0;
+    uint64_t bits;
+    memcpy(&bits, &a, sizeof bits);
+    int biased = (int)(bits >> 52);
+    uint64_t m = bits & ((UINT64_C(1) << 52) - 1u);
+    int shift = 1074;                          /* a subnormal: a = m / 2^1074 */
+    if (biased > 0) {
+        m |= UINT64_C(1) << 52;
+        shift = 1075 - biased;                 /* a = m / 2^shift; shift >= -4 for a < 1e17 */
+    }
     int x = (int)floor(log10(a));             /* a guess, corrected below */
     for (int attempt = 0; attempt < 3; attempt++) {
         int p = DIGITS - 1 - x;
-        if (p < 0 || p > MAX_POWER) return 0;
-        U128 n = {{m & 0xffffffffu, m >> 32, 0, 0}};
-        for (int i = 0; i < p; i++) times_ten(&n);
-        uint64_t high, low, d;
-        halves(&n, &high, &low);
-        if (shift <= 0) {
-            d = low << -shift;                     /* an integer times 2^-shift: no rounding */
-        } else {
-            d = shifted(high, low, shift);
-            int half = (int)(shifted(high, low, shift - 1) & 1u);
-            int rest = shift > 1 && low_bits_set(high, low, shift - 1);
-            if (half && (rest || (d & 1u))) d++;   /* round half to even */
+        if (p < 0 || 53 + 3.33 * p >= 32.0 * LIMBS - 64) return 0;
+        Big n;                                 /* limbs at and above n.used are never read */
+        n.limb[0] = m & 0xffffffffu;
+        n.limb[1] = m >> 32;
+        n.used = 2;
+        int left = p;
+        for (; left >= 9; left -= 9) multiply(&n, 1000000000u);
+        uint64_t rest = 1;
+        for (; left > 0; left--) rest *= 10u;
+        if (rest > 1) multiply(&n, rest);
+        uint64_t d = shift <= 0 ? bits_from(&n, 0) << -shift : bits_from(&n, shift);   /* floor(a 10^p) */
+        if (d < UINT64_C(10000000000000000)) {            /* the guess was high */
+            x--;
+            continue;
         }
-        if (d >= 100000000000000000u) x++;         /* rounded up to 10^17, or the guess was low */
-        else if (d < 10000000000000000u) x--;      /* the guess was high */
-        else {
-            *digits = d;
-            *exponent = x;
-            return 1;
+        if (d >= UINT64_C(100000000000000000)) {          /* the guess was low */
+            x++;
+            continue;
         }
+        if (shift > 0 && (bits_from(&n, shift - 1) & 1u) && (d & 1u || low_bits_set(&n, shift - 1)))
+            d++;                                          /* round half to even */
+        if (d == UINT64_C(100000000000000000)) {          /* 99...9.5 rounded up: one digit more */
+            d /= 10;
+            x++;
+        }
+        *digits = d;
+        *exponent = x;
+        return 1;
     }
     return 0;
 }
@@ -102,9 +113,11 @@ static size_t format_number(double x, char *out)
         memcpy(out, "nan", 4);
         return 3;
     }
-    if (!exact_digits(fabs(x), &d, &e)) return (size_t)snprintf(out, NUMBER_CHARS, "%.17g", x);
+    if (isinf(x) || !exact_digits(fabs(x), &d, &e)) return (size_t)snprintf(out, NUMBER_CHARS, "%.17g", x);
     char digits[DIGITS];
-    for (int i = DIGITS - 1; i >= 0; i--, d /= 10) digits[i] = (char)('0' + d % 10);
+    uint32_t high = (uint32_t)(d / 100000000u), low = (uint32_t)(d % 100000000u);   /* 32-bit divisions */
+    for (int i = DIGITS - 1; i >= 9; i--, low /= 10) digits[i] = (char)('0' + low % 10);
+    for (int i = 8; i >= 0; i--, high /= 10) digits[i] = (char)('0' + high % 10);
     int used = DIGITS;
     while (used > 1 && digits[used - 1] == '0') used--;   /* %g drops trailing zeros */
     size_t n = 0;
@@ -116,7 +129,12 @@ static size_t format_number(double x, char *out)
             memcpy(out + n, digits + 1, (size_t)used - 1);
             n += (size_t)used - 1;
         }
-        n += (size_t)snprintf(out + n, 6, "e%c%02d", e < 0 ? '-' : '+', e < 0 ? -e : e);
+        int magnitude = e < 0 ? -e : e;   /* at least two digits, as printf writes it */
+        out[n++] = 'e';
+        out[n++] = e < 0 ? '-' : '+';
+        if (magnitude >= 100) out[n++] = (char)('0' + magnitude / 100);
+        out[n++] = (char)('0' + magnitude / 10 % 10);
+        out[n++] = (char)('0' + magnitude % 10);
     } else if (e >= 0) {
         memcpy(out + n, digits, (size_t)e + 1);
         n += (size_t)e + 1;

@@ -63,9 +63,11 @@ def ensure_fmus(fmu_dir=FMU_DIR, runtime="native"):
     return paths
 
 
-def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="native"):
+def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="native", loop="auto"):
     """A function ``(scenario, on_row, progress) -> wall time`` for ``engine`` and the FMUs of
-    ``runtime`` (resolved by the caller with :func:`resolve_runtime`; unused in process)."""
+    ``runtime`` (resolved by the caller with :func:`resolve_runtime`; unused in process); the
+    fmpy engine's also takes ``on_rows`` (blocks of rows) and steps in the ``loop`` of
+    :func:`.master.stepping_loop`."""
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     if engine == "inprocess":
@@ -76,5 +78,5 @@ def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="na
         return lambda sc, on_row=None, progress=None: libcosim.run(sc, paths["ssp"], on_row, progress)
     from . import master
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
-    return lambda sc, on_row=None, progress=None: master.run(sc, fmus=fmus, algorithm=algorithm,
-                                                             on_row=on_row, progress=progress)
+    return lambda sc, on_row=None, progress=None, on_rows=None: master.run(
+        sc, fmus=fmus, algorithm=algorithm, on_row=on_row, progress=progress, on_rows=on_rows, loop=loop)

@@ -1,8 +1,10 @@
-"""Result files: CSV with a ``time`` column first, written row by row as the run goes.
+"""Result files: CSV with a ``time`` column first, written row by row or block by block as the run goes.
 
 The format is the one ``fmpy.util.read_csv`` reads: a header of names, then one line of
-numbers per row. Floats are written with 17 significant digits so that a file read back
-reproduces the run bit for bit.
+numbers per row. Floats are written with 17 significant digits (``format(x, '.17g')``) so that
+a file read back reproduces the run bit for bit. Formatting them costs Python about 1 us a
+number, more than a co-simulation step of the native FMUs, so a block writer can be handed a
+faster formatter that writes exactly the same text (the engine's compiled one).
 """
 
 import numpy as np
@@ -10,12 +12,22 @@ import numpy as np
 FLUSH_EVERY = 200  # rows; a run that fails keeps what it wrote up to then
 
 
-class CsvWriter:
-    """Append rows of (time, values...) to a CSV file; use as a context manager."""
+def format_rows(block):
+    """Rows of floats (time first) as CSV lines, each number ``format(x, '.17g')``."""
+    return "".join(",".join(format(v, ".17g") for v in row) + "\n" for row in block.tolist())
 
-    def __init__(self, path, names):
+
+class CsvWriter:
+    """Append rows of (time, values...) to a CSV file; use as a context manager.
+
+    ``fast_format``, optional, is a function like :func:`format_rows` (returning the same text, or
+    None where it is not available) that :meth:`write_rows` uses instead.
+    """
+
+    def __init__(self, path, names, fast_format=None):
         self.path = path
         self.names = tuple(names)
+        self._fast_format = fast_format
         self._file = open(path, "w", newline="")
         self._file.write(",".join(("time",) + self.names) + "\n")
         self._rows = 0
@@ -25,6 +37,13 @@ class CsvWriter:
         self._rows += 1
         if self._rows % FLUSH_EVERY == 0:
             self._file.flush()
+
+    def write_rows(self, block):
+        """Append the rows of a 2-D float array (time first) and flush, so a failed run keeps them."""
+        text = self._fast_format(block) if self._fast_format is not None else None
+        self._file.write(format_rows(block) if text is None else text)
+        self._rows += len(block)
+        self._file.flush()
 
     def close(self):
         self._file.close()
