@@ -166,7 +166,8 @@ def test_the_wheel_installs_only_its_own_top_level_name(wheel):
     # what a run needs beyond the Python modules: packaged data and the bundled adapters
     data = [p for folder, patterns in (("cosim/scenarios", ("*.toml", "*.csv")), ("cosim/sweeps", ("*.toml",)),
                                        ("fmu_src/python", ("*.py",)), ("fmu_src/native/src", ("*.c", "*.h")),
-                                       ("fmu_src/native/WMRController", ("*.c", "*.h")))
+                                       ("fmu_src/native/WMRController", ("*.c", "*.h")),
+                                       ("cosim/engine", ("*.c",)))
             for pattern in patterns for p in (ROOT / folder).glob(pattern)]
     assert len(data) > 10
     missing = [p for p in data if f"wmr_ismc/{p.relative_to(ROOT).as_posix()}" not in names]
@@ -206,3 +207,6 @@ def test_pip_install_of_the_wheel_then_wmr_cosim_run_works(wheel, tmp_path):
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     # built from the installed copy (the native FMUs from the C files the wheel ships)
     assert (tmp_path / "build" / "fmus" / summary["runtime"] / "WMRController.fmu").is_file()
+    # and the stepping kernel from the C files the wheel ships (the Python loop if they were missing)
+    from wmr_ismc.fmu_src import native_build
+    assert summary["master_loop"] == ("kernel" if native_build.available() else "python")

@@ -344,21 +344,24 @@ def faulty_fmu(tmp_path_factory):
                                          (tmp / "Faulty.so").read_bytes()})
 
 
-def _simulate_into_csv(fmus, csv_path, **kwargs):
+def _simulate_into_csv(fmus, csv_path, loop="auto", **kwargs):
+    """As ``wmr-cosim run`` writes results.csv: blocks of rows from the kernel, rows from the Python loop."""
     names = kwargs.get("record", ())
     with results.CsvWriter(csv_path, names) as out:
-        master.simulate(fmus, kwargs.pop("stop_time", 1.0), kwargs.pop("step", 0.01), on_row=out.write, **kwargs)
+        rows = {"on_rows": out.write_rows} if loop == "kernel" else {"on_row": out.write}
+        master.simulate(fmus, kwargs.pop("stop_time", 1.0), kwargs.pop("step", 0.01), loop=loop, **rows, **kwargs)
 
 
+@pytest.mark.parametrize("loop", ["kernel", "python"])
 @pytest.mark.parametrize("mode, said", [(1, "fmi2DoStep returned error at t = 0.5 s"),
                                         (2, "fmi2DoStep returned discard at t = 0.5 s"),
                                         (3, "at t = 0.51 s: fmi2GetReal returned a non-finite value: y = nan")])
 def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_the_rows(faulty_fmu, tmp_path,
-                                                                                       mode, said):
+                                                                                       mode, said, loop):
     before = set(Path(tempfile.gettempdir()).glob("wmr-master-*"))
     with pytest.raises(master.FmuError) as caught:
         _simulate_into_csv({"faulty": faulty_fmu}, tmp_path / "results.csv",
-                           parameters={"faulty": {"u": 1.0, "mode": mode}}, record=["y"])
+                           parameters={"faulty": {"u": 1.0, "mode": mode}}, record=["y"], loop=loop)
     assert caught.value.component == "faulty"
     assert str(caught.value).startswith("FMU 'faulty'") and said in str(caught.value), str(caught.value)
     if mode == 1:
@@ -369,15 +372,58 @@ def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_th
     assert set(Path(tempfile.gettempdir()).glob("wmr-master-*")) <= before  # the extracted FMUs are removed
 
 
-def test_a_nan_on_a_connection_is_blamed_on_the_fmu_that_produced_it(faulty_fmu, tmp_path):
+@pytest.mark.parametrize("loop", ["kernel", "python"])
+def test_a_nan_on_a_connection_is_blamed_on_the_fmu_that_produced_it(faulty_fmu, tmp_path, loop):
     # without the check the NaN reaches b, and b (or nobody) would be blamed
     with pytest.raises(master.FmuError) as caught:
         master.simulate({"a": faulty_fmu, "b": faulty_fmu}, 1.0, 0.01,
                         connections=[master.Connection("a", "y", "b", "u")],
-                        parameters={"a": {"u": 1.0, "mode": 3}, "b": {"mode": 1, "fail_at": 10.0}})
+                        parameters={"a": {"u": 1.0, "mode": 3}, "b": {"mode": 1, "fail_at": 10.0}}, loop=loop)
     assert caught.value.component == "a"
     assert "returned a non-finite output: y = nan" in str(caught.value)
     assert caught.value.time == pytest.approx(0.5)
+
+
+@pytest.fixture(scope="module")
+def faulty_twin(faulty_fmu, tmp_path_factory):
+    """The failing FMU with its variables renamed (v, z, fail_at_b, mode_b), so both can be recorded."""
+    names = {'"u"': '"v"', '"y"': '"z"', '"fail_at"': '"fail_at_b"', '"mode"': '"mode_b"'}
+
+    def rename(members):
+        xml = members["modelDescription.xml"].decode()
+        for old, new in names.items():
+            xml = xml.replace(f"name={old}", f"name={new}")
+        return dict(members, **{"modelDescription.xml": xml.encode()})
+
+    return _variant(faulty_fmu, tmp_path_factory.mktemp("twin") / "Faulty.fmu", rename)
+
+
+# parameters of a (the failing FMU) and b (its twin, fed by a's y)
+FAILURES = {"fmi2Error": ({"mode": 1}, {}), "fmi2Discard": ({"mode": 2}, {}),
+            "NaN on the connection": ({"mode": 3, "fail_at": 0.5046}, {}),
+            "fmi2Error of the second": ({"fail_at": 10.0}, {"mode_b": 1, "fail_at_b": 0.7331}),
+            "NaN recorded only": ({"fail_at": 10.0}, {"mode_b": 3, "fail_at_b": 1.2222})}
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("case", sorted(FAILURES))
+def test_the_kernel_fails_with_the_error_time_and_rows_of_the_python_loop(faulty_fmu, faulty_twin, tmp_path, case,
+                                                                         algorithm):
+    a, b = FAILURES[case]
+    outcome = {}
+    for loop in ("kernel", "python"):
+        csv = tmp_path / f"{loop}.csv"
+        with pytest.raises(master.FmuError) as caught:
+            # recorded every 7th of 3000 steps: failures between record points and inside the kernel's chunks
+            _simulate_into_csv({"a": faulty_fmu, "b": faulty_twin}, csv, stop_time=3.0, step=0.001,
+                               connections=[master.Connection("a", "y", "b", "v")],
+                               parameters={"a": {"u": 1.0, **a}, "b": {"fail_at_b": 10.0, **b}},
+                               record=["y", "z", "mode_b"], record_every=7,
+                               algorithm=algorithm, loop=loop)
+        outcome[loop] = (str(caught.value), caught.value.time, caught.value.component, csv.read_bytes())
+    print(f"{case}, {algorithm}: {outcome['kernel'][0].splitlines()[0]}")
+    assert outcome["kernel"] == outcome["python"]
+    assert outcome["kernel"][3].count(b"\n") > 50  # rows were kept
 
 
 # -- hostile and broken files --------------------------------------------------------------------------

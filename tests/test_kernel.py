@@ -1,0 +1,214 @@
+"""The compiled stepping kernel of the master: bit-identical to the Python loop, its number
+formatting identical to Python's, the GIL released, the cache keyed, sanitizer-clean.
+
+The failure cases (fmi2Error, fmi2Discard, NaN mid-run) through both loops are in
+test_reliability.py, next to the failing FMU they use.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli_runner import run_cli
+from wmr_ismc.cosim.config import scenario as scenarios
+from wmr_ismc.cosim.engine import kernel, master
+from wmr_ismc.cosim.records import csv_file
+from wmr_ismc.fmu_src import native_build
+
+pytestmark = [pytest.mark.fmu,
+              pytest.mark.skipif(not native_build.available(), reason=f"no C compiler: {native_build.INSTALL_HINT}")]
+
+
+@pytest.fixture(autouse=True)
+def kernel_cache(tmp_path_factory, monkeypatch):
+    """One kernel cache for this module, apart from the user's."""
+    monkeypatch.setenv("WMR_ISMC_CACHE", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
+
+
+def _csv(path, names, runner, loop):
+    """results.csv as the user gets it: the kernel's blocks formatted in C, the Python loop's rows in Python."""
+    with csv_file.CsvWriter(path, names, fast_format=kernel.format_rows) as writer:
+        if loop == "kernel":
+            runner(on_rows=writer.write_rows, loop="kernel")
+        else:
+            runner(on_row=writer.write, loop="python")
+    return Path(path).read_bytes()
+
+
+# -- the formatter ------------------------------------------------------------------------------
+
+def test_rows_are_formatted_exactly_as_python_formats_17_digits():
+    rng = np.random.default_rng(20)
+    every_double = rng.integers(0, 2 ** 64, size=20_000, dtype=np.uint64).view(np.float64)  # all exponents
+    decaying = np.exp(-rng.uniform(0, 745, size=5_000))  # what a state decaying to 0 writes, subnormals too
+    typical = rng.standard_normal(20_000) * 10.0 ** rng.integers(-8, 18, size=20_000)
+    edges = [0.0, -0.0, 1.0, -1.0, 0.1, 1e-5, 1e-4, 9.9999999999999995e-07, 1e-6, 1e16, 1e17, 2.0 ** 53, 2.0 ** 57,
+             99999999999999999.0, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 0.5, 123.456,
+             float("inf"), float("-inf"), float("nan")]
+    values = np.concatenate([every_double, decaying, -decaying, typical, edges])
+    values = values[: len(values) // 7 * 7].reshape(-1, 7)
+    assert kernel.format_rows(values) == csv_file.format_rows(values)
+
+
+# -- bit-identical to the Python loop -----------------------------------------------------------------
+
+def _scenario_runner(sc, fmus, algorithm):
+    return lambda **kw: master.run(sc, fmus=fmus, algorithm=algorithm, **kw)
+
+
+@pytest.mark.parametrize("algorithm", master.ALGORITHMS)
+@pytest.mark.parametrize("name", scenarios.builtin_names())
+def test_native_results_csv_is_bit_identical_to_the_python_loop(name, algorithm, native_fmu_paths, tmp_path):
+    sc = scenarios.load(name)  # full length
+    fmus = {k: native_fmu_paths[k] for k in ("controller", "plant")}
+    run = _scenario_runner(sc, fmus, algorithm)
+    through_kernel = _csv(tmp_path / "kernel.csv", master.RECORDED, run, "kernel")
+    through_python = _csv(tmp_path / "python.csv", master.RECORDED, run, "python")
+    assert through_kernel.count(b"\n") == sc.steps // sc.record_every + 2  # header, t = 0 .. stop
+    assert through_kernel == through_python
+
+
+@pytest.mark.parametrize("algorithm", master.ALGORITHMS)
+@pytest.mark.parametrize("name", scenarios.builtin_names())
+def test_pythonfmu_results_csv_is_bit_identical_to_the_python_loop(name, algorithm, fmu_paths, tmp_path):
+    full = scenarios.load(name)
+    # the pythonfmu FMUs cost 30 us a step whichever loop calls them: one scenario at full length
+    sc = full if (name, algorithm) == ("paper-circle", "gauss-seidel") else full.replace(stop_time=1.0)
+    fmus = {k: fmu_paths[k] for k in ("controller", "plant")}
+    run = _scenario_runner(sc, fmus, algorithm)
+    through_kernel = _csv(tmp_path / "kernel.csv", master.RECORDED, run, "kernel")
+    assert through_kernel == _csv(tmp_path / "python.csv", master.RECORDED, run, "python")
+
+
+def test_the_linear_analysis_injection_is_bit_identical_to_the_python_loop(native_fmu_paths):
+    sc = scenarios.load("paper-circle")
+    fmus = {k: native_fmu_paths[k] for k in ("controller", "plant")}
+    inject = {("plant", "tau.right"): lambda t: 0.01 * np.sin(7.0 * t), ("plant", "tau.left"): lambda t: -0.02 * t}
+    rows = {}
+    for loop in ("kernel", "python"):
+        kept = []
+        master.simulate(fmus, 2.0, 0.001, parameters={"controller": dict(sc.controller), "plant": dict(sc.plant)},
+                        order=["plant", "controller"], record=("tau.right", "tau_applied.right", "tau_applied.left"),
+                        on_row=lambda t, r: kept.append((t, *r)), inject=inject, loop=loop)
+        rows[loop] = np.array(kept)
+    assert np.array_equal(rows["kernel"], rows["python"])
+    # and the signal arrived: the applied torque is the command plus the injection
+    assert not np.array_equal(rows["kernel"][:, 1], rows["kernel"][:, 2])
+
+
+def test_cli_run_through_the_kernel_equals_the_python_loop_and_says_which_ran(native_fmu_paths, tmp_path):
+    from wmr_ismc.cosim.commands import run as run_command
+
+    fmu_dir = Path(native_fmu_paths["controller"]).parent.parent
+    summaries = {loop: run_command.run("observer-check", out=tmp_path / loop, fmu_dir=fmu_dir, plot=False, loop=loop)
+                 for loop in ("kernel", "python")}
+    assert summaries["kernel"]["master_loop"] == "kernel" and summaries["python"]["master_loop"] == "python"
+    assert (tmp_path / "kernel" / "results.csv").read_bytes() == (tmp_path / "python" / "results.csv").read_bytes()
+
+
+# -- the GIL ------------------------------------------------------------------------------------------
+
+def test_the_kernel_releases_the_gil_while_native_fmus_step(native_fmu_paths):
+    # With a switch interval of an hour the interpreter never takes the GIL from a thread; the
+    # counting thread runs only while the main thread has released it. Between two blocks of rows
+    # the main thread runs Python and one kernel_run call: if the count moved, the call released it.
+    saved = sys.getswitchinterval()
+    sys.setswitchinterval(3600.0)
+    count, stop, seen = [0], threading.Event(), []
+
+    def counting():
+        while not stop.is_set():
+            count[0] += 1
+            time.sleep(0)  # releases the GIL, so the main thread gets it back when it asks
+
+    thread = threading.Thread(target=counting)
+    try:
+        thread.start()
+        sc = scenarios.load("paper-circle").replace(stop_time=20.0)  # 100 calls of 200 steps
+        master.run(sc, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
+                   on_rows=lambda block: seen.append(count[0]), loop="kernel")
+    finally:
+        stop.set()
+        thread.join()
+        sys.setswitchinterval(saved)
+    moved = sum(b > a for a, b in zip(seen, seen[1:]))
+    # not every call: the counting thread may wake only after a short call has returned
+    assert len(seen) > 50 and moved > (len(seen) - 1) / 2, (moved, len(seen))
+
+
+# -- the cache ----------------------------------------------------------------------------------------
+
+def test_the_cached_kernel_is_keyed_by_source_flags_and_compiler(tmp_path, monkeypatch):
+    compiler = native_build.c_compiler()
+    first = kernel.build(compiler)
+    assert kernel.build(compiler) == first  # cached
+    assert kernel.build(compiler, ("-DWMR_UNUSED=1",)) != first
+    wrapper = tmp_path / "cc"  # another compiler (here: the same one behind a script)
+    wrapper.write_text(f'#!/bin/sh\nexec {compiler} "$@"\n')
+    wrapper.chmod(0o755)
+    assert kernel.build(str(wrapper)) != first
+    changed = tmp_path / "src"
+    changed.mkdir()
+    for name in kernel.SOURCES:
+        shutil.copy(kernel.HERE / name, changed / name)
+    with open(changed / "kernel.c", "a") as f:
+        f.write("/* changed */\n")
+    monkeypatch.setattr(kernel, "HERE", changed)
+    rebuilt = kernel.build(compiler)
+    assert rebuilt != first and rebuilt.is_file()
+
+
+def test_without_a_compiler_the_python_loop_runs_with_one_warning(fmu_paths, tmp_path):
+    fmu_dir = Path(fmu_paths["controller"]).parent.parent
+    env = {k: v for k, v in os.environ.items() if k != "CC"}
+    env["PATH"] = str(tmp_path / "empty")  # no cc, gcc or clang
+    env["WMR_ISMC_CACHE"] = str(tmp_path / "cache")
+    out = run_cli("run", "--stop", "0.2", "--no-plot", "--runtime", "python", "--fmu-dir", str(fmu_dir), "--out", "out",
+                  cwd=tmp_path, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.count("the master steps in Python") == 1, out.stderr
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["master_loop"] == "python"
+
+
+# -- sanitizers ---------------------------------------------------------------------------------------
+
+SANITIZED_RUN = r"""
+import sys
+import numpy as np
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine import kernel, master
+from wmr_ismc.cosim.records import csv_file
+fmus = {"controller": sys.argv[1], "plant": sys.argv[2]}
+sc = scenario.load("paper-circle").replace(stop_time=2.0)
+for algorithm in master.ALGORITHMS:
+    blocks = []
+    master.run(sc, fmus=fmus, algorithm=algorithm, on_rows=blocks.append, loop="kernel")
+    rows = np.concatenate(blocks)
+    assert kernel.format_rows(rows) == csv_file.format_rows(rows)
+values = np.random.default_rng(1).integers(0, 2 ** 64, size=4000, dtype=np.uint64).view(np.float64).reshape(-1, 8)
+assert kernel.format_rows(values) == csv_file.format_rows(values)
+print("ok", kernel.library()._name)
+"""
+
+
+def test_the_kernel_under_sanitizers_runs_a_scenario_cleanly(native_fmu_paths, tmp_path):
+    env = native_build.sanitizer_environment()
+    if env is None:
+        pytest.skip("the compiler has no AddressSanitizer runtime")
+    env[kernel.FLAGS_VARIABLE] = " ".join(native_build.SANITIZER_FLAGS)
+    env["WMR_ISMC_CACHE"] = str(tmp_path / "cache")
+    done = subprocess.run([sys.executable, "-c", SANITIZED_RUN, str(native_fmu_paths["controller"]),
+                           str(native_fmu_paths["plant"])], capture_output=True, text=True, env=env, timeout=600,
+                          cwd=tmp_path)
+    found = [line for line in done.stderr.splitlines() if any(s in line for s in native_build.SANITIZER_REPORTS)]
+    assert not found, "\n".join(found[:20])
+    assert done.returncode == 0 and done.stdout.startswith("ok "), done.stderr[-3000:]
+    assert str(tmp_path / "cache") in done.stdout  # the sanitized build, not the user's
