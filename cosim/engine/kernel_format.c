@@ -106,8 +106,9 @@ static size_t format_number(double x, char *out)
     uint64_t d;
     int e;
     if (x == 0.0) {
-        memcpy(out, signbit(x) ? "-0" : "0", 3);
-        return strlen(out);
+        const char *zero = signbit(x) ? "-0" : "0";
+        memcpy(out, zero, strlen(zero) + 1);
+        return strlen(zero);
     }
     if (isnan(x)) {  /* as Python writes it (glibc would write -nan for a negative one) */
         memcpy(out, "nan", 4);
