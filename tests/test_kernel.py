@@ -80,8 +80,8 @@ def test_native_results_csv_is_bit_identical_to_the_python_loop(name, algorithm,
 @pytest.mark.parametrize("name", scenarios.builtin_names())
 def test_pythonfmu_results_csv_is_bit_identical_to_the_python_loop(name, algorithm, fmu_paths, tmp_path):
     full = scenarios.load(name)
-    # the pythonfmu FMUs cost 30 us a step whichever loop calls them: one scenario at full length
-    sc = full if (name, algorithm) == ("paper-circle", "gauss-seidel") else full.replace(stop_time=1.0)
+    # the pythonfmu FMUs cost 30 us a step whichever loop calls them: the shortest scenario at full length
+    sc = full if (name, algorithm) == ("observer-check", "gauss-seidel") else full.replace(stop_time=1.0)
     fmus = {k: fmu_paths[k] for k in ("controller", "plant")}
     run = _scenario_runner(sc, fmus, algorithm)
     through_kernel = _csv(tmp_path / "kernel.csv", master.RECORDED, run, "kernel")
