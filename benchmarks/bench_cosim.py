@@ -1,26 +1,29 @@
-"""Cost per step of paper-circle: in process, through the FMUs with the fmpy master, and with libcosim.
+"""Cost per step of paper-circle through every engine and stepping loop, peers included, in one run.
 
-Run: python benchmarks/bench_cosim.py [--repeat N] [--libcosim-stop S] [--fmu-dir DIR]
+Run: python benchmarks/bench_cosim.py [--repeat N] [--peer-stop S] [--fmu-dir DIR]
 
-All three run in this one process, one after the other, at the scenario's 1 ms step, recording
-every 10 ms into a row sink that drops the rows (the CSV writer is timed by ``wmr-cosim run``).
-The minimum over repeats is reported, because this 2-core machine is shared and noisy. The FMI
-overhead is the master's cost per step minus the in-process runner's. libcosim runs the same
-FMU pair from WMRSystem.ssp; at about 0.3 ms per step it is timed over a shorter run
-(``--libcosim-stop``), which does not change a cost per step.
-Goals (issue 4): real-time factor >= 50, overhead <= 10 us/step, master >= 3x faster than libcosim.
+Every row runs in this one process, one after the other, at the scenario's 1 ms step; the
+minimum over repeats is reported (this 2-core machine is shared and noisy), beside the load
+average. Rows:
 
-The native rows are the same runs with the C FMUs (fmu_src/native, built here), and the floor
-of that runtime: the same generic C glue and variables with a model that does nothing, so what
-is left is the fmpy master's own Python loop (ctypes calls, the finiteness check), which no FMU
-can go below. The pythonfmu floor row is the floor that pythonfmu sets: two FMUs with the same inputs and outputs whose
-slaves do nothing (no values are even stored), built here with pythonfmu and stepped by the same
-master loop. What it costs
-per step is the C++-to-Python bridge of pythonfmu's six FMI calls plus the master loop; no
-adapter can go below it.
+- the master's two stepping loops (:mod:`cosim.engine.kernel`, the compiled one, and the Python
+  loop of :mod:`cosim.engine.plan`) on the native and the pythonfmu FMUs, recording every 10 ms
+  into a row sink that drops the rows, and the in-process library loop;
+- the same counted as ``wmr-cosim run`` counts its real-time factor: the stepping loop with
+  results.csv written as the run goes (``commands.run.run``, no figures);
+- the floors: two FMUs whose models do nothing (the native glue and variables around a no-op
+  model; pythonfmu slaves that do nothing), so what is left is the master's own cost (and the
+  FMI glue's);
+- the peers on the same FMUs, over ``--peer-stop`` seconds (cost per step does not depend on
+  it): libcosim (libcosimpy) with WMRSystem.ssp; ecos (PyPI ``ecospy``, its C++ engine stepping
+  the SSP in one call, no recording); the container FMU that fmu-manipulation-toolbox builds from
+  the native SSP (its C scheduler steps both FMUs inside one fmi2DoStep), stepped by this
+  master's kernel. ecos needs libtbb from PyPI ``tbb``: :func:`load_ecospy` preloads it with
+  ctypes, so no LD_LIBRARY_PATH is needed. ``pip install -e '.[peers]'`` installs both.
 """
 
 import argparse
+import logging
 import os
 import subprocess
 import sys
@@ -126,64 +129,138 @@ def build_no_op_native_fmus(directory):
     return paths
 
 
+def load_ecospy():
+    """``ecospy.EcosSimulation``, with PyPI tbb's libtbb preloaded (ecospy's engine links it, and
+    the loader would otherwise look for it only on LD_LIBRARY_PATH); None if not installed."""
+    import ctypes
+    import importlib.metadata
+
+    try:
+        files = importlib.metadata.files("tbb") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for name in ("libtbb.so.12", "libtbb.so", "tbb12.dll"):
+        found = [f.locate() for f in files if f.name == name]
+        if found:
+            ctypes.CDLL(str(found[0]), mode=getattr(ctypes, "RTLD_GLOBAL", 0))
+            break
+    try:
+        from ecospy import EcosSimulation
+    except ImportError:
+        return None
+    return EcosSimulation
+
+
+def ecos_run(EcosSimulation, ssp, sc):
+    """Wall time of stepping ``sc`` with ecos from ``ssp`` (its parameters set by name first)."""
+    with EcosSimulation(step_size=sc.step, ssp_path=str(ssp)) as sim:
+        for component, table in (("controller", sc.controller), ("plant", sc.plant)):
+            for name, value in table.items():
+                setter = (sim.set_bool if isinstance(value, bool) else sim.set_string if isinstance(value, str)
+                          else sim.set_integer if isinstance(value, int) else sim.set_real)
+                setter(f"{component}::{name}", value if not setter == sim.set_real else float(value))
+        sim.init()
+        start = time.perf_counter()
+        sim.step(sc.steps)
+        return time.perf_counter() - start
+
+
+def build_container(ssp, directory, step):
+    """The container FMU of fmu-manipulation-toolbox for the SSP's FMUs (its own parameters: the
+    FMUs' defaults); None if the toolbox is not installed."""
+    try:
+        from fmu_manipulation_toolbox.assembly import Assembly
+    except ImportError:
+        return None
+    import logging
+    import shutil
+
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    shutil.copy(ssp, Path(directory) / "WMRSystem.ssp")
+    logging.getLogger("fmu_manipulation_toolbox").setLevel(logging.ERROR)
+    Assembly(str(Path(directory) / "WMRSystem.ssp"), default_step_size=step, fmu_directory=Path(directory)).make_fmu()
+    return Path(directory) / "WMRSystem.fmu"
+
+
+def run_counted(sc, fmu_dir, out, **kwargs):
+    """Wall time of the stepping loop as ``wmr-cosim run`` counts it (results.csv written, no figures)."""
+    from wmr_ismc.cosim.commands import run as run_command
+
+    return run_command.run(sc, out=out, fmu_dir=fmu_dir, plot=False, **kwargs)["wall_time_s"]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--libcosim-stop", type=float, default=10.0, help="stop time of the libcosim run (s)")
+    parser.add_argument("--peer-stop", type=float, default=10.0, help="stop time of the peer engines' runs (s)")
     parser.add_argument("--fmu-dir", default=str(FMU_DIR))
     args = parser.parse_args()
-    paths = ensure_fmus(args.fmu_dir, "python")
+    logging.basicConfig(level=logging.ERROR)
+    python_paths = ensure_fmus(args.fmu_dir, "python")
     native_paths = ensure_fmus(args.fmu_dir, "native")
-    native = {"controller": native_paths["controller"], "plant": native_paths["plant"]}
+    python = {k: python_paths[k] for k in ("controller", "plant")}
+    native = {k: native_paths[k] for k in ("controller", "plant")}
     sc = scenario.load("paper-circle")
-    fmus = {"controller": paths["controller"], "plant": paths["plant"]}
-    lc = sc.replace(stop_time=args.libcosim_stop)
-    loop = best_of(args.repeat, lambda: inprocess.run(sc, on_row=_drop), sc.steps)
-    cosim = best_of(args.repeat, lambda: master.run(sc, fmus=fmus, on_row=_drop), sc.steps)
-    libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, paths["ssp"], on_row=_drop), lc.steps)
-    native_libcosim = best_of(args.repeat, lambda: libcosim_engine.run(lc, native_paths["ssp"], on_row=_drop), lc.steps)
+    peer = sc.replace(stop_time=args.peer_stop)
+    rows = []  # (label, steps, (wall, cpu))
+
+    def row(label, steps, function):
+        rows.append((label, steps, best_of(args.repeat, function, steps)))
+
     with tempfile.TemporaryDirectory() as tmp:
-        no_op = build_no_op_fmus(tmp)
-        floor = best_of(args.repeat, lambda: master.simulate(no_op, sc.stop_time, step=sc.step,
-                                                              order=("plant", "controller")), sc.steps)
-        native_cosim = best_of(args.repeat, lambda: master.run(sc, fmus=native, on_row=_drop), sc.steps)
+        row("in process (library loop, no FMU)", sc.steps, lambda: inprocess.run(sc, on_row=_drop))
+        for runtime, fmus in (("native", native), ("pythonfmu", python)):
+            for loop in ("kernel", "python"):
+                row(f"master, {loop} loop, {runtime} FMUs", sc.steps,
+                    lambda: master.run(sc, fmus=fmus, on_row=_drop, loop=loop))
+        out = Path(tmp) / "out"
+        row("wmr-cosim run: in process", sc.steps, lambda: run_counted(sc, args.fmu_dir, out, engine="inprocess"))
+        for loop in ("kernel", "python"):
+            row(f"wmr-cosim run: {loop} loop, native FMUs", sc.steps,
+                lambda: run_counted(sc, args.fmu_dir, out, loop=loop))
         native_no_op = build_no_op_native_fmus(tmp)
-        native_floor = best_of(args.repeat, lambda: master.run(sc, fmus=native_no_op, on_row=_drop), sc.steps)
-        native_steps = lambda: master.simulate(native_no_op, sc.stop_time, step=sc.step, order=("plant", "controller"))
-        native_bare = best_of(args.repeat, native_steps, sc.steps)
+        python_no_op = build_no_op_fmus(tmp)
+        for label, fmus, loop in (("kernel loop, 2 no-op native FMUs", native_no_op, "kernel"),
+                                  ("Python loop, 2 no-op native FMUs", native_no_op, "python"),
+                                  ("kernel loop, 2 no-op pythonfmu FMUs", python_no_op, "kernel"),
+                                  ("Python loop, 2 no-op pythonfmu FMUs", python_no_op, "python")):
+            row(f"floor: {label}", sc.steps, lambda: master.simulate(fmus, sc.stop_time, step=sc.step,
+                                                                      order=("plant", "controller"), loop=loop))
+        for runtime, paths in (("native", native_paths), ("pythonfmu", python_paths)):
+            row(f"libcosim, {runtime} FMUs (SSP)", peer.steps,
+                lambda: libcosim_engine.run(peer, paths["ssp"], on_row=_drop))
+        EcosSimulation = load_ecospy()
+        if EcosSimulation is not None:
+            row("ecos (ecospy), native FMUs (SSP), no recording", peer.steps,
+                lambda: ecos_run(EcosSimulation, native_paths["ssp"], peer))
+        container = build_container(native_paths["ssp"], Path(tmp) / "container", sc.step)
+        if container is not None:
+            row("fmu-manipulation-toolbox container, native", peer.steps,
+                lambda: master.simulate({"container": container}, peer.stop_time, step=peer.step, loop="kernel"))
+
     us = 1e6
-    print(f"paper-circle at {sc.step * 1e3:g} ms, recording every {sc.record_interval * 1e3:g} ms, "
-          f"best of {args.repeat} (libcosim over {lc.stop_time:g} s); load average (1 min) {os.getloadavg()[0]:.2f} "
+    print(f"paper-circle at {sc.step * 1e3:g} ms, recording every {sc.record_interval * 1e3:g} ms, best of "
+          f"{args.repeat} (peers over {peer.stop_time:g} s); load average (1 min) {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} CPUs")
-    print(f"{'engine':40s} {'us/step':>9s} {'real-time factor':>17s} {'CPU us/step':>12s} {'CPU RTF':>8s}")
-    for label, cost in (("in process (no FMU)", loop), ("fmpy master, 2 pythonfmu FMUs", cosim),
-                        ("fmpy master, 2 native FMUs", native_cosim), ("libcosim, 2 pythonfmu FMUs", libcosim),
-                        ("libcosim, 2 native FMUs", native_libcosim),
-                        ("master, 2 no-op pythonfmu FMUs", floor),
-                        ("master, 2 no-op native FMUs, recording", native_floor),
-                        ("master, 2 no-op native FMUs, no recording", native_bare)):
-        print(f"{label:40s} {cost[0] * us:9.2f} {sc.step / cost[0]:17.1f} {cost[1] * us:12.2f} {sc.step / cost[1]:8.1f}")
-    wall = {name: value[0] for name, value in (("loop", loop), ("cosim", cosim), ("libcosim", libcosim),
-                                               ("floor", floor))}
-    cpu = {name: value[1] for name, value in (("native_cosim", native_cosim), ("native_floor", native_floor),
-                                              ("cosim", cosim), ("loop", loop))}
-    loop, cosim, libcosim, floor = wall["loop"], wall["cosim"], wall["libcosim"], wall["floor"]
-    native_cosim, native_libcosim, native_floor = native_cosim[0], native_libcosim[0], native_floor[0]
-    print(f"FMI overhead of the master (pythonfmu): {(cosim - loop) * us:.2f} us/step (goal <= 10)")
-    print(f"master real-time factor {sc.step / cosim:.1f} (goal >= 50); "
-          f"libcosim / master = {libcosim / cosim:.1f}x (goal >= 3)")
-    print(f"pythonfmu floor (bridge + master loop): {floor * us:.2f} us/step; in-process + floor = "
-          f"{(loop + floor) * us:.2f}; remainder (the adapters' Python, and whatever else differs from "
-          f"the no-op FMUs): {(cosim - loop - floor) * us:.2f} us/step")
-    print(f"native: libcosim with the native SSP {native_libcosim * us:.2f} us/step, {libcosim / native_libcosim:.1f}x "
-          f"faster than with the pythonfmu SSP")
-    print(f"native: real-time factor {sc.step / native_cosim:.1f} (goal >= 200, stretch 400), "
-          f"{cosim / native_cosim:.1f}x the pythonfmu FMUs (goal >= 5), {loop / native_cosim:.2f}x the in-process "
-          f"loop (goal > 1); the master's own loop with no-op native FMUs costs {native_floor * us:.2f} us/step "
-          f"(RTF {sc.step / native_floor:.0f}): the native FMUs' work is {(native_cosim - native_floor) * us:.2f} us/step")
-    print(f"native by CPU time: real-time factor {sc.step / cpu['native_cosim']:.1f}, "
-          f"{cpu['cosim'] / cpu['native_cosim']:.1f}x the pythonfmu FMUs, {cpu['loop'] / cpu['native_cosim']:.2f}x the "
-          f"in-process loop; master floor {cpu['native_floor'] * us:.2f} us/step (RTF {sc.step / cpu['native_floor']:.0f})")
+    print(f"{'engine':52s} {'us/step':>9s} {'real-time factor':>17s} {'CPU us/step':>12s}")
+    cost = {}
+    for label, steps, (wall, cpu) in rows:
+        cost[label] = wall
+        print(f"{label:52s} {wall * us:9.3f} {sc.step / wall:17.1f} {cpu * us:12.3f}")
+    if EcosSimulation is None:
+        print("ecos: not installed (pip install -e '.[peers]')")
+    if container is None:
+        print("fmu-manipulation-toolbox: not installed (pip install -e '.[peers]')")
+    kernel_run = cost["wmr-cosim run: kernel loop, native FMUs"]
+    print(f"wmr-cosim run, kernel, native: real-time factor {sc.step / kernel_run:.0f} (goal >= 1000, stretch 2000); "
+          f"{cost['wmr-cosim run: in process'] / kernel_run:.1f}x wmr-cosim run in process (goal >= 8), "
+          f"{cost['wmr-cosim run: python loop, native FMUs'] / kernel_run:.1f}x the Python-loop master (goal >= 5)")
+    print(f"loops alone (rows dropped): kernel {cost['in process (library loop, no FMU)'] / cost['master, kernel loop, native FMUs']:.1f}x "
+          f"the in-process loop, {cost['master, python loop, native FMUs'] / cost['master, kernel loop, native FMUs']:.1f}x "
+          f"the Python loop; pythonfmu FMUs: kernel {cost['master, python loop, pythonfmu FMUs'] / cost['master, kernel loop, pythonfmu FMUs']:.2f}x the Python loop")
+    floor = cost["floor: kernel loop, 2 no-op native FMUs"]
+    print(f"the master's own cost per step (kernel, 2 no-op native FMUs, their FMI glue included): {floor * us:.3f} us "
+          f"(goal <= 0.3); the real native FMUs' work: {(cost['master, kernel loop, native FMUs'] - floor) * us:.3f} us/step")
 
 
 if __name__ == "__main__":
