@@ -33,6 +33,7 @@ import collections
 import contextlib
 import ctypes
 import logging
+import os
 import tempfile
 from pathlib import Path
 
@@ -62,6 +63,7 @@ log = logging.getLogger(__name__)
 ALGORITHMS = ("gauss-seidel", "jacobi")
 LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
 LOOPS = ("auto", "kernel", "python")
+LOOP_VARIABLE = "WMR_MASTER_LOOP"
 
 
 class _Instance:
@@ -247,9 +249,12 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
 
 def stepping_loop(loop="auto"):
     """Which loop :func:`simulate` runs for ``loop``: 'kernel' (the compiled one, :mod:`.kernel`) or
-    'python' (:func:`.plan.python_loop`); 'auto' is the kernel where it can be built."""
+    'python' (:func:`.plan.python_loop`); 'auto' is ``$WMR_MASTER_LOOP`` if set (so that every
+    process of a sweep or a benchmark can be switched), else the kernel where it can be built."""
+    if loop == "auto":
+        loop = os.environ.get(LOOP_VARIABLE) or "auto"
     if loop not in LOOPS:
-        raise ValueError(f"unknown loop {loop!r}; choose one of {', '.join(LOOPS)}")
+        raise ValueError(f"unknown loop {loop!r} (${LOOP_VARIABLE} or loop=); choose one of {', '.join(LOOPS)}")
     if loop == "python":
         return "python"
     if kernel.library() is None:
