@@ -28,8 +28,10 @@ from wmr_ismc.cosim import sweep
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
-from wmr_ismc.cosim.sweep import cases as sweep_cases
-from wmr_ismc.cosim.sweep import execute, spec as sweep_spec, worker
+from wmr_ismc.cosim.sweep.cases import cases as sweep_cases
+from wmr_ismc.cosim.sweep.execute import file_entry
+from wmr_ismc.cosim.sweep.spec import FMU_NAMES, load_spec
+from wmr_ismc.cosim.sweep.worker import run_case, task_of
 from wmr_ismc.cosim.tune import verify
 from wmr_ismc.cosim.linear.report import analyze
 from wmr_ismc.cosim.linear.summary import resolve_backend
@@ -41,13 +43,14 @@ def timed(function):
     return time.perf_counter() - start, result
 
 
-def case_breakdown(fmu_dir, n_cases=4):
-    """Seconds per case of loading, stepping and the rest, over the first ``n_cases`` start-poses cases."""
+def case_breakdown(fmu_dir, n_cases=5):
+    """Seconds per case of loading, stepping and the rest, over start-poses cases 2 .. ``n_cases``, and
+    the loading of the first case (a worker's first, which reads and checks the FMU files)."""
     paths = ensure_fmus(fmu_dir, "native")
-    files = {key: execute.file_entry(paths[key]) for key in sweep_spec.FMU_NAMES}
-    spec = sweep_spec.load_spec("start-poses")
+    files = {key: file_entry(paths[key]) for key in FMU_NAMES}
+    spec = load_spec("start-poses")
     sc = scenarios.load("paper-circle")
-    todo = sweep_cases.cases(spec, sc, [files[k][1] for k in sweep_spec.FMU_NAMES])[:n_cases]
+    todo = sweep_cases(spec, sc, [files[k][1] for k in FMU_NAMES])[:n_cases]
     stepping, calls = [], []
     original = master.run
 
@@ -61,12 +64,14 @@ def case_breakdown(fmu_dir, n_cases=4):
     master.run = measured
     try:
         for case in todo:
-            totals.append(timed(lambda: worker.run_case(worker.task_of(case, spec, "native"), files))[0])
+            totals.append(timed(lambda: run_case(task_of(case, spec, "native"), files))[0])
     finally:
         master.run = original
-    n = len(todo)
-    return {"case": sum(totals) / n, "stepping": sum(stepping) / n, "loading": (sum(calls) - sum(stepping)) / n,
-            "rest": (sum(totals) - sum(calls)) / n, "steps": round(todo[0].scenario.stop_time / todo[0].scenario.step)}
+    loading = [call - wall for call, wall in zip(calls, stepping)]
+    n = len(todo) - 1  # the first case reads and checks the FMU files; the others find them cached
+    return {"case": sum(totals[1:]) / n, "stepping": sum(stepping[1:]) / n, "loading": sum(loading[1:]) / n,
+            "first loading": loading[0], "rest": (sum(totals[1:]) - sum(calls[1:])) / n,
+            "steps": round(todo[0].scenario.stop_time / todo[0].scenario.step)}
 
 
 def main():
@@ -121,7 +126,8 @@ def main():
               f"{dask:.1f} s")
     print(f"a start-poses case here, kernel ({parts['steps']} steps): {parts['case'] * 1e3:.0f} ms = loading the "
           f"FMUs {parts['loading'] * 1e3:.0f} ms + stepping (rows included) {parts['stepping'] * 1e3:.0f} ms "
-          f"+ the rest {parts['rest'] * 1e3:.0f} ms")
+          f"+ the rest (the case's checks and metrics) {parts['rest'] * 1e3:.0f} ms; loading in a worker's first "
+          f"case, which reads and checks the FMU files: {parts['first loading'] * 1e3:.0f} ms")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ engine that loads pythonfmu FMUs into this interpreter.
 
 import collections
 import ctypes
+import functools
 import importlib
 import sys
 import zipfile
@@ -127,42 +128,56 @@ def read_description(component, path, time=0.0):
     also zip members outside the archive, damaged archives and a missing binary, each with
     an error that names the component and the file.
 
+    The checks and the parsing (which CRC-check every member and validate the XML) cost tens of
+    milliseconds per FMU, as much as a whole sweep case's stepping, so a file that passed is
+    not read again while it stays the same file (path, inode, size and modification time).
+
     Raises
     ------
     FmuError
         Naming ``component``, ``path`` and what is wrong, at ``time`` (the start time).
     """
-    def refuse(problem):
-        return FmuError(component, "loading", None, time, [], detail=f"{path} {problem}")
-
     if not Path(path).is_file():
-        raise refuse("does not exist")
+        raise FmuError(component, "loading", None, time, [], detail=f"{path} does not exist")
+    stat = Path(path).stat()
+    try:
+        return _checked_description(str(Path(path).resolve()), stat.st_ino, stat.st_size, stat.st_mtime_ns)
+    except _Refused as problem:
+        raise FmuError(component, "loading", None, time, [], detail=f"{path} {problem}") from None
+
+
+class _Refused(Exception):
+    """What is wrong with an FMU file (read_description names the component)."""
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_description(path, inode, size, mtime_ns):
     if not zipfile.is_zipfile(path):
-        raise refuse("is not a zip archive: truncated, or not an FMU")
+        raise _Refused("is not a zip archive: truncated, or not an FMU")
     try:
         with zipfile.ZipFile(path) as zf:
             names = zf.namelist()
             unsafe = [n for n in names if _unsafe_member(n)]
             if unsafe:
-                raise refuse(f"has the zip member {unsafe[0]!r}: absolute paths and '..' are not allowed")
+                raise _Refused(f"has the zip member {unsafe[0]!r}: absolute paths and '..' are not allowed")
             damaged = zf.testzip()
             if damaged is not None:
-                raise refuse(f"is damaged: the zip member {damaged!r} fails its CRC check")
+                raise _Refused(f"is damaged: the zip member {damaged!r} fails its CRC check")
             if "modelDescription.xml" not in names:
-                raise refuse("has no modelDescription.xml")
+                raise _Refused("has no modelDescription.xml")
             if _has_dtd(zf.read("modelDescription.xml")):
-                raise refuse("has a DOCTYPE or ENTITY declaration in modelDescription.xml: refused")
+                raise _Refused("has a DOCTYPE or ENTITY declaration in modelDescription.xml: refused")
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as error:  # damaged inside the archive
-        raise refuse(f"is a damaged zip archive: {error}") from None
+        raise _Refused(f"is a damaged zip archive: {error}") from None
     try:
-        md = read_model_description(str(path))
+        md = read_model_description(path)
     except Exception as error:  # fmpy and lxml raise many types for a bad description
-        raise refuse(f"has an invalid modelDescription.xml: {error}") from None
+        raise _Refused(f"has an invalid modelDescription.xml: {error}") from None
     if md.coSimulation is None:
-        raise refuse("is not a co-simulation FMU")
+        raise _Refused("is not a co-simulation FMU")
     binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
     if binary not in names:
-        raise refuse(f"has no binary for this platform: {binary} is missing")
+        raise _Refused(f"has no binary for this platform: {binary} is missing")
     return md
 
 

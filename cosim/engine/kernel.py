@@ -225,7 +225,7 @@ def kernel_loop(lib, plan, t0, h, steps, every, recorder, on_row, on_rows, progr
     per chunk (an array, time first), ``progress`` per chunk; an FMU that fails raises the
     :class:`FmuError` the Python loop raises, after the rows before it were passed on.
     """
-    instances = list({id(i): i for i in [op.instance for op in plan] + list(recorder.instances.values())}.values())
+    instances = list(recorder.instances.values())  # all of them, by name
     index_of = {id(inst): n for n, inst in enumerate(instances)}
     components = _components(instances)
     ops = _Ops(plan, recorder, index_of)
