@@ -9,7 +9,8 @@ is reported with the same :class:`FmuError` as in the Python loop.
 
 The library is compiled by the compiler the native FMUs use (:func:`native_build.c_compiler`,
 ``native_build.CFLAGS``), into the user's cache folder (``$WMR_ISMC_CACHE``, else
-``$XDG_CACHE_HOME/wmr-ismc`` or ``~/.cache/wmr-ismc``; ``%LOCALAPPDATA%`` on Windows) under a
+``$XDG_CACHE_HOME/wmr-ismc`` or ``~/.cache/wmr-ismc``; ``%LOCALAPPDATA%`` on Windows; the
+temporary folder where that cannot be written) under a
 key that hashes the C sources, the FMI headers, the flags and the compiler's identity (path,
 version, size and time of its binary), so a changed source or compiler never meets a stale
 binary. Extra flags for the kernel (the sanitizer builds of the tests) come from
@@ -31,6 +32,7 @@ import os
 import shlex
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -110,11 +112,17 @@ def build(compiler, extra_flags=()):
     for path in [HERE / name for name in SOURCES] + [native_build.NATIVE / "include" / name for name in HEADERS]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     digest.update("\0".join(native_build.CFLAGS + flags + extra).encode())
-    folder = cache_root() / "kernel" / digest.hexdigest()[:20]
-    library = folder / f"wmr_kernel{suffix}"
-    if library.is_file():
-        return library
-    folder.mkdir(parents=True, exist_ok=True)
+    key = digest.hexdigest()[:20]
+    for root in (cache_root(), Path(tempfile.gettempdir()) / "wmr-ismc"):  # the second for a read-only home
+        folder = root / "kernel" / key
+        library = folder / f"wmr_kernel{suffix}"
+        if library.is_file():
+            return library
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            break
+        except OSError as error:
+            log.info("cannot use %s for the compiled kernel (%s)", root, error)
     # compiled aside and renamed: processes that start at once (sweep workers) never load half a file
     partial = native_build.compile_binary(folder, [str(HERE / s) for s in SOURCES], f".wmr_kernel.{os.getpid()}{suffix}",
                                           compiler, flags, extra)
