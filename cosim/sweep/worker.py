@@ -8,6 +8,7 @@ their extraction) lives in the sweep's own folder, :func:`sweep_dir`, which
 """
 
 import contextlib
+import functools
 import logging
 import math
 import os
@@ -124,27 +125,30 @@ def run_case(task, files):
         sc = scenarios.make(task["name"], "", task["stop_time"], task["step"], task["record_interval"],
                             controller, task["plant"])
         if not task["override_constraints"]:
-            check.enforce(sc.controller, sc.stop_time, physics_warnings=False)  # run warns; 200 cases would not
-        rows = []
+            _enforce(sc.controller, sc.stop_time)
+        blocks = []
         ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
         growth = task["divergence_m"]
         initial = []  # the first recorded position error
 
-        def keep(t, values):
-            # sum() is non-finite when any value is: one cheap test per recorded row
-            if not math.isfinite(sum(values)):
-                raise Diverged(f"non-finite value at t = {t:.6g} s")
-            error = math.hypot(values[ex], values[ey])
+        def keep(block):
+            # the rows of a chunk of the run at once (time first): checked with numpy, not one by one
+            finite = np.isfinite(block).all(axis=1)
+            if not finite.all():
+                raise Diverged(f"non-finite value at t = {block[np.argmin(finite), 0]:.6g} s")
+            error = np.hypot(block[:, 1 + ex], block[:, 1 + ey])
             if not initial:
-                initial.append(error)
-            if diverged(error, initial[0], growth):
-                raise Diverged(f"position error {error:.4g} m, more than {growth:g} m above its initial "
-                               f"{initial[0]:.4g} m, at t = {t:.6g} s")
-            rows.append((t, *values))
+                initial.append(float(error[0]))
+            grown = diverged(error, initial[0], growth)
+            if grown.any():
+                i = int(np.argmax(grown))
+                raise Diverged(f"position error {error[i]:.4g} m, more than {growth:g} m above its initial "
+                               f"{initial[0]:.4g} m, at t = {block[i, 0]:.6g} s")
+            blocks.append(block.copy())  # the kernel reuses its buffer
 
         with _temp_files_in(folder / "cases", worker):
-            master.run(sc, fmus=paths, on_row=keep)
-        data = np.rec.fromarrays(np.array(rows).T, names=("time",) + inprocess.RECORDED)
+            master.run(sc, fmus=paths, on_rows=keep)
+        data = np.rec.fromarrays(np.concatenate(blocks).T, names=("time",) + inprocess.RECORDED)
         summary = metrics.summarize(data, sc.plant["limit.tau_max"])
         row.update(summary)
         missed = [f"{m} = {summary[m]:.4g} > {b:g}" if math.isfinite(summary[m]) else f"{m} = {summary[m]}"
@@ -159,6 +163,27 @@ def run_case(task, files):
         row.update(status="error", error=f"{type(error).__name__}: {error}")
     row["wall_time_s"] = time.perf_counter() - start
     return row
+
+
+def _enforce(controller, stop_time):
+    """check.enforce for a case, once per worker process for the same controller (most sweeps vary
+    the plant only: the check samples the whole reference, a third of a case's time with the kernel)."""
+    from wmr_ismc.controller import check
+
+    try:
+        key = tuple(sorted(controller.items()))
+        hash(key)
+    except TypeError:
+        return check.enforce(controller, stop_time, physics_warnings=False)
+    return _enforce_once(key, stop_time)
+
+
+@functools.lru_cache(maxsize=16)
+def _enforce_once(controller_items, stop_time):
+    from wmr_ismc.controller import check
+
+    # run warns; 200 cases would not
+    return check.enforce(dict(controller_items), stop_time, physics_warnings=False)
 
 
 def task_of(case, spec, runtime):
