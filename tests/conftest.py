@@ -19,6 +19,15 @@ def fmu_paths(fmu_root):
     return build(fmu_root / "python")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def kernel_cache(tmp_path_factory):
+    """The master's compiled kernel goes to the session's folder, not the user's cache (the CLI
+    subprocesses inherit it)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("WMR_ISMC_CACHE", str(tmp_path_factory.mktemp("kernel-cache")))
+        yield
+
+
 @pytest.fixture(autouse=True)
 def private_temp_dir(tmp_path_factory, monkeypatch):
     """Each test's tempfile folder is its own, so a check that a run removed its temporary

@@ -27,12 +27,6 @@ pytestmark = [pytest.mark.fmu,
               pytest.mark.skipif(not native_build.available(), reason=f"no C compiler: {native_build.INSTALL_HINT}")]
 
 
-@pytest.fixture(autouse=True)
-def kernel_cache(tmp_path_factory, monkeypatch):
-    """One kernel cache for this module, apart from the user's."""
-    monkeypatch.setenv("WMR_ISMC_CACHE", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
-
 def _csv(path, names, runner, loop):
     """results.csv as the user gets it: the kernel's blocks formatted in C, the Python loop's rows in Python."""
     with csv_file.CsvWriter(path, names, fast_format=kernel.format_rows) as writer:
