@@ -19,7 +19,10 @@ average. Rows:
   the SSP in one call, no recording); the container FMU that fmu-manipulation-toolbox builds from
   the native SSP (its C scheduler steps both FMUs inside one fmi2DoStep), stepped by this
   master's kernel. ecos needs libtbb from PyPI ``tbb``: :func:`load_ecospy` preloads it with
-  ctypes, so no LD_LIBRARY_PATH is needed. ``pip install -e '.[peers]'`` installs both.
+  ctypes, so no LD_LIBRARY_PATH is needed (tests/test_hosts.py does the same); the test extra
+  installs both.
+- FMI 3.0: the native FMI 3.0 pair through the Python loop beside the FMI 2.0 pair through the
+  same loop (the kernel steps FMI 2.0 only; docs/master.md).
 """
 
 import argparse
@@ -114,6 +117,13 @@ ModelStatus model_step(const ModelConstants *c, ModelState *s, double t, double 
                        size_t n)
 { (void)c; (void)s; (void)t; (void)h; (void)u; (void)why; (void)n; return MODEL_OK; }
 void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *y) { (void)c; (void)s; (void)y; }
+#if N_STATES > 0
+void model_get_states(const ModelState *s, double x[N_STATES]) { (void)s; memset(x, 0, N_STATES * sizeof *x); }
+void model_set_states(const ModelConstants *c, ModelState *s, double t, const double x[N_STATES], const Inputs *u)
+{ (void)c; (void)s; (void)t; (void)x; (void)u; }
+void model_derivatives(const ModelConstants *c, const ModelState *s, double dx[N_STATES])
+{ (void)c; (void)s; memset(dx, 0, N_STATES * sizeof *dx); }
+#endif
 """
 
 
@@ -200,6 +210,8 @@ def main():
     native_paths = ensure_fmus(args.fmu_dir, "native")
     python = {k: python_paths[k] for k in ("controller", "plant")}
     native = {k: native_paths[k] for k in ("controller", "plant")}
+    fmi3_paths = ensure_fmus(args.fmu_dir, "native", fmi=3)
+    native3 = {k: fmi3_paths[k] for k in ("controller", "plant")}
     sc = scenario.load("paper-circle")
     peer = sc.replace(stop_time=args.peer_stop)
     rows = []  # (label, steps, (wall, cpu))
@@ -218,6 +230,8 @@ def main():
         for loop in ("kernel", "python"):
             row(f"wmr-cosim run: {loop} loop, native FMUs", sc.steps,
                 lambda: run_counted(sc, args.fmu_dir, out, loop=loop))
+        row("master, python loop, native FMI 3.0 FMUs", sc.steps,
+            lambda: master.run(sc, fmus=native3, on_row=_drop, loop="python"))
         native_no_op = build_no_op_native_fmus(tmp)
         python_no_op = build_no_op_fmus(tmp)
         for label, fmus, loop in (("kernel loop, 2 no-op native FMUs", native_no_op, "kernel"),
@@ -248,9 +262,9 @@ def main():
         cost[label] = wall
         print(f"{label:52s} {wall * us:9.3f} {sc.step / wall:17.1f} {cpu * us:12.3f}")
     if EcosSimulation is None:
-        print("ecos: not installed (pip install -e '.[peers]')")
+        print("ecos: not installed (pip install -e '.[test]')")
     if container is None:
-        print("fmu-manipulation-toolbox: not installed (pip install -e '.[peers]')")
+        print("fmu-manipulation-toolbox: not installed (pip install -e '.[test]')")
     kernel_run = cost["wmr-cosim run: kernel loop, native FMUs"]
     print(f"wmr-cosim run, kernel, native: real-time factor {sc.step / kernel_run:.0f} (goal >= 1000, stretch 2000); "
           f"{cost['wmr-cosim run: in process'] / kernel_run:.1f}x wmr-cosim run in process (goal >= 8), "
@@ -261,6 +275,8 @@ def main():
     floor = cost["floor: kernel loop, 2 no-op native FMUs"]
     print(f"the master's own cost per step (kernel, 2 no-op native FMUs, their FMI glue included): {floor * us:.3f} us "
           f"(goal <= 0.3); the real native FMUs' work: {(cost['master, kernel loop, native FMUs'] - floor) * us:.3f} us/step")
+    fmi3 = cost["master, python loop, native FMI 3.0 FMUs"] / cost["master, python loop, native FMUs"]
+    print(f"native FMI 3.0 / FMI 2.0 through the master's Python loop: {fmi3:.3f} (goal of issue 19 <= 1.10)")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree
 
-from fmpy import platform, read_model_description, sharedLibraryExtension
+from fmpy import platform, platform_tuple, read_model_description, sharedLibraryExtension
 
 from .errors import FmuError, SspError
 
@@ -175,7 +175,8 @@ def _checked_description(path, inode, size, mtime_ns):
         raise _Refused(f"has an invalid modelDescription.xml: {error}") from None
     if md.coSimulation is None:
         raise _Refused("is not a co-simulation FMU")
-    binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    folder = platform if md.fmiVersion.startswith("2") else platform_tuple  # FMI 3.0: x86_64-linux, ...
+    binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
     if binary not in names:
         raise _Refused(f"has no binary for this platform: {binary} is missing")
     return md

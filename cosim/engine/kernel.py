@@ -50,6 +50,7 @@ HEADERS = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 FLAGS_VARIABLE = "WMR_KERNEL_CFLAGS"
 
 FMI2 = 2
+FMI_VERSIONS = ("2.0",)  # that the kernel steps; FMI 3.0: docs/master.md, "Versions of FMI"
 TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}
 KINDS = {"get": 0, "set": 1, "step": 2, "add": 3}
 CHUNK, DONE, STATUS, NON_FINITE, RECORD_STATUS, RECORD_NON_FINITE, BAD_PLAN = range(7)

@@ -1,4 +1,4 @@
-"""The co-simulation master: FMI 2.0 co-simulation FMUs run by fmpy at a fixed communication step.
+"""The co-simulation master: FMI 2.0 and 3.0 co-simulation FMUs run by fmpy at a fixed communication step.
 
 What it does, in order:
 
@@ -14,7 +14,9 @@ What it does, in order:
 4. Step with t_k = t_0 + k h (never a running sum). Gauss-Seidel (default): each component in
    ``order`` takes its inputs from the latest outputs, steps, and publishes its outputs before
    the next one steps. Jacobi: every component steps on the outputs of t_k, then all outputs
-   are exchanged (libcosim's fixed-step algorithm; a one-step delay in every connection).
+   are exchanged (libcosim's fixed-step algorithm; a one-step delay in every connection), except that
+   a component without connected inputs (a source: the reference generator) steps and publishes first,
+   its outputs exact since it depends on nothing.
 5. Record chosen variables every ``record_every`` steps and at the stop time.
 
 With the plant first and the controller second, Gauss-Seidel is the ordering of the
@@ -22,10 +24,13 @@ in-process reference :mod:`cosim.engine.inprocess`: the controller's doStep(t, h
 t + h, which the plant has just reached.
 
 Speed: steps 4 and 5 run in the compiled stepping kernel (:mod:`.kernel`, C) on the plan of
-:mod:`.plan`, a chunk of communication points per call; where no C compiler is found, in the
-Python loop of :mod:`.plan` (one warning). Both call the FMI functions that fmpy loaded, with
-value references and values in preallocated ctypes arrays shared by the two ends of each
-connection group, and give bit-identical results (docs/fmu.md, "The master's stepping kernel").
+:mod:`.plan`, a chunk of communication points per call; where no C compiler is found (and for
+FMI 3.0 FMUs, which the kernel does not step yet), in the Python loop of :mod:`.plan`. Both call
+the FMI functions that fmpy loaded, with value references and values in preallocated ctypes
+arrays shared by the two ends of each connection group, and give bit-identical results
+(docs/master.md). What differs between FMI 2.0 and 3.0 (names, types, initialisation,
+fmi3DoStep's outputs) is in :mod:`.fmi_api`; an FMU's version is its model description's, and
+every FMU of a system must have the same.
 """
 
 
@@ -37,26 +42,19 @@ import os
 import tempfile
 from pathlib import Path
 
-from fmpy.fmi2 import (
-    FMU2Slave,
-    calloc,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2ValueReference,
-    free,
-)
-from fmpy.logging import addLoggerProxy
+from fmpy.fmi2 import fmi2ValueReference
+
+from wmr_ismc.fmu_src.ssp import with_reference
 
 from . import kernel, plan
 from .errors import STATUS, FmuError, SspError, WiringError
 from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
+from .fmi_api import api_of
 from .inprocess import RECORDED
-from .wiring import FMI_TYPES, check_wiring, connect_by_name
+from .wiring import check_wiring, connect_by_name, controller_values
 
 # what callers of simulate() and run() pass in and catch
-__all__ = ["Connection", "FmuError", "SspError", "WiringError", "simulate", "run", "wmr_roles"]
+__all__ = ["Connection", "FmuError", "SspError", "WiringError", "controller_values", "simulate", "run", "wmr_roles"]
 
 log = logging.getLogger(__name__)
 
@@ -69,21 +67,29 @@ LOOP_VARIABLE = "WMR_MASTER_LOOP"
 class _Instance:
     """One instantiated FMU with its raw FMI functions and a tail of its log."""
 
-    def __init__(self, name, path, md, unzip_dir, callbacks):
+    def __init__(self, name, path, md, unzip_dir):
         self.name, self.path, self.md = name, path, md
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip_dir), instanceName=name,
-                               modelIdentifier=md.coSimulation.modelIdentifier)
+        self.api = api_of(md)
+        self.slave = self.api.slave_class(guid=md.guid, unzipDirectory=str(unzip_dir), instanceName=name,
+                                          modelIdentifier=md.coSimulation.modelIdentifier)
         self.fn = self.slave._functions  # raw ctypes functions: return the status, never raise
         self.messages = collections.deque(maxlen=LOG_LINES_KEPT)
         self.alive = False
         keep_pythonfmu_globals(unzip_dir)
         try:
-            self.slave.instantiate(loggingOn=True, callbacks=callbacks)
-        except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
-            raise FmuError(name, "fmi2Instantiate", None, 0.0, self.messages) from None
+            self._callbacks = self.api.instantiate(self.slave, name, self._log)
+        except Exception:  # fmpy raises a bare Exception when the instantiation returns NULL
+            raise FmuError(name, f"{self.api.prefix}Instantiate", None, 0.0, self.messages) from None
         self.alive = True
         self.component = self.slave.component
         self.handle = ctypes.c_void_p(self.component)
+        self.step_outputs = self.api.step_outputs()  # fmi3DoStep's output arguments, kept alive here
+
+    def _log(self, status, text):
+        """The instance's log: the tail kept for errors, everything forwarded to logging."""
+        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        self.messages.append(f"[{label}] {text}")
+        log.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", self.name, label, text)
 
     def call(self, function, *args, time=0.0):
         """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""
@@ -93,48 +99,29 @@ class _Instance:
         return status
 
     def fail(self, function, status, time):
-        if status >= 3:  # after error or fatal only fmi2FreeInstance is allowed
+        if status >= 3:  # after error or fatal only the FreeInstance call is allowed
             self.alive = False
         raise FmuError(self.name, function, status, time, self.messages)
 
     def close(self, terminate):
         if terminate and self.alive:
-            self.fn["fmi2Terminate"](self.component)
-        self.fn["fmi2FreeInstance"](self.component)
+            self.fn[self.api.terminate](self.component)
+        self.fn[self.api.free_instance](self.component)
         self.slave.freeLibrary()
-
-
-def _callbacks(instances):
-    """FMI callbacks whose logger keeps each instance's messages and forwards them to logging."""
-
-    def logger(env, instance_name, status, category, message):
-        name = instance_name.decode(errors="replace") if instance_name else "?"
-        text = message.decode(errors="replace") if message else ""
-        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        if name in instances:
-            instances[name].messages.append(f"[{label}] {text}")
-        log.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", name, label, text)
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(ctypes.byref(callbacks))  # formats the variadic FMI message in C before Python sees it
-    return callbacks
 
 
 def _set_values(instance, md, values, time):
     """Set parameters or input values by name (initialisation only, so fmpy's list calls are fine)."""
     table = {v.name: v for v in md.modelVariables}
+    api = instance.api
     for name, value in values.items():
         v = table[name]
         vr = (fmi2ValueReference * 1)(v.valueReference)
         if v.type == "String":
-            array = (ctypes.c_char_p * 1)(value.encode("utf-8"))
-            instance.call("fmi2SetString", vr, 1, array, time=time)
+            instance.call(api.set_string, *api.array_args(vr, (ctypes.c_char_p * 1)(value.encode("utf-8"))), time=time)
         else:
-            ctype, _, setter = FMI_TYPES[v.type]
-            instance.call(setter, vr, 1, (ctype * 1)(value), time=time)
+            ctype, _, setter = api.types[v.type]
+            instance.call(setter, *api.array_args(vr, (ctype * 1)(value)), time=time)
 
 
 def simulate(fmus, stop_time, step=None, connections=None, parameters=None, order=None, algorithm="gauss-seidel",
@@ -230,12 +217,11 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
                 raise WiringError(f"inject: {key[0]}.{key[1]} is not a connected Real input")
 
         instances = {}
-        callbacks = _callbacks(instances)
         failed = []
         try:
             for name in order:
                 unzip_dir = safe_extract(paths[name], workdir / name)
-                instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir, callbacks)
+                instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir)
             wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
                         record_every, on_row, on_rows, progress, inject or {}, loop)
         except FmuError as error:
@@ -247,15 +233,16 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     return wall
 
 
-def stepping_loop(loop="auto"):
+def stepping_loop(loop="auto", fmi_version="2.0"):
     """Which loop :func:`simulate` runs for ``loop``: 'kernel' (the compiled one, :mod:`.kernel`) or
     'python' (:func:`.plan.python_loop`); 'auto' is ``$WMR_MASTER_LOOP`` if set (so that every
-    process of a sweep or a benchmark can be switched), else the kernel where it can be built."""
+    process of a sweep or a benchmark can be switched), else the kernel where it can be built.
+    The kernel steps FMI 2.0 FMUs; FMI 3.0 ones step in the Python loop (docs/master.md)."""
     if loop == "auto":
         loop = os.environ.get(LOOP_VARIABLE) or "auto"
     if loop not in LOOPS:
         raise ValueError(f"unknown loop {loop!r} (${LOOP_VARIABLE} or loop=); choose one of {', '.join(LOOPS)}")
-    if loop == "python":
+    if loop == "python" or fmi_version not in kernel.FMI_VERSIONS:
         return "python"
     if kernel.library() is None:
         if loop == "kernel":
@@ -273,8 +260,7 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
         inst = instances[name]
         table = {v.name: v for v in inst.md.modelVariables}
         _set_values(inst, inst.md, {n: x for n, x in values[name].items() if table[n].causality != "input"}, t0)
-        inst.call("fmi2SetupExperiment", 0, 0.0, t0, 0, 0.0, time=t0)
-        inst.call("fmi2EnterInitializationMode", time=t0)
+        inst.api.enter_initialization(inst, t0, t0 + steps * h)
         _set_values(inst, inst.md, {n: x for n, x in values[name].items() if table[n].causality == "input"}, t0)
 
     def transfer(into=None):
@@ -285,19 +271,27 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
                     raise g.non_finite_error(t0)
                 g.target.call(g.setter, *g.set_args[1:], time=t0)
 
+    def exit_initialization(name):
+        instances[name].call(f"{instances[name].api.prefix}ExitInitializationMode", time=t0)
+
+    sources = plan.sources(instances, order, groups)  # Jacobi: ahead of the loop
     if algorithm == "gauss-seidel":
         for name in order:
             transfer(into=instances[name])
-            instances[name].call("fmi2ExitInitializationMode", time=t0)
+            exit_initialization(name)
         transfer()
     else:
+        for name in sources:
+            exit_initialization(name)
         transfer()
         for name in order:
-            instances[name].call("fmi2ExitInitializationMode", time=t0)
+            if name not in sources:
+                exit_initialization(name)
         transfer()
 
     ops = plan.stepping_plan(instances, order, groups, algorithm, connections, inject)
-    if stepping_loop(loop) == "kernel":
+    versions = {inst.api.version for inst in instances.values()}
+    if stepping_loop(loop, versions.pop() if len(versions) == 1 else None) == "kernel":
         return kernel.kernel_loop(kernel.library(), ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
     return plan.python_loop(ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
 
@@ -305,20 +299,22 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
 # ----------------------------------------------------------------------------- the WMR scenarios
 
 def wmr_roles(descriptions):
-    """Which component is the plant and which the controller, by their signals.
+    """Which component is the plant, the controller and (if there is one) the reference, by their signals.
 
     The plant is the component with the input ``tau.right``; the controller the one with the
-    input ``pose.x``.
+    input ``pose.x``; the reference the one with the output ``desired.x``.
     """
     roles = {}
     for component, md in descriptions.items():
-        inputs = {v.name for v in md.modelVariables if v.causality == "input"}
-        for role, signal in (("plant", "tau.right"), ("controller", "pose.x")):
-            if signal in inputs:
+        signals = {(v.causality, v.name) for v in md.modelVariables}
+        for role, signal in (("plant", ("input", "tau.right")), ("controller", ("input", "pose.x")),
+                             ("reference", ("output", "desired.x"))):
+            if signal in signals:
                 if role in roles:
-                    raise WiringError(f"both {roles[role]} and {component} look like the {role} (input {signal})")
+                    raise WiringError(f"both {roles[role]} and {component} look like the {role} "
+                                      f"({signal[0]} {signal[1]})")
                 roles[role] = component
-    for role in ("plant", "controller"):
+    for role in ("plant", "controller"):  # the reference is optional
         if role not in roles:
             raise WiringError(f"no component looks like the {role}; components: {', '.join(descriptions)}")
     return roles
@@ -333,20 +329,18 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
     Parameters
     ----------
     scenario : cosim.config.scenario.Scenario
-    fmus : dict with keys 'controller' and 'plant', optional
-        Paths of the two FMUs, wired by equal names.
+    fmus : dict with keys 'controller', 'plant' and optionally 'reference', optional
+        Paths of the FMUs, wired by equal names. With a reference FMU (WMRReference.fmu) it generates
+        the scenario's trajectory and the controller reads it from its inputs (trajectory.kind = 'input').
     ssp : path, optional
         The system as an SSP instead (its connections and parameter bindings; the scenario's
         parameter values override the bindings).
     algorithm : {'gauss-seidel', 'jacobi'}
-        Gauss-Seidel steps the plant first, then the controller.
+        Gauss-Seidel steps the reference (if any), the plant, then the controller.
     on_row, progress, record, on_rows, loop
         As for :func:`simulate`; ``record`` defaults to :data:`cosim.engine.inprocess.RECORDED`.
 
-    Returns
-    -------
-    float
-        Wall-clock time of the stepping loop (s).
+    Returns the wall-clock time of the stepping loop (s).
     """
     if (fmus is None) == (ssp is None):
         raise ValueError("give either fmus (controller and plant paths) or ssp")
@@ -359,8 +353,14 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
             system = read_ssp(ssp, tmp)
             descriptions = {name: read_description(name, path) for name, path in system.components.items()}
     roles = wmr_roles(descriptions)
-    parameters = {roles["controller"]: dict(scenario.controller), roles["plant"]: dict(scenario.plant)}
+    parameters = {roles["plant"]: dict(scenario.plant)}
+    order = [roles["plant"], roles["controller"]]
+    if "reference" in roles:
+        parameters[roles["controller"]], parameters[roles["reference"]] = with_reference(scenario.controller)
+        order.insert(0, roles["reference"])
+    else:
+        parameters[roles["controller"]] = controller_values(scenario.controller)
     return simulate(source, scenario.stop_time, scenario.step, parameters=parameters,
-                    order=[roles["plant"], roles["controller"]], algorithm=algorithm, record=record,
+                    order=order, algorithm=algorithm, record=record,
                     record_every=scenario.record_every, on_row=on_row, progress=progress, on_rows=on_rows,
                     loop=loop)

@@ -16,10 +16,10 @@ import time
 from typing import NamedTuple
 
 import numpy as np
-from fmpy.fmi2 import fmi2Boolean, fmi2ValueReference
+from fmpy.fmi2 import fmi2ValueReference
 
 from .errors import FmuError
-from .wiring import FMI_TYPES
+from .fmi_api import REAL_TYPES
 
 NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
 
@@ -33,19 +33,19 @@ class Group:
     """
 
     def __init__(self, source, target, kind, outputs, inputs, names):
-        ctype, getter, setter = FMI_TYPES[kind]
+        ctype, getter, _ = source.api.types[kind]
+        setter = target.api.types[kind][2]
         n = len(outputs)
         self.source, self.target, self.kind, self.getter, self.setter = source, target, kind, getter, setter
-        self.names, self.is_real = tuple(names), kind == "Real"
+        self.names, self.is_real = tuple(names), kind in REAL_TYPES
         self.values = (ctype * n)()
         # the same memory as doubles without ctypes' per-element conversion: iterating the view
         # costs a fifth of iterating the array, and the finiteness check runs every step
         self._doubles = memoryview(self.values).cast("B").cast("d") if self.is_real else None
-        self.count = ctypes.c_size_t(n)
         self.outputs = (fmi2ValueReference * n)(*outputs)
         self.inputs = (fmi2ValueReference * n)(*inputs)
-        self.get_args = (source.handle, self.outputs, self.count, self.values)
-        self.set_args = (target.handle, self.inputs, self.count, self.values)
+        self.get_args = (source.handle, *source.api.array_args(self.outputs, self.values))
+        self.set_args = (target.handle, *target.api.array_args(self.inputs, self.values))
         self.get = source.slave.dll[getter]
         self.set = target.slave.dll[setter]
 
@@ -93,18 +93,24 @@ def _injection(group, connections, inject):
 
     The source's fmi2Get* rewrites the array every step, so the addition never accumulates.
     """
-    if not inject or group.kind != "Real":
+    if not inject or not group.is_real:
         return None
     source, target = group.source.name, group.target.name
     inputs = [c.input for c in connections if (c.source, c.target) == (source, target)
-              and {v.name: v for v in group.target.md.modelVariables}[c.input].type == "Real"]
+              and {v.name: v for v in group.target.md.modelVariables}[c.input].type in REAL_TYPES]
     terms = tuple((i, inject[target, name]) for i, name in enumerate(inputs) if (target, name) in inject)
     return Op("add", group.target, group, terms) if terms else None
 
 
+def sources(instances, order, groups):
+    """The components without connected inputs (a reference generator): under Jacobi they step and
+    publish ahead of the others, their outputs exact since they depend on nothing."""
+    return [n for n in order if all(g.target is not instances[n] for g in groups)]
+
+
 def stepping_plan(instances, order, groups, algorithm, connections=(), inject=None):
     """The ops of one communication step: Gauss-Seidel sets, step, gets per component in ``order``;
-    Jacobi all steps, then all gets, then all sets."""
+    Jacobi the sources' steps, gets and sets, then all other steps, then their gets and sets."""
     per_component = []
     for name in order:
         inst = instances[name]
@@ -114,41 +120,50 @@ def stepping_plan(instances, order, groups, algorithm, connections=(), inject=No
         per_component.append((adds + sets, Op("step", inst), gets))
     if algorithm == "gauss-seidel":
         return [op for sets, step, gets in per_component for op in (*sets, step, *gets)]
-    return ([p[1] for p in per_component] + [op for p in per_component for op in p[2]]
-            + [op for p in per_component for op in p[0]])
+    ahead = {id(instances[name]) for name in sources(instances, order, groups)}
+    ops = []
+    for first in (True, False):  # the sources, then the loop
+        ahead_now = [(name, p) for name, p in zip(order, per_component) if (id(instances[name]) in ahead) == first]
+        ops += [step for _, (_, step, _) in ahead_now]
+        ops += [op for _, (_, _, gets) in ahead_now for op in gets]
+        ops += [Op("set", g.target, g) for g in groups if (id(g.source) in ahead) == first]
+    return ops
 
 
 class Recorder:
-    """The recorded values in order, one fmi2Get* call per component and type."""
+    """The recorded values in order, one getter call per component and type."""
 
     def __init__(self, instances, recorded):
         self.instances, self.recorded = instances, recorded
         by_call = collections.defaultdict(list)
         for index, (component, v) in enumerate(recorded):
             by_call[component, v.type].append((index, v.valueReference))
-        self.calls = []  # (instance, getter, type, value references, values, columns)
+        self.calls = []  # (instance, getter, type, value references, values, columns, the getter's arguments)
         for (component, kind), items in by_call.items():
-            ctype, getter, _ = FMI_TYPES[kind]
+            instance = instances[component]
+            ctype, getter, _ = instance.api.types[kind]
             n = len(items)
-            self.calls.append((instances[component], getter, kind, (fmi2ValueReference * n)(*(vr for _, vr in items)),
-                               (ctype * n)(), [i for i, _ in items]))
+            vrs, values = (fmi2ValueReference * n)(*(vr for _, vr in items)), (ctype * n)()
+            self.calls.append((instance, getter, kind, vrs, values, [i for i, _ in items],
+                               instance.api.array_args(vrs, values)))
         self.row = [0.0] * len(recorded)
 
     def read(self, t):
         """The row at ``t`` (a list, reused), after the checks the kernel makes too."""
         row = self.row
-        for instance, getter, kind, vrs, values, columns in self.calls:
-            instance.call(getter, vrs, len(columns), values, time=t)
+        for instance, getter, kind, _, values, columns, args in self.calls:
+            instance.call(getter, *args, time=t)
             for i, value in zip(columns, values):
-                row[i] = value if kind == "Real" else float(value)
+                row[i] = value if kind in REAL_TYPES else float(value)
         if not math.isfinite(sum(row)) and not all(map(math.isfinite, row)):
             raise self.non_finite_error(next(i for i, x in enumerate(row) if not math.isfinite(x)), row[:], t)
         return row
 
     def non_finite_error(self, column, row, t):
         component, v = self.recorded[column]
-        return FmuError(component, "fmi2GetReal", None, t, self.instances[component].messages,
-                        detail=f"fmi2GetReal returned a non-finite value: {v.name} = {row[column]!r}")
+        getter = self.instances[component].api.types[v.type][1]
+        return FmuError(component, getter, None, t, self.instances[component].messages,
+                        detail=f"{getter} returned a non-finite value: {v.name} = {row[column]!r}")
 
 
 def record_points(k_begin, k_end, steps, every):
@@ -163,20 +178,23 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
     ``on_rows`` receives the rows of each progress chunk as an array (time first), as the
     kernel's caller passes them; ``on_row`` each row as it is read.
     """
+    # every doStep's arguments hold the one c_double of the communication point, set once per step
+    t_c, h_c = ctypes.c_double(t0), ctypes.c_double(h)
     ops = []
     for op in plan:
         inst, g = op.instance, op.group
         if op.kind == "step":
-            ops.append((inst.slave.dll["fmi2DoStep"], inst.handle, True, inst, "fmi2DoStep"))
+            flag = inst.api.types["Boolean"][0](1)  # noSetFMUStatePriorToCurrentPoint
+            ops.append((inst.slave.dll[inst.api.do_step], (inst.handle, t_c, h_c, flag, *inst.step_outputs[:-1]),
+                        inst, inst.api.do_step))
         elif op.kind == "set":
-            ops.append((g.set, g.set_args, False, inst, g.setter))
+            ops.append((g.set, g.set_args, inst, g.setter))
         elif op.kind == "get":
-            ops.append((g.get, g.get_args, False, inst, g.getter))
+            ops.append((g.get, g.get_args, inst, g.getter))
             if g.is_real:
-                ops.append((g.check_finite, (), False, inst, g))
+                ops.append((g.check_finite, (), inst, g))
         else:
-            ops.append((_adder(g.values, op.terms), None, True, inst, "inject"))  # called like fmi2DoStep
-    c_double, h_c, no_set_state_prior = ctypes.c_double, ctypes.c_double(h), fmi2Boolean(1)
+            ops.append((_adder(g.values, op.terms), (t_c,), inst, "inject"))
     record = on_row is not None or on_rows is not None
     report_every = max(1, steps // 100)
     chunk = []
@@ -192,9 +210,9 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
                     chunk.append([t, *row])
             if k == steps:
                 break
-            t_c = c_double(t)
-            for fn, args, is_step, inst, what in ops:
-                status = fn(args, t_c, h_c, no_set_state_prior) if is_step else fn(*args)
+            t_c.value = t
+            for fn, args, inst, what in ops:
+                status = fn(*args)
                 if status > 1:
                     if status == NON_FINITE:
                         raise what.non_finite_error(t)
@@ -213,7 +231,7 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
 
 
 def _adder(values, terms):
-    def add(_args, t, _h, _flag):
+    def add(t):
         for i, signal in terms:
             values[i] += signal(t.value)
         return 0
