@@ -20,6 +20,7 @@ import pytest
 from cli_runner import run_cli
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import kernel, master
+from wmr_ismc.cosim.engine.wiring import controller_values
 from wmr_ismc.cosim.records import csv_file
 from wmr_ismc.fmu_src import native_build
 
@@ -89,7 +90,8 @@ def test_the_linear_analysis_injection_is_bit_identical_to_the_python_loop(nativ
     rows = {}
     for loop in ("kernel", "python"):
         kept = []
-        master.simulate(fmus, 2.0, 0.001, parameters={"controller": dict(sc.controller), "plant": dict(sc.plant)},
+        master.simulate(fmus, 2.0, 0.001, parameters={"controller": controller_values(sc.controller),
+                                                      "plant": dict(sc.plant)},
                         order=["plant", "controller"], record=("tau.right", "tau_applied.right", "tau_applied.left"),
                         on_row=lambda t, r: kept.append((t, *r)), inject=inject, loop=loop)
         rows[loop] = np.array(kept)
@@ -179,6 +181,7 @@ import sys
 import numpy as np
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import kernel, master
+from wmr_ismc.cosim.engine.wiring import controller_values
 from wmr_ismc.cosim.records import csv_file
 fmus = {"controller": sys.argv[1], "plant": sys.argv[2]}
 sc = scenario.load("paper-circle").replace(stop_time=2.0)

@@ -216,7 +216,7 @@ class _Ops:
                 self.signals += [(self.sample_width + j, signal) for j, (_, signal) in enumerate(op.terms)]
                 self.sample_width += len(op.terms)
         self.record = (Op * max(1, len(recorder.calls)))()
-        for (instance, _getter, kind, vrs, values, columns), c in zip(recorder.calls, self.record):
+        for (instance, _getter, kind, vrs, values, columns, _args), c in zip(recorder.calls, self.record):
             c.kind, c.component, c.type, c.n = KINDS["get"], index_of[id(instance)], TYPES[kind], len(columns)
             c.vr, c.values, c.index = ctypes.addressof(vrs), ctypes.addressof(values), self._array(ctypes.c_int32,
                                                                                                   columns)
