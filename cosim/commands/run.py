@@ -18,7 +18,8 @@ from wmr_ismc.controller.parameters import LAWS
 from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
 from ..config import scenario as scenarios
-from ..engine import inprocess
+from ..engine import inprocess, kernel
+from ..engine.master import stepping_loop
 from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
@@ -29,7 +30,8 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal", fmi=2):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal", fmi=2,
+        loop="auto"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -61,6 +63,9 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         controller's desired.* inputs (three FMUs: reference -> controller <- plant).
     fmi : {2, 3}
         FMI version of the FMUs (3: native only, fmpy engine only); summary.json records it.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop of the fmpy engine (:func:`cosim.engine.master.stepping_loop`): the
+        compiled kernel where a C compiler is found (FMI 2.0); summary.json records which ran.
 
     Returns
     -------
@@ -80,7 +85,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     if sc.step > bound:
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
     runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
-    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi)
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
@@ -89,8 +94,10 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
              out)
     bar = _progress_bar(sc.steps) if progress else None
     try:
-        with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
-            wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+        with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
+            # the fmpy master hands over blocks of rows, which the kernel formats
+            rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
+            wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
     finally:
         if bar is not None:
             bar.close()
@@ -101,6 +108,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
                    record_interval_s=sc.record_interval, step_bound_s=bound)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
+        summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
     if runtime is not None:
         summary["runtime"] = runtime
         summary["fmi"] = fmi

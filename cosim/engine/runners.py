@@ -84,10 +84,12 @@ def ensure_fmus(fmu_dir=FMU_DIR, runtime="native", fmi=2):
     return paths
 
 
-def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="native", reference="internal", fmi=2):
+def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="native", reference="internal", fmi=2,
+                  loop="auto"):
     """A function ``(scenario, on_row, progress) -> wall time`` for ``engine`` and the FMUs of
     ``runtime`` and FMI version ``fmi`` (resolved by the caller with :func:`resolve_runtime`;
-    unused in process).
+    unused in process); the fmpy engine's also takes ``on_rows`` (blocks of rows) and steps in the
+    ``loop`` of :func:`.master.stepping_loop`.
 
     ``reference='fmu'`` runs the three-FMU system: WMRReference.fmu generates the scenario's
     trajectory into the controller's inputs (fmpy and libcosim engines).
@@ -116,5 +118,5 @@ def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="na
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
     if reference == "fmu":
         fmus["reference"] = paths["reference"]
-    return lambda sc, on_row=None, progress=None: master.run(sc, fmus=fmus, algorithm=algorithm,
-                                                             on_row=on_row, progress=progress)
+    return lambda sc, on_row=None, progress=None, on_rows=None: master.run(
+        sc, fmus=fmus, algorithm=algorithm, on_row=on_row, progress=progress, on_rows=on_rows, loop=loop)
