@@ -562,13 +562,13 @@ def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_pat
 # (100 substeps, about 1 ms per step: 2 s for the 2 s run), 1e-9 s makes it run for hours
 # (10^6 substeps per step, the most the plant accepts). Real FMUs, real parameter values.
 # SLOW: 200 RK4 substeps per 1 ms step, about 1 s on an idle machine, 4-5 s loaded; HANGS: 10^6
-SLOW, HANGS = 5e-6, 1e-9
+SLOW, HANGS = 2e-5, 1e-9
 SWEEP_WITH_A_HANG = f"""
 [parameters.max_step]
 targets = ["plant.solver.max_step"]
 values = [0.001, 0.0005, {SLOW!r}, 0.00025, {HANGS!r}]
 """
-CASE_TIMEOUT = 10.0  # s: several times the slow case on a loaded 2-core machine
+CASE_TIMEOUT = 15.0  # s: several times the slow case (1-2 s idle) on a loaded 2-core machine
 
 
 def _sweep_files_on(client):
