@@ -23,13 +23,14 @@ With the plant first and the controller second, Gauss-Seidel is the ordering of 
 in-process reference :mod:`cosim.engine.inprocess`: the controller's doStep(t, h) samples the plant at
 t + h, which the plant has just reached.
 
-Speed: the FMI calls go straight to the ctypes functions that fmpy loaded (``_functions``),
-with value references and values in preallocated ctypes arrays. A connection group (all
-variables from one component to another, of one type) shares a single array: the source's
-getter writes into it and the target's setter reads from it, so no value passes
-through Python between the two calls. What differs between FMI 2.0 and 3.0 (names, types,
-initialisation, fmi3DoStep's outputs) is in :mod:`.fmi_api`; an FMU's version is its model
-description's, and every FMU of a system must have the same.
+Speed: steps 4 and 5 run in the compiled stepping kernel (:mod:`.kernel`, C) on the plan of
+:mod:`.plan`, a chunk of communication points per call; where no C compiler is found (and for
+FMI 3.0 FMUs, which the kernel does not step yet), in the Python loop of :mod:`.plan`. Both call
+the FMI functions that fmpy loaded, with value references and values in preallocated ctypes
+arrays shared by the two ends of each connection group, and give bit-identical results
+(docs/master.md). What differs between FMI 2.0 and 3.0 (names, types, initialisation,
+fmi3DoStep's outputs) is in :mod:`.fmi_api`; an FMU's version is its model description's, and
+every FMU of a system must have the same.
 """
 
 
@@ -37,18 +38,18 @@ import collections
 import contextlib
 import ctypes
 import logging
-import math
+import os
 import tempfile
-import time
 from pathlib import Path
 
 from fmpy.fmi2 import fmi2ValueReference
 
 from wmr_ismc.fmu_src.ssp import with_reference
 
+from . import kernel, plan
 from .errors import STATUS, FmuError, SspError, WiringError
 from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
-from .fmi_api import REAL_TYPES, api_of
+from .fmi_api import api_of
 from .inprocess import RECORDED
 from .wiring import check_wiring, connect_by_name, controller_values
 
@@ -59,7 +60,8 @@ log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
-NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
+LOOPS = ("auto", "kernel", "python")
+LOOP_VARIABLE = "WMR_MASTER_LOOP"
 
 
 class _Instance:
@@ -97,10 +99,6 @@ class _Instance:
         return status
 
     def fail(self, function, status, time):
-        if status == NON_FINITE:  # ``function`` is the _Group whose values came back non-finite
-            bad = ", ".join(f"{n} = {v!r}" for n, v in zip(function.names, function.values) if not math.isfinite(v))
-            raise FmuError(self.name, function.getter, None, time, self.messages,
-                           detail=f"{function.getter} returned a non-finite output: {bad}")
         if status >= 3:  # after error or fatal only the FreeInstance call is allowed
             self.alive = False
         raise FmuError(self.name, function, status, time, self.messages)
@@ -110,87 +108,6 @@ class _Instance:
             self.fn[self.api.terminate](self.component)
         self.fn[self.api.free_instance](self.component)
         self.slave.freeLibrary()
-
-
-class _Group:
-    """Variables of one type flowing from one component to another, through one shared array.
-
-    ``get``/``set`` are unprototyped pointers to the FMI functions, called with arguments
-    that are already ctypes objects: that skips ctypes' per-argument conversion, which
-    measured 0.2 us per call, a tenth of the cost of an FMI call into a pythonfmu FMU.
-    """
-
-    def __init__(self, source, target, kind, outputs, inputs, names):
-        ctype, getter, _ = source.api.types[kind]
-        setter = target.api.types[kind][2]
-        n = len(outputs)
-        self.source, self.target, self.getter, self.setter = source, target, getter, setter
-        self.names, self.is_real = tuple(names), kind in REAL_TYPES
-        self.values = (ctype * n)()
-        # the same memory as doubles without ctypes' per-element conversion: iterating the view
-        # costs a fifth of iterating the array, and the finiteness check runs every step
-        self._doubles = memoryview(self.values).cast("B").cast("d") if self.is_real else None
-        self.get_args = (source.handle, *source.api.array_args((fmi2ValueReference * n)(*outputs), self.values))
-        self.set_args = (target.handle, *target.api.array_args((fmi2ValueReference * n)(*inputs), self.values))
-        self.get = source.slave.dll[getter]
-        self.set = target.slave.dll[setter]
-
-    def check_finite(self):
-        """0, or :data:`NON_FINITE` if a Real the source returned is NaN or infinite.
-
-        A NaN passed on would make the target fail instead and hide the FMU that produced it.
-        One sum is the fast test; it can overflow to inf for huge finite values, so then
-        every value is looked at.
-        """
-        if math.isfinite(sum(self._doubles)) or all(map(math.isfinite, self._doubles)):
-            return 0
-        return NON_FINITE
-
-
-def _groups(instances, connections):
-    grouped = collections.defaultdict(lambda: ([], [], []))
-    for c in connections:
-        source, target = instances[c.source], instances[c.target]
-        out = {v.name: v for v in source.md.modelVariables}[c.output]
-        inp = {v.name: v for v in target.md.modelVariables}[c.input]
-        outputs, inputs, names = grouped[c.source, c.target, out.type]
-        outputs.append(out.valueReference)
-        inputs.append(inp.valueReference)
-        names.append(out.name)
-    return [_Group(instances[s], instances[t], kind, o, i, n) for (s, t, kind), (o, i, n) in grouped.items()]
-
-
-def _recorder(instances, recorded):
-    """A function returning the recorded values in order, one getter call per component and type."""
-    calls, positions = [], []
-    by_call = collections.defaultdict(list)
-    for index, (component, v) in enumerate(recorded):
-        by_call[component, v.type].append((index, v.valueReference))
-    for (component, kind), items in by_call.items():
-        instance = instances[component]
-        ctype, getter, _ = instance.api.types[kind]
-        n = len(items)
-        values = (ctype * n)()
-        calls.append((instance, getter, instance.api.array_args((fmi2ValueReference * n)(*(vr for _, vr in items)),
-                                                                values)))
-        positions.append(([i for i, _ in items], values, kind in REAL_TYPES))
-    row = [0.0] * len(recorded)
-
-    def read(t):
-        for instance, getter, args in calls:
-            instance.call(getter, *args, time=t)
-        for indices, values, is_real in positions:
-            for i, value in zip(indices, values):
-                row[i] = value if is_real else float(value)
-        if not math.isfinite(sum(row)) and not all(map(math.isfinite, row)):
-            index = next(i for i, x in enumerate(row) if not math.isfinite(x))
-            component, v = recorded[index]
-            getter = instances[component].api.types[v.type][1]
-            raise FmuError(component, getter, None, t, instances[component].messages,
-                           detail=f"{getter} returned a non-finite value: {v.name} = {row[index]!r}")
-        return row
-
-    return read
 
 
 def _set_values(instance, md, values, time):
@@ -208,7 +125,8 @@ def _set_values(instance, md, values, time):
 
 
 def simulate(fmus, stop_time, step=None, connections=None, parameters=None, order=None, algorithm="gauss-seidel",
-             record=(), record_every=1, on_row=None, progress=None, start_time=0.0, inject=None):
+             record=(), record_every=1, on_row=None, progress=None, start_time=0.0, inject=None, on_rows=None,
+             loop="auto"):
     """Co-simulate FMUs at a fixed communication step.
 
     Parameters
@@ -232,13 +150,19 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     record_every : int
         Record every n-th communication point; the stop time is always recorded.
     on_row : callable(time, values), optional
-        Receives each recorded row, ``values`` in the order of ``record``. The list is reused.
+        Receives each recorded row, ``values`` in the order of ``record``. The list may be reused.
+    on_rows : callable(block), optional
+        Receives the recorded rows about a hundred times a run, as a float array of one row per
+        record point, time first (cheaper than ``on_row`` per row).
     progress : callable(steps_done), optional
         Called about a hundred times.
     inject : dict of (component, input) to callable(t) -> float, optional
         Test signals (Gauss-Seidel only): at each communication point t, ``inject[c, name](t)``
         is added to the value that the connection into input ``name`` of component ``c``
         carries, just before ``c`` receives it. Recorded outputs are the sources' own values.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop (:func:`stepping_loop`): 'auto' is the compiled kernel where a C
+        compiler is found, else the Python loop.
 
     Returns
     -------
@@ -250,7 +174,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     WiringError
         Before anything is instantiated, for a system that cannot run as wired.
     FmuError
-        When an FMU call fails; rows up to the failure have been passed to ``on_row``.
+        When an FMU call fails; rows up to the failure have been passed to ``on_row`` and ``on_rows``.
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
@@ -299,7 +223,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
                 unzip_dir = safe_extract(paths[name], workdir / name)
                 instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir)
             wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
-                        record_every, on_row, progress, inject or {})
+                        record_every, on_row, on_rows, progress, inject or {}, loop)
         except FmuError as error:
             failed.append(error.component)
             raise
@@ -309,31 +233,28 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
     return wall
 
 
-def _injector(group, connections, inject, t_c):
-    """An op that adds the test signals of ``inject`` to a group's shared array in place.
-
-    It is called with the communication point (the loop's c_double), like every op with its
-    prepared arguments; the source's getter rewrites the array every step, so the addition never
-    accumulates.
-    """
-    inputs = [c.input for c in connections if (c.source, c.target) == (group.source.name, group.target.name)
-              and {v.name: v for v in group.target.md.modelVariables}[c.input].type == "Real"]
-    target = group.target.name
-    terms = [(i, inject[target, name]) for i, name in enumerate(inputs) if (target, name) in inject]
-    values = group.values
-
-    def add(t):
-        for i, signal in terms:
-            values[i] += signal(t.value)
-        return 0
-
-    return (add, (t_c,), group.target, "inject") if terms and group.is_real else None
+def stepping_loop(loop="auto", fmi_version="2.0"):
+    """Which loop :func:`simulate` runs for ``loop``: 'kernel' (the compiled one, :mod:`.kernel`) or
+    'python' (:func:`.plan.python_loop`); 'auto' is ``$WMR_MASTER_LOOP`` if set (so that every
+    process of a sweep or a benchmark can be switched), else the kernel where it can be built.
+    The kernel steps FMI 2.0 FMUs; FMI 3.0 ones step in the Python loop (docs/master.md)."""
+    if loop == "auto":
+        loop = os.environ.get(LOOP_VARIABLE) or "auto"
+    if loop not in LOOPS:
+        raise ValueError(f"unknown loop {loop!r} (${LOOP_VARIABLE} or loop=); choose one of {', '.join(LOOPS)}")
+    if loop == "python" or fmi_version not in kernel.FMI_VERSIONS:
+        return "python"
+    if kernel.library() is None:
+        if loop == "kernel":
+            raise RuntimeError("the stepping kernel cannot be built here (see the warning above); use loop='auto'")
+        return "python"
+    return "kernel"
 
 
-def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, progress,
-         inject=None):
-    groups = _groups(instances, connections)
-    read_row = _recorder(instances, recorded)
+def _run(instances, order, connections, values, algorithm, recorded, t0, h, steps, every, on_row, on_rows,
+         progress, inject, loop):
+    groups = plan.groups(instances, connections)
+    recorder = plan.Recorder(instances, recorded)
     # parameters before setupExperiment, input values in initialisation mode (as libcosim does)
     for name in order:
         inst = instances[name]
@@ -347,13 +268,13 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
             if into is None or g.target is into:
                 g.source.call(g.getter, *g.get_args[1:], time=t0)
                 if g.is_real and g.check_finite():
-                    g.source.fail(g, NON_FINITE, t0)
+                    raise g.non_finite_error(t0)
                 g.target.call(g.setter, *g.set_args[1:], time=t0)
 
     def exit_initialization(name):
         instances[name].call(f"{instances[name].api.prefix}ExitInitializationMode", time=t0)
 
-    sources = [n for n in order if all(g.target is not instances[n] for g in groups)]  # Jacobi: ahead of the loop
+    sources = plan.sources(instances, order, groups)  # Jacobi: ahead of the loop
     if algorithm == "gauss-seidel":
         for name in order:
             transfer(into=instances[name])
@@ -368,50 +289,11 @@ def _run(instances, order, connections, values, algorithm, recorded, t0, h, step
                 exit_initialization(name)
         transfer()
 
-    # the stepping plan: (function, arguments, instance, FMI function name); every doStep's
-    # arguments hold the one c_double of the communication point, set once per step
-    t_c, h_c = ctypes.c_double(t0), ctypes.c_double(h)
-    plan = []
-    for name in order:
-        inst = instances[name]
-        sets = [(g.set, g.set_args, inst, g.setter) for g in groups if g.target is inst]
-        if inject:
-            adders = [_injector(g, connections, inject, t_c) for g in groups if g.target is inst]
-            sets = [op for op in adders if op is not None] + sets
-        gets = [op for g in groups if g.source is inst
-                for op in ((g.get, g.get_args, inst, g.getter),) + (((g.check_finite, (), inst, g),) if g.is_real else ())]
-        flag = inst.api.types["Boolean"][0](1)  # noSetFMUStatePriorToCurrentPoint
-        step_args = (inst.handle, t_c, h_c, flag, *inst.step_outputs[:-1])
-        plan.append((sets, (inst.slave.dll[inst.api.do_step], step_args, inst, inst.api.do_step), gets))
-    if algorithm == "gauss-seidel":
-        ops = [op for sets, do_step, gets in plan for op in (*sets, do_step, *gets)]
-    else:
-        ahead = {instances[name] for name in sources}
-        ops = []
-        for first in (True, False):  # the sources, then the loop
-            ops += [do_step for name, (_, do_step, _) in zip(order, plan) if (instances[name] in ahead) == first]
-            ops += [op for name, (_, _, gets) in zip(order, plan) if (instances[name] in ahead) == first
-                    for op in gets]
-            ops += [(g.set, g.set_args, g.target, g.setter) for g in groups if (g.source in ahead) == first]
-    ops = tuple(ops)
-
-    report_every = max(1, steps // 100)
-    start = time.perf_counter()
-    t = t0
-    for k in range(steps + 1):
-        t = t0 + k * h
-        if on_row is not None and (k % every == 0 or k == steps):
-            on_row(t, read_row(t))
-        if k == steps:
-            break
-        t_c.value = t
-        for fn, args, inst, what in ops:
-            status = fn(*args)
-            if status > 1:
-                inst.fail(what, status, t)
-        if progress is not None and k % report_every == 0:
-            progress(k)
-    return time.perf_counter() - start
+    ops = plan.stepping_plan(instances, order, groups, algorithm, connections, inject)
+    versions = {inst.api.version for inst in instances.values()}
+    if stepping_loop(loop, versions.pop() if len(versions) == 1 else None) == "kernel":
+        return kernel.kernel_loop(kernel.library(), ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
+    return plan.python_loop(ops, t0, h, steps, every, recorder, on_row, on_rows, progress)
 
 
 # ----------------------------------------------------------------------------- the WMR scenarios
@@ -438,7 +320,8 @@ def wmr_roles(descriptions):
     return roles
 
 
-def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED):
+def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, progress=None, record=RECORDED,
+        on_rows=None, loop="auto"):
     """Co-simulate a scenario through the controller and plant FMUs.
 
     The same contract as :func:`cosim.engine.inprocess.run`, so the two are interchangeable engines.
@@ -454,7 +337,7 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
         parameter values override the bindings).
     algorithm : {'gauss-seidel', 'jacobi'}
         Gauss-Seidel steps the reference (if any), the plant, then the controller.
-    on_row, progress, record
+    on_row, progress, record, on_rows, loop
         As for :func:`simulate`; ``record`` defaults to :data:`cosim.engine.inprocess.RECORDED`.
 
     Returns the wall-clock time of the stepping loop (s).
@@ -479,4 +362,5 @@ def run(scenario, fmus=None, ssp=None, algorithm="gauss-seidel", on_row=None, pr
         parameters[roles["controller"]] = controller_values(scenario.controller)
     return simulate(source, scenario.stop_time, scenario.step, parameters=parameters,
                     order=order, algorithm=algorithm, record=record,
-                    record_every=scenario.record_every, on_row=on_row, progress=progress)
+                    record_every=scenario.record_every, on_row=on_row, progress=progress, on_rows=on_rows,
+                    loop=loop)
