@@ -174,6 +174,7 @@ def test_a_reference_fed_by_a_host_is_tracked_as_well_as_the_same_path_inside(na
             errors_outside.append(math.hypot(x - _path(t + h)[0], y - _path(t + h)[1]))
     ctrl.free()
     plant.free()
+    print(f"late position error: reference inside {max(errors_inside):.4g} m, fed by the host {max(errors_outside):.4g} m")
     assert max(errors_inside) < 0.01  # settled: the comparison is of tracking, not of a transient
     assert max(errors_outside) <= 1.1 * max(errors_inside)
 
