@@ -1,19 +1,22 @@
-"""Build the native (C) WMRController.fmu and WMRPlant.fmu, reproducibly.
+"""Build the native (C) FMUs of every model folder in MODELS, for FMI 2.0 and 3.0, reproducibly.
 
-The C sources are in ``fmu_src/native/``: the generic FMI 2.0 glue (``src/``), one model folder
-per FMU (``WMRController/``, ``WMRPlant/``) and the standard FMI 2.0 headers (``include/``).
-What the C code must agree on with the Python tables is generated here, never written by hand:
-``config.h`` (the Inputs, Outputs and Parameters structs, model name, GUID, log categories) and
-``variables.c`` (the variable table: names, value references, types, starts, bounds, units),
-from :mod:`fmu_src.description`, which also writes modelDescription.xml for both runtimes.
+The C sources are in ``fmu_src/native/``: the glue both FMI versions share (``src/instance.c``)
+behind the entry points of each (``src/fmi2Functions.c``, ``src/fmi3Functions.c``), one model
+folder per FMU (``WMRController/``, ``WMRPlant/``) and the standard headers (``include/``). A model
+with continuous states (the plant) is Model Exchange too, in the same zip. What the C code must
+agree on with the Python tables is generated here, never written by hand: ``config.h`` (the
+Inputs, Outputs and Parameters structs, model name, GUID, number of states, log categories) and
+``variables.c`` (the variable table: names, value references, types, starts, bounds, units), from
+:mod:`fmu_src.description`, which also writes modelDescription.xml for both runtimes (FMI 3.0:
+:mod:`fmu_src.fmi3_description`).
 
 Each FMU carries ``binaries/linux64`` (the C compiler, ``$CC`` or cc/gcc/clang), ``binaries/win64``
-where ``x86_64-w64-mingw32-gcc`` is found, and ``sources/`` (all files flat, listed in
-``<SourceFiles>``), so a tool can compile it for another platform. The compile flags keep the
-arithmetic that of Python's: ``-ffp-contract=off`` (no fused multiply-add), no fast-math.
-The GUID is a hash of the sources and the description; the zip is written like the python
-runtime's (sorted entries, fixed times), and the compilers run on fixed relative paths, so two
-builds are byte-identical.
+where ``x86_64-w64-mingw32-gcc`` is found (FMI 3.0: ``x86_64-linux``, ``x86_64-windows``), and
+``sources/`` (all files flat, listed in ``<SourceFiles>``; FMI 3.0: ``buildDescription.xml``), so
+a tool can compile it for another platform. The compile flags keep the arithmetic that of
+Python's: ``-ffp-contract=off`` (no fused multiply-add), no fast-math. The GUID is a hash of the
+sources and the description; the zip is written like the python runtime's (sorted entries, fixed
+times), and the compilers run on fixed relative paths, so two builds are byte-identical.
 """
 
 import hashlib
@@ -29,14 +32,18 @@ from wmr_ismc import controller
 from wmr_ismc.controller.parameters import CHOICES
 from wmr_ismc.controller.sampled import N_MEASURED
 
-from . import description
+from . import description, fmi3_description
 from .archive import write_zip
 
 log = logging.getLogger(__name__)
 
 NATIVE = Path(__file__).resolve().parent / "native"
-STANDARD_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-GLUE = ("fmi2Functions.c", "model.h")
+FMI_VERSIONS = (2, 3)
+# the standard headers and the glue of each FMI version: the version's entry points over the shared
+# instance code (src/instance.c), which includes no FMI header, as the model does not
+STANDARD_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+                    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+GLUE = {fmi: (f"fmi{fmi}Functions.c", "instance.c", "instance.h", "model.h") for fmi in FMI_VERSIONS}
 MODEL_FILES = ("model.c", "model_state.h")
 # src/ files only some models use: the B-spline fit of CSV references (controller/bspline.py's twin)
 LIBRARIES = {"WMRController": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h"),
@@ -50,13 +57,23 @@ INSTALL_HINT = ("install a C compiler to build the native FMUs (Debian/Ubuntu: a
                 "or set CC); the win64 binary needs MinGW-w64 (apt-get install gcc-mingw-w64-x86-64)")
 
 MODELS = {
-    # FMU name: (variables, initial dependencies, signal tables whose attributes name the C fields)
-    "WMRController": (description.controller_variables, description.controller_initial_dependencies,
-                      controller.INPUTS + controller.OUTPUTS),
-    "WMRPlant": (description.plant_variables, description.plant_initial_dependencies, ()),
-    "WMRReference": (description.reference_variables, description.reference_initial_dependencies,
-                     tuple(controller.INPUTS[N_MEASURED:])),
+    # FMU name: (its description.Structure for model_exchange = False/True, signal tables whose
+    # attributes name the C fields, whether it has continuous states: then it is Model Exchange too)
+    "WMRController": (description.controller_structure, controller.INPUTS + controller.OUTPUTS, False),
+    "WMRPlant": (description.plant_structure, (), True),
+    "WMRReference": (description.reference_structure, tuple(controller.INPUTS[N_MEASURED:]), False),
 }
+
+
+def fmu_name(model_name, fmi=2):
+    """The file name of a native FMU: ``WMRPlant.fmu`` (FMI 2.0), ``WMRPlant-fmi3.fmu`` (FMI 3.0)."""
+    return f"{model_name}.fmu" if fmi == 2 else f"{model_name}-fmi{fmi}.fmu"
+
+
+def model_structure(model_name):
+    """The description.Structure of the native ``model_name`` (Model Exchange where it has states)."""
+    make_structure, _, model_exchange = MODELS[model_name]
+    return make_structure(model_exchange)
 
 
 # AddressSanitizer + UndefinedBehaviorSanitizer builds (extra_cflags of build_fmu), for the tests
@@ -123,7 +140,7 @@ def _field(var, attributes):
 
 
 def _struct(name, variables, attributes):
-    c_types = {"Real": "double", "Boolean": "fmi2Boolean", "String": "const char *"}
+    c_types = {"Real": "double", "Boolean": "ModelBoolean", "String": "const char *"}
     lines = ["typedef struct {"]
     lines += [f"    {c_types[v.type]} {_field(v, attributes)}; /* {v.name} [{v.unit}] */" for v in variables]
     if not variables:
@@ -133,15 +150,18 @@ def _struct(name, variables, attributes):
 
 def generated_sources(model_name, guid):
     """{file name: bytes} of config.h and variables.c for ``model_name``."""
-    make_variables, _, signals = MODELS[model_name]
-    variables = make_variables()
+    _, signals, _ = MODELS[model_name]
+    variables = model_structure(model_name).variables
     attributes = {s.name: s.attribute for s in signals}
     by_causality = {c: [v for v in variables if v.causality == c] for c in ("input", "output", "parameter")}
+    names = [v.name for v in variables]
+    states = [names.index(v.derivative) for v in variables if v.derivative is not None]
     header = ["/* generated by fmu_src/native_build.py from the Python parameter and signal tables: do not edit */",
               "#ifndef CONFIG_H", "#define CONFIG_H", "", "#include <stddef.h>", "",
-              '#include "fmi2TypesPlatform.h"', "",
               f"#define MODEL_NAME {_c_string(model_name)}", f"#define INSTANTIATION_TOKEN {_c_string(guid)}",
               f"#define N_VARIABLES {len(variables)}",
+              f"#define N_STATES {len(states)} /* continuous states (Model Exchange) */",
+              "#define STATE_REFERENCES {" + ", ".join(str(i) for i in states) + "}",
               "#define LOG_CATEGORIES {" + ", ".join(_c_string(name) for name, _ in description.LOG_CATEGORIES) + "}",
               ""]
     for struct, causality in (("Inputs", "input"), ("Outputs", "output"), ("Parameters", "parameter")):
@@ -161,8 +181,10 @@ def generated_sources(model_name, guid):
         low = -float("inf") if v.low is None else v.low
         high = float("inf") if v.high is None else v.high
         choices = f"CHOICES_{_field_name(v.name)}" if v.name in CHOICES else "NULL"
+        offset = (str(states.index(names.index(v.derivative))) if v.causality == "local"
+                  else f"offsetof({struct_of[v.causality]}, {_field(v, attributes)})")
         table.append(f"    /* {reference} */ {{{_c_string(v.name)}, TYPE_{v.type.upper()}, "
-                     f"CAUSALITY_{v.causality.upper()}, offsetof({struct_of[v.causality]}, {_field(v, attributes)}), "
+                     f"CAUSALITY_{v.causality.upper()}, {offset}, "
                      f"{_c_double(start)}, {_c_string(v.start if v.type == 'String' else '')}, "
                      f"{_c_double(low)}, {_c_double(high)}, {int(bool(v.strict))}, {choices}, {_c_string(v.unit)}}},")
     table += ["};", ""]
@@ -173,19 +195,32 @@ def _field_name(name):
     return name.replace(".", "_").replace("-", "_")
 
 
-def source_files(model_name):
-    """The translation units of ``model_name`` (listed in <SourceFiles>, compiled in this order)."""
-    return ("fmi2Functions.c", "model.c", *(name for name in LIBRARIES[model_name] if name.endswith(".c")),
-            "variables.c")
+def source_files(model_name, fmi=2):
+    """The translation units of ``model_name`` (listed in the description, compiled in this order)."""
+    return (f"fmi{fmi}Functions.c", "instance.c", "model.c",
+            *(name for name in LIBRARIES[model_name] if name.endswith(".c")), "variables.c")
 
 
-def hand_written_sources(model_name, model_dir=None):
+def hand_written_sources(model_name, model_dir=None, fmi=2):
     """{file name: bytes} of the glue, the model, its libraries and the standard headers (flat, as in
     sources/); the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
-    files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS}
-    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE + LIBRARIES[model_name]})
+    files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS[fmi]}
+    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE[fmi] + LIBRARIES[model_name]})
     files.update({name: (Path(model_dir or NATIVE / model_name) / name).read_bytes() for name in MODEL_FILES})
     return files
+
+
+def _description(model_name, fmi, units):
+    """A function of the GUID giving modelDescription.xml of FMI version ``fmi``."""
+    structure = model_structure(model_name)
+    model_exchange = MODELS[model_name][2]
+    tool = "wmr-ismc native (C99)"
+    if fmi == 3:
+        return lambda guid: fmi3_description.model_description(model_name, structure, guid,
+                                                               f"{tool} + fmu_src/native_build.py", model_exchange)
+    skeleton = description.skeleton(model_name, structure.variables, tool, units, model_exchange)
+    return lambda guid: description.rewrite(skeleton, structure.variables, structure.initial, guid,
+                                            structure.output_dependencies, structure.derivative_dependencies)
 
 
 # -- compiling ------------------------------------------------------------------------------
@@ -202,10 +237,12 @@ def compile_binary(sources_dir, units, output, compiler, flags, extra_flags=()):
     return Path(sources_dir) / output
 
 
-def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
-    """Build the native ``model_name``.fmu into ``out_dir``; returns its path.
+def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
+    """Build the native ``model_name`` FMU of FMI version ``fmi`` into ``out_dir``; returns its path
+    (:func:`fmu_name`).
 
-    ``extra_cflags`` are added to the linux64 compile only (e.g. sanitizers for the tests);
+    ``extra_cflags`` are added to the linux64 compile (e.g. sanitizers for the tests; such a test
+    build has no win64 binary);
     ``model_dir`` replaces ``fmu_src/native/<model_name>/`` (model.c and model_state.h).
 
     Raises
@@ -216,15 +253,13 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
     compiler = c_compiler()
     if compiler is None:
         raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
-    make_variables, make_dependencies, _ = MODELS[model_name]
-    variables, dependencies = make_variables(), make_dependencies()
-    units = source_files(model_name)
-    skeleton = description.skeleton(model_name, variables, "wmr-ismc native (C99)", units)
-
-    def xml(guid):
-        return description.rewrite(skeleton, variables, dependencies, guid=guid)
-
-    sources = hand_written_sources(model_name, model_dir)
+    if fmi not in FMI_VERSIONS:
+        raise ValueError(f"FMI version {fmi!r}: the native FMUs are built for {', '.join(map(str, FMI_VERSIONS))}")
+    units = source_files(model_name, fmi)
+    xml = _description(model_name, fmi, units)
+    sources = hand_written_sources(model_name, model_dir, fmi)
+    if fmi == 3:  # FMI 3.0 lists the sources of a source FMU here, not in the model description
+        sources["buildDescription.xml"] = fmi3_description.build_description(model_name, units)
     digest = hashlib.sha256(xml(""))
     for name, data in sorted({**sources, **generated_sources(model_name, "")}.items()):
         digest.update(name.encode() + b"\0" + data + b"\0")
@@ -234,23 +269,26 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None):
 
     entries = {"modelDescription.xml": xml(guid)}
     entries.update({f"sources/{name}": data for name, data in sources.items()})
+    platforms = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}[fmi]
     with tempfile.TemporaryDirectory(prefix="wmr_native_") as tmp:
         work = Path(tmp) / "sources"
         work.mkdir()
         for name, data in sources.items():
             (work / name).write_bytes(data)
         linux = compile_binary(work, units, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
-        entries[f"binaries/linux64/{model_name}.so"] = linux.read_bytes()
+        entries[f"binaries/{platforms[0]}/{model_name}.so"] = linux.read_bytes()
         mingw = shutil.which(MINGW)
-        if mingw is not None:
+        if extra_cflags:
+            pass  # a test build (sanitizers): linux only
+        elif mingw is not None:
             dll = compile_binary(work, units, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
-            entries[f"binaries/win64/{model_name}.dll"] = dll.read_bytes()
+            entries[f"binaries/{platforms[1]}/{model_name}.dll"] = dll.read_bytes()
         else:
-            log.warning("%s not found: %s.fmu has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
-                        MINGW, model_name)
+            log.warning("%s not found: %s has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
+                        MINGW, fmu_name(model_name, fmi))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"{model_name}.fmu"
+    path = out_dir / fmu_name(model_name, fmi)
     write_zip(path, entries)
-    log.info("wrote %s (native, guid %s)", path, guid)
+    log.info("wrote %s (native, FMI %d.0, guid %s)", path, fmi, guid)
     return path

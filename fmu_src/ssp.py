@@ -74,6 +74,8 @@ def system_structure(components, name="WMRSystem", values=None, parameter_set="d
                                   type="application/x-fmu-sharedlibrary")
         connectors = ET.SubElement(component, "ssd:Connectors")
         for v in variables:
+            if v.causality not in _KIND:
+                continue  # a local (the derivative of a state): not a connector
             connector = ET.SubElement(connectors, "ssd:Connector", name=v.name, kind=_KIND[v.causality])
             ET.SubElement(connector, f"ssc:{v.type}")
         bindings = ET.SubElement(ET.SubElement(component, "ssd:ParameterBindings"), "ssd:ParameterBinding")

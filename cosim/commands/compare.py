@@ -85,7 +85,7 @@ COLUMNS = (
 
 
 def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
-            override_constraints=False, runtime="native", variants=VARIANTS, progress=False):
+            override_constraints=False, runtime="native", fmi=2, variants=VARIANTS, progress=False):
     """Run the variants on a scenario; write overlays and comparison.md into the output folder.
 
     Parameters
@@ -102,6 +102,8 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
         Passed on to each run.
     runtime : {'native', 'python'}
         The FMUs, as for :func:`cosim.commands.run.run`.
+    fmi : {2, 3}
+        Their FMI version, as for :func:`cosim.commands.run.run`.
     variants : sequence of Variant
     progress : bool
         A progress bar per run (on a terminal).
@@ -121,7 +123,7 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
         settings[variant.name] = (overrides, chosen.controller)
         summaries[variant.name] = run_command.run(
             scenario=chosen, stop=stop, step=step, engine=engine, out=out / variant.name, fmu_dir=fmu_dir,
-            override_constraints=override_constraints, plot=False, runtime=runtime, progress=progress,
+            override_constraints=override_constraints, plot=False, runtime=runtime, fmi=fmi, progress=progress,
             observer=chosen.controller["switch.observer"], aux=chosen.controller["switch.aux"])
         runs[variant.name] = results.read(out / variant.name / "results.csv")
     plots.plot_comparison(runs, out, tau_max=base.plant["limit.tau_max"])
@@ -232,6 +234,6 @@ def register(subparsers):
 def _main(args):
     summaries = compare(scenario=args.scenario, out=args.out, stop=args.stop, step=args.step, engine=args.engine,
                         fmu_dir=args.fmu_dir, override_constraints=args.override_constraints, runtime=args.runtime,
-                        progress=True)
+                        fmi=args.fmi, progress=True)
     print(table(summaries))
     return 0

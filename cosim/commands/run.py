@@ -17,8 +17,9 @@ from wmr_ismc.controller.parameters import LAWS
 from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
 from ..config import scenario as scenarios
-from ..engine import inprocess
-from ..engine.runners import ENGINES, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
+from ..engine import inprocess, kernel
+from ..engine.master import stepping_loop
+from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
 from . import common
@@ -29,7 +30,8 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal"):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal", fmi=2,
+        loop="auto"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -59,6 +61,11 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     reference : {'internal', 'fmu'}
         The controller's own trajectory (two FMUs), or WMRReference.fmu generating it into the
         controller's desired.* inputs (three FMUs: reference -> controller <- plant).
+    fmi : {2, 3}
+        FMI version of the FMUs (3: native only, fmpy engine only); summary.json records it.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop of the fmpy engine (:func:`cosim.engine.master.stepping_loop`): the
+        compiled kernel where a C compiler is found (FMI 2.0); summary.json records which ran.
 
     Returns
     -------
@@ -77,17 +84,20 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     bound, label = largest_sample_period(sc.controller)
     if sc.step > bound:
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
-    runtime = resolve_runtime(runtime) if engine != "inprocess" else None
-    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference)
+    runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
     out = Path(out) if out is not None else default_out(sc.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
-             sc.name, engine, f", {runtime} FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
+             sc.name, engine, f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time,
+             out)
     bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
     try:
-        with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
-            wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+        with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
+            # the fmpy master hands over blocks of rows, which the kernel formats
+            rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
+            wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
     finally:
         if bar is not None:
             bar.close()
@@ -98,8 +108,10 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
                    record_interval_s=sc.record_interval, step_bound_s=bound)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
+        summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
     if runtime is not None:
         summary["runtime"] = runtime
+        summary["fmi"] = fmi
         summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
@@ -145,11 +157,14 @@ def _json_safe(summary):
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()}
 
 
-def add_runtime_argument(parser):
-    """The ``--runtime`` option of the commands that run the FMUs."""
+def add_runtime_argument(parser, fmi=True):
+    """The ``--runtime`` (and ``--fmi``) options of the commands that run the FMUs."""
     parser.add_argument("--runtime", choices=RUNTIMES, default="native",
                         help="FMUs to run: native (C, default; python where no C compiler is found) or python "
                              "(pythonfmu)")
+    if fmi:
+        parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                            help="FMI version of the FMUs: 2 (default) or 3 (native runtime and fmpy engine only)")
 
 
 def register(subparsers):
@@ -186,6 +201,7 @@ def _main(args):
                   controller=args.controller, engine=args.engine, out=args.out,
                   record_interval=args.record_interval, progress=True,
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
-                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime, reference=args.reference)
+                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime, reference=args.reference,
+                  fmi=args.fmi)
     print(result_line(summary, args.out or default_out(summary["scenario"])))
     return 0

@@ -73,7 +73,7 @@ def _main(args):
     summary = sweep.run(scenario=args.scenario, spec=args.spec, out=args.out, workers=args.workers,
                         scheduler=args.scheduler, stop=args.stop, fmu_dir=args.fmu_dir,
                         retry_errors=args.retry_errors, progress=True, report=args.report,
-                        case_timeout=args.case_timeout, runtime=args.runtime)
+                        case_timeout=args.case_timeout, runtime=args.runtime, fmi=args.fmi)
     counts = ", ".join(f"{n} {status}" for status, n in summary["counts"].items() if n)
     print(f"sweep {summary['sweep']} on {summary['scenario']}: {summary['cases']} cases ({counts}; "
           f"{summary['skipped']} from an earlier run), success rate {100 * summary['success_rate']:.1f} %; "
