@@ -1,6 +1,7 @@
 """Linear analysis of the velocity loop: analytic poles, cross-checks, margins, nonlinear agreement, report."""
 
 import json
+import logging
 import math
 import re
 
@@ -192,11 +193,16 @@ def test_frequency_response_fmus_matches_whole_loop_bode_below_bandwidth(fmu_pat
     assert rows[0]["gain_db_measured"] - rows[0]["gain_db_velocity_loop"] < -4.0
 
 
-def test_predicted_step_limit_confirmed_by_fmus(fmu_paths, lm):
+def test_predicted_step_limit_confirmed_by_fmus(fmu_paths, lm, caplog):
     h_star = linear.full_largest_stable_step(lm)
     assert h_star == pytest.approx(0.03, rel=0.01)  # the velocity loop's K/L, nudged by the kinematic loop
-    rows = linear.stability_check("paper-circle", h_star=h_star, factors=(0.9, 1.1), stop_time=1.5,
-                                  backend=linear.fmu_backend(fmu_paths))
+    with caplog.at_level(logging.DEBUG, logger="wmr_ismc"):
+        rows = linear.stability_check("paper-circle", h_star=h_star, factors=(0.9, 1.1), stop_time=1.5,
+                                      backend=linear.fmu_backend(fmu_paths))
+    # both steps are past the bound under the torque limit (0.0197 s): the controller says so,
+    # and the check, which chose them, keeps that at debug level
+    probed = [r for r in caplog.records if "the largest sample period these gains tolerate" in r.getMessage()]
+    assert len(probed) >= 2 and {r.levelno for r in probed} == {logging.DEBUG}, probed
     below, above = rows
     assert below["spectral_radius_whole_loop"] < 1.0 < above["spectral_radius_whole_loop"]
     assert below["growth"] < 0.2 and not below["saturated"]

@@ -28,6 +28,18 @@ from .whole_loop import (
 )
 
 log = logging.getLogger(__name__)
+# The checks step past the controller's sample-period bound on purpose (the stability check
+# brackets the small-signal limit); its step warning says so at every such run, to a user who
+# did not choose that step. It is kept at debug level (-v).
+STEP_WARNING = "the largest sample period these gains tolerate"
+
+
+class _ProbedStepWarnings(logging.Filter):
+    def filter(self, record):
+        if STEP_WARNING in record.getMessage():
+            log.debug("%s (a step chosen by the check)", record.getMessage())
+            return False
+        return True
 
 
 def inprocess_backend(scenario, step, stop_time, injection=None):
@@ -93,10 +105,15 @@ def fmu_backend(fmus):
                       ("plant", "tau.left"): lambda t: injection(t)[1]}
         # The plant's tau_applied read at t_k is what it applied over [t_k-1, t_k]; run one step
         # more and shift it, so that row k holds the torque over [t_k, t_k+1] as in inprocess_backend.
-        master.simulate(paths, (n + 1) * step, step, parameters={"controller": master.controller_values(sc.controller),
-                                                                 "plant": dict(sc.plant)},
-                        order=["plant", "controller"], record=FMU_RECORD, on_row=lambda t, r: rows.append(list(r)),
-                        inject=inject)
+        probed = _ProbedStepWarnings()
+        master.log.addFilter(probed)
+        try:
+            master.simulate(paths, (n + 1) * step, step,
+                            parameters={"controller": master.controller_values(sc.controller), "plant": dict(sc.plant)},
+                            order=["plant", "controller"], record=FMU_RECORD, on_row=lambda t, r: rows.append(list(r)),
+                            inject=inject)
+        finally:
+            master.log.removeFilter(probed)
         data = np.array(rows)
         return {"time": np.arange(n + 1) * step, "tau_c": data[:n + 1, 0:2], "tau_applied": data[1:, 2:4],
                 "nu": data[:n + 1, 4:6]}
