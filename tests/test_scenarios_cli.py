@@ -90,6 +90,11 @@ def test_a_settled_run_says_when_in_its_result_line(tmp_path):
     settled = re.search(r"within 1 cm from t = (\S+) s;", done.stdout)
     assert settled and float(settled.group(1)) == pytest.approx(summary["settle_time_1cm_s"], rel=5e-4, abs=1e-12)
     assert done.stdout.rstrip().endswith(f"files in {Path('results') / 'observer-check'}/")
+    # it starts on its reference and never reaches the torque limit: the command is not named beside the
+    # applied torque (paper-circle's line, which saturates, names it: the test above)
+    assert summary["saturated_time_fraction"] == 0
+    applied = re.search(r"max \|tau applied\| (\S+) N m; files", done.stdout)
+    assert applied and float(applied.group(1)) == pytest.approx(summary["tau_applied_abs_max_Nm"], rel=5e-4)
 
 
 @pytest.mark.parametrize("command", ["", "run", "compare", "analyze", "sweep", "tune", "build", "info", "validate"])

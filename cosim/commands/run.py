@@ -129,10 +129,13 @@ def result_line(summary, out):
     settle, late = summary["settle_time_1cm_s"], summary["pos_err_late_max_m"]
     settled = f"within 1 cm from t = {settle:.4g} s" if math.isfinite(settle) else "not settled within 1 cm"
     late = f"{1e3 * late:.4g} mm" if late < 0.1 else f"{late:.4g} m"
+    applied, commanded = summary["tau_applied_abs_max_Nm"], summary["tau_commanded_abs_max_Nm"]
+    # the command only where the limit cut it: else it says nothing the applied torque does not (a row
+    # records the torque applied over the step before it, so the two maxima differ a little)
+    clipped = f" (commanded {commanded:.4g} N m)" if summary["saturated_time_fraction"] > 0 else ""
     return (f"{summary['scenario']}: {settled}; late position error {late}, "
             f"late heading error {summary['heading_err_late_max_rad']:.4g} rad; max |tau applied| "
-            f"{summary['tau_applied_abs_max_Nm']:.4g} N m (commanded {summary['tau_commanded_abs_max_Nm']:.4g} N m); "
-            f"files in {Path(out)}/")
+            f"{applied:.4g} N m{clipped}; files in {Path(out)}/")
 
 
 def _fit_to_step(sc, step, stop, record_interval):
