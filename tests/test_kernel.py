@@ -1,8 +1,9 @@
-"""The compiled stepping kernel of the master: bit-identical to the Python loop, its number
-formatting identical to Python's, the GIL released, the cache keyed, sanitizer-clean.
+"""The compiled stepping kernel of the master: bit-identical to the Python loop (FMI 2.0 and 3.0),
+its number formatting identical to Python's, the GIL released, the cache keyed, sanitizer-clean.
 
 The failure cases (fmi2Error, fmi2Discard, NaN mid-run) through both loops are in
-test_reliability.py, next to the failing FMU they use.
+test_reliability.py, next to the failing FMU they use; the FMI 3.0 one (fmi3Discard of a diverging
+controller) is here.
 """
 
 import json
@@ -59,11 +60,16 @@ def _scenario_runner(sc, fmus, algorithm):
     return lambda **kw: master.run(sc, fmus=fmus, algorithm=algorithm, **kw)
 
 
+NATIVE_PAIRS = {2: "native_fmu_paths", 3: "native_fmi3_paths"}  # FMI version: the fixture of its native FMUs
+
+
+@pytest.mark.parametrize("fmi", sorted(NATIVE_PAIRS))
 @pytest.mark.parametrize("algorithm", master.ALGORITHMS)
 @pytest.mark.parametrize("name", scenarios.builtin_names())
-def test_native_results_csv_is_bit_identical_to_the_python_loop(name, algorithm, native_fmu_paths, tmp_path):
+def test_native_results_csv_is_bit_identical_to_the_python_loop(name, algorithm, fmi, request, tmp_path):
     sc = scenarios.load(name)  # full length
-    fmus = {k: native_fmu_paths[k] for k in ("controller", "plant")}
+    paths = request.getfixturevalue(NATIVE_PAIRS[fmi])
+    fmus = {k: paths[k] for k in ("controller", "plant")}
     run = _scenario_runner(sc, fmus, algorithm)
     through_kernel = _csv(tmp_path / "kernel.csv", master.RECORDED, run, "kernel")
     through_python = _csv(tmp_path / "python.csv", master.RECORDED, run, "python")
@@ -83,6 +89,28 @@ def test_pythonfmu_results_csv_is_bit_identical_to_the_python_loop(name, algorit
     assert through_kernel == _csv(tmp_path / "python.csv", master.RECORDED, run, "python")
 
 
+# the literal law without anti-windup diverges on paper-circle (test_closed_loop.py): the controller
+# refuses the step from t = 0.491 s with fmi3Discard, inside a chunk of the kernel, between record points
+DIVERGING = {"stop_time": 20.0, "controller": {"switch.anti_windup": False, "switch.aux": False}}
+
+
+@pytest.mark.parametrize("algorithm", master.ALGORITHMS)
+def test_an_fmi3_discard_stops_both_loops_with_the_same_error_time_and_rows(algorithm, native_fmi3_paths, tmp_path):
+    sc = scenarios.load("paper-circle").replace(**DIVERGING)
+    fmus = {k: native_fmi3_paths[k] for k in ("controller", "plant")}
+    outcome = {}
+    for loop in ("kernel", "python"):
+        with pytest.raises(master.FmuError) as caught:
+            _csv(tmp_path / f"{loop}.csv", master.RECORDED, _scenario_runner(sc, fmus, algorithm), loop)
+        outcome[loop] = (str(caught.value), caught.value.time, caught.value.component,
+                         (tmp_path / f"{loop}.csv").read_bytes())
+    message, t, component, rows = outcome["kernel"]
+    assert outcome["kernel"] == outcome["python"]
+    assert component == "controller" and "fmi3DoStep returned discard" in message and "diverged" in message, message
+    assert 0.0 < t < sc.stop_time
+    assert rows.count(b"\n") == round(t / sc.step) // sc.record_every + 2  # header, t = 0 .. the failed step's t
+
+
 def test_the_linear_analysis_injection_is_bit_identical_to_the_python_loop(native_fmu_paths):
     sc = scenarios.load("paper-circle")
     fmus = {k: native_fmu_paths[k] for k in ("controller", "plant")}
@@ -100,13 +128,15 @@ def test_the_linear_analysis_injection_is_bit_identical_to_the_python_loop(nativ
     assert not np.array_equal(rows["kernel"][:, 1], rows["kernel"][:, 2])
 
 
-def test_cli_run_through_the_kernel_equals_the_python_loop_and_says_which_ran(native_fmu_paths, tmp_path):
+@pytest.mark.parametrize("fmi", sorted(NATIVE_PAIRS))
+def test_cli_run_through_the_kernel_equals_the_python_loop_and_says_which_ran(fmi, request, tmp_path):
     from wmr_ismc.cosim.commands import run as run_command
 
-    fmu_dir = Path(native_fmu_paths["controller"]).parent.parent
-    summaries = {loop: run_command.run("observer-check", out=tmp_path / loop, fmu_dir=fmu_dir, plot=False, loop=loop)
-                 for loop in ("kernel", "python")}
+    fmu_dir = Path(request.getfixturevalue(NATIVE_PAIRS[fmi])["controller"]).parent.parent
+    summaries = {loop: run_command.run("observer-check", out=tmp_path / loop, fmu_dir=fmu_dir, plot=False, loop=loop,
+                                       fmi=fmi) for loop in ("kernel", "python")}
     assert summaries["kernel"]["master_loop"] == "kernel" and summaries["python"]["master_loop"] == "python"
+    assert summaries["kernel"]["fmi"] == fmi
     assert (tmp_path / "kernel" / "results.csv").read_bytes() == (tmp_path / "python" / "results.csv").read_bytes()
 
 
@@ -183,28 +213,30 @@ from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import kernel, master
 from wmr_ismc.cosim.engine.wiring import controller_values
 from wmr_ismc.cosim.records import csv_file
-fmus = {"controller": sys.argv[1], "plant": sys.argv[2]}
+pairs = [{"controller": c, "plant": p} for c, p in zip(sys.argv[1::2], sys.argv[2::2])]  # FMI 2.0, FMI 3.0
 sc = scenario.load("paper-circle").replace(stop_time=2.0)
-for algorithm in master.ALGORITHMS:
-    blocks = []
-    master.run(sc, fmus=fmus, algorithm=algorithm, on_rows=blocks.append, loop="kernel")
-    rows = np.concatenate(blocks)
-    assert kernel.format_rows(rows) == csv_file.format_rows(rows)
+for fmus in pairs:
+    for algorithm in master.ALGORITHMS:
+        blocks = []
+        master.run(sc, fmus=fmus, algorithm=algorithm, on_rows=blocks.append, loop="kernel")
+        rows = np.concatenate(blocks)
+        assert len(rows) == sc.steps // sc.record_every + 1
+        assert kernel.format_rows(rows) == csv_file.format_rows(rows)
 values = np.random.default_rng(1).integers(0, 2 ** 64, size=4000, dtype=np.uint64).view(np.float64).reshape(-1, 8)
 assert kernel.format_rows(values) == csv_file.format_rows(values)
 print("ok", kernel.library()._name)
 """
 
 
-def test_the_kernel_under_sanitizers_runs_a_scenario_cleanly(native_fmu_paths, tmp_path):
+def test_the_kernel_under_sanitizers_runs_a_scenario_cleanly(native_fmu_paths, native_fmi3_paths, tmp_path):
     env = native_build.sanitizer_environment()
     if env is None:
         pytest.skip("the compiler has no AddressSanitizer runtime")
     env[kernel.FLAGS_VARIABLE] = " ".join(native_build.SANITIZER_FLAGS)
     env["WMR_ISMC_CACHE"] = str(tmp_path / "cache")
-    done = subprocess.run([sys.executable, "-c", SANITIZED_RUN, str(native_fmu_paths["controller"]),
-                           str(native_fmu_paths["plant"])], capture_output=True, text=True, env=env, timeout=600,
-                          cwd=tmp_path)
+    pairs = [str(paths[k]) for paths in (native_fmu_paths, native_fmi3_paths) for k in ("controller", "plant")]
+    done = subprocess.run([sys.executable, "-c", SANITIZED_RUN, *pairs], capture_output=True, text=True, env=env,
+                          timeout=600, cwd=tmp_path)
     found = [line for line in done.stderr.splitlines() if any(s in line for s in native_build.SANITIZER_REPORTS)]
     assert not found, "\n".join(found[:20])
     assert done.returncode == 0 and done.stdout.startswith("ok "), done.stderr[-3000:]

@@ -9,16 +9,17 @@
    Real value read for finiteness, and says where and why it stopped.
 
    Only the small functions under "FMI shims" know an FMI version: a component carries a
-   version tag and the function pointers of its version; FMI 3.0 adds its own members and one
-   case to each shim. C99, no globals: everything lives in the caller's structs. */
+   version tag and the function pointers of its version (FMI 2.0 or 3.0), and each shim has one
+   case per version. C99, no globals: everything lives in the caller's structs. */
 
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
 #include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
 
-enum { KERNEL_FMI2 = 2 };                                      /* KernelComponent.version */
+enum { KERNEL_FMI2 = 2, KERNEL_FMI3 = 3 };                     /* KernelComponent.version */
 enum { TYPE_REAL = 0, TYPE_INTEGER = 1, TYPE_BOOLEAN = 2 };    /* KernelOp.type */
 enum { OP_GET = 0, OP_SET = 1, OP_STEP = 2, OP_ADD = 3 };      /* KernelOp.kind */
 /* KernelStop.reason */
@@ -35,16 +36,30 @@ typedef struct {
     fmi2SetBooleanTYPE *set_boolean;
 } Fmi2Calls;
 
+/* in the order of Fmi2Calls: the Python side fills either from the same list of names */
 typedef struct {
-    int32_t version;   /* KERNEL_FMI2; FMI 3.0: KERNEL_FMI3 and an Fmi3Calls member below */
-    void *instance;    /* the fmi2Component */
-    Fmi2Calls fmi2;
+    fmi3DoStepTYPE *do_step;
+    fmi3GetFloat64TYPE *get_float64;
+    fmi3SetFloat64TYPE *set_float64;
+    fmi3GetInt32TYPE *get_int32;
+    fmi3SetInt32TYPE *set_int32;
+    fmi3GetBooleanTYPE *get_boolean;
+    fmi3SetBooleanTYPE *set_boolean;
+} Fmi3Calls;
+
+typedef struct {
+    int32_t version;   /* KERNEL_FMI2 or KERNEL_FMI3: which member of calls is valid */
+    void *instance;    /* the fmi2Component or fmi3Instance */
+    union {
+        Fmi2Calls fmi2;
+        Fmi3Calls fmi3;
+    } calls;
 } KernelComponent;
 
 typedef struct {
     int32_t kind;       /* OP_GET, OP_SET, OP_STEP, OP_ADD */
     int32_t component;  /* index into the components */
-    int32_t type;       /* TYPE_* of the values */
+    int32_t type;       /* TYPE_* of the values (FMI 3.0: Float64, Int32, Boolean) */
     int32_t check;      /* OP_GET: 1 to check the Real values for finiteness */
     size_t n;           /* values (OP_ADD: terms) */
     const fmi2ValueReference *vr;
@@ -77,39 +92,77 @@ typedef struct {
 static int32_t component_step(const KernelComponent *c, double t, double h)
 {
     switch (c->version) {
-    case KERNEL_FMI2: return (int32_t)c->fmi2.do_step(c->instance, t, h, fmi2True);
+    case KERNEL_FMI2: return (int32_t)c->calls.fmi2.do_step(c->instance, t, h, fmi2True);
+    case KERNEL_FMI3: {
+        /* what fmi3DoStep reports back: the master ignores it, as its Python loop does */
+        fmi3Boolean event_handling_needed, terminate_simulation, early_return;
+        fmi3Float64 last_successful_time;
+        return (int32_t)c->calls.fmi3.do_step(c->instance, t, h, fmi3True, &event_handling_needed,
+                                              &terminate_simulation, &early_return, &last_successful_time);
+    }
     default: return fmi2Fatal;
     }
 }
 
+/* the fmi3Status codes 0-4 are those of fmi2Status: the callers compare with fmi2Warning */
 static int32_t component_get(const KernelComponent *c, int32_t type, const fmi2ValueReference *vr, size_t n,
                              void *values)
 {
-    if (c->version != KERNEL_FMI2) return fmi2Fatal;
-    switch (type) {
-    case TYPE_REAL: return (int32_t)c->fmi2.get_real(c->instance, vr, n, (fmi2Real *)values);
-    case TYPE_INTEGER: return (int32_t)c->fmi2.get_integer(c->instance, vr, n, (fmi2Integer *)values);
-    case TYPE_BOOLEAN: return (int32_t)c->fmi2.get_boolean(c->instance, vr, n, (fmi2Boolean *)values);
-    default: return fmi2Fatal;
+    if (c->version == KERNEL_FMI2) {
+        const Fmi2Calls *f = &c->calls.fmi2;
+        switch (type) {
+        case TYPE_REAL: return (int32_t)f->get_real(c->instance, vr, n, (fmi2Real *)values);
+        case TYPE_INTEGER: return (int32_t)f->get_integer(c->instance, vr, n, (fmi2Integer *)values);
+        case TYPE_BOOLEAN: return (int32_t)f->get_boolean(c->instance, vr, n, (fmi2Boolean *)values);
+        default: return fmi2Fatal;
+        }
     }
+    if (c->version == KERNEL_FMI3) {
+        const Fmi3Calls *f = &c->calls.fmi3;
+        const fmi3ValueReference *vr3 = (const fmi3ValueReference *)vr;
+        switch (type) {  /* scalars only: nValues = nValueReferences */
+        case TYPE_REAL: return (int32_t)f->get_float64(c->instance, vr3, n, (fmi3Float64 *)values, n);
+        case TYPE_INTEGER: return (int32_t)f->get_int32(c->instance, vr3, n, (fmi3Int32 *)values, n);
+        case TYPE_BOOLEAN: return (int32_t)f->get_boolean(c->instance, vr3, n, (fmi3Boolean *)values, n);
+        default: return fmi2Fatal;
+        }
+    }
+    return fmi2Fatal;
 }
 
 static int32_t component_set(const KernelComponent *c, int32_t type, const fmi2ValueReference *vr, size_t n,
                              const void *values)
 {
-    if (c->version != KERNEL_FMI2) return fmi2Fatal;
-    switch (type) {
-    case TYPE_REAL: return (int32_t)c->fmi2.set_real(c->instance, vr, n, (const fmi2Real *)values);
-    case TYPE_INTEGER: return (int32_t)c->fmi2.set_integer(c->instance, vr, n, (const fmi2Integer *)values);
-    case TYPE_BOOLEAN: return (int32_t)c->fmi2.set_boolean(c->instance, vr, n, (const fmi2Boolean *)values);
-    default: return fmi2Fatal;
+    if (c->version == KERNEL_FMI2) {
+        const Fmi2Calls *f = &c->calls.fmi2;
+        switch (type) {
+        case TYPE_REAL: return (int32_t)f->set_real(c->instance, vr, n, (const fmi2Real *)values);
+        case TYPE_INTEGER: return (int32_t)f->set_integer(c->instance, vr, n, (const fmi2Integer *)values);
+        case TYPE_BOOLEAN: return (int32_t)f->set_boolean(c->instance, vr, n, (const fmi2Boolean *)values);
+        default: return fmi2Fatal;
+        }
     }
+    if (c->version == KERNEL_FMI3) {
+        const Fmi3Calls *f = &c->calls.fmi3;
+        const fmi3ValueReference *vr3 = (const fmi3ValueReference *)vr;
+        switch (type) {
+        case TYPE_REAL: return (int32_t)f->set_float64(c->instance, vr3, n, (const fmi3Float64 *)values, n);
+        case TYPE_INTEGER: return (int32_t)f->set_int32(c->instance, vr3, n, (const fmi3Int32 *)values, n);
+        case TYPE_BOOLEAN: return (int32_t)f->set_boolean(c->instance, vr3, n, (const fmi3Boolean *)values, n);
+        default: return fmi2Fatal;
+        }
+    }
+    return fmi2Fatal;
 }
 
-/* a value of the given type as a double (FMI 2.0 Integer and Boolean are both int) */
-static double as_double(int32_t type, const void *values, size_t i)
+/* value i of a getter's array as a double: FMI 2.0 Integer and Boolean are both int, FMI 3.0
+   Int32 is int32_t and its Boolean a C bool */
+static double as_double(const KernelComponent *c, int32_t type, const void *values, size_t i)
 {
-    return type == TYPE_REAL ? ((const fmi2Real *)values)[i] : (double)((const fmi2Integer *)values)[i];
+    if (type == TYPE_REAL) return ((const double *)values)[i];
+    if (c->version == KERNEL_FMI3)
+        return type == TYPE_BOOLEAN ? (double)((const fmi3Boolean *)values)[i] : (double)((const fmi3Int32 *)values)[i];
+    return (double)((const fmi2Integer *)values)[i];
 }
 
 /* -- the loop ---------------------------------------------------------------------------------- */
@@ -139,9 +192,10 @@ static int32_t record_row(const KernelComponent *components, const KernelPlan *p
     row[0] = t;
     for (size_t r = 0; r < plan->n_record; r++) {
         const KernelOp *op = &plan->record[r];
-        int32_t status = component_get(&components[op->component], op->type, op->vr, op->n, op->values);
+        const KernelComponent *c = &components[op->component];
+        int32_t status = component_get(c, op->type, op->vr, op->n, op->values);
         if (status > fmi2Warning) return stop_at(stop, k, STOP_RECORD_STATUS, r, status, 0);
-        for (size_t i = 0; i < op->n; i++) row[1 + op->index[i]] = as_double(op->type, op->values, i);
+        for (size_t i = 0; i < op->n; i++) row[1 + op->index[i]] = as_double(c, op->type, op->values, i);
     }
     int32_t bad = first_non_finite(row + 1, plan->width);
     return bad < 0 ? 0 : stop_at(stop, k, STOP_RECORD_NON_FINITE, 0, 0, bad);

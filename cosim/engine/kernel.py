@@ -46,25 +46,30 @@ log = logging.getLogger(__name__)
 
 HERE = Path(__file__).resolve().parent
 SOURCES = ("kernel.c", "kernel_format.c")
-HEADERS = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+HEADERS = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 FLAGS_VARIABLE = "WMR_KERNEL_CFLAGS"
 
-FMI2 = 2
-FMI_VERSIONS = ("2.0",)  # that the kernel steps; FMI 3.0: docs/master.md, "Versions of FMI"
-TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}
+FMI_VERSIONS = {"2.0": 2, "3.0": 3}  # the versions the kernel steps: fmiVersion -> KernelComponent.version
+# the value types of each version (fmi_api.FMI2.types, FMI3.types) as KernelOp.type
+TYPES = {"Real": 0, "Integer": 1, "Boolean": 2, "Float64": 0, "Int32": 1}
 KINDS = {"get": 0, "set": 1, "step": 2, "add": 3}
 CHUNK, DONE, STATUS, NON_FINITE, RECORD_STATUS, RECORD_NON_FINITE, BAD_PLAN = range(7)
-FMI2_CALLS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
-              "fmi2SetBoolean")
 
 
-class Fmi2Calls(ctypes.Structure):
+class Calls(ctypes.Structure):
+    """Fmi2Calls or Fmi3Calls of kernel.c (the same seven pointers): doStep, then the getter and setter
+    of each type of :data:`TYPES` in the order of the version's ``Api.types``."""
     _fields_ = [(name, ctypes.c_void_p) for name in ("do_step", "get_real", "set_real", "get_integer", "set_integer",
                                                      "get_boolean", "set_boolean")]
 
 
+def call_names(api):
+    """The names of the FMI functions of :class:`Calls` in ``api`` (a :class:`.fmi_api.Api`), in its order."""
+    return (api.do_step, *(name for _, getter, setter in api.types.values() for name in (getter, setter)))
+
+
 class Component(ctypes.Structure):
-    _fields_ = [("version", ctypes.c_int32), ("instance", ctypes.c_void_p), ("fmi2", Fmi2Calls)]
+    _fields_ = [("version", ctypes.c_int32), ("instance", ctypes.c_void_p), ("calls", Calls)]
 
 
 class Op(ctypes.Structure):
@@ -186,9 +191,9 @@ def _address(function):
 def _components(instances):
     components = (Component * len(instances))()
     for c, inst in zip(components, instances):
-        c.version, c.instance = FMI2, inst.component
-        for field, name in zip(Fmi2Calls._fields_, FMI2_CALLS):
-            setattr(c.fmi2, field[0], _address(inst.slave.dll[name]))
+        c.version, c.instance = FMI_VERSIONS[inst.api.version], inst.component
+        for (field, _), name in zip(Calls._fields_, call_names(inst.api), strict=True):
+            setattr(c.calls, field, _address(inst.slave.dll[name]))
     return components
 
 
@@ -277,7 +282,7 @@ def kernel_loop(lib, plan, t0, h, steps, every, recorder, on_row, on_rows, progr
 def _raise(reason, stop, plan, recorder, rows, t):
     if reason == STATUS:
         op = plan[stop.op]
-        what = "fmi2DoStep" if op.kind == "step" else op.group.getter if op.kind == "get" else op.group.setter
+        what = op.instance.api.do_step if op.kind == "step" else op.group.getter if op.kind == "get" else op.group.setter
         op.instance.fail(what, stop.status, t)
     if reason == NON_FINITE:
         raise plan[stop.op].group.non_finite_error(t)

@@ -24,8 +24,8 @@ in-process reference :mod:`cosim.engine.inprocess`: the controller's doStep(t, h
 t + h, which the plant has just reached.
 
 Speed: steps 4 and 5 run in the compiled stepping kernel (:mod:`.kernel`, C) on the plan of
-:mod:`.plan`, a chunk of communication points per call; where no C compiler is found (and for
-FMI 3.0 FMUs, which the kernel does not step yet), in the Python loop of :mod:`.plan`. Both call
+:mod:`.plan`, a chunk of communication points per call, FMI 2.0 and 3.0 alike; where no C compiler
+is found, in the Python loop of :mod:`.plan`. Both call
 the FMI functions that fmpy loaded, with value references and values in preallocated ctypes
 arrays shared by the two ends of each connection group, and give bit-identical results
 (docs/master.md). What differs between FMI 2.0 and 3.0 (names, types, initialisation,
@@ -237,7 +237,8 @@ def stepping_loop(loop="auto", fmi_version="2.0"):
     """Which loop :func:`simulate` runs for ``loop``: 'kernel' (the compiled one, :mod:`.kernel`) or
     'python' (:func:`.plan.python_loop`); 'auto' is ``$WMR_MASTER_LOOP`` if set (so that every
     process of a sweep or a benchmark can be switched), else the kernel where it can be built.
-    The kernel steps FMI 2.0 FMUs; FMI 3.0 ones step in the Python loop (docs/master.md)."""
+    The kernel steps the FMI versions of :data:`.kernel.FMI_VERSIONS` (2.0 and 3.0); a system of
+    another (or of mixed versions) steps in the Python loop."""
     if loop == "auto":
         loop = os.environ.get(LOOP_VARIABLE) or "auto"
     if loop not in LOOPS:
