@@ -21,8 +21,8 @@ average. Rows:
   master's kernel. ecos needs libtbb from PyPI ``tbb``: :func:`load_ecospy` preloads it with
   ctypes, so no LD_LIBRARY_PATH is needed (tests/test_hosts.py does the same); the test extra
   installs both.
-- FMI 3.0: the native FMI 3.0 pair through the Python loop beside the FMI 2.0 pair through the
-  same loop (the kernel steps FMI 2.0 only; docs/master.md).
+- FMI 3.0: the native FMI 3.0 pair through both loops and through ``wmr-cosim run --fmi 3``,
+  beside the FMI 2.0 rows of the same loops (issue 19's promise: FMI 3.0 within 10 % of FMI 2.0).
 """
 
 import argparse
@@ -42,6 +42,7 @@ from wmr_ismc.cosim.engine import libcosim as libcosim_engine
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
+from wmr_ismc.cosim.engine.wiring import controller_values
 from wmr_ismc.fmu_src import native_build
 
 
@@ -221,25 +222,26 @@ def main():
 
     with tempfile.TemporaryDirectory() as tmp:
         row("in process (library loop, no FMU)", sc.steps, lambda: inprocess.run(sc, on_row=_drop))
-        for runtime, fmus in (("native", native), ("pythonfmu", python)):
+        for runtime, fmus in (("native", native), ("native FMI 3.0", native3), ("pythonfmu", python)):
             for loop in ("kernel", "python"):
                 row(f"master, {loop} loop, {runtime} FMUs", sc.steps,
                     lambda: master.run(sc, fmus=fmus, on_row=_drop, loop=loop))
         out = Path(tmp) / "out"
         row("wmr-cosim run: in process", sc.steps, lambda: run_counted(sc, args.fmu_dir, out, engine="inprocess"))
-        for loop in ("kernel", "python"):
-            row(f"wmr-cosim run: {loop} loop, native FMUs", sc.steps,
-                lambda: run_counted(sc, args.fmu_dir, out, loop=loop))
-        row("master, python loop, native FMI 3.0 FMUs", sc.steps,
-            lambda: master.run(sc, fmus=native3, on_row=_drop, loop="python"))
+        for label, loop, fmi in (("kernel loop", "kernel", 2), ("kernel loop, FMI 3.0", "kernel", 3),
+                                 ("python loop", "python", 2)):
+            row(f"wmr-cosim run: {label}, native FMUs", sc.steps,
+                lambda: run_counted(sc, args.fmu_dir, out, loop=loop, fmi=fmi))
         native_no_op = build_no_op_native_fmus(tmp)
         python_no_op = build_no_op_fmus(tmp)
         for label, fmus, loop in (("kernel loop, 2 no-op native FMUs", native_no_op, "kernel"),
                                   ("Python loop, 2 no-op native FMUs", native_no_op, "python"),
                                   ("kernel loop, 2 no-op pythonfmu FMUs", python_no_op, "kernel"),
                                   ("Python loop, 2 no-op pythonfmu FMUs", python_no_op, "python")):
+            # the controller's desired.* inputs (issue 17) are left at their start values, as master.run leaves them
             row(f"floor: {label}", sc.steps, lambda: master.simulate(fmus, sc.stop_time, step=sc.step,
-                                                                      order=("plant", "controller"), loop=loop))
+                                                                      order=("plant", "controller"), loop=loop,
+                                                                      parameters={"controller": controller_values({})}))
         for runtime, paths in (("native", native_paths), ("pythonfmu", python_paths)):
             row(f"libcosim, {runtime} FMUs (SSP)", peer.steps,
                 lambda: libcosim_engine.run(peer, paths["ssp"], on_row=_drop))
@@ -275,8 +277,14 @@ def main():
     floor = cost["floor: kernel loop, 2 no-op native FMUs"]
     print(f"the master's own cost per step (kernel, 2 no-op native FMUs, their FMI glue included): {floor * us:.3f} us "
           f"(goal <= 0.3); the real native FMUs' work: {(cost['master, kernel loop, native FMUs'] - floor) * us:.3f} us/step")
-    fmi3 = cost["master, python loop, native FMI 3.0 FMUs"] / cost["master, python loop, native FMUs"]
-    print(f"native FMI 3.0 / FMI 2.0 through the master's Python loop: {fmi3:.3f} (goal of issue 19 <= 1.10)")
+    fmi3 = {what: cost[three] / cost[two] for what, three, two in (
+        ("master, kernel loop", "master, kernel loop, native FMI 3.0 FMUs", "master, kernel loop, native FMUs"),
+        ("master, python loop", "master, python loop, native FMI 3.0 FMUs", "master, python loop, native FMUs"),
+        ("wmr-cosim run, kernel", "wmr-cosim run: kernel loop, FMI 3.0, native FMUs",
+         "wmr-cosim run: kernel loop, native FMUs"))}
+    print(f"native FMI 3.0 / FMI 2.0 (goal of issue 19 <= 1.10): "
+          + ", ".join(f"{what} {ratio:.3f}" for what, ratio in fmi3.items())
+          + f"; load average (1 min) now {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
