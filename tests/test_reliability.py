@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import platform, sharedLibraryExtension
+from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from cli_runner import run_cli
 from wmr_ismc.cosim.engine import master
@@ -326,6 +326,89 @@ FAULTY_XML = '''<?xml version="1.0" encoding="UTF-8"?>
 '''
 
 
+# the same FMU in FMI 3.0 (modes: 1 fmi3Error, 2 fmi3Discard, 3 NaN from fail_at on)
+FAULTY3_C = r"""
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+typedef void (*log_t)(void *env, int status, const char *category, const char *message);
+typedef struct { double u, y, fail_at; int mode; log_t log; void *env; } instance_t;
+
+const char *fmi3GetVersion(void) { return "3.0"; }
+void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, bool visible,
+                                  bool logging, bool event_mode, bool early_return, const unsigned *required,
+                                  size_t n_required, void *env, log_t log, void *intermediate) {
+    instance_t *c = calloc(1, sizeof *c);
+    c->fail_at = 0.5; c->mode = 1; c->log = log; c->env = env;
+    return c;
+}
+void fmi3FreeInstance(void *c) { free(c); }
+int fmi3SetFloat64(instance_t *c, const unsigned *vr, size_t n, const double *v, size_t nv) {
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == 0) c->u = v[i]; else if (vr[i] == 2) c->fail_at = v[i]; else return 3;
+    }
+    return 0;
+}
+int fmi3SetInt32(instance_t *c, const unsigned *vr, size_t n, const int *v, size_t nv) {
+    for (size_t i = 0; i < n; i++) { if (vr[i] == 3) c->mode = v[i]; else return 3; }
+    return 0;
+}
+int fmi3GetFloat64(instance_t *c, const unsigned *vr, size_t n, double *v, size_t nv) {
+    for (size_t i = 0; i < n; i++) v[i] = vr[i] == 0 ? c->u : vr[i] == 1 ? c->y : c->fail_at;
+    return 0;
+}
+int fmi3GetInt32(instance_t *c, const unsigned *vr, size_t n, int *v, size_t nv) {
+    for (size_t i = 0; i < n; i++) v[i] = c->mode;
+    return 0;
+}
+int fmi3DoStep(instance_t *c, double t, double h, bool no_prior, bool *event, bool *terminate, bool *early,
+               double *last) {
+    *event = *terminate = *early = false;
+    *last = t + h;
+    if (t >= c->fail_at - 1e-12) {
+        if (c->mode == 1 || c->mode == 2) {
+            char text[64];
+            snprintf(text, sizeof text, "failing on purpose at t = %g", t);
+            c->log(c->env, c->mode == 1 ? 3 : 2, "logStatusError", text);
+            *last = t;
+            return c->mode == 1 ? 3 : 2;
+        }
+        c->y = NAN;
+    } else {
+        c->y = c->u + t + h;
+    }
+    return 0;
+}
+#define OK_STUB(name) int name(void) { return 0; }
+"""
+
+FAULTY3_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Faulty" instantiationToken="{6f6b0c1e-0000-4000-8000-000000000003}">
+  <CoSimulation modelIdentifier="Faulty" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="4" causality="independent" variability="continuous"/>
+    <Float64 name="u" valueReference="0" causality="input" variability="continuous" start="0"/>
+    <Float64 name="y" valueReference="1" causality="output" variability="continuous"/>
+    <Float64 name="fail_at" valueReference="2" causality="parameter" variability="fixed" start="0.5"/>
+    <Int32 name="mode" valueReference="3" causality="parameter" variability="fixed" start="1"/>
+  </ModelVariables>
+  <ModelStructure><Output valueReference="1"/></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def _faulty3_source():
+    """FAULTY3_C with a do-nothing stub for every other FMI 3.0 function (fmpy binds them all at load)."""
+    from fmpy.fmi3 import FMU3Slave
+
+    defined = {line.split("(")[0].split()[-1].lstrip("*") for line in FAULTY3_C.splitlines() if "fmi3" in line
+               and "(" in line and not line.startswith(" ")}
+    others = sorted(n for n in dir(FMU3Slave) if n.startswith("fmi3") and n not in defined)
+    return FAULTY3_C + "\n".join(f"OK_STUB({name})" for name in others) + "\n"
+
+
 def _zip(path, members):
     with zipfile.ZipFile(path, "w") as zf:
         for name, data in members.items():
@@ -341,6 +424,17 @@ def faulty_fmu(tmp_path_factory):
     _shared_library(tmp, "Faulty", FAULTY_C)
     return _zip(tmp / "Faulty.fmu", {"modelDescription.xml": FAULTY_XML,
                                      f"binaries/{platform}/Faulty{sharedLibraryExtension}":
+                                         (tmp / "Faulty.so").read_bytes()})
+
+
+@pytest.fixture(scope="module")
+def faulty3_fmu(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc to build the failing C FMU")
+    tmp = tmp_path_factory.mktemp("faulty3")
+    _shared_library(tmp, "Faulty", _faulty3_source())
+    return _zip(tmp / "Faulty.fmu", {"modelDescription.xml": FAULTY3_XML,
+                                     f"binaries/{platform_tuple}/Faulty{sharedLibraryExtension}":
                                          (tmp / "Faulty.so").read_bytes()})
 
 
@@ -384,9 +478,8 @@ def test_a_nan_on_a_connection_is_blamed_on_the_fmu_that_produced_it(faulty_fmu,
     assert caught.value.time == pytest.approx(0.5)
 
 
-@pytest.fixture(scope="module")
-def faulty_twin(faulty_fmu, tmp_path_factory):
-    """The failing FMU with its variables renamed (v, z, fail_at_b, mode_b), so both can be recorded."""
+def _twin(fmu, path):
+    """The failing FMU ``fmu`` with its variables renamed (v, z, fail_at_b, mode_b), so both can be recorded."""
     names = {'"u"': '"v"', '"y"': '"z"', '"fail_at"': '"fail_at_b"', '"mode"': '"mode_b"'}
 
     def rename(members):
@@ -395,34 +488,46 @@ def faulty_twin(faulty_fmu, tmp_path_factory):
             xml = xml.replace(f"name={old}", f"name={new}")
         return dict(members, **{"modelDescription.xml": xml.encode()})
 
-    return _variant(faulty_fmu, tmp_path_factory.mktemp("twin") / "Faulty.fmu", rename)
+    return _variant(fmu, path, rename)
+
+
+@pytest.fixture(scope="module")
+def faulty_pairs(faulty_fmu, faulty3_fmu, tmp_path_factory):
+    """{FMI version: (the failing FMU, its twin)}."""
+    return {fmi: (fmu, _twin(fmu, tmp_path_factory.mktemp(f"twin{fmi}") / "Faulty.fmu"))
+            for fmi, fmu in ((2, faulty_fmu), (3, faulty3_fmu))}
 
 
 # parameters of a (the failing FMU) and b (its twin, fed by a's y)
-FAILURES = {"fmi2Error": ({"mode": 1}, {}), "fmi2Discard": ({"mode": 2}, {}),
+FAILURES = {"error": ({"mode": 1}, {}), "discard": ({"mode": 2}, {}),
             "NaN on the connection": ({"mode": 3, "fail_at": 0.5046}, {}),
-            "fmi2Error of the second": ({"fail_at": 10.0}, {"mode_b": 1, "fail_at_b": 0.7331}),
+            "error of the second": ({"fail_at": 10.0}, {"mode_b": 1, "fail_at_b": 0.7331}),
             "NaN recorded only": ({"fail_at": 10.0}, {"mode_b": 3, "fail_at_b": 1.2222})}
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("case", sorted(FAILURES))
-def test_the_kernel_fails_with_the_error_time_and_rows_of_the_python_loop(faulty_fmu, faulty_twin, tmp_path, case,
-                                                                         algorithm):
+def test_the_kernel_fails_with_the_error_time_and_rows_of_the_python_loop(faulty_pairs, tmp_path, case, algorithm,
+                                                                         fmi):
     a, b = FAILURES[case]
+    fmu, twin = faulty_pairs[fmi]
     outcome = {}
     for loop in ("kernel", "python"):
         csv = tmp_path / f"{loop}.csv"
         with pytest.raises(master.FmuError) as caught:
             # recorded every 7th of 3000 steps: failures between record points and inside the kernel's chunks
-            _simulate_into_csv({"a": faulty_fmu, "b": faulty_twin}, csv, stop_time=3.0, step=0.001,
+            _simulate_into_csv({"a": fmu, "b": twin}, csv, stop_time=3.0, step=0.001,
                                connections=[master.Connection("a", "y", "b", "v")],
                                parameters={"a": {"u": 1.0, **a}, "b": {"fail_at_b": 10.0, **b}},
                                record=["y", "z", "mode_b"], record_every=7,
                                algorithm=algorithm, loop=loop)
         outcome[loop] = (str(caught.value), caught.value.time, caught.value.component, csv.read_bytes())
-    print(f"{case}, {algorithm}: {outcome['kernel'][0].splitlines()[0]}")
+    print(f"{case}, {algorithm}, FMI {fmi}.0: {outcome['kernel'][0].splitlines()[0]}")
     assert outcome["kernel"] == outcome["python"]
+    assert f"fmi{fmi}" in outcome["kernel"][0].splitlines()[0]  # the version's own function names
+    if fmi == 3 and case in ("error", "discard"):  # FMI 2.0: this pair's log reaches b's tail (fmpy's logger proxy)
+        assert "failing on purpose at t = 0.5" in outcome["kernel"][0]  # what the FMU logged
     assert outcome["kernel"][3].count(b"\n") > 50  # rows were kept
 
 
