@@ -526,7 +526,7 @@ def test_the_kernel_fails_with_the_error_time_and_rows_of_the_python_loop(faulty
     print(f"{case}, {algorithm}, FMI {fmi}.0: {outcome['kernel'][0].splitlines()[0]}")
     assert outcome["kernel"] == outcome["python"]
     assert f"fmi{fmi}" in outcome["kernel"][0].splitlines()[0]  # the version's own function names
-    if fmi == 3 and case in ("error", "discard"):  # FMI 2.0: this pair's log reaches b's tail (fmpy's logger proxy)
+    if case in ("error", "discard"):  # a's log, not b's (FMI 2.0: fmpy's logger proxy is one for all FMUs)
         assert "failing on purpose at t = 0.5" in outcome["kernel"][0]  # what the FMU logged
     assert outcome["kernel"][3].count(b"\n") > 50  # rows were kept
 

@@ -10,6 +10,7 @@ arguments.
 """
 
 import ctypes
+import weakref
 from dataclasses import dataclass, field
 
 from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -69,22 +70,41 @@ class Api:
 
         Returns the objects that must stay alive while the instance does."""
         if self.version == "2.0":
-            def logger(env, instance_name, status, category, message):
-                on_message(status, message.decode(errors="replace") if message else "")
+            route = _Fmi2Route(on_message)
 
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            def logger(env, instance_name, status, category, message):
+                # fmpy's proxy keeps one logger for the process (the last one given): the FMU's
+                # componentEnvironment says whose message it is
+                target = _FMI2_ROUTES.get(env)
+                (target.on_message if target else on_message)(status, message.decode(errors="replace")
+                                                               if message else "")
+
+            callbacks = route.callbacks = fmi2CallbackFunctions()
+            callbacks.logger = route.logger = fmi2CallbackLoggerTYPE(logger)
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            callbacks.componentEnvironment = id(route)
+            _FMI2_ROUTES[id(route)] = route
             addLoggerProxy(ctypes.byref(callbacks))  # formats the variadic FMI message in C before Python sees it
             slave.instantiate(loggingOn=True, callbacks=callbacks)
-            return callbacks
+            return route
 
         def log_message(env, status, category, message):
             on_message(status, message.decode(errors="replace") if message else "")
 
         slave.instantiate(loggingOn=True, logMessage=log_message)
         return slave.logMessage
+
+
+class _Fmi2Route:
+    """Whose log an FMI 2.0 message is (:data:`_FMI2_ROUTES`), with the callbacks it must outlive."""
+
+    def __init__(self, on_message):
+        self.on_message = on_message
+
+
+# componentEnvironment -> _Fmi2Route, for as long as the instance keeps its route
+_FMI2_ROUTES = weakref.WeakValueDictionary()
 
 
 FMI2 = Api("2.0", FMU2Slave,
