@@ -12,7 +12,8 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
 with sigma from (19), which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the
 paper's (|phi_i'| <= 2 beta_i sigma_i is where the rates enter). Positivity of the gains is
 enforced by the parameter table. The trajectory bounds are the extremes over samples of the
-run; two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
+run, v_d_min where the reference cruises if it stops (docs/derivation.md, "References that
+stop"); two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
 and a_w with what the actuators can deliver: the torque limit gives at most
 A_v = 2 tau_max / (r m) and A_w = 2 b tau_max / (r I), shared as |v'|/A_v + |w'|/A_w <= 1
 (2.8 m/s2 and 0.53 rad/s2 for the nominal robot). They are informational, logged as warnings
@@ -30,7 +31,7 @@ from .parameters import filter_rates, resolve
 log = logging.getLogger(__name__)
 
 Condition = namedtuple("Condition", "label expression value bound kind enforced")
-TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max")
+TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max stops", defaults=(False,))
 
 
 class ConstraintError(ValueError):
@@ -49,6 +50,9 @@ REFERENCE_CONDITIONS = (
     ("(25.5)", "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w", "<=",
      "limit.a_w", "w_r' may pass a_w, so the torque command saturates sooner (anti-windup and the auxiliary system act)"),
 )
+
+
+STOPS_NOTE = " (v_d_min where the reference cruises: it stops)"
 
 
 def condition_values(b, s1, s2, s3, beta1, beta2):
@@ -92,11 +96,16 @@ class SampleCheck:
 
 
 def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
-    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end]."""
-    span = t_end - t_start
-    rows = [trajectory.sample(t_start + span * i / (samples - 1)) for i in range(samples)]
-    return TrajectoryBounds(max(r[3] for r in rows), min(r[3] for r in rows), max(abs(r[4]) for r in rows),
-                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
+    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end].
+
+    v_d_min is taken where the reference cruises (trajectories.cruising): a reference that stops
+    passes through every speed down to 0 on its way, where no v_min > 0 can bound it.
+    """
+    rows = trajectories.sample_run(trajectory, t_start, t_end, samples)
+    speeds = [r[3] for r in rows]
+    cruise = [v for v, cruises in zip(speeds, trajectories.cruising(speeds)) if cruises]
+    return TrajectoryBounds(max(speeds), min(cruise) if cruise else math.inf, max(abs(r[4]) for r in rows),
+                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows), len(cruise) < len(rows))
 
 
 def conditions(params, t_end, bounds=None, trajectory=None):
@@ -121,8 +130,8 @@ def conditions(params, t_end, bounds=None, trajectory=None):
     a_v_drive, a_w_drive = physical_accelerations(p)
     values = condition_values(b, s1, s2, s3, beta1, beta2)
     return [
-        *(Condition(label, expression, value, p[limit], kind, True)
-          for (label, expression, kind, limit, _), value in zip(REFERENCE_CONDITIONS, values)),
+        *(Condition(label, expression + (STOPS_NOTE if label == "(25.2)" and b.stops else ""), value, p[limit], kind,
+                    True) for (label, expression, kind, limit, _), value in zip(REFERENCE_CONDITIONS, values)),
         Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),
         Condition("stop", "reference defined until the stop time", last, t_end, ">=", True),
         Condition("drive v", "a_v <= A_v = 2 tau_max / (r m), the physical limit", p["limit.a_v"], a_v_drive,
