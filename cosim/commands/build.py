@@ -10,11 +10,17 @@ runs what ``wmr-cosim run --scenario NAME`` runs.
 from wmr_ismc.fmu_src import build
 
 from ..config import scenario as scenarios
+from . import common
 
 
 def register(subparsers):
     p = subparsers.add_parser("build", help="build the controller, plant and reference FMUs and the SSPs that wire them",
-                              description=build.build_runtimes.__doc__.split("\n")[0])
+                              description="Build the controller, plant and reference FMUs and the SSPs that wire them, "
+                                          "of each runtime, into OUT/native/ (C) and OUT/python/ (pythonfmu); the "
+                                          "builds are reproducible, byte for byte. With --scenario, also SSPs that "
+                                          "run that scenario. run, compare, analyze, sweep and tune build the FMUs "
+                                          "into build/fmus/ of the current folder when they are missing or stale.",
+                              formatter_class=common.PlainFormatter)
     p.add_argument("--runtime", choices=("all",) + build.RUNTIMES, default="all",
                    help="native (C), python (pythonfmu) or all (default); each into OUT/<runtime>/")
     p.add_argument("--fmi", choices=("all",) + tuple(map(str, build.FMI_VERSIONS)), default="all",

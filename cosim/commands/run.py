@@ -10,7 +10,6 @@ built into ``fmu_dir/<runtime>`` when missing or older than their sources.
 import json
 import logging
 import math
-import sys
 from pathlib import Path
 
 from wmr_ismc.controller import check
@@ -23,6 +22,7 @@ from ..engine.master import stepping_loop
 from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
+from . import common
 
 log = logging.getLogger(__name__)
 CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline
@@ -86,13 +86,13 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
     runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
     runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
-    out = Path(out) if out is not None else Path("results") / sc.name
+    out = Path(out) if out is not None else default_out(sc.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
              sc.name, engine, f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time,
              out)
-    bar = _progress_bar(sc.steps) if progress else None
+    bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
     try:
         with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
             # the fmpy master hands over blocks of rows, which the kernel formats
@@ -115,10 +115,27 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
-        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"])
-    log.info("position error late max %.4g m, settled within 1 cm at %s s; wrote %s",
-             summary["pos_err_late_max_m"], summary["settle_time_1cm_s"], out)
+        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
     return summary
+
+
+def default_out(name):
+    """The output folder of a run of scenario ``name`` without --out."""
+    return Path("results") / name
+
+
+def result_line(summary, out):
+    """What a run found, in one line: settled, late errors, torques, where the files are."""
+    settle, late = summary["settle_time_1cm_s"], summary["pos_err_late_max_m"]
+    settled = f"within 1 cm from t = {settle:.4g} s" if math.isfinite(settle) else "not settled within 1 cm"
+    late = f"{1e3 * late:.4g} mm" if late < 0.1 else f"{late:.4g} m"
+    applied, commanded = summary["tau_applied_abs_max_Nm"], summary["tau_commanded_abs_max_Nm"]
+    # the command only where the limit cut it: else it says nothing the applied torque does not (a row
+    # records the torque applied over the step before it, so the two maxima differ a little)
+    clipped = f" (commanded {commanded:.4g} N m)" if summary["saturated_time_fraction"] > 0 else ""
+    return (f"{summary['scenario']}: {settled}; late position error {late}, "
+            f"late heading error {summary['heading_err_late_max_rad']:.4g} rad; max |tau applied| "
+            f"{applied:.4g} N m{clipped}; files in {Path(out)}/")
 
 
 def _fit_to_step(sc, step, stop, record_interval):
@@ -143,13 +160,6 @@ def _json_safe(summary):
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()}
 
 
-def _progress_bar(total):
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, unit="step", unit_scale=True, leave=False)
-
-
 def add_runtime_argument(parser, fmi=True):
     """The ``--runtime`` (and ``--fmi``) options of the commands that run the FMUs."""
     parser.add_argument("--runtime", choices=RUNTIMES, default="native",
@@ -162,9 +172,10 @@ def add_runtime_argument(parser, fmi=True):
 
 def register(subparsers):
     p = subparsers.add_parser("run", help="simulate a scenario, write results.csv, summary.json and figures",
-                              description=run.__doc__.split("\n")[0])
-    p.add_argument("--scenario", default="paper-circle",
-                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
+                              description="Simulate a scenario and write results.csv, summary.json and the figures "
+                                          "(paper Figs. 5-13) into results/<scenario>/ or --out.",
+                              formatter_class=common.PlainFormatter)
+    common.add_scenario(p)
     p.add_argument("--step", type=float, help="communication step and controller sample time (s)")
     p.add_argument("--stop", type=float, help="stop time (s)")
     p.add_argument("--record-interval", type=float, help="time between recorded rows (s)")
@@ -195,5 +206,5 @@ def _main(args):
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
                   algorithm=args.algorithm, plot=args.plot, runtime=args.runtime, reference=args.reference,
                   fmi=args.fmi)
-    print(json.dumps(_json_safe(summary), indent=2))
+    print(result_line(summary, args.out or default_out(summary["scenario"])))
     return 0
