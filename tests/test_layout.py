@@ -194,9 +194,11 @@ def test_pip_install_of_the_wheel_then_wmr_cosim_run_works(wheel, tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     bin_dir = venv / ("Scripts" if sys.platform == "win32" else "bin")
-    _see_the_dependencies_of_this_interpreter(bin_dir / "python")
+    # the wheel first: with this interpreter's site directories in view, pip would find a non-editable
+    # install of this project there and call the wheel already satisfied
     subprocess.run([bin_dir / "python", "-m", "pip", "install", "--no-deps", "--quiet", str(wheel)], check=True,
                    capture_output=True)
+    _see_the_dependencies_of_this_interpreter(bin_dir / "python")
     where = subprocess.run([bin_dir / "python", "-c", "import wmr_ismc.controller as c; print(c.__file__)"],
                            check=True, capture_output=True, text=True, cwd=tmp_path).stdout.strip()
     assert Path(where).is_relative_to(venv), f"wmr_ismc came from {where}, not from the installed wheel"
