@@ -19,6 +19,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 import test_fmu as common
+from raw_fmi import DISCARD, ERROR, OK, RawFmu
 from wmr_ismc import controller
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import inprocess, master
@@ -243,52 +244,9 @@ def test_win64_dll_exports_every_fmi2_function(native_fmu_paths, tmp_path):
 
 # -- statuses -----------------------------------------------------------------------------------------
 
-class Raw:
+def Raw(paths, unzipped, key, logging_on=True):
     """One native instance through the raw FMI functions: statuses and logged messages."""
-
-    def __init__(self, paths, unzipped, key, logging_on=True):
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.logging import addLoggerProxy
-
-        md = read_model_description(str(paths[key]))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped[key], modelIdentifier=md.coSimulation.modelIdentifier)
-        self.fn = self.slave._functions
-        self.messages = []
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda env, name, status, category, message: self.messages.append((status, category.decode(),
-                                                                               message.decode())))
-        addLoggerProxy(ctypes.byref(self.callbacks))
-        self.c = self.fn["fmi2Instantiate"](b"raw", 1, md.guid.encode(), b"", ctypes.byref(self.callbacks), 0,
-                                            int(logging_on))
-        assert self.c
-
-    def __call__(self, function, *args):
-        return self.fn[function](self.c, *args)
-
-    def set_real(self, name, value):
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-        return self("fmi2SetReal", (fmi2ValueReference * 1)(self.vr[name]), ctypes.c_size_t(1), (fmi2Real * 1)(value))
-
-    def set_string(self, name, value):
-        from fmpy.fmi2 import fmi2String, fmi2ValueReference
-        return self("fmi2SetString", (fmi2ValueReference * 1)(self.vr[name]), ctypes.c_size_t(1),
-                    (fmi2String * 1)(value.encode()))
-
-    def init(self):
-        assert self("fmi2SetupExperiment", 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(0.0)) == 0
-        assert self("fmi2EnterInitializationMode") == 0
-        return self("fmi2ExitInitializationMode")
-
-    def step(self, t, h):
-        return self("fmi2DoStep", ctypes.c_double(t), ctypes.c_double(h), 1)
-
-    def free(self):
-        self.fn["fmi2FreeInstance"](self.c)
-
-
-OK, DISCARD, ERROR = 0, 2, 3
+    return RawFmu(paths[key], unzipped[key], logging_on)
 
 
 def test_bad_calls_are_fmi2_error_naming_the_variable(native_fmu_paths, native_unzipped):

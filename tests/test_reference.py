@@ -1,7 +1,6 @@
 """The controller in a loop we did not build: reference inputs, WMRReference.fmu and the three-FMU system,
 no torque feedback, scenario SSPs; both runtimes."""
 
-import ctypes
 import math
 import tempfile
 from pathlib import Path
@@ -11,13 +10,13 @@ import pytest
 from fmpy import extract, read_model_description
 
 from cli_runner import run_cli
+from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 from wmr_ismc.controller import trajectories
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.engine.files import keep_pythonfmu_globals
 
 pytestmark = pytest.mark.fmu
-OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 DESIRED = [name for name, *_ in trajectories.SIGNALS]
 
 
@@ -69,62 +68,11 @@ def test_without_torque_feedback_paper_circle_is_bit_identical_to_the_wired_run(
     assert np.abs(wired[:, record.index("auxiliary.v") + 1]).max() > 1e-3  # the auxiliary system did act
 
 
-class Instance:
-    """One FMU instance through the raw FMI functions (either runtime): statuses and logged messages."""
-
-    def __init__(self, fmu, tmp_path):
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.logging import addLoggerProxy
-
-        unzipped = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix=Path(fmu).stem, dir=tmp_path))
-        keep_pythonfmu_globals(unzipped)
-        md = read_model_description(str(fmu))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier)
-        self.fn = self.slave._functions
-        self.messages = []
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda env, name, status, category, message: self.messages.append((status, message.decode())))
-        addLoggerProxy(ctypes.byref(self.callbacks))
-        resources = (Path(unzipped) / "resources").as_uri().encode()
-        self.c = self.fn["fmi2Instantiate"](b"i", 1, md.guid.encode(), resources, ctypes.byref(self.callbacks), 0, 1)
-        assert self.c
-
-    def __call__(self, function, *args):
-        return self.fn[function](self.c, *args)
-
-    def set(self, values):
-        from fmpy.fmi2 import fmi2Real, fmi2String, fmi2ValueReference
-        status = OK
-        for name, value in values.items():
-            vr = (fmi2ValueReference * 1)(self.vr[name])
-            if isinstance(value, str):
-                status = max(status, self("fmi2SetString", vr, ctypes.c_size_t(1), (fmi2String * 1)(value.encode())))
-            else:
-                status = max(status, self("fmi2SetReal", vr, ctypes.c_size_t(1), (fmi2Real * 1)(value)))
-        return status
-
-    def get(self, names):
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-        values = (fmi2Real * len(names))()
-        assert self("fmi2GetReal", (fmi2ValueReference * len(names))(*(self.vr[n] for n in names)),
-                    ctypes.c_size_t(len(names)), values) == OK
-        return list(values)
-
-    def init(self):
-        assert self("fmi2SetupExperiment", 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(0.0)) == 0
-        assert self("fmi2EnterInitializationMode") == 0
-        return self("fmi2ExitInitializationMode")
-
-    def step(self, t, h):
-        return self("fmi2DoStep", ctypes.c_double(t), ctypes.c_double(h), 1)
-
-    def logged(self, status):
-        return [m for s, m in self.messages if s == status]
-
-    def free(self):
-        self.fn["fmi2FreeInstance"](self.c)
+def Instance(fmu, tmp_path):
+    """One FMU instance (either runtime) through the raw FMI functions, from its own unzipped copy."""
+    unzipped = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix=Path(fmu).stem, dir=tmp_path))
+    keep_pythonfmu_globals(unzipped)
+    return RawFmu(fmu, unzipped, name="i")
 
 
 PLANT_OUT = ["pose.x", "pose.y", "pose.theta", "velocity.v", "velocity.w", "tau_applied.right", "tau_applied.left"]
@@ -161,7 +109,7 @@ def test_a_reference_fed_by_a_host_is_tracked_as_well_as_the_same_path_inside(na
         return ctrl.set({**dict(zip(PLANT_OUT, plant.get(PLANT_OUT))),
                          **dict(zip(DESIRED, trajectories.unicycle_reference(*_path(t)))), })
 
-    assert ctrl("fmi2SetupExperiment", 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(0.0)) == OK
+    ctrl.setup()
     assert ctrl("fmi2EnterInitializationMode") == OK and feed(0.0) == OK and ctrl("fmi2ExitInitializationMode") == OK
     errors_outside = []
     for k in range(round(stop / h)):

@@ -3,16 +3,14 @@ the criterion against independent computations, the bound safe on every built-in
 host sees through fmpy in both runtimes (fmi2Warning once, fmi2Discard on divergence)."""
 
 import csv
-import ctypes
 import math
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
-from fmpy.logging import addLoggerProxy
+from fmpy import extract
 
 from cli_runner import run_cli
+from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 from wmr_ismc.controller import make_controller
 from wmr_ismc.controller.step_bound import Diverged, auxiliary_bound, circle_criterion, largest_sample_period
 from wmr_ismc.cosim.commands.run import run
@@ -23,7 +21,6 @@ from wmr_ismc.cosim.linear import loop_model
 from wmr_ismc.cosim.linear.merit import torque_limit_step
 from wmr_ismc.cosim.tune.step import SAFETY, for_step, slowed
 
-OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 RUNTIMES = ("native", "python")
 
 
@@ -147,49 +144,14 @@ def fmus(native_fmu_paths, fmu_paths, tmp_path_factory):
             for rt in RUNTIMES}
 
 
-class Controller:
-    """One controller instance through the raw FMI functions: statuses and the logged messages."""
-
-    def __init__(self, fmus, runtime, params):
-        paths, unzipped = fmus[runtime]
-        md = read_model_description(str(paths["controller"]))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=f"ctrl-{runtime}")
-        self.messages = []
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda env, name, status, category, message: self.messages.append((status, message.decode())))
-        addLoggerProxy(ctypes.byref(self.callbacks))
-        self.slave.instantiate(loggingOn=True, callbacks=self.callbacks)
-        self.fn, self.c = self.slave._functions, self.slave.component
-        self.slave.setupExperiment(startTime=0.0)
-        for name, value in params.items():
-            if isinstance(value, str):
-                self.slave.setString([self.vr[name]], [value])
-            elif isinstance(value, bool):
-                self.slave.setBoolean([self.vr[name]], [value])
-            else:
-                self.slave.setReal([self.vr[name]], [value])
-        self.slave.enterInitializationMode()
-        self.set("pose.x", 1.5)
-        self.set("pose.y", -0.5)
-        assert self.fn["fmi2ExitInitializationMode"](self.c) == OK
-
-    def set(self, name, value):
-        self.fn["fmi2SetReal"](self.c, (fmi2ValueReference * 1)(self.vr[name]), ctypes.c_size_t(1), (fmi2Real * 1)(value))
-
-    def get(self, name):
-        return self.slave.getReal([self.vr[name]])[0]
-
-    def step(self, t, h):
-        return self.fn["fmi2DoStep"](self.c, ctypes.c_double(t), ctypes.c_double(h), 1)
-
-    def warnings(self):
-        return [m for status, m in self.messages if status == WARNING]
-
-    def free(self):
-        self.fn["fmi2FreeInstance"](self.c)
+def Controller(fmus, runtime, params):
+    """One controller instance through the raw FMI functions, initialised at a pose off the reference."""
+    paths, unzipped = fmus[runtime]
+    ctrl = RawFmu(paths["controller"], unzipped, name=f"ctrl-{runtime}")
+    ctrl.setup()
+    assert ctrl.set(params) == OK and ctrl("fmi2EnterInitializationMode") == OK
+    assert ctrl.set({"pose.x": 1.5, "pose.y": -0.5}) == OK and ctrl("fmi2ExitInitializationMode") == OK
+    return ctrl
 
 
 @pytest.mark.fmu
@@ -198,7 +160,7 @@ def test_the_fmus_bound_is_the_librarys_for_every_builtin(fmus, runtime):
     for name in scenarios.builtin_names():
         p = scenarios.load(name).controller
         ctrl = Controller(fmus, runtime, p)
-        assert ctrl.get("step.max") == largest_sample_period(p)[0], name
+        assert ctrl.get(["step.max"])[0] == largest_sample_period(p)[0], name
         ctrl.free()
 
 
@@ -208,14 +170,14 @@ def test_the_fmu_warns_once_beyond_the_bound_and_never_below_it(fmus, runtime):
     p = scenarios.load("paper-circle").controller
     bound = largest_sample_period(p)[0]
     below = Controller(fmus, runtime, p)
-    assert [below.step(k * 0.9 * bound, 0.9 * bound) for k in range(20)] == [OK] * 20 and below.warnings() == []
+    assert [below.step(k * 0.9 * bound, 0.9 * bound) for k in range(20)] == [OK] * 20 and below.logged(WARNING) == []
     below.free()
     beyond = Controller(fmus, runtime, p)
     h = 1.3 * bound
     statuses = [beyond.step(k * h, h) for k in range(20)]
     # pythonfmu 0.7 cannot return fmi2Warning: its strongest is the logged warning with fmi2OK
     assert statuses == [WARNING if runtime == "native" else OK] + [OK] * 19
-    (message,) = beyond.warnings()
+    (message,) = beyond.logged(WARNING)
     assert f"h = {h:.6g} s exceeds {bound:.6g} s" in message and "wmr-cosim tune --step" in message
     beyond.free()
 
@@ -228,10 +190,10 @@ def test_bad_steps_are_refused_and_a_huge_one_is_a_warning(fmus, runtime):
         ctrl = Controller(fmus, runtime, p)
         # native: fmi2Error; pythonfmu can only refuse a step with fmi2Discard
         assert ctrl.step(0.0, h) == (ERROR if runtime == "native" else DISCARD)
-        assert any("communicationStepSize" in m and "positive and finite" in m for _, m in ctrl.messages)
+        assert any("communicationStepSize" in m and "positive and finite" in m for _, _, m in ctrl.messages)
         ctrl.free()
     ctrl = Controller(fmus, runtime, p)  # 1e9 s: the integrators hold (saturated at t = 0), nothing diverges
-    assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK) and len(ctrl.warnings()) == 1
+    assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK) and len(ctrl.logged(WARNING)) == 1
     ctrl.free()
 
 
