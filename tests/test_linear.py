@@ -107,8 +107,7 @@ def test_margins_within_one_percent_of_direct_computation(lm, aux_path):
     assert m["gm_lower"] == pytest.approx(lower, rel=0.01)
     upper = [g for g in gms if g > 1]
     assert m["gm_upper"] == (pytest.approx(min(upper), rel=0.01) if upper else math.inf)
-    S = lambda w: abs(1.0 / (1.0 + np.squeeze(L(1j * w))))  # noqa: E731
-    ms = max(S(w) for w in np.logspace(0, 3, 20000))
+    ms = np.abs(1.0 / (1.0 + np.squeeze(L(1j * np.logspace(0, 3, 20000))))).max()
     assert m["ms"] == pytest.approx(ms, rel=0.01)
 
 
