@@ -1,14 +1,17 @@
 """Region of attraction under the 0.7 N m torque limit: the 200 start poses of issue 10.
 
-Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--engine inprocess|fmu]
-     [--scenario NAME] [--stop S] [--mass-scale F --inertia-scale F] [--random N --seed S] [--xy X...]
+Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--gains scenario|chosen]
+     [--engine inprocess|fmu] [--scenario NAME] [--stop S] [--settled-by S] [--mass-scale F --inertia-scale F]
+     [--random N --seed S --box B] [--xy X...]
 
 Start positions x0, y0 in {-3, -1.5, 0, 1.5, 3} m and headings every 45 degrees (200 cases) on
 ``paper-circle`` lengthened to 60 s (``--scenario`` for another reference; ``--random N`` draws N
-starts uniformly in the same box, x0, y0 in [-3, 3] m, heading in [-pi, pi), from ``--seed``).
-``--law damped`` is the default law with its default gains, ``--law paper`` the paper's law with
-the paper's gains (k1 = 0.9, k2 = 5/3, k3 = 1.4). A case is settled when the position error is below
-1 cm for every recorded t >= 30 s; settle time is the time after the last sample at or above 1 cm.
+starts uniformly in a box, x0, y0 in [-B, B] m (``--box``, default 3), heading in [-pi, pi), from
+``--seed``). ``--law`` runs that law with the gains the scenario gives it (``--gains scenario``: its
+own table, e.g. paper-circle's tuned damped gains, or the closed-form choice where it sets none) or
+with the closed-form choice for the reference (``--gains chosen``: what a scenario without gains
+runs). A case is settled when the position error is below 1 cm for every recorded t >= 30 s
+(``--settled-by``); settle time is the time after the last sample at or above 1 cm.
 ``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
 a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
 Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
@@ -17,31 +20,30 @@ Prints settled count, median and worst settle time, largest |tau applied| and |v
 import argparse
 import math
 import multiprocessing
+import os
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from wmr_ismc.controller.parameters import DEFAULTS
-from wmr_ismc.cosim.config import scenario
+from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS
+from wmr_ismc.cosim.config import reference, scenario
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.records import metrics
 
 XY = (-3.0, -1.5, 0.0, 1.5, 3.0)
 HEADINGS = tuple(k * math.pi / 4 for k in range(-3, 5))
-LAWS = {
-    "damped": {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")},
-    "paper": {"law": "paper", "gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4},
-}
-SETTLED_BY = 30.0  # s
+LAWS = ("damped", "paper")
 
 
 def starts(args):
     """(x0, y0, theta0) of every case."""
     if args.random:
         rng = np.random.default_rng(args.seed)
-        return [tuple(row) for row in np.column_stack([rng.uniform(-3, 3, args.random), rng.uniform(-3, 3, args.random),
+        box = args.box
+        return [tuple(row) for row in np.column_stack([rng.uniform(-box, box, args.random),
+                                                       rng.uniform(-box, box, args.random),
                                                        rng.uniform(-math.pi, math.pi, args.random)])]
     return [(x, y, th) for x in args.xy for y in args.xy for th in HEADINGS]
 
@@ -52,8 +54,12 @@ def base_scenario(args):
         plant["robot.mass"] = args.mass_scale * DEFAULTS["model.mass"]
     if args.inertia_scale != 1.0:
         plant["robot.inertia"] = args.inertia_scale * DEFAULTS["model.inertia"]
-    return scenario.load(args.scenario).replace(stop_time=args.stop, record_interval=0.01,
-                                                controller=LAWS[args.law], plant=plant)
+    sc = scenario.load(args.scenario).replace(stop_time=args.stop, record_interval=0.01, controller={"law": args.law},
+                                              plant=plant)
+    if args.gains == "chosen":
+        chosen = reference.chosen_gains(sc.controller, sc.stop_time, given=())
+        sc = sc.replace(controller={name: chosen[name] for name in LAW_GAINS[args.law]})
+    return sc
 
 
 def run_inprocess(task):
@@ -106,7 +112,10 @@ pos_err_m = 1000.0
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--law", choices=sorted(LAWS), default="damped")
+    parser.add_argument("--law", choices=LAWS, default="damped")
+    parser.add_argument("--gains", choices=("scenario", "chosen"), default="scenario")
+    parser.add_argument("--settled-by", type=float, default=30.0, help="settled: within 1 cm from this time on (s)")
+    parser.add_argument("--box", type=float, default=3.0, help="half-width of the box of --random starts (m)")
     parser.add_argument("--engine", choices=("inprocess", "fmu"), default="inprocess")
     parser.add_argument("--scenario", default="paper-circle")
     parser.add_argument("--stop", type=float, default=60.0)
@@ -127,20 +136,24 @@ def main():
     wall = time.perf_counter() - start
     settle = np.array([r[0] for r in results])
     settle_or_inf = np.where(np.isnan(settle), math.inf, settle)
-    settled = settle_or_inf <= SETTLED_BY
-    drawn = f"random, seed {args.seed}" if args.random else "grid"
-    print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({LAWS[args.law]}), engine {args.engine}, "
+    settled = settle_or_inf <= args.settled_by
+    drawn = f"random in [-{args.box:g}, {args.box:g}] m, seed {args.seed}" if args.random else "grid"
+    gains = {name: round(sc.controller[name], 4) for name in LAW_GAINS[args.law]}
+    print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({args.gains}: {gains}), engine {args.engine}, "
           f"{len(poses)} starts ({drawn}), "
           f"mass x{args.mass_scale:g}, inertia x{args.inertia_scale:g}")
-    print(f"settled (< 1 cm for all t >= {SETTLED_BY:g} s): {settled.sum()}/{len(poses)}; "
+    print(f"settled (< 1 cm for all t >= {args.settled_by:g} s): {settled.sum()}/{len(poses)}; "
           f"settled by the end: {np.isfinite(settle_or_inf).sum()}/{len(poses)}")
     print(f"settle time: median {np.median(settle_or_inf):.2f} s, worst {settle_or_inf.max():.2f} s")
     print(f"max |tau applied| {max(r[1] for r in results):.4f} N m, max |v| {max(r[2] for r in results):.4f} m/s")
+    own = run_inprocess((sc, (sc.plant["initial.x"], sc.plant["initial.y"], sc.plant["initial.theta"])))
+    print(f"the scenario's own start ({sc.plant['initial.x']:g}, {sc.plant['initial.y']:g}, "
+          f"{sc.plant['initial.theta']:.3f}), in process: settles at {own[0]:.2f} s")
     worst = np.argsort(-settle_or_inf)[:5]
     print("slowest starts (x0, y0, theta0 -> settle):",
           "; ".join(f"({poses[i][0]:g}, {poses[i][1]:g}, {poses[i][2]:.3f}) -> {settle_or_inf[i]:.2f} s"
                     for i in worst))
-    print(f"wall time {wall:.1f} s")
+    print(f"wall time {wall:.1f} s, load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

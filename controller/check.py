@@ -9,14 +9,24 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
     a_vd_max + 2 beta1 sigma1 <= a_v                                            (25.4)
     a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w   (25.5)
 
-with sigma from (19), which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the
-paper's (|phi_i'| <= 2 beta_i sigma_i is where the rates enter). Positivity of the gains is
-enforced by the parameter table. The trajectory bounds are the extremes over samples of the
-run; two rows check that a sampled (CSV) reference covers the run. Three more rows compare a_v
-and a_w with what the actuators can deliver: the torque limit gives at most
+with sigma from (19) for the gains of the law that runs (controller/parameters.py, kinematic_gains),
+which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the paper's (|phi_i'| <= 2 beta_i
+sigma_i is where the rates enter). The baseline law has no sigma and no (25). Positivity of the gains
+is enforced by the parameter table. The trajectory bounds are the extremes over samples of the run;
+two rows check that a sampled (CSV) reference covers the run.
+
+Each violated row has a cause and the remedy that fits it (:func:`enforce`): the gains, where other
+gains meet the row (its ``path_value``, the row with every sigma = 0, meets it); the limits, where no
+gains can (the reference alone needs more than its ``limit`` allows); a reference that starts after
+t = 0 or ends before the stop time. The words of the remedies are the library's by default; the tool
+passes its own (the command and the user's scenario filled in).
+
+Four rows compare with what the actuators can deliver: the torque limit gives at most
 A_v = 2 tau_max / (r m) and A_w = 2 b tau_max / (r I), shared as |v'|/A_v + |w'|/A_w <= 1
-(2.8 m/s2 and 0.53 rad/s2 for the nominal robot). They are informational, logged as warnings
-naming the physical limit: (25) bounds only the virtual velocities, not what the torque allows.
+(2.8 m/s2 and 0.53 rad/s2 for the nominal robot). That a_v, a_w exceed them is information, said
+once per process: (25) bounds the virtual velocities, and where the law asks for more than the torque
+gives the actuator saturates (which the anti-windup and the auxiliary system are for). That the
+reference itself needs more (``drive reference``) is a warning: no gains can follow it on the path.
 """
 
 import logging
@@ -25,16 +35,43 @@ from collections import namedtuple
 
 from . import trajectories
 from .kinematic import filter_sigmas
-from .parameters import filter_rates, resolve
+from .parameters import KINEMATIC_LAWS, LAW_GAINS, kinematic_gains, resolve
 
 log = logging.getLogger(__name__)
 
-Condition = namedtuple("Condition", "label expression value bound kind enforced")
+Condition = namedtuple("Condition", "label expression value bound kind enforced path_value limit",
+                       defaults=(None, None))
 TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max")
+
+# How the remedies say what to do; the tool replaces them with its commands and the user's file
+# (cosim/config/refusals.py). Keys: tune (gains that meet (25)), override, set (a parameter), stop
+# (a shorter run), path (the reference's samples); set may use {name} (limit.v_min), {table}, {key}, {value}.
+LIBRARY_WORDS = {
+    "tune": "other gains meet it (the closed-form choice of controller/gains.py does, "
+            "`wmr-cosim tune` makes them fast)",
+    "override": "enforce(..., override=True) runs anyway",
+    "set": "set {name} = {value:.3g}",
+    "stop": "stop the run at t = {t:.6g} s",
+    "path": "the reference's samples",
+}
+LIMIT_HINTS = {  # (25) row -> (limit, the direction it must move, what the reference would change instead)
+    "(25.1)": ("limit.v_max", "above", "slow the path down"),
+    "(25.2)": ("limit.v_min", "below", "speed the path up"),
+    "(25.3)": ("limit.w_max", "above", "turn less sharply"),
+    "(25.4)": ("limit.a_v", "above", "accelerate more gently"),
+    "(25.5)": ("limit.a_w", "above", "turn less sharply and more slowly"),
+}
 
 
 class ConstraintError(ValueError):
-    """A parameter set that violates a condition of (25)."""
+    """A parameter set that violates a condition of (25), or a reference that does not cover the run.
+
+    ``condition`` is the row, ``cause`` one of 'gains', 'limits', 'start', 'stop'.
+    """
+
+    def __init__(self, message, condition=None, cause=None):
+        super().__init__(message)
+        self.condition, self.cause = condition, cause
 
 
 def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
@@ -45,32 +82,45 @@ def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
                             max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
 
 
-def conditions(params, t_end, bounds=None, trajectory=None):
+def reference_span(trajectory, t_end):
+    """(first, last): where a trajectory is defined (a sampled one on its samples, the others for all t)."""
+    return getattr(trajectory, "t_start", 0.0), getattr(trajectory, "t_end", math.inf)
+
+
+def conditions(params, t_end, bounds=None, trajectory=None, law=None):
     """Every condition with its value, bound and margin, for controller parameters ``params``.
 
     Returns a list of :data:`Condition`; ``kind`` is '<=' or '>='; ``enforced`` is False for the
     informational rows. ``bounds`` and ``trajectory``, if given, are those of ``params`` (a caller
-    that checks many gains for one reference passes them to fit a CSV path once).
+    that checks many gains for one reference passes them to fit a CSV path once). ``law`` (default
+    ``params['law']``) chooses whose gains the (25) rows check; the baseline law has no (25) rows.
     """
     p = resolve(params)
+    law = p["law"] if law is None else law
     trajectory = trajectory or trajectories.from_parameters(p)
-    # a sampled (CSV) trajectory is defined on its samples only; the others for all t
-    first, last = getattr(trajectory, "t_start", 0.0), getattr(trajectory, "t_end", math.inf)
+    first, last = reference_span(trajectory, t_end)
     b = bounds or trajectory_bounds(trajectory, max(0.0, first), min(t_end, last))
-    beta1, beta2 = filter_rates(p)
-    s1, s2, s3 = filter_sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"], beta1, beta2)
     a_v_drive, a_w_drive = physical_accelerations(p)
-    return [
-        Condition("(25.1)", "v_d_max + sigma1 <= v_max", b.v_d_max + s1, p["limit.v_max"], "<=", True),
-        Condition("(25.2)", "v_d_min - sigma1 >= v_min", b.v_d_min - s1, p["limit.v_min"], ">=", True),
-        Condition("(25.3)", "w_d_max + sigma2 + sigma3 v_d_max <= w_max", b.w_d_max + s2 + s3 * b.v_d_max,
-                  p["limit.w_max"], "<=", True),
-        Condition("(25.4)", "a_vd_max + 2 beta1 sigma1 <= a_v", b.a_vd_max + 2.0 * beta1 * s1, p["limit.a_v"],
-                  "<=", True),
-        Condition("(25.5)",
-                  "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
-                  b.a_wd_max + 7.0 * b.v_d_max + 3.0 * s1 + (2.0 * beta2 + 3.0) * s2 + 3.0 * s3 * b.v_d_max
-                  + b.w_d_max, p["limit.a_w"], "<=", True),
+    rows = []
+    if law in KINEMATIC_LAWS:
+        k1, k2, k3, beta1, beta2 = kinematic_gains(p, law)
+        s1, s2, s3 = filter_sigmas(k1, k2, k3, beta1, beta2)
+        turning = b.a_wd_max + 7.0 * b.v_d_max + b.w_d_max
+        rows += [
+            Condition("(25.1)", "v_d_max + sigma1 <= v_max", b.v_d_max + s1, p["limit.v_max"], "<=", True,
+                      b.v_d_max, "limit.v_max"),
+            Condition("(25.2)", "v_d_min - sigma1 >= v_min", b.v_d_min - s1, p["limit.v_min"], ">=", True,
+                      b.v_d_min, "limit.v_min"),
+            Condition("(25.3)", "w_d_max + sigma2 + sigma3 v_d_max <= w_max", b.w_d_max + s2 + s3 * b.v_d_max,
+                      p["limit.w_max"], "<=", True, b.w_d_max, "limit.w_max"),
+            Condition("(25.4)", "a_vd_max + 2 beta1 sigma1 <= a_v", b.a_vd_max + 2.0 * beta1 * s1, p["limit.a_v"],
+                      "<=", True, b.a_vd_max, "limit.a_v"),
+            Condition("(25.5)",
+                      "a_wd_max + 7 v_d_max + 3 sigma1 + (2 beta2 + 3) sigma2 + 3 sigma3 v_d_max + w_d_max <= a_w",
+                      turning + 3.0 * s1 + (2.0 * beta2 + 3.0) * s2 + 3.0 * s3 * b.v_d_max, p["limit.a_w"], "<=",
+                      True, turning, "limit.a_w"),
+        ]
+    rows += [
         Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),
         Condition("stop", "reference defined until the stop time", last, t_end, ">=", True),
         Condition("drive v", "a_v <= A_v = 2 tau_max / (r m), the physical limit", p["limit.a_v"], a_v_drive,
@@ -79,7 +129,10 @@ def conditions(params, t_end, bounds=None, trajectory=None):
                   "<=", False),
         Condition("drive shared", "a_v / A_v + a_w / A_w <= 1, the physical limit (one torque budget)",
                   p["limit.a_v"] / a_v_drive + p["limit.a_w"] / a_w_drive, 1.0, "<=", False),
+        Condition("drive reference", "a_vd_max / A_v + a_wd_max / A_w <= 1: the reference within the torque limit",
+                  b.a_vd_max / a_v_drive + b.a_wd_max / a_w_drive, 1.0, "<=", False),
     ]
+    return rows
 
 
 def physical_accelerations(params):
@@ -99,37 +152,106 @@ def margin(condition):
     return c.bound - c.value if c.kind == "<=" else c.value - c.bound
 
 
-def enforce(params, t_end, override=False, physics_warnings=True):
-    """Raise :class:`ConstraintError` naming the first violated condition of (25), unless ``override``.
+def cause_of(condition):
+    """'gains', 'limits', 'start' or 'stop': why a violated row fails, so that its remedy fits."""
+    if condition.label in ("start", "stop"):
+        return condition.label
+    path_holds = condition.path_value <= condition.bound if condition.kind == "<=" else \
+        condition.path_value >= condition.bound
+    return "gains" if path_holds else "limits"
 
-    With ``override`` every violation is logged as a warning instead. An informational row that fails
-    (a virtual acceleration limit above the physical one) is a warning, or with ``physics_warnings=False``
-    a debug message (a sweep would repeat it for every case). Returns the conditions.
+
+def remedy(condition, params, t_end, words=None, bounds=None, trajectory=None):
+    """What to do about a violated row, in ``words`` (default :data:`LIBRARY_WORDS`); ``bounds`` and
+    ``trajectory`` as for :func:`conditions`."""
+    w = {**LIBRARY_WORDS, **(words or {})}
+    c, cause = condition, cause_of(condition)
+    if cause == "stop":
+        return (f"the reference ends at t = {c.value:.6g} s, before the stop time {t_end:.6g} s: shorten the run "
+                f"({w['stop'].format(t=c.value)}) or extend {w['path']} to t >= {t_end:.6g} s")
+    if cause == "start":
+        return (f"the reference starts at t = {c.value:.6g} s: it must be defined from t = 0, so shift the times "
+                f"of {w['path']} to start at 0")
+    limit, direction, instead = LIMIT_HINTS[c.label]
+    if cause == "limits":
+        # with the limit at twice the reference's distance from it, gains get as much room as the reference uses
+        needed = c.path_value / 2.0 if direction == "below" else max(2.0 * c.path_value, c.path_value + 0.1)
+        return (f"no gains can meet it: the reference alone needs {c.path_value:.4g} against {limit} = "
+                f"{c.bound:.4g}; {w['set'].format(name=limit, table=limit.rpartition('.')[0], key=limit.rpartition('.')[2], value=needed)} (or any value {direction} "
+                f"{c.path_value:.4g} that leaves room for the gains), or {instead}; {w['override']}")
+    law = resolve(params)["law"]
+    text = (f"the gains of the {law} law ({', '.join(LAW_GAINS[law])}) break it for this reference and these "
+            f"limits; {w['tune']}; {w['override']}")
+    other = next(o for o in KINEMATIC_LAWS if o != law)
+    if _meet_with_rates_of(other, params, t_end, bounds, trajectory):
+        text += (f". These k1, k2, k3 meet (25) with the filter rates of the {other} law: if they were written for "
+                 f"it, give them as {other}.k1-k3 and run law = '{other}'")
+    return text
+
+
+def _meet_with_rates_of(other, params, t_end, bounds, trajectory):
+    """Whether the running law's k1-k3 meet every row of (25) with ``other``'s filter rates."""
+    p = resolve(params)
+    k1, k2, k3, _, _ = kinematic_gains(p)
+    moved = {**p, "law": other, **dict(zip(LAW_GAINS[other], (k1, k2, k3)))}
+    return all(margin(c) >= 0 for c in conditions(moved, t_end, bounds, trajectory) if c.label.startswith("(25"))
+
+
+_TOLD = set()  # the informational messages said in this process (said once, not on every run)
+
+
+def enforce(params, t_end, override=False, bounds=None, trajectory=None, words=None, quiet=False):
+    """Raise :class:`ConstraintError` naming the first violated condition and its remedy.
+
+    With ``override`` a violation of (25) is logged as a warning instead (a reference that does not
+    cover the run is refused all the same: the run would fail where it ends). ``words`` are the
+    remedies' wording (see :data:`LIBRARY_WORDS`). The informational rows are logged once per process
+    (the physical limits, at info level) or as a warning (a reference beyond the torque limit); with
+    ``quiet`` (a sweep's cases) nothing is logged above debug. Returns the conditions.
     """
-    rows = conditions(params, t_end)
+    trajectory = trajectory or trajectories.from_parameters(resolve(params))
+    rows = conditions(params, t_end, bounds, trajectory)
+    physics = []
     for c in rows:
         if margin(c) >= 0:
             continue
-        message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
-                   f"fails by {-margin(c):.3g}")
         if not c.enforced:
-            level = logging.WARNING if physics_warnings else logging.DEBUG
-            log.log(level, "%s: the virtual acceleration limit exceeds what the torque limit allows, so the "
-                    "velocity loop will saturate (the torque limit, not the law, bounds the acceleration)", message)
-        elif override:
-            log.warning("%s; running anyway because the override was given", message)
+            physics.append(c)
+            continue
+        message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
+                   f"fails by {-margin(c):.3g}; {remedy(c, params, t_end, words, bounds, trajectory)}")
+        if override and cause_of(c) in ("gains", "limits"):
+            log.warning("%s; running anyway (override)", message)
         else:
-            raise ConstraintError(message + "; `wmr-cosim tune --scenario NAME|FILE` chooses gains that meet (25) "
-                                  "for this trajectory and these limits (sigma1 = 1/(2 k2 beta1), sigma2 = "
-                                  "k1/(4 k3 beta2), sigma3 = 4/k1; beta = 1 for the paper's law), or change the "
-                                  "limits, or pass the override to run anyway")
+            raise ConstraintError(message, c, cause_of(c))
+    _tell(physics, resolve(params), quiet)
     return rows
 
 
-def format_table(rows):
-    """The conditions as a Markdown table."""
-    lines = ["| condition | expression | value | bound | margin | holds |", "|---|---|---|---|---|---|"]
-    for c in rows:
-        holds = "yes" if margin(c) >= 0 else ("NO" if c.enforced else "no (informational)")
-        lines.append(f"| {c.label} | {c.expression} | {c.value:.4g} | {c.bound:.4g} | {margin(c):.4g} | {holds} |")
-    return "\n".join(lines)
+def _tell(failed, p, quiet):
+    """Log the failed informational rows: once per process, at info level (or as a warning for the reference)."""
+    labels = {c.label: c for c in failed}
+    messages = []
+    if "drive reference" in labels:
+        c = labels["drive reference"]
+        messages.append((logging.WARNING,
+                         f"the reference itself needs {c.value:.3g} of the torque budget (a_vd_max / A_v + "
+                         f"a_wd_max / A_w, 1 is all of it): the robot cannot follow it even on the path; slow it "
+                         f"down, or raise limit.tau_max (the plant's and the controller's) to at least "
+                         f"{c.value * p['limit.tau_max']:.3g} N m"))
+    if {"drive v", "drive w", "drive shared"} & set(labels):
+        a_v_drive, a_w_drive = physical_accelerations(p)
+        needed = p["limit.tau_max"] * (p["limit.a_v"] / a_v_drive + p["limit.a_w"] / a_w_drive)
+        messages.append((logging.INFO,
+                         f"(information) the virtual accelerations that (25) allows, limit.a_v = {p['limit.a_v']:.3g} "
+                         f"m/s2 and limit.a_w = {p['limit.a_w']:.3g} rad/s2, exceed what limit.tau_max = "
+                         f"{p['limit.tau_max']:.3g} N m gives the nominal robot (A_v = {a_v_drive:.3g} m/s2, A_w = "
+                         f"{a_w_drive:.3g} rad/s2, shared): where the kinematic law asks for more the actuators "
+                         f"saturate, which the anti-windup and the auxiliary system are for (docs/derivation.md "
+                         f"section 2); never to saturate there would take limit.tau_max >= {needed:.3g} N m"))
+    for level, text in messages:
+        if quiet:
+            log.debug("%s", text)
+        elif text not in _TOLD:
+            _TOLD.add(text)
+            log.log(level, "%s", text)

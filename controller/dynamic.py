@@ -11,6 +11,7 @@ Per velocity channel j in (v, w), with e_v = nu - nu_r::
     (|v| - v_max + band)/band, the common mode (tau_R + tau_L)/2 is kept and the differential cut to what
     the limit leaves, so the speed limiter's braking is not clipped away by the per-wheel saturation
     tau_hat' = -Mbar L s,   L = diag(L_v, L_w)             (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
+    |tau_hat| <= observer.limit per wheel (damped law only): what the actuators cannot cancel is not estimated
     eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
 
 so that, with tau = tau_c and tau_hat = tau_d, s_j' = -lambda1 tanh(k s_j) - lambda2 s_j.
@@ -75,6 +76,11 @@ def observer_rate(s_v, s_w, gain_v, gain_w, model):
     """tau_hat' = -Mbar L s of the disturbance observer (33)."""
     rate_r, rate_l = model.torque(gain_v * s_v, gain_w * s_w)
     return -rate_r, -rate_l
+
+
+def bounded(x, limit):
+    """x within [-limit, limit] (the damped law's bound of the disturbance estimate)."""
+    return max(-limit, min(limit, x))
 
 
 def filter_step(state, target, decay):

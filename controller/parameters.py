@@ -31,13 +31,23 @@ PARAMETERS = (
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
     Parameter("trajectory.fit_time_scale", 2.0, "s", 0.0, inf,
               "knot spacing of the least-squares quintic fit of a CSV path: features faster than this are smoothed", True),
-    # kinematic law (13)-(14); sigma_1..3 follow from (19). Defaults: the damped law's pole placement
-    # (docs/derivation.md section 2); the paper's gains are k1 = 0.9, k2 = 5/3, k3 = 1.4
-    Parameter("gain.k1", 3.0, "1", 0.0, inf, "Lyapunov weight of the heading term; sigma3 = 4/k1", True),
-    Parameter("gain.k2", 2.0 / 3.0, "s2/m2", 0.0, inf, "Lyapunov weight of phi1; sigma1 = 1/(2 k2 beta1)", True),
-    Parameter("gain.k3", 0.1, "s2/rad2", 0.0, inf, "Lyapunov weight of phi2; sigma2 = k1/(4 k3 beta2)", True),
-    Parameter("gain.beta1", 2.0, "1/s", 0.0, inf, "rate of the filter phi1 (14), damped law (paper: 1)", True),
-    Parameter("gain.beta2", 3.75, "1/s", 0.0, inf, "rate of the filter phi2 (14), damped law (paper: 1)", True),
+    # kinematic law (13)-(14), sigma_1..3 from (19): each ISMC law has its own gains and a run uses only those
+    # of its law (docs/derivation.md, "Gains belong to a law"). The damped law's defaults are the closed-form
+    # choice (controller/gains.py) for the default reference, the paper's law's the paper's gains
+    Parameter("damped.k1", 3.06, "1", 0.0, inf, "damped law: Lyapunov weight of the heading term; sigma3 = 4/k1", True),
+    Parameter("damped.k2", 0.578, "s2/m2", 0.0, inf, "damped law: Lyapunov weight of phi1; sigma1 = 1/(2 k2 beta1)",
+              True),
+    Parameter("damped.k3", 0.102, "s2/rad2", 0.0, inf, "damped law: Lyapunov weight of phi2; sigma2 = k1/(4 k3 beta2)",
+              True),
+    Parameter("damped.beta1", 2.28, "1/s", 0.0, inf, "damped law: rate of the filter phi1 (14) (the paper's law: 1)", True),
+    Parameter("damped.beta2", 3.57, "1/s", 0.0, inf, "damped law: rate of the filter phi2 (14) (the paper's law: 1)",
+              True),
+    Parameter("paper.k1", 0.9, "1", 0.0, inf, "paper's law: Lyapunov weight of the heading term; sigma3 = 4/k1 "
+              "(the paper's value)", True),
+    Parameter("paper.k2", 5.0 / 3.0, "s2/m2", 0.0, inf, "paper's law: Lyapunov weight of phi1; sigma1 = 1/(2 k2) (the "
+              "paper prints 0.2, which breaks its own speed limit: docs/derivation.md section 2)", True),
+    Parameter("paper.k3", 1.4, "s2/rad2", 0.0, inf, "paper's law: Lyapunov weight of phi2; sigma2 = k1/(4 k3) "
+              "(the paper's value)", True),
     Parameter("heading.hysteresis", 0.5, "rad", 0.0, 3.0,
               "damped law: the heading error may pass +-pi by this much before it jumps to the other side"),
     Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
@@ -51,6 +61,9 @@ PARAMETERS = (
     # disturbance observer (33), corrected
     Parameter("observer.gain_v", 1000.0, "1/s2", 0.0, inf, "observer gain of the linear channel (L_v)", True),
     Parameter("observer.gain_w", 1000.0, "1/s2", 0.0, inf, "observer gain of the angular channel (L_w)", True),
+    Parameter("observer.limit", 0.35, "N.m", 0.0, inf,
+              "damped law: the estimate is kept within +-limit at each wheel (half the torque limit): one that the "
+              "actuators cannot cancel is a transient wound into it, not a disturbance", True),
     # auxiliary anti-saturation system (35)-(36), corrected
     Parameter("aux.k_eps", 5.0, "1/s", 0.0, inf, "decay rate K_eps of the auxiliary state", True),
     Parameter("aux.k_s", 45.0, "1/s", 0.0, inf, "feedback gain K_s of the auxiliary state into the law"),
@@ -92,6 +105,10 @@ CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES}
 def check_value(name, value):
     """Return ``value`` converted to the parameter's type, or raise naming the parameter."""
     spec = BY_NAME.get(name)
+    if spec is None and name in MOVED:
+        raise KeyError(f"controller parameter {name!r} is a gain of a law now: damped.{MOVED[name]} for the damped "
+                       f"law (the default) or paper.{MOVED[name]} for the paper's ([controller.damped] or "
+                       f"[controller.paper] {MOVED[name]} = ... in a scenario file)")
     if spec is None:
         raise KeyError(f"unknown controller parameter {name!r}; known: {', '.join(sorted(BY_NAME))}")
     if isinstance(spec.default, bool):
@@ -111,11 +128,26 @@ def check_value(name, value):
     return value
 
 
-def filter_rates(values):
-    """(beta1, beta2) of the filters (14): the table's for the damped law, the paper's 1/s otherwise."""
-    if values["law"] == "damped":
-        return values["gain.beta1"], values["gain.beta2"]
-    return 1.0, 1.0
+# The gains of each law, in the order of its law's functions; tune and the closed-form choice set these
+LAW_GAINS = {
+    "damped": ("damped.k1", "damped.k2", "damped.k3", "damped.beta1", "damped.beta2"),
+    "paper": ("paper.k1", "paper.k2", "paper.k3"),
+    "baseline": ("baseline.k_x", "baseline.k_y", "baseline.k_theta", "baseline.k_p"),
+}
+KINEMATIC_LAWS = ("damped", "paper")  # the laws of (13)-(14), checked by (25)
+# names before the gains belonged to a law: gain.k1 is damped.k1 or paper.k1 now
+MOVED = {f"gain.{key}": key for key in ("k1", "k2", "k3", "beta1", "beta2")}
+
+
+def kinematic_gains(values, law=None):
+    """(k1, k2, k3, beta1, beta2) of the kinematic law ``law`` (default ``values['law']``): the damped law's
+    gains, or the paper's with its unit filter rates."""
+    law = values["law"] if law is None else law
+    if law == "damped":
+        return tuple(values[name] for name in LAW_GAINS["damped"])
+    if law == "paper":
+        return values["paper.k1"], values["paper.k2"], values["paper.k3"], 1.0, 1.0
+    raise ValueError(f"law {law!r} has no kinematic gains k1-k3 (its gains: {', '.join(LAW_GAINS[law])})")
 
 
 def resolve(overrides=None):

@@ -15,6 +15,7 @@ from math import cos, exp, isfinite, sin
 from . import trajectories
 from .dynamic import (
     auxiliary_step,
+    bounded,
     commanded_acceleration,
     filter_step,
     linear_first,
@@ -26,7 +27,7 @@ from .dynamic import (
 from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
-from .parameters import filter_rates, resolve
+from .parameters import kinematic_gains, resolve
 
 Signal = namedtuple("Signal", "name attribute unit description")
 
@@ -134,15 +135,14 @@ class ISMCController(SampledController):
     def __init__(self, params=None):
         super().__init__(params)
         p = self.params
-        self.k1, self.k2, self.k3 = p["gain.k1"], p["gain.k2"], p["gain.k3"]
+        self.k1, self.k2, self.k3, self.beta1, self.beta2 = kinematic_gains(p)  # those of its law only
         self.hybrid = p["law"] == "damped"
-        self.beta1, self.beta2 = filter_rates(p)
         self.hysteresis, self.bumpless_rate = p["heading.hysteresis"], p["heading.bumpless_rate"]
         self.v_max, self.speed_rate, self.speed_band = p["limit.v_max"], p["limit.speed_rate"], p["limit.speed_band"]
         self.sigma1, self.sigma2, self.sigma3 = filter_sigmas(self.k1, self.k2, self.k3, self.beta1, self.beta2)
         self.c_v, self.c_w = p["gain.c_v"], p["gain.c_w"]
         self.lambda1, self.lambda2, self.k_tanh = p["gain.lambda1"], p["gain.lambda2"], p["gain.k_tanh"]
-        self.gain_v, self.gain_w = p["observer.gain_v"], p["observer.gain_w"]
+        self.gain_v, self.gain_w, self.estimate_limit = p["observer.gain_v"], p["observer.gain_w"], p["observer.limit"]
         self.k_eps, self.k_s = p["aux.k_eps"], p["aux.k_s"]
         self.use_observer, self.use_aux = p["switch.observer"], p["switch.aux"]
         self.anti_windup = p["switch.anti_windup"]
@@ -172,6 +172,9 @@ class ISMCController(SampledController):
                 rate_r, rate_l = observer_rate(self.s_v, self.s_w, self.gain_v, self.gain_w, self.model)
                 self.tauhat_r += dt * rate_r
                 self.tauhat_l += dt * rate_l
+                if self.hybrid:  # the damped law: a wound-up estimate would hold the command in saturation
+                    self.tauhat_r = bounded(self.tauhat_r, self.estimate_limit)
+                    self.tauhat_l = bounded(self.tauhat_l, self.estimate_limit)
         if self.use_aux:
             self.eps_v, self.eps_w = auxiliary_step(self.eps_v, self.eps_w, tau_applied_r, tau_applied_l,
                                                     self.tau_r, self.tau_l, self.k_eps, self._aux_decay, self.model)

@@ -105,8 +105,8 @@ def test_heading_error_near_pi_converges_without_chattering_or_a_full_turn(sign)
 
 @pytest.fixture(scope="module")
 def damped():
-    """The paper's experiment with the default law and its default gains (the scenario file selects the paper's)."""
-    gains = {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}
+    """The paper's experiment with the default law and the gains paper-circle gives it (the scenario runs the paper's)."""
+    gains = {"law": "damped"}
     return simulate(scenario.load("paper-circle").replace(controller=gains)), gains
 
 
@@ -129,7 +129,7 @@ def test_default_law_auxiliary_system_halves_the_torque_excess(damped):
 
 def test_paper_k2_is_rejected_against_one_metre_per_second():
     with pytest.raises(check.ConstraintError, match=r"\(25\.1\)"):
-        check.enforce({"gain.k2": 0.2}, t_end=40.0)
+        check.enforce({"law": "paper", "paper.k2": 0.2}, t_end=40.0)
 
 
 def test_default_gains_pass_the_parameter_check_with_margins():
@@ -137,11 +137,12 @@ def test_default_gains_pass_the_parameter_check_with_margins():
     enforced = [r for r in rows if r.enforced]
     assert len(enforced) == 7 and all(check.margin(r) >= 0 for r in enforced)
     v_limit = next(r for r in rows if r.label == "(25.1)")
-    assert v_limit.value == pytest.approx(0.6 + 1 / (2 * (2 / 3) * 2.0))  # v_d + sigma1, sigma1 = 1/(2 k2 beta1)
+    sigma1 = 1 / (2 * DEFAULTS["damped.k2"] * DEFAULTS["damped.beta1"])
+    assert v_limit.value == pytest.approx(0.6 + sigma1)  # v_d + sigma1 of the default law
 
 
 def test_override_runs_a_violating_set_with_a_warning(caplog):
-    check.enforce({"gain.k2": 0.2}, t_end=40.0, override=True)
+    check.enforce({"law": "paper", "paper.k2": 0.2}, t_end=40.0, override=True)
     assert "(25.1)" in caplog.text and "override" in caplog.text
 
 
@@ -150,11 +151,14 @@ def test_nan_gain_is_rejected_by_name():
         scenario.load("paper-circle").replace(controller={"gain.lambda2": math.nan})
 
 
-def test_a_csv_reference_shorter_than_the_run_is_a_named_condition(tmp_path):
+def test_a_csv_reference_shorter_than_the_run_is_refused_with_the_remedy_that_fits(tmp_path):
     path = tmp_path / "short.csv"
     path.write_text("".join(f"{t / 10},{0.06 * t},0\n" for t in range(11)))  # 1 s along x at 0.6 m/s
     params = {"trajectory.kind": "csv", "trajectory.file": str(path)}
-    with pytest.raises(check.ConstraintError, match="until the stop time"):
+    with pytest.raises(check.ConstraintError, match="ends at t = 1 s, before the stop time 40 s: shorten the run "
+                                                    r".*or extend the reference's samples to t >= 40 s") as error:
         check.enforce(params, t_end=40.0)
-    rows = check.enforce(params, t_end=40.0, override=True)  # runs, and the run will stop at t = 1 s
-    assert next(r for r in rows if r.label == "stop").value == pytest.approx(1.0)
+    assert error.value.cause == "stop" and "tune" not in str(error.value)  # gains cannot lengthen a path
+    with pytest.raises(check.ConstraintError, match="shorten the run"):
+        check.enforce(params, t_end=40.0, override=True)  # an override cannot run past the path's end
+    assert next(r for r in check.conditions(params, 40.0) if r.label == "stop").value == pytest.approx(1.0)

@@ -9,7 +9,7 @@ from wmr_ismc.controller.dynamic import auxiliary_step, observer_rate, reaching_
 from wmr_ismc.controller.kinematic import (error_rates, filter_sigmas, kinematic_law, kinematic_law_rates, lyapunov,
                                           sigmas, tracking_error, wrap_angle)
 from wmr_ismc.controller.nominal_model import NominalModel
-from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.parameters import DEFAULTS, kinematic_gains
 from wmr_ismc.plant import derivatives
 from wmr_ismc.plant.dynamics import Coefficients, disturbance
 from wmr_ismc.plant.parameters import DEFAULTS as PLANT_DEFAULTS
@@ -147,8 +147,7 @@ def test_auxiliary_state_solves_its_linear_ode_exactly():
 
 
 def test_defaults_satisfy_the_constraints_of_the_paper_circle():
-    sigma1 = filter_sigmas(DEFAULTS["gain.k1"], DEFAULTS["gain.k2"], DEFAULTS["gain.k3"], DEFAULTS["gain.beta1"],
-                           DEFAULTS["gain.beta2"])[0]
+    sigma1 = filter_sigmas(*kinematic_gains(DEFAULTS))[0]
     assert sigma1 <= 0.4  # v_d + sigma1 <= v_max with v_d = 0.6 m/s (paper notes, 6)
 
 

@@ -48,7 +48,7 @@ def test_dense_rounded_samples_pass_the_check_and_track(tmp_path):
     x0, y0, dx, dy = exact_derivatives(0.0)[:4]
     sc = scenario.make("csv", "", 40.0, 0.001, 0.01,
                        {"trajectory.kind": "csv", "trajectory.file": str(path), "law": "paper",  # gains tuned for it
-                        "gain.k1": 4.0, "gain.k2": 10.0 / 3.0, "gain.k3": 1.4},
+                        "paper.k1": 4.0, "paper.k2": 10.0 / 3.0, "paper.k3": 1.4},
                        {"initial.x": x0 - 0.3, "initial.y": y0 + 0.2, "initial.theta": math.atan2(dy, dx) - 0.3})
     rows = check.enforce(sc.controller, sc.stop_time)
     bounds = check.trajectory_bounds(trajectories.from_parameters(sc.controller), 0.0, sc.stop_time)

@@ -133,9 +133,9 @@ def test_model_description_units_capabilities_and_structure(fmu_paths):
     assert (md.defaultExperiment.startTime, md.defaultExperiment.stopTime,
             md.defaultExperiment.stepSize) == ("0.0", "40.0", "0.001")
     by_name = {v.name: v for v in md.modelVariables}
-    k2 = controller.parameters.DEFAULTS["gain.k2"]  # 2/3: the shortest text that reads back exactly
-    assert by_name["gain.k2"].start == repr(k2) and float(by_name["gain.k2"].start) == k2
-    assert by_name["gain.k2"].unit == "s2/m2" and by_name["gain.k2"].min == "0.0"
+    k2 = controller.parameters.DEFAULTS["paper.k2"]  # 5/3: the shortest text that reads back exactly
+    assert by_name["paper.k2"].start == repr(k2) and float(by_name["paper.k2"].start) == k2
+    assert by_name["paper.k2"].unit == "s2/m2" and by_name["paper.k2"].min == "0.0"
     assert by_name["saturated"].type == "Boolean" and by_name["switch.aux"].start == "true"
     assert all(v.variability for v in md.modelVariables) and all(v.description for v in md.modelVariables)
     assert all(u.dependencies == [] for u in md.outputs)  # no direct feedthrough: no algebraic loop
@@ -238,7 +238,7 @@ def test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(fmu_paths, unzip
 
 def test_state_round_trip_is_bit_identical(fmu_paths, unzipped):
     steps = times(600)
-    params = {"gain.k1": 1.1, "trajectory.radius": 2.5}  # not the defaults: deserializing must rebuild
+    params = {"damped.k1": 1.1, "trajectory.radius": 2.5}  # not the defaults: deserializing must rebuild
     ctrl, robot = start_loop(fmu_paths, unzipped, "-state", controller_params=params)
     fmpy_loop(ctrl, robot, steps[:300])  # into saturation and observer transients
     saved = [ctrl.fmu.getFMUstate(), robot.fmu.getFMUstate()]
@@ -327,7 +327,7 @@ def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     result = simulate_ssp(str(fmu_paths["ssp"]), stop_time=0.005, step_size=0.001)
     assert len(result) == 5 and result["time"][0] == 0.0
     # parameter connectors are never set from the bindings (the FMUs run on their start values)
-    assert all(result["controller.gain.k1"] == 0.0)
+    assert all(result["controller.damped.k1"] == 0.0)
     # a row holds the values after the step but is stamped with the step's start time
     assert result["plant.pose.x"][0] != plant.DEFAULTS["initial.x"]
     # no exchange in initialisation: the controller's first samples see its inputs at 0.0
@@ -500,7 +500,7 @@ def _(s):
 
 @case("parameter_nan", "controller")
 def _(s):
-    return [s.init(**{"gain.k1": math.nan}), s.call("fmi2ExitInitializationMode"), s.step(0.0, 1e-3)]
+    return [s.init(**{"damped.k1": math.nan}), s.call("fmi2ExitInitializationMode"), s.step(0.0, 1e-3)]
 
 @case("parameter_out_of_bounds", "plant")
 def _(s):
@@ -532,7 +532,7 @@ def _(s):
 @case("fixed_parameter_after_init", "controller")
 def _(s):
     after_init(s)
-    return [s.set("gain.k1", 2.0), s.step(0.0, 1e-3)]
+    return [s.set("damped.k1", 2.0), s.step(0.0, 1e-3)]
 
 @case("set_an_output", "controller")
 def _(s):
@@ -564,14 +564,14 @@ print(json.dumps(results))
 EXPECTED = {
     "input_nan": ([0, 2], "pose.x"),
     "input_inf": ([0, 2], "tau.right"),
-    "parameter_nan": ([0, 0, 2], "gain.k1"),
+    "parameter_nan": ([0, 0, 2], "damped.k1"),
     "parameter_out_of_bounds": ([0, 0, 2], "robot.mass"),
     "parameter_bad_choice": ([0, 0, 2], "law"),
     "step_zero": ([2], "communicationStepSize"),
     "step_negative": ([2], "communicationStepSize"),
     "step_before_init": ([2], "fmi2DoStep is not allowed in state instantiated"),
     "wrong_time": ([0, 2], "currentCommunicationPoint = 0.5"),
-    "fixed_parameter_after_init": ([0, 2], "gain.k1"),
+    "fixed_parameter_after_init": ([0, 2], "damped.k1"),
     "set_an_output": ([0, 2], "tau.right"),
     "csv_file_missing_with_percent": ([0, 0, 2], "trajectory.file = 'no/such/100%%d%%s%%n.csv'"),
     "reset_after_error": ([0, 2, 0, 0, 0, 0], "pose.x"),

@@ -5,7 +5,7 @@ import pytest
 
 from wmr_ismc.controller import trajectories
 from wmr_ismc.controller.kinematic import sigmas
-from wmr_ismc.controller.parameters import filter_rates, resolve
+from wmr_ismc.controller.parameters import kinematic_gains, resolve
 from wmr_ismc.cosim.linear import full_closed_loop, kinematic_modes, loop_model
 
 
@@ -43,8 +43,8 @@ def test_modes_of_a_figure_eight_are_frozen_at_its_slowest_point():
     slowest = max(d["modes"], key=lambda m: m["real"])["real"]
     # no frozen point has a slower mode than the one reported
     points = kinematic_modes.reference_points(trajectories.from_parameters(params), 0.0, 60.0)
-    worst = kinematic_modes.slowest_mode(params["gain.k1"], params["gain.k2"], params["gain.k3"], points,
-                                         filter_rates(params))
+    k1, k2, k3, beta1, beta2 = kinematic_gains(params)
+    worst = kinematic_modes.slowest_mode(k1, k2, k3, points, (beta1, beta2))
     assert slowest == pytest.approx(worst.real)
 
 

@@ -290,7 +290,7 @@ def test_bad_calls_are_fmi2_error_naming_the_variable(native_fmu_paths, native_u
         ("plant", lambda r: r.set_real("solver.max_step", 2.0), "solver.max_step"),
         ("plant", lambda r: r.set_real("pose.x", 1.0), "pose.x is an output"),
         ("controller", lambda r: r.set_string("law", "pid"), "law"),
-        ("controller", lambda r: r.set_real("gain.k1", 0.0), "gain.k1"),
+        ("controller", lambda r: r.set_real("damped.k1", 0.0), "damped.k1"),
         ("plant", lambda r: r.step(0.0, 1e-3), "before fmi2ExitInitializationMode"),
         ("plant", lambda r: (r.init(), r("fmi2Terminate"), r.step(0.0, 1e-3))[-1], "after fmi2Terminate"),
         ("plant", lambda r: (r.init(), r.step(0.5, 1e-3))[-1], "does not match"),

@@ -1,17 +1,20 @@
 """``wmr-cosim compare``: the paper's comparisons in one go.
 
-Six runs of one scenario through the same engine: the scenario's controller, the same without the
-auxiliary anti-saturation system, without the disturbance observer, the Kanayama + computed-torque
-baseline, and side by side the default law with its default gains (``damped``, issue 10) and the
-printed law with the paper's gains (``printed``). Each run goes into its own subfolder (results.csv,
-summary.json); the overlays and ``comparison.md`` go into the output folder.
+Seven runs of one scenario through the same engine, the variants of :data:`VARIANTS`: the scenario's
+controller, the same without the auxiliary anti-saturation system, without the disturbance observer,
+the Kanayama + computed-torque baseline, and side by side the default law with the gains a scenario
+without gains gets (``damped``, the closed-form choice for its reference), the printed law with the
+paper's gains (``printed``) and the default law with the gains the scenario sets for it (``tuned-damped``,
+by ``wmr-cosim tune``). Each run goes into its own subfolder (results.csv, summary.json); the overlays
+and ``comparison.md`` go into the output folder.
 """
 
 import logging
 from pathlib import Path
 
-from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.parameters import LAW_GAINS
 
+from ..config import reference
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..records import csv_file as results
@@ -20,15 +23,32 @@ from . import run as run_command
 
 log = logging.getLogger(__name__)
 
-# label -> keyword arguments of run_command.run
-VARIANTS = {
-    "full": {},
-    "no-aux": {"aux": False},
-    "no-observer": {"observer": False},
-    "baseline": {"controller": "baseline"},
-    "damped": {"gains": {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}},
-    "printed": {"gains": {"law": "paper", "gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4}},
-}
+CHOSEN = "the closed-form choice"  # in a variant's controller overrides: the gains a scenario without gains gets
+PRINTED = {"law": "paper", "paper.k1": 0.9, "paper.k2": 5.0 / 3.0, "paper.k3": 1.4}
+
+# name, description, keyword arguments of run_command.run, controller overrides
+VARIANTS = (
+    ("full", "the scenario's own law and gains, observer and auxiliary system on", {}, {}),
+    ("no-aux", "the same without the auxiliary anti-saturation system", {"aux": False}, {}),
+    ("no-observer", "the same without the disturbance observer", {"observer": False}, {}),
+    ("baseline", "Kanayama's kinematic law with a computed-torque velocity loop", {"controller": "baseline"}, {}),
+    ("damped", "the default law with the gains a scenario without gains gets: the closed-form choice for this "
+               "reference (controller/gains.py)", {}, {"law": "damped", "gains": CHOSEN}),
+    ("printed", "the paper's law with the paper's gains k1 = 0.9, k2 = 5/3 (0.2 printed), k3 = 1.4", {}, PRINTED),
+    ("tuned-damped", "the default law with the gains the scenario sets for it (chosen by wmr-cosim tune; the "
+                     "closed-form choice where it sets none)", {}, {"law": "damped"}),
+)
+
+
+def variant_scenario(sc, overrides):
+    """``sc`` with a variant's controller overrides (:data:`CHOSEN` gains: the closed-form choice)."""
+    overrides = dict(overrides)
+    if overrides.pop("gains", None) == CHOSEN:
+        law = overrides["law"]
+        chosen = reference.chosen_gains({**sc.controller, **overrides}, sc.stop_time, given=())
+        overrides.update({name: chosen[name] for name in LAW_GAINS[law] if name in chosen})
+    return sc.replace(controller=overrides) if overrides else sc
+
 
 # (summary key, column title) of the table
 TABLE = (
@@ -45,7 +65,7 @@ TABLE = (
 
 def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
             override_constraints=False, runtime="native"):
-    """Run the six variants of ``scenario``; write overlays and ``comparison.md`` into ``out``.
+    """Run the variants of :data:`VARIANTS` on ``scenario``; write overlays and ``comparison.md`` into ``out``.
 
     Parameters
     ----------
@@ -69,17 +89,17 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
     """
     out = Path(out) if out is not None else Path("results") / f"{Path(str(scenario)).stem}-comparison"
     out.mkdir(parents=True, exist_ok=True)
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     summaries, runs = {}, {}
-    for label, variant in VARIANTS.items():
-        options = {key: value for key, value in variant.items() if key != "gains"}
-        chosen = scenarios.load(scenario).replace(controller=variant["gains"]) if "gains" in variant else scenario
-        summaries[label] = run_command.run(scenario=chosen, stop=stop, step=step, engine=engine, out=out / label,
-                                           fmu_dir=fmu_dir, override_constraints=override_constraints, plot=False,
-                                           runtime=runtime, **options)
-        runs[label] = results.read(out / label / "results.csv")
-    plots.plot_comparison(runs, out, tau_max=scenarios.load(scenario).plant["limit.tau_max"])
+    for name, _, options, overrides in VARIANTS:
+        summaries[name] = run_command.run(scenario=variant_scenario(sc, overrides), stop=stop, step=step,
+                                          engine=engine, out=out / name, fmu_dir=fmu_dir,
+                                          override_constraints=override_constraints, plot=False, runtime=runtime,
+                                          **options)
+        runs[name] = results.read(out / name / "results.csv")
+    plots.plot_comparison(runs, out, tau_max=sc.plant["limit.tau_max"])
     (out / "comparison.md").write_text(table(summaries))
-    log.info("wrote the comparison of %s into %s", ", ".join(VARIANTS), out)
+    log.info("wrote the comparison of %s into %s", ", ".join(summaries), out)
     return summaries
 
 
@@ -91,6 +111,7 @@ def table(summaries):
         cells = [_cell(summary.get(key)) for key, _ in TABLE]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     first = next(iter(summaries.values()))
+    lines += [""] + [f"- `{name}`: {description}" for name, description, _, _ in VARIANTS if name in summaries]
     lines += ["", f"Scenario `{first['scenario']}`, engine {first['engine']}, step {first['step_s']} s, "
                   f"stop {first['stop_time_s']} s. Metrics as defined in `cosim/records/metrics.py` "
                   f"(late = last quarter of the run; settling band {metrics.SETTLE_BAND} m)."]
@@ -106,7 +127,8 @@ def _cell(value):
 
 
 def register(subparsers):
-    p = subparsers.add_parser("compare", help="full controller, no aux, no observer, baseline, damped and printed laws",
+    p = subparsers.add_parser("compare", help="full controller, no aux, no observer, baseline; the default law, the "
+                                              "printed law and the tuned default law",
                               description=compare.__doc__.split("\n")[0])
     p.add_argument("--scenario", default="paper-circle", help="built-in name or a TOML file")
     p.add_argument("--out", help="output folder (default results/<scenario>-comparison)")

@@ -13,9 +13,9 @@ import math
 import sys
 from pathlib import Path
 
-from wmr_ismc.controller import check
 from wmr_ismc.controller.parameters import LAWS
 
+from ..config import reference
 from ..config import scenario as scenarios
 from ..engine import inprocess
 from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
@@ -68,7 +68,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, **law})
     controller = sc.controller["law"]
-    check.enforce(sc.controller, sc.stop_time, override=override_constraints)
+    reference.enforce(sc, override=override_constraints, law_flag=f" --controller {controller}" if law else "")
+    log.info("running %s", reference.gains_note(sc))
     runtime = resolve_runtime(runtime) if engine != "inprocess" else None
     runner = engine_runner(engine, fmu_dir, algorithm, runtime)
     out = Path(out) if out is not None else Path("results") / sc.name

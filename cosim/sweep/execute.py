@@ -22,6 +22,9 @@ import time
 import uuid
 from pathlib import Path
 
+from wmr_ismc.controller import check
+
+from ..config import reference
 from ..config import scenario as scenarios
 from .cases import cases
 from .spec import FMU_NAMES, STATUSES, Spec, is_int, load_spec
@@ -130,6 +133,8 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     todo = [c for c in all_cases if c.case_id not in done]
     log.info("sweep %s on %s: %d cases, %d already in %s, %d to run", spec.name, sc.name, len(all_cases),
              len(done), csv_path, len(todo))
+    if not spec.override_constraints:
+        _say_rejections(todo)
     new_rows, wall = [], 0.0
     if todo:
         with contextlib.ExitStack() as stack:
@@ -156,6 +161,20 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     log.info("sweep %s: %d/%d ok (%s) in %.1f s; wrote %s", spec.name, counts["ok"], len(all_cases),
              ", ".join(f"{n} {s}" for s, n in counts.items() if n and s != "ok") or "no other", wall, out)
     return summary
+
+
+def _say_rejections(todo):
+    """Check (25) for every case before starting and say once how many will be rejected, and why the first is."""
+    rejected = []
+    for case in todo:
+        try:
+            reference.enforce(case.scenario, quiet=True)
+        except (check.ConstraintError, ValueError) as error:  # ValueError: a reference that cannot be built
+            rejected.append((case, error))
+    if rejected:
+        case, error = rejected[0]
+        log.warning("%d of %d cases will be recorded as rejected, not run (spec override_constraints = true runs "
+                    "them); the first, %s: %s", len(rejected), len(todo), case.case_id, error)
 
 
 def _hold(files):

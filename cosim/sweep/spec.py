@@ -15,8 +15,8 @@ value::
     stop = 1.3
     num = 5
 
-    [parameters."controller.gain.k1"]
-    values = [0.9, 2.0, 4.0]         # a list; `"controller.gain.k1" = [0.9, 2.0]` is the same
+    [parameters."controller.paper.k1"]
+    values = [0.9, 2.0, 4.0]         # a list; `"controller.paper.k1" = [0.9, 2.0]` is the same
 
     [parameters.x0]
     targets = ["plant.initial.x"]

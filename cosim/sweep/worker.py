@@ -124,7 +124,7 @@ def run_case(task, files):
         sc = scenarios.make(task["name"], "", task["stop_time"], task["step"], task["record_interval"],
                             controller, task["plant"])
         if not task["override_constraints"]:
-            check.enforce(sc.controller, sc.stop_time, physics_warnings=False)  # run warns; 200 cases would not
+            check.enforce(sc.controller, sc.stop_time, quiet=True)  # the client said it once, before starting
         rows = []
         ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
         growth = task["divergence_m"]

@@ -198,6 +198,11 @@ static void observer_rate(double s_v, double s_w, double gain_v, double gain_w, 
     *rate_l = -*rate_l;
 }
 
+static double bounded(double x, double limit)
+{
+    return py_max(-limit, py_min(limit, x));
+}
+
 static double filter_step(double state, double target, double decay)
 {
     return decay * state + (1.0 - decay) * target;
@@ -626,7 +631,7 @@ struct ModelConstants {
     double tau_max;
     /* ISMCController */
     double k1, k2, k3, beta1, beta2, hysteresis, bumpless_rate, v_max, speed_rate, speed_band;
-    double sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, k_eps, k_s;
+    double sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, estimate_limit, k_eps, k_s;
     int use_observer, use_aux, anti_windup;
     /* KanayamaController */
     double k_x, k_y, k_theta, k_p;
@@ -652,12 +657,12 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->tau_max = p->limit_tau_max;
     c->paper = strcmp(p->law, "baseline") != 0;
     c->hybrid = strcmp(p->law, "damped") == 0;
-    c->k1 = p->gain_k1;
-    c->k2 = p->gain_k2;
-    c->k3 = p->gain_k3;
-    /* parameters.filter_rates: the table's for the damped law, the paper's 1/s otherwise */
-    c->beta1 = c->hybrid ? p->gain_beta1 : 1.0;
-    c->beta2 = c->hybrid ? p->gain_beta2 : 1.0;
+    /* parameters.kinematic_gains: each law its own gains, the paper's law with unit filter rates */
+    c->k1 = c->hybrid ? p->damped_k1 : p->paper_k1;
+    c->k2 = c->hybrid ? p->damped_k2 : p->paper_k2;
+    c->k3 = c->hybrid ? p->damped_k3 : p->paper_k3;
+    c->beta1 = c->hybrid ? p->damped_beta1 : 1.0;
+    c->beta2 = c->hybrid ? p->damped_beta2 : 1.0;
     c->hysteresis = p->heading_hysteresis;
     c->bumpless_rate = p->heading_bumpless_rate;
     c->v_max = p->limit_v_max;
@@ -671,6 +676,7 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->k_tanh = p->gain_k_tanh;
     c->gain_v = p->observer_gain_v;
     c->gain_w = p->observer_gain_w;
+    c->estimate_limit = p->observer_limit;
     c->k_eps = p->aux_k_eps;
     c->k_s = p->aux_k_s;
     c->use_observer = p->switch_observer;
@@ -721,6 +727,10 @@ static void ismc_advance(const ModelConstants *c, ModelState *s, double dt, doub
             observer_rate(s->out.s_v, s->out.s_w, c->gain_v, c->gain_w, &c->model, &rate_r, &rate_l);
             s->out.tauhat_r += dt * rate_r;
             s->out.tauhat_l += dt * rate_l;
+            if (c->hybrid) {
+                s->out.tauhat_r = bounded(s->out.tauhat_r, c->estimate_limit);
+                s->out.tauhat_l = bounded(s->out.tauhat_l, c->estimate_limit);
+            }
         }
     }
     if (c->use_aux)
