@@ -1,18 +1,21 @@
-"""wmr-cosim tune: the (25) box by hand, the selection rule, the tuned scenario file, the command end to end."""
+"""wmr-cosim tune: the (25) box by hand, the candidates of both laws, the selection rule, the region of attraction,
+the tuned scenario file, the command end to end."""
 
 import math
 
 import pytest
 
 from wmr_ismc.controller import check
-from wmr_ismc.controller.kinematic import sigmas
+from wmr_ismc.controller.kinematic import filter_sigmas
 from wmr_ismc.cosim import cli
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.tune import search
+from wmr_ismc.cosim.tune.region import Region
 from wmr_ismc.cosim.tune.verify import tune_and_verify
 
-FIGURE_EIGHT = {"trajectory.kind": "figure-eight", "trajectory.radius": 1.5, "trajectory.rate": 0.25,
-                "gain.k1": 4.0, "gain.k2": 10 / 3}
+# the issue's figure-eight with gains for the paper's law (the paper's k3 = 1.4)
+FIGURE_EIGHT = {"trajectory.kind": "figure-eight", "trajectory.radius": 1.5, "trajectory.rate": 0.25, "law": "paper",
+                "paper.k1": 4.0, "paper.k2": 10 / 3}
 
 
 def test_the_largest_sigma1_is_the_hand_derived_corner_of_25():
@@ -25,18 +28,31 @@ def test_the_largest_sigma1_is_the_hand_derived_corner_of_25():
     assert search.largest_sigma1(problem) == pytest.approx(expected, rel=1e-9)
 
 
-def test_every_candidate_meets_25_with_the_margin():
-    sc = scenario.load("figure-eight").replace(controller=FIGURE_EIGHT)
-    with pytest.raises(check.ConstraintError, match=r"\(25\.2\).*wmr-cosim tune"):
-        check.enforce(sc.controller, sc.stop_time)  # the issue's figure-eight, refused with today's gains
+@pytest.mark.parametrize("law", ["paper", "damped"])
+def test_every_candidate_meets_25_with_the_margin(law):
+    sc = scenario.load("figure-eight").replace(controller={**FIGURE_EIGHT, "law": law})
+    if law == "paper":
+        with pytest.raises(check.ConstraintError, match=r"\(25\.2\).*wmr-cosim tune"):
+            check.enforce(sc.controller, sc.stop_time)  # the issue's figure-eight, refused with today's gains
     problem = search.Problem(sc, margin=0.05)
     grid = search.candidates(problem)
-    assert len(grid) >= 12
-    for k1, k2, k3 in grid:
-        rows = check.conditions({**sc.controller, "gain.k1": k1, "gain.k2": k2, "gain.k3": k3}, sc.stop_time)
-        for c in rows:
+    assert len(grid) >= (12 if law == "paper" else 6)
+    for k1, k2, k3, rates in grid:
+        assert rates == (1.0, 1.0) if law == "paper" else rates[0] >= 4 * filter_sigmas(k1, k2, k3, *rates)[0] - 1e-9
+        gains = search.Candidate(k1, k2, k3, rates=rates, law=law).gains
+        for c in check.conditions({**sc.controller, **gains}, sc.stop_time):
             if c.label.startswith("(25"):
-                assert check.margin(c) >= 0.05 * abs(c.bound) - 1e-9, (k1, k2, k3, c)
+                assert check.margin(c) >= 0.05 * abs(c.bound) - 1e-9, (gains, c)
+
+
+def test_the_damped_candidates_place_the_lateral_triple_pole():
+    """beta2 = 3p, sigma2 = 16p/9 and sigma3 v^2 = p^2/3 (times a shape) at the slowest speed, by hand."""
+    sc = scenario.load("line").replace(controller={"trajectory.speed": 0.5})
+    for k1, k2, k3, (beta1, beta2) in search.candidates(search.Problem(sc, margin=0.05)):
+        s1, s2, s3 = filter_sigmas(k1, k2, k3, beta1, beta2)
+        p = beta2 / 3
+        assert s2 == pytest.approx(16 * p / 9, rel=1e-9)
+        assert min(abs(s3 * 0.25 / (p * p / 3) - shape) for shape in search.SIGMA3_SHAPES) < 1e-9
 
 
 def test_selection_prefers_the_fastest_acceptable_run_then_the_smallest_late_error():
@@ -50,37 +66,55 @@ def test_selection_prefers_the_fastest_acceptable_run_then_the_smallest_late_err
 
 @pytest.mark.parametrize("name", scenario.builtin_names())
 def test_a_written_scenario_reads_back_equal(name, tmp_path):
-    sc = scenario.load(name).replace(controller={"gain.k1": 3.3, "trajectory.fit_time_scale": 1.5})
+    sc = scenario.load(name).replace(controller={"damped.k1": 3.3, "trajectory.fit_time_scale": 1.5})
     path = tmp_path / "copy.toml"
     path.write_text(scenario.dumps(sc, base_dir=tmp_path))
     back = scenario.load(path)
     assert (back.description, back.stop_time, back.step, back.record_interval, back.controller, back.plant) == (
         sc.description, sc.stop_time, sc.step, sc.record_interval, sc.controller, sc.plant)
+    defaults = scenario.controller_parameters.DEFAULTS
+    assert back.given == {n for n in sc.given if sc.controller[n] != defaults[n] or n in scenario.GAINS}
 
 
 def test_tune_never_returns_worse_than_the_given_gains_and_writes_a_runnable_scenario(tmp_path):
-    # a short line with the paper's k1 (51 mm late error on the 30 s line): quick enough for CI
-    sc = scenario.load("line").replace(stop_time=10.0, controller={"gain.k1": 0.9})
-    before, after, out = tune_and_verify(sc, out=tmp_path / "line-tuned.toml", engine="inprocess")
-    assert after.score <= before.score
+    # a short line with a slow heading gain: quick enough for CI (the paper's law: the command test below)
+    law = "damped"
+    sc = scenario.load("line").replace(stop_time=6.0, controller={"law": law, "damped.k1": 9.0})
+    before, after, out = tune_and_verify(sc, out=tmp_path / "line-tuned.toml", engine="inprocess", region="none")
+    assert after.score <= before.score and after.law == law
     assert after.smallest_margin >= 0.05 - 1e-9
-    s1, s2, s3 = sigmas(after.k1, after.k2, after.k3)
-    assert (s1, s2, s3) == pytest.approx((1 / (2 * after.k2), after.k1 / (4 * after.k3), 4 / after.k1))
     tuned = scenario.load(out)
-    assert (tuned.controller["gain.k1"], tuned.controller["gain.k2"], tuned.controller["gain.k3"]) == pytest.approx(
-        (after.k1, after.k2, after.k3), rel=1e-15)
+    assert tuned.controller["law"] == law
+    assert {n: tuned.controller[n] for n in after.gains} == pytest.approx(after.gains, rel=1e-15)
     assert check.enforce(tuned.controller, tuned.stop_time)  # runs without the override
     table = search.table(before, after)
-    assert "| k1 | 0.9 |" in table and "settle within 1 cm (s)" in table
+    assert f"| {next(iter(after.gains))} | {before.k1:.4g} |" in table and "settle within 1 cm (s)" in table
+
+
+def test_the_region_keeps_every_start_the_given_gains_converge_from():
+    """Two starts beside a short line: the given gains converge from both; a candidate that fails one is not
+    chosen though it ranks first, the next one that keeps both is."""
+    sc = scenario.load("line").replace(stop_time=14.0, controller={"law": "damped"})
+    problem = search.Problem(sc, margin=0.05)
+    region = Region(((0.0, -0.3, 0.0), (0.5, 0.2, 0.0)))  # settled by 3/4 of 14 s with the closed-form gains
+    own = problem.own()
+    assert all(region.converged(problem, search.candidate(problem, own).gains, search.inprocess.run, map))
+    k1, k2, k3, rates = own
+    fails = search.Candidate(k1 * 10.0, k2, k3, settle_time=1.0, late_error=0.0, rates=rates, law="damped")
+    keeps = search.Candidate(k1, k2, k3, settle_time=2.0, late_error=0.0, rates=rates, law="damped")
+    assert not all(region.converged(problem, fails.gains, search.inprocess.run, map))
+    assert region.choose(problem, [fails, keeps], own, search.inprocess.run, map) is keeps
 
 
 def test_the_command_prints_the_table_and_writes_the_file(tmp_path, capsys):
     path = tmp_path / "short.toml"
     path.write_text('stop_time = 6.0\n[controller.trajectory]\nkind = "line"\n[plant.initial]\nx = 0.0\ny = 0.2\n')
-    code = cli.main(["tune", "--scenario", str(path), "--engine", "inprocess", "--out", str(tmp_path / "t.toml")])
+    code = cli.main(["tune", "--scenario", str(path), "--controller", "paper", "--engine", "inprocess",
+                     "--out", str(tmp_path / "t.toml"), "--region", "none", "--workers", "1"])
     printed = capsys.readouterr().out
-    assert "| | before | after |" in printed and "slowest kinematic mode" in printed
-    assert (tmp_path / "t.toml").is_file()
+    assert "| | before | after |" in printed and "slowest kinematic mode" in printed and "| paper.k1 |" in printed
+    written = (tmp_path / "t.toml").read_text()
+    assert 'law = "paper"' in written and "[controller.paper]" in written
     assert code in (0, 1)  # 1: no candidate settles within 6 s, said in the log
 
 

@@ -1,12 +1,15 @@
 """``wmr-cosim tune``: kinematic gains for a scenario, verified through the FMUs, written as a scenario TOML."""
 
 import logging
+import os
 import sys
+
+from wmr_ismc.controller.parameters import KINEMATIC_LAWS
 
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..tune import search
-from ..tune.verify import tune_and_verify
+from ..tune.verify import REGIONS, tune_and_verify
 
 log = logging.getLogger(__name__)
 
@@ -19,7 +22,8 @@ def _progress_bar():
 
 
 def register(subparsers):
-    p = subparsers.add_parser("tune", help="choose k1, k2, k3 for a scenario's trajectory and limits",
+    p = subparsers.add_parser("tune", help="choose the gains of a law (damped: k1-k3, beta1, beta2; paper: k1-k3) "
+                                           "for a scenario's trajectory and limits",
                               description=tune_and_verify.__doc__.split("\n")[0])
     p.add_argument("--scenario", default="paper-circle",
                    help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
@@ -31,6 +35,12 @@ def register(subparsers):
     p.add_argument("--engine", choices=ENGINES, default="fmpy",
                    help="engine of the before/after verification (default fmpy: through the FMUs)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
+    p.add_argument("--controller", choices=KINEMATIC_LAWS, help="the law to tune (default: the scenario's)")
+    p.add_argument("--region", choices=REGIONS, default="lean",
+                   help="start poses the choice must keep converging from (those the scenario's own gains converge "
+                        "from): lean, 36 around the reference (default); grid, the 200 of the start-poses sweep; none")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="processes that run the candidates (default: the CPU count)")
     p.set_defaults(func=_main)
 
 
@@ -44,7 +54,8 @@ def _main(args):
     try:
         before, after, out = tune_and_verify(scenario=args.scenario, out=args.out, margin=args.margin,
                                              late_error=args.late_error, engine=args.engine, fmu_dir=args.fmu_dir,
-                                             progress=progress if bar is not None else None)
+                                             progress=progress if bar is not None else None,
+                                             controller=args.controller, region=args.region, workers=args.workers)
     finally:
         if bar is not None:
             bar.close()

@@ -1,23 +1,28 @@
-"""The tuning rule: kinematic gains (k1, k2, k3) for a scenario's trajectory and limits.
+"""The tuning rule: a kinematic law's gains for a scenario's trajectory and limits.
 
 The rule (docs/derivation.md, "Choosing the gains: wmr-cosim tune"):
 
-1. (19) holds by construction: the law takes k and derives sigma1 = 1/(2 k2),
-   sigma2 = k1/(4 k3), sigma3 = 4/k1. (25) is linear in sigma for given trajectory bounds and
-   limits; a candidate must meet every row with a margin of ``margin`` times the row's bound.
-2. sigma1 is the catch-up speed along the path (v_r - v_d = phi1, |phi1| < sigma1): candidates
-   take the largest sigma1 that (25.1), (25.2) and (25.4) allow with margin, and 0.7 of it.
-   sigma3 = 4/k1 runs over a geometric grid of k1; sigma2 over fractions of the largest value
-   (25.3) and (25.5) then allow. Largest values are found by bisection on the check itself, so
-   the rule follows controller/check.py whatever its rows.
-3. Every candidate whose kinematic modes (linear/kinematic_modes.py) are stable is simulated
-   on the scenario in process (the library loop; the FMU co-simulation reproduces it to 1e-12).
-   The torque limit acts in the plant, so the simulation decides how fast the loop can decay
-   under it: the score is the settle time within 1 cm among the runs whose late error is at
-   most ``late_error_max``; the linear model cannot see the saturated transient.
-4. The best candidate is refined by coordinate steps (k1, sigma2 and sigma1 by 1.25 and 0.8).
+1. (19) holds by construction: the law takes k and derives sigma1 = 1/(2 k2 beta1),
+   sigma2 = k1/(4 k3 beta2), sigma3 = 4/k1 (beta = 1 for the paper's law). (25) is linear in sigma for
+   given trajectory bounds, limits and filter rates; a candidate must meet every row with a margin of
+   ``margin`` times the row's bound.
+2. Candidates (:func:`candidates`), in sigma. sigma1 is the catch-up speed along the path
+   (v_r - v_d = phi1, |phi1| < sigma1): the largest that (25.1), (25.2), (25.4) allow with margin.
+   The paper's law: also 0.7 of it, sigma3 = 4/k1 on a grid of k1, sigma2 at fractions of the largest
+   (25.3) and (25.5) then allow. The damped law: beta1 at 4 and 6 sigma1 (along the path
+   s^2 + beta1 s + beta1 sigma1, critically damped and overdamped), across it the triple pole at -p
+   (beta2 = 3p, sigma2 = 16p/9, sigma3 v^2 = p^2/3 at the slowest speed v) for a grid of p, with sigma3
+   also 0.6 and 1.6 times that. Largest values are bisections on controller/check.py itself.
+3. Filters (:data:`FILTERS`), each a function of the problem and a candidate that returns why it is
+   out, or None: (25) with the margin, and stable kinematic modes (linear/kinematic_modes.py).
+4. Every candidate that passes is simulated on the scenario (in process by default; the FMU
+   co-simulation reproduces it to 1e-12), under the torque limit: the score is the settle time within
+   1 cm among the runs whose late error is at most ``late_error_max``; the linear model cannot see the
+   saturated transient. The best is refined by coordinate steps in sigma (and beta) by 1.25 and 0.8.
    The scenario's own gains are a candidate too when they pass, so tuning never returns worse.
-5. The caller verifies before and after through the FMUs.
+5. The region of attraction (tune/region.py) is checked in rank order: the first candidate from whose
+   starts every start that the scenario's own gains bring within 1 cm also converges is the choice.
+6. The caller verifies before and after through the FMUs.
 """
 
 import dataclasses
@@ -26,9 +31,11 @@ import math
 
 import numpy as np
 
-from wmr_ismc.controller import check, parameters, trajectories
+from wmr_ismc.controller import check
 from wmr_ismc.controller.kinematic import filter_sigmas
+from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS, kinematic_gains
 
+from ..config import reference
 from ..engine import inprocess
 from ..linear.kinematic_modes import damping, reference_points, slowest_mode
 from ..records import metrics
@@ -36,9 +43,12 @@ from ..records import metrics
 log = logging.getLogger(__name__)
 DIVERGED_M = 5.0  # a run whose position error grows this far beyond its start is stopped: it has lost the path
 
-K1_GRID = (0.9, 1.5, 2.5, 4.0, 6.0, 9.0)
+K1_GRID = (0.9, 1.5, 2.5, 4.0, 6.0, 9.0)  # the paper's law
 SIGMA1_FRACTIONS = (1.0, 0.7)
 SIGMA2_FRACTIONS = (0.2, 0.5, 0.9)
+BETA1_PER_SIGMA1 = (4.0, 6.0)  # the damped law: along the path critically damped, and overdamped
+POLES = (0.6, 0.9, 1.2, 1.6)  # 1/s, the damped law's lateral triple pole; the largest (25) allows is added
+SIGMA3_SHAPES = (0.6, 1.0, 1.6)  # sigma3 times its triple-pole value: more heading, or more lateral feedback
 REFINE_FACTORS = (1.25, 0.8)
 SIGMA1_ROWS = ("(25.1)", "(25.2)", "(25.4)")
 TINY = 1e-6  # the smallest sigma a bisection tries
@@ -56,7 +66,8 @@ class Candidate:
     settle_time: float = math.nan
     late_error: float = math.nan
     tau_max: float = math.nan
-    rates: tuple = (1.0, 1.0)  # (beta1, beta2) of the filters (14) in the law the gains are for
+    rates: tuple = (1.0, 1.0)  # (beta1, beta2) of the filters (14): the damped law's are tuned, the paper's are 1
+    law: str = "paper"
 
     @property
     def sigmas(self):
@@ -64,7 +75,8 @@ class Candidate:
 
     @property
     def gains(self):
-        return {"gain.k1": self.k1, "gain.k2": self.k2, "gain.k3": self.k3}
+        """The law's gain parameters, as a scenario sets them."""
+        return dict(zip(LAW_GAINS[self.law], (self.k1, self.k2, self.k3, *self.rates)))
 
     @property
     def score(self):
@@ -81,29 +93,34 @@ def from_sigmas(sigma1, sigma2, sigma3, rates=(1.0, 1.0)):
 
 
 class Problem:
-    """A scenario's trajectory bounds and limits, evaluated once; the check of (25) for any gains."""
+    """A scenario's law, trajectory bounds and limits, evaluated once; the check of (25) for any gains."""
 
     def __init__(self, sc, margin):
-        self.scenario, self.margin = sc, margin
-        self.rates = parameters.filter_rates(parameters.resolve(sc.controller))  # (1, 1) but for the damped law
-        self.trajectory = trajectories.from_parameters(sc.controller)
-        first = getattr(self.trajectory, "t_start", 0.0)
-        last = min(sc.stop_time, getattr(self.trajectory, "t_end", math.inf))
-        self.bounds = check.trajectory_bounds(self.trajectory, max(0.0, first), last)
-        self.references = reference_points(self.trajectory, max(0.0, first), last)
+        self.scenario, self.margin, self.law = sc, margin, sc.controller["law"]
+        if self.law not in KINEMATIC_LAWS:
+            raise ValueError(f"tune chooses the gains of the kinematic laws ({', '.join(KINEMATIC_LAWS)}); "
+                             f"{sc.source!r} runs law = {self.law!r}: pass --controller damped or paper")
+        self.trajectory, self.bounds = reference.reference(sc.controller, sc.stop_time)
+        first, last = check.reference_span(self.trajectory, sc.stop_time)
+        self.references = reference_points(self.trajectory, max(0.0, first), min(sc.stop_time, last))
 
-    def rows(self, k1, k2, k3):
-        params = {**self.scenario.controller, "gain.k1": k1, "gain.k2": k2, "gain.k3": k3}
-        return [c for c in check.conditions(params, self.scenario.stop_time, self.bounds, self.trajectory)
-                if c.label.startswith("(25")]
+    def own(self):
+        """(k1, k2, k3, rates) of the scenario's own gains."""
+        k1, k2, k3, beta1, beta2 = kinematic_gains(self.scenario.controller)
+        return k1, k2, k3, (beta1, beta2)
 
-    def relative_margin(self, k1, k2, k3, labels=None):
+    def rows(self, k1, k2, k3, rates=(1.0, 1.0)):
+        values = dict(zip(LAW_GAINS[self.law], (k1, k2, k3, *rates)))
+        return [c for c in check.conditions({**self.scenario.controller, **values}, self.scenario.stop_time,
+                                            self.bounds, self.trajectory) if c.label.startswith("(25")]
+
+    def relative_margin(self, k1, k2, k3, rates=(1.0, 1.0), labels=None):
         """The smallest margin of the (25) rows (``labels`` only, if given), relative to each bound."""
-        rows = [c for c in self.rows(k1, k2, k3) if labels is None or c.label in labels]
+        rows = [c for c in self.rows(k1, k2, k3, rates) if labels is None or c.label in labels]
         return min(check.margin(c) / max(abs(c.bound), 1e-12) for c in rows)
 
-    def passes(self, k1, k2, k3, labels=None):
-        return self.relative_margin(k1, k2, k3, labels) >= self.margin
+    def passes(self, k1, k2, k3, rates=(1.0, 1.0), labels=None):
+        return self.relative_margin(k1, k2, k3, rates, labels) >= self.margin
 
 
 def largest(passes, low, high, iterations=40):
@@ -118,36 +135,92 @@ def largest(passes, low, high, iterations=40):
     return low
 
 
-def largest_sigma1(problem):
-    """The largest sigma1 that (25.1), (25.2), (25.4) allow with the problem's margin, or None."""
-    return largest(lambda s1: problem.passes(*from_sigmas(s1, TINY, TINY, problem.rates), labels=SIGMA1_ROWS), TINY, 10.0)
+def largest_sigma1(problem, beta1_per_sigma1=None):
+    """The largest sigma1 that (25.1), (25.2), (25.4) allow with the problem's margin, or None.
+
+    ``beta1_per_sigma1``: the damped law's beta1 as a multiple of sigma1 (None: the paper's beta1 = 1).
+    """
+    def rates(s1):
+        return (1.0, 1.0) if beta1_per_sigma1 is None else (beta1_per_sigma1 * s1, 1.0)
+
+    return largest(lambda s1: problem.passes(*from_sigmas(s1, TINY, TINY, rates(s1)), rates(s1), labels=SIGMA1_ROWS),
+                   TINY, 10.0)
 
 
-def largest_sigma2(problem, sigma1, sigma3):
+def largest_sigma2(problem, sigma1, sigma3, rates=(1.0, 1.0)):
     """The largest sigma2 with which every row of (25) holds with margin, or None."""
-    return largest(lambda s2: problem.passes(*from_sigmas(sigma1, s2, sigma3, problem.rates)), TINY, 100.0)
+    return largest(lambda s2: problem.passes(*from_sigmas(sigma1, s2, sigma3, rates), rates), TINY, 100.0)
 
 
-def candidates(problem):
-    """The grid of (k1, k2, k3) of the rule, each meeting (25) with margin."""
+def _no_room(problem):
+    return ValueError(f"no sigma1 meets {', '.join(SIGMA1_ROWS)} with a margin of {problem.margin:.0%}: the "
+                      "reference's speed range does not fit between limit.v_min and limit.v_max (or its "
+                      "acceleration exceeds limit.a_v); widen those limits or change the path's speed")
+
+
+def paper_candidates(problem):
+    """(k1, k2, k3, rates) of the paper's law: sigma1 fractions x the k1 grid x sigma2 fractions."""
     sigma1_max = largest_sigma1(problem)
     if sigma1_max is None:
-        raise ValueError(f"no sigma1 meets {', '.join(SIGMA1_ROWS)} with a margin of {problem.margin:.0%}: the "
-                         "reference's speed range does not fit between v_min and v_max (or its acceleration "
-                         "exceeds a_v); widen the limits or slow the trajectory")
+        raise _no_room(problem)
     grid = []
     for fraction in SIGMA1_FRACTIONS:
         sigma1 = fraction * sigma1_max
         for k1 in K1_GRID:
-            sigma3 = 4.0 / k1
-            sigma2_max = largest_sigma2(problem, sigma1, sigma3)
-            if sigma2_max is None:
+            sigma2_max = largest_sigma2(problem, sigma1, 4.0 / k1)
+            if sigma2_max is not None:
+                grid += [(*from_sigmas(sigma1, f * sigma2_max, 4.0 / k1), (1.0, 1.0)) for f in SIGMA2_FRACTIONS]
+    return grid
+
+
+def damped_candidates(problem):
+    """(k1, k2, k3, rates) of the damped law: beta1 per sigma1 x the lateral triple pole p x sigma3 shapes."""
+    v = max(problem.bounds.v_d_min, problem.scenario.controller["limit.v_min"])
+    grid = []
+    for per in BETA1_PER_SIGMA1:
+        sigma1 = largest_sigma1(problem, per)
+        if sigma1 is None:
+            continue
+        beta1 = per * sigma1
+
+        def lateral(p, shape):
+            return (sigma1, 16.0 * p / 9.0, shape * p * p / (3.0 * v * v)), (beta1, 3.0 * p)
+
+        for shape in SIGMA3_SHAPES:
+            fits = lambda p, shape=shape: problem.passes(*from_sigmas(*lateral(p, shape)[0], lateral(p, shape)[1]),  # noqa: E731
+                                                         lateral(p, shape)[1])
+            p_max = largest(fits, 0.05, max(POLES))
+            if p_max is None:
                 continue
-            grid += [from_sigmas(sigma1, f * sigma2_max, sigma3, problem.rates) for f in SIGMA2_FRACTIONS]
+            for p in sorted({p for p in POLES if p < p_max} | {p_max}):
+                sig, rates = lateral(p, shape)
+                grid.append((*from_sigmas(*sig, rates), rates))
+    if not grid:
+        raise _no_room(problem)
+    return grid
+
+
+def meets_25(problem, c):
+    if not problem.passes(c.k1, c.k2, c.k3, c.rates):
+        return f"(25) not met with a margin of {problem.margin:.0%}"
+    return None
+
+
+def stable_modes(problem, c):
+    return "an unstable kinematic mode" if c.slowest_mode.real >= 0 else None
+
+
+# (problem, Candidate) -> why it is out, or None; one more filter is one more function here
+FILTERS = [meets_25, stable_modes]
+
+
+def candidates(problem):
+    """The grid of (k1, k2, k3, rates) of the rule for the problem's law."""
+    grid = damped_candidates(problem) if problem.law == "damped" else paper_candidates(problem)
     if not grid:
         raise ValueError(f"no gains meet (25) with a margin of {problem.margin:.0%} for this trajectory and limits: "
-                         "its turn rate or angular acceleration leaves no room for sigma2 and sigma3; widen w_max "
-                         "or a_w, or slow the trajectory")
+                         "its turn rate or angular acceleration leaves no room for sigma2 and sigma3; widen "
+                         "limit.w_max or limit.a_w, or slow the trajectory")
     return grid
 
 
@@ -174,11 +247,16 @@ def simulate(sc, runner=inprocess.run):
     return metrics.summarize(data, sc.plant["limit.tau_max"])
 
 
+def candidate(problem, gains):
+    """A :class:`Candidate` for (k1, k2, k3, rates), with its (25) margin and slowest kinematic mode."""
+    k1, k2, k3, rates = gains
+    return Candidate(k1, k2, k3, problem.relative_margin(k1, k2, k3, rates),
+                     complex(slowest_mode(k1, k2, k3, problem.references, rates)), rates=tuple(rates), law=problem.law)
+
+
 def evaluate(problem, gains, runner=inprocess.run):
-    """A :class:`Candidate` for gains (k1, k2, k3): margin, slowest kinematic mode and, if stable, a run."""
-    k1, k2, k3 = gains
-    c = Candidate(k1, k2, k3, problem.relative_margin(k1, k2, k3),
-                  complex(slowest_mode(k1, k2, k3, problem.references, problem.rates)), rates=problem.rates)
+    """:func:`candidate` and, if its modes are stable, a run of the scenario with it."""
+    c = candidate(problem, gains)
     if c.slowest_mode.real >= 0:
         return c
     summary = simulate(problem.scenario.replace(controller=c.gains), runner)
@@ -192,23 +270,37 @@ def acceptable(c, late_error_max):
     return math.isfinite(c.settle_time) and c.late_error <= late_error_max
 
 
+def ranked(evaluated, late_error_max):
+    """Acceptable candidates by settle time, then the rest by late error."""
+    return sorted(evaluated, key=lambda c: (not acceptable(c, late_error_max), c.score))
+
+
 def best(evaluated, late_error_max):
-    ok = [c for c in evaluated if acceptable(c, late_error_max)]
-    return min(ok or evaluated, key=lambda c: c.score)
+    return ranked(evaluated, late_error_max)[0]
 
 
 def neighbours(c):
-    """Coordinate steps around a candidate in (k1, sigma2, sigma1)."""
+    """Coordinate steps around a candidate in sigma (and the damped law's rates)."""
     s1, s2, s3 = c.sigmas
     rates = c.rates
-    steps = [from_sigmas(s1 * min(REFINE_FACTORS), s2, s3, rates)]  # the grid's sigma1 is at its largest already
+    steps = [(*from_sigmas(s1 * min(REFINE_FACTORS), s2, s3, rates), rates)]  # the grid's sigma1 is at its largest
     for f in REFINE_FACTORS:
-        steps += [from_sigmas(s1, s2, s3 / f, rates), from_sigmas(s1, s2 * f, s3, rates)]
+        steps += [(*from_sigmas(s1, s2, s3 / f, rates), rates), (*from_sigmas(s1, s2 * f, s3, rates), rates)]
+        if c.law == "damped":
+            for i in range(2):
+                moved = tuple(r * f if j == i else r for j, r in enumerate(rates))
+                steps.append((*from_sigmas(s1, s2, s3, moved), moved))
     return steps
 
 
-def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inprocess.run, progress=None):
-    """Choose (k1, k2, k3) for scenario ``sc``.
+def _key(gains):
+    k1, k2, k3, rates = gains
+    return tuple(round(g, 9) for g in (k1, k2, k3, *rates))
+
+
+def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inprocess.run, progress=None, mapper=map,
+         region=None):
+    """Choose the gains of the scenario's kinematic law for scenario ``sc``.
 
     Parameters
     ----------
@@ -222,6 +314,10 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
     runner : callable(scenario, on_row)
         The engine that ranks the candidates (default the in-process loop).
     progress : callable(done, total), optional
+    mapper : callable(function, iterable)
+        How the candidates' runs are mapped (``map``, or a process pool's ``imap``).
+    region : tune.region.Region, optional
+        The start poses whose convergence the choice must keep (None: not checked).
 
     Returns
     -------
@@ -229,31 +325,50 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
         The choice and every evaluated candidate.
     """
     problem = Problem(sc, margin)
-    p = sc.controller
-    grid = [(p["gain.k1"], p["gain.k2"], p["gain.k3"]), *candidates(problem)]  # the given gains, if they pass
+    own = problem.own()
+    grid = [own, *candidates(problem)]  # the given gains, if they pass
     evaluated, seen = [], set()
+    total = len(grid) + refine_rounds * len(neighbours(candidate(problem, own)))
 
     def run(batch):
+        todo = []
         for gains in batch:
-            key = tuple(round(g, 9) for g in gains)
-            if key in seen or not problem.passes(*gains):
+            key = _key(gains)
+            if key in seen:
                 continue
             seen.add(key)
-            evaluated.append(evaluate(problem, gains, runner))
+            c = candidate(problem, gains)
+            if not any(f(problem, c) for f in FILTERS):
+                todo.append(gains)
+        for c in mapper(_Evaluate(problem, runner), todo):
+            evaluated.append(c)
             if progress is not None:
-                progress(len(evaluated), len(grid) + refine_rounds * (1 + 2 * len(REFINE_FACTORS)))
+                progress(len(evaluated), total)
 
     run(grid)
     for _ in range(refine_rounds):
         current = best(evaluated, late_error_max)
-        run(neighbours(current))
+        run([g for g in neighbours(current)])
         if best(evaluated, late_error_max) == current:
             break
-    choice = best(evaluated, late_error_max)
+    order = ranked(evaluated, late_error_max)
+    choice = order[0]
+    if region is not None:
+        choice = region.choose(problem, order, own, runner, mapper, late_error_max)
     if not acceptable(choice, late_error_max):
         log.warning("no candidate settled within 1 cm with a late error <= %.3g m; returning the smallest late error",
                     late_error_max)
     return choice, evaluated
+
+
+class _Evaluate:
+    """:func:`evaluate` of one problem as a picklable function of the gains (for a process pool)."""
+
+    def __init__(self, problem, runner):
+        self.problem, self.runner = problem, runner
+
+    def __call__(self, gains):
+        return evaluate(self.problem, gains, self.runner)
 
 
 def format_value(x, digits=4):
@@ -264,7 +379,7 @@ def format_value(x, digits=4):
 
 def table(before, after):
     """Before/after as a Markdown table (two :class:`Candidate`, e.g. verified through the FMUs)."""
-    rows = [("k1", before.k1, after.k1), ("k2", before.k2, after.k2), ("k3", before.k3, after.k3)]
+    rows = [(name, a, b) for name, a, b in zip(LAW_GAINS[after.law], before.gains.values(), after.gains.values())]
     rows += [(f"sigma{i + 1}", a, b) for i, (a, b) in enumerate(zip(before.sigmas, after.sigmas))]
     rows += [("slowest kinematic mode (1/s)", before.slowest_mode, after.slowest_mode),
              ("its damping", damping(before.slowest_mode), damping(after.slowest_mode)),

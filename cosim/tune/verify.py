@@ -1,18 +1,33 @@
 """Tune, verify before and after through an engine, and write the tuned scenario TOML."""
 
+import contextlib
 import logging
+import multiprocessing
 from pathlib import Path
 
 from ..config import scenario as scenarios
 from ..engine.runners import FMU_DIR, engine_runner
 from . import search
+from .region import KINDS, Region
 
 log = logging.getLogger(__name__)
+REGIONS = ("none", *KINDS)
+
+
+@contextlib.contextmanager
+def _mapper(workers):
+    """``map``, or the ``imap`` of a pool of ``workers`` processes."""
+    if workers <= 1:
+        yield map
+        return
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        yield pool.imap
 
 
 def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
-                    fmu_dir=FMU_DIR, progress=None):
-    """Choose (k1, k2, k3) for ``scenario``, verify before and after with ``engine``, write the tuned scenario.
+                    fmu_dir=FMU_DIR, progress=None, controller=None, region="lean", workers=1):
+    """Choose the gains of the scenario's kinematic law, verify before and after with ``engine``, write the
+    tuned scenario.
 
     Parameters
     ----------
@@ -29,6 +44,13 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     fmu_dir : path
         Where the FMUs are, or are built.
     progress : callable(done, total), optional
+    controller : {'damped', 'paper'}, optional
+        The law to tune (default the scenario's); the tuned file runs it.
+    region : {'none', 'lean', 'grid'}
+        The start poses whose convergence the choice must keep (tune/region.py): none, 36 around the
+        reference, or the 200 of the start-poses sweep.
+    workers : int
+        Processes that rank the candidates and run the starts.
 
     Returns
     -------
@@ -36,17 +58,20 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         Before and after, as verified, and the file written.
     """
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
-    choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress)
+    if controller is not None:
+        sc = sc.replace(controller={"law": controller})
+    problem = search.Problem(sc, margin)
+    with _mapper(workers) as mapper:
+        choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress,
+                                        mapper=mapper, region=None if region == "none" else Region.around(problem, region))
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
     runner = engine_runner(engine, fmu_dir)
-    problem = search.Problem(sc, margin)
-    p = sc.controller
-    before = search.evaluate(problem, (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
-    after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3), runner)
+    before = search.evaluate(problem, problem.own(), runner)
+    after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3, choice.rates), runner)
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
-    tuned = sc.replace(controller=after.gains)
+    tuned = sc.replace(controller={"law": sc.controller["law"], **after.gains})
     tuned = scenarios.make(sc.name, f"{sc.description} (gains by wmr-cosim tune)", tuned.stop_time, tuned.step,
-                           tuned.record_interval, tuned.controller, tuned.plant)
+                           tuned.record_interval, {k: tuned.controller[k] for k in tuned.given}, tuned.plant)
     out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
     return before, after, out
