@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 from scipy import optimize
 
+from wmr_ismc.controller.kinematic import filter_sigmas
+from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.cosim import linear
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.linear import kinematic_modes
+from wmr_ismc.cosim.linear import loop as linear_loop
 from wmr_ismc.cosim.linear.report import analyze, fmt
 
 
@@ -140,7 +145,7 @@ def test_whole_loop_poles_are_velocity_loop_and_kinematic_poles(lm):
     #   x_e' = w_d y_e - phi1,  y_e' = -w_d x_e + v_d theta_e,  theta_e' = -(phi2 + sigma3 v_d y_e)
     #   phi1' = -phi1 + sigma1 x_e,  phi2' = -phi2 + sigma2 theta_e / 2
     p = lm.controller_params
-    s1, s2, s3 = 1 / (2 * p["gain.k2"]), p["gain.k1"] / (4 * p["gain.k3"]), 4 / p["gain.k1"]
+    s1, s2, s3 = 1 / (2 * p["paper.k2"]), p["paper.k1"] / (4 * p["paper.k3"]), 4 / p["paper.k1"]
     vd, wd = lm.nu_op
     kin = np.array([[0, wd, 0, -1, 0], [-wd, 0, vd, 0, 0], [0, -s3 * vd, 0, 0, -1], [s1, 0, 0, -1, 0],
                     [0, 0, s2 / 2, 0, -1]])
@@ -218,14 +223,59 @@ def _leaves(x):
 def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path, fmu_paths):
     from wmr_ismc.cosim.commands import analyze as analyze_command  # noqa: F401  (the subcommand module imports cleanly)
 
-    analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
-    for name in ("report.md", "linear.json", "bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
-                 "gain_sweeps.png"):
-        assert (tmp_path / name).stat().st_size > 0, name
+    result = analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
+    assert list(result["laws"]) == ["paper", "damped"]  # its own law, and the one it sets gains for
+    for law in result["laws"]:
+        for name in ("bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png", "gain_sweeps.png"):
+            assert (tmp_path / law / name).stat().st_size > 0, (law, name)
+    assert (tmp_path / "report.md").stat().st_size > 0
     data = json.loads((tmp_path / "linear.json").read_text())
-    assert data["backend"] == "fmu_backend"
+    assert {d["backend"] for d in data["laws"].values()} == {"fmu_backend"}
     allowed = {fmt(v) for v in _leaves(data)}
-    numbers = NUMBER.findall((tmp_path / "report.md").read_text())
-    assert len(numbers) > 100
+    report = (tmp_path / "report.md").read_text()
+    numbers = NUMBER.findall(report)
+    assert len(numbers) > 200
     missing = sorted(set(n for n in numbers if n not in allowed))
     assert not missing, f"numbers in report.md not in linear.json: {missing[:20]}"
+    assert "| | paper law | damped law |" in report  # side by side
+
+
+# ---------------------------------------------------------------------------------------------
+# The damped law (the default): its filter rates in the whole loop, a reference whose (v_d, w_d) vary
+
+
+def test_the_damped_laws_whole_loop_poles_are_the_velocity_loop_and_its_kinematic_modes():
+    lm = linear.loop_model("paper-circle", controller={"law": "damped"})
+    k1, k2, k3, b1, b2 = kinematic_gains(lm.controller_params)
+    s1, s2, s3 = filter_sigmas(k1, k2, k3, b1, b2)
+    vd, wd = lm.nu_op
+    # (14) with rates: phi1' = beta1 (sigma1 x_e - phi1), phi2' = beta2 (sigma2 theta_e / 2 - phi2), by hand
+    kin = np.array([[0, wd, 0, -1, 0], [-wd, 0, vd, 0, 0], [0, -s3 * vd, 0, 0, -1], [b1 * s1, 0, 0, -b1, 0],
+                    [0, 0, b2 * s2 / 2, 0, -b2]])
+    velocity = np.concatenate([np.linalg.eigvals(linear.channel_closed_loop(lm, j).A) for j in range(2)])
+    whole = list(np.linalg.eigvals(linear.full_closed_loop(lm).A))
+    for p in np.concatenate([velocity, np.linalg.eigvals(kin)]):
+        k = int(np.argmin(np.abs(np.array(whole) - p)))
+        assert abs(whole.pop(k) - p) < 1e-6, p
+    assert not whole
+    # the discrete whole loop at the sample time: the exact exponential of the filters at their rates
+    assert linear.full_largest_stable_step(lm) == pytest.approx(0.03, rel=0.01)
+
+
+def test_a_varying_reference_is_analysed_at_its_frozen_point_on_the_equivalent_circle():
+    sc, frozen = linear_loop.frozen_reference(scenario.load("figure-eight"))
+    modes = kinematic_modes.modes_of(scenario.load("figure-eight").controller, 60.0)
+    assert frozen["kind"] == "circle" and (frozen["v_d"], frozen["w_d"]) == (modes["v_d"], modes["w_d"])
+    ref = sc.controller
+    assert ref["trajectory.radius"] * abs(ref["trajectory.rate"]) == pytest.approx(frozen["v_d"])
+    assert ref["damped.k1"] == scenario.load("figure-eight").controller["damped.k1"]  # the gains it runs, kept
+    lm = linear.loop_model(sc)
+    assert linear.has_whole_loop(lm) and lm.nu_op == pytest.approx((frozen["v_d"], frozen["w_d"]))
+
+
+def test_the_damped_laws_frequency_response_through_the_fmus_matches_the_whole_loop(fmu_paths):
+    backend = linear.fmu_backend(fmu_paths)
+    sc = scenario.load("paper-circle").replace(controller={"law": "damped"})
+    for ch in linear.CHANNELS:
+        for r in linear.frequency_check(sc, channel=ch, frequencies=(5.0, 20.0), periods=2, backend=backend):
+            assert abs(r["gain_error_db"]) < 0.1 and abs(r["phase_error_deg"]) < 1.0, (ch, r)

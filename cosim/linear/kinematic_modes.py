@@ -27,7 +27,7 @@ import numpy as np
 
 from wmr_ismc.controller import trajectories
 from wmr_ismc.controller.kinematic import filter_sigmas
-from wmr_ismc.controller.parameters import filter_rates
+from wmr_ismc.controller.parameters import kinematic_gains
 
 STATES = ("xe", "ye", "the", "phi1", "phi2")
 
@@ -77,8 +77,8 @@ def modes_of(params, t_end):
     trajectory = trajectories.from_parameters(params)
     t_start = max(0.0, getattr(trajectory, "t_start", 0.0))
     points = reference_points(trajectory, t_start, min(t_end, getattr(trajectory, "t_end", math.inf)))
-    gains = params["gain.k1"], params["gain.k2"], params["gain.k3"]
-    rates = filter_rates(params)
+    k1, k2, k3, beta1, beta2 = kinematic_gains(params)
+    gains, rates = (k1, k2, k3), (beta1, beta2)
     v_d, w_d = max(points, key=lambda point: kinematic_modes(*gains, *point, rates)[0].real)
     spread = np.ptp(np.array(points), axis=0).max()
     return {"v_d": float(v_d), "w_d": float(w_d), "frozen": bool(spread > 1e-9), "decay_bound": decay_bound(rates),

@@ -36,6 +36,7 @@ from scipy import optimize
 
 from wmr_ismc.controller import make_controller
 from wmr_ismc.controller.nominal_model import NominalModel
+from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS
 from wmr_ismc.plant.dynamics import Coefficients, derivatives
 
 from ..config import scenario as scenarios
@@ -124,8 +125,10 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     sc = sc.replace(step=step, controller=controller, plant=plant)
     p, q = sc.controller, sc.plant
-    if p["law"] != "paper":
-        raise ValueError(f"linear analysis is of the paper's law, but scenario {sc.name!r} uses law = {p['law']!r}")
+    if p["law"] not in KINEMATIC_LAWS:
+        raise ValueError(f"linear analysis is of the kinematic laws ({', '.join(KINEMATIC_LAWS)}), but scenario "
+                         f"{sc.name!r} uses law = {p['law']!r}; pass controller={{'law': 'damped'}} (`--controller "
+                         "damped`) to analyse the default law on its reference")
     model = NominalModel.from_parameters(p)
     m_n = _matrix_of(model.torque)
     v_n = _matrix_of(model.friction)
@@ -156,3 +159,32 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
         use_aux=bool(p["switch.aux"]), m_nominal=m_n, v_nominal=v_n, a_plant=a_p, b_plant=b_p,
         nu_op=tuple(nu_op), s_op=tuple(s_op), tau_op=tuple(tau_op), tau_max=q["limit.tau_max"],
         controller_params=dict(p), plant_params=dict(q))
+
+
+def frozen_reference(sc):
+    """``sc`` itself if its reference has constant (v_d, w_d); otherwise ``sc`` on the circle (or line) of the
+    frozen point (v_d, w_d) whose kinematic modes are the slowest, and that point.
+
+    The error dynamics of a reference whose (v_d, w_d) change are time-varying; linearised at a frozen point
+    they are those of the constant-curvature reference with the same (v_d, w_d), so the analysis, and its
+    checks through the FMUs, use that reference (an indication for the varying one, not a proof).
+
+    Returns
+    -------
+    (Scenario, dict or None)
+        The scenario to analyse and, for a frozen point, {"v_d", "w_d", "kind"}.
+    """
+    from .kinematic_modes import modes_of  # the frozen point with the slowest modes, as the report lists them
+
+    modes = modes_of(sc.controller, sc.stop_time)
+    if not modes["frozen"]:
+        return sc, None
+    v_d, w_d = modes["v_d"], modes["w_d"]
+    if abs(w_d) < 1e-9:
+        trajectory = {"trajectory.kind": "line", "trajectory.speed": v_d, "trajectory.heading": 0.0}
+    else:
+        trajectory = {"trajectory.kind": "circle", "trajectory.radius": v_d / abs(w_d), "trajectory.rate": w_d,
+                      "trajectory.phase": 0.0}
+    trajectory.update({"trajectory.x0": 0.0, "trajectory.y0": 0.0})
+    kept = {name: sc.controller[name] for law in KINEMATIC_LAWS for name in LAW_GAINS[law]}  # the gains it runs
+    return sc.replace(controller={**trajectory, **kept}), {"v_d": v_d, "w_d": w_d, "kind": trajectory["trajectory.kind"]}

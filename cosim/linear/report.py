@@ -11,9 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import scenario as scenarios
 from .figures import draw_figures
+from .laws import laws_of, side_by_side
 from .loop import CHANNELS, loop_model
-from .summary import LOOPS, compute, fmt, fmt_pole
+from .summary import LOOPS, analysed, compute, fmt, fmt_pole
 
 log = logging.getLogger(__name__)
 
@@ -24,10 +26,17 @@ def _table(header, rows):
     return "\n".join(lines)
 
 
-def render(d, files):
-    """report.md text from the dict of :func:`compute` (numbers only through :func:`fmt`)."""
+def render(d, files, level="#"):
+    """report.md text of one law from the dict of :func:`compute` (numbers only through :func:`fmt`);
+    ``level`` is the Markdown heading of its title, its sections one level below."""
     op, g, fl = d["operating_point"], d["gains"], d["floors"]
-    out = [f"# Linear analysis of the velocity loop: {d['scenario']}", ""]
+    h2 = level + "#"
+    out = [f"{level} The {d['law']} law", ""]
+    if d["frozen"] is not None:
+        f = d["frozen"]
+        out += [f"The reference's (v_d, w_d) vary: the analysis and its checks are at the frozen point with the "
+                f"slowest kinematic modes, v_d = {fmt(f['v_d'])} m/s, w_d = {fmt(f['w_d'])} rad/s, on the {f['kind']} "
+                "with that speed and turn rate (an indication for the varying reference, not a proof).", ""]
     out.append(f"Sample time h = {fmt(d['sample_time_s'])} s. Operating point: v = {fmt(op['v'])} m/s, "
                f"w = {fmt(op['w'])} rad/s, applied torque ({fmt(op['tau_right'])}, {fmt(op['tau_left'])}) N.m "
                f"(limit {fmt(op['tau_max'])} N.m, unsaturated), s = ({fmt(op['s_v'])}, {fmt(op['s_w'])}). "
@@ -37,7 +46,7 @@ def render(d, files):
     out.append("")
     out.append(_table(["c_v", "c_w", "lambda1", "lambda2", "k", "L_v", "L_w", "K_eps", "K_s"],
                       [[fmt(g[k]) for k in ("c_v", "c_w", "lambda1", "lambda2", "k_tanh", "L_v", "L_w", "k_eps", "k_s")]]))
-    out += ["", "## Closed-loop poles", ""]
+    out += ["", f"{h2} Closed-loop poles", ""]
     rows = [["continuous (MIMO)", ", ".join(fmt_pole(p) for p in d["poles"]["continuous"])],
             ["discrete (MIMO)", ", ".join(fmt_pole(p) for p in d["poles"]["discrete"])],
             ["discrete max abs z", fmt(d["poles"]["discrete_spectral_radius"])]]
@@ -48,7 +57,7 @@ def render(d, files):
     out += ["", "Largest relative differences between the constructions of the loop: hand-built vs interconnect "
             f"{fmt(a['handbuilt_vs_interconnect'])} (continuous), {fmt(a['handbuilt_vs_interconnect_discrete'])} "
             f"(discrete); interconnect vs control.linearize of the nonlinear system {fmt(a['interconnect_vs_linearize'])}.",
-            "", f"![pole-zero map]({files['pzmap']})", "", "## Loop gain at the plant input", "",
+            "", f"![pole-zero map]({files['pzmap']})", "", f"{h2} Loop gain at the plant input", "",
             "*as wired*: the controller's tau_applied input reads the torque the plant received, so a signal "
             "injected at the plant input drives the auxiliary state (what an injection test measures). "
             "*actuator*: tau_applied equals the command (an error inside the plant, e.g. a wrong mass, which "
@@ -78,18 +87,18 @@ def render(d, files):
                        "disk PM (deg)"], rows))
     km = d["kinematic_modes"]
     frozen = ", the frozen reference point with the slowest mode" if km["frozen"] else ""
-    out += ["", "## Kinematic modes (velocity loop ideal)", "",
+    out += ["", f"{h2} Kinematic modes (velocity loop ideal)", "",
             "The kinematic law linearised with nu = nu_r at (v_d, w_d) = "
             f"({fmt(km['v_d'])} m/s, {fmt(km['w_d'])} rad/s){frozen}. "
-            f"Its trace is {fmt(km['trace'])} whatever the gains (the filters phi have unit rate), so the slowest "
-            f"mode decays at most at {fmt(km['decay_bound'])} 1/s. These are the slow modes of the whole loop "
+            f"Its trace is {fmt(km['trace'])} whatever k1, k2, k3 (minus the filter rates beta1 + beta2), so the "
+            f"slowest mode decays at most at {fmt(km['decay_bound'])} 1/s. These are the slow modes of the whole loop "
             "(docs/linear-analysis.md).", ""]
     out.append(_table(["mode (1/s)", "frequency (rad/s)", "damping", "time constant (s)"],
                       [[f"{fmt(m['real'])} +- {fmt(m['imag'])}j" if m["imag"] else fmt(m["real"]),
                         fmt(m["frequency_radps"]), fmt(m["damping"]), fmt(m["time_constant_s"])] for m in km["modes"]]))
     if "whole_loop" in d:
         wl = d["whole_loop"]
-        out += ["", "## Whole loop: the kinematic law closed", "",
+        out += ["", f"{h2} Whole loop: the kinematic law closed", "",
                 "The velocity loop above treats the kinematic law's nu_r and nu_r' as inputs. Along a constant-"
                 "curvature reference the robot-frame error dynamics are time-invariant, so the whole loop "
                 "(x_e, y_e, theta_e, phi1, phi2 and the velocity loop) linearises to an LTI system; its loop gain "
@@ -108,7 +117,7 @@ def render(d, files):
                                                                 "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
     out += ["", f"![Bode of L, S, T]({files['bode']})", "", f"![Nyquist]({files['nyquist']})", "",
-            "## Step responses (linear)", "",
+            f"{h2} Step responses (linear)", "",
             "Reference step: r -> nu with the feedforward r' = 0; disturbance step: a torque step at the plant "
             "input -> the command q_c (the law learning the disturbance). For a single-input loop both are "
             "T = L/(1+L), so their step_info agrees; the peak velocity error is for the disturbance step.", ""]
@@ -122,7 +131,7 @@ def render(d, files):
     out.append(_table(["channel", "model", "ref rise (s)", "ref settle (s)", "ref overshoot (%)", "dist rise (s)",
                        "dist settle (s)", "dist overshoot (%)", "peak error per unit step", "at (s)"], rows))
     st = d["step_size"]
-    out += ["", "## Sample/communication step", "",
+    out += ["", f"{h2} Sample/communication step", "",
             f"Largest stable step: {fmt(st['h_stable'])} s (bisection on the spectral radius of the discrete loop); "
             f"the forward-Euler limit of the continuous poles predicts {fmt(st['h_stable_euler'])} s. "
             f"Largest step meeting the floors PM >= {fmt(fl['pm_deg'])} deg and Ms <= {fmt(fl['ms'])}: "
@@ -130,7 +139,7 @@ def render(d, files):
     out.append(_table(["h (s)", "max abs z", "PM as wired", "Ms as wired", "PM actuator", "Ms actuator"],
                       [[fmt(r["h"]), fmt(r["spectral_radius"]), fmt(r["pm_deg_as_wired"]), fmt(r["ms_as_wired"]),
                         fmt(r["pm_deg_actuator"]), fmt(r["ms_actuator"])] for r in st["sweep"]]))
-    out += ["", f"![step-size sweep]({files['step_size']})", "", "## Gain sweeps (channel v, as wired)", ""]
+    out += ["", f"![step-size sweep]({files['step_size']})", "", f"{h2} Gain sweeps (channel v, as wired)", ""]
     rows = []
     for param, rs in d["gain_sweeps"].items():
         for r in rs:
@@ -141,7 +150,7 @@ def render(d, files):
                        "bandwidth (rad/s)", "h_stable (s)"], rows))
     nl = d["nonlinear"]
     out += ["", f"![gain sweeps]({files['gain_sweeps']})", "",
-            f"## Linear vs nonlinear ({d['backend']})", "",
+            f"{h2} Linear vs nonlinear ({d['backend']})", "",
             "The scenario started on its reference at steady state, disturbances off; responses are an injected "
             "run minus an uninjected one. Step: a torque step at the plant input of the given size in "
             "acceleration units; error = max over samples of |q_c nonlinear - q_c linear| / step.", ""]
@@ -185,8 +194,11 @@ def _json_safe(x):
     return x
 
 
-def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend="fmu"):
-    """Write report.md, linear.json and the figures of the velocity-loop analysis into ``out``.
+def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend="fmu", laws=None):
+    """Write report.md, linear.json and the figures of the linear analysis into ``out``.
+
+    Every law the scenario asks for (:func:`cosim.linear.laws.laws_of`: its own and those whose gains it
+    sets) is analysed and the report puts them side by side; each law's figures go into ``out/<law>/``.
 
     Parameters
     ----------
@@ -196,18 +208,32 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
         Fewer sweep points and shorter nonlinear checks.
     backend : {'fmu', 'inprocess'} or callable
         Simulation backend of the nonlinear checks (default: the FMUs, see :func:`resolve_backend`).
+    laws : sequence of {'damped', 'paper'}, optional
+        The laws to analyse (default those the scenario asks for).
 
     Returns
     -------
     dict
-        The content of linear.json.
+        The content of linear.json: {"scenario", "laws": {law: the dict of :func:`compute`}}.
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    d = compute(scenario, quick=quick, backend=backend)
-    files = draw_figures(d, loop_model(scenario), out)
-    d["figures"] = files
-    (out / "report.md").write_text(render(d, files))
-    (out / "linear.json").write_text(json.dumps(_json_safe(d), indent=1) + "\n")
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    ds, text = {}, []
+    for law in laws or laws_of(sc):
+        folder = out / law
+        folder.mkdir(parents=True, exist_ok=True)
+        d = compute(sc, quick=quick, backend=backend, law=law)
+        files = {name: f"{law}/{file}" for name, file in
+                 draw_figures(d, loop_model(analysed(sc, law)[0]), folder).items()}
+        d["figures"] = files
+        ds[law] = d
+        text.append(render(d, files, level="##"))
+    head = [f"# Linear analysis: {sc.name}", "",
+            "The kinematic law closed through the error dynamics and the velocity loop (integral sliding mode, "
+            "observer, auxiliary system), linearised along the reference and checked against the nonlinear loop "
+            f"({next(iter(ds.values()))['backend']}); derivations: docs/linear-analysis.md.", ""]
+    (out / "report.md").write_text("\n".join(head + side_by_side(ds) + [""] + text))
+    result = {"scenario": sc.name, "laws": ds}
+    (out / "linear.json").write_text(json.dumps(_json_safe(result), indent=1) + "\n")
     log.info("wrote %s", out / "report.md")
-    return d
+    return result

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from wmr_ismc.controller.parameters import kinematic_gains
+
 from ..config import scenario as scenarios
 from . import kinematic_modes
 from .channel import channel_closed_loop, channel_loop_gain
@@ -21,7 +23,7 @@ from .checks import (
     stability_check,
     step_check,
 )
-from .loop import CHANNELS, FLOOR_MS, FLOOR_PM_DEG, WHEELS, loop_model
+from .loop import CHANNELS, FLOOR_MS, FLOOR_PM_DEG, WHEELS, frozen_reference, loop_model
 from .merit import (
     SWEEPS,
     analytic_poles,
@@ -139,8 +141,22 @@ def _whole_loop(lm):
             "h_stable": full_largest_stable_step(lm), "loops": loops}
 
 
-def compute(scenario="paper-circle", quick=False, backend="fmu"):
-    """Every figure of merit of the velocity loop of ``scenario``, as a JSON-ready dict.
+def analysed(scenario, law=None):
+    """(scenario analysed, frozen point or None, kinematic modes over the scenario's own reference) of
+    ``scenario`` run with ``law`` (default its own)."""
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    if law is not None:
+        sc = sc.replace(controller={"law": law})
+    modes = kinematic_modes.modes_of(sc.controller, sc.stop_time)
+    sc, frozen = frozen_reference(sc)
+    return sc, frozen, modes
+
+
+def compute(scenario="paper-circle", quick=False, backend="fmu", law=None):
+    """Every figure of merit of the loop of ``scenario`` with its law (or ``law``), as a JSON-ready dict.
+
+    A reference whose (v_d, w_d) vary is analysed, and checked through the backend, at its frozen
+    point with the slowest kinematic modes (:func:`cosim.linear.loop.frozen_reference`).
 
     Parameters
     ----------
@@ -149,11 +165,16 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
         Fewer sweep points and nonlinear checks (for tests).
     backend : {'fmu', 'inprocess'} or callable
         Simulation backend for the nonlinear checks (see :func:`resolve_backend`).
+    law : {'damped', 'paper'}, optional
+        The kinematic law to analyse, with its gains in the scenario (default the scenario's law).
     """
     backend = resolve_backend(backend)
-    lm = loop_model(scenario)
+    sc, frozen, modes = analysed(scenario, law)
+    lm = loop_model(sc)
     h = lm.h
-    d = {"scenario": lm.scenario, "sample_time_s": h, "backend": getattr(backend, "__name__", str(backend)),
+    d = {"scenario": lm.scenario, "law": sc.controller["law"], "frozen": frozen,
+         "kinematic_gains": dict(zip(("k1", "k2", "k3", "beta1", "beta2"), kinematic_gains(sc.controller))),
+         "sample_time_s": h, "backend": getattr(backend, "__name__", str(backend)),
          "floors": {"pm_deg": FLOOR_PM_DEG, "ms": FLOOR_MS}, "bandwidth_db": BANDWIDTH_DB,
          "operating_point": {"v": lm.nu_op[0], "w": lm.nu_op[1], "tau_right": lm.tau_op[0], "tau_left": lm.tau_op[1],
                              "s_v": lm.s_op[0], "s_w": lm.s_op[1], "K_v": lm.k_lin[0], "K_w": lm.k_lin[1],
@@ -182,8 +203,7 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
         entry["both_discrete"] = mimo_merits(mimo_loop_gain(lm, dt=True, aux_path=aux_path))
         loops[name] = entry
     d["loops"] = loops
-    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
-    d["kinematic_modes"] = kinematic_modes.modes_of(lm.controller_params, sc.stop_time)
+    d["kinematic_modes"] = modes
     whole = has_whole_loop(lm)
     if whole:
         d["whole_loop"] = _whole_loop(lm)
@@ -209,16 +229,16 @@ def compute(scenario="paper-circle", quick=False, backend="fmu"):
     # nonlinear checks with the backend
     nl = {"step": {}, "frequency": {}, "stability": None}
     for ch in CHANNELS:
-        r = step_check(scenario, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
+        r = step_check(sc, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
         nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
                                             "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
     freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
     for ch in CHANNELS:
-        nl["frequency"][ch] = frequency_check(scenario, channel=ch, frequencies=freqs, backend=backend,
+        nl["frequency"][ch] = frequency_check(sc, channel=ch, frequencies=freqs, backend=backend,
                                                      periods=2 if quick else 3)
     h_star = d["whole_loop"]["h_stable"] if whole else h_stable
-    nl["stability"] = stability_check(scenario, h_star=h_star, stop_time=1.5 if quick else 3.0,
+    nl["stability"] = stability_check(sc, h_star=h_star, stop_time=1.5 if quick else 3.0,
                                              factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
     d["nonlinear"] = nl
     return d

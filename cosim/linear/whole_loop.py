@@ -4,6 +4,13 @@ Along a reference of constant (v_d, w_d) (a circle or a line) the error dynamics
 frame are time-invariant, so the loop linearised at x_e = y_e = theta_e = 0, phi = 0, nu = nu_d
 is LTI. nu_r' of the law contains the measured (v, w) through (12): this is the path the
 velocity-loop model treats as exogenous.
+
+Both kinematic laws: the paper's (filters (14) of unit rate) and the damped law (rates beta1,
+beta2). The damped law's other parts are inactive in this model's regime, and so absent from it:
+the hysteresis heading error equals theta_e while |theta_e| < pi + delta (no jump, so the bumpless
+offset stays 0: its two modes at -a are neither excited nor seen), the speed limiter while the
+commanded linear acceleration lies in [-g (v_max + v), g (v_max - v)] (at v = v_d: -6.4 to 1.6 m/s2
+on paper-circle), and the linear-first allocation while the command is within tau_max.
 """
 
 import math
@@ -17,7 +24,8 @@ from wmr_ismc.controller.dynamic import (
     observer_rate,
     sliding_variable,
 )
-from wmr_ismc.controller.kinematic import error_rates, kinematic_law, sigmas
+from wmr_ismc.controller.kinematic import error_rates, filter_sigmas, kinematic_law_rates
+from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.plant.dynamics import derivatives
 
 from .loop import CHANNELS, CONTROLLER_OUTPUTS, PLANT_INPUTS, WHEELS
@@ -67,13 +75,14 @@ def kinematic_controller_nl(lm):
     inputs FULL_CONTROLLER_INPUTS, outputs CONTROLLER_OUTPUTS. The e(0) offset of s is dropped."""
     vd, wd = reference_rates(lm)
     model = nominal_model_of(lm)
-    p = lm.controller_params
-    sig = sigmas(p["gain.k1"], p["gain.k2"], p["gain.k3"])
+    k1, k2, k3, beta1, beta2 = kinematic_gains(lm.controller_params)
+    sig = filter_sigmas(k1, k2, k3, beta1, beta2)
 
     def law(x, u):
         phi1, phi2, zv, zw, thr, thl, eps_v, eps_w = x
         xe, ye, the, v, w = u[:5]
-        vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law(xe, ye, the, v, w, vd, wd, 0.0, 0.0, phi1, phi2, *sig)
+        vr, wr, vr_dot, wr_dot, u1, u2 = kinematic_law_rates(xe, ye, the, v, w, vd, wd, 0.0, 0.0, phi1, phi2, *sig,
+                                                             beta1, beta2)
         ev, ew = v - vr, w - wr
         s_v, s_w = sliding_variable(ev, 0.0, zv, lm.c[0]), sliding_variable(ew, 0.0, zw, lm.c[1])
         tau_c = loop_torque(lm, model, ev, ew, s_v, s_w, vr_dot, wr_dot, eps_v, eps_w, v, w, thr, thl)
@@ -84,7 +93,7 @@ def kinematic_controller_nl(lm):
         dth = observer_rate(s_v, s_w, lm.gain[0], lm.gain[1], model) if lm.use_observer else (0.0, 0.0)
         dv, dw = model.acceleration(u[5] - tau_c[0], u[6] - tau_c[1])
         deps = (-lm.k_eps * x[6] + dv, -lm.k_eps * x[7] + dw) if lm.use_aux else (0.0, 0.0)
-        return np.array([-x[0] + u1, -x[1] + u2, ev, ew, dth[0], dth[1], deps[0], deps[1]])
+        return np.array([beta1 * (u1 - x[0]), beta2 * (u2 - x[1]), ev, ew, dth[0], dth[1], deps[0], deps[1]])
 
     return ct.nlsys(update, lambda t, x, u, params: np.array(law(x, u)[1]), inputs=list(FULL_CONTROLLER_INPUTS),
                     outputs=list(CONTROLLER_OUTPUTS), states=list(KINEMATIC_STATES), name="controller")
@@ -143,7 +152,8 @@ def full_components(lm, dt=0):
     plant = ct.linearize(plant_nl, x_plant, np.concatenate([lm.tau_op, [0.0, 0.0]]),
                          copy_names=True).copy(name="plant", use_prefix_suffix=False)
     if dt:
-        decays = {KINEMATIC_STATES.index("phi1"): 1.0, KINEMATIC_STATES.index("phi2"): 1.0}  # (14): unit time constant
+        _, _, _, beta1, beta2 = kinematic_gains(lm.controller_params)  # (14): rates beta1, beta2 (paper: 1)
+        decays = {KINEMATIC_STATES.index("phi1"): beta1, KINEMATIC_STATES.index("phi2"): beta2}
         if lm.use_aux:
             decays.update({KINEMATIC_STATES.index("eps_v"): lm.k_eps, KINEMATIC_STATES.index("eps_w"): lm.k_eps})
         ctrl = _sampled(ctrl, lm.h, decays)
