@@ -8,6 +8,7 @@ Runtimes of the FMUs: ``native`` (C, the default) and ``python`` (pythonfmu), in
 compiler) the python ones are used, with a warning.
 """
 
+import functools
 import logging
 from pathlib import Path
 
@@ -65,7 +66,7 @@ def ensure_fmus(fmu_dir=FMU_DIR, runtime="native"):
 
 def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="native"):
     """A function ``(scenario, on_row, progress) -> wall time`` for ``engine`` and the FMUs of
-    ``runtime`` (resolved by the caller with :func:`resolve_runtime`; unused in process)."""
+    ``runtime`` (resolved by the caller with :func:`resolve_runtime`; unused in process), picklable."""
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     if engine == "inprocess":
@@ -73,8 +74,7 @@ def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="na
     paths = ensure_fmus(fmu_dir, runtime)
     if engine == "libcosim":
         from . import libcosim
-        return lambda sc, on_row=None, progress=None: libcosim.run(sc, paths["ssp"], on_row, progress)
+        return functools.partial(libcosim.run, ssp=paths["ssp"])
     from . import master
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
-    return lambda sc, on_row=None, progress=None: master.run(sc, fmus=fmus, algorithm=algorithm,
-                                                             on_row=on_row, progress=progress)
+    return functools.partial(master.run, fmus=fmus, algorithm=algorithm)  # picklable: a process pool can run it
