@@ -76,7 +76,7 @@ def agreement(trajectory):
 def scenario_for(csv_path, gains, time_scale):
     controller = {"law": "paper",  # the law the default gains (k1 4, k2 10/3, k3 1.4) were chosen for
                   "trajectory.kind": "csv", "trajectory.file": str(csv_path.resolve()),
-                  "trajectory.fit_time_scale": time_scale, **{f"gain.{k}": v for k, v in gains.items()}}
+                  "trajectory.fit_time_scale": time_scale, **{f"paper.{k}": v for k, v in gains.items()}}
     x0, y0, dx, dy = exact_derivatives(0.0)[:4]
     plant = {"initial.x": x0 - 0.3, "initial.y": y0 + 0.2, "initial.theta": math.atan2(dy, dx) - 0.3}
     return scenario.make(csv_path.stem, "CSV path variant", STOP, 0.001, 0.01, controller, plant)

@@ -156,9 +156,9 @@ def cause_of(condition):
     """'gains', 'limits', 'start' or 'stop': why a violated row fails, so that its remedy fits."""
     if condition.label in ("start", "stop"):
         return condition.label
-    path_holds = condition.path_value <= condition.bound if condition.kind == "<=" else \
-        condition.path_value >= condition.bound
-    return "gains" if path_holds else "limits"
+    # the gains' part of a row is positive, so other gains can meet it only if the reference leaves room
+    room = condition.path_value < condition.bound if condition.kind == "<=" else condition.path_value > condition.bound
+    return "gains" if room else "limits"
 
 
 def remedy(condition, params, t_end, words=None, bounds=None, trajectory=None):
@@ -176,9 +176,11 @@ def remedy(condition, params, t_end, words=None, bounds=None, trajectory=None):
     if cause == "limits":
         # with the limit at twice the reference's distance from it, gains get as much room as the reference uses
         needed = c.path_value / 2.0 if direction == "below" else max(2.0 * c.path_value, c.path_value + 0.1)
+        table, _, key = limit.rpartition(".")
+        setting = w["set"].format(name=limit, table=table, key=key, value=needed)
         return (f"no gains can meet it: the reference alone needs {c.path_value:.4g} against {limit} = "
-                f"{c.bound:.4g}; {w['set'].format(name=limit, table=limit.rpartition('.')[0], key=limit.rpartition('.')[2], value=needed)} (or any value {direction} "
-                f"{c.path_value:.4g} that leaves room for the gains), or {instead}; {w['override']}")
+                f"{c.bound:.4g}; {setting} (or any value {direction} {c.path_value:.4g} that leaves room for the "
+                f"gains), or {instead}; {w['override']}")
     law = resolve(params)["law"]
     text = (f"the gains of the {law} law ({', '.join(LAW_GAINS[law])}) break it for this reference and these "
             f"limits; {w['tune']}; {w['override']}")

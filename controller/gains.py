@@ -28,7 +28,7 @@ import math
 from .parameters import LAW_GAINS
 
 BETA1_PER_SIGMA1 = 6.0
-P_MAX = 1.2  # 1/s: the lateral triple pole of docs/derivation.md section 8 (paper circle), faster is not faster under 0.7 N m
+P_MAX = 1.2  # 1/s: the lateral triple pole of docs/derivation.md section 8; faster is not faster under 0.7 N m
 MARGIN = 0.02  # of each bound: sigma1 is the catch-up speed, and each 0.01 m/s of it costs far starts time
 DIGITS = 3
 

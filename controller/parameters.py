@@ -39,7 +39,8 @@ PARAMETERS = (
               True),
     Parameter("damped.k3", 0.102, "s2/rad2", 0.0, inf, "damped law: Lyapunov weight of phi2; sigma2 = k1/(4 k3 beta2)",
               True),
-    Parameter("damped.beta1", 2.28, "1/s", 0.0, inf, "damped law: rate of the filter phi1 (14) (the paper's law: 1)", True),
+    Parameter("damped.beta1", 2.28, "1/s", 0.0, inf, "damped law: rate of the filter phi1 (14) (the paper's law: 1)",
+              True),
     Parameter("damped.beta2", 3.57, "1/s", 0.0, inf, "damped law: rate of the filter phi2 (14) (the paper's law: 1)",
               True),
     Parameter("paper.k1", 0.9, "1", 0.0, inf, "paper's law: Lyapunov weight of the heading term; sigma3 = 4/k1 "

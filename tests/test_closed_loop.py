@@ -105,7 +105,7 @@ def test_heading_error_near_pi_converges_without_chattering_or_a_full_turn(sign)
 
 @pytest.fixture(scope="module")
 def damped():
-    """The paper's experiment with the default law and the gains paper-circle gives it (the scenario runs the paper's)."""
+    """The paper's experiment with the default law and the gains paper-circle gives it (it runs the paper's)."""
     gains = {"law": "damped"}
     return simulate(scenario.load("paper-circle").replace(controller=gains)), gains
 

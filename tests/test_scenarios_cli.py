@@ -20,9 +20,29 @@ def test_every_builtin_scenario_loads_and_passes_the_parameter_check():
         check.enforce(sc.controller, sc.stop_time)
 
 
+PAPERS = ("paper-circle", "model-mismatch", "unit-circle")  # reproduce the paper: its law and gains
+
+
+@pytest.mark.parametrize("name", scenario.builtin_names())
+def test_every_builtin_scenario_passes_25_with_every_law(name, tmp_path):
+    """`--controller paper|damped|baseline` on every built-in runs with gains that suit the law: (25) holds
+    for them, no override; the paper's scenarios run the paper's law, the others the default law."""
+    from wmr_ismc.controller import check
+    from wmr_ismc.cosim.commands.run import run
+
+    sc = scenario.load(name)
+    assert sc.controller["law"] == ("paper" if name in PAPERS else "damped")
+    for law in ("damped", "paper", "baseline"):
+        rows = check.enforce({**sc.controller, "law": law}, sc.stop_time)
+        assert all(check.margin(c) >= 0 for c in rows if c.enforced), (law, rows)
+        summary = run(name, controller=law, engine="inprocess", stop=0.2, plot=False, out=tmp_path / law)
+        assert summary["controller"] == law
+
+
 @pytest.mark.parametrize("text, message", [
     ("stop_tme = 3.0\n", "unknown key.*stop_tme"),
     ("[controller.gain]\nk9 = 1.0\n", "gain.k9"),
+    ("[controller.gain]\nk1 = 4.0\n", "'gain.k1' is a gain of a law now: damped.k1"),
     ("[plant.robot]\nmass = -2.0\n", "robot.mass"),
     ("[controller.gain]\nc_v = 0.0\n", "gain.c_v"),
     ("step = 0.003\nstop_time = 1.0\n", "whole number of steps"),
@@ -79,7 +99,7 @@ def test_run_command_switches_reach_the_controller(tmp_path):
 
 
 def test_run_command_rejects_violating_gains_unless_overridden(tmp_path):
-    (tmp_path / "k2.toml").write_text("stop_time = 0.5\n[controller.gain]\nk2 = 0.2\n")
+    (tmp_path / "k2.toml").write_text("stop_time = 0.5\n[controller.damped]\nk2 = 0.2\n")
     refused = run_cli("run", "--engine", "inprocess", "--scenario", "k2.toml", "--out", "o", cwd=tmp_path)
     assert refused.returncode == 1 and "(25.1)" in refused.stderr
     forced = run_cli("run", "--engine", "inprocess", "--scenario", "k2.toml", "--out", "o",

@@ -33,7 +33,8 @@ def register(subparsers):
     p.add_argument("--late-error", type=float, default=0.005,
                    help="largest acceptable late position error in m (default 0.005)")
     p.add_argument("--engine", choices=ENGINES, default="fmpy",
-                   help="engine of the before/after verification (default fmpy: through the FMUs)")
+                   help="engine that ranks the candidates and verifies before and after (default fmpy: through the "
+                        "FMUs)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     p.add_argument("--controller", choices=KINEMATIC_LAWS, help="the law to tune (default: the scenario's)")
     p.add_argument("--region", choices=REGIONS, default="lean",

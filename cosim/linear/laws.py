@@ -56,7 +56,8 @@ SUMMARY_ROWS = (
     ("slowest kinematic mode (1/s)", lambda d: fmt_pole(
         [d["kinematic_modes"]["modes"][0]["real"], d["kinematic_modes"]["modes"][0]["imag"]])),
     ("its damping", lambda d: fmt(d["kinematic_modes"]["modes"][0]["damping"])),
-    ("decay bound of the slowest mode, the trace over the modes (1/s)", lambda d: fmt(d["kinematic_modes"]["decay_bound"])),
+    ("decay bound of the slowest mode, the trace over the modes (1/s)",
+     lambda d: fmt(d["kinematic_modes"]["decay_bound"])),
     ("slowest pole of the whole loop (1/s)",
      lambda d: _slowest(d["whole_loop"]["poles"]) if "whole_loop" in d else "n/a"),
     ("PM, worst channel, as wired (deg)", lambda d: fmt(_worst(d, "pm_deg", min))),

@@ -187,4 +187,5 @@ def frozen_reference(sc):
                       "trajectory.phase": 0.0}
     trajectory.update({"trajectory.x0": 0.0, "trajectory.y0": 0.0})
     kept = {name: sc.controller[name] for law in KINEMATIC_LAWS for name in LAW_GAINS[law]}  # the gains it runs
-    return sc.replace(controller={**trajectory, **kept}), {"v_d": v_d, "w_d": w_d, "kind": trajectory["trajectory.kind"]}
+    frozen = {"v_d": v_d, "w_d": w_d, "kind": trajectory["trajectory.kind"]}
+    return sc.replace(controller={**trajectory, **kept}), frozen

@@ -312,7 +312,7 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
     refine_rounds : int
         Rounds of coordinate refinement around the best candidate.
     runner : callable(scenario, on_row)
-        The engine that ranks the candidates (default the in-process loop).
+        The engine that ranks the candidates (default the in-process loop; picklable for a process pool).
     progress : callable(done, total), optional
     mapper : callable(function, iterable)
         How the candidates' runs are mapped (``map``, or a process pool's ``imap``).

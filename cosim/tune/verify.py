@@ -6,7 +6,7 @@ import multiprocessing
 from pathlib import Path
 
 from ..config import scenario as scenarios
-from ..engine.runners import FMU_DIR, engine_runner
+from ..engine.runners import FMU_DIR, engine_runner, resolve_runtime
 from . import search
 from .region import KINDS, Region
 
@@ -40,7 +40,8 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     late_error : float
         Largest acceptable late position error (m).
     engine : {'fmpy', 'libcosim', 'inprocess'}
-        Engine of the before/after verification (the candidates are ranked in process).
+        Engine that ranks the candidates and verifies before and after (fmpy: through the FMUs, native
+        where they can be built, whose runs equal the in-process loop's to 1e-12 and are faster).
     fmu_dir : path
         Where the FMUs are, or are built.
     progress : callable(done, total), optional
@@ -61,11 +62,12 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     if controller is not None:
         sc = sc.replace(controller={"law": controller})
     problem = search.Problem(sc, margin)
+    starts = None if region == "none" else Region.around(problem, region)
+    runner = engine_runner(engine, fmu_dir, runtime=resolve_runtime() if engine != "inprocess" else "native")
     with _mapper(workers) as mapper:
         choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress,
-                                        mapper=mapper, region=None if region == "none" else Region.around(problem, region))
+                                        mapper=mapper, region=starts, runner=runner)
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
-    runner = engine_runner(engine, fmu_dir)
     before = search.evaluate(problem, problem.own(), runner)
     after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3, choice.rates), runner)
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
