@@ -214,18 +214,19 @@ def enforce(params, t_end, override=False, bounds=None, trajectory=None, words=N
     trajectory = trajectory or trajectories.from_parameters(resolve(params))
     rows = conditions(params, t_end, bounds, trajectory)
     physics = []
-    for c in rows:
+    for c in sorted(rows, key=lambda c: c.label not in ("start", "stop")):  # a run the reference cannot cover first
         if margin(c) >= 0:
             continue
         if not c.enforced:
             physics.append(c)
             continue
-        message = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
-                   f"fails by {-margin(c):.3g}; {remedy(c, params, t_end, words, bounds, trajectory)}")
+        violation = (f"condition {c.label} {c.expression} is violated: {c.value:.6g} {c.kind} {c.bound:.6g} "
+                     f"fails by {-margin(c):.3g}")
         if override and cause_of(c) in ("gains", "limits"):
-            log.warning("%s; running anyway (override)", message)
+            log.warning("%s; running anyway (override)", violation)
         else:
-            raise ConstraintError(message, c, cause_of(c))
+            raise ConstraintError(f"{violation}; {remedy(c, params, t_end, words, bounds, trajectory)}", c,
+                                  cause_of(c))
     _tell(physics, resolve(params), quiet)
     return rows
 

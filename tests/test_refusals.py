@@ -4,7 +4,6 @@ The table of causes and messages is docs/derivation.md, "Refusals and their reme
 """
 
 import logging
-import math
 from pathlib import Path
 
 import pytest
@@ -64,6 +63,9 @@ def test_a_path_shorter_than_the_stop_time_says_shorten_or_extend_and_the_overri
         assert (f"shorten the run (`--stop 60`, or stop_time = 60 in {path}) or extend the samples of path.csv to "
                 "t >= 80 s") in text
         assert "tune" not in text and "override" not in text
+    # with gains that also break (25) the path's length is said first: no gains can make a run the path cannot cover
+    gains = write(tmp_path, "both.toml", path.read_text() + "[controller.damped]\nk2 = 0.2\n")
+    assert refusal(scenario.load(gains)).cause == "stop"
 
 
 def test_a_path_that_starts_late_says_shift_its_times(tmp_path):
@@ -119,4 +121,7 @@ def test_a_sweep_says_once_before_starting_which_cases_it_will_reject(fmu_paths,
     assert len(said) == 1 and said[0].startswith("2 of 3 cases will be recorded as rejected")
     assert "(25.1)" in said[0] and "override_constraints = true" in said[0]
     rows, _ = sweep.read_rows(tmp_path / "out" / "sweep.csv")
-    assert [r["status"] for r in rows][1:] == ["rejected", "rejected"] and math.isfinite(float(rows[0]["wall_time_s"]))
+    first, *others = sorted(rows, key=lambda r: int(r["index"]))
+    # the first case ran (0.5 s is too short to settle, so it fails the success criterion); the others did not
+    assert first["status"] == "failed" and first["pos_err_late_max_m"] and [r["status"] for r in others] == ["rejected"] * 2
+    assert not any(r["pos_err_late_max_m"] for r in others)

@@ -54,6 +54,8 @@ class Region:
         kept = [s for s, ok in zip(self.starts, self.converged(problem, mine, runner, mapper)) if ok]
         for c in [c for c in order if search.acceptable(c, late_error_max)][:TRIES]:
             if c.gains == mine or all(self.converged(problem, c.gains, runner, mapper, kept)):
+                log.info("the choice converges from all %d of the %d starts that the scenario's own gains converge "
+                         "from", len(kept), len(self.starts))
                 return c
         log.warning("none of the %d best candidates converges from all the %d starts (of %d) the scenario's own "
                     "gains converge from; keeping its own gains", TRIES, len(kept), len(self.starts))
