@@ -78,9 +78,10 @@ def observer_rate(s_v, s_w, gain_v, gain_w, model):
     return -rate_r, -rate_l
 
 
-def bounded(x, limit):
-    """x within [-limit, limit] (the damped law's bound of the disturbance estimate)."""
-    return max(-limit, min(limit, x))
+def saturate(tau, tau_max):
+    """tau clipped to +-tau_max: the controller's model of the wheel-torque saturation (the plant's (34)), and the
+    damped law's bound of the disturbance estimate."""
+    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
 
 
 def filter_step(state, target, decay):

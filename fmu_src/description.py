@@ -15,6 +15,7 @@ from collections import namedtuple
 from math import isfinite
 
 from wmr_ismc import controller, plant
+from wmr_ismc.controller.trajectories import SIGNALS as DESIRED_SIGNALS
 
 # the order of the children of fmiModelDescription in the FMI 2.0 schema
 _CHILD_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
@@ -33,8 +34,14 @@ CAPABILITIES = {
     "canInterpolateInputs": "false",
 }
 
-Variable = namedtuple("Variable", "name causality variability type unit description start low high strict",
-                      defaults=(False,))
+# derivative: for the time derivative of a continuous state (Model Exchange), the state's name
+# Model Exchange (the native plant): the same promises, and no step event to report
+ME_CAPABILITIES = {key: CAPABILITIES[key] for key in ("needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess",
+                                                      "canGetAndSetFMUstate", "canSerializeFMUstate")}
+ME_CAPABILITIES["completedIntegratorStepNotNeeded"] = "true"
+
+Variable = namedtuple("Variable", "name causality variability type unit description start low high strict derivative",
+                      defaults=(False, None))
 
 # the text of fmiModelDescription/@description, for both runtimes
 MODEL_TEXT = {
@@ -42,6 +49,8 @@ MODEL_TEXT = {
                       "and auxiliary anti-saturation system, sampled once per communication point"),
     "WMRPlant": ("Differential-drive wheeled mobile robot with wheel-torque saturation and the paper's "
                  "disturbances, integrated with RK4"),
+    "WMRReference": ("Reference trajectory for WMRController (circle, figure-eight, line or the fit of a CSV path) "
+                     "as its desired.* inputs: the template for a planner"),
 }
 
 # the log categories pythonfmu 0.7.0 declares, in its order; the native glue uses the same
@@ -88,23 +97,47 @@ def _parameters(table):
 
 def controller_variables():
     """Variables of WMRController in value-reference order: inputs, outputs, parameters."""
-    return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, 0.0, None, None)
+    return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, s.start, None, None)
              for s in controller.INPUTS]
             + [Variable(s.name, "output", "discrete", "Boolean" if s.name == "saturated" else "Real", s.unit,
                         s.description, None, None, None) for s in controller.OUTPUTS]
             + _parameters(controller.PARAMETERS))
 
 
+# the parameters of WMRReference: the controller's trajectory.* rows
+REFERENCE_PARAMETERS = tuple(p for p in controller.PARAMETERS if p.name.startswith("trajectory."))
+
+
+def reference_variables():
+    """Variables of WMRReference in value-reference order: outputs (the desired.* signals), parameters."""
+    return ([Variable(name, "output", "discrete", "Real", unit, description, None, None, None)
+             for name, _, unit, description, _ in DESIRED_SIGNALS]
+            + _parameters(REFERENCE_PARAMETERS))
+
+
 PLANT_DISCRETE_OUTPUTS = ("tau_applied.right", "tau_applied.left")
+# the continuous states of the Model Exchange plant, in the order of plant.STATE_NAMES
+PLANT_STATES = ("pose.x", "pose.y", "pose.theta", "velocity.v", "velocity.w")
+_DERIVATIVE_UNITS = {"m": "m/s", "rad": "rad/s", "m/s": "m/s2", "rad/s": "rad/s2"}
 
 
-def plant_variables():
-    """Variables of WMRPlant in value-reference order: inputs, outputs, parameters."""
-    return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, 0.0, None, None)
-             for s in plant.INPUTS]
-            + [Variable(s.name, "output", "discrete" if s.name in PLANT_DISCRETE_OUTPUTS else "continuous",
-                        "Real", s.unit, s.description, None, None, None) for s in plant.OUTPUTS]
-            + _parameters(plant.PARAMETERS))
+def plant_variables(model_exchange=False):
+    """Variables of WMRPlant in value-reference order: inputs, outputs, parameters, and with
+    ``model_exchange`` the time derivatives of the continuous states (local). In a plant that
+    is also Model Exchange the applied torque is the saturated input at every instant, not only
+    held over a step, so its variability is continuous there."""
+    held = () if model_exchange else PLANT_DISCRETE_OUTPUTS
+    variables = ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, 0.0, None, None)
+                  for s in plant.INPUTS]
+                 + [Variable(s.name, "output", "discrete" if s.name in held else "continuous",
+                             "Real", s.unit, s.description, None, None, None) for s in plant.OUTPUTS]
+                 + _parameters(plant.PARAMETERS))
+    if model_exchange:
+        units = {v.name: v.unit for v in variables}
+        variables += [Variable(f"der({state})", "local", "continuous", "Real", _DERIVATIVE_UNITS[units[state]],
+                               f"time derivative of {state} (model exchange)", None, None, None, False, state)
+                      for state in PLANT_STATES]
+    return variables
 
 
 # -- dependencies -----------------------------------------------------------------------------
@@ -115,20 +148,25 @@ def plant_variables():
 
 _POSE = ("pose.x", "pose.y", "pose.theta")
 _VELOCITY = ("velocity.v", "velocity.w")
+_DESIRED = tuple(signal[0] for signal in DESIRED_SIGNALS)  # read with trajectory.kind = 'input'
+
 
 # The first controller sample reads the measured pose and velocity (the applied torque enters
 # only the auxiliary system, from the second sample on); every output may depend on any
 # parameter, which we list wholesale rather than tracking each gain.
 CONTROLLER_INITIAL_INPUTS = {
-    "tau.right": _POSE + _VELOCITY, "tau.left": _POSE + _VELOCITY, "saturated": _POSE + _VELOCITY,
-    "reference.x": (), "reference.y": (), "reference.theta": (), "reference.v": (), "reference.w": (),
-    "virtual.v": _POSE, "virtual.w": _POSE,
-    "error.x": _POSE, "error.y": _POSE, "error.theta": _POSE,
-    "error.v": _POSE + _VELOCITY, "error.w": _POSE + _VELOCITY,
-    "sliding.v": _POSE + _VELOCITY, "sliding.w": _POSE + _VELOCITY,
+    "tau.right": _POSE + _VELOCITY + _DESIRED, "tau.left": _POSE + _VELOCITY + _DESIRED,
+    "saturated": _POSE + _VELOCITY + _DESIRED,
+    "reference.x": ("desired.x",), "reference.y": ("desired.y",), "reference.theta": ("desired.theta",),
+    "reference.v": ("desired.v",), "reference.w": ("desired.w",),
+    "virtual.v": _POSE + _DESIRED, "virtual.w": _POSE + _DESIRED,
+    "error.x": _POSE + _DESIRED, "error.y": _POSE + _DESIRED, "error.theta": _POSE + _DESIRED,
+    "error.v": _POSE + _VELOCITY + _DESIRED, "error.w": _POSE + _VELOCITY + _DESIRED,
+    "sliding.v": _POSE + _VELOCITY + _DESIRED, "sliding.w": _POSE + _VELOCITY + _DESIRED,
     "estimate.right": (), "estimate.left": (), "auxiliary.v": (), "auxiliary.w": (),
-    "heading.hybrid": _POSE, "bumpless.w": (),
-    "lyapunov": _POSE,
+    "heading.hybrid": _POSE + _DESIRED, "bumpless.w": (),
+    "lyapunov": _POSE + _DESIRED,
+    "step.max": (),
 }
 
 # The plant starts in its initial state; the applied torque starts at zero.
@@ -147,13 +185,61 @@ def controller_initial_dependencies():
     return {name: inputs + params for name, inputs in CONTROLLER_INITIAL_INPUTS.items()}
 
 
-def plant_initial_dependencies():
-    return dict(PLANT_INITIAL_PARAMETERS)
+def plant_initial_dependencies(model_exchange=False):
+    """With ``model_exchange`` the applied torque after initialisation is the saturated input."""
+    dependencies = dict(PLANT_INITIAL_PARAMETERS)
+    if model_exchange:
+        for side in ("right", "left"):
+            dependencies[f"tau_applied.{side}"] = (f"tau.{side}",)
+        dependencies.update({f"der({state})": None for state in PLANT_STATES})  # None: on every known
+    return dependencies
+
+
+# Model Exchange: what an output or a derivative depends on within an instant (inputs and
+# continuous states; time is not listed). In co-simulation no output depends on an input
+# within a communication point; a plant that is both lists the Model Exchange dependencies,
+# a superset for co-simulation.
+_MOVING = ("pose.theta", "velocity.v", "velocity.w", "tau.right", "tau.left")
+PLANT_OUTPUT_DEPENDENCIES = {"tau_applied.right": ("tau.right",), "tau_applied.left": ("tau.left",),
+                             "disturbance.right": ("pose.theta",), "disturbance.left": ("pose.theta",)}
+PLANT_DERIVATIVE_DEPENDENCIES = {"der(pose.x)": ("pose.theta", "velocity.v"), "der(pose.y)": ("pose.theta", "velocity.v"),
+                                 "der(pose.theta)": ("velocity.w",), "der(velocity.v)": _MOVING,
+                                 "der(velocity.w)": _MOVING}
+
+
+Structure = namedtuple("Structure", "variables initial output_dependencies derivative_dependencies")
+Structure.__doc__ = ("What a model description is written from: the variables, InitialUnknowns' dependencies, "
+                     "and (Model Exchange only, else None) the outputs' and the derivatives' dependencies.")
+
+
+def controller_structure(model_exchange=False):
+    if model_exchange:
+        raise ValueError("WMRController has no continuous states: it is co-simulation only")
+    return Structure(controller_variables(), controller_initial_dependencies(), None, None)
+
+
+def reference_structure(model_exchange=False):
+    if model_exchange:
+        raise ValueError("WMRReference has no continuous states: it is co-simulation only")
+    return Structure(reference_variables(), reference_initial_dependencies(), None, None)
+
+
+def plant_structure(model_exchange=False):
+    if not model_exchange:
+        return Structure(plant_variables(), plant_initial_dependencies(), None, None)
+    return Structure(plant_variables(True), plant_initial_dependencies(True), PLANT_OUTPUT_DEPENDENCIES,
+                     PLANT_DERIVATIVE_DEPENDENCIES)
+
+
+def reference_initial_dependencies():
+    """Every output of the first sample depends on the trajectory parameters only (the reference has no inputs)."""
+    params = tuple(p.name for p in REFERENCE_PARAMETERS)
+    return {name: params for name, _, _, _, _ in DESIRED_SIGNALS}
 
 
 # -- XML ----------------------------------------------------------------------------------------
 
-def _format_start(kind, value):
+def format_start(kind, value):
     if kind == "Boolean":
         return "true" if value else "false"
     if kind == "Real":
@@ -161,8 +247,12 @@ def _format_start(kind, value):
     return str(value)
 
 
-def rewrite(xml_bytes, variables, initial_dependencies, guid):
+def rewrite(xml_bytes, variables, initial_dependencies, guid, output_dependencies=None,
+            derivative_dependencies=None):
     """The completed modelDescription.xml (bytes) for pythonfmu's ``xml_bytes``.
+
+    ``output_dependencies`` and ``derivative_dependencies`` (name -> knowns) are given for a
+    model that is also Model Exchange (:func:`skeleton` with ``model_exchange``).
 
     Raises
     ------
@@ -177,6 +267,10 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
     cosim = root.find("CoSimulation")
     for key, value in CAPABILITIES.items():
         cosim.set(key, value)
+    if root.find("ModelExchange") is not None:
+        root.set("numberOfEventIndicators", "0")
+        for key, value in ME_CAPABILITIES.items():
+            root.find("ModelExchange").set(key, value)
 
     model_variables = root.find("ModelVariables")
     elements = list(model_variables)
@@ -191,10 +285,12 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
         typed = element[0]
         typed.attrib.clear()
         if var.start is not None:
-            typed.set("start", _format_start(var.type, var.start))
+            typed.set("start", format_start(var.type, var.start))
         if var.type == "Real" and var.unit:
             typed.set("unit", var.unit)
             units.add(var.unit)
+        if var.derivative is not None:
+            typed.set("derivative", str(1 + [v.name for v in variables].index(var.derivative)))
         if var.low is not None:
             typed.set("min", repr(float(var.low)))
         if var.high is not None:
@@ -209,20 +305,22 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
     ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
 
     index = {v.name: str(i + 1) for i, v in enumerate(variables)}
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
-    outputs = ET.SubElement(structure, "Outputs")
-    initial = ET.SubElement(structure, "InitialUnknowns")
+    model_structure = root.find("ModelStructure")
+    for child in list(model_structure):
+        model_structure.remove(child)
+    outputs = ET.SubElement(model_structure, "Outputs")
+    derivatives = ET.SubElement(model_structure, "Derivatives") if derivative_dependencies else None
+    initial = ET.SubElement(model_structure, "InitialUnknowns")
     for var in variables:
-        if var.causality != "output":
-            continue
-        ET.SubElement(outputs, "Unknown", index=index[var.name], dependencies="")
-        deps = sorted(initial_dependencies[var.name], key=lambda name: int(index[name]))
-        attrib = {"index": index[var.name], "dependencies": " ".join(index[d] for d in deps)}
-        if deps:
-            attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
-        ET.SubElement(initial, "Unknown", attrib)
+        if var.causality == "output":
+            knowns = (output_dependencies or {}).get(var.name, ())
+            ET.SubElement(outputs, "Unknown", unknown_attributes("index", index, var.name, knowns))
+        if var.derivative is not None:
+            knowns = derivative_dependencies[var.name]
+            ET.SubElement(derivatives, "Unknown", unknown_attributes("index", index, var.name, knowns))
+        if var.name in initial_dependencies:
+            knowns = initial_dependencies[var.name]
+            ET.SubElement(initial, "Unknown", unknown_attributes("index", index, var.name, knowns))
 
     children = sorted(root, key=lambda e: _CHILD_ORDER.index(e.tag))
     for child in list(root):
@@ -232,19 +330,34 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid):
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def skeleton(model_name, variables, generation_tool, source_files=()):
+def unknown_attributes(key, reference, name, knowns):
+    """The attributes of an Unknown (FMI 2.0, ``key`` index) or of a ModelStructure element (FMI 3.0,
+    valueReference) that depends on ``knowns`` (names; None: on every known, no attribute)."""
+    attrib = {key: reference[name]}
+    if knowns is not None:
+        deps = sorted(knowns, key=lambda known: int(reference[known]))
+        attrib["dependencies"] = " ".join(reference[d] for d in deps)
+        if deps:
+            attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
+    return attrib
+
+
+def skeleton(model_name, variables, generation_tool, source_files=(), model_exchange=False):
     """The model description that pythonfmu would write for ``variables``, as bytes, for
     :func:`rewrite` to complete: the native runtime's description.
 
-    ``source_files`` are listed in CoSimulation/SourceFiles (a source FMU).
+    ``source_files`` are listed in the SourceFiles of each interface (a source FMU); with
+    ``model_exchange`` the FMU is Model Exchange as well as co-simulation.
     """
     root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=model_name, guid="",
                       generationTool=generation_tool, variableNamingConvention="structured")
-    cosim = ET.SubElement(root, "CoSimulation", modelIdentifier=model_name, canNotUseMemoryManagementFunctions="true")
-    if source_files:
-        files = ET.SubElement(cosim, "SourceFiles")
-        for name in source_files:
-            ET.SubElement(files, "File", name=name)
+    interfaces = ("ModelExchange", "CoSimulation") if model_exchange else ("CoSimulation",)
+    for interface in interfaces:
+        element = ET.SubElement(root, interface, modelIdentifier=model_name, canNotUseMemoryManagementFunctions="true")
+        if source_files:
+            files = ET.SubElement(element, "SourceFiles")
+            for name in source_files:
+                ET.SubElement(files, "File", name=name)
     categories = ET.SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES:
         ET.SubElement(categories, "Category", name=name, description=text)

@@ -156,18 +156,24 @@ def _compile_host(tmp_path):
     return host
 
 
-def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzipped, tmp_path):
-    for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
-        ldd = subprocess.run(["ldd", f"{native_unzipped[key]}/binaries/linux64/{model}.so"], capture_output=True,
-                             text=True, check=True).stdout
-        assert "python" not in ldd.lower(), ldd
-    scenario = scenarios.load("paper-circle")
+def host_arguments(scenario):
+    """The scenario's parameters as the C hosts take them: ``controller|plant NAME=VALUE`` pairs."""
     args = []
     for role, values in (("controller", scenario.controller), ("plant", scenario.plant)):
         for name, value in values.items():
             text = ("true" if value else "false") if isinstance(value, bool) else value if isinstance(value, str) \
                 else repr(float(value))
             args += [role, f"{name}={text}"]
+    return args
+
+
+def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzipped, tmp_path):
+    for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
+        ldd = subprocess.run(["ldd", f"{native_unzipped[key]}/binaries/linux64/{model}.so"], capture_output=True,
+                             text=True, check=True).stdout
+        assert "python" not in ldd.lower(), ldd
+    scenario = scenarios.load("paper-circle")
+    args = host_arguments(scenario)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
     result = subprocess.run([str(_compile_host(tmp_path)), native_unzipped["controller"], native_unzipped["plant"],
                              repr(scenario.stop_time), repr(scenario.step), *args],
@@ -532,7 +538,7 @@ with open(big, "w") as f:  # the most samples the reader takes: fitted (500,000 
         f.write(f"{k},{k},0\n")
 r = test_native.Raw(paths, unzipped, "controller")
 r.set_string("law", "baseline"); r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
-assert r.init() == 0 and all(r.step(k * 0.5, 0.5) == 0 for k in range(100)), r.messages[-1:]
+assert r.init() == 0 and all(r.step(k * 0.25, 0.25) == 0 for k in range(100)), r.messages[-1:]  # within step.max
 r.free()
 with open(big, "a") as f:  # one more than the reader takes
     f.write("1000000,1000000,0\n")

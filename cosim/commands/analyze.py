@@ -25,7 +25,7 @@ def register(subparsers):
                    help="nonlinear checks: co-simulate the FMUs (default; built into --fmu-dir when missing or "
                         "stale) or run the library loop in process")
     p.add_argument("--fmu-dir", default="build/fmus", help="folder of the FMUs (default build/fmus)")
-    add_runtime_argument(p)
+    add_runtime_argument(p, fmi=False)
     p.set_defaults(func=_main)
 
 
@@ -37,7 +37,8 @@ def _main(args):
                      backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime),
                      laws=[args.controller] if args.controller else None)
     for law, d in result["laws"].items():
-        log.info("%s law: largest stable step %.4g s; PM (v, as wired) %.3g deg", law, d["step_size"]["h_stable"],
-                 d["loops"]["as_wired"]["v"]["pm_deg"])
+        st = d["step_size"]
+        log.info("%s law: largest stable step %.4g s (small signal), %.4g s under the torque limit; PM (v, as wired) "
+                 "%.3g deg", law, st["h_stable"], st["h_bound_torque_limit"], d["loops"]["as_wired"]["v"]["pm_deg"])
     log.info("wrote %s/report.md", args.out)
     return 0

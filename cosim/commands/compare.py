@@ -64,7 +64,7 @@ TABLE = (
 
 
 def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmpy", fmu_dir=FMU_DIR,
-            override_constraints=False, runtime="native"):
+            override_constraints=False, runtime="native", fmi=2):
     """Run the variants of :data:`VARIANTS` on ``scenario``; write overlays and ``comparison.md`` into ``out``.
 
     Parameters
@@ -81,6 +81,8 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
         Passed on to each run.
     runtime : {'native', 'python'}
         The FMUs, as for :func:`cosim.commands.run.run`.
+    fmi : {2, 3}
+        Their FMI version, as for :func:`cosim.commands.run.run`.
 
     Returns
     -------
@@ -95,7 +97,7 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
         summaries[name] = run_command.run(scenario=variant_scenario(sc, overrides), stop=stop, step=step,
                                           engine=engine, out=out / name, fmu_dir=fmu_dir,
                                           override_constraints=override_constraints, plot=False, runtime=runtime,
-                                          **options)
+                                          fmi=fmi, **options)
         runs[name] = results.read(out / name / "results.csv")
     plots.plot_comparison(runs, out, tau_max=sc.plant["limit.tau_max"])
     (out / "comparison.md").write_text(table(summaries))
@@ -143,6 +145,7 @@ def register(subparsers):
 
 def _main(args):
     summaries = compare(scenario=args.scenario, out=args.out, stop=args.stop, step=args.step, engine=args.engine,
-                        fmu_dir=args.fmu_dir, override_constraints=args.override_constraints, runtime=args.runtime)
+                        fmu_dir=args.fmu_dir, override_constraints=args.override_constraints, runtime=args.runtime,
+                        fmi=args.fmi)
     print(table(summaries), end="")
     return 0

@@ -14,11 +14,13 @@ import sys
 from pathlib import Path
 
 from wmr_ismc.controller.parameters import LAWS
+from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
-from ..config import reference
+from ..config import reference as scenario_reference
 from ..config import scenario as scenarios
-from ..engine import inprocess
-from ..engine.runners import ENGINES, FMU_DIR, RUNTIMES, engine_runner, resolve_runtime
+from ..engine import inprocess, kernel
+from ..engine.master import stepping_loop
+from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
 from ..records import metrics, plots
 
@@ -28,7 +30,8 @@ CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, b
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
         engine="fmpy", out=None, record_interval=None, progress=False, override_constraints=False,
-        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native"):
+        fmu_dir=FMU_DIR, algorithm="gauss-seidel", plot=True, runtime="native", reference="internal", fmi=2,
+        loop="auto"):
     """Run a scenario and write ``results.csv``, ``summary.json`` and PNG plots into ``out``.
 
     Parameters
@@ -55,6 +58,14 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     runtime : {'native', 'python'}
         The FMUs of the fmpy and libcosim engines: C, or pythonfmu; 'native' falls back to
         'python' with a warning where it cannot be built. summary.json records which ran.
+    reference : {'internal', 'fmu'}
+        The controller's own trajectory (two FMUs), or WMRReference.fmu generating it into the
+        controller's desired.* inputs (three FMUs: reference -> controller <- plant).
+    fmi : {2, 3}
+        FMI version of the FMUs (3: native only, fmpy engine only); summary.json records it.
+    loop : {'auto', 'kernel', 'python'}
+        The stepping loop of the fmpy engine (:func:`cosim.engine.master.stepping_loop`): the
+        compiled kernel where a C compiler is found (FMI 2.0); summary.json records which ran.
 
     Returns
     -------
@@ -65,22 +76,30 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     law = {} if controller is None else {"law": controller}
+    stop, record_interval = _fit_to_step(sc, step, stop, record_interval)
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, **law})
     controller = sc.controller["law"]
-    reference.enforce(sc, override=override_constraints, law_flag=f" --controller {controller}" if law else "")
-    log.info("running %s", reference.gains_note(sc))
-    runtime = resolve_runtime(runtime) if engine != "inprocess" else None
-    runner = engine_runner(engine, fmu_dir, algorithm, runtime)
+    scenario_reference.enforce(sc, override=override_constraints,
+                               law_flag=f" --controller {controller}" if law else "")
+    log.info("running %s", scenario_reference.gains_note(sc))
+    bound, label = largest_sample_period(sc.controller)
+    if sc.step > bound:
+        log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
+    runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
     out = Path(out) if out is not None else Path("results") / sc.name
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
-             sc.name, engine, f", {runtime} FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
+             sc.name, engine, f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time,
+             out)
     bar = _progress_bar(sc.steps) if progress else None
     try:
-        with results.CsvWriter(csv_path, inprocess.RECORDED) as writer:
-            wall = runner(sc, on_row=writer.write, progress=bar and (lambda k: bar.update(k - bar.n)))
+        with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
+            # the fmpy master hands over blocks of rows, which the kernel formats
+            rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
+            wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
     finally:
         if bar is not None:
             bar.close()
@@ -88,17 +107,38 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     summary = metrics.summarize(data, sc.plant["limit.tau_max"])
     summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
                    controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
-                   record_interval_s=sc.record_interval)
+                   record_interval_s=sc.record_interval, step_bound_s=bound)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
+        summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
     if runtime is not None:
         summary["runtime"] = runtime
+        summary["fmi"] = fmi
+        summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
         plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"])
     log.info("position error late max %.4g m, settled within 1 cm at %s s; wrote %s",
              summary["pos_err_late_max_m"], summary["settle_time_1cm_s"], out)
     return summary
+
+
+def _fit_to_step(sc, step, stop, record_interval):
+    """(stop time, record interval) that a step given alone can run: recording follows the step when the
+    scenario records more often, and the stop time is cut to a whole number of steps; each change is logged."""
+    if step is None:
+        return stop, record_interval
+    if record_interval is None and sc.record_interval < step * (1 - 1e-9):
+        log.info("%s records every %g s, more often than the step: recording every step (%g s)",
+                 sc.name, sc.record_interval, step)
+        record_interval = step
+    stop_time = sc.stop_time if stop is None else stop
+    steps = stop_time / step
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        whole = math.floor(steps) * step
+        log.info("%g s is not a whole number of steps of %g s: stopping at %g s", stop_time, step, whole)
+        stop = whole
+    return stop, record_interval
 
 
 def _json_safe(summary):
@@ -112,11 +152,14 @@ def _progress_bar(total):
     return tqdm(total=total, unit="step", unit_scale=True, leave=False)
 
 
-def add_runtime_argument(parser):
-    """The ``--runtime`` option of the commands that run the FMUs."""
+def add_runtime_argument(parser, fmi=True):
+    """The ``--runtime`` (and ``--fmi``) options of the commands that run the FMUs."""
     parser.add_argument("--runtime", choices=RUNTIMES, default="native",
                         help="FMUs to run: native (C, default; python where no C compiler is found) or python "
                              "(pythonfmu)")
+    if fmi:
+        parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                            help="FMI version of the FMUs: 2 (default) or 3 (native runtime and fmpy engine only)")
 
 
 def register(subparsers):
@@ -136,6 +179,9 @@ def register(subparsers):
     add_runtime_argument(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="ordering of the fmpy engine (default gauss-seidel: plant, then controller)")
+    p.add_argument("--reference", choices=REFERENCES, default="internal",
+                   help="internal: the controller's own trajectory (WMRSystem.ssp, default); fmu: WMRReference.fmu "
+                        "generates it into the controller's inputs (WMRReferenceSystem.ssp: three FMUs)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     p.add_argument("--no-plot", dest="plot", action="store_false", help="do not write the PNG figures")
     p.add_argument("--out", help="output folder (default results/<scenario>)")
@@ -149,6 +195,7 @@ def _main(args):
                   controller=args.controller, engine=args.engine, out=args.out,
                   record_interval=args.record_interval, progress=True,
                   override_constraints=args.override_constraints, fmu_dir=args.fmu_dir,
-                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime)
+                  algorithm=args.algorithm, plot=args.plot, runtime=args.runtime, reference=args.reference,
+                  fmi=args.fmi)
     print(json.dumps(_json_safe(summary), indent=2))
     return 0

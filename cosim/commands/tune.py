@@ -42,6 +42,9 @@ def register(subparsers):
                         "from): lean, 36 around the reference (default); grid, the 200 of the start-poses sweep; none")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="processes that run the candidates (default: the CPU count)")
+    p.add_argument("--step", type=float,
+                   help="the host's communication step H (s), e.g. 0.05 for 20 Hz: the velocity loop is slowed until "
+                        "H is within its sample-period bound, the gains are tuned and verified at H")
     p.set_defaults(func=_main)
 
 
@@ -56,7 +59,8 @@ def _main(args):
         before, after, out = tune_and_verify(scenario=args.scenario, out=args.out, margin=args.margin,
                                              late_error=args.late_error, engine=args.engine, fmu_dir=args.fmu_dir,
                                              progress=progress if bar is not None else None,
-                                             controller=args.controller, region=args.region, workers=args.workers)
+                                             controller=args.controller, region=args.region, workers=args.workers,
+                                             step=args.step)
     finally:
         if bar is not None:
             bar.close()

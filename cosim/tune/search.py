@@ -37,6 +37,7 @@ from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS, kinematic_
 
 from ..config import reference
 from ..engine import inprocess
+from ..engine.errors import RunError
 from ..linear.kinematic_modes import damping, reference_points, slowest_mode
 from ..records import metrics
 
@@ -241,7 +242,7 @@ def simulate(sc, runner=inprocess.run):
 
     try:
         runner(sc, on_row=keep)
-    except _Diverged:
+    except (_Diverged, RunError):  # RunError: the controller refused a sample as diverged (fmi2Discard)
         return None
     data = np.rec.fromarrays(np.array(rows).T, names=("time", *inprocess.RECORDED))
     return metrics.summarize(data, sc.plant["limit.tau_max"])

@@ -9,6 +9,7 @@ from ..config import scenario as scenarios
 from ..engine.runners import FMU_DIR, engine_runner, resolve_runtime
 from . import search
 from .region import KINDS, Region
+from .step import GAINS_PER_SECOND_SQUARED, RATES, for_step
 
 log = logging.getLogger(__name__)
 REGIONS = ("none", *KINDS)
@@ -25,7 +26,7 @@ def _mapper(workers):
 
 
 def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
-                    fmu_dir=FMU_DIR, progress=None, controller=None, region="lean", workers=1):
+                    fmu_dir=FMU_DIR, progress=None, controller=None, region="lean", workers=1, step=None):
     """Choose the gains of the scenario's kinematic law, verify before and after with ``engine``, write the
     tuned scenario.
 
@@ -52,6 +53,10 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         reference, or the 200 of the start-poses sweep.
     workers : int
         Processes that rank the candidates and run the starts.
+    step : float, optional
+        The host's communication step H (s): the velocity loop is slowed until H is within its
+        sample-period bound (:func:`cosim.tune.step.for_step`) and every run is at H; "before" is
+        the scenario's own gains at H.
 
     Returns
     -------
@@ -61,6 +66,10 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     if controller is not None:
         sc = sc.replace(controller={"law": controller})
+    original = sc
+    if step is not None:
+        sc, _ = for_step(sc, step)
+        original = sc.replace(controller={name: original.controller[name] for name in RATES + GAINS_PER_SECOND_SQUARED})
     problem = search.Problem(sc, margin)
     starts = None if region == "none" else Region.around(problem, region)
     runner = engine_runner(engine, fmu_dir, runtime=resolve_runtime() if engine != "inprocess" else "native")
@@ -68,7 +77,7 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress,
                                         mapper=mapper, region=starts, runner=runner)
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
-    before = search.evaluate(problem, problem.own(), runner)
+    before = search.evaluate(search.Problem(original, margin), problem.own(), runner)
     after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3, choice.rates), runner)
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
