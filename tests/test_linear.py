@@ -256,7 +256,9 @@ def test_the_damped_laws_whole_loop_poles_are_the_velocity_loop_and_its_kinemati
     whole = list(np.linalg.eigvals(linear.full_closed_loop(lm).A))
     for p in np.concatenate([velocity, np.linalg.eigvals(kin)]):
         k = int(np.argmin(np.abs(np.array(whole) - p)))
-        assert abs(whole.pop(k) - p) < 1e-6, p
+        # linearize differentiates numerically (step 1e-6): a few 1e-6 on these poles (measured 1.007e-6 on the
+        # slowest kinematic pair), where a pole of the wrong model would be off by its own size
+        assert abs(whole.pop(k) - p) < 3e-6, p
     assert not whole
     # the discrete whole loop at the sample time: the exact exponential of the filters at their rates
     assert linear.full_largest_stable_step(lm) == pytest.approx(0.03, rel=0.01)

@@ -19,6 +19,7 @@ from fmpy import extract, read_model_description
 
 import test_fmu as common
 from wmr_ismc import controller
+from wmr_ismc.controller.parameters import LAW_GAINS
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import inprocess, master
 from wmr_ismc.fmu_src import native_build
@@ -58,7 +59,10 @@ def test_native_cosimulation_equals_pythonfmu_and_the_library(name, native_fmu_p
     libm, and CPython's own hypot, % and ** spelled out in C); both differ from the in-process
     loop by rounding only, because the master's time t_k + h is not the loop's (k + 1) h."""
     full = scenarios.load(name)
-    short = full.replace(stop_time=min(full.stop_time, 8.0))  # the python FMUs cost 60 us a step
+    # the python FMUs cost 60 us a step; the short run keeps the full run's gains (the closed-form choice of a
+    # scenario without gains follows the reference's bounds up to the stop time, which differ on a CSV path)
+    short = full.replace(stop_time=min(full.stop_time, 8.0),
+                         controller={name: full.controller[name] for name in LAW_GAINS[full.controller["law"]]})
     native = {k: native_fmu_paths[k] for k in ("controller", "plant")}
     python = {k: fmu_paths[k] for k in ("controller", "plant")}
     a = _rows(lambda cb: master.run(full, fmus=native, on_row=cb))

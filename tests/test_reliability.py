@@ -21,6 +21,7 @@ from fmpy import platform, sharedLibraryExtension
 
 from cli_runner import run_cli
 from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.engine.errors import RunError
 from wmr_ismc.cosim.records import csv_file as results
 from test_fmu import HOST, run_host
 
@@ -538,12 +539,19 @@ def test_cli_run_with_a_broken_fmu_or_a_failing_controller_exits_non_zero(fmu_pa
     (tmp_path / "short.toml").write_text('stop_time = 3.0\n[controller.trajectory]\nkind = "csv"\n'
                                          'file = "short.csv"\n[plant.initial]\nx = 2.0\ny = 0.0\ntheta = 1.5707963\n')
     shutil.copy(fmu_paths["plant"], fmu_dir)
+    # run refuses it before t = 0 (no override runs a path past its end), naming the remedy
     out = run_cli("run", "--scenario", "short.toml", "--override-constraints", "--no-plot", "--runtime", "python",
                   "--fmu-dir", str(fmu_dir.parent), "--out", "failing", cwd=tmp_path, timeout=120)
-    assert out.returncode == 1, out.stderr
-    assert "FMU 'controller': fmi2DoStep returned discard at t = 1 s" in out.stderr
-    partial = np.loadtxt(tmp_path / "failing" / "results.csv", delimiter=",", skiprows=1)
-    assert partial[-1, 0] == pytest.approx(1.0) and not (tmp_path / "failing" / "summary.json").exists()
+    assert out.returncode == 1 and "shorten the run (`--stop 1`" in out.stderr, out.stderr
+    assert not (tmp_path / "failing" / "results.csv").exists()
+    # a host that runs it anyway: the controller FMU discards the step that samples past the end
+    from wmr_ismc.cosim.config import scenario as scenarios
+    rows = []
+    with pytest.raises(RunError, match="FMU 'controller': fmi2DoStep returned discard at t = 1 s"):
+        master.run(scenarios.load(tmp_path / "short.toml"), fmus={k: fmu_dir / f"WMR{k.title()}.fmu"
+                                                                   for k in ("controller", "plant")},
+                   on_row=lambda t, values: rows.append(t))
+    assert rows[-1] == pytest.approx(1.0)
 
 
 def test_the_same_scenario_twice_gives_byte_identical_results(fmu_paths, tmp_path):

@@ -137,11 +137,6 @@ def test_check_names_the_physical_acceleration_limits(caplog):
     assert by_label["drive shared"].value == pytest.approx(1.0 / a_v_max + 0.2 / a_w_max)
     assert check.margin(by_label["drive w"]) > 0 and check.margin(by_label["drive shared"]) > 0
     assert "drive" not in caplog.text  # within the physics: nothing to say
-    caplog.clear()
-    with caplog.at_level(logging.WARNING):
-        check.enforce({}, t_end=40.0)  # the default a_w = 30 rad/s2
-    assert "drive w" in caplog.text and "physical limit" in caplog.text and "0.532" in caplog.text
-    caplog.clear()
-    with caplog.at_level(logging.WARNING):
-        check.enforce({}, t_end=40.0, quiet=True)  # what a sweep's cases do
-    assert "drive" not in caplog.text
+    # the default a_w = 30 rad/s2 exceeds A_w: information, said once (tests/test_refusals.py), not a warning
+    by_label = {r.label: r for r in check.conditions({}, t_end=40.0)}
+    assert check.margin(by_label["drive w"]) < 0 and by_label["drive w"].bound == pytest.approx(a_w_max)
