@@ -12,8 +12,9 @@ trajectory (8)-(10), the virtual velocities (13) respect the limits if::
 with sigma from (19) for the gains of the law that runs (controller/parameters.py, kinematic_gains),
 which makes V' of (17) negative semi-definite; beta1 = beta2 = 1 is the paper's (|phi_i'| <= 2 beta_i
 sigma_i is where the rates enter). The baseline law has no sigma and no (25). Positivity of the gains
-is enforced by the parameter table. The trajectory bounds are the extremes over samples of the run;
-two rows check that a sampled (CSV) reference covers the run.
+is enforced by the parameter table. The trajectory bounds are the extremes over samples of the run,
+v_d_min where the reference cruises if it stops (docs/derivation.md, "References that stop"); two
+rows check that a sampled (CSV) reference covers the run.
 
 Each violated row has a cause and the remedy that fits it (:func:`enforce`): the gains, where other
 gains meet the row (its ``path_value``, the row with every sigma = 0, meets it); the limits, where no
@@ -41,7 +42,7 @@ log = logging.getLogger(__name__)
 
 Condition = namedtuple("Condition", "label expression value bound kind enforced path_value limit",
                        defaults=(None, None))
-TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max")
+TrajectoryBounds = namedtuple("TrajectoryBounds", "v_d_max v_d_min w_d_max a_vd_max a_wd_max stops", defaults=(False,))
 
 # How the remedies say what to do; the tool replaces them with its commands and the user's file
 # (cosim/config/refusals.py). Keys: tune (gains that meet (25)), override, set (a parameter), stop
@@ -88,6 +89,9 @@ REFERENCE_CONDITIONS = (
 )
 
 
+STOPS_NOTE = " (v_d_min where the reference cruises: it stops)"
+
+
 def condition_values(b, s1, s2, s3, beta1, beta2):
     """The left-hand sides of (25.1)-(25.5) for the trajectory bounds ``b`` (:data:`TrajectoryBounds`)."""
     return (b.v_d_max + s1, b.v_d_min - s1, b.w_d_max + s2 + s3 * b.v_d_max, b.a_vd_max + 2.0 * beta1 * s1,
@@ -129,11 +133,16 @@ class SampleCheck:
 
 
 def trajectory_bounds(trajectory, t_start, t_end, samples=4001):
-    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end]."""
-    span = t_end - t_start
-    rows = [trajectory.sample(t_start + span * i / (samples - 1)) for i in range(samples)]
-    return TrajectoryBounds(max(r[3] for r in rows), min(r[3] for r in rows), max(abs(r[4]) for r in rows),
-                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows))
+    """Extremes of v_d, |w_d|, |v_d'|, |w_d'| over ``samples`` times in [t_start, t_end].
+
+    v_d_min is taken where the reference cruises (trajectories.cruising): a reference that stops
+    passes through every speed down to 0 on its way, where no v_min > 0 can bound it.
+    """
+    rows = trajectories.sample_run(trajectory, t_start, t_end, samples)
+    speeds = [r[3] for r in rows]
+    cruise = [v for v, cruises in zip(speeds, trajectories.cruising(speeds)) if cruises]
+    return TrajectoryBounds(max(speeds), min(cruise) if cruise else math.inf, max(abs(r[4]) for r in rows),
+                            max(abs(r[5]) for r in rows), max(abs(r[6]) for r in rows), len(cruise) < len(rows))
 
 
 def reference_span(trajectory, t_end):
@@ -165,7 +174,8 @@ def conditions(params, t_end, bounds=None, trajectory=None, law=None):
         k1, k2, k3, beta1, beta2 = kinematic_gains(p, law)
         values = condition_values(b, *filter_sigmas(k1, k2, k3, beta1, beta2), beta1, beta2)
         on_path = condition_values(b, 0.0, 0.0, 0.0, beta1, beta2)  # every sigma = 0: what the reference alone needs
-        rows += [Condition(label, expression, value, p[limit], kind, True, path, limit)
+        rows += [Condition(label, expression + (STOPS_NOTE if label == "(25.2)" and b.stops else ""), value, p[limit],
+                           kind, True, path, limit)
                  for (label, expression, kind, limit, _), value, path in zip(REFERENCE_CONDITIONS, values, on_path)]
     rows += [
         Condition("start", "reference defined from t = 0 s", first, 0.0, "<=", True),

@@ -64,7 +64,9 @@ def closed_form(law, bounds, limits, margin=MARGIN):
     room_w = (1.0 - m) * w_max - b.w_d_max
     if sigma1 <= 0.0 or room_a_v <= 0.0 or room_w <= 0.0:
         return None
-    v = max(b.v_d_min, v_min)  # the lateral pole placement holds at the slowest speed, faster elsewhere
+    # the lateral pole placement holds at the slowest cruising speed, faster elsewhere (a reference that
+    # never cruises has v_d_min = inf: its fastest speed is its slowest)
+    v = max(min(b.v_d_min, b.v_d_max), v_min)
     if law == "damped":
         sigma1 = min(sigma1, math.sqrt(room_a_v / (2.0 * BETA1_PER_SIGMA1)))
         beta1 = BETA1_PER_SIGMA1 * sigma1

@@ -34,6 +34,9 @@ PARAMETERS = (
     Parameter("trajectory.file", "", "", None, None, "CSV file of t, x, y samples (trajectory.kind = csv)"),
     Parameter("trajectory.fit_time_scale", 2.0, "s", 0.0, inf,
               "knot spacing of the least-squares quintic fit of a CSV path: features faster than this are smoothed", True),
+    Parameter("trajectory.stop_radius", 0.001, "m", 0.0, inf,
+              "a CSV path stops where its samples stay this close for 0.5 s (about 5 times the noise of samples "
+              "logged at rest)"),
     # kinematic law (13)-(14), sigma_1..3 from (19): each ISMC law has its own gains and a run uses only those
     # of its law (docs/derivation.md, "Gains belong to a law"). The damped law's defaults are the closed-form
     # choice (controller/gains.py) for the default reference, the paper's law's the paper's gains

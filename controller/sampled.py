@@ -30,6 +30,7 @@ from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov
 from .nominal_model import NominalModel
 from .parameters import KINEMATIC_LAWS, kinematic_gains, resolve
 from .step_bound import Diverged, divergence_limits, divergence_reason, largest_sample_period, step_warning
+from .trajectories import STOPPED_SPEED
 
 Signal = namedtuple("Signal", "name attribute unit description start", defaults=(0.0,))
 
@@ -144,7 +145,10 @@ class SampledController:
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)
         else:
-            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t)
+            # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
+            held = None if self.t_prev is None else self.thd
+            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(
+                trajectories.sample_time(self.trajectory, t, self.t_prev), held)
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the
@@ -274,8 +278,10 @@ class ISMCController(SampledController):
         tau_r, tau_l = torque_for_acceleration(a_v, a_w, v, w, self.tauhat_r, self.tauhat_l, self.model)
         self.saturated = abs(tau_r) > self.tau_max or abs(tau_l) > self.tau_max
         if self.hybrid and self.saturated:
-            # blended in over the speed band so that the command stays continuous in v
-            weight = min(1.0, max(0.0, (abs(v) - self.v_max + self.speed_band) / self.speed_band))
+            # blended in over the speed band so that the command stays continuous in v, and as the reference
+            # comes to rest (|v_d| < STOPPED_SPEED): at a stop holding the place comes before turning
+            weight = min(1.0, max(0.0, (abs(v) - self.v_max + self.speed_band) / self.speed_band,
+                                  1.0 - abs(vd) / STOPPED_SPEED))
             first_r, first_l = linear_first(tau_r, tau_l, self.tau_max)
             tau_r, tau_l = tau_r + weight * (first_r - tau_r), tau_l + weight * (first_l - tau_l)
         self.tau_r, self.tau_l = tau_r, tau_l

@@ -1,6 +1,7 @@
 """Linear analysis of the velocity loop: analytic poles, cross-checks, margins, nonlinear agreement, report."""
 
 import json
+import logging
 import math
 import re
 
@@ -8,13 +9,15 @@ import numpy as np
 import pytest
 from scipy import optimize
 
+from cli_runner import markdown_tables, run_cli
 from wmr_ismc.controller.kinematic import filter_sigmas
 from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.cosim import linear
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.linear import kinematic_modes
 from wmr_ismc.cosim.linear import loop as linear_loop
-from wmr_ismc.cosim.linear.report import analyze, fmt
+from wmr_ismc.cosim.linear.figures import crossover_branch
+from wmr_ismc.cosim.linear.report import fmt
 
 
 @pytest.fixture(scope="module")
@@ -195,11 +198,16 @@ def test_frequency_response_fmus_matches_whole_loop_bode_below_bandwidth(fmu_pat
     assert rows[0]["gain_db_measured"] - rows[0]["gain_db_velocity_loop"] < -4.0
 
 
-def test_predicted_step_limit_confirmed_by_fmus(fmu_paths, lm):
+def test_predicted_step_limit_confirmed_by_fmus(fmu_paths, lm, caplog):
     h_star = linear.full_largest_stable_step(lm)
     assert h_star == pytest.approx(0.03, rel=0.01)  # the velocity loop's K/L, nudged by the kinematic loop
-    rows = linear.stability_check("paper-circle", h_star=h_star, factors=(0.9, 1.1), stop_time=1.5,
-                                  backend=linear.fmu_backend(fmu_paths))
+    with caplog.at_level(logging.DEBUG, logger="wmr_ismc"):
+        rows = linear.stability_check("paper-circle", h_star=h_star, factors=(0.9, 1.1), stop_time=1.5,
+                                      backend=linear.fmu_backend(fmu_paths))
+    # both steps are past the bound under the torque limit (0.0197 s): the controller says so,
+    # and the check, which chose them, keeps that at debug level
+    probed = [r for r in caplog.records if "the largest sample period these gains tolerate" in r.getMessage()]
+    assert len(probed) >= 2 and {r.levelno for r in probed} == {logging.DEBUG}, probed
     below, above = rows
     assert below["spectral_radius_whole_loop"] < 1.0 < above["spectral_radius_whole_loop"]
     assert below["growth"] < 0.2 and not below["saturated"]
@@ -220,24 +228,52 @@ def _leaves(x):
         yield x
 
 
-def test_analyze_writes_files_and_report_numbers_equal_json(tmp_path, fmu_paths):
-    from wmr_ismc.cosim.commands import analyze as analyze_command  # noqa: F401  (the subcommand module imports cleanly)
-
-    result = analyze("paper-circle", out=tmp_path, quick=True, backend=linear.fmu_backend(fmu_paths))
-    assert list(result["laws"]) == ["paper", "damped"]  # its own law, and the one it sets gains for
-    for law in result["laws"]:
-        for name in ("bode.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png", "gain_sweeps.png"):
-            assert (tmp_path / law / name).stat().st_size > 0, (law, name)
-    assert (tmp_path / "report.md").stat().st_size > 0
-    data = json.loads((tmp_path / "linear.json").read_text())
-    assert {d["backend"] for d in data["laws"].values()} == {"fmu_backend"}
-    allowed = {fmt(v) for v in _leaves(data)}
-    report = (tmp_path / "report.md").read_text()
-    numbers = NUMBER.findall(report)
-    assert len(numbers) > 200
-    missing = sorted(set(n for n in numbers if n not in allowed))
-    assert not missing, f"numbers in report.md not in linear.json: {missing[:20]}"
-    assert "| | paper law | damped law |" in report  # side by side
+def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_numbers_of_its_json(tmp_path,
+                                                                                                  fmu_root):
+    # the paper's experiment (its law and the damped law it sets gains for, side by side), and the paper's
+    # law at a 40 ms step: past the largest stable step of about 30 ms
+    (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
+                                          'law = "paper"\n[controller.paper]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
+                                          'k3 = 1.4\n')
+    done = run_cli("analyze", "--scenario", "paper-circle", "coarse.toml", "--quick", "--out", "out", "--fmu-dir",
+                   str(fmu_root), "--runtime", "python", cwd=tmp_path, timeout=900)
+    assert done.returncode == 0, done.stderr
+    verdicts = {}
+    for name, laws in (("paper-circle", ["paper", "damped"]), ("coarse", ["paper"])):
+        out = tmp_path / "out" / name
+        data = json.loads((out / "linear.json").read_text())
+        assert data["scenario"] == name and list(data["laws"]) == laws  # its own law, then those it sets gains for
+        report = (out / "report.md").read_text()
+        markdown_tables(report)  # every table parses: no cell count broken by a stray pipe
+        allowed = {fmt(v) for v in _leaves(data)}
+        numbers = NUMBER.findall(report)
+        assert len(numbers) > 100 * len(laws)
+        missing = sorted(set(n for n in numbers if n not in allowed))
+        assert not missing, f"numbers in {name}/report.md not in linear.json: {missing[:20]}"
+        lines = report.splitlines()
+        assert lines[0] == f"# Linear analysis: {name}" and lines[1] == ""
+        for law in laws:
+            for figure in ("bode.png", "sensitivity.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
+                           "gain_sweeps.png"):
+                assert (out / law / figure).stat().st_size > 0, (name, law, figure)
+            d = data["laws"][law]
+            assert d["backend"] == "fmu_backend" and d["law"] == law
+            at = lines.index(f"## The {law} law")
+            assert lines[at + 1] == ""
+            verdicts[name, law] = (lines[at + 2], d["verdict"])
+    assert "| | paper law | damped law |" in (tmp_path / "out" / "paper-circle" / "report.md").read_text()
+    for law in ("paper", "damped"):
+        text, v = verdicts["paper-circle", law]
+        assert text.startswith("**Verdict: stable** at the scenario's step h = 0.001 s") and v["stable"], law
+        assert v["model"] == "whole loop" and v["spectral_radius"] < 1.0  # what the FMUs run: the kinematic law closed
+    text, v = verdicts["coarse", "paper"]
+    assert text.startswith("**Verdict: UNSTABLE** at the scenario's step h = 0.04 s") and not v["stable"]
+    assert v["h_stable"] < 0.04 and v["spectral_radius"] > 1.0
+    report = (tmp_path / "out" / "coarse" / "report.md").read_text()
+    assert f"set a step below {fmt(v['h_stable'])} s" in report and "--scenario coarse.toml" in report
+    assert "coarse, paper law: UNSTABLE at h = 0.04 s" in done.stdout
+    assert "paper-circle, paper law: stable at h = 0.001 s" in done.stdout
+    assert "paper-circle, damped law: stable at h = 0.001 s" in done.stdout
 
 
 # ---------------------------------------------------------------------------------------------
@@ -281,3 +317,13 @@ def test_the_damped_laws_frequency_response_through_the_fmus_matches_the_whole_l
     for ch in linear.CHANNELS:
         for r in linear.frequency_check(sc, channel=ch, frequencies=(5.0, 20.0), periods=2, backend=backend):
             assert abs(r["gain_error_db"]) < 0.1 and abs(r["phase_error_deg"]) < 1.0, (ch, r)
+
+def test_the_phase_is_shown_on_the_branch_of_its_crossover():
+    # L(s) = 1000 / (s^2 (s + 1)): phase -180 - atan(w), crossover where w^2 sqrt(1 + w^2) = 1000
+    omega = np.logspace(-2, 3, 4000)
+    s = 1j * omega
+    gain, phase = crossover_branch(omega, 1000.0 / (s ** 2 * (s + 1)))
+    w_c = optimize.brentq(lambda w: w ** 2 * math.sqrt(1 + w ** 2) - 1000.0, 1.0, 100.0)
+    at = np.interp(w_c, omega, phase)
+    assert at == pytest.approx(-180.0 - math.degrees(math.atan(w_c)), abs=0.05)  # -264.3 deg, not +95.7
+    np.testing.assert_allclose(phase, -180.0 - np.degrees(np.arctan(omega)), atol=1e-9)

@@ -4,6 +4,7 @@ the tuned scenario file, the command end to end."""
 import math
 
 import pytest
+from cli_runner import markdown_tables
 
 from wmr_ismc.controller import check
 from wmr_ismc.controller.kinematic import filter_sigmas
@@ -112,10 +113,18 @@ def test_the_command_prints_the_table_and_writes_the_file(tmp_path, capsys):
     code = cli.main(["tune", "--scenario", str(path), "--controller", "paper", "--engine", "inprocess",
                      "--out", str(tmp_path / "t.toml"), "--region", "none", "--workers", "1"])
     printed = capsys.readouterr().out
-    assert "| | before | after |" in printed and "slowest kinematic mode" in printed and "| paper.k1 |" in printed
+    assert "| | before | after |" in printed and "slowest kinematic mode" in printed
+    (rows,) = markdown_tables(printed)
+    assert [row[0] for row in rows[2:5]] == ["paper.k1", "paper.k2", "paper.k3"]
+    assert "max \\|tau applied\\| (N m)" in printed
     written = (tmp_path / "t.toml").read_text()
     assert 'law = "paper"' in written and "[controller.paper]" in written
     assert code in (0, 1)  # 1: no candidate settles within 6 s, said in the log
+    tuned = scenario.load(tmp_path / "t.toml")
+    # the file had no description: the tuned one names the scenario and the gains, without a stray blank
+    k1, k2, k3 = (float(row[2]) for row in rows[2:5])
+    assert tuned.description.startswith("short with paper.k1 = ") and "chosen by wmr-cosim tune" in tuned.description
+    assert [tuned.controller[f"paper.k{i}"] for i in (1, 2, 3)] == pytest.approx([k1, k2, k3], rel=1e-3)
 
 
 def test_a_start_far_from_the_path_is_not_taken_for_divergence():

@@ -1,22 +1,28 @@
-"""``wmr-cosim analyze``: linear analysis of the loop of each law a scenario asks for, report.md and linear.json."""
+"""``wmr-cosim analyze``: linear analysis of the loop of each law each scenario asks for, into
+results/analysis/<scenario>/."""
 
-import logging
+from pathlib import Path
 
 from wmr_ismc.controller.parameters import KINEMATIC_LAWS
 
 from ..config import scenario as scenarios
+from . import common
 from .run import add_runtime_argument
-
-log = logging.getLogger(__name__)
 
 
 def register(subparsers):
-    p = subparsers.add_parser("analyze", help="linear analysis of the loop: report.md, linear.json, figures",
-                              description="Linear analysis of the loop of a scenario (python-control), of its law "
-                                          "and of every other kinematic law it sets gains for, side by side.")
-    p.add_argument("--scenario", default="paper-circle",
-                   help=f"built-in name ({', '.join(scenarios.builtin_names())}) or a TOML file")
-    p.add_argument("--out", default="results/analysis", help="output folder (default results/analysis)")
+    p = subparsers.add_parser("analyze", help="linear analysis of the loop: report.md with a verdict, linear.json, "
+                                              "figures",
+                              description="Linear analysis of the loop of a scenario with python-control, checked "
+                                          "against the co-simulated FMUs: of the scenario's law and of every other "
+                                          "kinematic law it sets gains for, side by side. Each scenario goes into "
+                                          "its own folder, OUT/<scenario>/: report.md (for each law a verdict first: "
+                                          "stable or not at the scenario's step, margins, the largest stable step, "
+                                          "what to do), linear.json and each law's figures in OUT/<scenario>/<law>/.",
+                              formatter_class=common.PlainFormatter)
+    common.add_scenario(p, many=True)
+    p.add_argument("--out", default="results/analysis",
+                   help="parent folder: each scenario into OUT/<scenario>/ (default results/analysis)")
     p.add_argument("--quick", action="store_true", help="fewer sweep points and shorter nonlinear checks")
     p.add_argument("--controller", choices=KINEMATIC_LAWS,
                    help="analyse this law only, with its gains in the scenario (default: the scenario's law and every "
@@ -30,15 +36,28 @@ def register(subparsers):
 
 
 def _main(args):
+    from ..linear.laws import laws_of
     from ..linear.report import analyze
-    from ..linear.summary import resolve_backend  # matplotlib and python-control load only for this command
+    from ..linear.summary import STAGES, resolve_backend  # matplotlib and python-control load only for this command
 
-    result = analyze(scenario=args.scenario, out=args.out, quick=args.quick,
-                     backend=resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime),
-                     laws=[args.controller] if args.controller else None)
-    for law, d in result["laws"].items():
-        st = d["step_size"]
-        log.info("%s law: largest stable step %.4g s (small signal), %.4g s under the torque limit; PM (v, as wired) "
-                 "%.3g deg", law, st["h_stable"], st["h_bound_torque_limit"], d["loops"]["as_wired"]["v"]["pm_deg"])
-    log.info("wrote %s/report.md", args.out)
+    backend = resolve_backend(args.backend, fmu_dir=args.fmu_dir, runtime=args.runtime)
+    laws = [args.controller] if args.controller else None
+    chosen = [(name, scenarios.load(name)) for name in args.scenario]  # a typo fails before any analysis
+    chosen = [(name, sc, laws or laws_of(sc)) for name, sc in chosen]  # and so does a law it cannot analyse
+    for name, sc, its_laws in chosen:
+        out = Path(args.out) / sc.name
+        bar = common.progress_bar((len(STAGES) + 1) * len(its_laws), sc.name, unit="stage")
+        try:
+            result = analyze(scenario=name, out=out, quick=args.quick, backend=backend, laws=its_laws,
+                             progress=bar and (lambda stage, bar=bar: (bar.set_postfix_str(stage), bar.update(1))))
+        finally:
+            if bar is not None:
+                bar.close()
+        for law, d in result["laws"].items():
+            v = d["verdict"]
+            print(f"{sc.name}, {law} law: {'stable' if v['stable'] else 'UNSTABLE'} at h = {v['h']:.4g} s (largest "
+                  f"stable step {v['h_stable']:.4g} s small signal, {d['step_size']['h_bound_torque_limit']:.4g} s "
+                  f"under the torque limit); PM v {v['margins']['v']['pm_deg']:.3g} deg, w "
+                  f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors")
+        print(f"{sc.name}: report in {out / 'report.md'}")
     return 0

@@ -15,6 +15,7 @@ from ..config import scenario as scenarios
 from .figures import draw_figures
 from .laws import laws_of, side_by_side
 from .loop import CHANNELS, loop_model
+from . import verdict
 from .summary import LOOPS, analysed, compute, fmt, fmt_pole
 
 log = logging.getLogger(__name__)
@@ -37,6 +38,8 @@ def render(d, files, level="#"):
         out += [f"The reference's (v_d, w_d) vary: the analysis and its checks are at the frozen point with the "
                 f"slowest kinematic modes, v_d = {fmt(f['v_d'])} m/s, w_d = {fmt(f['w_d'])} rad/s, on the {f['kind']} "
                 "with that speed and turn rate (an indication for the varying reference, not a proof).", ""]
+    if "verdict" in d:
+        out += verdict.render(d["verdict"], fl)
     out.append(f"Sample time h = {fmt(d['sample_time_s'])} s. Operating point: v = {fmt(op['v'])} m/s, "
                f"w = {fmt(op['w'])} rad/s, applied torque ({fmt(op['tau_right'])}, {fmt(op['tau_left'])}) N.m "
                f"(limit {fmt(op['tau_max'])} N.m, unsaturated), s = ({fmt(op['s_v'])}, {fmt(op['s_w'])}). "
@@ -116,7 +119,8 @@ def render(d, files, level="#"):
                                                                 "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
                                                                 "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
-    out += ["", f"![Bode of L, S, T]({files['bode']})", "", f"![Nyquist]({files['nyquist']})", "",
+    out += ["", f"![Bode of L]({files['bode']})", "", f"![S and T]({files['sensitivity']})", "",
+            f"![Nyquist]({files['nyquist']})", "",
             f"{h2} Step responses (linear)", "",
             "Reference step: r -> nu with the feedforward r' = 0; disturbance step: a torque step at the plant "
             "input -> the command q_c (the law learning the disturbance). For a single-input loop both are "
@@ -199,8 +203,9 @@ def _json_safe(x):
     return x
 
 
-def analyze(scenario="paper-circle", out="results/analysis", quick=False, backend="fmu", laws=None):
-    """Write report.md, linear.json and the figures of the linear analysis into ``out``.
+def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=False, backend="fmu", laws=None,
+            progress=None):
+    """Write report.md (each law's verdict first), linear.json and the figures of the analysis into ``out``.
 
     Every law the scenario asks for (:func:`cosim.linear.laws.laws_of`: its own and those whose gains it
     sets) is analysed and the report puts them side by side; each law's figures go into ``out/<law>/``.
@@ -215,6 +220,8 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
         Simulation backend of the nonlinear checks (default: the FMUs, see :func:`resolve_backend`).
     laws : sequence of {'damped', 'paper'}, optional
         The laws to analyse (default those the scenario asks for).
+    progress : callable(stage), optional
+        Called with the name of each stage of :data:`cosim.linear.summary.STAGES` as it starts.
 
     Returns
     -------
@@ -223,11 +230,15 @@ def analyze(scenario="paper-circle", out="results/analysis", quick=False, backen
     """
     out = Path(out)
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    named = scenario if isinstance(scenario, str) else sc.name
     ds, text = {}, []
     for law in laws or laws_of(sc):
         folder = out / law
         folder.mkdir(parents=True, exist_ok=True)
-        d = compute(sc, quick=quick, backend=backend, law=law)
+        d = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
+        d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
+        if progress is not None:
+            progress("figures")
         files = {name: f"{law}/{file}" for name, file in
                  draw_figures(d, loop_model(analysed(sc, law)[0]), folder).items()}
         d["figures"] = files

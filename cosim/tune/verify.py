@@ -45,7 +45,8 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
         where they can be built, whose runs equal the in-process loop's to 1e-12 and are faster).
     fmu_dir : path
         Where the FMUs are, or are built.
-    progress : callable(done, total), optional
+    progress : callable(done, total, stage), optional
+        Called after each simulation: the candidates ranked, then the two verifications.
     controller : {'damped', 'paper'}, optional
         The law to tune (default the scenario's); the tuned file runs it.
     region : {'none', 'lean', 'grid'}
@@ -63,6 +64,7 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     (Candidate, Candidate, Path)
         Before and after, as verified, and the file written.
     """
+    report = progress or (lambda done, total, stage: None)
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     if controller is not None:
         sc = sc.replace(controller={"law": controller})
@@ -74,15 +76,25 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     starts = None if region == "none" else Region.around(problem, region)
     runner = engine_runner(engine, fmu_dir, runtime=resolve_runtime() if engine != "inprocess" else "native")
     with _mapper(workers) as mapper:
-        choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, progress=progress,
-                                        mapper=mapper, region=starts, runner=runner)
+        choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, mapper=mapper, region=starts,
+                                        runner=runner,
+                                        progress=lambda done, total: report(done, total + 2, "ranking candidates"))
     log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
+    total = len(evaluated) + 2
     before = search.evaluate(search.Problem(original, margin), problem.own(), runner)
+    report(total - 1, total, f"verified the gains before ({engine})")
     after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3, choice.rates), runner)
+    report(total, total, f"verified the gains after ({engine})")
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
     tuned = sc.replace(controller={"law": sc.controller["law"], **after.gains})
-    tuned = scenarios.make(sc.name, f"{sc.description} (gains by wmr-cosim tune)", tuned.stop_time, tuned.step,
+    tuned = scenarios.make(sc.name, tuned_description(sc.description, sc.name, after), tuned.stop_time, tuned.step,
                            tuned.record_interval, {k: tuned.controller[k] for k in tuned.given}, tuned.plant)
     out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
     return before, after, out
+
+
+def tuned_description(description, name, after):
+    """The description of the tuned scenario: the original's (or its name), then which gains tune chose."""
+    gains = ", ".join(f"{key} = {value:.4g}" for key, value in after.gains.items()) + " chosen by wmr-cosim tune"
+    return f"{description.strip().rstrip('.')}; {gains}" if description.strip() else f"{name} with {gains}"

@@ -3,8 +3,9 @@
    same libm). The sections follow the Python modules: kinematic.py, dynamic.py,
    nominal_model.py, hybrid_heading.py, check.py (the sample check), sampled.py (trajectories.py's twin is
    src/trajectories.c, bspline.py's src/bspline.c); the equations are at the top of each of them.
-   Python's ``a % b``, ``min`` and ``max`` are spelled out (py_mod, py_min, py_max):
-   CPython computes them itself, not by the libm call of the same name. No FMI call here: src/instance.c and the fmiNFunctions.c entry points are the glue. */
+   Python's ``min`` and ``max`` are spelled out (py_min, py_max): CPython computes them itself, not by the
+   libm call of the same name; wrap_angle, with Python's ``%``, is src/trajectories.c's (the trajectories turn
+   at their stops with it). No FMI call here: src/instance.c and the fmiNFunctions.c entry points are the glue. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,25 +18,6 @@
 
 #define PI 3.141592653589793
 #define TWO_PI (2.0 * PI)
-
-/* Python's float modulo: the sign of the divisor */
-static double py_mod(double a, double b)
-{
-    double mod = fmod(a, b);
-    if (mod != 0.0) {
-        if ((b < 0.0) != (mod < 0.0))
-            mod += b;
-    } else {
-        mod = copysign(0.0, b);
-    }
-    return mod;
-}
-
-static double wrap_angle(double angle)
-{
-    angle = py_mod(angle, TWO_PI);
-    return angle > PI ? angle - TWO_PI : angle;
-}
 
 static void filter_sigmas(double k1, double k2, double k3, double beta1, double beta2, double *sigma1,
                           double *sigma2, double *sigma3)
@@ -632,8 +614,10 @@ static void ismc_law(const ModelConstants *c, ModelState *s, double xe, double y
     torque_for_acceleration(a_v, a_w, v, w, s->out.tauhat_r, s->out.tauhat_l, &c->model, &tau_r, &tau_l);
     s->out.saturated = fabs(tau_r) > c->tau_max || fabs(tau_l) > c->tau_max;
     if (c->hybrid && s->out.saturated) {
-        /* blended in over the speed band so that the command stays continuous in v */
-        double weight = py_min(1.0, py_max(0.0, (fabs(v) - c->v_max + c->speed_band) / c->speed_band));
+        /* blended in over the speed band so that the command stays continuous in v, and as the reference
+           comes to rest (|v_d| < STOPPED_SPEED): at a stop holding the place comes before turning */
+        double weight = py_min(1.0, py_max(py_max(0.0, (fabs(v) - c->v_max + c->speed_band) / c->speed_band),
+                                           1.0 - fabs(vd) / STOPPED_SPEED));
         double first_r, first_l;
         linear_first(tau_r, tau_l, c->tau_max, &first_r, &first_l);
         tau_r = tau_r + weight * (first_r - tau_r);
@@ -732,7 +716,9 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
         if (!reference_input(c, s, t, u, &ref, &problem))
             return problem.status;
     } else {
-        trajectory_sample(&c->trajectory, t, &ref, &problem);
+        /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
+        trajectory_sample(&c->trajectory, sample_time(&c->trajectory, t, s->has_prev, s->t_prev), s->has_prev,
+                          s->out.thd, &ref, &problem);
         if (problem.status != MODEL_OK)
             return problem.status;
     }
