@@ -23,13 +23,13 @@ import time
 
 import numpy as np
 
-from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS
 from wmr_ismc.controller.step_bound import largest_sample_period
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.engine.errors import RunError
 
-DAMPED = {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}
+DAMPED = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
 
 
 def at_step(sc, h):

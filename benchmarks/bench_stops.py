@@ -146,7 +146,7 @@ def main():
                 print(f"| {name} | {time_scale} s | {f[0]:.3g} m/s | {f[1]:.3g} m/s | {f[2]:.3g} m/s | {f[3]:.3g} rad/s |")
 
         print("\n" + HEADER)
-        check.enforce(example.controller, example.stop_time, physics_warnings=False)
+        check.enforce(example.controller, example.stop_time)
         for runtime in ("native", "python"):
             fmus = build(Path(tmp) / runtime, runtime=runtime)
             print(row(f"example, {runtime} FMUs", measures(run(example, fmus))), flush=True)

@@ -11,6 +11,7 @@ Per velocity channel j in (v, w), with e_v = nu - nu_r::
     (|v| - v_max + band)/band, the common mode (tau_R + tau_L)/2 is kept and the differential cut to what
     the limit leaves, so the speed limiter's braking is not clipped away by the per-wheel saturation
     tau_hat' = -Mbar L s,   L = diag(L_v, L_w)             (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
+    |tau_hat| <= observer.limit per wheel (damped law only): what the actuators cannot cancel is not estimated
     eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
 
 so that, with tau = tau_c and tau_hat = tau_d, s_j' = -lambda1 tanh(k s_j) - lambda2 s_j.
@@ -78,7 +79,8 @@ def observer_rate(s_v, s_w, gain_v, gain_w, model):
 
 
 def saturate(tau, tau_max):
-    """The controller's model of the wheel-torque saturation: tau clipped to +-tau_max (the plant's (34))."""
+    """tau clipped to +-tau_max: the controller's model of the wheel-torque saturation (the plant's (34)), and the
+    damped law's bound of the disturbance estimate."""
     return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
 
 

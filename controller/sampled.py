@@ -28,7 +28,7 @@ from .dynamic import saturate
 from .hybrid_heading import continued_heading, hysteresis_jump, offset_step
 from .kinematic import error_rates, filter_sigmas, kinematic_law_rates, lyapunov, tracking_error
 from .nominal_model import NominalModel
-from .parameters import filter_rates, resolve
+from .parameters import KINEMATIC_LAWS, kinematic_gains, resolve
 from .step_bound import Diverged, divergence_limits, divergence_reason, largest_sample_period, step_warning
 from .trajectories import STOPPED_SPEED
 
@@ -84,7 +84,8 @@ class SampledController:
         self.params = p = resolve(params)
         # None: the reference comes from the inputs, each sample checked against (25)
         self.trajectory = None if p["trajectory.kind"] == "input" else trajectories.from_parameters(p)
-        self.check_sample = SampleCheck(p) if self.trajectory is None else None
+        # the reference inputs are checked against (25) of the law's gains; the baseline law has no (25)
+        self.check_sample = SampleCheck(p) if self.trajectory is None and p["law"] in KINEMATIC_LAWS else None
         self.model = NominalModel.from_parameters(p)
         self.tau_max = p["limit.tau_max"]
         self.step_bound, self.step_bound_label = largest_sample_period(p)
@@ -184,9 +185,10 @@ class SampledController:
                        "fmi2ExitInitializationMode?)" if vd == trajectories.NOT_SET_SPEED else "")
             raise ValueError(f"controller input desired.v = {vd!r} m/s at t = {t!r}{not_set}: the reference speed "
                              "must be >= 0 (the law tracks forward motion; reverse the path's heading instead)")
-        self.excursions, message = self.check_sample(t, vd, reference[4], reference[5], reference[6], self.excursions)
-        if message is not None:
-            self.warnings.append(message)
+        if self.check_sample is not None:
+            self.excursions, message = self.check_sample(t, vd, *reference[4:], self.excursions)
+            if message is not None:
+                self.warnings.append(message)
         return reference
 
 
@@ -202,15 +204,14 @@ class ISMCController(SampledController):
     def __init__(self, params=None):
         super().__init__(params)
         p = self.params
-        self.k1, self.k2, self.k3 = p["gain.k1"], p["gain.k2"], p["gain.k3"]
+        self.k1, self.k2, self.k3, self.beta1, self.beta2 = kinematic_gains(p)  # those of its law only
         self.hybrid = p["law"] == "damped"
-        self.beta1, self.beta2 = filter_rates(p)
         self.hysteresis, self.bumpless_rate = p["heading.hysteresis"], p["heading.bumpless_rate"]
         self.v_max, self.speed_rate, self.speed_band = p["limit.v_max"], p["limit.speed_rate"], p["limit.speed_band"]
         self.sigma1, self.sigma2, self.sigma3 = filter_sigmas(self.k1, self.k2, self.k3, self.beta1, self.beta2)
         self.c_v, self.c_w = p["gain.c_v"], p["gain.c_w"]
         self.lambda1, self.lambda2, self.k_tanh = p["gain.lambda1"], p["gain.lambda2"], p["gain.k_tanh"]
-        self.gain_v, self.gain_w = p["observer.gain_v"], p["observer.gain_w"]
+        self.gain_v, self.gain_w, self.estimate_limit = p["observer.gain_v"], p["observer.gain_w"], p["observer.limit"]
         self.k_eps, self.k_s = p["aux.k_eps"], p["aux.k_s"]
         self.use_observer, self.use_aux = p["switch.observer"], p["switch.aux"]
         self.applied_from_model = p["aux.applied_torque"] == "model"
@@ -241,6 +242,9 @@ class ISMCController(SampledController):
                 rate_r, rate_l = observer_rate(self.s_v, self.s_w, self.gain_v, self.gain_w, self.model)
                 self.tauhat_r += dt * rate_r
                 self.tauhat_l += dt * rate_l
+                if self.hybrid:  # the damped law: a wound-up estimate would hold the command in saturation
+                    self.tauhat_r = saturate(self.tauhat_r, self.estimate_limit)
+                    self.tauhat_l = saturate(self.tauhat_l, self.estimate_limit)
         if self.use_aux:
             if self.applied_from_model:  # what the actuators applied, if they saturate at limit.tau_max
                 tau_applied_r, tau_applied_l = saturate(self.tau_r, self.tau_max), saturate(self.tau_l, self.tau_max)

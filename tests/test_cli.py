@@ -62,7 +62,7 @@ def test_bare_run_builds_the_fmus_and_runs_paper_circle(tmp_path):
     assert summary["pos_err_late_max_m"] < 0.01  # the paper's claim, measured through the FMUs
 
 
-def test_compare_writes_six_runs_overlays_and_a_table(fmu_paths, tmp_path):
+def test_compare_writes_a_run_per_variant_overlays_and_a_table(fmu_paths, tmp_path):
     out = tmp_path / "cmp"
     done = run_cli("compare", "--stop", "1", "--out", str(out), "--fmu-dir", str(Path(fmu_paths["ssp"]).parent.parent),
                    cwd=tmp_path)

@@ -112,7 +112,7 @@ class Fmi3:
 
 
 def test_fmi3_state_get_set_and_serialize_are_bit_identical(native_fmi3_paths, unzipped3):
-    for key, parameters in (("controller", {"gain.k1": 1.1}), ("plant", {"robot.mass": 12.0})):
+    for key, parameters in (("controller", {"damped.k1": 1.1}), ("plant", {"robot.mass": 12.0})):
         a = Fmi3(native_fmi3_paths[key], unzipped3[key])
         a.init(**parameters)
         if key == "plant":

@@ -10,7 +10,12 @@ import pytest
 from scipy import optimize
 
 from cli_runner import markdown_tables, run_cli
+from wmr_ismc.controller.kinematic import filter_sigmas
+from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.cosim import linear
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.linear import kinematic_modes
+from wmr_ismc.cosim.linear import loop as linear_loop
 from wmr_ismc.cosim.linear.figures import crossover_branch
 from wmr_ismc.cosim.linear.report import fmt
 
@@ -142,7 +147,7 @@ def test_whole_loop_poles_are_velocity_loop_and_kinematic_poles(lm):
     #   x_e' = w_d y_e - phi1,  y_e' = -w_d x_e + v_d theta_e,  theta_e' = -(phi2 + sigma3 v_d y_e)
     #   phi1' = -phi1 + sigma1 x_e,  phi2' = -phi2 + sigma2 theta_e / 2
     p = lm.controller_params
-    s1, s2, s3 = 1 / (2 * p["gain.k2"]), p["gain.k1"] / (4 * p["gain.k3"]), 4 / p["gain.k1"]
+    s1, s2, s3 = 1 / (2 * p["paper.k2"]), p["paper.k1"] / (4 * p["paper.k3"]), 4 / p["paper.k1"]
     vd, wd = lm.nu_op
     kin = np.array([[0, wd, 0, -1, 0], [-wd, 0, vd, 0, 0], [0, -s3 * vd, 0, 0, -1], [s1, 0, 0, -1, 0],
                     [0, 0, s2 / 2, 0, -1]])
@@ -222,43 +227,95 @@ def _leaves(x):
         yield x
 
 
-def test_analyze_writes_a_folder_per_scenario_with_the_verdict_first_and_numbers_of_its_json(tmp_path, fmu_paths,
-                                                                                          fmu_root):
-    # the paper's experiment, and the same at a 40 ms step: past the largest stable step of about 30 ms
+def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_numbers_of_its_json(tmp_path,
+                                                                                                  fmu_root):
+    # the paper's experiment (its law and the damped law it sets gains for, side by side), and the paper's
+    # law at a 40 ms step: past the largest stable step of about 30 ms
     (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
-                                          'law = "paper"\n[controller.gain]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
+                                          'law = "paper"\n[controller.paper]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
                                           'k3 = 1.4\n')
     done = run_cli("analyze", "--scenario", "paper-circle", "coarse.toml", "--quick", "--out", "out", "--fmu-dir",
                    str(fmu_root), "--runtime", "python", cwd=tmp_path, timeout=900)
     assert done.returncode == 0, done.stderr
     verdicts = {}
-    for name in ("paper-circle", "coarse"):
+    for name, laws in (("paper-circle", ["paper", "damped"]), ("coarse", ["paper"])):
         out = tmp_path / "out" / name
-        for figure in ("report.md", "linear.json", "bode.png", "sensitivity.png", "nyquist.png", "pzmap.png",
-                       "steps.png", "step_size.png", "gain_sweeps.png"):
-            assert (out / figure).stat().st_size > 0, (name, figure)
         data = json.loads((out / "linear.json").read_text())
-        assert data["backend"] == "fmu_backend" and data["scenario"] == name
+        assert data["scenario"] == name and list(data["laws"]) == laws  # its own law, then those it sets gains for
         report = (out / "report.md").read_text()
         markdown_tables(report)  # every table parses: no cell count broken by a stray pipe
         allowed = {fmt(v) for v in _leaves(data)}
         numbers = NUMBER.findall(report)
-        assert len(numbers) > 100
+        assert len(numbers) > 100 * len(laws)
         missing = sorted(set(n for n in numbers if n not in allowed))
         assert not missing, f"numbers in {name}/report.md not in linear.json: {missing[:20]}"
-        title, blank, verdict = report.splitlines()[:3]
-        assert title == f"# Linear analysis of the velocity loop: {name}" and blank == ""
-        verdicts[name] = (verdict, data["verdict"])
-    text, v = verdicts["paper-circle"]
-    assert text.startswith("**Verdict: stable** at the scenario's step h = 0.001 s") and v["stable"]
-    assert v["model"] == "whole loop" and v["spectral_radius"] < 1.0  # what the FMUs run: the kinematic law closed
-    text, v = verdicts["coarse"]
+        lines = report.splitlines()
+        assert lines[0] == f"# Linear analysis: {name}" and lines[1] == ""
+        for law in laws:
+            for figure in ("bode.png", "sensitivity.png", "nyquist.png", "pzmap.png", "steps.png", "step_size.png",
+                           "gain_sweeps.png"):
+                assert (out / law / figure).stat().st_size > 0, (name, law, figure)
+            d = data["laws"][law]
+            assert d["backend"] == "fmu_backend" and d["law"] == law
+            at = lines.index(f"## The {law} law")
+            assert lines[at + 1] == ""
+            verdicts[name, law] = (lines[at + 2], d["verdict"])
+    assert "| | paper law | damped law |" in (tmp_path / "out" / "paper-circle" / "report.md").read_text()
+    for law in ("paper", "damped"):
+        text, v = verdicts["paper-circle", law]
+        assert text.startswith("**Verdict: stable** at the scenario's step h = 0.001 s") and v["stable"], law
+        assert v["model"] == "whole loop" and v["spectral_radius"] < 1.0  # what the FMUs run: the kinematic law closed
+    text, v = verdicts["coarse", "paper"]
     assert text.startswith("**Verdict: UNSTABLE** at the scenario's step h = 0.04 s") and not v["stable"]
     assert v["h_stable"] < 0.04 and v["spectral_radius"] > 1.0
     report = (tmp_path / "out" / "coarse" / "report.md").read_text()
     assert f"set a step below {fmt(v['h_stable'])} s" in report and "--scenario coarse.toml" in report
-    assert "coarse: UNSTABLE at h = 0.04 s" in done.stdout and "paper-circle: stable at h = 0.001 s" in done.stdout
+    assert "coarse, paper law: UNSTABLE at h = 0.04 s" in done.stdout
+    assert "paper-circle, paper law: stable at h = 0.001 s" in done.stdout
+    assert "paper-circle, damped law: stable at h = 0.001 s" in done.stdout
 
+
+# ---------------------------------------------------------------------------------------------
+# The damped law (the default): its filter rates in the whole loop, a reference whose (v_d, w_d) vary
+
+
+def test_the_damped_laws_whole_loop_poles_are_the_velocity_loop_and_its_kinematic_modes():
+    lm = linear.loop_model("paper-circle", controller={"law": "damped"})
+    k1, k2, k3, b1, b2 = kinematic_gains(lm.controller_params)
+    s1, s2, s3 = filter_sigmas(k1, k2, k3, b1, b2)
+    vd, wd = lm.nu_op
+    # (14) with rates: phi1' = beta1 (sigma1 x_e - phi1), phi2' = beta2 (sigma2 theta_e / 2 - phi2), by hand
+    kin = np.array([[0, wd, 0, -1, 0], [-wd, 0, vd, 0, 0], [0, -s3 * vd, 0, 0, -1], [b1 * s1, 0, 0, -b1, 0],
+                    [0, 0, b2 * s2 / 2, 0, -b2]])
+    velocity = np.concatenate([np.linalg.eigvals(linear.channel_closed_loop(lm, j).A) for j in range(2)])
+    whole = list(np.linalg.eigvals(linear.full_closed_loop(lm).A))
+    for p in np.concatenate([velocity, np.linalg.eigvals(kin)]):
+        k = int(np.argmin(np.abs(np.array(whole) - p)))
+        # linearize differentiates numerically (step 1e-6): a few 1e-6 on these poles (measured 1.007e-6 on the
+        # slowest kinematic pair), where a pole of the wrong model would be off by its own size
+        assert abs(whole.pop(k) - p) < 3e-6, p
+    assert not whole
+    # the discrete whole loop at the sample time: the exact exponential of the filters at their rates
+    assert linear.full_largest_stable_step(lm) == pytest.approx(0.03, rel=0.01)
+
+
+def test_a_varying_reference_is_analysed_at_its_frozen_point_on_the_equivalent_circle():
+    sc, frozen = linear_loop.frozen_reference(scenario.load("figure-eight"))
+    modes = kinematic_modes.modes_of(scenario.load("figure-eight").controller, 60.0)
+    assert frozen["kind"] == "circle" and (frozen["v_d"], frozen["w_d"]) == (modes["v_d"], modes["w_d"])
+    ref = sc.controller
+    assert ref["trajectory.radius"] * abs(ref["trajectory.rate"]) == pytest.approx(frozen["v_d"])
+    assert ref["damped.k1"] == scenario.load("figure-eight").controller["damped.k1"]  # the gains it runs, kept
+    lm = linear.loop_model(sc)
+    assert linear.has_whole_loop(lm) and lm.nu_op == pytest.approx((frozen["v_d"], frozen["w_d"]))
+
+
+def test_the_damped_laws_frequency_response_through_the_fmus_matches_the_whole_loop(fmu_paths):
+    backend = linear.fmu_backend(fmu_paths)
+    sc = scenario.load("paper-circle").replace(controller={"law": "damped"})
+    for ch in linear.CHANNELS:
+        for r in linear.frequency_check(sc, channel=ch, frequencies=(5.0, 20.0), periods=2, backend=backend):
+            assert abs(r["gain_error_db"]) < 0.1 and abs(r["phase_error_deg"]) < 1.0, (ch, r)
 
 def test_the_phase_is_shown_on_the_branch_of_its_crossover():
     # L(s) = 1000 / (s^2 (s + 1)): phase -180 - atan(w), crossover where w^2 sqrt(1 + w^2) = 1000

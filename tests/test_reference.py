@@ -12,6 +12,7 @@ from fmpy import extract, read_model_description
 from cli_runner import run_cli
 from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 from wmr_ismc.controller import trajectories
+from wmr_ismc.controller.parameters import DEFAULTS
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.engine.files import keep_pythonfmu_globals
@@ -187,7 +188,7 @@ def test_scenario_ssps_bind_the_scenario_and_a_file_that_does_not_parse_is_refus
     for system, path in ssps.items():
         read = read_ssp(path, tmp_path / system)
         assert read.step == sc.step
-        assert read.parameters["controller"]["gain.k1"] == sc.controller["gain.k1"] != 3.0
+        assert read.parameters["controller"]["damped.k1"] == sc.controller["damped.k1"] != DEFAULTS["damped.k1"]
         assert read.parameters["plant"] == sc.plant
         assert read.parameters["controller"]["trajectory.kind"] == ("input" if system == "three" else "figure-eight")
     # the bindings alone (no values given by the master) run what `wmr-cosim run` runs

@@ -13,14 +13,14 @@ import pytest
 
 from wmr_ismc.controller import check
 from wmr_ismc.controller.hybrid_heading import continued_heading, hysteresis_jump, offset_step
-from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS
 from wmr_ismc.controller.sampled import ISMCController
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
 
 #: the default law with its default gains (the paper-circle scenario file selects the paper's law)
-DAMPED = {name: DEFAULTS[name] for name in ("law", "gain.k1", "gain.k2", "gain.k3")}
-PAPER = {"law": "paper", "gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4}
+DAMPED = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
+PAPER = {"law": "paper", "paper.k1": 0.9, "paper.k2": 5.0 / 3.0, "paper.k3": 1.4}
 
 
 def simulate(controller, plant, stop_time):
@@ -57,7 +57,7 @@ def test_offset_step_solves_the_critically_damped_ode():
 
 def test_lyapunov_drops_at_a_hysteresis_jump():
     """V of (17) falls by 2 k1 sin(delta/2) when theta_h jumps from pi + delta to -(pi - delta)."""
-    k1, delta = DEFAULTS["gain.k1"], DEFAULTS["heading.hysteresis"]
+    k1, delta = DEFAULTS["damped.k1"], DEFAULTS["heading.hysteresis"]
     before, after = 1 - math.cos((math.pi + delta) / 2), 1 - math.cos((delta - math.pi) / 2)
     assert k1 * (before - after) == pytest.approx(2 * k1 * math.sin(delta / 2))
 
@@ -137,11 +137,6 @@ def test_check_names_the_physical_acceleration_limits(caplog):
     assert by_label["drive shared"].value == pytest.approx(1.0 / a_v_max + 0.2 / a_w_max)
     assert check.margin(by_label["drive w"]) > 0 and check.margin(by_label["drive shared"]) > 0
     assert "drive" not in caplog.text  # within the physics: nothing to say
-    caplog.clear()
-    with caplog.at_level(logging.WARNING):
-        check.enforce({}, t_end=40.0)  # the default a_w = 30 rad/s2
-    assert "drive w" in caplog.text and "physical limit" in caplog.text and "0.532" in caplog.text
-    caplog.clear()
-    with caplog.at_level(logging.WARNING):
-        check.enforce({}, t_end=40.0, physics_warnings=False)  # what a sweep's cases do
-    assert "drive" not in caplog.text
+    # the default a_w = 30 rad/s2 exceeds A_w: information, said once (tests/test_refusals.py), not a warning
+    by_label = {r.label: r for r in check.conditions({}, t_end=40.0)}
+    assert check.margin(by_label["drive w"]) < 0 and by_label["drive w"].bound == pytest.approx(a_w_max)

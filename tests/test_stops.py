@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from wmr_ismc.controller import check, trajectories
+from wmr_ismc.controller import check, gains, trajectories
 from wmr_ismc.controller.kinematic import wrap_angle
-from wmr_ismc.controller.parameters import resolve
+from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS, kinematic_gains, resolve
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess, master
 from wmr_ismc.cosim.linear import kinematic_modes
@@ -150,22 +150,27 @@ def test_condition_25_and_the_kinematic_modes_take_the_parts_that_move():
     assert "cruises" in rows[1].expression and all(check.margin(c) >= 0 for c in rows if c.enforced)
     points = kinematic_modes.reference_points(path, 0.0, EXAMPLE.stop_time)
     assert points and min(v for v, _ in points) > 0.35
-    gains = (EXAMPLE.controller[k] for k in ("gain.k1", "gain.k2", "gain.k3"))
-    assert kinematic_modes.slowest_mode(*gains, points, (2.0, 3.75)).real < 0
+    k1, k2, k3, *rates = kinematic_gains(EXAMPLE.controller)
+    assert kinematic_modes.slowest_mode(k1, k2, k3, points, rates).real < 0
 
 
-def test_tune_chooses_gains_for_a_path_that_stops(tmp_path):
-    # rest 1 s, 2.4 m along x in 8 s (2 s ramps, 0.4 m/s), rest; the default gains break (25.2) on its cruise
+def test_a_path_that_stops_gets_closed_form_gains_for_its_cruise_and_tune_chooses_gains_for_it(tmp_path):
+    # rest 1 s, 2.4 m along x in 8 s (2 s ramps, 0.4 m/s), rest; the table's damped gains break (25.2) on its
+    # cruise (sigma1 = 0.379 m/s), the closed-form choice for it takes v_d_min where it cruises and meets (25)
     ts = [k / 10 for k in range(121)]
     xs = [_along(t, 1.0, 2.0, 4.0, 0.4)[0] for t in ts]
     sc = scenario.make("halt", "", 12.0, 0.001, 0.01,
                        {"trajectory.kind": "csv", "trajectory.file": str(write(tmp_path / "p.csv", ts, xs, [0.0] * 121)),
                         "trajectory.fit_time_scale": 1.0}, {"initial.x": 0.0, "initial.y": 0.03, "initial.theta": 0.0})
+    table = {name: DEFAULTS[name] for name in LAW_GAINS["damped"]}
     with pytest.raises(check.ConstraintError, match=r"\(25.2\)"):
-        check.enforce(sc.controller, sc.stop_time)
+        check.enforce({**sc.controller, **table}, sc.stop_time)
+    assert any(sc.controller[name] != table[name] for name in table)  # the scenario sets none: closed-form gains
+    rows = check.enforce(sc.controller, sc.stop_time)  # no refusal
+    assert min(check.margin(c) / c.bound for c in rows if c.label.startswith("(25")) >= gains.MARGIN - 1e-9
     choice, evaluated = search.tune(sc, refine_rounds=0)
     assert choice.smallest_margin >= 0.05 - 1e-9 and math.isfinite(choice.settle_time)
-    check.enforce({**sc.controller, **choice.gains}, sc.stop_time, physics_warnings=False)
+    check.enforce({**sc.controller, **choice.gains}, sc.stop_time)
 
 
 def _must_show(rows):
@@ -186,7 +191,7 @@ def _must_show(rows):
 def test_the_rest_to_rest_example_through_both_runtimes(native_fmu_paths, fmu_paths):
     """The issue's must-show: a 5 s stop in the middle (with a 90 degree turn on the spot), no refusal and no
     override, through the native and the pythonfmu FMUs, bit-identical."""
-    check.enforce(EXAMPLE.controller, EXAMPLE.stop_time, physics_warnings=False)
+    check.enforce(EXAMPLE.controller, EXAMPLE.stop_time)
     runs = {}
     for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths)):
         rows = []

@@ -1,10 +1,15 @@
 """``wmr-cosim compare``: the paper's comparisons in one go.
 
 The runs of :data:`VARIANTS` on one scenario through the same engine, each into its own subfolder
-(results.csv, summary.json); the overlays and ``comparison.md`` go into the output folder. A variant
-is a name, a description and the controller parameters it sets on top of the scenario's (a dict,
-or a function of the scenario returning one); the table, the n/a cells and the notes on variants
-that coincide follow from the runs, whatever the variants are.
+(results.csv, summary.json); the overlays and ``comparison.md`` go into the output folder. Beside the
+scenario's controller without the auxiliary anti-saturation system, without the disturbance observer
+and the Kanayama + computed-torque baseline, they put side by side the default law with the gains a
+scenario without gains gets (``damped``, the closed-form choice for its reference), the printed law
+with the paper's gains (``printed``) and the default law with the gains the scenario sets for it
+(``tuned-damped``, by ``wmr-cosim tune``). A variant is a name, a description and the controller
+parameters it sets on top of the scenario's (a dict, or a function of the scenario returning one); the
+table, the n/a cells and the notes on variants that coincide follow from the runs, whatever the
+variants are.
 """
 
 import dataclasses
@@ -13,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_ismc.controller.parameters import DEFAULTS
+from wmr_ismc.controller.parameters import LAW_GAINS
 
+from ..config import reference
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..records import csv_file as results
@@ -38,18 +44,29 @@ class Variant:
         return dict(self.controller(base) if callable(self.controller) else self.controller)
 
 
-PAPER_GAINS = {"gain.k1": 0.9, "gain.k2": 5.0 / 3.0, "gain.k3": 1.4}
+PAPER_GAINS = {"paper.k1": 0.9, "paper.k2": 5.0 / 3.0, "paper.k3": 1.4}
+
+
+def chosen_damped(base):
+    """The damped law with the gains a scenario without gains gets: the closed-form choice for its reference."""
+    chosen = reference.chosen_gains({**base.controller, "law": "damped"}, base.stop_time, given=())
+    return {"law": "damped", **{name: chosen[name] for name in LAW_GAINS["damped"] if name in chosen}}
+
+
 VARIANTS = (
-    Variant("full", "the scenario's own controller, observer and auxiliary system on"),
+    Variant("full", "the scenario's own law and gains, observer and auxiliary system on"),
     Variant("no-aux", "the same without the auxiliary anti-saturation system (35)-(36)", {"switch.aux": False}),
     Variant("no-observer", "the same without the disturbance observer (33); its estimate stays 0",
             {"switch.observer": False}),
     Variant("baseline", "Kanayama's kinematic law with a computed-torque velocity loop: no observer, no auxiliary "
                         "system", {"law": "baseline"}),
     Variant("damped", "the default law (damped: pole-placed filter rates, hysteresis heading, speed limiter) with "
-                      "its default gains", {name: DEFAULTS[name] for name in ("law", *PAPER_GAINS)}),
-    Variant("printed", "the printed law with the paper's gains k1 = 0.9, k2 = 5/3, k3 = 1.4",
+                      "the gains a scenario without gains gets: the closed-form choice for this reference "
+                      "(controller/gains.py)", chosen_damped),
+    Variant("printed", "the printed law with the paper's gains k1 = 0.9, k2 = 5/3 (0.2 printed), k3 = 1.4",
             {"law": "paper", **PAPER_GAINS}),
+    Variant("tuned-damped", "the default law with the gains the scenario sets for it (chosen by wmr-cosim tune; "
+                            "the closed-form choice where it sets none)", {"law": "damped"}),
 )
 
 
@@ -168,7 +185,8 @@ def _settings(p):
         return f"law baseline, k_x = {p['baseline.k_x']:.4g}, k_y = {p['baseline.k_y']:.4g}, " \
                f"k_theta = {p['baseline.k_theta']:.4g}, k_p = {p['baseline.k_p']:.4g}"
     on = {True: "on", False: "off"}
-    return (f"law {p['law']}, k1 = {p['gain.k1']:.4g}, k2 = {p['gain.k2']:.4g}, k3 = {p['gain.k3']:.4g}, "
+    gains = ", ".join(f"{name.split('.')[1]} = {p[name]:.4g}" for name in LAW_GAINS[p["law"]])
+    return (f"law {p['law']}, {gains}, "
             f"observer {on[p['switch.observer']]}, auxiliary system {on[p['switch.aux']]}")
 
 

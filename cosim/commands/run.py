@@ -12,10 +12,10 @@ import logging
 import math
 from pathlib import Path
 
-from wmr_ismc.controller import check
 from wmr_ismc.controller.parameters import LAWS
 from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
+from ..config import reference as scenario_reference
 from ..config import scenario as scenarios
 from ..engine import inprocess, kernel
 from ..engine.master import stepping_loop
@@ -80,7 +80,9 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
                     controller={"switch.observer": observer, "switch.aux": aux, **law})
     controller = sc.controller["law"]
-    check.enforce(sc.controller, sc.stop_time, override=override_constraints)
+    scenario_reference.enforce(sc, override=override_constraints,
+                               law_flag=f" --controller {controller}" if law else "")
+    log.info("running %s", scenario_reference.gains_note(sc))
     bound, label = largest_sample_period(sc.controller)
     if sc.step > bound:
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))

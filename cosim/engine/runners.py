@@ -9,6 +9,7 @@ compiler) the python ones are used, with a warning. FMI versions: 2 (default) an
 only, ``WMRController-fmi3.fmu`` ... beside the FMI 2.0 files; libcosim runs FMI 2.0 only).
 """
 
+import functools
 import logging
 from pathlib import Path
 
@@ -88,8 +89,8 @@ def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="na
                   loop="auto"):
     """A function ``(scenario, on_row, progress) -> wall time`` for ``engine`` and the FMUs of
     ``runtime`` and FMI version ``fmi`` (resolved by the caller with :func:`resolve_runtime`;
-    unused in process); the fmpy engine's also takes ``on_rows`` (blocks of rows) and steps in the
-    ``loop`` of :func:`.master.stepping_loop`.
+    unused in process), picklable (a process pool can run it); the fmpy engine's also takes
+    ``on_rows`` (blocks of rows) and steps in the ``loop`` of :func:`.master.stepping_loop`.
 
     ``reference='fmu'`` runs the three-FMU system: WMRReference.fmu generates the scenario's
     trajectory into the controller's inputs (fmpy and libcosim engines).
@@ -113,10 +114,9 @@ def engine_runner(engine, fmu_dir=FMU_DIR, algorithm="gauss-seidel", runtime="na
                              "value, so the controller's first sample sees the start values of its desired.* inputs "
                              "and refuses them; use the fmpy engine (or ecos with WMRReferenceSystem.ssp)")
         from . import libcosim
-        return lambda sc, on_row=None, progress=None: libcosim.run(sc, paths["ssp"], on_row, progress)
+        return functools.partial(libcosim.run, ssp=paths["ssp"])
     from . import master
     fmus = {"controller": paths["controller"], "plant": paths["plant"]}
     if reference == "fmu":
         fmus["reference"] = paths["reference"]
-    return lambda sc, on_row=None, progress=None, on_rows=None: master.run(
-        sc, fmus=fmus, algorithm=algorithm, on_row=on_row, progress=progress, on_rows=on_rows, loop=loop)
+    return functools.partial(master.run, fmus=fmus, algorithm=algorithm, loop=loop)

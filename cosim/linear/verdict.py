@@ -12,8 +12,9 @@ DAMPING_FLOOR = 0.1  # a slowest kinematic mode damped less than this rings for 
 MARGINS = ("pm_deg", "gm_upper", "gm_lower", "ms")
 
 
-def assess(d, scenario):
-    """The verdict of the analysis ``d``; ``scenario`` is what the user named (filled into the advice)."""
+def assess(d, scenario, law_flag=""):
+    """The verdict of the analysis ``d``; ``scenario`` is what the user named and ``law_flag`` the
+    ``--controller X`` of a law other than the scenario's own (both filled into the advice)."""
     whole = "whole_loop" in d
     loops = (d["whole_loop"] if whole else d)["loops"]["as_wired"]
     radius = d["whole_loop"]["discrete_spectral_radius"] if whole else d["poles"]["discrete_spectral_radius"]
@@ -23,7 +24,7 @@ def assess(d, scenario):
     weak = [ch for ch, m in margins.items() if not (m["pm_deg"] >= floors["pm_deg"] and m["ms"] <= floors["ms"])]
     slowest = max(d["kinematic_modes"]["modes"], key=lambda m: m["real"])
     best = max(((param, r) for param, rows in d["gain_sweeps"].items() for r in rows), key=lambda pr: pr[1]["pm_deg"])
-    return {"scenario": str(scenario), "model": "whole loop" if whole else "velocity loop", "stable": radius < 1.0,
+    return {"scenario": str(scenario), "law_flag": law_flag, "model": "whole loop" if whole else "velocity loop", "stable": radius < 1.0,
             "spectral_radius": radius, "distance_from_one": abs(1.0 - radius), "h": d["sample_time_s"],
             "h_stable": h_stable,
             "h_stable_over_h": h_stable / d["sample_time_s"], "h_floor": d["step_size"]["h_floor_as_wired"],
@@ -60,7 +61,7 @@ def render(v, floors):
 
 
 def _advice(v):
-    command = f"wmr-cosim tune --scenario {v['scenario']}"
+    command = f"wmr-cosim tune --scenario {v['scenario']}{v['law_flag']}"
     tune = f"`{command}`"
     said = []
     if not v["stable"]:

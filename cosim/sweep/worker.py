@@ -125,7 +125,7 @@ def run_case(task, files):
         sc = scenarios.make(task["name"], "", task["stop_time"], task["step"], task["record_interval"],
                             controller, task["plant"])
         if not task["override_constraints"]:
-            _enforce(sc.controller, sc.stop_time)
+            _enforce(sc.controller, sc.stop_time)  # quiet: the client said it once, before starting
         blocks = []
         ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
         growth = task["divergence_m"]
@@ -174,7 +174,7 @@ def _enforce(controller, stop_time):
         key = tuple(sorted(controller.items()))
         hash(key)
     except TypeError:
-        return check.enforce(controller, stop_time, physics_warnings=False)
+        return check.enforce(controller, stop_time, quiet=True)
     return _enforce_once(key, stop_time)
 
 
@@ -182,8 +182,7 @@ def _enforce(controller, stop_time):
 def _enforce_once(controller_items, stop_time):
     from wmr_ismc.controller import check
 
-    # run warns; 200 cases would not
-    return check.enforce(dict(controller_items), stop_time, physics_warnings=False)
+    return check.enforce(dict(controller_items), stop_time, quiet=True)
 
 
 def task_of(case, spec, runtime):

@@ -1,19 +1,34 @@
 """Tune, verify before and after through an engine, and write the tuned scenario TOML."""
 
+import contextlib
 import logging
+import multiprocessing
 from pathlib import Path
 
 from ..config import scenario as scenarios
-from ..engine.runners import FMU_DIR, engine_runner
+from ..engine.runners import FMU_DIR, engine_runner, resolve_runtime
 from . import search
+from .region import KINDS, Region
 from .step import GAINS_PER_SECOND_SQUARED, RATES, for_step
 
 log = logging.getLogger(__name__)
+REGIONS = ("none", *KINDS)
+
+
+@contextlib.contextmanager
+def _mapper(workers):
+    """``map``, or the ``imap`` of a pool of ``workers`` processes."""
+    if workers <= 1:
+        yield map
+        return
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        yield pool.imap
 
 
 def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
-                    fmu_dir=FMU_DIR, progress=None, step=None):
-    """Choose (k1, k2, k3) for ``scenario``, verify before and after with ``engine``, write the tuned scenario.
+                    fmu_dir=FMU_DIR, progress=None, controller=None, region="lean", workers=1, step=None):
+    """Choose the gains of the scenario's kinematic law, verify before and after with ``engine``, write the
+    tuned scenario.
 
     Parameters
     ----------
@@ -26,11 +41,19 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     late_error : float
         Largest acceptable late position error (m).
     engine : {'fmpy', 'libcosim', 'inprocess'}
-        Engine of the before/after verification (the candidates are ranked in process).
+        Engine that ranks the candidates and verifies before and after (fmpy: through the FMUs, native
+        where they can be built, whose runs equal the in-process loop's to 1e-12 and are faster).
     fmu_dir : path
         Where the FMUs are, or are built.
     progress : callable(done, total, stage), optional
-        Called after each simulation: the candidates ranked in process, then the two verifications.
+        Called after each simulation: the candidates ranked, then the two verifications.
+    controller : {'damped', 'paper'}, optional
+        The law to tune (default the scenario's); the tuned file runs it.
+    region : {'none', 'lean', 'grid'}
+        The start poses whose convergence the choice must keep (tune/region.py): none, 36 around the
+        reference, or the 200 of the start-poses sweep.
+    workers : int
+        Processes that rank the candidates and run the starts.
     step : float, optional
         The host's communication step H (s): the velocity loop is slowed until H is within its
         sample-period bound (:func:`cosim.tune.step.for_step`) and every run is at H; "before" is
@@ -43,31 +66,35 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     """
     report = progress or (lambda done, total, stage: None)
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    if controller is not None:
+        sc = sc.replace(controller={"law": controller})
     original = sc
     if step is not None:
         sc, _ = for_step(sc, step)
         original = sc.replace(controller={name: original.controller[name] for name in RATES + GAINS_PER_SECOND_SQUARED})
-    choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error,
-                                    progress=lambda done, total: report(done, total + 2, "ranking candidates"))
-    log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
-    runner = engine_runner(engine, fmu_dir)
     problem = search.Problem(sc, margin)
-    p = sc.controller
+    starts = None if region == "none" else Region.around(problem, region)
+    runner = engine_runner(engine, fmu_dir, runtime=resolve_runtime() if engine != "inprocess" else "native")
+    with _mapper(workers) as mapper:
+        choice, evaluated = search.tune(sc, margin=margin, late_error_max=late_error, mapper=mapper, region=starts,
+                                        runner=runner,
+                                        progress=lambda done, total: report(done, total + 2, "ranking candidates"))
+    log.info("%d candidates simulated; verifying before and after with the %s engine", len(evaluated), engine)
     total = len(evaluated) + 2
-    before = search.evaluate(search.Problem(original, margin), (p["gain.k1"], p["gain.k2"], p["gain.k3"]), runner)
+    before = search.evaluate(search.Problem(original, margin), problem.own(), runner)
     report(total - 1, total, f"verified the gains before ({engine})")
-    after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3), runner)
+    after = search.evaluate(problem, (choice.k1, choice.k2, choice.k3, choice.rates), runner)
     report(total, total, f"verified the gains after ({engine})")
     out = Path(out) if out is not None else Path("results") / "tune" / f"{sc.name}.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
-    tuned = sc.replace(controller=after.gains)
+    tuned = sc.replace(controller={"law": sc.controller["law"], **after.gains})
     tuned = scenarios.make(sc.name, tuned_description(sc.description, sc.name, after), tuned.stop_time, tuned.step,
-                           tuned.record_interval, tuned.controller, tuned.plant)
+                           tuned.record_interval, {k: tuned.controller[k] for k in tuned.given}, tuned.plant)
     out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
     return before, after, out
 
 
 def tuned_description(description, name, after):
     """The description of the tuned scenario: the original's (or its name), then which gains tune chose."""
-    gains = f"k1 = {after.k1:.4g}, k2 = {after.k2:.4g}, k3 = {after.k3:.4g} chosen by wmr-cosim tune"
+    gains = ", ".join(f"{key} = {value:.4g}" for key, value in after.gains.items()) + " chosen by wmr-cosim tune"
     return f"{description.strip().rstrip('.')}; {gains}" if description.strip() else f"{name} with {gains}"

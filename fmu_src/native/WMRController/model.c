@@ -171,6 +171,7 @@ static void observer_rate(double s_v, double s_w, double gain_v, double gain_w, 
     *rate_l = -*rate_l;
 }
 
+/* dynamic.saturate: the model of the wheel-torque saturation, and the damped law's bound of the estimate */
 static double saturate(double tau, double tau_max)
 {
     return tau > tau_max ? tau_max : (tau < -tau_max ? -tau_max : tau);
@@ -438,7 +439,7 @@ struct ModelConstants {
     double tau_max;
     /* ISMCController */
     double k1, k2, k3, beta1, beta2, hysteresis, bumpless_rate, v_max, speed_rate, speed_band;
-    double sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, k_eps, k_s;
+    double sigma1, sigma2, sigma3, c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w, estimate_limit, k_eps, k_s;
     int use_observer, use_aux, anti_windup, applied_from_model;
     /* KanayamaController */
     double k_x, k_y, k_theta, k_p;
@@ -471,12 +472,12 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->tau_max = p->limit_tau_max;
     c->paper = strcmp(p->law, "baseline") != 0;
     c->hybrid = strcmp(p->law, "damped") == 0;
-    c->k1 = p->gain_k1;
-    c->k2 = p->gain_k2;
-    c->k3 = p->gain_k3;
-    /* parameters.filter_rates: the table's for the damped law, the paper's 1/s otherwise */
-    c->beta1 = c->hybrid ? p->gain_beta1 : 1.0;
-    c->beta2 = c->hybrid ? p->gain_beta2 : 1.0;
+    /* parameters.kinematic_gains: each law its own gains, the paper's law with unit filter rates */
+    c->k1 = c->hybrid ? p->damped_k1 : p->paper_k1;
+    c->k2 = c->hybrid ? p->damped_k2 : p->paper_k2;
+    c->k3 = c->hybrid ? p->damped_k3 : p->paper_k3;
+    c->beta1 = c->hybrid ? p->damped_beta1 : 1.0;
+    c->beta2 = c->hybrid ? p->damped_beta2 : 1.0;
     c->hysteresis = p->heading_hysteresis;
     c->bumpless_rate = p->heading_bumpless_rate;
     c->v_max = p->limit_v_max;
@@ -490,6 +491,7 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->k_tanh = p->gain_k_tanh;
     c->gain_v = p->observer_gain_v;
     c->gain_w = p->observer_gain_w;
+    c->estimate_limit = p->observer_limit;
     c->k_eps = p->aux_k_eps;
     c->k_s = p->aux_k_s;
     c->use_observer = p->switch_observer;
@@ -558,6 +560,10 @@ static void ismc_advance(const ModelConstants *c, ModelState *s, double dt, doub
             observer_rate(s->out.s_v, s->out.s_w, c->gain_v, c->gain_w, &c->model, &rate_r, &rate_l);
             s->out.tauhat_r += dt * rate_r;
             s->out.tauhat_l += dt * rate_l;
+            if (c->hybrid) {
+                s->out.tauhat_r = saturate(s->out.tauhat_r, c->estimate_limit);
+                s->out.tauhat_l = saturate(s->out.tauhat_l, c->estimate_limit);
+            }
         }
     }
     if (c->use_aux) {
@@ -656,7 +662,8 @@ static void kanayama_law(const ModelConstants *c, ModelState *s, double xe, doub
 }
 
 /* SampledController._reference_input: the reference inputs, v_d >= 0 (finite: the glue refuses others),
-   checked against (25); 0 with MODEL_ERROR in problem for a refusal, MODEL_WARNING for an excursion */
+   checked against (25) of the law's gains (the baseline has none); 0 with MODEL_ERROR in problem for a
+   refusal, MODEL_WARNING for an excursion */
 static int reference_input(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Reference *ref,
                            Problem *problem)
 {
@@ -667,8 +674,8 @@ static int reference_input(const ModelConstants *c, ModelState *s, double t, con
                                          "fmi2ExitInitializationMode?)" : "");
         return 0;
     }
-    if (check_sample(c->reference_bounds, c->sigma1, c->sigma2, c->sigma3, c->beta1, c->beta2, t, u->v_d, u->w_d,
-                     u->v_d_dot, u->w_d_dot, &s->excursions, problem->why, problem->n))
+    if (c->paper && check_sample(c->reference_bounds, c->sigma1, c->sigma2, c->sigma3, c->beta1, c->beta2, t,
+                                 u->v_d, u->w_d, u->v_d_dot, u->w_d_dot, &s->excursions, problem->why, problem->n))
         problem->status = MODEL_WARNING;
     ref->xd = u->x_d;
     ref->yd = u->y_d;
