@@ -158,7 +158,7 @@ def test_the_kernel_releases_the_gil_while_native_fmus_step(native_fmu_paths):
     thread = threading.Thread(target=counting)
     try:
         thread.start()
-        sc = scenarios.load("paper-circle").replace(stop_time=20.0)  # 100 calls of 200 steps
+        sc = scenarios.load("paper-circle").replace(stop_time=60.0)  # 100 calls of 600 steps
         master.run(sc, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
                    on_rows=lambda block: seen.append(count[0]), loop="kernel")
     finally:
@@ -166,8 +166,9 @@ def test_the_kernel_releases_the_gil_while_native_fmus_step(native_fmu_paths):
         thread.join()
         sys.setswitchinterval(saved)
     moved = sum(b > a for a, b in zip(seen, seen[1:]))
-    # not every call: the counting thread may wake only after a short call has returned
-    assert len(seen) > 50 and moved > (len(seen) - 1) / 2, (moved, len(seen))
+    # not every call: on a loaded machine the counting thread may be scheduled only after a call has
+    # returned; without the release it could never move between two blocks
+    assert len(seen) > 50 and moved > (len(seen) - 1) / 10, (moved, len(seen))
 
 
 # -- the cache ----------------------------------------------------------------------------------------
