@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "host_xml.h"
 
 typedef struct {
     void *library;
@@ -43,32 +44,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 static void *symbol(Fmu *f, const char *name)
 {
-    void *p = dlsym(f->library, name);
-    if (p == NULL) {
-        fprintf(stderr, "missing %s: %s\n", name, dlerror());
-        exit(2);
-    }
-    return p;
-}
-
-/* the attribute ``attr`` of the first element that has name="<name>" (or of the root if name is NULL) */
-static int attribute(const char *xml, const char *name, const char *attr, char *out, size_t n)
-{
-    const char *at = xml, *p, *end;
-    char key[256];
-    if (name != NULL) {
-        snprintf(key, sizeof key, "name=\"%s\"", name);
-        if ((at = strstr(xml, key)) == NULL)
-            return 0;
-        while (at > xml && *at != '<')
-            at--;
-    }
-    snprintf(key, sizeof key, " %s=\"", attr);
-    if ((p = strstr(at, key)) == NULL || (end = strchr(p + strlen(key), '"')) == NULL)
-        return 0;
-    p += strlen(key);
-    snprintf(out, n, "%.*s", (int)(end - p), p);
-    return 1;
+    return symbol_of(f->library, name);
 }
 
 static unsigned reference(Fmu *f, const char *name)

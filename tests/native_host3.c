@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+#include "host_xml.h"
 
 #define N_STATES 5
 
@@ -52,42 +53,7 @@ static void log_message(fmi3InstanceEnvironment env, fmi3Status status, fmi3Stri
 
 static void *symbol(Fmu *f, const char *name)
 {
-    void *p = dlsym(f->library, name);
-    if (p == NULL) {
-        fprintf(stderr, "missing %s: %s\n", name, dlerror());
-        exit(2);
-    }
-    return p;
-}
-
-/* the element that has name="<name>" (or the root if name is NULL) */
-static const char *element(const char *xml, const char *name)
-{
-    char key[256];
-    const char *at;
-    if (name == NULL)
-        return strstr(xml, "<fmiModelDescription");
-    snprintf(key, sizeof key, " name=\"%s\"", name);
-    if ((at = strstr(xml, key)) == NULL)
-        return NULL;
-    while (at > xml && *at != '<')
-        at--;
-    return at;
-}
-
-/* the attribute ``attr`` of that element */
-static int attribute(const char *xml, const char *name, const char *attr, char *out, size_t n)
-{
-    const char *at = element(xml, name), *p, *end, *close;
-    char key[256];
-    if (at == NULL || (close = strchr(at, '>')) == NULL)
-        return 0;
-    snprintf(key, sizeof key, " %s=\"", attr);
-    if ((p = strstr(at, key)) == NULL || p > close || (end = strchr(p + strlen(key), '"')) == NULL)
-        return 0;
-    p += strlen(key);
-    snprintf(out, n, "%.*s", (int)(end - p), p);
-    return 1;
+    return symbol_of(f->library, name);
 }
 
 static fmi3ValueReference reference(Fmu *f, const char *name)
