@@ -18,11 +18,13 @@ from wmr_ismc.plant.dynamics import saturate
 
 from ..config import scenario as scenarios
 from .channel import channel_closed_loop, channel_loop_gain
-from .loop import CHANNEL_OUTPUTS, CHANNELS, loop_model
+from .loop import CHANNEL_OUTPUTS, CHANNELS, WHEELS, loop_model
 from .merit import freqresp, largest_stable_step, spectral_radius
+from .two_wheel import mimo_closed_loop
 from .whole_loop import (
     full_closed_loop,
     full_largest_stable_step,
+    full_loop,
     full_loop_gain,
     reference_rates,
 )
@@ -205,23 +207,44 @@ def step_check(scenario="paper-circle", channel="v", amplitude=0.02, stop_time=1
             "nu_error_ratio_velocity_loop": ratio(nu_nl, nu_vel)}
 
 
+def _window_gain(tau_applied, tau_c, minv, j, phasor):
+    """-Q_c / Q of channel j: the wheel torques in acceleration units projected on the phasor (window, e^{-j w t})."""
+    window, e = phasor
+    q, qc = (tau_applied @ minv.T)[:, j], (tau_c @ minv.T)[:, j]
+    return -np.sum(qc[window] * e) / np.sum(q[window] * e)
+
+
 def frequency_check(scenario="paper-circle", channel="v", frequencies=(2.0, 5.0, 10.0, 20.0, 40.0), amplitude=0.05,
                     settle=1.5, periods=3, backend=inprocess_backend, step=None):
-    """Loop gain at the plant input measured with sinusoidal torque injections.
+    """Loop gain at the plant input measured with sinusoidal torque injections, against the linear model.
 
-    For each frequency the injection is ``amplitude`` sin(w t) on one channel; after ``settle``
-    seconds, an integer number of periods of q = Mbar_n^-1 tau_applied and q_c = Mbar_n^-1 tau_c
-    minus an uninjected run are projected on e^{-j w t_k}; L = -Q_c / Q. Compared with the discrete
-    loop gain (as wired) at the same step: of the whole loop (:func:`full_loop_gain`, the
-    kinematic law and the other channel closed), and for reference of the velocity loop alone.
+    For each frequency the injection is ``amplitude`` sin(w t) on one channel from t = 0; after
+    ``settle`` seconds, an integer number of periods of q = Mbar_n^-1 tau_applied and
+    q_c = Mbar_n^-1 tau_c minus an uninjected run are projected on e^{-j w t_k}; L = -Q_c / Q.
+
+    The linear model, the discrete closed loop at the same step (the whole loop,
+    :func:`full_closed_loop`, when the reference allows it, else the velocity loop), is given the
+    same injection from its equilibrium and its q, q_c go through the same window and projection:
+    the error (``gain_error_db``, ``phase_error_deg``) compares the two like with like. The window
+    is finite and starts with the injection, so both carry the transient of the loop's modes;
+    the lightly damped kinematic mode (paper-circle, paper's law: 1.32 rad/s, time constant 58 s)
+    moves a two-period estimate at 2 rad/s by 0.49 dB from the steady-state L, in the linear model
+    as in the FMUs. That difference of the window from the loop gain itself, L(e^{j w h}) of the
+    discrete loop gain (:func:`full_loop_gain`, the kinematic law and the other channel closed),
+    is reported as ``window_bias_db`` and ``window_bias_deg``, and the velocity loop alone's L
+    for reference.
     """
     sc = check_scenario(scenario)
     lm = loop_model(sc, step=step)
     h = lm.h
     j = CHANNELS.index(channel)
     minv = np.linalg.inv(lm.m_nominal)
+    whole = has_whole_loop(lm)
     Lv = channel_loop_gain(lm, j, dt=True, aux_path=True)
-    Ld = full_loop_gain(lm, j, dt=True, aux_path=True) if has_whole_loop(lm) else Lv
+    Ld = full_loop_gain(lm, j, dt=True, aux_path=True) if whole else Lv
+    closed = full_closed_loop(lm, dt=True) if whole else mimo_closed_loop(lm, dt=True)
+    inputs = [closed.input_labels.index(f"inj_{wheel}") for wheel in WHEELS]
+    outputs = {name: [closed.output_labels.index(f"{name}_{wheel}") for wheel in WHEELS] for name in ("tau", "tau_c")}
     longest = max(settle + math.ceil(periods * 2 * math.pi / w / h) * h for w in frequencies)
     base = backend(sc, h, longest, None)
     rows = []
@@ -229,24 +252,29 @@ def frequency_check(scenario="paper-circle", channel="v", frequencies=(2.0, 5.0,
         n_per = periods * 2.0 * math.pi / w
         stop = settle + math.ceil(n_per / h) * h
         direction = _channel_torque(lm, channel, amplitude)
-        run = backend(sc, h, stop, lambda t, w=w: direction * math.sin(w * t))
+        run = backend(sc, h, stop, lambda t, w=w, direction=direction: direction * math.sin(w * t))
         n = len(run["time"])
         t = run["time"]
         window = (t >= settle) & (t < settle + n_per - 1e-12)
-        q = ((run["tau_applied"] - base["tau_applied"][:n]) @ minv.T)[:, j]
-        qc = ((run["tau_c"] - base["tau_c"][:n]) @ minv.T)[:, j]
-        phasor = np.exp(-1j * w * t[window])
-        measured = -np.sum(qc[window] * phasor) / np.sum(q[window] * phasor)
+        phasor = (window, np.exp(-1j * w * t[window]))
+        measured = _window_gain(run["tau_applied"] - base["tau_applied"][:n], run["tau_c"] - base["tau_c"][:n], minv, j,
+                                phasor)
+        U = np.zeros((closed.ninputs, n))
+        U[inputs] = np.outer(direction, np.sin(w * t))
+        y = ct.forced_response(closed, T=t, U=U).outputs
+        windowed = _window_gain(y[outputs["tau"]].T, y[outputs["tau_c"]].T, minv, j, phasor)
         linear = freqresp(Ld, np.array([w]))[0]
         velocity = freqresp(Lv, np.array([w]))[0]
         rows.append({"omega": float(w), "gain_db_measured": float(20 * np.log10(abs(measured))),
-                     "gain_db_velocity_loop": float(20 * np.log10(abs(velocity))),
-                     "phase_deg_velocity_loop": float(np.degrees(np.angle(velocity))),
                      "phase_deg_measured": float(np.degrees(np.angle(measured))),
                      "gain_db_linear": float(20 * np.log10(abs(linear))),
                      "phase_deg_linear": float(np.degrees(np.angle(linear))),
-                     "gain_error_db": float(20 * np.log10(abs(measured) / abs(linear))),
-                     "phase_error_deg": float(np.degrees(np.angle(measured / linear)))})
+                     "gain_error_db": float(20 * np.log10(abs(measured) / abs(windowed))),
+                     "phase_error_deg": float(np.degrees(np.angle(measured / windowed))),
+                     "window_bias_db": float(20 * np.log10(abs(windowed) / abs(linear))),
+                     "window_bias_deg": float(np.degrees(np.angle(windowed / linear))),
+                     "gain_db_velocity_loop": float(20 * np.log10(abs(velocity))),
+                     "phase_deg_velocity_loop": float(np.degrees(np.angle(velocity)))})
     return rows
 
 
@@ -266,6 +294,7 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
     whole = has_whole_loop(lm)
     if h_star is None:
         h_star = full_largest_stable_step(lm) if whole else largest_stable_step(lm)
+    full = full_loop(lm) if whole else None
     rows = []
     for f in factors:
         h = h_star * f
@@ -282,7 +311,6 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
         row = {"factor": float(f), "h": float(h), "spectral_radius": rho, "growth": float(last / first),
                "saturated": saturated, "final_deviation": float(dev[-1])}
         if whole:
-            row["spectral_radius_whole_loop"] = float(np.abs(np.linalg.eigvals(
-                full_closed_loop(lm.replace(h=h), dt=True).A)).max())
+            row["spectral_radius_whole_loop"] = full.spectral_radius(h)
         rows.append(row)
     return rows

@@ -37,8 +37,20 @@ def frequency_grid(dt=0, h=None, n=1500):
     return np.logspace(-2.0, top, n)
 
 
+def response(sys, x):
+    """Frequency response of a state-space system at the complex points x (s, or z if discrete), all at once:
+    an array (outputs, inputs, len(x)). The value of ``sys(x)``, one batched solve instead of one per point."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    x = np.atleast_1d(np.asarray(x, dtype=complex))
+    if A.shape[0] == 0:
+        return np.repeat(D[:, :, np.newaxis], len(x), axis=2).astype(complex)
+    X = np.linalg.solve(x[:, np.newaxis, np.newaxis] * np.eye(A.shape[0]) - A, B)
+    return np.moveaxis(C @ X + D, 0, -1)
+
+
 def freqresp(sys, omega):
-    return np.asarray(sys(np.exp(1j * omega * sys.dt)) if sys.dt else sys(1j * omega)).reshape(-1)
+    """Frequency response of a SISO loop at the frequencies omega (rad/s), as a 1-D complex array."""
+    return response(sys, np.exp(1j * omega * sys.dt) if sys.dt else 1j * omega)[0, 0]
 
 
 def _refine_max(fun, omega, values):
@@ -135,13 +147,20 @@ def siso_merits(L, omega=None):
     Lw = freqresp(L, omega)
     ms, w_ms = _refine_max(s_mag, omega, np.abs(1.0 / (1.0 + Lw)))
     mt, _ = _refine_max(t_mag, omega, np.abs(Lw / (1.0 + Lw)))
-    dm, dgm, dpm = ct.disk_margins(L, omega)
+    disk = disk_margins(1.0 / np.abs(1.0 / (1.0 + Lw) - 0.5).max())
     T = ct.feedback(L, 1)
     stable = bool(np.all(np.abs(T.poles()) < 1.0) if dt else np.all(T.poles().real < 0.0))
     bw = _bandwidth(T, omega)
-    out.update({"ms": ms, "w_ms": w_ms, "mt": mt, "disk_margin": float(dm),
-            "disk_gm": float(dgm), "disk_pm_deg": float(dpm), "bandwidth": bw, "stable": stable})
+    out.update({"ms": ms, "w_ms": w_ms, "mt": mt, **disk, "bandwidth": bw, "stable": stable})
     return out
+
+
+def disk_margins(alpha):
+    """disk_margin, disk_gm (dB), disk_pm_deg of the balanced disk (skew 0) of radius alpha = 1 / max |S - 1/2|
+    (SISO; the unstructured bound with sigma_max for MIMO): the worst case over the grid, as
+    control.disk_margins computes it (gain factors (2 -+ alpha) / (2 +- alpha), phase 2 atan(alpha / 2))."""
+    dgm = 20.0 * math.log10((2.0 + alpha) / (2.0 - alpha)) if alpha < 2.0 else math.inf
+    return {"disk_margin": float(alpha), "disk_gm": float(dgm), "disk_pm_deg": float(np.degrees(2 * math.atan(alpha / 2)))}
 
 
 def _bandwidth(T, omega):
@@ -167,19 +186,13 @@ def mimo_merits(L, omega=None):
     """
     dt = L.dt
     omega = frequency_grid(dt, L.dt if dt else None) if omega is None else omega
-    resp = L(np.exp(1j * omega * dt)) if dt else L(1j * omega)  # (2, 2, n)
+    resp = np.moveaxis(response(L, np.exp(1j * omega * dt) if dt else 1j * omega), -1, 0)  # (n, 2, 2)
     I2 = np.eye(2)
-    s_max, t_max, b_max = [], [], []
-    for k in range(len(omega)):
-        S = np.linalg.inv(I2 + resp[:, :, k])
-        s_max.append(np.linalg.svd(S, compute_uv=False)[0])
-        t_max.append(np.linalg.svd(I2 - S, compute_uv=False)[0])
-        b_max.append(np.linalg.svd(S - 0.5 * I2, compute_uv=False)[0])
+    S = np.linalg.inv(I2 + resp)
+    s_max, t_max, b_max = (np.linalg.svd(X, compute_uv=False)[:, 0] for X in (S, I2 - S, S - 0.5 * I2))
     k = int(np.argmax(s_max))
-    alpha = 1.0 / max(b_max)
-    dgm = 20.0 * math.log10((2.0 + alpha) / (2.0 - alpha)) if alpha < 2.0 else math.inf
-    return {"disk_margin": float(alpha), "disk_gm": float(dgm), "disk_pm_deg": float(np.degrees(2 * math.atan(alpha / 2))),
-            "ms_sigma": float(s_max[k]), "w_ms": float(omega[k]), "mt_sigma": float(max(t_max))}
+    return {**disk_margins(1.0 / b_max.max()), "ms_sigma": float(s_max[k]), "w_ms": float(omega[k]),
+            "mt_sigma": float(t_max.max())}
 
 
 def step_metrics(lm, j, dt=0, t_final=2.0):
@@ -205,36 +218,33 @@ def step_metrics(lm, j, dt=0, t_final=2.0):
 
 
 def spectral_radius(lm, h):
-    """Largest |z| of the discrete closed loop at sample time h."""
-    return float(np.abs(np.linalg.eigvals(mimo_closed_loop(lm.replace(h=h), dt=True).A)).max())
+    """Largest |z| of the discrete closed velocity loop at sample time h."""
+    return lm.sampled_loop.spectral_radius(h)
 
 
-def largest_stable_step(lm, h_lo=1e-5, h_hi=1.0):
-    """Largest sample time at which the discrete loop is stable (spectral radius < 1), by bisection.
-
-    The bracket is first scanned on a log grid, because the radius need not be monotone in h.
-    """
-    hs = np.logspace(math.log10(h_lo), math.log10(h_hi), 60)
-    rho = np.array([spectral_radius(lm, h) for h in hs])
+def stable_step(loop, h_lo, h_hi, n=60, xtol=1e-12):
+    """Largest sample time at which a :class:`cosim.linear.sampled.SampledLoop` is stable (spectral radius
+    < 1): the bracket scanned on a log grid of n points (the radius need not be monotone in h), then bisected."""
+    hs = np.logspace(math.log10(h_lo), math.log10(h_hi), n)
+    rho = np.array([loop.spectral_radius(h) for h in hs])
     if rho[0] >= 1.0:
-        raise ValueError(f"the discrete loop is unstable already at h = {h_lo} s")
+        raise ValueError(f"the discrete {loop.continuous.name.replace('_', ' ')} is unstable already at h = {h_lo} s")
     bad = np.flatnonzero(rho >= 1.0)
     if bad.size == 0:
         return math.inf
     i = bad[0]
-    return float(optimize.brentq(lambda h: spectral_radius(lm, h) - 1.0, hs[i - 1], hs[i], xtol=1e-12))
+    return float(optimize.brentq(lambda h: loop.spectral_radius(h) - 1.0, hs[i - 1], hs[i], xtol=xtol))
+
+
+def largest_stable_step(lm, h_lo=1e-5, h_hi=1.0):
+    """Largest sample time at which the discrete velocity loop is stable (spectral radius < 1): :func:`stable_step`."""
+    return stable_step(lm.sampled_loop, h_lo, h_hi)
 
 
 def torque_limit_step(lm):
     """(h, condition): the largest sample period under the torque limit, the controller's own
     (wmr_ismc.controller.step_bound, the number the FMU reports as step.max), for the loop's parameters."""
     return largest_sample_period(lm.controller_params)
-
-
-def discrete_merits(lm, h, aux_path=True):
-    """siso_merits of the v and w discrete loop gains at sample time h."""
-    m = lm.replace(h=h)
-    return [siso_merits(channel_loop_gain(m, j, dt=True, aux_path=aux_path)) for j in range(2)]
 
 
 def floor_merits(lm, h, aux_path=True, n=400):
@@ -269,17 +279,6 @@ def largest_step_meeting_floors(lm, h_stable, aux_path=True, pm_floor=FLOOR_PM_D
                 a, b = (mid, b) if ok(mid) else (a, mid)
             return float(a)
     return float(hs[-1])
-
-
-def step_sweep(lm, steps, aux_path=True):
-    """Spectral radius and discrete margins per channel at each sample time."""
-    rows = []
-    for h in steps:
-        merits = discrete_merits(lm, h, aux_path)
-        rows.append({"h": float(h), "spectral_radius": spectral_radius(lm, h),
-                     "pm_deg": [r["pm_deg"] for r in merits], "ms": [r["ms"] for r in merits],
-                     "gm_upper": [r["gm_upper"] for r in merits]})
-    return rows
 
 
 SWEEPS = {"c": ("c", True), "lambda2": ("lambda2", False), "k_tanh": ("k_tanh", False), "observer_gain": ("gain", True)}

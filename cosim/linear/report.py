@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..config import scenario as scenarios
 from .figures import draw_figures
@@ -169,17 +170,22 @@ def render(d, files, level="#"):
                         fmt(r["max_error_ratio"]), fmt(r["nu_error_ratio"]), fmt(r["max_error_ratio_velocity_loop"]),
                         fmt(r["nu_error_ratio_velocity_loop"]), fmt(r["saturated"])] for ch, r in nl["step"].items()]))
     out += ["", f"![linear vs nonlinear steps]({files['steps']})", "",
-            "Frequency response of L (as wired) from sinusoidal injections, against the discrete linear whole "
-            "loop (kinematic law closed), with the velocity loop alone for comparison:", ""]
+            "Frequency response of L (as wired) from sinusoidal injections. The linear model (the discrete "
+            "whole loop, kinematic law closed, where the reference allows it) gets the same injection from its "
+            "equilibrium and goes through the same window and projection; error = measured / linear, same window. "
+            "Window bias = the linear model's windowed estimate / its loop gain L(e^{jwh}) (the transient of the "
+            "loop's modes in a finite window that starts with the injection); the velocity loop alone for comparison:",
+            ""]
     rows = []
     for ch, rs in nl["frequency"].items():
         for r in rs:
             rows.append([ch] + [fmt(r[k]) for k in ("omega", "gain_db_measured", "gain_db_linear", "gain_error_db",
                                                      "phase_deg_measured", "phase_deg_linear", "phase_error_deg",
-                                                     "gain_db_velocity_loop", "phase_deg_velocity_loop")])
+                                                     "window_bias_db", "window_bias_deg", "gain_db_velocity_loop",
+                                                     "phase_deg_velocity_loop")])
     out.append(_table(["channel", "w (rad/s)", "gain meas (dB)", "gain lin (dB)", "error (dB)", "phase meas (deg)",
-                       "phase lin (deg)", "error (deg)", "velocity loop only: gain (dB)",
-                       "velocity loop only: phase (deg)"], rows))
+                       "phase lin (deg)", "error (deg)", "window bias (dB)", "window bias (deg)",
+                       "velocity loop only: gain (dB)", "velocity loop only: phase (deg)"], rows))
     out += ["", "Stability around the predicted largest step (torque pulse at t = 0; growth = peak deviation over "
             "the last fifth / first fifth of the run):", ""]
     out.append(_table(["factor", "h (s)", "max abs z (velocity loop)", "max abs z (whole loop)", "growth", "saturated",
@@ -203,6 +209,9 @@ def _json_safe(x):
     return x
 
 
+# The analysis' matrices are at most 26 x 26: BLAS threads only add overhead, and on a loaded machine their
+# waiting for each other made each small solve or eigenvalue call slower by up to 4x (benchmarks/bench_analyze.py).
+@threadpool_limits.wrap(limits=1, user_api="blas")
 def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=False, backend="fmu", laws=None,
             progress=None):
     """Write report.md (each law's verdict first), linear.json and the figures of the analysis into ``out``.

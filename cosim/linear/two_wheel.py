@@ -1,7 +1,5 @@
 """MIMO models of the two-wheel velocity loop, built from named signals with control.interconnect."""
 
-import math
-
 import control as ct
 import numpy as np
 
@@ -15,6 +13,7 @@ from .loop import (
     PLANT_OUTPUTS,
     WHEELS,
 )
+from .sampled import SampledLoop
 
 
 def plant_ss(lm):
@@ -24,20 +23,21 @@ def plant_ss(lm):
                  states=["v", "w"], name="plant")
 
 
-def actuator_ss(dt=0):
+def actuator_ss():
     """The plant input, unsaturated: tau = tau_c + inj, reported back as tau_applied.
 
     It stands for the plant FMU's input and its tau_applied output (saturation (34) is the
     identity at the operating point), with the test injection added on the wire.
     """
     D = np.vstack([np.hstack([np.eye(2), np.eye(2)])] * 2)
-    return ct.ss([], np.zeros((0, 4)), np.zeros((4, 0)), D, dt=dt,
+    return ct.ss([], np.zeros((0, 4)), np.zeros((4, 0)), D,
                  inputs=["tau_c_right", "tau_c_left", "inj_right", "inj_left"],
                  outputs=["tau_right", "tau_left", "tau_applied_right", "tau_applied_left"], name="actuator")
 
 
-def controller_ss(lm, dt=0):
-    """Linearised controller with the sampled controller's update rules when ``dt`` is true."""
+def controller_ss(lm):
+    """Linearised continuous controller; :func:`controller_decays` and :func:`cosim.linear.sampled.sampled` give
+    the sampled controller's update rules."""
     Mn, Vn = lm.m_nominal, lm.v_nominal
     Minv = np.linalg.inv(Mn)
     C = np.diag(lm.c)
@@ -69,38 +69,39 @@ def controller_ss(lm, dt=0):
         # saturation itself (aux.applied_torque = 'model': tau_applied = tau_c below the limit)
         w_x = -Minv @ Cc if lm.aux_sees_applied else np.zeros((2, n))
         w_y = Minv @ (np.hstack([Z2, Z2, Z2, I2]) - Dc) if lm.aux_sees_applied else np.zeros((2, 8))
-    if dt:
-        h = lm.h
-        # forward Euler for the integral and the observer, as ISMCController._advance
-        Ad, Bd = np.eye(n) + h * A, h * B
-        if "eps" in col:
-            # exact ZOH exponential for the auxiliary filter (controller.dynamic.auxiliary_step)
-            alpha = math.exp(-lm.k_eps * h)
-            beta = (1.0 - alpha) / lm.k_eps
-            Ad[col["eps"]] = beta * w_x
-            Ad[col["eps"], col["eps"]] += alpha * I2
-            Bd[col["eps"]] = beta * w_y
-        A, B = Ad, Bd
-    elif "eps" in col:
         A[col["eps"]] = w_x
         A[col["eps"], col["eps"]] += -lm.k_eps * I2
         B[col["eps"]] = w_y
     states = [f"{b}_{ch}" for b in blocks for ch in CHANNELS]
-    return ct.ss(A, B, Cc, Dc, dt=(lm.h if dt else 0), inputs=list(CONTROLLER_INPUTS),
+    return ct.ss(A, B, Cc, Dc, inputs=list(CONTROLLER_INPUTS),
                  outputs=list(CONTROLLER_OUTPUTS), states=states, name="controller")
 
 
-def _plant(lm, dt):
-    p = plant_ss(lm)
-    return ct.c2d(p, lm.h, method="zoh", name="plant") if dt else p
+def controller_decays(lm):
+    """{state index: rate} of the controller states with an exact exponential update (the ZOH exponential of
+    controller.dynamic.auxiliary_step): eps, at K_eps; z and tau_hat take forward-Euler steps (ISMCController._advance)."""
+    if not lm.use_aux:
+        return {}
+    first = 2 * (1 + lm.use_observer)  # states z, (tauhat), eps, two each
+    return {first: lm.k_eps, first + 1: lm.k_eps}
+
+
+def _loop(lm, **wiring):
+    """The continuous components wired by name, sampled at any step (:class:`SampledLoop`)."""
+    return SampledLoop(actuator_ss(), plant_ss(lm), controller_ss(lm), controller_decays(lm), **wiring)
+
+
+def velocity_loop(lm):
+    """The closed velocity loop from named signals (inputs LOOP_INPUTS, outputs LOOP_OUTPUTS), wired once:
+    ``.continuous``, and the discrete loop at any sample time (``.system(h)``, ``.spectral_radius(h)``)."""
+    return _loop(lm, inplist=list(LOOP_INPUTS), outlist=list(LOOP_OUTPUTS), inputs=list(LOOP_INPUTS),
+                 outputs=list(LOOP_OUTPUTS), name="velocity_loop")
 
 
 def mimo_closed_loop(lm, dt=0):
-    """Closed velocity loop from named signals: inputs LOOP_INPUTS, outputs LOOP_OUTPUTS."""
-    d = lm.h if dt else 0
-    return ct.interconnect([actuator_ss(d), _plant(lm, dt), controller_ss(lm, dt)],
-                           inplist=list(LOOP_INPUTS), outlist=list(LOOP_OUTPUTS), inputs=list(LOOP_INPUTS),
-                           outputs=list(LOOP_OUTPUTS), name="velocity_loop")
+    """Closed velocity loop from named signals: inputs LOOP_INPUTS, outputs LOOP_OUTPUTS (discrete at lm.h if dt)."""
+    loop = velocity_loop(lm)
+    return loop.system(lm.h) if dt else loop.continuous
 
 
 def mimo_loop_gain(lm, dt=0, aux_path=True, broken=WHEELS):
@@ -113,7 +114,6 @@ def mimo_loop_gain(lm, dt=0, aux_path=True, broken=WHEELS):
     aux_path : bool
         See :func:`channel_loop_gain`.
     """
-    d = lm.h if dt else 0
     connections = [[f"controller.{y}", f"plant.{y}"] for y in ("v", "w")]
     for wheel in WHEELS:
         connections.append([f"plant.tau_{wheel}", f"actuator.tau_{wheel}"])
@@ -121,11 +121,10 @@ def mimo_loop_gain(lm, dt=0, aux_path=True, broken=WHEELS):
         connections.append([f"controller.tau_applied_{wheel}", source])
         if wheel not in broken:
             connections.append([f"actuator.tau_c_{wheel}", f"controller.tau_c_{wheel}"])
-    return ct.interconnect([actuator_ss(d), _plant(lm, dt), controller_ss(lm, dt)], connections=connections,
-                           inplist=[f"actuator.inj_{w}" for w in broken],
-                           outlist=[f"-controller.tau_c_{w}" for w in broken],
-                           inputs=[f"tau_{w}" for w in broken], outputs=[f"-tau_c_{w}" for w in broken],
-                           check_unused=False, name="L_tau")
+    loop = _loop(lm, connections=connections, inplist=[f"actuator.inj_{w}" for w in broken],
+                 outlist=[f"-controller.tau_c_{w}" for w in broken], inputs=[f"tau_{w}" for w in broken],
+                 outputs=[f"-tau_c_{w}" for w in broken], check_unused=False, name="L_tau")
+    return loop.system(lm.h) if dt else loop.continuous
 
 
 def channel_transform(sys_2x2, lm):

@@ -13,11 +13,8 @@ commanded linear acceleration lies in [-g (v_max + v), g (v_max - v)] (at v = v_
 on paper-circle), and the linear-first allocation while the command is within tau_max.
 """
 
-import math
-
 import control as ct
 import numpy as np
-from scipy import optimize
 
 from wmr_ismc.controller import make_controller
 from wmr_ismc.controller.dynamic import (
@@ -29,7 +26,9 @@ from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.plant.dynamics import derivatives, saturate
 
 from .loop import CHANNELS, CONTROLLER_OUTPUTS, PLANT_INPUTS, WHEELS
+from .merit import stable_step
 from .nonlinear import loop_torque, nominal_model_of, plant_coefficients
+from .sampled import SampledLoop
 from .two_wheel import actuator_ss, channel_transform
 
 ERROR_STATES = ("xe", "ye", "the", "v", "w")
@@ -103,29 +102,6 @@ def kinematic_controller_nl(lm):
 
 
 
-def _sampled(sys_c, h, decays):
-    """Discretise a linear controller by the sampled controller's update rules.
-
-    A state with a decay rate a in ``decays`` (rate -a x + w, w a function of the held signals)
-    takes the exact zero-order-hold step x+ = e^{-a h} x + (1 - e^{-a h})/a w (the filters phi and
-    eps); every other state takes a forward-Euler step (the integrals z and tau_hat). The output
-    equation is unchanged: the law is evaluated at the sample.
-    """
-    A, B = np.array(sys_c.A), np.array(sys_c.B)
-    n = A.shape[0]
-    Ad, Bd = np.eye(n) + h * A, h * B
-    for i, a in decays.items():
-        alpha = math.exp(-a * h)
-        beta = (1.0 - alpha) / a
-        row = A[i].copy()
-        row[i] += a
-        Ad[i] = beta * row
-        Ad[i, i] += alpha
-        Bd[i] = beta * B[i]
-    return ct.ss(Ad, Bd, sys_c.C, sys_c.D, dt=h, inputs=sys_c.input_labels, outputs=sys_c.output_labels,
-                 states=sys_c.state_labels, name=sys_c.name)
-
-
 def full_operating_point(lm):
     """(x0, u0) of :func:`kinematic_controller_nl` and the state of :func:`error_plant_nl` at the steady state."""
     nu = np.array(lm.nu_op)
@@ -138,11 +114,8 @@ def full_operating_point(lm):
     return x_ctrl, u_ctrl, x_plant
 
 
-def full_components(lm, dt=0):
-    """(actuator, plant, controller) of the whole loop, linearised at :func:`full_operating_point`.
-
-    Discrete (``dt`` true): the plant by zero-order hold at lm.h, the controller by :func:`_sampled`.
-    """
+def full_components(lm):
+    """(actuator, plant, controller) of the whole loop, linearised at :func:`full_operating_point` (continuous)."""
     x_ctrl, u_ctrl, x_plant = full_operating_point(lm)
     ctrl_nl, plant_nl = kinematic_controller_nl(lm), error_plant_nl(lm)
     for name, sys, x, u in (("controller", ctrl_nl, x_ctrl, u_ctrl),
@@ -153,23 +126,38 @@ def full_components(lm, dt=0):
     ctrl = ct.linearize(ctrl_nl, x_ctrl, u_ctrl, copy_names=True).copy(name="controller", use_prefix_suffix=False)
     plant = ct.linearize(plant_nl, x_plant, np.concatenate([lm.tau_op, [0.0, 0.0]]),
                          copy_names=True).copy(name="plant", use_prefix_suffix=False)
-    if dt:
-        _, _, _, beta1, beta2 = kinematic_gains(lm.controller_params)  # (14): rates beta1, beta2 (paper: 1)
-        decays = {KINEMATIC_STATES.index("phi1"): beta1, KINEMATIC_STATES.index("phi2"): beta2}
-        if lm.use_aux:
-            decays.update({KINEMATIC_STATES.index("eps_v"): lm.k_eps, KINEMATIC_STATES.index("eps_w"): lm.k_eps})
-        ctrl = _sampled(ctrl, lm.h, decays)
-        plant = ct.c2d(plant, lm.h, method="zoh", name="plant")
-    return actuator_ss(lm.h if dt else 0), plant, ctrl
+    return actuator_ss(), plant, ctrl
+
+
+def _decays(lm):
+    """The controller states with an exact exponential update (:func:`cosim.linear.sampled.sampled`): the
+    filters phi at their rates (14) beta1, beta2 (paper: 1) and eps at K_eps, as ISMCController._advance."""
+    _, _, _, beta1, beta2 = kinematic_gains(lm.controller_params)
+    decays = {KINEMATIC_STATES.index("phi1"): beta1, KINEMATIC_STATES.index("phi2"): beta2}
+    if lm.use_aux:
+        decays.update({KINEMATIC_STATES.index("eps_v"): lm.k_eps, KINEMATIC_STATES.index("eps_w"): lm.k_eps})
+    return decays
+
+
+def _loop(lm, **wiring):
+    """The whole loop's components linearised once and wired by name, sampled at any step: the plant by
+    zero-order hold (exact: the linearised error dynamics are linear with tau held), the controller by
+    its own update rules (:class:`cosim.linear.sampled.SampledLoop`)."""
+    return SampledLoop(*full_components(lm), _decays(lm), **wiring)
+
+
+def full_loop(lm):
+    """The whole loop wired once: ``.continuous`` and the discrete loop at any step (``.system(h)``);
+    inputs inj_right, inj_left, dist_right, dist_left; outputs ERROR_STATES, tau_c_*, tau_*."""
+    inputs = ["inj_right", "inj_left", "dist_right", "dist_left"]
+    outputs = list(ERROR_STATES) + ["tau_c_right", "tau_c_left", "tau_right", "tau_left"]
+    return _loop(lm, inplist=inputs, outlist=outputs, inputs=inputs, outputs=outputs, name="whole_loop")
 
 
 def full_closed_loop(lm, dt=0):
-    """The whole loop: inputs inj_right, inj_left, dist_right, dist_left; outputs ERROR_STATES, tau_c_*, tau_*."""
-    comps = full_components(lm, dt)
-    inputs = ["inj_right", "inj_left", "dist_right", "dist_left"]
-    outputs = list(ERROR_STATES) + ["tau_c_right", "tau_c_left", "tau_right", "tau_left"]
-    return ct.interconnect(list(comps), inplist=inputs, outlist=outputs, inputs=inputs, outputs=outputs,
-                           name="whole_loop")
+    """The whole loop (discrete at lm.h if ``dt``): see :func:`full_loop`."""
+    loop = full_loop(lm)
+    return loop.system(lm.h) if dt else loop.continuous
 
 
 def full_loop_gain(lm, j, dt=0, aux_path=True):
@@ -179,18 +167,15 @@ def full_loop_gain(lm, j, dt=0, aux_path=True):
     output, q_k = q_c,k for the other channel. That is what an injection on channel j measures
     as -Q_c,j / Q_j. ``aux_path`` as for :func:`channel_loop_gain`.
     """
-    actuator, plant, ctrl = full_components(lm, dt)
     connections = [[f"controller.{y}", f"plant.{y}"] for y in ERROR_STATES]
     for wheel in WHEELS:
         connections.append([f"plant.tau_{wheel}", f"actuator.tau_{wheel}"])
         source = f"actuator.tau_applied_{wheel}" if aux_path else f"controller.tau_c_{wheel}"
         connections.append([f"controller.tau_applied_{wheel}", source])
-    cut = ct.interconnect([actuator, plant, ctrl], connections=connections,
-                          inplist=[f"actuator.inj_{w}" for w in WHEELS],
-                          outlist=[f"-controller.tau_c_{w}" for w in WHEELS],
-                          inputs=[f"tau_{w}" for w in WHEELS], outputs=[f"-tau_c_{w}" for w in WHEELS],
-                          check_unused=False, name="L_tau")
-    sys = channel_transform(cut, lm)  # q -> -q_c, both channels cut
+    loop = _loop(lm, connections=connections, inplist=[f"actuator.inj_{w}" for w in WHEELS],
+                 outlist=[f"-controller.tau_c_{w}" for w in WHEELS], inputs=[f"tau_{w}" for w in WHEELS],
+                 outputs=[f"-tau_c_{w}" for w in WHEELS], check_unused=False, name="L_tau")
+    sys = channel_transform(loop.system(lm.h) if dt else loop.continuous, lm)  # q -> -q_c, both channels cut
     A, B, C, D = (np.array(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     k = 1 - j
     # close channel k: q_k = q_c,k = -y_k = -(C_k x + D_kj q_j + D_kk q_k)
@@ -205,14 +190,4 @@ def full_loop_gain(lm, j, dt=0, aux_path=True):
 
 def full_largest_stable_step(lm, h_lo=1e-4, h_hi=0.2):
     """Largest sample time at which the whole discrete loop is stable, by a log scan and bisection."""
-    def radius(h):
-        return float(np.abs(np.linalg.eigvals(full_closed_loop(lm.replace(h=h), dt=True).A)).max())
-    hs = np.logspace(math.log10(h_lo), math.log10(h_hi), 30)
-    rho = np.array([radius(h) for h in hs])
-    if rho[0] >= 1.0:
-        raise ValueError(f"the whole discrete loop is unstable already at h = {h_lo} s")
-    bad = np.flatnonzero(rho >= 1.0)
-    if bad.size == 0:
-        return math.inf
-    i = bad[0]
-    return float(optimize.brentq(lambda h: radius(h) - 1.0, hs[i - 1], hs[i], xtol=1e-9))
+    return stable_step(full_loop(lm), h_lo, h_hi, n=30, xtol=1e-9)
