@@ -26,7 +26,7 @@ PACKAGES = ("controller", "plant", "cosim", "fmu_src")
 def shim(tree, folder):
     """A folder whose wmr_ismc/ links to the packages of ``tree``: put first on PYTHONPATH, it imports that tree."""
     package = Path(folder) / "wmr_ismc"
-    package.mkdir()
+    package.mkdir(parents=True)
     for name in PACKAGES:
         if not (Path(tree) / name).is_dir():
             raise SystemExit(f"{tree} has no {name}/: pass the top of a source tree of this repository")

@@ -5,6 +5,7 @@ import logging
 import math
 import re
 
+import control as ct
 import numpy as np
 import pytest
 from scipy import optimize
@@ -14,8 +15,9 @@ from wmr_ismc.controller.kinematic import filter_sigmas
 from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.cosim import linear
 from wmr_ismc.cosim.config import scenario
-from wmr_ismc.cosim.linear import kinematic_modes
+from wmr_ismc.cosim.linear import kinematic_modes, merit, two_wheel, whole_loop
 from wmr_ismc.cosim.linear import loop as linear_loop
+from wmr_ismc.cosim.linear.sampled import sampled
 from wmr_ismc.cosim.linear.figures import crossover_branch
 from wmr_ismc.cosim.linear.report import fmt
 
@@ -84,6 +86,73 @@ def test_discrete_models_agree_and_match_euler_limit(lm):
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(hand.A)), expected, atol=1e-12)
     # |1 + h p| = 1 for the complex pair: h = 2 * 15 / 1000
     assert linear.largest_stable_step(lm) == pytest.approx(0.03, rel=1e-9)
+
+
+def _discretised(actuator, plant, controller, decays, h):
+    """The components at step h for control.interconnect: the plant by control.c2d (ZOH), the controller by its
+    update rules (their own checks: the hand-built channel above, the FMUs below)."""
+    Ad, Bd = sampled(np.array(controller.A), np.array(controller.B), h, decays)
+    ctrl = ct.ss(Ad, Bd, controller.C, controller.D, dt=h, inputs=controller.input_labels,
+                 outputs=controller.output_labels, states=controller.state_labels, name="controller")
+    return [ct.c2d(actuator, h, name="actuator"), ct.c2d(plant, h, method="zoh", name="plant"), ctrl]
+
+
+def _same_poles(a, b, rtol):
+    a, b = list(a), list(b)
+    assert len(a) == len(b)
+    for p in a:  # one by one: repeated poles make sorted orders unstable
+        k = int(np.argmin(np.abs(np.array(b) - p)))
+        assert abs(b.pop(k) - p) <= rtol * max(abs(p), 1.0), p
+
+
+@pytest.mark.parametrize("law", ["paper", "damped"])
+def test_the_loops_sampled_with_numpy_equal_interconnect_of_the_discretised_components(law):
+    # the scans over h close the wiring of one continuous interconnect over the components discretised with numpy;
+    # the reference rebuilds the loop at each h with control.interconnect over control.c2d, as the analysis did
+    m = linear.loop_model("paper-circle", controller={"law": law})
+    velocity = [two_wheel.actuator_ss(), two_wheel.plant_ss(m), two_wheel.controller_ss(m)]
+    whole = list(whole_loop.full_components(m))
+    full_in = ["inj_right", "inj_left", "dist_right", "dist_left"]
+    full_out = list(whole_loop.ERROR_STATES) + ["tau_c_right", "tau_c_left", "tau_right", "tau_left"]
+    cut = [[f"controller.{y}", f"plant.{y}"] for y in ("v", "w")] + [
+        ["plant.tau_right", "actuator.tau_right"], ["plant.tau_left", "actuator.tau_left"],
+        ["controller.tau_applied_right", "actuator.tau_applied_right"],
+        ["controller.tau_applied_left", "actuator.tau_applied_left"], ["actuator.tau_c_left", "controller.tau_c_left"]]
+    fast_whole = whole_loop.full_loop(m)
+    for h in (1e-3, 0.01, 0.0299, 0.05):
+        ref = ct.interconnect(_discretised(*velocity, two_wheel.controller_decays(m), h), inplist=list(linear.LOOP_INPUTS),
+                              outlist=list(linear.LOOP_OUTPUTS))
+        fast = m.replace(h=h).sampled_loop.system(h)
+        _same_poles(np.linalg.eigvals(fast.A), np.linalg.eigvals(ref.A), 1e-9)
+        assert linear.merit.spectral_radius(m, h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
+        z = np.exp(1j * np.logspace(-1, 2.5, 9) * h)
+        np.testing.assert_allclose(merit.response(fast, z), ref(z), rtol=1e-9, atol=1e-9 * np.abs(ref(z)).max())
+        ref = ct.interconnect(_discretised(*whole, whole_loop.full_controller_decays(m), h), inplist=full_in,
+                              outlist=full_out)
+        _same_poles(np.linalg.eigvals(fast_whole.system(h).A), np.linalg.eigvals(ref.A), 1e-9)
+        assert fast_whole.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
+        if h < 0.02:  # the margins of the right wheel's loop gain (the left wheel closed), where the loop is stable
+            ref = ct.interconnect(_discretised(*velocity, two_wheel.controller_decays(m), h), connections=cut,
+                                  inplist=["actuator.inj_right"], outlist=["-controller.tau_c_right"], check_unused=False)
+            fast = linear.mimo_loop_gain(m.replace(h=h), dt=True, broken=("right",))
+            want, got = merit.direct_margins(ref), merit.direct_margins(fast)
+            for key in ("pm_deg", "w_gc", "gm_upper", "gm_lower"):
+                assert got[key] == pytest.approx(want[key], rel=1e-9), (h, key)
+
+
+def test_the_vectorised_frequency_response_and_disk_margins_equal_python_controls(lm):
+    for dt in (0, True):
+        L = linear.channel_loop_gain(lm, 0, dt=dt)
+        omega = merit.frequency_grid(dt, lm.h)
+        x = np.exp(1j * omega * lm.h) if dt else 1j * omega
+        np.testing.assert_allclose(merit.freqresp(L, omega), np.squeeze(L(x)), rtol=1e-12)
+        want = ct.disk_margins(L, omega)  # python-control evaluates S point by point
+        got = linear.siso_merits(L, omega)
+        for key, value in zip(("disk_margin", "disk_gm", "disk_pm_deg"), want):
+            assert got[key] == pytest.approx(value, rel=1e-12), key
+    both = linear.mimo_loop_gain(lm)
+    omega = np.logspace(-1, 3, 7)
+    np.testing.assert_allclose(merit.response(both, 1j * omega), both(1j * omega), rtol=1e-12)
 
 
 def _direct_margins(L):
@@ -190,9 +259,12 @@ def test_frequency_response_fmus_matches_whole_loop_bode_below_bandwidth(fmu_pat
     assert max(frequencies) < bandwidth  # about 51 rad/s
     for ch in linear.CHANNELS:
         rows = linear.frequency_check("paper-circle", channel=ch, frequencies=frequencies, periods=2, backend=backend)
-        for r in rows:
-            assert abs(r["gain_error_db"]) < 1.0, (ch, r)
-            assert abs(r["phase_error_deg"]) < 5.0, (ch, r)
+        for r in rows:  # the tolerances of issue 18, met through the same window (measured: 1.3e-4 dB, 1.1e-3 deg)
+            assert abs(r["gain_error_db"]) < 0.011, (ch, r)
+            assert abs(r["phase_error_deg"]) < 0.28, (ch, r)
+    # two periods at 2 rad/s hold the transient of the lightly damped kinematic mode (1.32 rad/s, 58 s): that
+    # window is 0.49 dB below the steady-state L, in the linear model as through the FMUs
+    assert rows[0]["window_bias_db"] < -0.3
     # the velocity loop alone misses w at 2 rad/s by about 4.8 dB: the kinematic path matters there
     assert rows[0]["gain_db_measured"] - rows[0]["gain_db_velocity_loop"] < -4.0
 
@@ -314,8 +386,8 @@ def test_the_damped_laws_frequency_response_through_the_fmus_matches_the_whole_l
     backend = linear.fmu_backend(fmu_paths)
     sc = scenario.load("paper-circle").replace(controller={"law": "damped"})
     for ch in linear.CHANNELS:
-        for r in linear.frequency_check(sc, channel=ch, frequencies=(5.0, 20.0), periods=2, backend=backend):
-            assert abs(r["gain_error_db"]) < 0.1 and abs(r["phase_error_deg"]) < 1.0, (ch, r)
+        for r in linear.frequency_check(sc, channel=ch, frequencies=(2.0, 5.0, 20.0), periods=2, backend=backend):
+            assert abs(r["gain_error_db"]) < 0.011 and abs(r["phase_error_deg"]) < 0.28, (ch, r)
 
 def test_the_phase_is_shown_on_the_branch_of_its_crossover():
     # L(s) = 1000 / (s^2 (s + 1)): phase -180 - atan(w), crossover where w^2 sqrt(1 + w^2) = 1000

@@ -10,7 +10,7 @@ from ..records import drawing
 from ..records.drawing import LIMIT
 from .channel import channel_loop_gain
 from .loop import CHANNELS
-from .merit import frequency_grid
+from .merit import freqresp, frequency_grid
 from .summary import LOOPS, fmt
 from .whole_loop import full_loop_gain
 
@@ -21,7 +21,7 @@ def _wirings(lm, omega):
     """(label, line style, L(j omega)) of channel v for each wiring; wirings whose loop gains are the same
     (the auxiliary system not fed by the measured torque: it cannot see a torque injected at the plant)
     are one curve, named together."""
-    responses = {name: np.squeeze(channel_loop_gain(lm, 0, aux_path=aux_path)(1j * omega))
+    responses = {name: freqresp(channel_loop_gain(lm, 0, aux_path=aux_path), omega)
                  for name, aux_path, _ in WIRINGS}
     styles = {name: style for name, _, style in WIRINGS}
     groups = drawing.coinciding({name: np.stack([r.real, r.imag]) for name, r in responses.items()}, resolution=1e-9)
@@ -58,7 +58,7 @@ def _bode(d, lm):
         colour, marker = ("tab:red", "x") if ch == "v" else ("tab:purple", "+")
         j = CHANNELS.index(ch)
         loop = full_loop_gain(lm, j, aux_path=True) if whole else channel_loop_gain(lm, j)
-        gain, phase = crossover_branch(omega, np.squeeze(loop(1j * omega)))
+        gain, phase = crossover_branch(omega, freqresp(loop, omega))
         label = f"L {ch}, {'whole loop' if whole else 'velocity loop'} (as wired)"
         ax_m.plot(omega, gain, ":", color=colour, lw=1.8, label=label)
         ax_p.plot(omega, phase, ":", color=colour, lw=1.8)

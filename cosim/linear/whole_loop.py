@@ -129,7 +129,7 @@ def full_components(lm):
     return actuator_ss(), plant, ctrl
 
 
-def _decays(lm):
+def full_controller_decays(lm):
     """The controller states with an exact exponential update (:func:`cosim.linear.sampled.sampled`): the
     filters phi at their rates (14) beta1, beta2 (paper: 1) and eps at K_eps, as ISMCController._advance."""
     _, _, _, beta1, beta2 = kinematic_gains(lm.controller_params)
@@ -143,7 +143,7 @@ def _loop(lm, **wiring):
     """The whole loop's components linearised once and wired by name, sampled at any step: the plant by
     zero-order hold (exact: the linearised error dynamics are linear with tau held), the controller by
     its own update rules (:class:`cosim.linear.sampled.SampledLoop`)."""
-    return SampledLoop(*full_components(lm), _decays(lm), **wiring)
+    return SampledLoop(*full_components(lm), full_controller_decays(lm), **wiring)
 
 
 def full_loop(lm):
