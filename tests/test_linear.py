@@ -9,6 +9,7 @@ import control as ct
 import numpy as np
 import pytest
 from scipy import optimize
+from threadpoolctl import threadpool_limits
 
 from cli_runner import markdown_tables, run_cli
 from wmr_ismc.controller.kinematic import filter_sigmas
@@ -17,9 +18,17 @@ from wmr_ismc.cosim import linear
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.linear import kinematic_modes, merit, two_wheel, whole_loop
 from wmr_ismc.cosim.linear import loop as linear_loop
-from wmr_ismc.cosim.linear.sampled import sampled
 from wmr_ismc.cosim.linear.figures import crossover_branch
 from wmr_ismc.cosim.linear.report import fmt
+from wmr_ismc.cosim.linear.sampled import sampled
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_blas_thread():
+    """BLAS on one thread, as analyze() runs: the matrices are at most 26 x 26, and on a loaded machine the
+    threads' waiting for each other made the frequency checks' simulations of the linear loop 3x slower."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -229,6 +238,12 @@ def test_whole_loop_poles_are_velocity_loop_and_kinematic_poles(lm):
         assert abs(whole.pop(k) - p) < 1e-6, p  # linearize differentiates numerically
 
 
+def test_an_operating_point_that_saturates_is_refused_with_the_torque_it_needs_and_the_remedy():
+    # viscous friction 0.3 N.m.s/rad at wheel speeds (v +- b w) / r: the steady state needs more than 0.7 N.m
+    with pytest.raises(ValueError, match=r"saturates the actuator.*against the limit 0\.7 N\.m.*raise limit\.tau_max"):
+        linear.loop_model("paper-circle", plant={"robot.wheel_friction": 0.3})
+
+
 def test_whole_loop_raises_for_a_time_varying_reference():
     with pytest.raises(ValueError, match="constant"):
         linear.full_closed_loop(linear.loop_model("figure-eight"))
@@ -306,8 +321,10 @@ def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_n
     (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
                                           'law = "paper"\n[controller.paper]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
                                           'k3 = 1.4\n')
+    # the native FMUs (the default runtime; pythonfmu where no C compiler is found): the checks through the FMUs
+    # are the same (tests/test_native.py: the two runtimes bit-identical), the native ones step faster
     done = run_cli("analyze", "--scenario", "paper-circle", "coarse.toml", "--quick", "--out", "out", "--fmu-dir",
-                   str(fmu_root), "--runtime", "python", cwd=tmp_path, timeout=900)
+                   str(fmu_root), cwd=tmp_path, timeout=900)
     assert done.returncode == 0, done.stderr
     verdicts = {}
     for name, laws in (("paper-circle", ["paper", "damped"]), ("coarse", ["paper"])):

@@ -163,8 +163,13 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
         for j in range(2):
             f = lambda s, a=acc[j]: -p["gain.lambda1"] * math.tanh(p["gain.k_tanh"] * s) - p["gain.lambda2"] * s - a  # noqa: E731
             s_op[j] = optimize.brentq(f, -1e3, 1e3) if acc[j] != 0.0 else 0.0
-    if np.any(np.abs(tau_op) >= min(q["limit.tau_max"], p["limit.tau_max"])):
-        raise ValueError(f"operating point of {sc.name!r} saturates the actuator: tau = {tau_op} N.m")
+    limit = min(q["limit.tau_max"], p["limit.tau_max"])
+    if np.any(np.abs(tau_op) >= limit):
+        raise ValueError(f"operating point of {sc.name!r} saturates the actuator: its steady state on the reference "
+                         f"(v, w) = ({nu_op[0]:.4g} m/s, {nu_op[1]:.4g} rad/s) needs the wheel torques "
+                         f"({tau_op[0]:.4g}, {tau_op[1]:.4g}) N.m against the limit {limit:.4g} N.m, and the linear "
+                         "model is of the unsaturated loop; lower the reference's speed or turn rate (trajectory.*), "
+                         "or raise limit.tau_max (plant and controller) above the friction torque")
     return LoopModel(
         scenario=sc.name, h=sc.step, c=(p["gain.c_v"], p["gain.c_w"]), lambda1=p["gain.lambda1"],
         lambda2=p["gain.lambda2"], k_tanh=p["gain.k_tanh"], gain=(p["observer.gain_v"], p["observer.gain_w"]),
