@@ -127,13 +127,13 @@ def test_the_loops_sampled_with_numpy_equal_interconnect_of_the_discretised_comp
         ["plant.tau_right", "actuator.tau_right"], ["plant.tau_left", "actuator.tau_left"],
         ["controller.tau_applied_right", "actuator.tau_applied_right"],
         ["controller.tau_applied_left", "actuator.tau_applied_left"], ["actuator.tau_c_left", "controller.tau_c_left"]]
-    fast_whole = whole_loop.full_loop(m)
+    fast_velocity, fast_whole = two_wheel.velocity_loop(m), whole_loop.full_loop(m)
     for h in (1e-3, 0.01, 0.0299, 0.05):
         ref = ct.interconnect(_discretised(*velocity, two_wheel.controller_decays(m), h), inplist=list(linear.LOOP_INPUTS),
                               outlist=list(linear.LOOP_OUTPUTS))
-        fast = m.replace(h=h).sampled_loop.system(h)
+        fast = fast_velocity.system(h)
         _same_poles(np.linalg.eigvals(fast.A), np.linalg.eigvals(ref.A), 1e-9)
-        assert linear.merit.spectral_radius(m, h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
+        assert fast_velocity.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
         z = np.exp(1j * np.logspace(-1, 2.5, 9) * h)
         np.testing.assert_allclose(merit.response(fast, z), ref(z), rtol=1e-9, atol=1e-9 * np.abs(ref(z)).max())
         ref = ct.interconnect(_discretised(*whole, whole_loop.full_controller_decays(m), h), inplist=full_in,

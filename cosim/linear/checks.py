@@ -19,8 +19,8 @@ from wmr_ismc.plant.dynamics import saturate
 from ..config import scenario as scenarios
 from .channel import channel_closed_loop, channel_loop_gain
 from .loop import CHANNEL_OUTPUTS, CHANNELS, WHEELS, loop_model
-from .merit import freqresp, largest_stable_step, spectral_radius
-from .two_wheel import mimo_closed_loop
+from .merit import freqresp, largest_stable_step
+from .two_wheel import mimo_closed_loop, velocity_loop
 from .whole_loop import (
     full_closed_loop,
     full_largest_stable_step,
@@ -295,6 +295,7 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
     if h_star is None:
         h_star = full_largest_stable_step(lm) if whole else largest_stable_step(lm)
     full = full_loop(lm) if whole else None
+    velocity = velocity_loop(lm)
     rows = []
     for f in factors:
         h = h_star * f
@@ -307,7 +308,7 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
         fifth = max(1, (n + 1) // 5)
         first, last = dev[:fifth].max(), dev[-fifth:].max()
         saturated = bool(np.any(np.abs(run["tau_applied"]) >= lm.tau_max))
-        rho = spectral_radius(lm, h)
+        rho = velocity.spectral_radius(h)
         row = {"factor": float(f), "h": float(h), "spectral_radius": rho, "growth": float(last / first),
                "saturated": saturated, "final_deviation": float(dev[-1])}
         if whole:

@@ -29,7 +29,6 @@ the plant is the exact ZOH discretisation. The discrete models reproduce that.
 """
 
 import dataclasses
-import functools
 import math
 
 import numpy as np
@@ -99,14 +98,6 @@ class LoopModel:
     def replace(self, **changes):
         """A copy with fields changed (gain sweeps); the operating point is kept."""
         return dataclasses.replace(self, **changes)
-
-    @functools.cached_property
-    def sampled_loop(self):
-        """The closed velocity loop wired once (:func:`cosim.linear.two_wheel.velocity_loop`), for the scans
-        over the sample time (its ``spectral_radius(h)``); built at the first use, kept with this model."""
-        from .two_wheel import velocity_loop  # two_wheel builds on this module's signal names
-
-        return velocity_loop(self)
 
 
 def _matrix_of(linear_map, n_in=2):

@@ -10,7 +10,7 @@ from wmr_ismc.controller.step_bound import largest_sample_period
 
 from .channel import channel_closed_loop, channel_loop_gain
 from .loop import CHANNEL_INPUTS, CHANNEL_OUTPUTS, FLOOR_MS, FLOOR_PM_DEG
-from .two_wheel import mimo_closed_loop
+from .two_wheel import mimo_closed_loop, velocity_loop
 
 
 def closed_loop_poles(lm, dt=0):
@@ -217,11 +217,6 @@ def step_metrics(lm, j, dt=0, t_final=2.0):
     return out
 
 
-def spectral_radius(lm, h):
-    """Largest |z| of the discrete closed velocity loop at sample time h."""
-    return lm.sampled_loop.spectral_radius(h)
-
-
 def stable_step(loop, h_lo, h_hi, n=60, xtol=1e-12):
     """Largest sample time at which a :class:`cosim.linear.sampled.SampledLoop` is stable (spectral radius
     < 1): the bracket scanned on a log grid of n points (the radius need not be monotone in h), then bisected."""
@@ -238,7 +233,7 @@ def stable_step(loop, h_lo, h_hi, n=60, xtol=1e-12):
 
 def largest_stable_step(lm, h_lo=1e-5, h_hi=1.0):
     """Largest sample time at which the discrete velocity loop is stable (spectral radius < 1): :func:`stable_step`."""
-    return stable_step(lm.sampled_loop, h_lo, h_hi)
+    return stable_step(velocity_loop(lm), h_lo, h_hi)
 
 
 def torque_limit_step(lm):
@@ -247,8 +242,11 @@ def torque_limit_step(lm):
     return largest_sample_period(lm.controller_params)
 
 
-def floor_merits(lm, h, aux_path=True, n=400):
-    """(worst PM over channels in degrees, worst Ms, stable) of the discrete loops at sample time h (coarse grid)."""
+def floor_merits(lm, h, aux_path=True, n=400, loop=None):
+    """(worst PM over channels in degrees, worst Ms, stable) of the discrete loops at sample time h (coarse grid).
+
+    ``loop`` is the velocity loop of lm (:func:`cosim.linear.two_wheel.velocity_loop`), built when not given.
+    """
     m = lm.replace(h=h)
     pm, ms = math.inf, 0.0
     for j in range(2):
@@ -256,7 +254,7 @@ def floor_merits(lm, h, aux_path=True, n=400):
         omega = frequency_grid(True, h, n)
         pm = min(pm, direct_margins(L, omega)["pm_deg"])
         ms = max(ms, float(np.abs(1.0 / (1.0 + freqresp(L, omega))).max()))
-    return pm, ms, spectral_radius(lm, h) < 1.0
+    return pm, ms, (loop or velocity_loop(lm)).spectral_radius(h) < 1.0
 
 
 def largest_step_meeting_floors(lm, h_stable, aux_path=True, pm_floor=FLOOR_PM_DEG, ms_floor=FLOOR_MS):
@@ -264,8 +262,10 @@ def largest_step_meeting_floors(lm, h_stable, aux_path=True, pm_floor=FLOOR_PM_D
 
     Scans 30 steps up to h_stable and bisects the first violation (margins decay with h here).
     """
+    loop = velocity_loop(lm)
+
     def ok(h):
-        pm, ms, stable = floor_merits(lm, h, aux_path)
+        pm, ms, stable = floor_merits(lm, h, aux_path, loop=loop)
         return stable and pm >= pm_floor and ms <= ms_floor
     hs = np.linspace(h_stable / 30.0, h_stable * 0.999, 30)
     if not ok(hs[0]):

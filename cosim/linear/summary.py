@@ -34,12 +34,11 @@ from .merit import (
     largest_step_meeting_floors,
     mimo_merits,
     siso_merits,
-    spectral_radius,
     step_metrics,
     torque_limit_step,
 )
 from .nonlinear import linearized_loop
-from .two_wheel import mimo_closed_loop, mimo_loop_gain
+from .two_wheel import mimo_closed_loop, mimo_loop_gain, velocity_loop
 from .whole_loop import full_closed_loop, full_largest_stable_step, full_loop_gain
 
 log = logging.getLogger(__name__)
@@ -228,10 +227,11 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
     grid = np.concatenate([np.logspace(-4, math.log10(0.9 * h_stable), 6 if quick else 12),
                            [0.99 * h_stable, 1.05 * h_stable]])
     sweep = []
+    loop = velocity_loop(lm)
     for hh in grid:
-        row = {"h": float(hh), "spectral_radius": spectral_radius(lm, hh)}
+        row = {"h": float(hh), "spectral_radius": loop.spectral_radius(hh)}
         for name, aux_path in zip(LOOPS, (True, False)):
-            pm, ms, _ = floor_merits(lm, hh, aux_path=aux_path)
+            pm, ms, _ = floor_merits(lm, hh, aux_path=aux_path, loop=loop)
             row[f"pm_deg_{name}"], row[f"ms_{name}"] = pm, ms
         sweep.append(row)
     sizes["sweep"] = sweep
