@@ -3,10 +3,10 @@
 ``loop`` builds the operating point and gains of a scenario (:func:`loop_model`); the models
 are ``channel`` (hand-built, one velocity channel), ``two_wheel`` (named-signal interconnect),
 ``nonlinear`` (the library's own functions, linearised) and ``whole_loop`` (the kinematic law
-closed through the error dynamics); ``merit`` computes poles, margins, bandwidth and step
-limits; ``checks`` compares with the nonlinear loop in process or through the FMUs;
-``summary`` puts every number into one dict, ``figures`` and ``report`` write report.md,
-linear.json and the PNGs. Derivations: docs/linear-analysis.md.
+closed through the error dynamics), each loop wired once and sampled at any step by ``sampled``;
+``merit`` computes poles, margins, bandwidth and step limits; ``checks`` compares with the
+nonlinear loop in process or through the FMUs; ``summary`` puts every number into one dict,
+``figures`` and ``report`` write report.md, linear.json and the PNGs. Derivations: docs/linear-analysis.md.
 
 May import: python-control, numpy, scipy, matplotlib, ``engine`` (to co-simulate),
 ``config``, ``controller``, ``plant``.
