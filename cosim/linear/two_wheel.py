@@ -35,6 +35,11 @@ def actuator_ss():
                  outputs=["tau_right", "tau_left", "tau_applied_right", "tau_applied_left"], name="actuator")
 
 
+def _controller_blocks(lm):
+    """The controller's states, two each (channels v, w): the integral z, the estimate tau_hat, the auxiliary eps."""
+    return ["z"] + (["tauhat"] if lm.use_observer else []) + (["eps"] if lm.use_aux else [])
+
+
 def controller_ss(lm):
     """Linearised continuous controller; :func:`controller_decays` and :func:`cosim.linear.sampled.sampled` give
     the sampled controller's update rules."""
@@ -44,7 +49,7 @@ def controller_ss(lm):
     K = np.diag(lm.k_lin)
     L = np.diag(lm.gain)
     I2, Z2 = np.eye(2), np.zeros((2, 2))
-    blocks = ["z"] + (["tauhat"] if lm.use_observer else []) + (["eps"] if lm.use_aux else [])
+    blocks = _controller_blocks(lm)
     col = {b: slice(2 * i, 2 * i + 2) for i, b in enumerate(blocks)}
     n = 2 * len(blocks)
     # tau_c = Cc x + Dc y,  y = (nu, r, rdot, tau_applied)
@@ -80,9 +85,10 @@ def controller_ss(lm):
 def controller_decays(lm):
     """{state index: rate} of the controller states with an exact exponential update (the ZOH exponential of
     controller.dynamic.auxiliary_step): eps, at K_eps; z and tau_hat take forward-Euler steps (ISMCController._advance)."""
-    if not lm.use_aux:
+    blocks = _controller_blocks(lm)
+    if "eps" not in blocks:
         return {}
-    first = 2 * (1 + lm.use_observer)  # states z, (tauhat), eps, two each
+    first = 2 * blocks.index("eps")
     return {first: lm.k_eps, first + 1: lm.k_eps}
 
 
