@@ -12,35 +12,25 @@ May import: python-control, numpy, scipy, matplotlib, ``engine`` (to co-simulate
 ``config``, ``controller``, ``plant``.
 """
 
-from .channel import channel_closed_loop, channel_loop_gain
-from .checks import (
-                     check_scenario,
-                     fmu_backend,
-                     frequency_check,
-                     has_whole_loop,
-                     inprocess_backend,
-                     stability_check,
-                     step_check,
-)
-from .loop import CHANNELS, LOOP_INPUTS, LOOP_OUTPUTS, WHEELS, LoopModel, loop_model
-from .merit import (
-                     analytic_poles,
-                     closed_loop_poles,
-                     largest_stable_step,
-                     largest_step_meeting_floors,
-                     mimo_merits,
-                     siso_merits,
-                     step_metrics,
-)
-from .nonlinear import linearized_loop, nonlinear_loop
-from .two_wheel import channel_transform, mimo_closed_loop, mimo_loop_gain
-from .whole_loop import full_closed_loop, full_largest_stable_step, full_loop_gain
+import importlib
 
-__all__ = [
-    "CHANNELS", "LOOP_INPUTS", "LOOP_OUTPUTS", "LoopModel", "WHEELS", "analytic_poles", "channel_closed_loop",
-    "channel_loop_gain", "channel_transform", "check_scenario", "closed_loop_poles", "fmu_backend",
-    "frequency_check", "full_closed_loop", "full_largest_stable_step", "full_loop_gain", "has_whole_loop",
-    "inprocess_backend", "largest_stable_step", "largest_step_meeting_floors", "linearized_loop", "loop_model",
-    "mimo_closed_loop", "mimo_loop_gain", "mimo_merits", "nonlinear_loop", "siso_merits", "stability_check",
-    "step_check", "step_metrics"
-]
+# name -> submodule: loaded at the first use of the name (PEP 562), so that importing one submodule
+# (the tune command imports kinematic_modes at the CLI's start) does not load python-control
+_EXPORTS = {
+    **dict.fromkeys(("channel_closed_loop", "channel_loop_gain"), "channel"),
+    **dict.fromkeys(("check_scenario", "fmu_backend", "frequency_check", "has_whole_loop", "inprocess_backend",
+                     "stability_check", "step_check"), "checks"),
+    **dict.fromkeys(("CHANNELS", "LOOP_INPUTS", "LOOP_OUTPUTS", "WHEELS", "LoopModel", "loop_model"), "loop"),
+    **dict.fromkeys(("analytic_poles", "closed_loop_poles", "largest_stable_step", "largest_step_meeting_floors",
+                     "mimo_merits", "siso_merits", "step_metrics"), "merit"),
+    **dict.fromkeys(("linearized_loop", "nonlinear_loop"), "nonlinear"),
+    **dict.fromkeys(("channel_transform", "mimo_closed_loop", "mimo_loop_gain"), "two_wheel"),
+    **dict.fromkeys(("full_closed_loop", "full_largest_stable_step", "full_loop_gain"), "whole_loop"),
+}
+__all__ = tuple(_EXPORTS)
+
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
