@@ -21,6 +21,7 @@ from wmr_ismc.cosim.linear import loop as linear_loop
 from wmr_ismc.cosim.linear.figures import crossover_branch
 from wmr_ismc.cosim.linear.report import fmt
 from wmr_ismc.cosim.linear.sampled import sampled
+from wmr_ismc.fmu_src import native_build
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -315,16 +316,18 @@ def _leaves(x):
 
 
 def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_numbers_of_its_json(tmp_path,
-                                                                                                  fmu_root):
+                                                                                                  fmu_root, request):
     # the paper's experiment (its law and the damped law it sets gains for, side by side), and the paper's
     # law at a 40 ms step: past the largest stable step of about 30 ms
     (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
                                           'law = "paper"\n[controller.paper]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
                                           'k3 = 1.4\n')
-    # the native FMUs (the default runtime; pythonfmu where no C compiler is found): the checks through the FMUs
-    # are the same (tests/test_native.py: the two runtimes bit-identical), the native ones step faster
+    # the native FMUs where a C compiler is found (the command's default; tests/test_native.py: bit-identical to
+    # the pythonfmu ones, which step slower), built by the session's fixture before the command looks for them
+    runtime = "native" if native_build.available() else "python"
+    request.getfixturevalue("native_fmu_paths" if runtime == "native" else "fmu_paths")
     done = run_cli("analyze", "--scenario", "paper-circle", "coarse.toml", "--quick", "--out", "out", "--fmu-dir",
-                   str(fmu_root), cwd=tmp_path, timeout=900)
+                   str(fmu_root), "--runtime", runtime, cwd=tmp_path, timeout=900)
     assert done.returncode == 0, done.stderr
     verdicts = {}
     for name, laws in (("paper-circle", ["paper", "damped"]), ("coarse", ["paper"])):
