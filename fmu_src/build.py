@@ -28,6 +28,7 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pythonfmu
@@ -222,7 +223,9 @@ def build(out_dir="build/fmus", runtime="python", fmi=2):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if runtime == "native":  # every model folder of native_build.MODELS
-        fmus = {model: native_build.build_fmu(model, out_dir, fmi=fmi) for model in native_build.MODELS}
+        with ThreadPoolExecutor(len(native_build.MODELS)) as pool:  # each build waits on its compilers
+            futures = {model: pool.submit(native_build.build_fmu, model, out_dir, fmi=fmi) for model in native_build.MODELS}
+            fmus = {model: future.result() for model, future in futures.items()}
     else:
         fmus = {model: build_fmu(model, out_dir) for model in FMUS}
     paths = {key: fmus[model] for key, model in MODEL_KEYS.items()}

@@ -26,6 +26,7 @@ import shutil
 import subprocess
 import tempfile
 import uuid
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from wmr_ismc import controller
@@ -275,17 +276,19 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
         work.mkdir()
         for name, data in sources.items():
             (work / name).write_bytes(data)
-        linux = compile_binary(work, units, f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)
-        entries[f"binaries/{platforms[0]}/{model_name}.so"] = linux.read_bytes()
+        binaries = {f"binaries/{platforms[0]}/{model_name}.so": (f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)}
         mingw = shutil.which(MINGW)
         if extra_cflags:
             pass  # a test build (sanitizers): linux only
         elif mingw is not None:
-            dll = compile_binary(work, units, f"{model_name}.dll", mingw, WINDOWS_FLAGS)
-            entries[f"binaries/{platforms[1]}/{model_name}.dll"] = dll.read_bytes()
+            binaries[f"binaries/{platforms[1]}/{model_name}.dll"] = (f"{model_name}.dll", mingw, WINDOWS_FLAGS, ())
         else:
             log.warning("%s not found: %s has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
                         MINGW, fmu_name(model_name, fmi))
+        # the compilers are separate processes writing separate files: run them at once
+        with ThreadPoolExecutor(len(binaries)) as pool:
+            built = {entry: pool.submit(compile_binary, work, units, *how) for entry, how in binaries.items()}
+            entries.update({entry: future.result().read_bytes() for entry, future in built.items()})
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / fmu_name(model_name, fmi)
