@@ -1,22 +1,49 @@
 """Shared fixtures."""
 
+import json
+import os
 import tempfile
+from pathlib import Path
 
 import pytest
 
 
+def _run_folder(tmp_path_factory):
+    """The folder every process of this test run shares: the session's own, or under pytest-xdist the
+    run's, which holds each worker's session folder."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def built_once(folder, build, name="built"):
+    """``build(folder)``'s paths, built by the first process of the run that asks for ``name``; the
+    others wait for it and reuse them (under pytest-xdist every worker has its own session fixtures)."""
+    import fcntl  # only the xdist workers of one POSIX machine share a folder
+
+    folder.mkdir(parents=True, exist_ok=True)
+    done = folder / f"{name}.json"
+    with open(folder / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.is_file():
+            done.write_text(json.dumps({key: str(path) for key, path in build(folder).items()}))
+    return {key: Path(path) for key, path in json.loads(done.read_text()).items()}
+
+
 @pytest.fixture(scope="session")
 def fmu_root(tmp_path_factory):
-    """The --fmu-dir of the session: the FMUs of each runtime in its subfolder (native/, python/)."""
-    return tmp_path_factory.mktemp("fmus")
+    """The --fmu-dir of the run: the FMUs of each runtime in its subfolder (native/, python/), the
+    FMI 3.0 ones beside the FMI 2.0 ones."""
+    root = _run_folder(tmp_path_factory) / "fmus"
+    root.mkdir(exist_ok=True)
+    return root
 
 
 @pytest.fixture(scope="session")
 def fmu_paths(fmu_root):
-    """The pythonfmu WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp, built once per session."""
+    """The pythonfmu WMRController.fmu, WMRPlant.fmu and WMRSystem.ssp, built once per run."""
     from wmr_ismc.fmu_src.build import build
 
-    return build(fmu_root / "python")
+    return built_once(fmu_root / "python", build)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -24,7 +51,8 @@ def kernel_cache(tmp_path_factory):
     """The master's compiled kernel goes to the session's folder, not the user's cache (the CLI
     subprocesses inherit it)."""
     with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("WMR_ISMC_CACHE", str(tmp_path_factory.mktemp("kernel-cache")))
+        # shared by xdist workers: the kernel cache is written under a temporary name and renamed
+        patch.setenv("WMR_ISMC_CACHE", str(_run_folder(tmp_path_factory) / "kernel-cache"))
         yield
 
 
@@ -43,7 +71,7 @@ def native_fmu_paths(fmu_root):
 
     if not native_build.available():
         pytest.skip(f"no C compiler: {native_build.INSTALL_HINT}")
-    return build(fmu_root / "native", runtime="native")
+    return built_once(fmu_root / "native", lambda folder: build(folder, runtime="native"))
 
 
 @pytest.fixture(scope="session")
@@ -51,4 +79,4 @@ def native_fmi3_paths(fmu_root, native_fmu_paths):
     """The FMI 3.0 native FMUs and SSP (WMRController-fmi3.fmu, ...), beside the FMI 2.0 ones."""
     from wmr_ismc.fmu_src.build import build
 
-    return build(fmu_root / "native", runtime="native", fmi=3)
+    return built_once(fmu_root / "native", lambda folder: build(folder, runtime="native", fmi=3), "fmi3")

@@ -80,9 +80,15 @@ def test_the_toolbox_container_in_sequential_mode_equals_the_gauss_seidel_master
     built = subprocess.run([str(Path(sys.executable).with_name("fmucontainer")), "-container", "container.json"],
                            cwd=tmp_path, capture_output=True, text=True)
     assert built.returncode == 0 and (tmp_path / "WMRContainer.fmu").is_file(), built.stdout + built.stderr
-    from fmpy import simulate_fmu
+    # fmpy hosts the container in a process of its own, as a tool would: nothing this test process loaded
+    # before (other builds of the same FMUs, other hosts' libraries) is in it
     names = [f"wmr{component}.{name}" for name, component in RECORD.items()]
-    result = simulate_fmu(str(tmp_path / "WMRContainer.fmu"), stop_time=sc.stop_time, step_size=sc.step,
-                          output_interval=sc.record_interval, output=names)
-    rows = np.array([list(result[n]) for n in names]).T
+    host = ("import sys, numpy; from fmpy import simulate_fmu; names = sys.argv[2:]; "
+            f"r = simulate_fmu('WMRContainer.fmu', stop_time={sc.stop_time!r}, step_size={sc.step!r}, "
+            f"output_interval={sc.record_interval!r}, output=names); "
+            "numpy.save(sys.argv[1], numpy.array([r[n] for n in names]).T)")
+    hosted = subprocess.run([sys.executable, "-c", host, "rows.npy", *names], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=600)
+    assert hosted.returncode == 0, hosted.stderr[-3000:]
+    rows = np.load(tmp_path / "rows.npy")
     assert np.abs(rows - _master_rows(sc, native_fmu_paths, "gauss-seidel")).max() <= 1e-12

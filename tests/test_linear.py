@@ -228,7 +228,7 @@ def _leaves(x):
 
 
 def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_numbers_of_its_json(tmp_path,
-                                                                                                  fmu_root):
+                                                                                                  fmu_root, fmu_paths):
     # the paper's experiment (its law and the damped law it sets gains for, side by side), and the paper's
     # law at a 40 ms step: past the largest stable step of about 30 ms
     (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
