@@ -49,9 +49,24 @@ def test_rows_are_formatted_exactly_as_python_formats_17_digits():
     edges = [0.0, -0.0, 1.0, -1.0, 0.1, 1e-5, 1e-4, 9.9999999999999995e-07, 1e-6, 1e16, 1e17, 2.0 ** 53, 2.0 ** 57,
              99999999999999999.0, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 0.5, 123.456,
              float("inf"), float("-inf"), float("nan")]
-    values = np.concatenate([every_double, decaying, -decaying, typical, edges])
+    values = np.concatenate([every_double, decaying, -decaying, typical, edges, *_ties(rng)])
     values = values[: len(values) // 7 * 7].reshape(-1, 7)
     assert kernel.format_rows(values) == csv_file.format_rows(values)
+
+
+def _ties(rng):
+    """Doubles whose 18th significant digit is an exact 5 (the ties of rounding half to even), and their
+    neighbours: x 10^p = (q 5^p) / 2 is half an odd integer for x = q / 2^(p + 1), q odd, and has 17 digits
+    before the point for q 5^p in [2e16, 2e17) (such doubles, q < 2^53, exist for 1 <= p <= 24: 1e-8 < x < 1e16)."""
+    ties = []
+    for p in range(1, 25):
+        low, high = -(-2 * 10 ** 16 // 5 ** p), min(2 * 10 ** 17 // 5 ** p, 2 ** 53)
+        q = rng.integers(low, high, size=200) | 1
+        ties.append(np.ldexp(q.astype(np.float64), -(p + 1)))
+    ties = np.concatenate(ties)
+    digits = [format(x, ".40e").split("e")[0].replace(".", "") for x in ties[:: 50]]
+    assert all(d[17] == "5" and set(d[18:]) == {"0"} for d in digits)  # the premise: exactly 5 at digit 18
+    return ties, np.nextafter(ties, np.inf), np.nextafter(ties, 0.0), -ties
 
 
 # -- bit-identical to the Python loop -----------------------------------------------------------------

@@ -3,11 +3,14 @@
    results.csv holds 17 significant digits, so that a file read back reproduces the run bit
    for bit (cosim/records/csv_file.py). Python's format() and glibc's printf both take about
    1 us per number for that, more than the whole co-simulation step of the native FMUs; this
-   takes a fraction of it. The digits are exact: for |x| < 1e17 the number x = m 2^e times
-   10^p (p = 16 - floor(log10 |x|)) is an integer (of at most 1216 bits, for the smallest
-   subnormal), which is shifted by -e and rounded half to even like a correctly rounded
-   printf; larger numbers, rare in a co-simulation, go to snprintf. tests/test_kernel.py checks it against Python's format on random bit
-   patterns over the whole range of doubles. C99, no globals. */
+   takes a fraction of it. The digits are exact: the number x = m 2^-s (m the 53-bit
+   significand) times 10^p (p = 16 - floor(log10 |x|)) is an integer, which is shifted by s and
+   rounded half to even like a correctly rounded printf. For 1e-22 < |x| < 2^52 (every number
+   of a co-simulation but the tiny ones) 10^p < 2^128 and the product fits in three 64-bit
+   words (fast_digits); otherwise, for |x| < 1e17, it is a big integer of at most 1216 bits
+   (the smallest subnormal's); larger numbers, rare in a co-simulation, go to snprintf.
+   tests/test_kernel.py checks it against Python's format on random bit patterns over the whole
+   range of doubles and on the ties of half to even. C99, no globals. */
 
 #include <math.h>
 #include <stdint.h>
@@ -51,6 +54,69 @@ static int low_bits_set(const Big *x, int s)
     return s % 32 != 0 && (limb(x, s / 32) & ((UINT64_C(1) << (s % 32)) - 1u)) != 0;
 }
 
+/* 10^0 .. 10^19, the powers of ten below 2^64 */
+static const uint64_t POWERS_OF_TEN[20] = {
+    UINT64_C(1), UINT64_C(10), UINT64_C(100), UINT64_C(1000), UINT64_C(10000), UINT64_C(100000),
+    UINT64_C(1000000), UINT64_C(10000000), UINT64_C(100000000), UINT64_C(1000000000), UINT64_C(10000000000),
+    UINT64_C(100000000000), UINT64_C(1000000000000), UINT64_C(10000000000000), UINT64_C(100000000000000),
+    UINT64_C(1000000000000000), UINT64_C(10000000000000000), UINT64_C(100000000000000000),
+    UINT64_C(1000000000000000000), UINT64_C(10000000000000000000)};
+
+/* the 128-bit product a b as high and low words */
+static void multiply_64(uint64_t a, uint64_t b, uint64_t *high, uint64_t *low)
+{
+    uint64_t a0 = a & 0xffffffffu, a1 = a >> 32, b0 = b & 0xffffffffu, b1 = b >> 32;
+    uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
+    uint64_t middle = (p00 >> 32) + (p01 & 0xffffffffu) + (p10 & 0xffffffffu);
+    *low = (middle << 32) | (p00 & 0xffffffffu);
+    *high = p11 + (p01 >> 32) + (p10 >> 32) + (middle >> 32);
+}
+
+/* bit i of the 192-bit integer w (least significant word first) */
+static unsigned bit_of(const uint64_t w[3], int i) { return (unsigned)(w[i / 64] >> (i % 64)) & 1u; }
+
+/* exact_digits for a = m / 2^shift, 2^e2 <= a < 2^(e2 + 1), when 1 <= shift and 10^p < 2^128
+   (p = 16 - g, g = floor(e2 log10 2), so that floor(a 10^p) is in [10^16, 10^18)): the product
+   m 10^p in three words, shifted right by shift; 0 where it does not apply (the caller takes
+   the big integers then) */
+static int fast_digits(uint64_t m, int shift, int e2, uint64_t *digits, int *exponent)
+{
+    /* floor(e2 log10 2) by 78913 / 2^18 (right for |e2| < 1650): the decimal exponent is g or g + 1 */
+    int g = e2 >= 0 ? (e2 * 78913) >> 18 : -((-e2 * 78913 + (1 << 18) - 1) >> 18);
+    int p = DIGITS - 1 - g;
+    if (p < 0 || p > 38 || shift < 1 || shift > 127) return 0;
+    uint64_t ten_high = 0, ten_low = POWERS_OF_TEN[p];        /* 10^p, 128 bits */
+    if (p > 19) multiply_64(POWERS_OF_TEN[19], POWERS_OF_TEN[p - 19], &ten_high, &ten_low);
+    uint64_t w[4], high_low, high_high;                        /* w = m 10^p < 2^181; w[3] = 0 */
+    multiply_64(m, ten_low, &w[1], &w[0]);
+    multiply_64(m, ten_high, &high_high, &high_low);
+    w[1] += high_low;
+    w[2] = high_high + (w[1] < high_low);
+    w[3] = 0;
+    int word = shift / 64, r = shift % 64;
+    uint64_t d = r == 0 ? w[word] : (w[word] >> r) | (w[word + 1] << (64 - r));  /* floor(a 10^p) < 2^61 */
+    unsigned half = bit_of(w, shift - 1);                      /* the first bit below the point */
+    int below = 0;                                             /* any bit after it */
+    for (int i = 0; i < (shift - 1) / 64; i++) below |= w[i] != 0;
+    below |= ((shift - 1) % 64 != 0 && (w[(shift - 1) / 64] & ((UINT64_C(1) << ((shift - 1) % 64)) - 1u)) != 0);
+    if (d < POWERS_OF_TEN[16] || d >= POWERS_OF_TEN[18]) return 0;
+    if (d < POWERS_OF_TEN[17]) {
+        d += half && (below || d & 1u);                        /* round half to even */
+        *exponent = g;
+    } else {                                                   /* one digit too many: drop it, rounding */
+        uint64_t last = d % 10u;
+        d /= 10u;
+        d += last > 5u || (last == 5u && (half || below || d & 1u));
+        *exponent = g + 1;
+    }
+    if (d == POWERS_OF_TEN[17]) {                              /* 99...9.5 rounded up: one digit more */
+        d /= 10u;
+        ++*exponent;
+    }
+    *digits = d;
+    return 1;
+}
+
 /* the 17 significant digits of a > 0 as an integer in [10^16, 10^17) and the decimal exponent
    of the first digit; 0 if a >= 1e17 (left to snprintf) */
 static int exact_digits(double a, uint64_t *digits, int *exponent)
@@ -64,6 +130,7 @@ static int exact_digits(double a, uint64_t *digits, int *exponent)
     if (biased > 0) {
         m |= UINT64_C(1) << 52;
         shift = 1075 - biased;                 /* a = m / 2^shift; shift >= -4 for a < 1e17 */
+        if (fast_digits(m, shift, biased - 1023, digits, exponent)) return 1;
     }
     int x = (int)floor(log10(a));             /* a guess, corrected below */
     for (int attempt = 0; attempt < 3; attempt++) {
@@ -100,6 +167,11 @@ static int exact_digits(double a, uint64_t *digits, int *exponent)
     return 0;
 }
 
+/* "00" "01" .. "99": two digits at a time */
+static const char PAIRS[] =
+    "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
+    "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
+
 /* x as "%.17g" into out (NUMBER_CHARS bytes at least); the length */
 static size_t format_number(double x, char *out)
 {
@@ -117,8 +189,9 @@ static size_t format_number(double x, char *out)
     if (isinf(x) || !exact_digits(fabs(x), &d, &e)) return (size_t)snprintf(out, NUMBER_CHARS, "%.17g", x);
     char digits[DIGITS];
     uint32_t high = (uint32_t)(d / 100000000u), low = (uint32_t)(d % 100000000u);   /* 32-bit divisions */
-    for (int i = DIGITS - 1; i >= 9; i--, low /= 10) digits[i] = (char)('0' + low % 10);
-    for (int i = 8; i >= 0; i--, high /= 10) digits[i] = (char)('0' + high % 10);
+    for (int i = DIGITS - 2; i >= 9; i -= 2, low /= 100) memcpy(digits + i, PAIRS + 2 * (low % 100), 2);
+    for (int i = 7; i >= 1; i -= 2, high /= 100) memcpy(digits + i, PAIRS + 2 * (high % 100), 2);
+    digits[0] = (char)('0' + high);
     int used = DIGITS;
     while (used > 1 && digits[used - 1] == '0') used--;   /* %g drops trailing zeros */
     size_t n = 0;
