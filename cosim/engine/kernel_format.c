@@ -63,7 +63,7 @@ static const uint64_t POWERS_OF_TEN[20] = {
     UINT64_C(1000000000000000000), UINT64_C(10000000000000000000)};
 
 /* the 128-bit product a b as high and low words */
-static void multiply_64(uint64_t a, uint64_t b, uint64_t *high, uint64_t *low)
+static inline void multiply_64(uint64_t a, uint64_t b, uint64_t *high, uint64_t *low)
 {
     uint64_t a0 = a & 0xffffffffu, a1 = a >> 32, b0 = b & 0xffffffffu, b1 = b >> 32;
     uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
@@ -172,6 +172,14 @@ static const char PAIRS[] =
     "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
     "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
 
+/* the four digits of v < 10^4 into out */
+static void four_digits(char *out, uint32_t v)
+{
+    uint32_t high = v / 100u;
+    memcpy(out, PAIRS + 2 * high, 2);
+    memcpy(out + 2, PAIRS + 2 * (v - 100u * high), 2);
+}
+
 /* x as "%.17g" into out (NUMBER_CHARS bytes at least); the length */
 static size_t format_number(double x, char *out)
 {
@@ -189,9 +197,12 @@ static size_t format_number(double x, char *out)
     if (isinf(x) || !exact_digits(fabs(x), &d, &e)) return (size_t)snprintf(out, NUMBER_CHARS, "%.17g", x);
     char digits[DIGITS];
     uint32_t high = (uint32_t)(d / 100000000u), low = (uint32_t)(d % 100000000u);   /* 32-bit divisions */
-    for (int i = DIGITS - 2; i >= 9; i -= 2, low /= 100) memcpy(digits + i, PAIRS + 2 * (low % 100), 2);
-    for (int i = 7; i >= 1; i -= 2, high /= 100) memcpy(digits + i, PAIRS + 2 * (high % 100), 2);
-    digits[0] = (char)('0' + high);
+    four_digits(digits + 13, low % 10000u);
+    four_digits(digits + 9, low / 10000u);
+    four_digits(digits + 5, high % 10000u);
+    high /= 10000u;                                                                  /* < 10^5 */
+    four_digits(digits + 1, high % 10000u);
+    digits[0] = (char)('0' + high / 10000u);
     int used = DIGITS;
     while (used > 1 && digits[used - 1] == '0') used--;   /* %g drops trailing zeros */
     size_t n = 0;
