@@ -67,11 +67,12 @@ def disturbance(t, theta, c):
     return _disturbance(cos(t), sin(t), cos(theta), sin(theta), c)
 
 
-def rates(cos_t, sin_t, theta, v, w, tau_r, tau_l, c):
-    """(x', y', v', w') given cos t and sin t (theta' = w needs no evaluation).
+def rates(cos_t, sin_t, cos_theta, sin_theta, v, w, tau_r, tau_l, c):
+    """(x', y', v', w') given cos and sin of t and theta (theta' = w needs no evaluation).
 
-    The integrator calls this form: its stages share the time trigonometry."""
-    cos_theta, sin_theta = cos(theta), sin(theta)  # shared by the kinematics and the projected force
+    The integrator calls this form: its stages share the time trigonometry, and the heading's
+    serves the kinematics and the projected force (the C twin also takes the first stage's from
+    the end of the last step, the same values)."""
     d_r, d_l = _disturbance(cos_t, sin_t, cos_theta, sin_theta, c)
     bw = c.b * w
     net_r = tau_r - c.f_over_r * (v + bw) - d_r
@@ -81,5 +82,5 @@ def rates(cos_t, sin_t, theta, v, w, tau_r, tau_l, c):
 
 def derivatives(t, theta, v, w, tau_r, tau_l, c):
     """(x', y', theta', v', w') for the applied torques held over the step."""
-    dx, dy, dv, dw = rates(cos(t), sin(t), theta, v, w, tau_r, tau_l, c)
+    dx, dy, dv, dw = rates(cos(t), sin(t), cos(theta), sin(theta), v, w, tau_r, tau_l, c)
     return dx, dy, w, dv, dw

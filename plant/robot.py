@@ -96,13 +96,16 @@ class Robot:
             # stages, and the two middle stages share the time trigonometry
             t = t0 + i * dt
             cos_mid, sin_mid = cos(t + half), sin(t + half)
-            dx1, dy1, dv1, dw1 = rates(cos(t), sin(t), th, v, w, tau_r, tau_l, c)
+            dx1, dy1, dv1, dw1 = rates(cos(t), sin(t), cos(th), sin(th), v, w, tau_r, tau_l, c)
             w2 = w + half * dw1
-            dx2, dy2, dv2, dw2 = rates(cos_mid, sin_mid, th + half * w, v + half * dv1, w2, tau_r, tau_l, c)
+            th2 = th + half * w
+            dx2, dy2, dv2, dw2 = rates(cos_mid, sin_mid, cos(th2), sin(th2), v + half * dv1, w2, tau_r, tau_l, c)
             w3 = w + half * dw2
-            dx3, dy3, dv3, dw3 = rates(cos_mid, sin_mid, th + half * w2, v + half * dv2, w3, tau_r, tau_l, c)
+            th3 = th + half * w2
+            dx3, dy3, dv3, dw3 = rates(cos_mid, sin_mid, cos(th3), sin(th3), v + half * dv2, w3, tau_r, tau_l, c)
             w4 = w + dt * dw3
-            dx4, dy4, dv4, dw4 = rates(cos(t + dt), sin(t + dt), th + dt * w3, v + dt * dv3, w4, tau_r, tau_l, c)
+            th4 = th + dt * w3
+            dx4, dy4, dv4, dw4 = rates(cos(t + dt), sin(t + dt), cos(th4), sin(th4), v + dt * dv3, w4, tau_r, tau_l, c)
             s = dt / 6.0
             x += s * (dx1 + 2.0 * (dx2 + dx3) + dx4)
             y += s * (dy1 + 2.0 * (dy2 + dy3) + dy4)

@@ -694,7 +694,8 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     Problem problem = {MODEL_OK, NULL, 0};
     Reference ref;
     double xe, ye, the, dt = 0.0, tau;
-    char step_message[512] = ""; /* the step-bound warning, reported with the reference's if both */
+    char step_message[512]; /* the step-bound warning, reported with the reference's if both */
+    step_message[0] = '\0';
     problem.why = why;
     problem.n = n;
     if (s->has_prev) {

@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "model.h"
 
@@ -48,20 +49,36 @@ static void disturbance_of(double ct, double st, double cos_theta, double sin_th
     *d_l = c->torque_scale * st + c->half_r * (force - yaw);
 }
 
-static void disturbance(double t, double theta, const ModelConstants *c, double *d_r, double *d_l)
+/* cos and sin of angle: the cached ones if the cache holds this angle bit for bit (a signed zero included) */
+static void cos_sin(const Angle *cache, double angle, double *cos_angle, double *sin_angle)
 {
-    disturbance_of(cos(t), sin(t), cos(theta), sin(theta), c, d_r, d_l);
+    if (memcmp(&cache->angle, &angle, sizeof angle) == 0) {
+        *cos_angle = cache->cos;
+        *sin_angle = cache->sin;
+    } else {
+        *cos_angle = cos(angle);
+        *sin_angle = sin(angle);
+    }
+}
+
+static Angle angle_of(double angle)
+{
+    Angle a;
+    a.angle = angle;
+    a.cos = cos(angle);
+    a.sin = sin(angle);
+    return a;
 }
 
 typedef struct {
     double dx, dy, dv, dw;
 } Rates;
 
-static Rates rates(double cos_t, double sin_t, double theta, double v, double w, double tau_r, double tau_l,
-                   const ModelConstants *c)
+/* given cos and sin of t and theta: the integrator's stages share the time trigonometry */
+static Rates rates(double cos_t, double sin_t, double cos_theta, double sin_theta, double v, double w, double tau_r,
+                   double tau_l, const ModelConstants *c)
 {
     Rates r;
-    double cos_theta = cos(theta), sin_theta = sin(theta);
     double d_r, d_l, bw, net_r, net_l;
     disturbance_of(cos_t, sin_t, cos_theta, sin_theta, c, &d_r, &d_l);
     bw = c->b * w;
@@ -78,7 +95,7 @@ static Rates rates(double cos_t, double sin_t, double theta, double v, double w,
 static void derivatives(double t, double theta, double v, double w, double tau_r, double tau_l,
                         const ModelConstants *c, double dx[5])
 {
-    Rates r = rates(cos(t), sin(t), theta, v, w, tau_r, tau_l, c);
+    Rates r = rates(cos(t), sin(t), cos(theta), sin(theta), v, w, tau_r, tau_l, c);
     dx[0] = r.dx;
     dx[1] = r.dy;
     dx[2] = w;
@@ -119,6 +136,8 @@ void model_reset(const ModelConstants *c, ModelState *s, double time)
     s->w = c->initial[4];
     s->tau_applied_r = 0.0;
     s->tau_applied_l = 0.0;
+    s->end_time = angle_of(time);
+    s->end_theta = angle_of(s->theta);
 }
 
 void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *out)
@@ -130,7 +149,11 @@ void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *out)
     out->velocity_w = s->w;
     out->tau_applied_right = s->tau_applied_r;
     out->tau_applied_left = s->tau_applied_l;
-    disturbance(s->time, s->theta, c, &out->disturbance_right, &out->disturbance_left);
+    /* dynamics.disturbance(time, theta) */
+    double cos_t, sin_t, cos_theta, sin_theta;
+    cos_sin(&s->end_time, s->time, &cos_t, &sin_t);
+    cos_sin(&s->end_theta, s->theta, &cos_theta, &sin_theta);
+    disturbance_of(cos_t, sin_t, cos_theta, sin_theta, c, &out->disturbance_right, &out->disturbance_left);
 }
 
 /* Robot.step: the saturated torques over [t, t + h] (h > 0 and finite, inputs finite), in
@@ -144,29 +167,41 @@ static void step(const ModelConstants *c, ModelState *s, double t, double h, dou
     double half = 0.5 * dt;
     double x = s->x, y = s->y, th = s->theta, v = s->v, w = s->w;
     double t0 = t;
+    Angle end_time = s->end_time, end_theta = s->end_theta; /* of the last step, then of each substep */
     long i;
     for (i = 0; i < n; i++) {
         /* classical RK4 on (x, y, theta, v, w); theta' = w, so the heading stages are the w
-           stages, and the two middle stages share the time trigonometry */
-        double cos_mid, sin_mid, w2, w3, w4, sixth;
+           stages, and the two middle stages share the time trigonometry. The first stage's cos
+           and sin are those the last (sub)step ended at when its time is the same double (it
+           mostly is: t_k + h against t0 + (k + 1) h) and its heading always. */
+        double cos_t, sin_t, cos_th, sin_th, cos_mid, sin_mid, w2, w3, w4, th2, th3, th4, sixth;
         Rates k1, k2, k3, k4;
         t = t0 + (double)i * dt;
         cos_mid = cos(t + half);
         sin_mid = sin(t + half);
-        k1 = rates(cos(t), sin(t), th, v, w, tau_r, tau_l, c);
+        cos_sin(&end_time, t, &cos_t, &sin_t);
+        cos_sin(&end_theta, th, &cos_th, &sin_th);
+        k1 = rates(cos_t, sin_t, cos_th, sin_th, v, w, tau_r, tau_l, c);
         w2 = w + half * k1.dw;
-        k2 = rates(cos_mid, sin_mid, th + half * w, v + half * k1.dv, w2, tau_r, tau_l, c);
+        th2 = th + half * w;
+        k2 = rates(cos_mid, sin_mid, cos(th2), sin(th2), v + half * k1.dv, w2, tau_r, tau_l, c);
         w3 = w + half * k2.dw;
-        k3 = rates(cos_mid, sin_mid, th + half * w2, v + half * k2.dv, w3, tau_r, tau_l, c);
+        th3 = th + half * w2;
+        k3 = rates(cos_mid, sin_mid, cos(th3), sin(th3), v + half * k2.dv, w3, tau_r, tau_l, c);
         w4 = w + dt * k3.dw;
-        k4 = rates(cos(t + dt), sin(t + dt), th + dt * w3, v + dt * k3.dv, w4, tau_r, tau_l, c);
+        th4 = th + dt * w3;
+        end_time = angle_of(t + dt);
+        k4 = rates(end_time.cos, end_time.sin, cos(th4), sin(th4), v + dt * k3.dv, w4, tau_r, tau_l, c);
         sixth = dt / 6.0;
         x += sixth * (k1.dx + 2.0 * (k2.dx + k3.dx) + k4.dx);
         y += sixth * (k1.dy + 2.0 * (k2.dy + k3.dy) + k4.dy);
         th += sixth * (w + 2.0 * (w2 + w3) + w4);
         v += sixth * (k1.dv + 2.0 * (k2.dv + k3.dv) + k4.dv);
         w += sixth * (k1.dw + 2.0 * (k2.dw + k3.dw) + k4.dw);
+        end_theta = angle_of(th);
     }
+    s->end_time = end_time;
+    s->end_theta = end_theta;
     s->time = t0 + h;
     s->x = x;
     s->y = y;

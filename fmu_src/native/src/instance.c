@@ -13,7 +13,7 @@
 #include "instance.h"
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
-#define STATE_FORMAT 3u     /* bump when the serialized layout or its meaning changes */
+#define STATE_FORMAT 4u     /* bump when the serialized layout or its meaning changes (4: the plant caches its end angles) */
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
 
@@ -372,10 +372,11 @@ Status instance_exit_initialization(Instance *in, const char *function)
 
 Status instance_step(Instance *in, const char *function, double t, double h)
 {
-    char why[MESSAGE_SIZE] = "";
+    char why[MESSAGE_SIZE]; /* only its first byte is set: a step clears no 512 bytes it never reads */
     double now = in->now.time;
     ModelState before;
     ModelStatus status;
+    why[0] = '\0';
     /* a positive finite step that starts where the last one ended (NaN fails every comparison) */
     if (!(h > 0.0 && h < INFINITY && fabs(t - now) <= TIME_TOLERANCE * (fabs(now) > 1.0 ? fabs(now) : 1.0))) {
         if (!(h > 0.0 && h < INFINITY))
@@ -410,19 +411,15 @@ Status instance_step(Instance *in, const char *function, double t, double h)
 
 /* ------------------------------------------------------------------ get and set */
 
-const VariableInfo *instance_lookup(Instance *in, const char *function, unsigned vr, VariableType type)
+const VariableInfo *instance_lookup_failed(Instance *in, const char *function, unsigned vr, VariableType type)
 {
     static const char *const TYPE_NAMES[] = {"Real", "Boolean", "String"};
-    if (vr >= N_VARIABLES) {
+    if (vr >= N_VARIABLES)
         instance_fail(in, function, "valueReference %u is not a variable of %s", vr, MODEL_NAME);
-        return NULL;
-    }
-    if (VARIABLES[vr].type != type) {
+    else
         instance_fail(in, function, "%s (valueReference %u) is a %s variable, not %s", VARIABLES[vr].name, vr,
                       TYPE_NAMES[VARIABLES[vr].type], TYPE_NAMES[type]);
-        return NULL;
-    }
-    return &VARIABLES[vr];
+    return NULL;
 }
 
 Status instance_arrays(Instance *in, const char *function, size_t n, const void *vr, const void *value)
@@ -453,34 +450,14 @@ void instance_initial_outputs(Instance *in)
 #endif
 }
 
-static char *field(Instance *in, const VariableInfo *v)
-{
-    char *base = v->causality == CAUSALITY_INPUT ? (char *)&in->now.inputs
-                 : v->causality == CAUSALITY_OUTPUT ? (char *)&in->outputs : (char *)&in->now.parameters;
-    return base + v->offset;
-}
-
-double instance_get_real(Instance *in, const VariableInfo *v)
-{
 #if N_STATES > 0
-    if (v->causality == CAUSALITY_LOCAL) {
-        double dx[N_STATES];
-        model_derivatives(in->constants, &in->now.model, dx);
-        return dx[v->offset];
-    }
+double instance_derivative(Instance *in, const VariableInfo *v)
+{
+    double dx[N_STATES];
+    model_derivatives(in->constants, &in->now.model, dx);
+    return dx[v->offset];
+}
 #endif
-    return *(const double *)field(in, v);
-}
-
-ModelBoolean instance_get_boolean(const Instance *in, const VariableInfo *v)
-{
-    return *(const ModelBoolean *)field((Instance *)in, v);
-}
-
-const char *instance_get_string(const Instance *in, const VariableInfo *v)
-{
-    return *(const char *const *)field((Instance *)in, v);
-}
 
 /* whether a value may be set now; logs and latches the reason if not */
 static int can_set(Instance *in, const char *function, const VariableInfo *v)
@@ -499,7 +476,7 @@ static int can_set(Instance *in, const char *function, const VariableInfo *v)
     return 1;
 }
 
-Status instance_set_real(Instance *in, const char *function, const VariableInfo *v, double value)
+Status instance_set_real_checked(Instance *in, const char *function, const VariableInfo *v, double value)
 {
     char why[MESSAGE_SIZE];
     if (!can_set(in, function, v))
@@ -510,7 +487,7 @@ Status instance_set_real(Instance *in, const char *function, const VariableInfo 
     } else if (!check_real_parameter(v, value, why, sizeof why)) {
         return instance_fail(in, function, "%s", why);
     }
-    *(double *)field(in, v) = value;
+    *(double *)instance_field(in, v) = value;
     return STATUS_OK;
 }
 
@@ -518,7 +495,7 @@ Status instance_set_boolean(Instance *in, const char *function, const VariableIn
 {
     if (!can_set(in, function, v))
         return STATUS_ERROR;
-    *(ModelBoolean *)field(in, v) = value != 0; /* any non-zero value is true, as in C (and in pythonfmu) */
+    *(ModelBoolean *)instance_field(in, v) = value != 0; /* any non-zero value is true, as in C (and in pythonfmu) */
     return STATUS_OK;
 }
 

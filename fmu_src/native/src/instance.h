@@ -10,6 +10,7 @@
 #ifndef INSTANCE_H
 #define INSTANCE_H
 
+#include <math.h>
 #include <stddef.h>
 
 #include "model.h"
@@ -90,13 +91,68 @@ Status instance_step(Instance *in, const char *function, double t, double h);
 
 /* ---------------------------------------------------------------- get and set */
 
-const VariableInfo *instance_lookup(Instance *in, const char *function, unsigned vr, VariableType type);
+/* The getters and setters run for every value of every FMI call: the value-reference lookup, the
+   getters and the setting of a finite input are inline here (the entry points call them in their
+   loops), everything that fails or checks a parameter is in instance.c. */
+
+/* NULL after logging why: vr is not a variable of this model, or not of this type */
+const VariableInfo *instance_lookup_failed(Instance *in, const char *function, unsigned vr, VariableType type);
+
+static inline const VariableInfo *instance_lookup(Instance *in, const char *function, unsigned vr, VariableType type)
+{
+    if (vr >= N_VARIABLES || VARIABLES[vr].type != type)
+        return instance_lookup_failed(in, function, vr, type);
+    return &VARIABLES[vr];
+}
+
 /* NULL arrays for n > 0 values are refused */
 Status instance_arrays(Instance *in, const char *function, size_t n, const void *vr, const void *value);
-double instance_get_real(Instance *in, const VariableInfo *v);
-ModelBoolean instance_get_boolean(const Instance *in, const VariableInfo *v);
-const char *instance_get_string(const Instance *in, const VariableInfo *v);
-Status instance_set_real(Instance *in, const char *function, const VariableInfo *v, double value);
+
+/* the value of v in the instance: its input, output or parameter */
+static inline char *instance_field(const Instance *in, const VariableInfo *v)
+{
+    const char *base = v->causality == CAUSALITY_INPUT ? (const char *)&in->now.inputs
+                       : v->causality == CAUSALITY_OUTPUT ? (const char *)&in->outputs
+                       : (const char *)&in->now.parameters;
+    return (char *)base + v->offset;
+}
+
+#if N_STATES > 0
+/* the derivative of a continuous state (Model Exchange), computed on request */
+double instance_derivative(Instance *in, const VariableInfo *v);
+#endif
+
+static inline double instance_get_real(Instance *in, const VariableInfo *v)
+{
+#if N_STATES > 0
+    if (v->causality == CAUSALITY_LOCAL)
+        return instance_derivative(in, v);
+#endif
+    return *(const double *)instance_field(in, v);
+}
+
+static inline ModelBoolean instance_get_boolean(const Instance *in, const VariableInfo *v)
+{
+    return *(const ModelBoolean *)instance_field(in, v);
+}
+
+static inline const char *instance_get_string(const Instance *in, const VariableInfo *v)
+{
+    return *(const char *const *)instance_field(in, v);
+}
+
+/* instance_set_real for all that is not a finite input: refusals, parameters and their bounds */
+Status instance_set_real_checked(Instance *in, const char *function, const VariableInfo *v, double value);
+
+static inline Status instance_set_real(Instance *in, const char *function, const VariableInfo *v, double value)
+{
+    if (v->causality == CAUSALITY_INPUT && isfinite(value)) {
+        *(double *)instance_field(in, v) = value;
+        return STATUS_OK;
+    }
+    return instance_set_real_checked(in, function, v, value);
+}
+
 Status instance_set_boolean(Instance *in, const char *function, const VariableInfo *v, int value);
 Status instance_set_string(Instance *in, const char *function, const VariableInfo *v, const char *value);
 /* a getter in initialisation mode: the outputs of a model that defines MODEL_OUTPUTS_IN_INITIALIZATION
