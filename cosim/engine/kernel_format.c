@@ -85,8 +85,11 @@ static int fast_digits(uint64_t m, int shift, int e2, uint64_t *digits, int *exp
     int g = e2 >= 0 ? (e2 * 78913) >> 18 : -((-e2 * 78913 + (1 << 18) - 1) >> 18);
     int p = DIGITS - 1 - g;
     if (p < 0 || p > 38 || shift < 1 || shift > 127) return 0;
-    uint64_t ten_high = 0, ten_low = POWERS_OF_TEN[p];        /* 10^p, 128 bits */
-    if (p > 19) multiply_64(POWERS_OF_TEN[19], POWERS_OF_TEN[p - 19], &ten_high, &ten_low);
+    uint64_t ten_high = 0, ten_low;                            /* 10^p, 128 bits */
+    if (p <= 19)
+        ten_low = POWERS_OF_TEN[p];
+    else
+        multiply_64(POWERS_OF_TEN[19], POWERS_OF_TEN[p - 19], &ten_high, &ten_low);
     uint64_t w[4], high_low, high_high;                        /* w = m 10^p < 2^181; w[3] = 0 */
     multiply_64(m, ten_low, &w[1], &w[0]);
     multiply_64(m, ten_high, &high_high, &high_low);
