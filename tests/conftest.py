@@ -29,6 +29,16 @@ def built_once(folder, build, name="built"):
     return {key: Path(path) for key, path in json.loads(done.read_text()).items()}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_blas_thread():
+    """The suite's matrices are small (26 x 26 at most): BLAS threads would only wait on each other and
+    on the other workers' (analyze() itself runs on one, cosim/linear/report.py)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 @pytest.fixture(scope="session")
 def fmu_root(tmp_path_factory):
     """The --fmu-dir of the run: the FMUs of each runtime in its subfolder (native/, python/), the

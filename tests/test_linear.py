@@ -9,7 +9,6 @@ import control as ct
 import numpy as np
 import pytest
 from scipy import optimize
-from threadpoolctl import threadpool_limits
 
 from cli_runner import markdown_tables, run_cli
 from wmr_ismc.controller.kinematic import filter_sigmas
@@ -22,14 +21,6 @@ from wmr_ismc.cosim.linear.figures import crossover_branch
 from wmr_ismc.cosim.linear.report import fmt
 from wmr_ismc.cosim.linear.sampled import sampled
 from wmr_ismc.fmu_src import native_build
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_blas_thread():
-    """BLAS on one thread, as analyze() runs: the matrices are at most 26 x 26, and on a loaded machine the
-    threads' waiting for each other made the frequency checks' simulations of the linear loop 3x slower."""
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
 
 
 @pytest.fixture(scope="module")
