@@ -707,7 +707,7 @@ def test_a_sweep_with_a_hanging_case_and_a_killed_worker_completes_like_a_clean_
     clean = sweep.parse_spec(SWEEP_WITH_A_HANG.replace(f", {HANGS!r}", ""), name="clean")
     # the pythonfmu FMUs: the slow case is slow enough to be killed in the middle only with them
     fmu_dir, runtime = Path(fmu_paths["controller"]).parent.parent, "python"
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as cluster, Client(cluster) as client:
         before = _sweep_files_on(client)
         result = {}
         runner = threading.Thread(target=lambda: result.update(sweep.run(

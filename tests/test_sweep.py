@@ -182,7 +182,7 @@ def test_local_cluster_records_a_failing_case_resumes_and_is_reproducible(fmu_pa
     base = BASE.replace(stop_time=1.0)
     failing = _spec(WITH_A_FAILING_CASE, name="failing")
     monte_carlo = _spec(MONTE_CARLO, name="mc")
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as cluster, Client(cluster) as client:
         summary = sweep.run(base, failing, out=tmp_path / "f", fmu_dir=fmu_dir, client=client, progress=False)
         rows, _ = sweep.read_rows(tmp_path / "f" / "sweep.csv")
         assert [r["status"] for r in rows] == ["ok", "ok", "error", "error"]

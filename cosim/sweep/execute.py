@@ -56,7 +56,8 @@ def client_for(workers=None, scheduler=None):
     n = os.cpu_count() if workers is None else workers
     if not is_int(n) or n < 1:
         raise ValueError(f"workers must be a positive whole number, got {workers!r}")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    # the scheduler's HTTP server on a free port: None would still take 8787 and warn beside another cluster
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.WARNING) as cluster, \
             Client(cluster) as client:
         yield client
