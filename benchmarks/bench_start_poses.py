@@ -15,6 +15,16 @@ runs). A case is settled when the position error is below 1 cm for every recorde
 ``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
 a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
 Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
+
+Issue 18's floors, as measured in docs/derivation.md (section 8's table):
+
+    python benchmarks/bench_start_poses.py --law damped        # the 200 starts, paper-circle's damped gains
+    python benchmarks/bench_start_poses.py --scenario figure-eight --random 40 --box 3.5 --stop 60 --settled-by 40
+    python benchmarks/bench_start_poses.py --scenario line --random 40 --box 3.5 --stop 60 --settled-by 40
+
+The last two are "from any start with the gains `tune` gives them": 40 starts drawn from seed 10 in
+the 7 m box around the origin, each settled when within 1 cm for every t >= 40 s of a 60 s run, with
+the scenario's gains (on figure-eight and line the closed-form choice, which `tune` keeps).
 """
 
 import argparse
