@@ -2,6 +2,7 @@
 
 Run: nice -n 10 python benchmarks/search_damped_gains.py [--scenario paper-circle] [--margin 0.05]
      [--stop 20] [--late-error 0.001] [--popsize 8] [--maxiter 14] [--seed 2] [--polish 80]
+     [--start X Y THETA ... --settled-by S --start-stop T]
 
 Searches (sigma1, beta1, sigma3, beta2, sigma2) of the damped law (k1-k3 from (19)) by
 scipy's differential evolution, then a Nelder-Mead polish from its best, each candidate run in
@@ -18,7 +19,10 @@ paper-circle"):
 
 with room3 = (1 - m) w_max - w_d_max and room5 = (1 - m) a_w - a_wd_max - 7 v_d_max - 3 sigma1 - w_d_max.
 The score is the settle time within 1 cm among runs whose late error (the last quarter of
-``--stop``) is at most ``--late-error``; the others score 50 s + their late error. Prints the
+``--stop``) is at most ``--late-error``; the others score 50 s + their late error. With ``--start``
+(repeated) a point that settles from the scenario's start must also settle within 1 cm by
+``--settled-by`` from each of those starts (runs of ``--start-stop``), or it scores 50 s + its settle
+time: the search then keeps far starts (e.g. the slowest of the start-poses grid). Prints the
 best of each generation, the polished best, its (25) margin and its settle time over 40 s.
 It is slow (about 1000 runs); `wmr-cosim tune` is the everyday rule, and its region check
 (`--region grid`) is how to check what this finds keeps the start poses.
@@ -43,8 +47,9 @@ UNSETTLED = 50.0  # s: added to the late error of a run that does not settle
 class Score:
     """The score of a point of the search (picklable for the process pool)."""
 
-    def __init__(self, problem, late_error):
+    def __init__(self, problem, late_error, starts=(), settled_by=math.inf, start_stop=60.0):
         self.problem, self.late_error = problem, late_error
+        self.starts, self.settled_by, self.start_stop = starts, settled_by, start_stop
 
     def gains(self, x):
         """(k1, k2, k3, (beta1, beta2)) of the point x (the fractions of the module's docstring)."""
@@ -64,9 +69,14 @@ class Score:
         if not self.problem.passes(k1, k2, k3, rates):
             return INFEASIBLE
         c = search.evaluate(self.problem, (k1, k2, k3, rates))
-        if math.isfinite(c.settle_time) and c.late_error <= self.late_error:
-            return c.settle_time
-        return UNSETTLED + (c.late_error if math.isfinite(c.late_error) else UNSETTLED)
+        if not (math.isfinite(c.settle_time) and c.late_error <= self.late_error):
+            return UNSETTLED + (c.late_error if math.isfinite(c.late_error) else UNSETTLED)
+        sc = self.problem.scenario.replace(controller=c.gains, stop_time=self.start_stop)
+        for x0, y0, theta0 in self.starts:
+            run = search.simulate(sc.replace(plant={"initial.x": x0, "initial.y": y0, "initial.theta": theta0}))
+            if run is None or not run["settle_time_1cm_s"] <= self.settled_by:  # NaN: never settled
+                return UNSETTLED + c.settle_time
+        return c.settle_time
 
 
 def show(score, x, label):
@@ -85,9 +95,14 @@ def main():
     parser.add_argument("--maxiter", type=int, default=14)
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--polish", type=int, default=80, help="Nelder-Mead evaluations after the evolution")
+    parser.add_argument("--start", type=float, nargs=3, action="append", default=[], metavar=("X", "Y", "THETA"),
+                        help="a start pose that must settle too (repeat for several)")
+    parser.add_argument("--settled-by", type=float, default=30.0, help="from each --start: within 1 cm by (s)")
+    parser.add_argument("--start-stop", type=float, default=40.0, help="run length from each --start (s)")
     args = parser.parse_args()
     sc = scenario.load(args.scenario).replace(controller={"law": "damped"}, stop_time=args.stop)
-    score = Score(search.Problem(sc, args.margin), args.late_error)
+    score = Score(search.Problem(sc, args.margin), args.late_error, tuple(map(tuple, args.start)), args.settled_by,
+                  args.start_stop)
     with multiprocessing.Pool(2) as pool:
         result = differential_evolution(score, BOUNDS, popsize=args.popsize, maxiter=args.maxiter, tol=0,
                                         seed=args.seed, workers=pool.map, updating="deferred", polish=False,

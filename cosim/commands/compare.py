@@ -6,10 +6,10 @@ scenario's controller without the auxiliary anti-saturation system, without the 
 and the Kanayama + computed-torque baseline, they put side by side the default law with the gains a
 scenario without gains gets (``damped``, the closed-form choice for its reference), the printed law
 with the paper's gains (``printed``) and the default law with the gains the scenario sets for it
-(``tuned-damped``: by ``wmr-cosim tune``, paper-circle's by benchmarks/search_damped_gains.py). A
-variant is a name, a description and the controller parameters it sets on top of the scenario's (a
-dict, or a function of the scenario returning one); the table, the n/a cells and the notes on
-variants that coincide follow from the runs, whatever the variants are.
+(``tuned-damped``, by ``wmr-cosim tune``). A variant is a name, a description and the controller
+parameters it sets on top of the scenario's (a dict, or a function of the scenario returning one); the
+table, the n/a cells and the notes on variants that coincide follow from the runs, whatever the
+variants are.
 """
 
 import dataclasses
@@ -65,8 +65,8 @@ VARIANTS = (
                       "(controller/gains.py)", chosen_damped),
     Variant("printed", "the printed law with the paper's gains k1 = 0.9, k2 = 5/3 (0.2 printed), k3 = 1.4",
             {"law": "paper", **PAPER_GAINS}),
-    Variant("tuned-damped", "the default law with the gains the scenario sets for it (tuned: by wmr-cosim tune or a "
-                            "wider search; the closed-form choice where it sets none)", {"law": "damped"}),
+    Variant("tuned-damped", "the default law with the gains the scenario sets for it (chosen by wmr-cosim tune; "
+                            "the closed-form choice where it sets none)", {"law": "damped"}),
 )
 
 
