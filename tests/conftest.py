@@ -8,22 +8,27 @@ from pathlib import Path
 import pytest
 
 
+try:
+    import fcntl  # the xdist workers share their builds under a file lock (POSIX)
+except ImportError:
+    fcntl = None
+
+
 def _run_folder(tmp_path_factory):
     """The folder every process of this test run shares: the session's own, or under pytest-xdist the
-    run's, which holds each worker's session folder."""
+    run's, which holds each worker's session folder (without file locks, each worker keeps its own)."""
     base = tmp_path_factory.getbasetemp()
-    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") and fcntl is not None else base
 
 
 def built_once(folder, build, name="built"):
     """``build(folder)``'s paths, built by the first process of the run that asks for ``name``; the
     others wait for it and reuse them (under pytest-xdist every worker has its own session fixtures)."""
-    import fcntl  # only the xdist workers of one POSIX machine share a folder
-
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / f"{name}.json"
     with open(folder / f"{name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
         if not done.is_file():
             done.write_text(json.dumps({key: str(path) for key, path in build(folder).items()}))
     return {key: Path(path) for key, path in json.loads(done.read_text()).items()}
