@@ -96,4 +96,10 @@ def test_info_and_validate(fmu_paths, tmp_path):
     done = run_cli("validate", str(fmu_paths["plant"]), str(broken), cwd=tmp_path)
     assert done.returncode == 1
     assert f"{broken}:" in done.stdout and "problem" in done.stdout
+    # info on a file that is not an FMU or not there: the reason in one line, no traceback
+    truncated = tmp_path / "truncated.fmu"
+    truncated.write_bytes(Path(fmu_paths["plant"]).read_bytes()[:100])
+    for path, reason in ((truncated, "is not an FMU: an FMU is a zip archive"), (tmp_path / "gone.fmu", "no such file")):
+        done = run_cli("info", str(path), cwd=tmp_path)
+        assert done.returncode == 1 and reason in done.stderr and "Traceback" not in done.stderr, done.stderr
 

@@ -1,14 +1,28 @@
 """``wmr-cosim info FMU`` and ``wmr-cosim validate FMU...``, after fmpy's own ``fmpy info``/``validate``."""
 
 import logging
+import os
 
 log = logging.getLogger(__name__)
 
 
 def info(fmu, causalities=("input", "output", "parameter")):
-    """The model information and the variables of ``fmu`` as text (fmpy's ``fmu_info``)."""
+    """The model information and the variables of ``fmu`` as text (fmpy's ``fmu_info``).
+
+    Raises
+    ------
+    ValueError
+        If ``fmu`` is missing or not a zip archive (an FMU is one); ``validate`` says more about a file that is.
+    """
+    import zipfile
+
     from fmpy.util import fmu_info
 
+    if not os.path.isfile(fmu):
+        raise ValueError(f"{fmu}: no such file")
+    if not zipfile.is_zipfile(fmu):
+        raise ValueError(f"{fmu} is not an FMU: an FMU is a zip archive and this file is not one (truncated or "
+                         "another kind of file?); rebuild it with `wmr-cosim build` or check the path")
     return fmu_info(str(fmu), causalities=list(causalities))
 
 
