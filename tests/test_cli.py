@@ -68,6 +68,8 @@ def test_compare_writes_a_run_per_variant_overlays_and_a_table(fmu_paths, tmp_pa
                    cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     text = (out / "comparison.md").read_text()
+    runtime = json.loads((out / "damped" / "summary.json").read_text())["runtime"]
+    assert f"Engine fmpy, {runtime} FMUs (FMI 2.0)," in text  # what ran, the FMI version included
     (rows,) = cli_runner.markdown_tables(text)
     header, body = rows[0], {row[0]: dict(zip(rows[0], row)) for row in rows[2:]}
     assert list(body) == [variant.name for variant in compare.VARIANTS]

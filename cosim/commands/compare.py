@@ -158,11 +158,18 @@ def table(summaries):
     return "\n".join(lines)
 
 
+def _fmus(summary):
+    """', native FMUs (FMI 3.0)' for a run through FMUs (summary.json's runtime and fmi), '' in process."""
+    if not summary.get("runtime"):
+        return ""
+    return f", {summary['runtime']} FMUs (FMI {summary.get('fmi', 2)}.0)"
+
+
 def report(summaries, variants, runs, settings):
     """comparison.md: the table, what n/a means, what each variant is, and why variants coincide."""
     first = next(iter(summaries.values()))
     lines = [f"# Comparison on `{first['scenario']}`", "",
-             f"Engine {first['engine']}{', ' + first['runtime'] + ' FMUs' if first.get('runtime') else ''}, "
+             f"Engine {first['engine']}{_fmus(first)}, "
              f"step {first['step_s']:g} s, stop {first['stop_time_s']:g} s. Late = the last quarter of the run; "
              f"settled = within {100 * metrics.SETTLE_BAND:g} cm from then on; torque excess = the integral of "
              "\\|tau commanded - tau applied\\|. Definitions: `cosim/records/metrics.py`.", "", table(summaries), ""]
