@@ -27,6 +27,7 @@ planner supplies them sample by sample (the heading given, at rest too). Standar
 this runs in the FMU step.
 """
 
+import os
 from bisect import bisect_right
 from math import atan2, cos, hypot, isfinite, sin
 
@@ -468,7 +469,10 @@ def read_csv(path, time_scale, stop_radius=DEFAULTS["trajectory.stop_radius"]):
                 xs.append(row[1])
                 ys.append(row[2])
     except OSError as error:
-        raise ValueError(f"cannot read trajectory file {path!r}: {error.strerror}") from None
+        where = os.path.abspath(path)
+        raise ValueError(f"cannot read trajectory file {path!r}{'' if where == path else f' ({where})'}: "
+                         f"{error.strerror}; a relative trajectory.file of a scenario file is read from that file's "
+                         "folder: put the CSV there or give its absolute path") from None
     return Sampled(ts, xs, ys, time_scale, stop_radius, source=str(path))
 
 

@@ -1,6 +1,7 @@
 """Reference trajectories: closed forms, finite differences, the CSV reader's header rule and errors."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -73,8 +74,12 @@ def test_bad_trajectory_files_are_clear_errors(tmp_path, text, time_scale, messa
 
 
 def test_missing_trajectory_file():
-    with pytest.raises(ValueError, match="cannot read trajectory file"):
+    with pytest.raises(ValueError, match="cannot read trajectory file") as refused:
         trajectories.read_csv("/nonexistent/trajectory.csv", time_scale=2.0)
+    assert "No such file" in str(refused.value) and "give its absolute path" in str(refused.value)
+    with pytest.raises(ValueError, match="cannot read trajectory file") as refused:
+        trajectories.read_csv("nowhere.csv", time_scale=2.0)  # relative: the folder it was looked for in
+    assert f"({os.path.abspath('nowhere.csv')})" in str(refused.value)
 
 
 CIRCLE = [(t / 10, 2 * math.cos(0.03 * t), 2 * math.sin(0.03 * t)) for t in range(201)]  # 20 s, 0.6 m/s

@@ -65,6 +65,17 @@ def test_selection_prefers_the_fastest_acceptable_run_then_the_smallest_late_err
     assert search.best([never, search.Candidate(5, 1, 1, late_error=0.02)], late_error_max=0.005) is never
 
 
+def test_the_table_says_never_for_a_run_that_did_not_settle_and_leaves_a_diverged_runs_metrics_blank():
+    diverged = search.Candidate(0.9, 5 / 3, 1.4, smallest_margin=0.1, slowest_mode=complex(-0.0173, 1.32))
+    settled = search.Candidate(0.9, 1.429, 0.6977, smallest_margin=0.05, slowest_mode=complex(-0.0315, 1.34),
+                               settle_time=13.3, late_error=0.003945, tau_max=0.7)
+    rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ")[1:] for line in
+            search.table(diverged, settled).splitlines()[2:]}
+    assert rows["settle within 1 cm (s)"] == ["never", "13.3 |"]
+    assert rows["max \\|tau applied\\| (N m)"] == ["-", "0.7 |"]
+    assert rows["late position error (mm)"] == ["-", "3.945 |"]
+
+
 @pytest.mark.parametrize("name", scenario.builtin_names())
 def test_a_written_scenario_reads_back_equal(name, tmp_path):
     sc = scenario.load(name).replace(controller={"damped.k1": 3.3, "trajectory.fit_time_scale": 1.5})

@@ -40,8 +40,8 @@ def render(v, floors):
     floor_text = (f"(PM >= {fmt(floors['pm_deg'])} deg, Ms <= {fmt(floors['ms'])})")
     if v["stable"]:
         weak = ", ".join(v["weak_channels"])
-        lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: max abs z is "
-                 f"{fmt(v['distance_from_one'])} below 1); the margins at the plant input (as wired, discrete) "
+        lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: its largest pole "
+                 f"magnitude |z| is {fmt(v['distance_from_one'])} below the stability limit 1); the margins at the plant input (as wired, discrete) "
                  + ("meet the floors " if v["meets_floors"] else f"are below the floors on channel {weak} ")
                  + floor_text + ".", "", "| channel | PM (deg) | GM up | GM down | Ms |", "|---|---|---|---|---|"]
         lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]

@@ -372,10 +372,11 @@ class _Evaluate:
         return evaluate(self.problem, gains, self.runner)
 
 
-def format_value(x, digits=4):
+def format_value(x, digits=4, missing="-"):
+    """A table cell; ``missing`` for NaN (a run that never settled, or one that diverged and has no metric)."""
     if isinstance(x, complex):
         return f"{x.real:.3g} {'+-' if x.imag else ''}{abs(x.imag):.3g}j" if x.imag else f"{x.real:.3g}"
-    return "never" if isinstance(x, float) and math.isnan(x) else f"{x:.{digits}g}"
+    return missing if isinstance(x, float) and math.isnan(x) else f"{x:.{digits}g}"
 
 
 def table(before, after):
@@ -389,5 +390,7 @@ def table(before, after):
              ("max \\|tau applied\\| (N m)", before.tau_max, after.tau_max),
              ("smallest (25) margin (of its bound)", before.smallest_margin, after.smallest_margin)]
     lines = ["| | before | after |", "|---|---|---|"]
-    lines += [f"| {name} | {format_value(a)} | {format_value(b)} |" for name, a, b in rows]
+    missing = {"settle within 1 cm (s)": "never"}  # NaN elsewhere: the run diverged, there is no number
+    lines += [f"| {name} | {format_value(a, missing=missing.get(name, '-'))} | "
+              f"{format_value(b, missing=missing.get(name, '-'))} |" for name, a, b in rows]
     return "\n".join(lines)
