@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-
 try:
     import fcntl  # the xdist workers share their builds under a file lock (POSIX)
 except ImportError:
