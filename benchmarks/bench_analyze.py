@@ -5,8 +5,8 @@ Run: python benchmarks/bench_analyze.py --before DIR [--scenario NAME] [--fmu-di
 ``DIR`` is a source tree of the version to compare with (the repository's top-level folders
 controller/, plant/, cosim/, fmu_src/), e.g. ``git archive <commit> | tar -x -C DIR``. Each run is
 a fresh process (``python -m wmr_ismc.cosim.cli analyze``, the native FMUs, built before timing);
-the other tree is put first on the import path under the name wmr_ismc through a folder of
-symbolic links. The variants alternate (before, after, before, after, ...) so that both see the
+the other tree is put first on the import path under the name wmr_ismc
+(:func:`other_version.importable`). The variants alternate (before, after, before, after, ...) so that both see the
 same load; the load average is printed at each run.
 """
 
@@ -18,20 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from other_version import importable
+
 from wmr_ismc.cosim.engine.runners import FMU_DIR, ensure_fmus
-
-PACKAGES = ("controller", "plant", "cosim", "fmu_src")
-
-
-def shim(tree, folder):
-    """A folder whose wmr_ismc/ links to the packages of ``tree``: put first on PYTHONPATH, it imports that tree."""
-    package = Path(folder) / "wmr_ismc"
-    package.mkdir(parents=True)
-    for name in PACKAGES:
-        if not (Path(tree) / name).is_dir():
-            raise SystemExit(f"{tree} has no {name}/: pass the top of a source tree of this repository")
-        (package / name).symlink_to(Path(tree).resolve() / name)
-    return str(folder)
 
 
 def run(path, scenario, quick, fmu_dir, out):
@@ -56,7 +45,7 @@ def main():
     ensure_fmus(args.fmu_dir, "native")  # a build must not be timed
     times = {}
     with tempfile.TemporaryDirectory(prefix="wmr-bench-analyze-") as tmp:
-        before = shim(args.before, Path(tmp) / "shim")
+        before = importable(args.before, Path(tmp) / "before")
         for mode, quick in (("full", False), ("--quick", True)):
             for k in range(args.repeat):
                 for variant, path in (("before", before), ("after", None)):

@@ -2,8 +2,8 @@
 
 Run: python benchmarks/bench_versions.py [--base REV] [--rounds N] [--repeat N]
 
-The base revision (default ``main``) is taken from git (``git archive``) into a temporary
-folder and imported from there (``PYTHONPATH``); this tree is the installed package. Each
+The base revision (default ``main``) is taken from git into a temporary folder and imported
+from there (:mod:`other_version`, ``PYTHONPATH``); this tree is the installed package. Each
 round measures the base, then this tree, each in a fresh process that builds its own FMUs and
 compiles its own stepping kernel (cached by source hash), so both versions run on this machine
 under the same load, one after the other; the minimum over the rounds (each the best of
@@ -23,11 +23,10 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from other_version import ROOT, from_git, importable
 
 # run in a fresh process of each version: argv = FMU folder, repeat; prints the rows as JSON
 MEASURE = r"""
@@ -58,19 +57,6 @@ with tempfile.TemporaryDirectory() as tmp:
 """
 
 
-def base_tree(rev, folder):
-    """``rev`` of this repository unpacked as an importable ``wmr_ismc`` in ``folder``; the commit."""
-    commit = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, capture_output=True, text=True,
-                            check=True).stdout.strip()
-    Path(folder).mkdir(parents=True, exist_ok=True)
-    archive = Path(folder) / "base.tar"
-    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(Path(folder) / "wmr_ismc", filter="data")
-    archive.unlink()
-    return commit
-
-
 def measure(env, fmu_dir, repeat):
     out = subprocess.run([sys.executable, "-c", MEASURE, str(fmu_dir), str(repeat)], env={**os.environ, **env},
                          capture_output=True, text=True, check=True, cwd=fmu_dir.parent).stdout  # tmp: no wmr_ismc
@@ -84,10 +70,10 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="wmr-bench-versions-") as tmp:
-        base = Path(tmp) / "base"  # on the base's PYTHONPATH only (the processes run in tmp)
-        commit = base_tree(args.base, base)
+        tree, commit = from_git(args.base, Path(tmp) / "base")
+        base = importable(tree, Path(tmp) / "base-path")  # on the base's PYTHONPATH only (the processes run in tmp)
         label = commit if commit.startswith(args.base) else f"{args.base} ({commit})"
-        versions = {label: ({"PYTHONPATH": str(base)}, Path(tmp) / "fmus-base", base),
+        versions = {label: ({"PYTHONPATH": base}, Path(tmp) / "fmus-base", tree),
                     "this tree": ({}, Path(tmp) / "fmus-this", ROOT)}
         best, loads = {}, [os.getloadavg()[0]]
         for _ in range(args.rounds):
