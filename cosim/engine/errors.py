@@ -1,7 +1,8 @@
 """What a run can fail with: each error names the component, the variable or the file.
 
 :class:`RunError` is any run that stopped early; :class:`FmuError` an FMU call that failed
-(or an FMU file refused before t = 0); :class:`WiringError` a system that cannot be simulated
+(or an FMU file refused before t = 0); :class:`TerminationRequested` an FMI 3.0 FMU that asked to
+end the simulation; :class:`WiringError` a system that cannot be simulated
 as wired; :class:`SspError` an SSP file that cannot be read safely.
 """
 
@@ -43,6 +44,21 @@ class FmuError(RunError):
         else:
             label = "no instance" if status is None else STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
             text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
+        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
+        super().__init__(text, time)
+        self.component, self.messages = component, list(messages)
+
+
+class TerminationRequested(RunError):
+    """An FMI 3.0 FMU set ``terminateSimulation`` in its step from ``time``: the run ended there.
+
+    The rows up to ``time`` were passed on; the master then called ``fmi3Terminate`` on every instance,
+    as the standard asks. ``component`` and ``messages`` are those of the FMU that asked.
+    """
+
+    def __init__(self, component, time, messages):
+        text = (f"FMU {component!r} asked to end the simulation in its step from t = {time:.6g} s (fmi3DoStep set "
+                f"terminateSimulation): the run ends there, the rows up to t = {time:.6g} s are kept")
         text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
         super().__init__(text, time)
         self.component, self.messages = component, list(messages)

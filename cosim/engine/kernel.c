@@ -24,7 +24,7 @@ enum { TYPE_REAL = 0, TYPE_INTEGER = 1, TYPE_BOOLEAN = 2 };    /* KernelOp.type 
 enum { OP_GET = 0, OP_SET = 1, OP_STEP = 2, OP_ADD = 3 };      /* KernelOp.kind */
 /* KernelStop.reason */
 enum { STOP_CHUNK = 0, STOP_DONE = 1, STOP_STATUS = 2, STOP_NON_FINITE = 3, STOP_RECORD_STATUS = 4,
-       STOP_RECORD_NON_FINITE = 5, STOP_BAD_PLAN = 6 };
+       STOP_RECORD_NON_FINITE = 5, STOP_BAD_PLAN = 6, STOP_TERMINATION = 7 };
 
 typedef struct {
     fmi2DoStepTYPE *do_step;
@@ -89,16 +89,21 @@ typedef struct {
 
 /* -- FMI shims: the only version-specific code ------------------------------------------------ */
 
-static int32_t component_step(const KernelComponent *c, double t, double h)
+/* *terminate: the FMU asked to end the simulation (FMI 3.0's terminateSimulation; FMI 2.0 has none) */
+static int32_t component_step(const KernelComponent *c, double t, double h, int32_t *terminate)
 {
     switch (c->version) {
     case KERNEL_FMI2: return (int32_t)c->calls.fmi2.do_step(c->instance, t, h, fmi2True);
     case KERNEL_FMI3: {
-        /* what fmi3DoStep reports back: the master ignores it, as its Python loop does */
-        fmi3Boolean event_handling_needed, terminate_simulation, early_return;
+        /* the instances are made with earlyReturnAllowed = false and the master handles no events:
+           of what fmi3DoStep reports back only terminateSimulation matters */
+        fmi3Boolean event_handling_needed, terminate_simulation = fmi3False, early_return;
         fmi3Float64 last_successful_time;
-        return (int32_t)c->calls.fmi3.do_step(c->instance, t, h, fmi3True, &event_handling_needed,
-                                              &terminate_simulation, &early_return, &last_successful_time);
+        const int32_t status = (int32_t)c->calls.fmi3.do_step(c->instance, t, h, fmi3True, &event_handling_needed,
+                                                              &terminate_simulation, &early_return,
+                                                              &last_successful_time);
+        *terminate = terminate_simulation ? 1 : 0;
+        return status;
     }
     default: return fmi2Fatal;
     }
@@ -222,10 +227,13 @@ static int32_t step_all(const KernelComponent *components, const KernelOp *ops, 
             status = component_set(c, op->type, op->vr, op->n, op->values);
             if (status > fmi2Warning) return stop_at(stop, k, STOP_STATUS, j, status, 0);
             break;
-        case OP_STEP:
-            status = component_step(c, t, h);
+        case OP_STEP: {
+            int32_t terminate = 0;
+            status = component_step(c, t, h, &terminate);
             if (status > fmi2Warning) return stop_at(stop, k, STOP_STATUS, j, status, 0);
+            if (terminate) return stop_at(stop, k, STOP_TERMINATION, j, status, 0);
             break;
+        }
         case OP_ADD:
             for (size_t i = 0; i < op->n; i++) ((double *)op->values)[op->index[i]] += samples[op->offset + i];
             break;

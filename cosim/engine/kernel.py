@@ -40,6 +40,7 @@ import numpy as np
 
 from wmr_ismc.fmu_src import native_build
 
+from .errors import TerminationRequested
 from .plan import record_points
 
 log = logging.getLogger(__name__)
@@ -53,7 +54,7 @@ FMI_VERSIONS = {"2.0": 2, "3.0": 3}  # the versions the kernel steps: fmiVersion
 # the value types of each version (fmi_api.FMI2.types, FMI3.types) as KernelOp.type
 TYPES = {"Real": 0, "Integer": 1, "Boolean": 2, "Float64": 0, "Int32": 1}
 KINDS = {"get": 0, "set": 1, "step": 2, "add": 3}
-CHUNK, DONE, STATUS, NON_FINITE, RECORD_STATUS, RECORD_NON_FINITE, BAD_PLAN = range(7)
+CHUNK, DONE, STATUS, NON_FINITE, RECORD_STATUS, RECORD_NON_FINITE, BAD_PLAN, TERMINATION = range(8)
 
 
 class Calls(ctypes.Structure):
@@ -286,6 +287,9 @@ def _raise(reason, stop, plan, recorder, rows, t):
         op.instance.fail(what, stop.status, t)
     if reason == NON_FINITE:
         raise plan[stop.op].group.non_finite_error(t)
+    if reason == TERMINATION:
+        instance = plan[stop.op].instance
+        raise TerminationRequested(instance.name, t, instance.messages)
     if reason == RECORD_STATUS:
         instance, getter = recorder.calls[stop.op][:2]
         instance.fail(getter, stop.status, t)

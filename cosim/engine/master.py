@@ -47,14 +47,15 @@ from fmpy.fmi2 import fmi2ValueReference
 from wmr_ismc.fmu_src.ssp import with_reference
 
 from . import kernel, plan
-from .errors import STATUS, FmuError, SspError, WiringError
+from .errors import STATUS, FmuError, SspError, TerminationRequested, WiringError
 from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
 from .fmi_api import api_of
 from .inprocess import RECORDED
 from .wiring import check_wiring, connect_by_name, controller_values
 
 # what callers of simulate() and run() pass in and catch
-__all__ = ["Connection", "FmuError", "SspError", "WiringError", "controller_values", "simulate", "run", "wmr_roles"]
+__all__ = ["Connection", "FmuError", "SspError", "TerminationRequested", "WiringError", "controller_values", "simulate",
+           "run", "wmr_roles"]
 
 log = logging.getLogger(__name__)
 
@@ -175,6 +176,9 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
         Before anything is instantiated, for a system that cannot run as wired.
     FmuError
         When an FMU call fails; rows up to the failure have been passed to ``on_row`` and ``on_rows``.
+    TerminationRequested
+        When an FMI 3.0 FMU sets ``terminateSimulation`` in a step: the run ends at that step's start, whose
+        rows have been passed on, and every instance gets ``fmi3Terminate``.
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")

@@ -18,10 +18,11 @@ from typing import NamedTuple
 import numpy as np
 from fmpy.fmi2 import fmi2ValueReference
 
-from .errors import FmuError
+from .errors import FmuError, TerminationRequested
 from .fmi_api import REAL_TYPES
 
 NON_FINITE = 1000  # pseudo status of the finiteness check of the values an FMU returned
+TERMINATION = 1001  # pseudo status: an FMI 3.0 step set terminateSimulation
 
 
 class Group:
@@ -187,6 +188,8 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
             flag = inst.api.types["Boolean"][0](1)  # noSetFMUStatePriorToCurrentPoint
             ops.append((inst.slave.dll[inst.api.do_step], (inst.handle, t_c, h_c, flag, *inst.step_outputs[:-1]),
                         inst, inst.api.do_step))
+            if inst.step_outputs:
+                ops.append((_termination_check(inst.step_outputs[-1][1]), (), inst, "terminateSimulation"))
         elif op.kind == "set":
             ops.append((g.set, g.set_args, inst, g.setter))
         elif op.kind == "get":
@@ -216,6 +219,8 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
                 if status > 1:
                     if status == NON_FINITE:
                         raise what.non_finite_error(t)
+                    if status == TERMINATION:
+                        raise TerminationRequested(inst.name, t, inst.messages)
                     inst.fail(what, status, t)
             if k % report_every == 0:
                 if on_rows is not None and chunk:
@@ -228,6 +233,12 @@ def python_loop(plan, t0, h, steps, every, recorder, on_row, on_rows, progress):
             block, chunk = np.array(chunk), []
             on_rows(block)
     return time.perf_counter() - start
+
+
+def _termination_check(terminate_simulation):
+    def check():
+        return TERMINATION if terminate_simulation.value else 0
+    return check
 
 
 def _adder(values, terms):
