@@ -89,6 +89,28 @@ def test_lyapunov_rate_is_exactly_the_negative_quadratic_under_ideal_tracking(k1
         assert (v_next - v_now) / dt == pytest.approx(expected, abs=1e-5)
 
 
+def test_far_from_the_reference_the_pursuit_term_steers_to_the_mirrored_heading():
+    """docs/derivation.md section 11: with phi2 = 0 the sigma3 term of (13) vanishes where the robot heads
+    2 psi - theta_d (psi: world bearing of the reference), and where the reference moves away from the robot
+    that heading is stable: turned further left the law turns it right, and the other way round."""
+    sig = filter_sigmas(2.238, 0.5443, 0.1087, 2.625, 2.636)
+    vd, wd = 0.6, 0.3
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        x, y, xd, yd = rng.uniform(-3, 3, 4)
+        if math.hypot(xd - x, yd - y) < 1.0:
+            continue
+        psi = math.atan2(yd - y, xd - x)
+        thd = psi + rng.uniform(-1.4, 1.4)  # moving away: within 90 degrees of the line of sight
+        mirrored = 2 * psi - thd
+        commands = []
+        for turned in (0.0, 0.05, -0.05):
+            xe, ye, the = tracking_error(xd, yd, wrap_angle(thd), x, y, wrap_angle(mirrored + turned))
+            commands.append(kinematic_law_rates(xe, ye, the, 0, 0, vd, wd, 0, 0, 0.0, 0.0, *sig, 1.0, 1.0)[1])
+        assert commands[0] == pytest.approx(wd, abs=1e-12)
+        assert commands[1] < wd < commands[2]
+
+
 def test_ismc_law_gives_the_designed_sliding_dynamics_on_the_plant():
     """tau_c from the law, applied to the plant's own equations, gives s' = -lambda1 tanh(k s) - lambda2 s."""
     c, lam1, lam2, k = 7.0, 0.5, 20.0, 20.0
