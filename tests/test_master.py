@@ -2,18 +2,13 @@
 failures reported with a partial result, SSPs read safely, libcosim as a cross-check."""
 
 import glob
-import inspect
-import logging
 import math
-import re
-import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 
 from wmr_ismc.cosim.engine import inprocess
@@ -21,7 +16,6 @@ from wmr_ismc.cosim.engine import libcosim as libcosim_engine
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.records import csv_file as results
 from wmr_ismc.cosim.config import scenario
-from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.engine.master import Connection, FmuError, SspError, WiringError
 
 pytestmark = pytest.mark.fmu
@@ -157,57 +151,3 @@ def test_ssp_of_the_build_gives_components_connections_and_bindings(fmu_paths, t
     assert len(system.connections) == 9  # 7 measurements and 2 torques
     assert math.isclose(system.parameters["plant"]["initial.x"], 1.5)
     assert system.step == pytest.approx(0.001)
-
-
-# -- an FMI 3.0 FMU that asks to end the simulation ----------------------------------------------
-
-STOPPER_DESCRIPTION = """<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Stopper" instantiationToken="{5f1f4f6e-stopper}">
-  <CoSimulation modelIdentifier="Stopper" canHandleVariableCommunicationStepSize="true"/>
-  <ModelVariables>
-    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
-    <Float64 name="stop_at" valueReference="1" causality="parameter" variability="fixed" start="0.5"/>
-    <Float64 name="y" valueReference="2" causality="output" variability="continuous"/>
-  </ModelVariables>
-  <ModelStructure>
-    <Output valueReference="2"/>
-  </ModelStructure>
-</fmiModelDescription>
-"""
-
-
-@pytest.fixture(scope="module")
-def stopper_fmu(tmp_path_factory):
-    """tests/fmi3_stopper.c as an FMI 3.0 FMU: a stub returning fmi3Error for every function fmpy loads that it
-    does not define (fmpy binds them all)."""
-    folder = tmp_path_factory.mktemp("stopper")
-    source = (Path(__file__).with_name("fmi3_stopper.c")).read_text()
-    names = [name for name, _ in inspect.getmembers(FMU3Slave) if name.startswith("fmi3")]
-    stubs = [f"int {name}(void) {{ return 3; }}\n" for name in names if not re.search(rf"\b{name}\(", source)]
-    assert "fmi3DoStep" in names and len(stubs) < len(names)
-    (folder / "stopper.c").write_text(source + "".join(stubs))
-    binary = folder / "binaries" / "x86_64-linux" / "Stopper.so"
-    binary.parent.mkdir(parents=True)
-    subprocess.run([native_build.c_compiler(), "-std=c99", "-shared", "-fPIC", f"-I{native_build.NATIVE / 'include'}",
-                    str(folder / "stopper.c"), "-o", str(binary)], check=True)
-    path = folder / "Stopper.fmu"
-    with zipfile.ZipFile(path, "w") as archive:
-        archive.writestr("modelDescription.xml", STOPPER_DESCRIPTION)
-        archive.write(binary, "binaries/x86_64-linux/Stopper.so")
-    return path
-
-
-@pytest.mark.parametrize("loop", ("python", "kernel"))
-def test_an_fmi3_fmu_that_asks_to_terminate_ends_the_run_there_and_is_terminated(loop, stopper_fmu, caplog):
-    """terminateSimulation from fmi3DoStep: the run ends at that step's start with the rows up to it, the
-    master raises saying so, and calls fmi3Terminate (which the FMU logs with the time it reached)."""
-    rows = []
-    with caplog.at_level(logging.DEBUG, logger=master.log.name), \
-            pytest.raises(master.TerminationRequested, match="asked to end the simulation") as stopped:
-        master.simulate({"stopper": str(stopper_fmu)}, stop_time=1.0, step=0.1, record=["y"], loop=loop,
-                        parameters={"stopper": {"stop_at": 0.35}}, on_row=lambda t, values: rows.append((t, *values)))
-    # the step from 0.3 reaches 0.4 >= stop_at: the points 0, 0.1, 0.2, 0.3 were recorded, y = the FMU's time
-    assert stopped.value.component == "stopper" and stopped.value.time == pytest.approx(0.3, abs=1e-12)
-    assert [round(t, 9) for t, _ in rows] == [0.0, 0.1, 0.2, 0.3]
-    assert all(y == pytest.approx(t, abs=1e-12) for t, y in rows)
-    assert "fmi3Terminate at t = 0.4" in caplog.text

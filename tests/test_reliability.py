@@ -7,6 +7,7 @@ statuses); benchmarks/bench_reliability.py runs it at 10,000 sequences per FMU.
 """
 
 import json
+import logging
 import os
 import shutil
 import subprocess
@@ -327,7 +328,8 @@ FAULTY_XML = '''<?xml version="1.0" encoding="UTF-8"?>
 '''
 
 
-# the same FMU in FMI 3.0 (modes: 1 fmi3Error, 2 fmi3Discard, 3 NaN from fail_at on)
+# the same FMU in FMI 3.0 (modes: 1 fmi3Error, 2 fmi3Discard, 3 NaN, 4 terminateSimulation with fmi3OK, from
+# fail_at on); fmi3Terminate logs the time the FMU reached
 FAULTY3_C = r"""
 #include <math.h>
 #include <stdbool.h>
@@ -335,7 +337,7 @@ FAULTY3_C = r"""
 #include <stdlib.h>
 #include <string.h>
 typedef void (*log_t)(void *env, int status, const char *category, const char *message);
-typedef struct { double u, y, fail_at; int mode; log_t log; void *env; } instance_t;
+typedef struct { double u, y, fail_at, t; int mode; log_t log; void *env; } instance_t;
 
 const char *fmi3GetVersion(void) { return "3.0"; }
 void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, bool visible,
@@ -346,6 +348,12 @@ void *fmi3InstantiateCoSimulation(const char *name, const char *token, const cha
     return c;
 }
 void fmi3FreeInstance(void *c) { free(c); }
+int fmi3Terminate(instance_t *c) {
+    char text[64];
+    snprintf(text, sizeof text, "fmi3Terminate at t = %g", c->t);
+    c->log(c->env, 0, "logAll", text);
+    return 0;
+}
 int fmi3SetFloat64(instance_t *c, const unsigned *vr, size_t n, const double *v, size_t nv) {
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 0) c->u = v[i]; else if (vr[i] == 2) c->fail_at = v[i]; else return 3;
@@ -367,8 +375,11 @@ int fmi3GetInt32(instance_t *c, const unsigned *vr, size_t n, int *v, size_t nv)
 int fmi3DoStep(instance_t *c, double t, double h, bool no_prior, bool *event, bool *terminate, bool *early,
                double *last) {
     *event = *terminate = *early = false;
-    *last = t + h;
-    if (t >= c->fail_at - 1e-12) {
+    *last = c->t = t + h;
+    if (t >= c->fail_at - 1e-12 && c->mode == 4) {
+        *terminate = true;
+        c->y = c->u + t + h;
+    } else if (t >= c->fail_at - 1e-12) {
         if (c->mode == 1 || c->mode == 2) {
             char text[64];
             snprintf(text, sizeof text, "failing on purpose at t = %g", t);
@@ -465,6 +476,22 @@ def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_th
     assert rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(0.5)  # everything before the failure
     assert np.isfinite(rows).all()
     assert set(Path(tempfile.gettempdir()).glob("wmr-master-*")) <= before  # the extracted FMUs are removed
+
+
+@pytest.mark.parametrize("loop", ["kernel", "python"])
+def test_an_fmi3_fmu_that_asks_to_terminate_ends_the_run_there_and_is_terminated(faulty3_fmu, tmp_path, loop, caplog):
+    """terminateSimulation from fmi3DoStep (status OK): the run ends at that step's start with the rows up to it,
+    the master raises saying so and calls fmi3Terminate (which the FMU logs with the time it reached)."""
+    with caplog.at_level(logging.DEBUG, logger=master.log.name), \
+            pytest.raises(master.TerminationRequested, match="asked to end the simulation") as stopped:
+        _simulate_into_csv({"faulty": faulty3_fmu}, tmp_path / "results.csv",
+                           parameters={"faulty": {"u": 1.0, "mode": 4}}, record=["y"], loop=loop)
+    assert stopped.value.component == "faulty" and stopped.value.time == pytest.approx(0.5, abs=1e-12)
+    rows = np.loadtxt(tmp_path / "results.csv", delimiter=",", skiprows=1)
+    # the step from 0.5 (>= fail_at) asked: the points 0 .. 0.5 were recorded, y = u + t after each step
+    assert rows.shape == (51, 2) and rows[-1, 0] == pytest.approx(0.5)
+    assert rows[1:, 1] == pytest.approx(1.0 + rows[1:, 0], abs=1e-12)
+    assert "fmi3Terminate at t = 0.51" in caplog.text
 
 
 @pytest.mark.parametrize("loop", ["kernel", "python"])
