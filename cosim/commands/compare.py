@@ -24,7 +24,7 @@ from ..config import reference
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..records import csv_file as results
-from ..records import metrics, plots
+from ..records import metrics
 from . import common
 from . import run as run_command
 
@@ -143,6 +143,7 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
             override_constraints=override_constraints, plot=False, runtime=runtime, fmi=fmi, progress=progress,
             observer=chosen.controller["switch.observer"], aux=chosen.controller["switch.aux"])
         runs[variant.name] = results.read(out / variant.name / "results.csv")
+    from ..records import plots  # loads matplotlib: when a figure is drawn, not at every CLI start
     plots.plot_comparison(runs, out, tau_max=base.plant["limit.tau_max"])
     (out / "comparison.md").write_text(report(summaries, variants, runs, settings))
     log.info("wrote the comparison of %s into %s", ", ".join(v.name for v in variants), out)

@@ -21,7 +21,7 @@ from ..engine import inprocess, kernel
 from ..engine.master import stepping_loop
 from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
-from ..records import metrics, plots
+from ..records import metrics
 from . import common
 
 log = logging.getLogger(__name__)
@@ -117,6 +117,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
     if plot:
+        from ..records import plots  # loads matplotlib: when a figure is drawn, not at every CLI start
         plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
     return summary
 
