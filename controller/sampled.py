@@ -88,14 +88,17 @@ class SampledController:
         self.check_sample = SampleCheck(p) if self.trajectory is None and p["law"] in KINEMATIC_LAWS else None
         self.model = NominalModel.from_parameters(p)
         self.tau_max = p["limit.tau_max"]
+        # the start-up lead is the damped law's, on a trajectory it reads itself
+        self.lead_max = p["start.lead_max"] if p["law"] == "damped" and self.trajectory is not None else 0.0
         self.step_bound, self.step_bound_label = largest_sample_period(p)
         self.reset()
 
     # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
     # v_div, w_div, tau_div: the divergence limits, set at the first sample from its speeds;
-    # step_warned: the step beyond the bound has been reported
+    # step_warned: the step beyond the bound has been reported; t_start, lead: the first sample's time and the
+    # start-up lead chosen there
     STATE = (("t_prev", "excursions") + tuple(signal.attribute for signal in OUTPUTS)
-             + ("v_div", "w_div", "tau_div", "step_warned"))
+             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "lead"))
 
     def get_state(self):
         """Every value that the next sample depends on, as a tuple of plain Python values."""
@@ -117,6 +120,7 @@ class SampledController:
         self.step_max = self.step_bound
         self.v_div = self.w_div = self.tau_div = 0.0
         self.step_warned = False
+        self.t_start = self.lead = 0.0
         # messages for the host about the last sample (it ran, but the host should know why it may
         # not do what was asked); the FMU adapters log and empty it after every sample
         self.warnings = []
@@ -142,13 +146,20 @@ class SampledController:
             self._advance(dt, tau_applied_r, tau_applied_l)
         else:
             self.v_div, self.w_div, self.tau_div = divergence_limits(self.params, v, w)
+            self.t_start = t
+            if self.lead_max:
+                self.lead = trajectories.start_lead(self.trajectory, t, x, y, th, self.lead_max)
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)
         else:
             # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
             held = None if self.t_prev is None else self.thd
-            xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(
-                trajectories.sample_time(self.trajectory, t, self.t_prev), held)
+            t_read = trajectories.sample_time(self.trajectory, t, self.t_prev)
+            if self.lead:
+                xd, yd, thd, vd, wd, vd_dot, wd_dot = trajectories.read_ahead(self.trajectory, t_read,
+                                                                               t - self.t_start, self.lead, held)
+            else:
+                xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t_read, held)
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.xe, self.ye, self.the = xe, ye, the

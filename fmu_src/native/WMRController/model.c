@@ -434,6 +434,7 @@ struct ModelConstants {
     int paper;  /* law: ISMCController (1: 'damped' or 'paper') or KanayamaController (0) */
     int hybrid; /* law = 'damped': filter rates, hysteresis heading, speed limiter */
     Trajectory trajectory; /* kind KIND_INPUT: the reference comes from the inputs */
+    double lead_max;       /* the start-up lead's bound: the damped law's, on a trajectory it reads itself; else 0 */
     double reference_bounds[N_REFERENCE_CONDITIONS]; /* SampleCheck.bounds */
     NominalModel model;
     double tau_max;
@@ -472,6 +473,7 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->tau_max = p->limit_tau_max;
     c->paper = strcmp(p->law, "baseline") != 0;
     c->hybrid = strcmp(p->law, "damped") == 0;
+    c->lead_max = c->hybrid && c->trajectory.kind != KIND_INPUT ? p->start_lead_max : 0.0;
     /* parameters.kinematic_gains: each law its own gains, the paper's law with unit filter rates */
     c->k1 = c->hybrid ? p->damped_k1 : p->paper_k1;
     c->k2 = c->hybrid ? p->damped_k2 : p->paper_k2;
@@ -712,14 +714,23 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
             ismc_advance(c, s, dt, u->tau_applied_r, u->tau_applied_l);
     } else {
         divergence_limits(&c->divergence, &c->model, c->tau_max, u->v, u->w, &s->v_div, &s->w_div, &s->tau_div);
+        s->t_start = t;
+        if (c->lead_max != 0.0) {
+            s->lead = start_lead(&c->trajectory, t, u->x, u->y, u->theta, c->lead_max, &problem);
+            if (problem.status != MODEL_OK)
+                return problem.status;
+        }
     }
     if (c->trajectory.kind == KIND_INPUT) {
         if (!reference_input(c, s, t, u, &ref, &problem))
             return problem.status;
     } else {
         /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
-        trajectory_sample(&c->trajectory, sample_time(&c->trajectory, t, s->has_prev, s->t_prev), s->has_prev,
-                          s->out.thd, &ref, &problem);
+        double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev);
+        if (s->lead != 0.0)
+            read_ahead(&c->trajectory, t_read, t - s->t_start, s->lead, s->has_prev, s->out.thd, &ref, &problem);
+        else
+            trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &ref, &problem);
         if (problem.status != MODEL_OK)
             return problem.status;
     }

@@ -15,6 +15,7 @@ typedef struct {
     /* SampledController: the divergence limits (set at the first sample) and whether the step was reported */
     double v_div, w_div, tau_div;
     int step_warned;
+    double t_start, lead; /* the first sample's time and the start-up lead chosen there */
 } ModelState;
 
 #endif

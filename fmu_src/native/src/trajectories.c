@@ -420,6 +420,59 @@ double sample_time(const Trajectory *tr, double t, int has_prev, double t_prev)
     return t;
 }
 
+/* -- the start-up lead (trajectories.py: the equations there) -- */
+
+double lead_merge_time(double lead)
+{
+    return LEAD_MERGE > 3.0 * lead ? LEAD_MERGE : 3.0 * lead; /* Python's max(3 lead, LEAD_MERGE) */
+}
+
+static int passed(const Reference *ref, double x, double y)
+{
+    return (ref->xd - x) * cos(ref->thd) + (ref->yd - y) * sin(ref->thd) >= 0.0;
+}
+
+double start_lead(const Trajectory *tr, double t, double x, double y, double theta, double lead_max,
+                  Problem *problem)
+{
+    Reference ref;
+    long k = 1;
+    if (!(lead_max > 0.0) || (tr->kind == KIND_CSV && t + lead_merge_time(lead_max) > tr->t_end))
+        return 0.0;
+    trajectory_sample(tr, t, 0, 0.0, &ref, problem);
+    if (problem->status != MODEL_OK || !(fabs(wrap_angle(ref.thd - theta)) > 0.5 * PI) || passed(&ref, x, y))
+        return 0.0;
+    while ((double)k * LEAD_STEP < lead_max) {
+        trajectory_sample(tr, t + (double)k * LEAD_STEP, 0, 0.0, &ref, problem);
+        if (problem->status != MODEL_OK)
+            return 0.0;
+        if (passed(&ref, x, y))
+            break;
+        k++;
+    }
+    return lead_max < (double)k * LEAD_STEP ? lead_max : (double)k * LEAD_STEP; /* Python's min */
+}
+
+void read_ahead(const Trajectory *tr, double t, double since_start, double lead, int has_heading, double heading,
+                Reference *ref, Problem *problem)
+{
+    double merge = lead_merge_time(lead), r, ahead, rate, curvature, pace;
+    if (!(since_start < merge)) {
+        trajectory_sample(tr, t, has_heading, heading, ref, problem);
+        return;
+    }
+    r = 1.0 - since_start / merge;
+    ahead = lead * r * r * r;
+    rate = -3.0 * lead * r * r / merge;
+    curvature = 6.0 * lead * r / (merge * merge);
+    trajectory_sample(tr, t + ahead, has_heading, heading, ref, problem);
+    pace = 1.0 + rate;
+    ref->vd_dot = ref->vd_dot * pace * pace + ref->vd * curvature;
+    ref->wd_dot = ref->wd_dot * pace * pace + ref->wd * curvature;
+    ref->vd *= pace;
+    ref->wd *= pace;
+}
+
 static void sampled_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,
                            Problem *problem)
 {
