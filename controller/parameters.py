@@ -59,7 +59,7 @@ PARAMETERS = (
               "damped law: the heading error may pass +-pi by this much before it jumps to the other side"),
     Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
               "damped law: decay rate of the offset that keeps the angular command continuous at a jump", True),
-    Parameter("start.lead_max", 4.0, "s", 0.0, inf,
+    Parameter("start.lead_max", 4.0, "s", 0.0, 20.0,
               "damped law: where the robot starts facing against a reference that comes towards it, the law tracks "
               "the path read ahead by up to this time, merging with it by max(3 lead, 3 s) (0: off)"),
     # integral sliding mode (26)-(28), corrected

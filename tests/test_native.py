@@ -518,19 +518,23 @@ def test_a_turn_on_the_spot_under_the_torque_limit_is_the_same_in_both_runtimes(
     assert np.abs(runs["native"] - in_process).max() <= 1e-9
 
 
-@pytest.mark.parametrize("name, start", [("paper-circle", (3.0, 3.0, -math.pi / 2)),
-                                         ("line", (1.5, 0.5, math.pi))])
-def test_the_start_up_lead_is_the_same_in_both_runtimes(name, start, native_fmu_paths, fmu_paths):
-    """A start against the path (the damped law reads it ahead, merging within 3 lead): native == pythonfmu bit for
-    bit over the lead's first 8 s, both == the in-process loop to rounding; the read-ahead shows at t = 0."""
-    sc = scenarios.load(name).replace(stop_time=8.0, controller={"law": "damped"},
-                                      plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
+@pytest.mark.parametrize("name", ("paper-circle", "figure-eight", "line", "own-path"))
+def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, fmu_paths):
+    """A start 1.2 m ahead of the path's first point, 0.3 m to its left, facing back (the damped law reads the path
+    ahead, merging within 3 lead): native == pythonfmu bit for bit over 8 s, both == the in-process loop to
+    rounding; the read-ahead starts at rest at t = 0."""
+    full = scenarios.load(name)
+    sc = full.replace(stop_time=8.0, controller={"law": "damped", **{g: full.controller[g] for g in LAW_GAINS["damped"]}})
+    path = controller.trajectories.from_parameters(controller.parameters.resolve(sc.controller))
+    xd, yd, thd = path.sample(0.0)[:3]
+    start = (xd + 1.2 * math.cos(thd) - 0.3 * math.sin(thd), yd + 1.2 * math.sin(thd) + 0.3 * math.cos(thd),
+             thd + math.pi)
+    sc = sc.replace(plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
     runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
             for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
-    lead = controller.trajectories.start_lead(controller.trajectories.from_parameters(
-        controller.parameters.resolve(sc.controller)), 0.0, *start, sc.controller["start.lead_max"])
-    assert lead > 0.5
+    lead = controller.trajectories.start_lead(path, 0.0, *start, sc.controller["start.lead_max"])
+    assert lead >= 1.0
     reference_v = runs["native"][0, 1 + inprocess.RECORDED.index("reference.v")]
     assert reference_v == pytest.approx(0.0, abs=1e-12)  # read ahead by 3 lead >= 3 s: it starts at rest
     assert np.array_equal(runs["native"], runs["python"])
