@@ -9,6 +9,11 @@ as wired; :class:`SspError` an SSP file that cannot be read safely.
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
+def with_log(text, messages):
+    """``text`` followed by what the FMU logged last."""
+    return text + (("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing")
+
+
 class RunError(RuntimeError):
     """A run that stopped early; ``time`` is the communication point where it failed."""
 
@@ -44,8 +49,7 @@ class FmuError(RunError):
         else:
             label = "no instance" if status is None else STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
             text = f"FMU {component!r}: {function} returned {label} at t = {time:.6g} s"
-        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
-        super().__init__(text, time)
+        super().__init__(with_log(text, messages), time)
         self.component, self.messages = component, list(messages)
 
 
@@ -59,6 +63,5 @@ class TerminationRequested(RunError):
     def __init__(self, component, time, messages):
         text = (f"FMU {component!r} asked to end the simulation in its step from t = {time:.6g} s (fmi3DoStep set "
                 f"terminateSimulation): the run ends there, the rows up to t = {time:.6g} s are kept")
-        text += ("; it logged:\n  " + "\n  ".join(messages)) if messages else "; it logged nothing"
-        super().__init__(text, time)
+        super().__init__(with_log(text, messages), time)
         self.component, self.messages = component, list(messages)
