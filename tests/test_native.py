@@ -524,7 +524,8 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
     ahead, merging within 3 lead): native == pythonfmu bit for bit over 8 s, both == the in-process loop to
     rounding; the read-ahead starts at rest at t = 0."""
     full = scenarios.load(name)
-    sc = full.replace(stop_time=8.0, controller={"law": "damped", **{g: full.controller[g] for g in LAW_GAINS["damped"]}})
+    gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
+    sc = full.replace(stop_time=8.0, controller={"law": "damped", **gains})
     path = controller.trajectories.from_parameters(controller.parameters.resolve(sc.controller))
     xd, yd, thd = path.sample(0.0)[:3]
     start = (xd + 1.2 * math.cos(thd) - 0.3 * math.sin(thd), yd + 1.2 * math.sin(thd) + 0.3 * math.cos(thd),
