@@ -376,10 +376,7 @@ int fmi3DoStep(instance_t *c, double t, double h, bool no_prior, bool *event, bo
                double *last) {
     *event = *terminate = *early = false;
     *last = c->t = t + h;
-    if (t >= c->fail_at - 1e-12 && c->mode == 4) {
-        *terminate = true;
-        c->y = c->u + t + h;
-    } else if (t >= c->fail_at - 1e-12) {
+    if (t >= c->fail_at - 1e-12 && c->mode != 4) {
         if (c->mode == 1 || c->mode == 2) {
             char text[64];
             snprintf(text, sizeof text, "failing on purpose at t = %g", t);
@@ -389,6 +386,7 @@ int fmi3DoStep(instance_t *c, double t, double h, bool no_prior, bool *event, bo
         }
         c->y = NAN;
     } else {
+        *terminate = t >= c->fail_at - 1e-12;  /* mode 4 */
         c->y = c->u + t + h;
     }
     return 0;

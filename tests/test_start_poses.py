@@ -17,6 +17,7 @@ from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS
 from wmr_ismc.controller.sampled import ISMCController
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.records.metrics import settle_time
 
 #: the default law with its default gains (the paper-circle scenario file selects the paper's law)
 DAMPED = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
@@ -154,8 +155,6 @@ def test_the_start_up_lead_turns_a_start_against_the_path_into_one_behind_it():
     assert led["reference.x"][merged] == pytest.approx(2 * np.cos(0.3 * led["time"][merged]), abs=1e-12)
     off = simulate({**DAMPED, "start.lead_max": 0.0}, plant, 32.0)
     assert off["reference.x"][0] == 2.0
-    settle = {}
-    for name, run in (("lead", led), ("off", off)):
-        error = np.hypot(run["error.x"], run["error.y"])
-        settle[name] = run["time"][np.nonzero(error >= 0.01)[0][-1] + 1]
+    settle = {name: settle_time(run["time"], np.hypot(run["error.x"], run["error.y"]))
+              for name, run in (("lead", led), ("off", off))}
     assert settle["lead"] < settle["off"] - 5.0, settle
