@@ -59,9 +59,14 @@ PARAMETERS = (
               "damped law: the heading error may pass +-pi by this much before it jumps to the other side"),
     Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
               "damped law: decay rate of the offset that keeps the angular command continuous at a jump", True),
+    Parameter("start.join_max", 20.0, "s", 0.0, 60.0,
+              "damped law: from a start more than 1 m from the path point the law first tracks a planned join to "
+              "the path (a turn at rest, then a drive) of at most this duration, if one keeps within the "
+              "actuators' limits (0: off)"),
     Parameter("start.lead_max", 4.0, "s", 0.0, 20.0,
               "damped law: where the robot starts facing against a reference that comes towards it, the law tracks "
-              "the path read ahead by up to this time, merging with it by max(3 lead, 3 s) (0: off)"),
+              "the path read ahead by up to this time, merging with it by max(3 lead, 3 s), where no join is planned "
+              "(0: off)"),
     # integral sliding mode (26)-(28), corrected
     Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
     Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),

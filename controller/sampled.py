@@ -10,9 +10,9 @@ the value, unit and description; the FMU and the result files use the same names
 """
 
 from collections import namedtuple
-from math import cos, exp, isfinite, sin
+from math import cos, exp, isfinite, sin, sqrt
 
-from . import trajectories
+from . import join, trajectories
 from .check import SampleCheck
 from .dynamic import (
     auxiliary_step,
@@ -55,6 +55,10 @@ OUTPUTS = (
     Signal("reference.theta", "thd", "rad", "reference heading, wrapped to (-pi, pi]"),
     Signal("reference.v", "vd", "m/s", "reference linear velocity"),
     Signal("reference.w", "wd", "rad/s", "reference angular velocity"),
+    Signal("path.x", "path_x", "m", "x of the path point: reference.x except while the law tracks a planned join or the "
+           "start-up lead"),
+    Signal("path.y", "path_y", "m", "y of the path point"),
+    Signal("path.error", "path_error", "m", "distance from the robot to the path point: what the settle time measures"),
     Signal("virtual.v", "vr", "m/s", "virtual linear velocity of the kinematic law (13)"),
     Signal("virtual.w", "wr", "rad/s", "virtual angular velocity of the kinematic law (13)"),
     Signal("error.x", "xe", "m", "pose error x_e in the robot frame (11)"),
@@ -88,17 +92,19 @@ class SampledController:
         self.check_sample = SampleCheck(p) if self.trajectory is None and p["law"] in KINEMATIC_LAWS else None
         self.model = NominalModel.from_parameters(p)
         self.tau_max = p["limit.tau_max"]
-        # the start-up lead is the damped law's, on a trajectory it reads itself
-        self.lead_max = p["start.lead_max"] if p["law"] == "damped" and self.trajectory is not None else 0.0
+        # the planned join and the start-up lead are the damped law's, on a trajectory it reads itself
+        own = p["law"] == "damped" and self.trajectory is not None
+        self.join_max = p["start.join_max"] if own else 0.0
+        self.lead_max = p["start.lead_max"] if own else 0.0
         self.step_bound, self.step_bound_label = largest_sample_period(p)
         self.reset()
 
     # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
     # v_div, w_div, tau_div: the divergence limits, set at the first sample from its speeds;
-    # step_warned: the step beyond the bound has been reported; t_start, lead: the first sample's time and the
-    # start-up lead chosen there
+    # step_warned: the step beyond the bound has been reported; t_start, join, lead: the first sample's time
+    # and the join (join.FIELDS, or ()) or start-up lead chosen there
     STATE = (("t_prev", "excursions") + tuple(signal.attribute for signal in OUTPUTS)
-             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "lead"))
+             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "join", "lead"))
 
     def get_state(self):
         """Every value that the next sample depends on, as a tuple of plain Python values."""
@@ -121,6 +127,7 @@ class SampledController:
         self.v_div = self.w_div = self.tau_div = 0.0
         self.step_warned = False
         self.t_start = self.lead = 0.0
+        self.join = ()
         # messages for the host about the last sample (it ran, but the host should know why it may
         # not do what was asked); the FMU adapters log and empty it after every sample
         self.warnings = []
@@ -147,21 +154,33 @@ class SampledController:
         else:
             self.v_div, self.w_div, self.tau_div = divergence_limits(self.params, v, w)
             self.t_start = t
-            if self.lead_max:
+            if self.join_max:
+                self.join = join.plan(self.trajectory, t, x, y, th, self.join_max, self.model, self.tau_max,
+                                      self.params["limit.v_max"])
+            if self.lead_max and not self.join:
                 self.lead = trajectories.start_lead(self.trajectory, t, x, y, th, self.lead_max)
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)
+            path = xd, yd
         else:
             # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
             held = None if self.t_prev is None else self.thd
             t_read = trajectories.sample_time(self.trajectory, t, self.t_prev)
-            if self.lead:
-                xd, yd, thd, vd, wd, vd_dot, wd_dot = trajectories.read_ahead(self.trajectory, t_read,
-                                                                               t - self.t_start, self.lead, held)
+            since_start = t - self.t_start
+            if since_start < join.duration(self.join):
+                xd, yd, thd, vd, wd, vd_dot, wd_dot = join.sample(self.join, t)
+                path = self.trajectory.sample(t_read, held)[:2]
+            elif self.lead and since_start < trajectories.lead_merge_time(self.lead):
+                xd, yd, thd, vd, wd, vd_dot, wd_dot = trajectories.read_ahead(self.trajectory, t_read, since_start,
+                                                                               self.lead, held)
+                path = self.trajectory.sample(t_read, held)[:2]
             else:
                 xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t_read, held)
+                path = xd, yd
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
+        self.path_x, self.path_y = path
+        self.path_error = sqrt((x - path[0]) * (x - path[0]) + (y - path[1]) * (y - path[1]))
         self.xe, self.ye, self.the = xe, ye, the
         self.saturated = False  # the law may set it from the command before it reshapes it (damped law)
         self._law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot)

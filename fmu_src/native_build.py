@@ -46,8 +46,9 @@ STANDARD_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlat
                     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 GLUE = {fmi: (f"fmi{fmi}Functions.c", "instance.c", "instance.h", "model.h") for fmi in FMI_VERSIONS}
 MODEL_FILES = ("model.c", "model_state.h")
-# src/ files only some models use: the B-spline fit of CSV references (controller/bspline.py's twin)
-LIBRARIES = {"WMRController": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h"),
+# src/ files only some models use: the B-spline fit of CSV references (controller/bspline.py's twin), the
+# controller's planned join (controller/join.py's)
+LIBRARIES = {"WMRController": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h", "join.c", "join.h"),
              "WMRReference": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h"), "WMRPlant": ()}
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
 LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")

@@ -22,13 +22,22 @@ def settle_time(t, position_error, band=SETTLE_BAND):
     return math.nan  # never settled
 
 
+def path_error(data):
+    """The distance from the robot to the path point at each row: ``path.error``, or from ``error.x`` and
+    ``error.y`` in a result file written before the controller had that output (then the reference the law
+    tracked, which is the path except during a planned join or a start-up lead)."""
+    if "path.error" in data.dtype.names:
+        return data["path.error"]
+    return np.hypot(data["error.x"], data["error.y"])
+
+
 def summarize(data, tau_max):
     """Metrics of a structured array with the columns that the runners record.
 
     Parameters
     ----------
     data : numpy structured array
-        Columns ``time``, ``error.x``, ``error.y``, ``error.theta``, ``velocity.v``, ``velocity.w``,
+        Columns ``time``, ``path.error``, ``error.theta``, ``velocity.v``, ``velocity.w``,
         ``tau.right``, ``tau.left``, ``tau_applied.right``, ``tau_applied.left``,
         ``estimate.right``, ``estimate.left``, ``disturbance.right``, ``disturbance.left``.
     tau_max : float
@@ -39,7 +48,7 @@ def summarize(data, tau_max):
         raise ValueError("a summary needs at least two recorded rows")
     dt = np.diff(t, append=t[-1])
     late = t >= t[0] + 0.75 * (t[-1] - t[0])
-    position_error = np.hypot(data["error.x"], data["error.y"])
+    position_error = path_error(data)
     commanded = np.stack([data["tau.right"], data["tau.left"]])
     excess = np.abs(commanded - np.clip(commanded, -tau_max, tau_max)).sum(axis=0)
     observer_error = np.maximum(np.abs(data["estimate.right"] - data["disturbance.right"]),

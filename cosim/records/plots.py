@@ -13,7 +13,7 @@ import numpy as np
 
 from . import drawing
 from .drawing import LIMIT, REFERENCE
-from .metrics import SETTLE_BAND, settle_time
+from .metrics import SETTLE_BAND, path_error, settle_time
 
 # the figures of one run (paper Figs. 5-13), by file stem
 RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity", "fig08_angular_velocity",
@@ -123,13 +123,17 @@ def _signed_and_log(t, path, title, rows):
 def _pose_errors(data, path):
     """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
     t = data["time"]
-    position = np.hypot(data["error.x"], data["error.y"])
+    position = path_error(data)
+    tracked = np.hypot(data["error.x"], data["error.y"])
     fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
     (signed_m, log_m), (signed_rad, log_rad) = axes
     signed_m.plot(t, data["error.x"], color="tab:blue", lw=1.2, label="x_e (along the path)")
     signed_m.plot(t, data["error.y"], color="tab:orange", lw=1.2, label="y_e (across)")
     signed_m.set_ylabel("position error (m)")
-    drawing.log_magnitude(log_m, t, position, "|e| = hypot(x_e, y_e)", color="tab:blue", lw=1.2)
+    drawing.log_magnitude(log_m, t, position, "distance to the path", color="tab:blue", lw=1.2)
+    if not np.allclose(tracked, position, rtol=0.0, atol=1e-9):  # a planned join or a start-up lead
+        drawing.log_magnitude(log_m, t, tracked, "|e| = hypot(x_e, y_e), to the reference the law tracks",
+                              color="tab:purple", lw=1.0, ls="--")
     log_m.axhline(SETTLE_BAND, **{**LIMIT, "label": f"settling band {100 * SETTLE_BAND:g} cm"})
     settled = settle_time(t, position)
     if np.isfinite(settled):

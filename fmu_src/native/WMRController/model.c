@@ -13,6 +13,7 @@
 
 #include "model.h"
 #include "trajectories.h"
+#include "join.h"
 
 /* ------------------------------------------------------------------ kinematic.py */
 
@@ -434,7 +435,8 @@ struct ModelConstants {
     int paper;  /* law: ISMCController (1: 'damped' or 'paper') or KanayamaController (0) */
     int hybrid; /* law = 'damped': filter rates, hysteresis heading, speed limiter */
     Trajectory trajectory; /* kind KIND_INPUT: the reference comes from the inputs */
-    double lead_max;       /* the start-up lead's bound: the damped law's, on a trajectory it reads itself; else 0 */
+    double join_max;       /* the join's and the start-up lead's bounds: the damped law's, on a trajectory it */
+    double lead_max;       /* reads itself; else 0 */
     double reference_bounds[N_REFERENCE_CONDITIONS]; /* SampleCheck.bounds */
     NominalModel model;
     double tau_max;
@@ -473,6 +475,7 @@ ModelStatus model_build(const Parameters *p, ModelConstants **constants, char *w
     c->tau_max = p->limit_tau_max;
     c->paper = strcmp(p->law, "baseline") != 0;
     c->hybrid = strcmp(p->law, "damped") == 0;
+    c->join_max = c->hybrid && c->trajectory.kind != KIND_INPUT ? p->start_join_max : 0.0;
     c->lead_max = c->hybrid && c->trajectory.kind != KIND_INPUT ? p->start_lead_max : 0.0;
     /* parameters.kinematic_gains: each law its own gains, the paper's law with unit filter rates */
     c->k1 = c->hybrid ? p->damped_k1 : p->paper_k1;
@@ -694,7 +697,7 @@ static int reference_input(const ModelConstants *c, ModelState *s, double t, con
 static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, const Inputs *u, char *why, size_t n)
 {
     Problem problem = {MODEL_OK, NULL, 0};
-    Reference ref;
+    Reference ref, path;
     double xe, ye, the, dt = 0.0, tau;
     char step_message[512]; /* the step-bound warning, reported with the reference's if both */
     step_message[0] = '\0';
@@ -715,7 +718,13 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     } else {
         divergence_limits(&c->divergence, &c->model, c->tau_max, u->v, u->w, &s->v_div, &s->w_div, &s->tau_div);
         s->t_start = t;
-        if (c->lead_max != 0.0) {
+        if (c->join_max != 0.0) {
+            join_plan(&c->trajectory, t, u->x, u->y, u->theta, c->join_max, c->model.m_half_r, c->model.ib_half_r,
+                      c->tau_max, c->v_max, s->join, &problem);
+            if (problem.status != MODEL_OK)
+                return problem.status;
+        }
+        if (c->lead_max != 0.0 && s->join[JOIN_DURATION] == 0.0) {
             s->lead = start_lead(&c->trajectory, t, u->x, u->y, u->theta, c->lead_max, &problem);
             if (problem.status != MODEL_OK)
                 return problem.status;
@@ -724,13 +733,21 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     if (c->trajectory.kind == KIND_INPUT) {
         if (!reference_input(c, s, t, u, &ref, &problem))
             return problem.status;
+        path = ref;
     } else {
         /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
-        double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev);
-        if (s->lead != 0.0)
-            read_ahead(&c->trajectory, t_read, t - s->t_start, s->lead, s->has_prev, s->out.thd, &ref, &problem);
-        else
+        double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev), since_start = t - s->t_start;
+        if (since_start < s->join[JOIN_DURATION]) {
+            join_sample(s->join, t, &ref);
+            trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
+        } else if (s->lead != 0.0 && since_start < lead_merge_time(s->lead)) {
+            read_ahead(&c->trajectory, t_read, since_start, s->lead, s->has_prev, s->out.thd, &ref, &problem);
+            if (problem.status == MODEL_OK)
+                trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
+        } else {
             trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &ref, &problem);
+            path = ref;
+        }
         if (problem.status != MODEL_OK)
             return problem.status;
     }
@@ -740,6 +757,9 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     s->out.thd = ref.thd;
     s->out.vd = ref.vd;
     s->out.wd = ref.wd;
+    s->out.path_x = path.xd;
+    s->out.path_y = path.yd;
+    s->out.path_error = sqrt((u->x - path.xd) * (u->x - path.xd) + (u->y - path.yd) * (u->y - path.yd));
     s->out.xe = xe;
     s->out.ye = ye;
     s->out.the = the;

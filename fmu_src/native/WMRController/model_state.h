@@ -2,6 +2,8 @@
 #ifndef MODEL_STATE_H
 #define MODEL_STATE_H
 
+#define JOIN_FIELDS 20 /* the values of a planned join, join.FIELDS */
+
 typedef struct {
     int has_prev;  /* t_prev is not None */
     double t_prev;
@@ -15,7 +17,9 @@ typedef struct {
     /* SampledController: the divergence limits (set at the first sample) and whether the step was reported */
     double v_div, w_div, tau_div;
     int step_warned;
-    double t_start, lead; /* the first sample's time and the start-up lead chosen there */
+    double t_start; /* the first sample's time */
+    double join[JOIN_FIELDS]; /* the join planned there (join.h; its duration 0: none) */
+    double lead;    /* the start-up lead chosen there, where no join is planned */
 } ModelState;
 
 #endif
