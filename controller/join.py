@@ -9,7 +9,8 @@ at rest along its heading and ends on the path at ``t_start + duration`` with th
 acceleration. Every candidate is checked at JOIN_CHECKS points: speed and turn rate bounded, the
 accelerations within JOIN_TORQUE of what the torque limit gives (|v'|/A_v + |w'|/A_w), no stall.
 The law then starts on its reference (zero error) and tracks the join in its near field; from
-``duration`` on it tracks the path itself (position, velocity and acceleration continuous there).
+``duration`` on it tracks the path itself (position, velocity and acceleration continuous there: pose, v, w
+and v'; w' steps with the jerk).
 
 The plan is a tuple of plain floats, :data:`FIELDS`, so that it is part of the saved controller state;
 () is no plan. Standard library only; ``fmu_src/native/src/join.c`` is its C twin, in the same order

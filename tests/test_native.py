@@ -520,12 +520,12 @@ def test_a_turn_on_the_spot_under_the_torque_limit_is_the_same_in_both_runtimes(
 
 @pytest.mark.parametrize("name", ("paper-circle", "figure-eight", "line", "own-path"))
 def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, fmu_paths):
-    """A start 1.2 m ahead of the path's first point, 0.3 m to its left, facing back (the damped law reads the path
-    ahead, merging within 3 lead): native == pythonfmu bit for bit over 8 s, both == the in-process loop to
+    """A start 1.2 m ahead of the path's first point, 0.3 m to its left, facing back (the planned join off: the
+    damped law reads the path ahead, merging within 3 lead): native == pythonfmu bit for bit over 8 s, both == the in-process loop to
     rounding; the read-ahead starts at rest at t = 0."""
     full = scenarios.load(name)
     gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
-    sc = full.replace(stop_time=8.0, controller={"law": "damped", **gains})
+    sc = full.replace(stop_time=8.0, controller={"law": "damped", "start.join_max": 0.0, **gains})
     path = controller.trajectories.from_parameters(controller.parameters.resolve(sc.controller))
     xd, yd, thd = path.sample(0.0)[:3]
     start = (xd + 1.2 * math.cos(thd) - 0.3 * math.sin(thd), yd + 1.2 * math.sin(thd) + 0.3 * math.cos(thd),
@@ -538,6 +538,33 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
     assert lead >= 1.0
     reference_v = runs["native"][0, 1 + inprocess.RECORDED.index("reference.v")]
     assert reference_v == pytest.approx(0.0, abs=1e-12)  # read ahead by 3 lead >= 3 s: it starts at rest
+    assert np.array_equal(runs["native"], runs["python"])
+    assert np.abs(runs["native"] - in_process).max() <= 1e-9
+
+
+@pytest.mark.parametrize("name", ("paper-circle", "figure-eight", "line", "own-path"))
+def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, fmu_paths):
+    """A start 2.5 m to the right of the path's first point, facing away from it (the damped law plans a join: a
+    turn at rest, then a drive onto the path): native == pythonfmu bit for bit over 8 s, both == the in-process
+    loop to rounding; the law tracks the join, path.* is the path."""
+    full = scenarios.load(name)
+    gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
+    sc = full.replace(stop_time=8.0, controller={"law": "damped", **gains})
+    p = controller.parameters.resolve(sc.controller)
+    path = controller.trajectories.from_parameters(p)
+    xd, yd, thd = path.sample(0.0)[:3]
+    start = (xd + 2.5 * math.sin(thd), yd - 2.5 * math.cos(thd), thd - math.pi / 2)
+    sc = sc.replace(plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
+    plan = controller.join.plan(path, 0.0, *start, p["start.join_max"],
+                                controller.nominal_model.NominalModel.from_parameters(p), sc.plant["limit.tau_max"],
+                                p["limit.v_max"])
+    assert controller.join.duration(plan) > 0.0 and plan[4] != 0.0  # it turns at rest first
+    runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
+            for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
+    in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
+    column = {n: runs["native"][:, 1 + inprocess.RECORDED.index(n)] for n in ("reference.x", "path.x", "path.error")}
+    assert column["reference.x"][0] == pytest.approx(start[0], abs=1e-12) and column["path.x"][0] == xd
+    assert column["path.error"][0] == pytest.approx(2.5)
     assert np.array_equal(runs["native"], runs["python"])
     assert np.abs(runs["native"] - in_process).max() <= 1e-9
 

@@ -145,15 +145,17 @@ def test_check_names_the_physical_acceleration_limits(caplog):
 
 def test_the_start_up_lead_turns_a_start_against_the_path_into_one_behind_it():
     """(3, 3, -pi/2) faces against the paper circle's reference, which comes towards it: with the lead (2.65 s,
-    tests/test_trajectories.py) the law tracks the path read ahead, which starts at rest at the circle's point
-    of t = 2.65 s, merges with the path by 3 lead and is the path after; the robot settles within 1 cm more
-    than 5 s sooner than with the lead off (docs/derivation.md section 11: 14.0 s against 25.1 s)."""
+    tests/test_trajectories.py; the planned join off, which would take this start) the law tracks the path read
+    ahead, which starts at rest at the circle's point of t = 2.65 s, merges with the path by 3 lead and is the
+    path after; the robot settles within 1 cm more than 5 s sooner than with the lead off (docs/derivation.md
+    section 11: 14.0 s against 25.1 s)."""
     plant = {"initial.x": 3.0, "initial.y": 3.0, "initial.theta": -math.pi / 2}
-    led = simulate(DAMPED, plant, 32.0)
+    no_join = {**DAMPED, "start.join_max": 0.0}
+    led = simulate(no_join, plant, 32.0)
     assert led["reference.x"][0] == pytest.approx(2 * math.cos(0.3 * 2.65)) and led["reference.v"][0] == 0.0
     merged = led["time"] >= 3 * 2.65
     assert led["reference.x"][merged] == pytest.approx(2 * np.cos(0.3 * led["time"][merged]), abs=1e-12)
-    off = simulate({**DAMPED, "start.lead_max": 0.0}, plant, 32.0)
+    off = simulate({**no_join, "start.lead_max": 0.0}, plant, 32.0)
     assert off["reference.x"][0] == 2.0
     settle = {name: settle_time(run["time"], np.hypot(run["error.x"], run["error.y"]))
               for name, run in (("lead", led), ("off", off))}
