@@ -2,7 +2,7 @@
 
 Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--gains scenario|chosen]
      [--engine inprocess|fmu] [--scenario NAME] [--stop S] [--settled-by S] [--mass-scale F --inertia-scale F]
-     [--random N --seed S --box B] [--xy X...] [--lead-max S]
+     [--random N --seed S --box B] [--xy X...] [--join-max S] [--lead-max S]
 
 Start positions x0, y0 in {-3, -1.5, 0, 1.5, 3} m and headings every 45 degrees (200 cases) on
 ``paper-circle`` lengthened to 60 s (``--scenario`` for another reference; ``--random N`` draws N
@@ -12,8 +12,8 @@ own table, e.g. paper-circle's tuned damped gains, or the closed-form choice whe
 with the closed-form choice for the reference (``--gains chosen``: what a scenario without gains
 runs). A case is settled when the position error is below 1 cm for every recorded t >= 30 s
 (``--settled-by``); settle time is the time after the last sample at or above 1 cm.
-``--lead-max`` sets the damped law's start-up lead bound ``start.lead_max`` (0: off; default the parameter
-table's). ``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
+``--join-max`` sets the damped law's planned join bound ``start.join_max`` and ``--lead-max`` its start-up lead
+bound ``start.lead_max`` (0: off; default the parameter table's). ``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
 a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
 Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
 
@@ -65,7 +65,10 @@ def base_scenario(args):
         plant["robot.mass"] = args.mass_scale * DEFAULTS["model.mass"]
     if args.inertia_scale != 1.0:
         plant["robot.inertia"] = args.inertia_scale * DEFAULTS["model.inertia"]
-    controller = {"law": args.law} if args.lead_max is None else {"law": args.law, "start.lead_max": args.lead_max}
+    controller = {"law": args.law}
+    for name, value in (("start.join_max", args.join_max), ("start.lead_max", args.lead_max)):
+        if value is not None:
+            controller[name] = value
     sc = scenario.load(args.scenario).replace(stop_time=args.stop, record_interval=0.01, controller=controller,
                                               plant=plant)
     if args.gains == "chosen":
@@ -136,6 +139,7 @@ def main():
     parser.add_argument("--random", type=int, default=0, help="random starts instead of the grid")
     parser.add_argument("--xy", type=float, nargs="+", default=XY, help="grid positions x0 = y0 values (m)")
     parser.add_argument("--seed", type=int, default=10)
+    parser.add_argument("--join-max", type=float, help="start.join_max of the damped law (s; 0: no planned join)")
     parser.add_argument("--lead-max", type=float, help="start.lead_max of the damped law (s; 0: no start-up lead)")
     args = parser.parse_args()
     sc, poses = base_scenario(args), starts(args)
@@ -152,7 +156,8 @@ def main():
     settled = settle_or_inf <= args.settled_by
     drawn = f"random in [-{args.box:g}, {args.box:g}] m, seed {args.seed}" if args.random else "grid"
     gains = {name: round(sc.controller[name], 4) for name in LAW_GAINS[args.law]}
-    lead = f", start.lead_max {sc.controller['start.lead_max']:g} s" if args.law == "damped" else ""
+    lead = (f", start.join_max {sc.controller['start.join_max']:g} s, start.lead_max {sc.controller['start.lead_max']:g} s"
+            if args.law == "damped" else "")
     print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({args.gains}: {gains}{lead}), engine {args.engine}, "
           f"{len(poses)} starts ({drawn}), "
           f"mass x{args.mass_scale:g}, inertia x{args.inertia_scale:g}")

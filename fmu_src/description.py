@@ -157,8 +157,11 @@ _DESIRED = tuple(signal[0] for signal in DESIRED_SIGNALS)  # read with trajector
 CONTROLLER_INITIAL_INPUTS = {
     "tau.right": _POSE + _VELOCITY + _DESIRED, "tau.left": _POSE + _VELOCITY + _DESIRED,
     "saturated": _POSE + _VELOCITY + _DESIRED,
-    "reference.x": ("desired.x",), "reference.y": ("desired.y",), "reference.theta": ("desired.theta",),
-    "reference.v": ("desired.v",), "reference.w": ("desired.w",),
+    # the planned join and the start-up lead are chosen from the first pose: the reference starts at the robot
+    "reference.x": _POSE + ("desired.x",), "reference.y": _POSE + ("desired.y",),
+    "reference.theta": _POSE + ("desired.theta",), "reference.v": _POSE + ("desired.v",),
+    "reference.w": _POSE + ("desired.w",),
+    "path.x": ("desired.x",), "path.y": ("desired.y",), "path.error": _POSE + ("desired.x", "desired.y"),
     "virtual.v": _POSE + _DESIRED, "virtual.w": _POSE + _DESIRED,
     "error.x": _POSE + _DESIRED, "error.y": _POSE + _DESIRED, "error.theta": _POSE + _DESIRED,
     "error.v": _POSE + _VELOCITY + _DESIRED, "error.w": _POSE + _VELOCITY + _DESIRED,

@@ -187,10 +187,12 @@ def _controller_initial_outputs(fmu_paths, unzipped, law, inputs):
 
 
 @pytest.mark.parametrize("law", controller.parameters.LAWS)
-def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(fmu_paths, unzipped, law):
-    base = _controller_initial_outputs(fmu_paths, unzipped, law, BASE_INPUTS)
-    for name in BASE_INPUTS:
-        moved = _controller_initial_outputs(fmu_paths, unzipped, law, dict(BASE_INPUTS, **{name: BASE_INPUTS[name] + 0.05}))
+@pytest.mark.parametrize("start", ("near", "far"))  # far: 3.5 m from the path point, the damped law plans a join
+def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(fmu_paths, unzipped, law, start):
+    inputs = BASE_INPUTS if start == "near" else dict(BASE_INPUTS, **{"pose.x": -1.5, "pose.y": 0.0})
+    base = _controller_initial_outputs(fmu_paths, unzipped, law, inputs)
+    for name in inputs:
+        moved = _controller_initial_outputs(fmu_paths, unzipped, law, dict(inputs, **{name: inputs[name] + 0.05}))
         for output, value in moved.items():
             if value != base[output]:
                 assert name in description.CONTROLLER_INITIAL_INPUTS[output], (output, name)
