@@ -131,8 +131,10 @@ def test_instances_in_their_own_threads_are_independent(native_fmu_paths, native
 
 
 @pytest.mark.parametrize("law", controller.parameters.LAWS)
-def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law):
-    common.test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law)
+@pytest.mark.parametrize("start", ("near", "far"))
+def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law, start):
+    common.test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law,
+                                                                               start)
 
 
 def test_plant_initial_unknowns_and_no_direct_feedthrough(native_fmu_paths, native_unzipped):
@@ -544,8 +546,8 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
 
 @pytest.mark.parametrize("name", ("paper-circle", "figure-eight", "line", "own-path"))
 def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, fmu_paths):
-    """A start 2.5 m to the right of the path's first point, facing away from it (the damped law plans a join: a
-    turn at rest, then a drive onto the path): native == pythonfmu bit for bit over 8 s, both == the in-process
+    """A start 2 m ahead of the path's first point and 2 m to its right, facing against the path (the damped law
+    plans a join: a turn at rest, then a drive onto the path): native == pythonfmu bit for bit over 8 s, both == the in-process
     loop to rounding; the law tracks the join, path.* is the path."""
     full = scenarios.load(name)
     gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
@@ -553,7 +555,7 @@ def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, f
     p = controller.parameters.resolve(sc.controller)
     path = controller.trajectories.from_parameters(p)
     xd, yd, thd = path.sample(0.0)[:3]
-    start = (xd + 2.5 * math.sin(thd), yd - 2.5 * math.cos(thd), thd - math.pi / 2)
+    start = (xd + 2.0 * (math.cos(thd) + math.sin(thd)), yd + 2.0 * (math.sin(thd) - math.cos(thd)), thd + math.pi)
     sc = sc.replace(plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
     plan = controller.join.plan(path, 0.0, *start, p["start.join_max"],
                                 controller.nominal_model.NominalModel.from_parameters(p), sc.plant["limit.tau_max"],
@@ -564,7 +566,7 @@ def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, f
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
     column = {n: runs["native"][:, 1 + inprocess.RECORDED.index(n)] for n in ("reference.x", "path.x", "path.error")}
     assert column["reference.x"][0] == pytest.approx(start[0], abs=1e-12) and column["path.x"][0] == xd
-    assert column["path.error"][0] == pytest.approx(2.5)
+    assert column["path.error"][0] == pytest.approx(2.0 * math.sqrt(2.0))
     assert np.array_equal(runs["native"], runs["python"])
     assert np.abs(runs["native"] - in_process).max() <= 1e-9
 

@@ -35,7 +35,8 @@ def _rows(**kwargs):
 def test_three_fmus_equal_two_on_every_builtin_scenario(paths):
     two = {"controller": paths["controller"], "plant": paths["plant"]}
     for name in scenarios.builtin_names():
-        sc = scenarios.load(name).replace(stop_time=2.0)
+        # a reference read from the inputs has no future to plan a join or a lead on: the two-FMU run without them
+        sc = scenarios.load(name).replace(stop_time=2.0, controller={"start.join_max": 0.0, "start.lead_max": 0.0})
         for algorithm in master.ALGORITHMS:
             internal = _rows(scenario=sc, fmus=two, algorithm=algorithm)
             through_inputs = _rows(scenario=sc, fmus={**two, "reference": paths["reference"]}, algorithm=algorithm)
@@ -198,3 +199,21 @@ def test_scenario_ssps_bind_the_scenario_and_a_file_that_does_not_parse_is_refus
         master.simulate(ssps[system], sc.stop_time, order=order, record=master.RECORDED,
                         record_every=sc.record_every, on_row=lambda t, v: rows.append((t, *v)))
         assert np.array_equal(np.array(rows), expected), system
+
+
+def test_a_jacobi_master_gives_the_controller_the_plants_initial_pose(paths):
+    """Under Jacobi the controller samples its inputs in exitInitializationMode before the plant has left
+    initialisation mode: the plant's outputs read there as its initial state for the parameters set, so the
+    first sample (and a join planned from it) is the same as under Gauss-Seidel. Before, they read as the
+    default start (1.5, -0.5): the first command and the join were the default start's."""
+    start = (-1.5, 2.0, 0.4)  # not the plant's default; far from the path: the damped law plans a join
+    sc = scenarios.load("paper-circle").replace(
+        stop_time=0.5, controller={"law": "damped"},
+        plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
+    two = {"controller": paths["controller"], "plant": paths["plant"]}
+    first = {algorithm: _rows(scenario=sc, fmus=two, algorithm=algorithm)[0] for algorithm in master.ALGORITHMS}
+    column = {name: 1 + master.RECORDED.index(name) for name in ("reference.x", "reference.y", "path.error")}
+    for row in first.values():
+        assert row[column["reference.x"]] == start[0] and row[column["reference.y"]] == start[1]
+        assert row[column["path.error"]] == pytest.approx(np.hypot(start[0] - 2.0, start[1]))
+    assert np.array_equal(first["jacobi"], first["gauss-seidel"])

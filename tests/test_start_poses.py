@@ -96,9 +96,10 @@ def test_command_stays_continuous_across_a_jump():
 def test_pi_crossing_on_the_paper_circle_has_no_torque_spike():
     """theta_e(0) = pi - 0.05 at the reference's position: the rotating reference pushes it past pi at once.
     With the paper's law the command spikes by tens of N m where the wrapped error crosses +-pi; with the
-    default law every sample-to-sample change after the first samples stays below 1 N m."""
+    default law every sample-to-sample change after the first samples stays below 1 N m (its planned join off,
+    which would turn the robot round at rest first)."""
     plant = {"initial.x": 2.0, "initial.y": 0.0, "initial.theta": math.pi / 2 - (math.pi - 0.05)}
-    damped = simulate(DAMPED, plant, 20.0)
+    damped = simulate({**DAMPED, "start.join_max": 0.0}, plant, 20.0)
     paper = simulate(PAPER, plant, 20.0)
 
     def largest_step(data):

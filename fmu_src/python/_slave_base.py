@@ -295,9 +295,26 @@ class AdapterSlave(Fmi2Slave):
         for vr in vrs:
             self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
 
+    # True for a model whose outputs need no inputs (the plant, the reference): in initialisation mode they read
+    # as the model's for the parameters set so far at the start time (_preview), for hosts that pass values
+    # before exitInitializationMode (a Jacobi master such as libcosim's, ecos); a refusal leaves them as they
+    # were, exitInitializationMode reports it
+    outputs_in_initialization = False
+
+    def _preview(self, model, start_time):
+        """Bring a model freshly built from the parameters set so far to the start time (outputs_in_initialization)."""
+
     def get_real(self, vrs):
         if self._state is INSTANTIATED:
             return self._get(Real, vrs, math.nan)  # refused, logged
+        if self._state is INITIALIZATION and self.outputs_in_initialization:
+            try:
+                model = self._build(dict(self._params))
+                self._preview(model, self._start_time)
+            except Exception:
+                model = None
+            if model is not None:
+                self._model, self._model_params = model, dict(self._params)
         key = tuple(vrs)
         reader = self._readers.get(key)
         if reader is None:

@@ -4,7 +4,9 @@ build.py copies this file into the bundled copy of the ``plant`` package inside 
 (``resources/wmr_plant_<hash>/fmu_slave.py``), so ``.`` below is always the bundled library,
 never a host-installed ``plant``. It is not importable from the source tree for that reason.
 
-Semantics: exitInitializationMode resets the robot to its initial state at the start time;
+Semantics: in initialisation mode the outputs read as the initial state of the parameters set so far
+(a Jacobi master passes them to the controller before either leaves initialisation mode);
+exitInitializationMode resets the robot to its initial state at the start time;
 ``doStep(t, h)`` integrates [t, t + h] with the torque inputs held. The outputs are those of
 the state at the end of the step, so they never depend directly on the inputs.
 """
@@ -55,9 +57,13 @@ class WMRPlant(AdapterSlave):
     def _build(self, params):
         return Robot(params)
 
+    outputs_in_initialization = True  # the initial state of the parameters set so far
+
     def _start(self, model, start_time):
         model.reset(time=start_time)
         self._outputs = self._stored_outputs(model)
+
+    _preview = _start
 
     def _step(self, t, h):
         if h > MAX_SUBSTEPS * self._model.max_step and ceil(h / self._model.max_step) > MAX_SUBSTEPS:

@@ -19,7 +19,7 @@ from operator import attrgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
-from ._slave_base import INITIALIZATION, AdapterSlave
+from ._slave_base import AdapterSlave
 from .parameters import PARAMETERS, check_value
 from .trajectories import SIGNALS, Generator
 
@@ -53,19 +53,10 @@ class WMRReference(AdapterSlave):
                                  f"is relative to the host's working directory {os.getcwd()!r})") from None
             raise
 
-    def get_real(self, vrs):
-        # the outputs need no inputs: in initialisation mode they read as the sample at the start time of the
-        # parameters set so far, for hosts that pass values before exitInitializationMode (a refusal leaves
-        # them as they were; exitInitializationMode reports it)
-        if self._state is INITIALIZATION:
-            try:
-                model = Generator(self._params)
-            except Exception:
-                model = None
-            if model is not None:
-                model.reset(self._start_time)
-                self._model, self._model_params = model, dict(self._params)
-        return super().get_real(vrs)
+    outputs_in_initialization = True
+
+    def _preview(self, model, start_time):
+        model.reset(start_time)
 
     def _start(self, model, start_time):
         model.sample(start_time)

@@ -2,6 +2,10 @@
 #ifndef MODEL_STATE_H
 #define MODEL_STATE_H
 
+/* the outputs need no inputs: in initialisation mode they read as the reset values of the parameters set (the
+   initial state), so a host that passes values before exitInitializationMode (a Jacobi master) passes these */
+#define MODEL_OUTPUTS_IN_INITIALIZATION 1
+
 /* an angle with its cosine and sine */
 typedef struct {
     double angle, cos, sin;
