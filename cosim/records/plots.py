@@ -42,7 +42,12 @@ def trajectory(runs, path, title="Trajectory in the plane"):
     """
     first = next(iter(runs.values()))
     reference = (first["reference.x"], first["reference.y"])
-    fig, ax, legend = drawing.plane_axes([reference] + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
+    # where the law tracked a planned join or a start-up lead, the path it joins is drawn too
+    joined = "path.x" in first.dtype.names and not (np.array_equal(first["path.x"], reference[0])
+                                                     and np.array_equal(first["path.y"], reference[1]))
+    path_line = (first["path.x"], first["path.y"]) if joined else None
+    fig, ax, legend = drawing.plane_axes([reference] + ([path_line] if joined else [])
+                                         + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
     colours = dict(zip(runs, drawing.COLOURS))
     groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
     # the robot's labels on the side of the reference's away from them (only one robot's are named)
@@ -53,7 +58,10 @@ def trajectory(runs, path, title="Trajectory in the plane"):
         ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
         drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour, name="robot" if len(groups) == 1 else None,
                           below=below)
-    ax.plot(*reference, label="reference", **REFERENCE)
+    if joined:
+        ax.plot(*path_line, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
+    ax.plot(*reference, label="reference the law tracks (the join, then the path)" if joined else "reference",
+            **REFERENCE)
     drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", below=tuple(not b for b in below),
                       hollow=True, zorder=12)
     handles, _ = ax.get_legend_handles_labels()
