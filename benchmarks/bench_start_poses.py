@@ -25,7 +25,7 @@ Issue 18's floors, as measured in docs/derivation.md (section 8's table):
 
 The last two are "from any start with the gains `tune` gives them": 40 starts drawn from seed 10 in
 the 7 m box around the origin, each settled when within 1 cm for every t >= 40 s of a 60 s run, with
-the scenario's gains (on figure-eight and line the closed-form choice, which `tune` keeps).
+the scenario's gains (on figure-eight and line those `tune` chose for the law with its planned join).
 """
 
 import argparse

@@ -39,7 +39,9 @@ def made_up_run(duration=60.0, n=6001, offset=0.05):
     data["reference.x"] = 18.0 * t / duration
     data["reference.y"] = 1.5 * np.sin(2 * math.pi * data["reference.x"] / 9.0)
     data["pose.x"], data["pose.y"] = data["reference.x"], data["reference.y"] + offset
+    data["path.x"], data["path.y"] = data["reference.x"], data["reference.y"]  # no join: the path is the reference
     data["error.x"] = np.exp(-t / 8.7)  # 1 m to 1 mm over the run
+    data["path.error"] = data["error.x"]
     data["error.theta"] = 0.5 * np.exp(-t / 8.7)
     data["tau.right"] = np.where(t < 3.0, 4.9 * np.exp(-t) + TAU_MAX, 0.1 * np.sin(t))
     data["tau.left"] = -data["tau.right"]
