@@ -3,7 +3,7 @@
 Far from the reference the kinematic law steers to the reference's heading mirrored about the line of
 sight and spins where the reference comes towards the robot (docs/derivation.md section 11); from its
 near field it is fast and well damped. At the first sample, if the robot is more than JOIN_DISTANCE
-from the path point, :func:`plan` looks for the shortest join: the robot turns at rest through
+from the path point or faces against the path (|theta_e| > pi/2), :func:`plan` looks for the shortest join: the robot turns at rest through
 ``turn`` (bang-bang in angle over ``turn_time``), then drives along a quintic in position that starts
 at rest along its heading and ends on the path at ``t_start + duration`` with the path's velocity and
 acceleration. Every candidate is checked at JOIN_CHECKS points: speed and turn rate bounded, the
@@ -22,7 +22,7 @@ from math import atan2, cos, pi, sin, sqrt
 from .kinematic import wrap_angle
 from .trajectories import STOPPED_SPEED, Sampled
 
-JOIN_DISTANCE = 1.0  # m: the length scale of the law's error (Gamma = sqrt(1 + rho^2)); nearer, no join
+JOIN_DISTANCE = 1.0  # m: the length scale of the law's error (Gamma = sqrt(1 + rho^2)); nearer facing along, no join
 JOIN_STEP = 0.25  # s: the join's duration is the first multiple of this that has a feasible candidate
 JOIN_TORQUE = 0.7  # of the accelerations the torque limit gives: the rest is for the disturbance and the law
 JOIN_SPEED = 0.9  # of limit.v_max: the law's catch-up term phi1 rides on the join's speed

@@ -544,18 +544,22 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
     assert np.abs(runs["native"] - in_process).max() <= 1e-9
 
 
-@pytest.mark.parametrize("name", ("paper-circle", "figure-eight", "line", "own-path"))
-def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, fmu_paths):
-    """A start 2 m ahead of the path's first point and 2 m to its right, facing against the path (the damped law
-    plans a join: a turn at rest, then a drive onto the path): native == pythonfmu bit for bit over 8 s, both == the in-process
-    loop to rounding; the law tracks the join, path.* is the path."""
+@pytest.mark.parametrize("name, ahead, right", [(name, 2.0, 2.0) for name in ("paper-circle", "figure-eight", "line",
+                                                                               "own-path")]
+                         + [("paper-circle", 0.0, 0.5)])
+def test_the_planned_join_is_the_same_in_both_runtimes(name, ahead, right, native_fmu_paths, fmu_paths):
+    """A start ahead of the path's first point and to its right, facing against the path (the damped law plans a
+    join, a turn at rest, then a drive onto the path, from farther than 1 m and, facing against, from nearer too):
+    native == pythonfmu bit for bit over 8 s, both == the in-process loop to rounding; the law tracks the join,
+    path.* is the path."""
     full = scenarios.load(name)
     gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
     sc = full.replace(stop_time=8.0, controller={"law": "damped", **gains})
     p = controller.parameters.resolve(sc.controller)
     path = controller.trajectories.from_parameters(p)
     xd, yd, thd = path.sample(0.0)[:3]
-    start = (xd + 2.0 * (math.cos(thd) + math.sin(thd)), yd + 2.0 * (math.sin(thd) - math.cos(thd)), thd + math.pi)
+    start = (xd + ahead * math.cos(thd) + right * math.sin(thd), yd + ahead * math.sin(thd) - right * math.cos(thd),
+             thd + math.pi)
     sc = sc.replace(plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
     plan = controller.join.plan(path, 0.0, *start, p["start.join_max"],
                                 controller.nominal_model.NominalModel.from_parameters(p), sc.plant["limit.tau_max"],
@@ -566,7 +570,7 @@ def test_the_planned_join_is_the_same_in_both_runtimes(name, native_fmu_paths, f
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
     column = {n: runs["native"][:, 1 + inprocess.RECORDED.index(n)] for n in ("reference.x", "path.x", "path.error")}
     assert column["reference.x"][0] == pytest.approx(start[0], abs=1e-12) and column["path.x"][0] == xd
-    assert column["path.error"][0] == pytest.approx(2.0 * math.sqrt(2.0))
+    assert column["path.error"][0] == pytest.approx(math.hypot(ahead, right))
     assert np.array_equal(runs["native"], runs["python"])
     assert np.abs(runs["native"] - in_process).max() <= 1e-9
 

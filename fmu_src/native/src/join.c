@@ -117,7 +117,8 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
     trajectory_sample(tr, t, 0, 0.0, &ref, problem);
     if (problem->status != MODEL_OK)
         return;
-    if (!(sqrt((ref.xd - x) * (ref.xd - x) + (ref.yd - y) * (ref.yd - y)) > JOIN_DISTANCE))
+    if (!(sqrt((ref.xd - x) * (ref.xd - x) + (ref.yd - y) * (ref.yd - y)) > JOIN_DISTANCE
+          || fabs(wrap_angle(ref.thd - theta)) > 0.5 * PI))
         return;
     accel_v = tau_max / m_half_r;
     accel_w = tau_max / ib_half_r;
