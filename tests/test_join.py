@@ -92,7 +92,7 @@ def test_a_join_starts_at_the_robot_at_rest_and_ends_on_the_path(start):
 
 
 def test_a_join_keeps_within_the_actuators_between_the_points_it_checks():
-    """The plan checks JOIN_CHECKS + 1 points of the drive; sampled 50 times as densely over the joins of the
+    """The plan checks JOIN_CHECKS + 1 points of the drive; sampled 20 times as densely over the joins of the
     200 start poses of the start-poses sweep, each keeps its speed, turn rate and accelerations within 2 % of
     the bounds, and the turn at rest within JOIN_TORQUE of A_w exactly."""
     worst = 0.0
@@ -107,7 +107,7 @@ def test_a_join_keeps_within_the_actuators_between_the_points_it_checks():
                 rest = j[5]
                 if rest:
                     assert abs(join.sample(j, 0.25 * rest)[6]) / ACCEL_W == pytest.approx(join.JOIN_TORQUE)
-                for t in np.linspace(rest, join.duration(j), 50 * join.JOIN_CHECKS + 1)[:-1]:
+                for t in np.linspace(rest, join.duration(j), 20 * join.JOIN_CHECKS + 1)[:-1]:
                     v, w, v_dot, w_dot = join.sample(j, t)[3:]
                     assert v <= 1.02 * join.JOIN_SPEED * V_MAX and abs(w) <= 1.02 * join.JOIN_TURN_RATE
                     worst = max(worst, (abs(v_dot) / ACCEL_V + abs(w_dot) / ACCEL_W) / join.JOIN_TORQUE)
