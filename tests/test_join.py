@@ -150,8 +150,8 @@ def simulate(controller, start, stop_time):
 def test_the_loop_tracks_the_join_and_settles_on_the_path_sooner():
     """From (-1.5, 0, 0), 3.5 m behind the paper circle's first point, the law tracks the 7 s join within 5 cm under
     the torque limit and the paper's disturbances, is within 1 cm of the path itself from before the join ends,
-    and settles on the path more than 5 s sooner than with the join off (docs/derivation.md section 11: 6.6 s
-    against 14.0 s). path.error is the distance to the path: during the join it is not hypot(x_e, y_e)."""
+    and settles on the path more than 5 s sooner than with the join off (docs/derivation.md section 11: 6.68 s
+    against 19.18 s with these default gains). path.error is the distance to the path: during the join it is not hypot(x_e, y_e)."""
     damped = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
     start = (-1.5, 0.0, 0.0)
     joined, off = simulate(damped, start, 30.0), simulate({**damped, "start.join_max": 0.0}, start, 30.0)
