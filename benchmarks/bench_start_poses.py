@@ -13,7 +13,8 @@ with the closed-form choice for the reference (``--gains chosen``: what a scenar
 runs). A case is settled when the position error is below 1 cm for every recorded t >= 30 s
 (``--settled-by``); settle time is the time after the last sample at or above 1 cm.
 ``--join-max`` sets the damped law's planned join bound ``start.join_max`` and ``--lead-max`` its start-up lead
-bound ``start.lead_max`` (0: off; default the parameter table's). ``--engine inprocess`` runs the library loop on 2 processes; ``--engine fmu`` runs the same cases as
+bound ``start.lead_max`` (0: off; default the parameter table's). ``--engine inprocess`` runs the library loop
+on 2 processes; ``--engine fmu`` runs the same cases as
 a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
 Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
 
@@ -156,8 +157,8 @@ def main():
     settled = settle_or_inf <= args.settled_by
     drawn = f"random in [-{args.box:g}, {args.box:g}] m, seed {args.seed}" if args.random else "grid"
     gains = {name: round(sc.controller[name], 4) for name in LAW_GAINS[args.law]}
-    lead = (f", start.join_max {sc.controller['start.join_max']:g} s, start.lead_max {sc.controller['start.lead_max']:g} s"
-            if args.law == "damped" else "")
+    lead = (f", start.join_max {sc.controller['start.join_max']:g} s, "
+            f"start.lead_max {sc.controller['start.lead_max']:g} s" if args.law == "damped" else "")
     print(f"{args.scenario}, {args.stop:g} s, law {args.law} ({args.gains}: {gains}{lead}), engine {args.engine}, "
           f"{len(poses)} starts ({drawn}), "
           f"mass x{args.mass_scale:g}, inertia x{args.inertia_scale:g}")

@@ -3,14 +3,14 @@
 Far from the reference the kinematic law steers to the reference's heading mirrored about the line of
 sight and spins where the reference comes towards the robot (docs/derivation.md section 11); from its
 near field it is fast and well damped. At the first sample, if the robot is more than JOIN_DISTANCE
-from the path point or faces against the path (|theta_e| > pi/2), :func:`plan` looks for the shortest join: the robot turns at rest through
-``turn`` (bang-bang in angle over ``turn_time``), then drives along a quintic in position that starts
-at rest along its heading and ends on the path at ``t_start + duration`` with the path's velocity and
-acceleration. Every candidate is checked at JOIN_CHECKS points: speed and turn rate bounded, the
-accelerations within JOIN_TORQUE of what the torque limit gives (|v'|/A_v + |w'|/A_w), no stall.
-The law then starts on its reference (zero error) and tracks the join in its near field; from
-``duration`` on it tracks the path itself (position, velocity and acceleration continuous there: pose, v, w
-and v'; w' steps with the jerk).
+from the path point or faces against the path (|theta_e| > pi/2), :func:`plan` looks for the shortest
+join: the robot turns at rest through ``turn`` (bang-bang in angle over ``turn_time``), then drives
+along a quintic in position that starts at rest along its heading and ends on the path at
+``t_start + duration`` with the path's velocity and acceleration. Every candidate is checked at
+JOIN_CHECKS points: speed and turn rate bounded, the accelerations within JOIN_TORQUE of what the
+torque limit gives (|v'|/A_v + |w'|/A_w), no stall. The law then starts on its reference (zero
+error) and tracks the join in its near field; from ``duration`` on it tracks the path itself
+(position, velocity and acceleration continuous there: pose, v, w and v'; w' steps with the jerk).
 
 The plan is a tuple of plain floats, :data:`FIELDS`, so that it is part of the saved controller state;
 () is no plan. Standard library only; ``fmu_src/native/src/join.c`` is its C twin, in the same order

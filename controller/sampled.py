@@ -55,8 +55,8 @@ OUTPUTS = (
     Signal("reference.theta", "thd", "rad", "reference heading, wrapped to (-pi, pi]"),
     Signal("reference.v", "vd", "m/s", "reference linear velocity"),
     Signal("reference.w", "wd", "rad/s", "reference angular velocity"),
-    Signal("path.x", "path_x", "m", "x of the path point: reference.x except while the law tracks a planned join or the "
-           "start-up lead"),
+    Signal("path.x", "path_x", "m", "x of the path point: reference.x except while the law tracks a planned join or "
+           "the start-up lead"),
     Signal("path.y", "path_y", "m", "y of the path point"),
     Signal("path.error", "path_error", "m", "distance from the robot to the path point: what the settle time measures"),
     Signal("virtual.v", "vr", "m/s", "virtual linear velocity of the kinematic law (13)"),

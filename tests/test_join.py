@@ -49,7 +49,7 @@ def test_the_join_is_a_unicycle_motion_whose_rates_are_its_derivatives():
             before, now, after = join.sample(j, t - e), join.sample(j, t), join.sample(j, t + e)
             rate = [(b - a) / (2 * e) for a, b in zip(before, after)]
             rate[2] = math.remainder(after[2] - before[2], 2 * math.pi) / (2 * e)
-            x, y, th, v, w, v_dot, w_dot = now
+            th, v, w, v_dot, w_dot = now[2:]
             assert rate[0] == pytest.approx(v * math.cos(th), abs=1e-6)
             assert rate[1] == pytest.approx(v * math.sin(th), abs=1e-6)
             assert rate[2] == pytest.approx(w, abs=1e-5)
@@ -72,8 +72,8 @@ def test_the_drive_at_rest_is_the_limit_of_its_motion():
                                    (-1.5, 1.5, 2.0)))
 def test_a_join_starts_at_the_robot_at_rest_and_ends_on_the_path(start):
     """At t = 0 the join is the robot's pose at rest; at its end its position and its first two derivatives are the
-    path's (pose, v, w and v' continuous there); the drive's turn rate starts at most JOIN_START_TURN (a step for the velocity
-    loop) and after a turn at rest the pose is continuous."""
+    path's (pose, v, w and v' continuous there); the drive's turn rate starts at most JOIN_START_TURN (a step for
+    the velocity loop) and after a turn at rest the pose is continuous."""
     j = plan(start)
     assert j
     first = join.sample(j, 0.0)
@@ -151,7 +151,8 @@ def test_the_loop_tracks_the_join_and_settles_on_the_path_sooner():
     """From (-1.5, 0, 0), 3.5 m behind the paper circle's first point, the law tracks the 7 s join within 5 cm under
     the torque limit and the paper's disturbances, is within 1 cm of the path itself from before the join ends,
     and settles on the path more than 5 s sooner than with the join off (docs/derivation.md section 11: 6.68 s
-    against 19.18 s with these default gains). path.error is the distance to the path: during the join it is not hypot(x_e, y_e)."""
+    against 19.18 s with these default gains). path.error is the distance to the path: during the join it is not
+    hypot(x_e, y_e)."""
     damped = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
     start = (-1.5, 0.0, 0.0)
     joined, off = simulate(damped, start, 30.0), simulate({**damped, "start.join_max": 0.0}, start, 30.0)

@@ -1,6 +1,7 @@
 /* A planned start: the C twin of controller/join.py, function for function and in the same order of
    operations (see join.h). No FMI call here. */
 #include <math.h>
+#include <string.h>
 
 #include "model.h"
 #include "trajectories.h"
@@ -107,7 +108,7 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
                double ib_half_r, double tau_max, double v_max, double join[JOIN_FIELDS], Problem *problem)
 {
     Reference ref;
-    double accel_v, accel_w, v_top, duration, cd, sd, px, py, vx, vy, ax, ay, rest, h, heading, c, s;
+    double accel_v, accel_w, v_top, duration, cd, sd, px, py, vx, vy, ax, ay, rest, h, heading, c, s, cx[6], cy[6];
     long k = 1;
     int i;
     size_t a;
@@ -152,9 +153,9 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
             s = sin(heading);
             for (a = 0; a < N_ACCELERATIONS; a++) {
                 double a0 = JOIN_ACCELERATIONS[a];
-                quintic(0.0, 0.0, a0, c * px + s * py, c * vx + s * vy, c * ax + s * ay, h, join + JOIN_CX);
-                quintic(0.0, 0.0, 0.0, c * py - s * px, c * vy - s * vx, c * ay - s * ax, h, join + JOIN_CY);
-                if (feasible(join + JOIN_CX, join + JOIN_CY, h, a0, accel_v, accel_w, v_top)) {
+                quintic(0.0, 0.0, a0, c * px + s * py, c * vx + s * vy, c * ax + s * ay, h, cx);
+                quintic(0.0, 0.0, 0.0, c * py - s * px, c * vy - s * vx, c * ay - s * ax, h, cy);
+                if (feasible(cx, cy, h, a0, accel_v, accel_w, v_top)) {
                     join[JOIN_T_START] = t;
                     join[JOIN_X] = x;
                     join[JOIN_Y] = y;
@@ -163,6 +164,8 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
                     join[JOIN_TURN_TIME] = rest;
                     join[JOIN_HEADING] = heading;
                     join[JOIN_DURATION] = duration;
+                    memcpy(join + JOIN_CX, cx, sizeof cx);
+                    memcpy(join + JOIN_CY, cy, sizeof cy);
                     return;
                 }
             }
