@@ -175,12 +175,16 @@ def host_arguments(scenario):
     return args
 
 
-def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzipped, tmp_path):
+@pytest.mark.parametrize("start", ("paper", "far"))  # far: the damped law from a start that gets a planned join
+def test_plain_c_host_reproduces_the_python_master(start, native_fmu_paths, native_unzipped, tmp_path):
     for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
         ldd = subprocess.run(["ldd", f"{native_unzipped[key]}/binaries/linux64/{model}.so"], capture_output=True,
                              text=True, check=True).stdout
         assert "python" not in ldd.lower(), ldd
     scenario = scenarios.load("paper-circle")
+    if start == "far":
+        scenario = scenario.replace(stop_time=20.0, controller={"law": "damped"},
+                                    plant={"initial.x": -2.0, "initial.y": -2.5, "initial.theta": 2.5})
     args = host_arguments(scenario)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
     result = subprocess.run([str(_compile_host(tmp_path)), native_unzipped["controller"], native_unzipped["plant"],
@@ -193,6 +197,9 @@ def test_plain_c_host_reproduces_the_python_master(native_fmu_paths, native_unzi
     python_pose = rows[-1, 1:4]
     print(f"C host final pose {pose}, Python master {list(python_pose)}")
     assert np.abs(np.array(pose) - python_pose).max() <= 1e-9
+    if start == "far":  # the reference starts at the robot: the join; the robot ends on the path
+        assert rows[0, 1 + inprocess.RECORDED.index("reference.x")] == -2.0
+        assert rows[-1, 1 + inprocess.RECORDED.index("path.error")] < 0.01
 
 
 OWN_PATH = scenarios.load("own-path").controller["trajectory.file"]  # the shipped CSV, an absolute path
