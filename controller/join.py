@@ -20,7 +20,7 @@ of operations.
 from math import atan2, cos, pi, sin, sqrt
 
 from .kinematic import wrap_angle
-from .trajectories import STOPPED_SPEED, Sampled
+from .trajectories import STOPPED_SPEED, Sampled, faces_against
 
 JOIN_DISTANCE = 1.0  # m: the length scale of the law's error (Gamma = sqrt(1 + rho^2)); nearer facing along, no join
 JOIN_STEP = 0.25  # s: the join's duration is the first multiple of this that has a feasible candidate
@@ -34,7 +34,8 @@ JOIN_ACCELERATIONS = (0.2, 0.35, 0.5, 0.7, 1.0, 1.4)  # m/s^2: the drive's initi
 JOIN_CHECKS = 60  # intervals of the drive at whose ends a candidate is checked
 JOIN_SHORTEST_DRIVE = 0.5  # s
 
-FIELDS = ("t_start", "x", "y", "theta", "turn", "turn_time", "heading", "duration",
+# the join of a start at (x, y, theta); its times count from the first sample (SampledController.t_start)
+FIELDS = ("x", "y", "theta", "turn", "turn_time", "heading", "duration",
           "cx0", "cx1", "cx2", "cx3", "cx4", "cx5", "cy0", "cy1", "cy2", "cy3", "cy4", "cy5")
 
 
@@ -107,7 +108,7 @@ def plan(trajectory, t, x, y, theta, join_max, model, tau_max, v_max):
     if not join_max > 0.0:
         return ()
     xd, yd, thd = trajectory.sample(t)[:3]
-    if not (sqrt((xd - x) * (xd - x) + (yd - y) * (yd - y)) > JOIN_DISTANCE or abs(wrap_angle(thd - theta)) > 0.5 * pi):
+    if not (sqrt((xd - x) * (xd - x) + (yd - y) * (yd - y)) > JOIN_DISTANCE or faces_against(thd, theta)):
         return ()
     accel_v, accel_w = tau_max / model.m_half_r, tau_max / model.ib_half_r
     v_top = JOIN_SPEED * v_max
@@ -135,25 +136,24 @@ def plan(trajectory, t, x, y, theta, join_max, model, tau_max, v_max):
                 cx = quintic(0.0, 0.0, a0, c * px + s * py, c * vx + s * vy, c * ax + s * ay, h)
                 cy = quintic(0.0, 0.0, 0.0, c * py - s * px, c * vy - s * vx, c * ay - s * ax, h)
                 if feasible(cx, cy, h, a0, accel_v, accel_w, v_top):
-                    return (t, x, y, theta, turn, rest, heading, duration) + cx + cy
+                    return (x, y, theta, turn, rest, heading, duration) + cx + cy
     return ()
 
 
-def sample(join, t):
-    """(x_d, y_d, theta_d, v_d, w_d, v_d', w_d') of the join at t < t_start + duration."""
-    t_start, x0, y0, theta, turn, rest, heading = join[:7]
-    tau = t - t_start
+def sample(join, tau):
+    """(x_d, y_d, theta_d, v_d, w_d, v_d', w_d') of the join ``tau`` < duration after the first sample."""
+    x0, y0, theta, turn, rest, heading = join[:6]
     if tau < rest:
         a = 4.0 * turn / (rest * rest)
         if tau < 0.5 * rest:
             return x0, y0, wrap_angle(theta + 0.5 * a * tau * tau), 0.0, a * tau, 0.0, a
         r = rest - tau
         return x0, y0, wrap_angle(theta + turn - 0.5 * a * r * r), 0.0, a * r, 0.0, -a
-    x, y, along, v, w, v_dot, w_dot = drive(join[8:14], join[14:20], tau - rest)
+    x, y, along, v, w, v_dot, w_dot = drive(join[7:13], join[13:19], tau - rest)
     c, s = cos(heading), sin(heading)
     return x0 + c * x - s * y, y0 + s * x + c * y, wrap_angle(heading + along), v, w, v_dot, w_dot
 
 
 def duration(join):
     """How long after its first sample the join is tracked (0 without a join)."""
-    return join[7] if join else 0.0
+    return join[6] if join else 0.0

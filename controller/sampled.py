@@ -168,7 +168,7 @@ class SampledController:
             t_read = trajectories.sample_time(self.trajectory, t, self.t_prev)
             since_start = t - self.t_start
             if since_start < join.duration(self.join):
-                xd, yd, thd, vd, wd, vd_dot, wd_dot = join.sample(self.join, t)
+                xd, yd, thd, vd, wd, vd_dot, wd_dot = join.sample(self.join, since_start)
                 path = self.trajectory.sample(t_read, held)[:2]
             elif self.lead and since_start < trajectories.lead_merge_time(self.lead):
                 xd, yd, thd, vd, wd, vd_dot, wd_dot = trajectories.read_ahead(self.trajectory, t_read, since_start,

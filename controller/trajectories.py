@@ -371,6 +371,12 @@ def lead_merge_time(lead):
     return max(3.0 * lead, LEAD_MERGE)
 
 
+def faces_against(thd, theta):
+    """Whether a robot heading ``theta`` faces against a path heading ``thd`` (|theta_e| > pi/2): the start-up
+    lead's condition, and the planned join's within JOIN_DISTANCE (join.py)."""
+    return abs(wrap_angle(thd - theta)) > 0.5 * pi
+
+
 def _passed(xd, yd, thd, x, y):
     # the path point lies at or beyond the robot along the path's heading: it moves away from the robot
     return (xd - x) * cos(thd) + (yd - y) * sin(thd) >= 0.0
@@ -384,7 +390,7 @@ def start_lead(trajectory, t, x, y, theta, lead_max):
     if not lead_max > 0.0 or isinstance(trajectory, Sampled) and t + lead_merge_time(lead_max) > trajectory.t_end:
         return 0.0
     xd, yd, thd = trajectory.sample(t)[:3]
-    if not abs(wrap_angle(thd - theta)) > 0.5 * pi or _passed(xd, yd, thd, x, y):
+    if not faces_against(thd, theta) or _passed(xd, yd, thd, x, y):
         return 0.0
     k = 1
     while k * LEAD_STEP < lead_max:

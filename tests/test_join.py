@@ -17,6 +17,7 @@ from wmr_ismc.cosim.records.metrics import settle_time
 CIRCLE = trajectories.Circle(0.0, 0.0, 2.0, 0.3, 0.0)  # paper-circle's reference
 MODEL = NominalModel(10.0, 7.884, 0.05, 0.15)  # the default nominal model
 TAU_MAX, V_MAX = 0.7, 1.0
+REST = join.FIELDS.index("turn_time")
 ACCEL_V, ACCEL_W = 2 * TAU_MAX / (0.05 * 10.0), 2 * 0.15 * TAU_MAX / (0.05 * 7.884)  # derivation.md section 8
 
 
@@ -53,14 +54,14 @@ def test_the_join_is_a_unicycle_motion_whose_rates_are_its_derivatives():
             assert rate[0] == pytest.approx(v * math.cos(th), abs=1e-6)
             assert rate[1] == pytest.approx(v * math.sin(th), abs=1e-6)
             assert rate[2] == pytest.approx(w, abs=1e-5)
-            if abs(t - j[5]) > 2 * e and abs(t - 0.5 * j[5]) > 2 * e:  # the turn's acceleration steps there
+            if abs(t - j[REST]) > 2 * e and abs(t - 0.5 * j[REST]) > 2 * e:  # the turn's acceleration steps there
                 assert rate[3] == pytest.approx(v_dot, abs=1e-5)
                 assert rate[4] == pytest.approx(w_dot, abs=1e-5)
 
 
 def test_the_drive_at_rest_is_the_limit_of_its_motion():
     j = plan((-1.5, 0.0, 0.0))
-    cx, cy = j[8:14], j[14:20]
+    cx, cy = j[7:13], j[13:19]
     at_rest, soon = join.drive(cx, cy, 0.0), join.drive(cx, cy, 1e-7)
     assert at_rest[3] == 0.0 and at_rest[5] == pytest.approx(2 * cx[2])  # v = 0, v' = a0
     assert at_rest[2] == pytest.approx(soon[2], abs=1e-6)  # heading along the start frame's x
@@ -84,7 +85,7 @@ def test_a_join_starts_at_the_robot_at_rest_and_ends_on_the_path(start):
     assert ended[:2] == pytest.approx(path[:2], abs=1e-6)
     assert math.remainder(ended[2] - path[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-6)
     assert ended[3:6] == pytest.approx(path[3:6], abs=1e-5)  # v, w, v' (w' is the jerk's: it steps)
-    rest = j[5]
+    rest = j[REST]
     if rest:
         turned, driving = join.sample(j, rest - 1e-9), join.sample(j, rest)
         assert turned[:3] == pytest.approx(driving[:3], abs=1e-6) and turned[4] == pytest.approx(0.0, abs=1e-6)
@@ -104,7 +105,7 @@ def test_a_join_keeps_within_the_actuators_between_the_points_it_checks():
                 if not j:
                     continue
                 planned += 1
-                rest = j[5]
+                rest = j[REST]
                 if rest:
                     assert abs(join.sample(j, 0.25 * rest)[6]) / ACCEL_W == pytest.approx(join.JOIN_TORQUE)
                 for t in np.linspace(rest, join.duration(j), 20 * join.JOIN_CHECKS + 1)[:-1]:

@@ -571,7 +571,7 @@ def test_the_planned_join_is_the_same_in_both_runtimes(name, ahead, right, nativ
     plan = controller.join.plan(path, 0.0, *start, p["start.join_max"],
                                 controller.nominal_model.NominalModel.from_parameters(p), sc.plant["limit.tau_max"],
                                 p["limit.v_max"])
-    assert controller.join.duration(plan) > 0.0 and plan[4] != 0.0  # it turns at rest first
+    assert controller.join.duration(plan) > 0.0 and plan[controller.join.FIELDS.index("turn")] != 0.0  # it turns first
     runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
             for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))

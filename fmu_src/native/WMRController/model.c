@@ -738,7 +738,7 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
         /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
         double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev), since_start = t - s->t_start;
         if (since_start < s->join[JOIN_DURATION]) {
-            join_sample(s->join, t, &ref);
+            join_sample(s->join, since_start, &ref);
             trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
         } else if (s->lead != 0.0 && since_start < lead_merge_time(s->lead)) {
             read_ahead(&c->trajectory, t_read, since_start, s->lead, s->has_prev, s->out.thd, &ref, &problem);

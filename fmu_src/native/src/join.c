@@ -119,7 +119,7 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
     if (problem->status != MODEL_OK)
         return;
     if (!(sqrt((ref.xd - x) * (ref.xd - x) + (ref.yd - y) * (ref.yd - y)) > JOIN_DISTANCE
-          || fabs(wrap_angle(ref.thd - theta)) > 0.5 * PI))
+          || faces_against(ref.thd, theta)))
         return;
     accel_v = tau_max / m_half_r;
     accel_w = tau_max / ib_half_r;
@@ -156,7 +156,6 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
                 quintic(0.0, 0.0, a0, c * px + s * py, c * vx + s * vy, c * ax + s * ay, h, cx);
                 quintic(0.0, 0.0, 0.0, c * py - s * px, c * vy - s * vx, c * ay - s * ax, h, cy);
                 if (feasible(cx, cy, h, a0, accel_v, accel_w, v_top)) {
-                    join[JOIN_T_START] = t;
                     join[JOIN_X] = x;
                     join[JOIN_Y] = y;
                     join[JOIN_THETA] = theta;
@@ -173,9 +172,9 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
     }
 }
 
-void join_sample(const double join[JOIN_FIELDS], double t, Reference *ref)
+void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref)
 {
-    double tau = t - join[JOIN_T_START], rest = join[JOIN_TURN_TIME], s[7], c, sn;
+    double rest = join[JOIN_TURN_TIME], s[7], c, sn;
     if (tau < rest) {
         double a = 4.0 * join[JOIN_TURN] / (rest * rest), r;
         ref->xd = join[JOIN_X];

@@ -4,7 +4,7 @@
 #define JOIN_H
 
 /* the positions of join.FIELDS in a plan of JOIN_FIELDS values (model_state.h); its duration 0: no plan */
-enum { JOIN_T_START, JOIN_X, JOIN_Y, JOIN_THETA, JOIN_TURN, JOIN_TURN_TIME, JOIN_HEADING, JOIN_DURATION, JOIN_CX,
+enum { JOIN_X, JOIN_Y, JOIN_THETA, JOIN_TURN, JOIN_TURN_TIME, JOIN_HEADING, JOIN_DURATION, JOIN_CX,
        JOIN_CY = JOIN_CX + 6 };
 
 /* join.plan: the join of a run whose first sample at t finds the robot at (x, y, theta), duration 0 for
@@ -12,7 +12,7 @@ enum { JOIN_T_START, JOIN_X, JOIN_Y, JOIN_THETA, JOIN_TURN, JOIN_TURN_TIME, JOIN
    problem where the path is undefined) */
 void join_plan(const Trajectory *tr, double t, double x, double y, double theta, double join_max, double m_half_r,
                double ib_half_r, double tau_max, double v_max, double join[JOIN_FIELDS], Problem *problem);
-/* join.sample at t < t_start + duration */
-void join_sample(const double join[JOIN_FIELDS], double t, Reference *ref);
+/* join.sample tau < duration after the first sample */
+void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref);
 
 #endif

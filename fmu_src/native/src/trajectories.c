@@ -427,6 +427,11 @@ double lead_merge_time(double lead)
     return LEAD_MERGE > 3.0 * lead ? LEAD_MERGE : 3.0 * lead; /* Python's max(3 lead, LEAD_MERGE) */
 }
 
+int faces_against(double thd, double theta)
+{
+    return fabs(wrap_angle(thd - theta)) > 0.5 * PI;
+}
+
 static int passed(const Reference *ref, double x, double y)
 {
     return (ref->xd - x) * cos(ref->thd) + (ref->yd - y) * sin(ref->thd) >= 0.0;
@@ -440,7 +445,7 @@ double start_lead(const Trajectory *tr, double t, double x, double y, double the
     if (!(lead_max > 0.0) || (tr->kind == KIND_CSV && t + lead_merge_time(lead_max) > tr->t_end))
         return 0.0;
     trajectory_sample(tr, t, 0, 0.0, &ref, problem);
-    if (problem->status != MODEL_OK || !(fabs(wrap_angle(ref.thd - theta)) > 0.5 * PI) || passed(&ref, x, y))
+    if (problem->status != MODEL_OK || !faces_against(ref.thd, theta) || passed(&ref, x, y))
         return 0.0;
     while ((double)k * LEAD_STEP < lead_max) {
         trajectory_sample(tr, t + (double)k * LEAD_STEP, 0, 0.0, &ref, problem);
