@@ -33,6 +33,8 @@ def main():
     parser.add_argument("--v-max", type=float, help="m/s; default: the controller's limit.v_max")
     parser.add_argument("--no-disturbance", action="store_true", help="the plant without the paper's disturbances")
     args = parser.parse_args()
+    if not 0.0 < args.low < args.high:
+        parser.error(f"--low and --high must bracket the least time: 0 < low < high, got {args.low:g}, {args.high:g}")
     sc = scenario.load(args.scenario)
     plant = {"limit.tau_max": args.tau_scale * sc.plant["limit.tau_max"]}
     if args.start:

@@ -59,3 +59,5 @@ def test_a_band_target_is_reached_no_later_than_the_state_it_contains():
     assert band.high <= state.high
     with pytest.raises(ValueError, match="'state' or 'band'"):
         Problem(sc, "settled")
+    with pytest.raises(ValueError, match="0 < low < high"):
+        least_time(Problem(sc, "state"), 3.0, 2.0)

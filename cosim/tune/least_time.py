@@ -109,6 +109,8 @@ class Problem:
 
 def least_time(problem, low, high, bisections=7, seeds=5, log=None):
     """The :class:`Bracket` of the least time of ``problem`` within [low, high]."""
+    if not 0.0 < low < high:
+        raise ValueError(f"the bracket to bisect must be 0 < low < high, got low = {low!r} s, high = {high!r} s")
     found = None
     for _ in range(bisections):
         duration = 0.5 * (low + high)
