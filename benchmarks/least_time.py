@@ -9,7 +9,7 @@ scenario's limit.tau_max (times --tau-scale) and |v| <= limit.v_max (or --v-max)
 the robot can stay within 1 cm of the reference for 3 s (``band``), or be on it with its speed (``state``),
 by SLSQP and bisection (cosim/tune/least_time.py). Prints each bisection and the bracket: at most the upper
 end (a trajectory was found), and no trajectory found below the lower end. Slow: minutes per bracket.
-Measured with it: docs/derivation.md section 11 ("The least time").
+Measured with it: docs/derivation.md section 11, "8 s on paper-circle", point 4.
 """
 
 import argparse
