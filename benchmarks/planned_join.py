@@ -7,8 +7,8 @@ from the paper's start it needs 12.75 s. This prototype plans in time instead, i
 the controller's would have to be, with a C twin): the accelerations (v', w') piecewise linear on KNOTS
 intervals from the robot at rest, ending on the path's pose, v, w, v', w' at T, each knot within
 |v'|/A_v + |w'|/A_w <= BUDGET (exact for piecewise-linear accelerations), |v| <= 0.9 v_max and |w| <= W_TOP at
-every check; Levenberg-Marquardt on the end errors and the violations (penalised) from a few fixed initial
-guesses for each T, bisection on T. For each start it prints the plan's duration and planning time, then the
+every check; Levenberg-Marquardt on the end errors and the violations (penalised, with their exact derivatives:
+v, w and theta are linear in the knots) from a few fixed initial guesses for each T, bisection on T. For each start it prints the plan's duration and planning time, then the
 settle time within 1 cm (in process, the scenario's damped gains, disturbances and torque limit) of the law
 tracking that plan as its join (swapped in for join.plan: the point of the measurement) against the controller
 as built. A prototype and a measurement, not part of the controller (docs/derivation.md section 11, point 4).
@@ -35,7 +35,7 @@ MET = 1e-12  # the sum of squared residuals at which a plan counts as found
 TABLE_STEP = 0.001  # s: the plan as the law reads it
 
 
-def interval(x, y, th, v, w, a0, a1, b0, b1, h, steps, out=None):
+def interval(x, y, th, v, w, a0, a1, b0, b1, h, steps, out):
     """The unicycle over one interval of accelerations linear from (a0, b0) to (a1, b1): v, w, theta exact,
     x, y by Simpson's rule; ``out`` gets (t, x, y, theta, v, w, v', w') at each step's start."""
     da, db = (a1 - a0) / h, (b1 - b0) / h
@@ -45,44 +45,101 @@ def interval(x, y, th, v, w, a0, a1, b0, b1, h, steps, out=None):
                 th + w * t + 0.5 * b0 * t * t + db * t ** 3 / 6.0)
 
     s = h / steps
-    checks = []
     for j in range(steps):
         t = j * s
-        (v1, w1, th1), (v2, w2, th2), (v3, w3, th3) = at(t), at(t + 0.5 * s), at(t + s)
-        if out is not None:
-            out.append((t, x, y, th1, v1, w1, a0 + da * t, b0 + db * t))
+        (v1, w1, th1), (v2, _, th2), (v3, _, th3) = at(t), at(t + 0.5 * s), at(t + s)
+        out.append((t, x, y, th1, v1, w1, a0 + da * t, b0 + db * t))
         x += s / 6.0 * (v1 * cos(th1) + 4.0 * v2 * cos(th2) + v3 * cos(th3))
         y += s / 6.0 * (v1 * sin(th1) + 4.0 * v2 * sin(th2) + v3 * sin(th3))
-        checks += [(v2, w2), (v3, w3)]
     v_end, w_end, th_end = at(h)
-    return (x, y, th_end, v_end, w_end), checks
+    return x, y, th_end, v_end, w_end
 
 
-def rollout(duration, start, av, aw, steps=CHECKS, out=None):
-    """End state (x, y, theta, v, w) and the (v, w) checks of the knots av, aw from ``start`` at rest."""
+def table(duration, start, av, aw, steps):
+    """(t, x, y, theta, v, w, v', w') of the plan at ``steps`` points per interval: what the law reads."""
     h = duration / KNOTS
     x, y, th = start
     v = w = 0.0
-    checks = []
+    out = []
     for k in range(KNOTS):
-        rows = [] if out is not None else None
-        (x, y, th, v, w), c = interval(x, y, th, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, steps, rows)
-        checks += c
-        if out is not None:
-            out += [(k * h + r[0], *r[1:]) for r in rows]
-    return (x, y, th, v, w), checks
+        rows = []
+        x, y, th, v, w = interval(x, y, th, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, steps, rows)
+        out += [(k * h + r[0], *r[1:]) for r in rows]
+    return out
 
 
-def residuals(z, duration, start, goal, limits):
+def hat_integrals(k, t, h):
+    """(first, second) integral from 0 to t of the hat function of knot k (knots h apart): v and theta
+    are these times the knots of v' and w', so they give the plan's derivatives in closed form."""
+    peak = k * h
+    if k >= 1:
+        if t <= peak - h:
+            return 0.0, 0.0
+        if t <= peak:
+            u = t - peak + h
+            return u * u / (2.0 * h), u ** 3 / (6.0 * h)
+        first, second = 0.5 * h, h * h / 6.0
+    else:
+        first = second = 0.0
+    if t <= peak + h:
+        u = t - peak
+        return first + u - u * u / (2.0 * h), second + first * u + 0.5 * u * u - u ** 3 / (6.0 * h)
+    first, second = first + 0.5 * h, second + first * h + h * h / 3.0
+    return first, second + first * (t - peak - h)
+
+
+def nodes(duration):
+    """(t, Simpson weight, checked, hat integrals of every knot at t) of the plan's integration points."""
+    h = duration / KNOTS
+    s = h / CHECKS
+    out = []
+    for j in range(KNOTS):
+        for i in range(CHECKS):
+            for fraction, weight, checked in ((0.0, 1.0, False), (0.5, 4.0, True), (1.0, 1.0, True)):
+                t = j * h + (i + fraction) * s
+                out.append((t, s * weight / 6.0, checked, [hat_integrals(k, t, h) for k in range(KNOTS + 1)]))
+    return out
+
+
+def residuals(z, duration, start, goal, limits, points):
+    """[(residual, {variable: derivative})]: the end errors and the violated bounds, weighted. The variables are
+    the knots of v' and w' but the last (the path's), so v, w and theta are linear in them and x, y sums over
+    ``points``: the derivatives are exact."""
     accel_v, accel_w, v_top = limits
     av, aw = list(z[:KNOTS]) + [goal[5]], list(z[KNOTS:]) + [goal[6]]
-    (x, y, th, v, w), checks = rollout(duration, start, av, aw)
-    r = [x - goal[0], y - goal[1], math.remainder(th - goal[2], math.tau), v - goal[3], w - goal[4]]
-    for a, b in zip(av, aw):
-        r += [max(0.0, sa * a / accel_v + sb * b / accel_w - BUDGET) for sa in (1, -1) for sb in (1, -1)]
-    for v, w in checks:
-        r += [max(0.0, abs(v) - v_top), max(0.0, abs(w) - W_TOP)]
-    return [WEIGHT * e for e in r]
+    n = KNOTS + 1
+    x, y = start[0], start[1]
+    dx, dy = [0.0] * (2 * KNOTS), [0.0] * (2 * KNOTS)
+    out = []
+    for _, weight, checked, hats in points:
+        v = sum(av[k] * hats[k][0] for k in range(n))
+        w = sum(aw[k] * hats[k][0] for k in range(n))
+        th = start[2] + sum(aw[k] * hats[k][1] for k in range(n))
+        c, s = cos(th), sin(th)
+        x += weight * v * c
+        y += weight * v * s
+        for k in range(KNOTS):
+            dx[k] += weight * hats[k][0] * c
+            dy[k] += weight * hats[k][0] * s
+            dx[KNOTS + k] -= weight * v * s * hats[k][1]
+            dy[KNOTS + k] += weight * v * c * hats[k][1]
+        if checked and abs(v) > v_top:
+            out.append((abs(v) - v_top, {k: math.copysign(hats[k][0], v) for k in range(KNOTS)}))
+        if checked and abs(w) > W_TOP:
+            out.append((abs(w) - W_TOP, {KNOTS + k: math.copysign(hats[k][0], w) for k in range(KNOTS)}))
+    hats = points[-1][3]  # at T
+    out += [(x - goal[0], dict(enumerate(dx))), (y - goal[1], dict(enumerate(dy))),
+            (math.remainder(start[2] + sum(aw[k] * hats[k][1] for k in range(n)) - goal[2], math.tau),
+             {KNOTS + k: hats[k][1] for k in range(KNOTS)}),
+            (sum(av[k] * hats[k][0] for k in range(n)) - goal[3], {k: hats[k][0] for k in range(KNOTS)}),
+            (sum(aw[k] * hats[k][0] for k in range(n)) - goal[4], {KNOTS + k: hats[k][0] for k in range(KNOTS)})]
+    for k in range(KNOTS):  # the last knot is the path's: no variable
+        for sa in (1.0, -1.0):
+            for sb in (1.0, -1.0):
+                excess = sa * av[k] / accel_v + sb * aw[k] / accel_w - BUDGET
+                if excess > 0.0:
+                    out.append((excess, {k: sa / accel_v, KNOTS + k: sb / accel_w}))
+    return [(WEIGHT * r, {i: WEIGHT * g for i, g in grad.items()}) for r, grad in out]
 
 
 def solve(a, b):
@@ -103,27 +160,26 @@ def solve(a, b):
 
 
 def levenberg_marquardt(z, fun, iterations=60):
-    r = fun(z)
-    cost, mu = sum(e * e for e in r), 1e-2
+    """z minimising the sum of squares of ``fun(z)`` (rows as :func:`residuals` gives them), and that sum."""
+    rows = fun(z)
+    cost, mu, n = sum(r * r for r, _ in rows), 1e-2, len(z)
     for _ in range(iterations):
         if cost < MET:
             break
-        columns = []
-        for i in range(len(z)):
-            dz = 1e-7 * max(1.0, abs(z[i]))
-            zp = z[:]
-            zp[i] += dz
-            columns.append([(a - b) / dz for a, b in zip(fun(zp), r)])
-        jtj = [[sum(a * b for a, b in zip(ci, cj)) for cj in columns] for ci in columns]
-        jtr = [sum(a * b for a, b in zip(ci, r)) for ci in columns]
+        jtj, jtr = [[0.0] * n for _ in range(n)], [0.0] * n
+        for r, grad in rows:
+            for i, gi in grad.items():
+                jtr[i] += gi * r
+                for j, gj in grad.items():
+                    jtj[i][j] += gi * gj
         for _ in range(10):
-            step = solve([[jtj[i][j] + (mu * (jtj[i][i] + 1e-9) if i == j else 0.0) for j in range(len(z))]
-                          for i in range(len(z))], [-g for g in jtr])
+            step = solve([[jtj[i][j] + (mu * (jtj[i][i] + 1e-9) if i == j else 0.0) for j in range(n)]
+                          for i in range(n)], [-g for g in jtr])
             trial = [a + b for a, b in zip(z, step)]
-            r_trial = fun(trial)
-            c_trial = sum(e * e for e in r_trial)
-            if c_trial < cost:
-                z, r, cost, mu = trial, r_trial, c_trial, max(mu / 3.0, 1e-9)
+            rows_trial = fun(trial)
+            cost_trial = sum(r * r for r, _ in rows_trial)
+            if cost_trial < cost:
+                z, rows, cost, mu = trial, rows_trial, cost_trial, max(mu / 3.0, 1e-9)
                 break
             mu *= 4.0
         else:
@@ -143,10 +199,10 @@ def guesses(accel_v, accel_w):
 def plan(trajectory, start, limits, longest=20.0, bisections=7):
     """(T, knots) of the shortest plan found within ``longest``, or None."""
     def attempt(duration, warm):
-        goal = trajectory.sample(duration)
+        goal, points = trajectory.sample(duration), nodes(duration)
         best = None
         for z0 in ([warm] if warm else []) + list(guesses(*limits[:2])):
-            z, cost = levenberg_marquardt(list(z0), lambda z: residuals(z, duration, start, goal, limits))
+            z, cost = levenberg_marquardt(list(z0), lambda z: residuals(z, duration, start, goal, limits, points))
             if best is None or cost < best[1]:
                 best = (z, cost)
             if cost < MET:
@@ -171,9 +227,8 @@ def tracked(sc, trajectory, start, found):
     """Settle time of the law tracking the plan ``found`` as its join (swapped in for the controller's)."""
     duration, z = found
     goal = trajectory.sample(duration)
-    rows = []
-    rollout(duration, start, list(z[:KNOTS]) + [goal[5]], list(z[KNOTS:]) + [goal[6]],
-            steps=round(duration / KNOTS / TABLE_STEP), out=rows)
+    rows = table(duration, start, list(z[:KNOTS]) + [goal[5]], list(z[KNOTS:]) + [goal[6]],
+                 round(duration / KNOTS / TABLE_STEP))
     times = [row[0] for row in rows]
 
     def sample(_, since_start):
