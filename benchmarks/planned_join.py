@@ -7,8 +7,9 @@ from the paper's start it needs 12.75 s. This prototype plans in time instead, i
 the controller's would have to be, with a C twin): the accelerations (v', w') piecewise linear on KNOTS
 intervals from the robot at rest, ending on the path's pose, v, w, v', w' at T, each knot within
 |v'|/A_v + |w'|/A_w <= BUDGET (exact for piecewise-linear accelerations), |v| <= 0.9 v_max and |w| <= W_TOP at
-every check; Levenberg-Marquardt on the end errors and the violations (penalised, with their exact derivatives:
-v, w and theta are linear in the knots) from a few fixed initial guesses for each T, bisection on T. For each start it prints the plan's duration and planning time, then the
+every check; Levenberg-Marquardt on the end errors and the violations (penalised, with their exact
+derivatives: v, w and theta are linear in the knots) from a few fixed initial guesses for each T, bisection on
+T. The first sample is at t = 0. For each start it prints the plan's duration and planning time, then the
 settle time within 1 cm (in process, the scenario's damped gains, disturbances and torque limit) of the law
 tracking that plan as its join (swapped in for join.plan: the point of the measurement) against the controller
 as built. A prototype and a measurement, not part of the controller (docs/derivation.md section 11, point 4).
@@ -26,7 +27,7 @@ from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.tune import search
 
 KNOTS = 10  # intervals of the accelerations
-CHECKS = 6  # Simpson steps per interval (speed and turn-rate checks at each)
+CHECKS = 6  # Simpson steps per interval (speed and turn rate checked at each step's middle and end)
 BUDGET = 0.7  # of the accelerations the torque limit gives, as the controller's join
 W_TOP = 1.5  # rad/s, as the controller's join
 SPEED = 0.9  # of limit.v_max, as the controller's join
@@ -224,7 +225,8 @@ def plan(trajectory, start, limits, longest=20.0, bisections=7):
 
 
 def tracked(sc, trajectory, start, found):
-    """Settle time of the law tracking the plan ``found`` as its join (swapped in for the controller's)."""
+    """The metrics of a run in which the law tracks the plan ``found`` as its join (swapped in for the
+    controller's)."""
     duration, z = found
     goal = trajectory.sample(duration)
     rows = table(duration, start, list(z[:KNOTS]) + [goal[5]], list(z[KNOTS:]) + [goal[6]],
