@@ -22,6 +22,7 @@ import time
 from math import cos, sin
 
 from wmr_ismc.controller import join
+from wmr_ismc.controller.bspline import banded_cholesky, banded_solve
 from wmr_ismc.controller.sampled import make_controller
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.tune import search
@@ -144,20 +145,10 @@ def residuals(z, duration, start, goal, limits, points):
 
 
 def solve(a, b):
-    """x of a x = b, Gaussian elimination with partial pivoting."""
+    """x of a x = b for the symmetric positive definite a: the Cholesky factor the B-spline fit uses
+    (controller/bspline.py, full bandwidth); raises ValueError if a is not positive definite."""
     n = len(b)
-    m = [row[:] + [b[i]] for i, row in enumerate(a)]
-    for c in range(n):
-        p = max(range(c, n), key=lambda i: abs(m[i][c]))
-        m[c], m[p] = m[p], m[c]
-        for i in range(c + 1, n):
-            f = m[i][c] / m[c][c]
-            for j in range(c, n + 1):
-                m[i][j] -= f * m[c][j]
-    x = [0.0] * n
-    for i in reversed(range(n)):
-        x[i] = (m[i][n] - sum(m[i][j] * x[j] for j in range(i + 1, n))) / m[i][i]
-    return x
+    return banded_solve(banded_cholesky([row[i:] for i, row in enumerate(a)], n - 1), n - 1, b)
 
 
 def levenberg_marquardt(z, fun, iterations=60):
@@ -174,8 +165,12 @@ def levenberg_marquardt(z, fun, iterations=60):
                 for j, gj in grad.items():
                     jtj[i][j] += gi * gj
         for _ in range(10):
-            step = solve([[jtj[i][j] + (mu * (jtj[i][i] + 1e-9) if i == j else 0.0) for j in range(n)]
-                          for i in range(n)], [-g for g in jtr])
+            try:
+                step = solve([[jtj[i][j] + (mu * (jtj[i][i] + 1e-9) if i == j else 0.0) for j in range(n)]
+                              for i in range(n)], [-g for g in jtr])
+            except ValueError:  # numerically singular at this damping: damp more
+                mu *= 4.0
+                continue
             trial = [a + b for a, b in zip(z, step)]
             rows_trial = fun(trial)
             cost_trial = sum(r * r for r, _ in rows_trial)

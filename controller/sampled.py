@@ -166,17 +166,15 @@ class SampledController:
             # a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d
             held = None if self.t_prev is None else self.thd
             t_read = trajectories.sample_time(self.trajectory, t, self.t_prev)
+            # the law tracks the path, or at the start a planned join or the path read ahead
+            tracked = self.trajectory.sample(t_read, held)
+            path = tracked[:2]
             since_start = t - self.t_start
             if since_start < join.duration(self.join):
-                xd, yd, thd, vd, wd, vd_dot, wd_dot = join.sample(self.join, since_start)
-                path = self.trajectory.sample(t_read, held)[:2]
+                tracked = join.sample(self.join, since_start)
             elif self.lead and since_start < trajectories.lead_merge_time(self.lead):
-                xd, yd, thd, vd, wd, vd_dot, wd_dot = trajectories.read_ahead(self.trajectory, t_read, since_start,
-                                                                               self.lead, held)
-                path = self.trajectory.sample(t_read, held)[:2]
-            else:
-                xd, yd, thd, vd, wd, vd_dot, wd_dot = self.trajectory.sample(t_read, held)
-                path = xd, yd
+                tracked = trajectories.read_ahead(self.trajectory, t_read, since_start, self.lead, held)
+            xd, yd, thd, vd, wd, vd_dot, wd_dot = tracked
         xe, ye, the = tracking_error(xd, yd, thd, x, y, th)
         self.xd, self.yd, self.thd, self.vd, self.wd = xd, yd, thd, vd, wd
         self.path_x, self.path_y = path

@@ -152,6 +152,7 @@ class AdapterSlave(Fmi2Slave):
         # before exitInitializationMode; it is rebuilt from the actual parameters there
         self._model_params = dict(self._params)
         self._model = self._build(self._model_params)
+        self._previewed = None  # (parameters, start time) of the model last built for outputs_in_initialization
         self._getters = {}
         self._setters = {}
         self._input_slots = {}  # valueReference -> index in self._inputs, for the fast fmi2SetReal
@@ -307,7 +308,10 @@ class AdapterSlave(Fmi2Slave):
     def get_real(self, vrs):
         if self._state is INSTANTIATED:
             return self._get(Real, vrs, math.nan)  # refused, logged
-        if self._state is INITIALIZATION and self.outputs_in_initialization:
+        if (self._state is INITIALIZATION and self.outputs_in_initialization
+                and self._previewed != (self._params, self._start_time)):
+            # built once per set of parameters, not at every read (a CSV reference is fitted when built)
+            self._previewed = (dict(self._params), self._start_time)
             try:
                 model = self._build(dict(self._params))
                 self._preview(model, self._start_time)
@@ -463,6 +467,7 @@ class AdapterSlave(Fmi2Slave):
                 self._model_params = model_params
             # if this fails the error is latched below, so a half-restored model never steps
             self._restore_model(state["model"])
+            self._previewed = None  # the model is the saved one now: an initialisation-mode read builds anew
             self._params = dict(state["parameters"])
             self._inputs = [float(state["inputs"][name]) for name in self._input_names]
             fmi_state = sys.intern(state["state"])

@@ -737,17 +737,13 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
     } else {
         /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
         double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev), since_start = t - s->t_start;
-        if (since_start < s->join[JOIN_DURATION]) {
+        /* the law tracks the path, or at the start a planned join or the path read ahead */
+        trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
+        ref = path;
+        if (problem.status == MODEL_OK && since_start < s->join[JOIN_DURATION])
             join_sample(s->join, since_start, &ref);
-            trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
-        } else if (s->lead != 0.0 && since_start < lead_merge_time(s->lead)) {
+        else if (problem.status == MODEL_OK && s->lead != 0.0 && since_start < lead_merge_time(s->lead))
             read_ahead(&c->trajectory, t_read, since_start, s->lead, s->has_prev, s->out.thd, &ref, &problem);
-            if (problem.status == MODEL_OK)
-                trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &path, &problem);
-        } else {
-            trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &ref, &problem);
-            path = ref;
-        }
         if (problem.status != MODEL_OK)
             return problem.status;
     }
