@@ -2,158 +2,317 @@
 
 Far from the reference the kinematic law steers to the reference's heading mirrored about the line of
 sight and spins where the reference comes towards the robot (docs/derivation.md section 11); from its
-near field it is fast and well damped. At the first sample, if the robot is more than JOIN_DISTANCE
-from the path point or faces against the path (|theta_e| > pi/2), :func:`plan` looks for the shortest
-join: the robot turns at rest through ``turn`` (bang-bang in angle over ``turn_time``), then drives
-along a quintic in position that starts at rest along its heading and ends on the path at
-``t_start + duration`` with the path's velocity and acceleration. Every candidate is checked at
-JOIN_CHECKS points: speed and turn rate bounded, the accelerations within JOIN_TORQUE of what the
-torque limit gives (|v'|/A_v + |w'|/A_w), no stall. The law then starts on its reference (zero
-error) and tracks the join in its near field; from ``duration`` on it tracks the path itself
-(position, velocity and acceleration continuous there: pose, v, w and v'; w' steps with the jerk).
+near field it is fast and well damped. At the first sample, unless the robot is within JOIN_NEAR of the
+path point facing along it, :func:`plan` looks for the shortest join it can find: a unicycle motion whose
+accelerations (v', w') are piecewise linear on JOIN_KNOTS equal intervals, starting at the robot's pose
+and speeds and ending at ``t_start + duration`` on the path's pose, v, w, v' and w'. Within it every knot
+keeps |v'|/A_v + |w'|/A_w <= JOIN_TORQUE (A_v, A_w: the accelerations the torque limit gives; exact
+between knots, the accelerations being linear there), and |v| <= JOIN_SPEED v_max, |w| <= JOIN_TURN_RATE
+at the middle and end of each of the JOIN_STEPS Simpson steps per interval (which also integrate x, y).
+It may reverse: nothing keeps v > 0.
+
+For a given duration, Levenberg-Marquardt minimises the squares of the end errors and of the violated
+bounds over the 2 JOIN_KNOTS free knots (the last pair is the path's v', w') from fixed initial guesses;
+v, w and theta are linear in the knots, so the derivatives are exact (x, y are sums over the Simpson
+nodes). Bisection on the duration (JOIN_BISECTIONS halvings above JOIN_SHORTEST) keeps the shortest one
+met; nothing is random, so the plan is a function of its inputs. The law then starts on its reference
+(zero error) and tracks the join; from ``duration`` on it tracks the path itself (pose, velocities and
+accelerations continuous there).
 
 The plan is a tuple of plain floats, :data:`FIELDS`, so that it is part of the saved controller state;
 () is no plan. Standard library only; ``fmu_src/native/src/join.c`` is its C twin, in the same order
 of operations.
 """
 
-from math import atan2, cos, pi, sin, sqrt
+from math import copysign, cos, remainder, sin, sqrt
 
+from .bspline import banded_cholesky, banded_solve
 from .kinematic import wrap_angle
-from .trajectories import STOPPED_SPEED, Sampled, faces_against
+from .trajectories import Sampled, faces_against
 
-JOIN_DISTANCE = 1.0  # m: the length scale of the law's error (Gamma = sqrt(1 + rho^2)); nearer facing along, no join
-JOIN_STEP = 0.25  # s: the join's duration is the first multiple of this that has a feasible candidate
+JOIN_NEAR = 0.1  # m: nearer than this to the path point and facing along it (|theta_e| <= pi/2), no join
+JOIN_KNOTS = 10  # equal intervals of the piecewise-linear accelerations
+JOIN_STEPS = 6  # Simpson steps per interval: x, y integrated, |v| and |w| checked at each step's middle and end
 JOIN_TORQUE = 0.7  # of the accelerations the torque limit gives: the rest is for the disturbance and the law
 JOIN_SPEED = 0.9  # of limit.v_max: the law's catch-up term phi1 rides on the join's speed
-JOIN_TURN_RATE = 1.5  # rad/s: the most the drive turns
-JOIN_START_TURN = 0.3  # rad/s: the turn rate the drive starts with (a step for the velocity loop)
-JOIN_STALL = 0.3  # the drive's speed stays above this fraction of min(a0 tau, 0.3 m/s): a heading at all times
-JOIN_TURNS = 4  # the turns at rest tried: j pi / JOIN_TURNS for j = 0, 1, -1, ..., JOIN_TURNS, -JOIN_TURNS
-JOIN_ACCELERATIONS = (0.2, 0.35, 0.5, 0.7, 1.0, 1.4)  # m/s^2: the drive's initial accelerations tried
-JOIN_CHECKS = 60  # intervals of the drive at whose ends a candidate is checked
-JOIN_SHORTEST_DRIVE = 0.5  # s
+JOIN_TURN_RATE = 1.5  # rad/s: the most the join turns
+JOIN_SHORTEST = 0.5  # s: the bisection's lower end
+JOIN_BISECTIONS = 7  # halvings of the duration between JOIN_SHORTEST and the longest allowed
+JOIN_ITERATIONS = 60  # Levenberg-Marquardt iterations per initial guess
+JOIN_DAMPINGS = 10  # damping increases tried per iteration before giving up on a guess
+JOIN_MET = 1e-14  # the sum of squared residuals (m^2, rad^2, (m/s)^2, ...) at which a duration is met
+JOIN_PIVOT = 1e-9  # added to each diagonal before it is damped: a variable the residuals do not see stays put
 
-# the join of a start at (x, y, theta); its times count from the first sample (SampledController.t_start)
-FIELDS = ("x", "y", "theta", "turn", "turn_time", "heading", "duration",
-          "cx0", "cx1", "cx2", "cx3", "cx4", "cx5", "cy0", "cy1", "cy2", "cy3", "cy4", "cy5")
-
-
-def quintic(p0, v0, a0, p1, v1, a1, h):
-    """Coefficients c0..c5 of the quintic with p, p', p'' = (p0, v0, a0) at 0 and (p1, v1, a1) at h."""
-    d = p1 - (p0 + v0 * h + 0.5 * a0 * h * h)
-    dv = v1 - (v0 + a0 * h)
-    da = a1 - a0
-    h2 = h * h
-    h3 = h2 * h
-    return (p0, v0, 0.5 * a0, (10.0 * d - 4.0 * dv * h + 0.5 * da * h2) / h3,
-            (-15.0 * d + 7.0 * dv * h - da * h2) / (h3 * h), (6.0 * d - 3.0 * dv * h + 0.5 * da * h2) / (h3 * h2))
+# the knot states (pose and speeds) at the interval ends, then the knots of the accelerations; times count
+# from the first sample (SampledController.t_start)
+STATE_NAMES = ("x", "y", "theta", "v", "w")
+FIELDS = (("duration",) + tuple(f"{name}{k}" for k in range(JOIN_KNOTS + 1) for name in STATE_NAMES)
+          + tuple(f"v_dot{k}" for k in range(JOIN_KNOTS + 1)) + tuple(f"w_dot{k}" for k in range(JOIN_KNOTS + 1)))
+_STATES = 1  # position of x0 in FIELDS
+_V_DOT = _STATES + 5 * (JOIN_KNOTS + 1)
+_W_DOT = _V_DOT + JOIN_KNOTS + 1
 
 
-def derivatives(c, t):
-    """(p, p', p'', p''') of the quintic with coefficients c at t."""
-    return (c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5])))),
-            c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5]))),
-            2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5])),
-            6.0 * c[3] + t * (24.0 * c[4] + t * 60.0 * c[5]))
+def hat_integrals(k, t, h):
+    """(first, second) integral from 0 to t of the hat function of knot k (knots h apart, the first at 0):
+    v - v0 and theta - theta0 - w0 t are these times the knots of v' and w'."""
+    peak = k * h
+    if k >= 1:
+        if t <= peak - h:
+            return 0.0, 0.0
+        if t <= peak:
+            u = t - peak + h
+            return u * u / (2.0 * h), u * u * u / (6.0 * h)
+        first, second = 0.5 * h, h * h / 6.0
+    else:
+        first = second = 0.0
+    if t <= peak + h:
+        u = t - peak
+        return first + u - u * u / (2.0 * h), second + first * u + 0.5 * u * u - u * u * u / (6.0 * h)
+    second = second + first * h + h * h / 3.0
+    first = first + 0.5 * h
+    return first, second + first * (t - peak - h)
 
 
-def drive(cx, cy, t):
-    """(x, y, heading, v, w, v', w') of the drive at t, in the frame of its start; at t = 0 (rest, the
-    acceleration along x) the limits of heading, w and w' as t -> 0."""
-    x, dx, ddx, dddx = derivatives(cx, t)
-    y, dy, ddy, dddy = derivatives(cy, t)
-    if t == 0.0:
-        a0 = 2.0 * cx[2]
-        return x, y, 0.0, 0.0, 3.0 * cy[3] / a0, a0, 8.0 * cy[4] / a0 - 18.0 * cx[3] * cy[3] / (a0 * a0)
-    v = sqrt(dx * dx + dy * dy)
-    w = (dx * ddy - dy * ddx) / (v * v)
-    v_dot = (dx * ddx + dy * ddy) / v
-    return x, y, atan2(dy, dx), v, w, v_dot, (dx * dddy - dy * dddx) / (v * v) - 2.0 * w * v_dot / v
+def motion(theta, v, w, a0, a1, b0, b1, h, u):
+    """(theta, v, w, v', w') at u into an interval of length h that starts with (theta, v, w) and whose
+    accelerations go linearly from (a0, b0) to (a1, b1)."""
+    da, db = (a1 - a0) / h, (b1 - b0) / h
+    return (theta + u * (w + u * (0.5 * b0 + u * db / 6.0)), v + u * (a0 + 0.5 * u * da),
+            w + u * (b0 + 0.5 * u * db), a0 + u * da, b0 + u * db)
 
 
-def feasible(cx, cy, h, a0, accel_v, accel_w, v_top):
-    """Whether the drive of duration h keeps within the bounds of the module docstring."""
-    if not abs(3.0 * cy[3] / a0) <= JOIN_START_TURN:
-        return False
-    for k in range(JOIN_CHECKS + 1):
-        t = h * k / JOIN_CHECKS
-        v, w, v_dot, w_dot = drive(cx, cy, t)[3:]
-        if not (v <= v_top and abs(w) <= JOIN_TURN_RATE and abs(v_dot) / accel_v + abs(w_dot) / accel_w <= JOIN_TORQUE):
-            return False
-        if k and not v >= JOIN_STALL * min(a0 * t, 0.3):
-            return False
-    return True
+def simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, u0, u1):
+    """(x, y) after Simpson's rule from u0 to u1 into the interval of :func:`motion`, from (x, y) at u0."""
+    th0, v0 = motion(theta, v, w, a0, a1, b0, b1, h, u0)[:2]
+    th1, v1 = motion(theta, v, w, a0, a1, b0, b1, h, 0.5 * (u0 + u1))[:2]
+    th2, v2 = motion(theta, v, w, a0, a1, b0, b1, h, u1)[:2]
+    s = (u1 - u0) / 6.0
+    return (x + s * (v0 * cos(th0) + 4.0 * v1 * cos(th1) + v2 * cos(th2)),
+            y + s * (v0 * sin(th0) + 4.0 * v1 * sin(th1) + v2 * sin(th2)))
 
 
-def turn_time(turn, accel_w):
-    """The duration of a turn at rest through ``turn`` at JOIN_TORQUE of the angular acceleration."""
-    return 2.0 * sqrt(abs(turn) / (JOIN_TORQUE * accel_w))
-
-
-def turns():
-    """The turns at rest tried, smallest first."""
-    yield 0.0
-    for j in range(1, JOIN_TURNS + 1):
-        yield j * pi / JOIN_TURNS
-        yield -j * pi / JOIN_TURNS
-
-
-def plan(trajectory, t, x, y, theta, join_max, model, tau_max, v_max):
-    """The join of a run whose first sample at t finds the robot at (x, y, theta), or () (module docstring).
-
-    ``join_max`` bounds its duration (0: no join), ``model`` (NominalModel) and ``tau_max`` give the
-    accelerations the actuators allow, ``v_max`` the speed bound.
-    """
-    if not join_max > 0.0:
-        return ()
-    xd, yd, thd = trajectory.sample(t)[:3]
-    if not (sqrt((xd - x) * (xd - x) + (yd - y) * (yd - y)) > JOIN_DISTANCE or faces_against(thd, theta)):
-        return ()
-    accel_v, accel_w = tau_max / model.m_half_r, tau_max / model.ib_half_r
-    v_top = JOIN_SPEED * v_max
-    k = 1
-    while k * JOIN_STEP <= join_max:
-        duration = k * JOIN_STEP
-        k += 1
-        if isinstance(trajectory, Sampled) and t + duration > trajectory.t_end:
-            break
-        xd, yd, thd, vd, wd, vd_dot = trajectory.sample(t + duration, theta)[:6]
-        if vd < STOPPED_SPEED:
-            continue  # a path at rest there: no velocity to join along
-        cd, sd = cos(thd), sin(thd)
-        px, py = xd - x, yd - y
-        vx, vy = vd * cd, vd * sd
-        ax, ay = vd_dot * cd - vd * wd * sd, vd_dot * sd + vd * wd * cd
-        for turn in turns():
-            rest = turn_time(turn, accel_w)
-            h = duration - rest
-            if h < JOIN_SHORTEST_DRIVE:
-                continue
-            heading = theta + turn
-            c, s = cos(heading), sin(heading)
-            for a0 in JOIN_ACCELERATIONS:
-                cx = quintic(0.0, 0.0, a0, c * px + s * py, c * vx + s * vy, c * ax + s * ay, h)
-                cy = quintic(0.0, 0.0, 0.0, c * py - s * px, c * vy - s * vx, c * ay - s * ax, h)
-                if feasible(cx, cy, h, a0, accel_v, accel_w, v_top):
-                    return (x, y, theta, turn, rest, heading, duration) + cx + cy
-    return ()
+def knot_states(x, y, theta, v, w, av, aw, duration):
+    """The tuple of FIELDS of the join from (x, y, theta, v, w) with the knots av, aw of v', w'."""
+    h = duration / JOIN_KNOTS
+    s = h / JOIN_STEPS
+    states = [x, y, theta, v, w]
+    for k in range(JOIN_KNOTS):
+        for i in range(JOIN_STEPS):
+            x, y = simpson_step(x, y, theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, i * s, (i + 1) * s)
+        theta, v, w = motion(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, h)[:3]
+        states += [x, y, theta, v, w]
+    return (duration,) + tuple(states) + tuple(av) + tuple(aw)
 
 
 def sample(join, tau):
-    """(x_d, y_d, theta_d, v_d, w_d, v_d', w_d') of the join ``tau`` < duration after the first sample."""
-    x0, y0, theta, turn, rest, heading = join[:6]
-    if tau < rest:
-        a = 4.0 * turn / (rest * rest)
-        if tau < 0.5 * rest:
-            return x0, y0, wrap_angle(theta + 0.5 * a * tau * tau), 0.0, a * tau, 0.0, a
-        r = rest - tau
-        return x0, y0, wrap_angle(theta + turn - 0.5 * a * r * r), 0.0, a * r, 0.0, -a
-    x, y, along, v, w, v_dot, w_dot = drive(join[7:13], join[13:19], tau - rest)
-    c, s = cos(heading), sin(heading)
-    return x0 + c * x - s * y, y0 + s * x + c * y, wrap_angle(heading + along), v, w, v_dot, w_dot
+    """(x_d, y_d, theta_d, v_d, w_d, v_d', w_d') of the join ``tau`` (0 <= tau < duration) after the first
+    sample: from the state at the knot before tau, by the plan's own Simpson steps."""
+    duration = join[0]
+    h = duration / JOIN_KNOTS
+    s = h / JOIN_STEPS
+    k = min(int(tau / h), JOIN_KNOTS - 1)
+    x, y, theta, v, w = join[_STATES + 5 * k:_STATES + 5 * k + 5]
+    a0, a1, b0, b1 = join[_V_DOT + k], join[_V_DOT + k + 1], join[_W_DOT + k], join[_W_DOT + k + 1]
+    u = tau - k * h
+    steps = min(int(u / s), JOIN_STEPS - 1)
+    for i in range(steps):
+        x, y = simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, i * s, (i + 1) * s)
+    x, y = simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, steps * s, u)
+    th, v_u, w_u, v_dot, w_dot = motion(theta, v, w, a0, a1, b0, b1, h, u)
+    return x, y, wrap_angle(th), v_u, w_u, v_dot, w_dot
 
 
 def duration(join):
     """How long after its first sample the join is tracked (0 without a join)."""
-    return join[6] if join else 0.0
+    return join[0] if join else 0.0
+
+
+class Problem:
+    """A join of fixed duration: the start, the goal (the path at its end), the limits, and the Simpson nodes
+    with the hat integrals of every knot there (what the residuals' derivatives are made of)."""
+
+    def __init__(self, start, goal, limits, duration):
+        self.start, self.goal, self.limits, self.duration = start, goal, limits, duration
+        h = duration / JOIN_KNOTS
+        self.h = h
+        half = h / (2 * JOIN_STEPS)
+        nodes = 2 * JOIN_STEPS * JOIN_KNOTS + 1
+        self.weights = [(1.0 if n in (0, nodes - 1) else 4.0 if n % 2 else 2.0) * half / 3.0 for n in range(nodes)]
+        # the knots a node's rates depend on: those whose hat has begun, 0 .. (its interval + 1)
+        self.reach = [min(n // (2 * JOIN_STEPS) + 2, JOIN_KNOTS) for n in range(nodes)]
+        self.first, self.second = [], []
+        for n in range(nodes):
+            pairs = [hat_integrals(k, n * half, h) for k in range(JOIN_KNOTS)]
+            self.first.append([p[0] for p in pairs])
+            self.second.append([p[1] for p in pairs])
+
+
+def residuals(z, problem, jacobian):
+    """(sum of squares, [(residual, [(variable, derivative)])]) of the knots z (v' then w' at knots 0 ..
+    JOIN_KNOTS - 1): the violated bounds along the join, then the end errors, then the violated acceleration
+    budgets. Without ``jacobian`` the rows are not built."""
+    x0, y0, theta0, v0, w0 = problem.start
+    accel_v, accel_w, v_top = problem.limits
+    n_knots, h = JOIN_KNOTS, problem.h
+    av, aw = z[:n_knots] + [problem.goal[5]], z[n_knots:] + [problem.goal[6]]
+    x, y = x0, y0
+    gx, gy = [0.0] * (2 * n_knots), [0.0] * (2 * n_knots)
+    rows = []
+    cost = 0.0
+    theta, v, w = theta0, v0, w0
+    node = 0
+    for k in range(n_knots):
+        for j in range(2 * JOIN_STEPS + (k == n_knots - 1)):
+            u = j * h / (2 * JOIN_STEPS)
+            th, v_n, w_n = motion(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, u)[:3]
+            c, s = cos(th), sin(th)
+            weight = problem.weights[node]
+            x += weight * v_n * c
+            y += weight * v_n * s
+            if jacobian:
+                first, second, reach = problem.first[node], problem.second[node], problem.reach[node]
+                wc, ws, wvs, wvc = weight * c, weight * s, weight * v_n * s, weight * v_n * c
+                for i in range(reach):
+                    gx[i] += wc * first[i]
+                    gy[i] += ws * first[i]
+                    gx[n_knots + i] -= wvs * second[i]
+                    gy[n_knots + i] += wvc * second[i]
+            if node:  # the start is the robot's: nothing to check there
+                excess = abs(v_n) - v_top
+                if excess > 0.0:
+                    cost += excess * excess
+                    if jacobian:
+                        rows.append((excess, [(i, copysign(first[i], v_n)) for i in range(reach)]))
+                excess = abs(w_n) - JOIN_TURN_RATE
+                if excess > 0.0:
+                    cost += excess * excess
+                    if jacobian:
+                        rows.append((excess, [(n_knots + i, copysign(first[i], w_n)) for i in range(reach)]))
+            node += 1
+        theta, v, w = motion(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, h)[:3]
+    xg, yg, thg, vg, wg = problem.goal[:5]
+    end = (x - xg, y - yg, remainder(theta - thg, 6.283185307179586), v - vg, w - wg)
+    for r in end:
+        cost += r * r
+    if jacobian:
+        first, second = problem.first[node - 1], problem.second[node - 1]
+        rows.append((end[0], list(enumerate(gx))))
+        rows.append((end[1], list(enumerate(gy))))
+        rows.append((end[2], [(n_knots + i, second[i]) for i in range(n_knots)]))
+        rows.append((end[3], [(i, first[i]) for i in range(n_knots)]))
+        rows.append((end[4], [(n_knots + i, first[i]) for i in range(n_knots)]))
+    for k in range(n_knots):  # the last knot is the path's: no variable
+        for sa in (1.0, -1.0):
+            for sb in (1.0, -1.0):
+                excess = sa * av[k] / accel_v + sb * aw[k] / accel_w - JOIN_TORQUE
+                if excess > 0.0:
+                    cost += excess * excess
+                    if jacobian:
+                        rows.append((excess, [(k, sa / accel_v), (n_knots + k, sb / accel_w)]))
+    return cost, rows
+
+
+def levenberg_marquardt(z, problem):
+    """The knots from z that the damped Gauss-Newton steps reach, and their sum of squares."""
+    n = 2 * JOIN_KNOTS
+    cost, rows = residuals(z, problem, True)
+    mu = 1e-2
+    for _ in range(JOIN_ITERATIONS):
+        if cost < JOIN_MET:
+            break
+        jtj, jtr = [[0.0] * n for _ in range(n)], [0.0] * n
+        for r, grad in rows:  # the upper triangle: the variables of a row come in increasing order
+            for a, (i, gi) in enumerate(grad):
+                jtr[i] -= gi * r
+                row = jtj[i]
+                for j, gj in grad[a:]:
+                    row[j] += gi * gj
+        for _ in range(JOIN_DAMPINGS):
+            band = [[jtj[i][i] + mu * (jtj[i][i] + JOIN_PIVOT)] + jtj[i][i + 1:] for i in range(n)]
+            try:
+                step = banded_solve(banded_cholesky(band, n - 1), n - 1, jtr)
+            except ValueError:  # numerically singular at this damping: damp more
+                mu *= 4.0
+                continue
+            trial = [a + b for a, b in zip(z, step)]
+            cost_trial = residuals(trial, problem, False)[0]
+            if cost_trial < cost:
+                z, mu = trial, max(mu / 3.0, 1e-9)
+                cost, rows = residuals(z, problem, True)
+                break
+            mu *= 4.0
+        else:
+            break
+    return z, cost
+
+
+def guesses(accel_v, accel_w):
+    """Initial knots: at rest; for each turn direction, forward, and back then forward."""
+    n = JOIN_KNOTS
+    yield [0.0] * (2 * n)
+    for sign in (1.0, -1.0):
+        turn = [sign * 0.5 * accel_w] * 3 + [0.0] * (n - 3)
+        yield [0.2 * accel_v] * 2 + [0.0] * (n - 2) + turn
+        yield [-0.2 * accel_v] * 2 + [0.2 * accel_v] * 2 + [0.0] * (n - 4) + turn
+
+
+def attempt(trajectory, t, start, limits, duration, warm):
+    """(knots, sum of squares) of the best join of this duration from the guesses (``warm`` first, if any)."""
+    goal = trajectory.sample(t + duration, start[2])
+    problem = Problem(start, goal, limits, duration)
+    best = None
+    for z0 in ([warm] if warm else []) + list(guesses(limits[0], limits[1])):
+        z, cost = levenberg_marquardt(list(z0), problem)
+        if best is None or cost < best[1]:
+            best = (z, cost)
+        if cost < JOIN_MET:
+            break
+    return best[0], best[1], goal
+
+
+def plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max):
+    """The join of a run whose first sample at t finds the robot at (x, y, theta) with speeds (v, w), or ()
+    (module docstring).
+
+    ``join_max`` bounds its duration (0: no join), ``model`` (NominalModel) and ``tau_max`` give the
+    accelerations the actuators allow, ``v_max`` the speed bound. A plan is a function of these alone, so the
+    last PLANS_KEPT are kept: runs that differ only in their gains (a tuning, a sweep) plan once per start.
+    """
+    if not join_max > 0.0:
+        return ()
+    key = (trajectory.key, t, x, y, theta, v, w, join_max, model.m_half_r, model.ib_half_r, tau_max, v_max)
+    if key not in _plans:
+        if len(_plans) >= PLANS_KEPT:
+            del _plans[next(iter(_plans))]  # the oldest
+        _plans[key] = _plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max)
+    return _plans[key]
+
+
+PLANS_KEPT = 1000
+_plans = {}
+
+
+def _plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max):
+    xd, yd, thd = trajectory.sample(t)[:3]
+    if not (sqrt((xd - x) * (xd - x) + (yd - y) * (yd - y)) > JOIN_NEAR or faces_against(thd, theta)):
+        return ()
+    longest = min(join_max, trajectory.t_end - t) if isinstance(trajectory, Sampled) else join_max
+    if not longest > JOIN_SHORTEST:
+        return ()
+    start = (x, y, theta, v, w)
+    limits = (tau_max / model.m_half_r, tau_max / model.ib_half_r, JOIN_SPEED * v_max)
+    z, cost, goal = attempt(trajectory, t, start, limits, longest, None)
+    if not cost < JOIN_MET:
+        return ()
+    low, found = JOIN_SHORTEST, (longest, z, goal)
+    for _ in range(JOIN_BISECTIONS):
+        middle = 0.5 * (low + found[0])
+        z, cost, goal = attempt(trajectory, t, start, limits, middle, found[1])
+        if cost < JOIN_MET:
+            found = (middle, z, goal)
+        else:
+            low = middle
+    middle, z, goal = found
+    n = JOIN_KNOTS
+    return knot_states(x, y, theta, v, w, z[:n] + [goal[5]], z[n:] + [goal[6]], middle)

@@ -155,7 +155,7 @@ class SampledController:
             self.v_div, self.w_div, self.tau_div = divergence_limits(self.params, v, w)
             self.t_start = t
             if self.join_max:
-                self.join = join.plan(self.trajectory, t, x, y, th, self.join_max, self.model, self.tau_max,
+                self.join = join.plan(self.trajectory, t, x, y, th, v, w, self.join_max, self.model, self.tau_max,
                                       self.params["limit.v_max"])
             if self.lead_max and not self.join:
                 self.lead = trajectories.start_lead(self.trajectory, t, x, y, th, self.lead_max)

@@ -127,6 +127,7 @@ class Circle:
             raise ValueError(f"trajectory.rate must be non-zero for a {type(self).__name__}: "
                              "the reference would stand still")
         self.x0, self.y0, self.radius, self.rate, self.phase = x0, y0, radius, rate, phase
+        self.key = (type(self).__name__, x0, y0, radius, rate, phase)  # what the path is: equal keys, equal paths
 
     def sample(self, t, heading=None):
         u = self.rate * t + self.phase
@@ -157,6 +158,7 @@ class Line:
     def __init__(self, x0, y0, heading, speed):
         self.x0, self.y0 = x0, y0
         self.dx, self.dy = speed * cos(heading), speed * sin(heading)
+        self.key = ("Line", x0, y0, heading, speed)
 
     def sample(self, t, heading=None):
         return unicycle_reference(self.x0 + self.dx * t, self.y0 + self.dy * t, self.dx, self.dy, 0.0, 0.0, 0.0, 0.0,
@@ -263,6 +265,7 @@ class Sampled:
                 raise ValueError(f"{source}: time must increase strictly, but sample {i} has t = {ts[i]!r} "
                                  f"after t = {ts[i - 1]!r}")
         self.t_start, self.t_end = ts[0], ts[-1]
+        self.key = ("Sampled", tuple(ts), tuple(xs), tuple(ys), time_scale, stop_radius)
         spans = rest_spans(ts, xs, ys, stop_radius)
         stops = [(mean(xs[i:j + 1]), mean(ys[i:j + 1])) for i, j in spans]
         self._parts, first = [], 0
@@ -373,7 +376,7 @@ def lead_merge_time(lead):
 
 def faces_against(thd, theta):
     """Whether a robot heading ``theta`` faces against a path heading ``thd`` (|theta_e| > pi/2): the start-up
-    lead's condition, and the planned join's within JOIN_DISTANCE (join.py)."""
+    lead's condition, and the planned join's within JOIN_NEAR (join.py)."""
     return abs(wrap_angle(thd - theta)) > 0.5 * pi
 
 

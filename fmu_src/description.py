@@ -157,18 +157,20 @@ _DESIRED = tuple(signal[0] for signal in DESIRED_SIGNALS)  # read with trajector
 CONTROLLER_INITIAL_INPUTS = {
     "tau.right": _POSE + _VELOCITY + _DESIRED, "tau.left": _POSE + _VELOCITY + _DESIRED,
     "saturated": _POSE + _VELOCITY + _DESIRED,
-    # the planned join and the start-up lead are chosen from the first pose: the reference starts at the robot
-    "reference.x": _POSE + ("desired.x",), "reference.y": _POSE + ("desired.y",),
-    "reference.theta": _POSE + ("desired.theta",), "reference.v": _POSE + ("desired.v",),
-    "reference.w": _POSE + ("desired.w",),
+    # the planned join (from the first pose and speeds) and the start-up lead (from the first pose) are chosen
+    # there: the reference starts at the robot, and so does everything measured against it
+    "reference.x": _POSE + _VELOCITY + ("desired.x",), "reference.y": _POSE + _VELOCITY + ("desired.y",),
+    "reference.theta": _POSE + _VELOCITY + ("desired.theta",), "reference.v": _POSE + _VELOCITY + ("desired.v",),
+    "reference.w": _POSE + _VELOCITY + ("desired.w",),
     "path.x": ("desired.x",), "path.y": ("desired.y",), "path.error": _POSE + ("desired.x", "desired.y"),
-    "virtual.v": _POSE + _DESIRED, "virtual.w": _POSE + _DESIRED,
-    "error.x": _POSE + _DESIRED, "error.y": _POSE + _DESIRED, "error.theta": _POSE + _DESIRED,
+    "virtual.v": _POSE + _VELOCITY + _DESIRED, "virtual.w": _POSE + _VELOCITY + _DESIRED,
+    "error.x": _POSE + _VELOCITY + _DESIRED, "error.y": _POSE + _VELOCITY + _DESIRED,
+    "error.theta": _POSE + _VELOCITY + _DESIRED,
     "error.v": _POSE + _VELOCITY + _DESIRED, "error.w": _POSE + _VELOCITY + _DESIRED,
     "sliding.v": _POSE + _VELOCITY + _DESIRED, "sliding.w": _POSE + _VELOCITY + _DESIRED,
     "estimate.right": (), "estimate.left": (), "auxiliary.v": (), "auxiliary.w": (),
-    "heading.hybrid": _POSE + _DESIRED, "bumpless.w": (),
-    "lyapunov": _POSE + _DESIRED,
+    "heading.hybrid": _POSE + _VELOCITY + _DESIRED, "bumpless.w": (),
+    "lyapunov": _POSE + _VELOCITY + _DESIRED,
     "step.max": (),
 }
 

@@ -82,5 +82,6 @@ def test_the_controller_fmu_fits_the_shipped_path_as_the_library_does(fmu_paths)
     columns = [1 + inprocess.RECORDED.index(f"reference.{k}") for k in ("x", "y", "v", "w")]
     fmu, lib = np.array(through_fmus), np.array(in_process)
     assert fmu[:, columns] == pytest.approx(lib[:, columns], abs=1e-12)
-    fitted = trajectories.from_parameters(sc.controller)
-    assert fmu[-1, columns] == pytest.approx(np.array(fitted.sample(2.0))[[0, 1, 3, 4]], abs=1e-12)
+    fitted = trajectories.from_parameters(sc.controller)  # the path (the reference is the planned join until it ends)
+    path = [1 + inprocess.RECORDED.index(f"path.{k}") for k in ("x", "y")]
+    assert fmu[-1, path] == pytest.approx(fitted.sample(2.0)[:2], abs=1e-12)

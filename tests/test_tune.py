@@ -105,8 +105,9 @@ def test_tune_never_returns_worse_than_the_given_gains_and_writes_a_runnable_sce
 
 def test_the_region_keeps_every_start_the_given_gains_converge_from():
     """Two starts beside a short line: the given gains converge from both; a candidate that fails one is not
-    chosen though it ranks first, the next one that keeps both is."""
-    sc = scenario.load("line").replace(stop_time=14.0, controller={"law": "damped"})
+    chosen though it ranks first, the next one that keeps both is. (The planned join off: it starts the law on its
+    reference, and from these starts the candidate that fails with it off converges with it.)"""
+    sc = scenario.load("line").replace(stop_time=14.0, controller={"law": "damped", "start.join_max": 0.0})
     problem = search.Problem(sc, margin=0.05)
     region = Region(((0.0, -0.3, 0.0), (0.5, 0.2, 0.0)))  # settled by 3/4 of 14 s with the closed-form gains
     own = problem.own()
