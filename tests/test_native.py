@@ -556,9 +556,8 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
                          + [("paper-circle", 0.0, 0.5)])
 def test_the_planned_join_is_the_same_in_both_runtimes(name, ahead, right, native_fmu_paths, fmu_paths):
     """A start ahead of the path's first point and to its right, facing against the path (the damped law plans a
-    join, a turn at rest, then a drive onto the path, from farther than 1 m and, facing against, from nearer too):
-    native == pythonfmu bit for bit over 8 s, both == the in-process loop to rounding; the law tracks the join,
-    path.* is the path."""
+    join in time, from far and from near): native == pythonfmu bit for bit over 8 s, both == the in-process loop to
+    rounding; the law tracks the join, path.* is the path."""
     full = scenarios.load(name)
     gains = {name: full.controller[name] for name in LAW_GAINS["damped"]}
     sc = full.replace(stop_time=8.0, controller={"law": "damped", **gains})
@@ -568,10 +567,10 @@ def test_the_planned_join_is_the_same_in_both_runtimes(name, ahead, right, nativ
     start = (xd + ahead * math.cos(thd) + right * math.sin(thd), yd + ahead * math.sin(thd) - right * math.cos(thd),
              thd + math.pi)
     sc = sc.replace(plant={"initial.x": start[0], "initial.y": start[1], "initial.theta": start[2]})
-    plan = controller.join.plan(path, 0.0, *start, p["start.join_max"],
+    plan = controller.join.plan(path, 0.0, *start, 0.0, 0.0, p["start.join_max"],
                                 controller.nominal_model.NominalModel.from_parameters(p), sc.plant["limit.tau_max"],
                                 p["limit.v_max"])
-    assert controller.join.duration(plan) > 0.0 and plan[controller.join.FIELDS.index("turn")] != 0.0  # it turns first
+    assert controller.join.duration(plan) > 0.0
     runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
             for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
@@ -587,8 +586,8 @@ def test_a_header_is_read_by_both_runtimes_and_the_path_tracked_as_it_names_it(n
     is the x column and the robot follows it."""
     path = tmp_path / "swapped.csv"
     path.write_text("time,y,x\n" + "".join(f"{t / 10},{0.3 * math.sin(t / 40)},{0.5 * t / 10}\n" for t in range(301)))
-    sc = scenarios.load("line").replace(stop_time=4.0, controller={
-        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0})
+    sc = scenarios.load("line").replace(stop_time=4.0, controller={  # no join: the reference is the path as read
+        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0, "start.join_max": 0.0})
     runs = {}
     for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths)):
         runs[runtime] = _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
@@ -609,8 +608,8 @@ def test_a_path_that_ends_at_the_stop_time_runs_to_it_in_both_runtimes(native_fm
     path = tmp_path / "ends.csv"
     path.write_text("t,x,y\n" + "".join(f"{t},{0.5 * t},{0.3 * math.sin(t / 4)}\n"
                                         for t in [k / 10 for k in range(41)] + [4.002]))
-    sc = scenarios.load("line").replace(stop_time=4.002, step=0.001, controller={
-        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0})
+    sc = scenarios.load("line").replace(stop_time=4.002, step=0.001, controller={  # no join, as with WMRReference
+        "trajectory.kind": "csv", "trajectory.file": str(path), "trajectory.fit_time_scale": 1.0, "start.join_max": 0.0})
     runs = {}
     for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths)):
         for models in (("controller", "plant"), ("controller", "plant", "reference")):

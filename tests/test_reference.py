@@ -96,7 +96,8 @@ def test_a_reference_fed_by_a_host_is_tracked_as_well_as_the_same_path_inside(na
     csv = tmp_path / "path.csv"
     csv.write_text("t,x,y\n" + "".join(f"{k / 10:.1f},{_path(k / 10)[0]:.6f},{_path(k / 10)[1]:.6f}\n"
                                        for k in range(int(stop * 10) + 11)))
-    internal = scenarios.make("csv-path", "", stop, h, 0.01, {"trajectory.kind": "csv", "trajectory.file": str(csv)},
+    internal = scenarios.make("csv-path", "", stop, h, 0.01, {"trajectory.kind": "csv", "trajectory.file": str(csv),
+                                                              "start.join_max": 0.0},  # a host's reference gets none
                               start)
     rows = _rows(scenario=internal, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
                  record=("pose.x", "pose.y"))
@@ -192,13 +193,17 @@ def test_scenario_ssps_bind_the_scenario_and_a_file_that_does_not_parse_is_refus
         assert read.parameters["controller"]["damped.k1"] == sc.controller["damped.k1"] != DEFAULTS["damped.k1"]
         assert read.parameters["plant"] == sc.plant
         assert read.parameters["controller"]["trajectory.kind"] == ("input" if system == "three" else "figure-eight")
-    # the bindings alone (no values given by the master) run what `wmr-cosim run` runs
-    expected = _rows(scenario=sc, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")})
+    # the bindings alone (no values given by the master) run what `wmr-cosim run` runs; a reference read from the
+    # inputs (three) has no future to plan a join on: what `run` runs without one
+    two_fmus = {k: native_fmu_paths[k] for k in ("controller", "plant")}
+    expected = {"two": _rows(scenario=sc, fmus=two_fmus),
+                "three": _rows(scenario=sc.replace(controller={"start.join_max": 0.0}), fmus=two_fmus)}
+    assert not np.array_equal(expected["two"], expected["three"])  # this start gets a join
     for system, order in (("two", ["plant", "controller"]), ("three", ["reference", "plant", "controller"])):
         rows = []
         master.simulate(ssps[system], sc.stop_time, order=order, record=master.RECORDED,
                         record_every=sc.record_every, on_row=lambda t, v: rows.append((t, *v)))
-        assert np.array_equal(np.array(rows), expected), system
+        assert np.array_equal(np.array(rows), expected[system]), system
 
 
 def test_a_jacobi_master_gives_the_controller_the_plants_initial_pose(paths):

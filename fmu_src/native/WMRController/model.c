@@ -719,8 +719,8 @@ static ModelStatus sample(const ModelConstants *c, ModelState *s, double t, cons
         divergence_limits(&c->divergence, &c->model, c->tau_max, u->v, u->w, &s->v_div, &s->w_div, &s->tau_div);
         s->t_start = t;
         if (c->join_max != 0.0) {
-            join_plan(&c->trajectory, t, u->x, u->y, u->theta, c->join_max, c->model.m_half_r, c->model.ib_half_r,
-                      c->tau_max, c->v_max, s->join, &problem);
+            join_plan(&c->trajectory, t, u->x, u->y, u->theta, u->v, u->w, c->join_max, c->model.m_half_r,
+                      c->model.ib_half_r, c->tau_max, c->v_max, s->join, &problem);
             if (problem.status != MODEL_OK)
                 return problem.status;
         }

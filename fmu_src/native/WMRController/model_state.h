@@ -2,7 +2,7 @@
 #ifndef MODEL_STATE_H
 #define MODEL_STATE_H
 
-#define JOIN_FIELDS 19 /* the values of a planned join, join.FIELDS */
+#define JOIN_FIELDS 78 /* the values of a planned join, join.FIELDS */
 
 typedef struct {
     int has_prev;  /* t_prev is not None */

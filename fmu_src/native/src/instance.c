@@ -13,8 +13,8 @@
 #include "instance.h"
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
-/* bump when the serialized layout or its meaning changes (6: the controller keeps its planned join) */
-#define STATE_FORMAT 6u
+/* bump when the serialized layout or its meaning changes (7: the planned join is knots in time) */
+#define STATE_FORMAT 7u
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
 
