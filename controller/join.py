@@ -2,8 +2,9 @@
 
 Far from the reference the kinematic law steers to the reference's heading mirrored about the line of
 sight and spins where the reference comes towards the robot (docs/derivation.md section 11); from its
-near field it is fast and well damped. At the first sample, unless the robot is within JOIN_NEAR of the
-path point facing along it, :func:`plan` looks for the shortest join it can find: a unicycle motion whose
+near field it is fast and well damped, but from rest it falls behind a moving reference before it catches
+up (from the path point itself 11.7 s on paper-circle). So at the first sample, wherever the robot is,
+:func:`plan` looks for the shortest join it can find: a unicycle motion whose
 accelerations (v', w') are piecewise linear on JOIN_KNOTS equal intervals, starting at the robot's pose
 and speeds and ending at ``t_start + duration`` on the path's pose, v, w, v' and w'. Within it every knot
 keeps |v'|/A_v + |w'|/A_w <= JOIN_TORQUE (A_v, A_w: the accelerations the torque limit gives; exact
@@ -14,8 +15,10 @@ It may reverse: nothing keeps v > 0.
 For a given duration, Levenberg-Marquardt minimises the squares of the end errors and of the violated
 bounds over the 2 JOIN_KNOTS free knots (the last pair is the path's v', w') from fixed initial guesses;
 v, w and theta are linear in the knots, so the derivatives are exact (x, y are sums over the Simpson
-nodes). Bisection on the duration (JOIN_BISECTIONS halvings above JOIN_SHORTEST) keeps the shortest one
-met; nothing is random, so the plan is a function of its inputs. The law then starts on its reference
+nodes). The longest duration allowed is tried first, then JOIN_BISECTIONS halvings of the interval between
+JOIN_SHORTEST (or the longest that failed) and the shortest met; a duration at which the path itself is beyond
+the join's bounds (a turn on the spot faster than JOIN_TURN_RATE) sends the search sooner. Nothing is random,
+so the plan is a function of its inputs. The law then starts on its reference
 (zero error) and tracks the join; from ``duration`` on it tracks the path itself (pose, velocities and
 accelerations continuous there).
 
@@ -24,13 +27,12 @@ The plan is a tuple of plain floats, :data:`FIELDS`, so that it is part of the s
 of operations.
 """
 
-from math import copysign, cos, remainder, sin, sqrt
+from math import copysign, cos, remainder, sin
 
 from .bspline import banded_cholesky, banded_solve
 from .kinematic import wrap_angle
-from .trajectories import Sampled, faces_against
+from .trajectories import Sampled
 
-JOIN_NEAR = 0.1  # m: nearer than this to the path point and facing along it (|theta_e| <= pi/2), no join
 JOIN_KNOTS = 10  # equal intervals of the piecewise-linear accelerations
 JOIN_STEPS = 6  # Simpson steps per interval: x, y integrated, |v| and |w| checked at each step's middle and end
 JOIN_TORQUE = 0.7  # of the accelerations the torque limit gives: the rest is for the disturbance and the law
@@ -257,9 +259,9 @@ def guesses(accel_v, accel_w):
         yield [-0.2 * accel_v] * 2 + [0.2 * accel_v] * 2 + [0.0] * (n - 4) + turn
 
 
-def attempt(trajectory, t, start, limits, duration, warm):
-    """(knots, sum of squares) of the best join of this duration from the guesses (``warm`` first, if any)."""
-    goal = trajectory.sample(t + duration, start[2])
+def attempt(start, goal, limits, duration, warm):
+    """(knots, sum of squares) of the best join of this duration to ``goal`` from the guesses (``warm`` first, if
+    any)."""
     problem = Problem(start, goal, limits, duration)
     best = None
     for z0 in ([warm] if warm else []) + list(guesses(limits[0], limits[1])):
@@ -268,7 +270,14 @@ def attempt(trajectory, t, start, limits, duration, warm):
             best = (z, cost)
         if cost < JOIN_MET:
             break
-    return best[0], best[1], goal
+    return best
+
+
+def within(goal, limits):
+    """Whether the path's state ``goal`` keeps the join's bounds (else no join ends there)."""
+    accel_v, accel_w, v_top = limits
+    return (abs(goal[3]) <= v_top and abs(goal[4]) <= JOIN_TURN_RATE
+            and abs(goal[5]) / accel_v + abs(goal[6]) / accel_w <= JOIN_TORQUE)
 
 
 def plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max):
@@ -294,25 +303,30 @@ _plans = {}
 
 
 def _plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max):
-    xd, yd, thd = trajectory.sample(t)[:3]
-    if not (sqrt((xd - x) * (xd - x) + (yd - y) * (yd - y)) > JOIN_NEAR or faces_against(thd, theta)):
-        return ()
     longest = min(join_max, trajectory.t_end - t) if isinstance(trajectory, Sampled) else join_max
     if not longest > JOIN_SHORTEST:
         return ()
     start = (x, y, theta, v, w)
     limits = (tau_max / model.m_half_r, tau_max / model.ib_half_r, JOIN_SPEED * v_max)
-    z, cost, goal = attempt(trajectory, t, start, limits, longest, None)
-    if not cost < JOIN_MET:
-        return ()
-    low, found = JOIN_SHORTEST, (longest, z, goal)
-    for _ in range(JOIN_BISECTIONS):
-        middle = 0.5 * (low + found[0])
-        z, cost, goal = attempt(trajectory, t, start, limits, middle, found[1])
-        if cost < JOIN_MET:
-            found = (middle, z, goal)
+    # the longest first, then bisection between the longest that failed and the shortest met; where the path
+    # itself is beyond the join's bounds (a turn on the spot faster than it) sooner ones are looked for
+    low, high, middle = JOIN_SHORTEST, longest, longest
+    found = None
+    for probe in range(JOIN_BISECTIONS + 1):
+        goal = trajectory.sample(t + middle, theta)
+        if not within(goal, limits):
+            high = middle
         else:
-            low = middle
+            z, cost = attempt(start, goal, limits, middle, found[1] if found else None)
+            if cost < JOIN_MET:
+                found, high = (middle, z, goal), middle
+            elif probe == 0:
+                return ()  # not even the longest: the path moves away faster than a join can catch it
+            else:
+                low = middle
+        middle = 0.5 * (low + high)
+    if found is None:
+        return ()
     middle, z, goal = found
     n = JOIN_KNOTS
     return knot_states(x, y, theta, v, w, z[:n] + [goal[5]], z[n:] + [goal[6]], middle)

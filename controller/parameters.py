@@ -60,9 +60,8 @@ PARAMETERS = (
     Parameter("heading.bumpless_rate", 2.0, "1/s", 0.0, inf,
               "damped law: decay rate of the offset that keeps the angular command continuous at a jump", True),
     Parameter("start.join_max", 20.0, "s", 0.0, 60.0,
-              "damped law: from a start more than 0.1 m from the path point or facing against the path the law "
-              "first tracks a join planned in time to it (it may reverse) of at most this duration, the shortest "
-              "found within the actuators' limits (0: off)"),
+              "damped law: from its first pose and speeds the law first tracks a join planned in time to the path "
+              "(it may reverse), the shortest found within the actuators' limits and at most this long (0: off)"),
     Parameter("start.lead_max", 4.0, "s", 0.0, 20.0,
               "damped law: where the robot starts facing against a reference that comes towards it, the law tracks "
               "the path read ahead by up to this time, merging with it by max(3 lead, 3 s), where no join is planned "

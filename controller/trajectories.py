@@ -376,7 +376,7 @@ def lead_merge_time(lead):
 
 def faces_against(thd, theta):
     """Whether a robot heading ``theta`` faces against a path heading ``thd`` (|theta_e| > pi/2): the start-up
-    lead's condition, and the planned join's within JOIN_NEAR (join.py)."""
+    lead's condition."""
     return abs(wrap_angle(thd - theta)) > 0.5 * pi
 
 

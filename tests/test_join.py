@@ -109,16 +109,18 @@ def test_a_catch_up_on_a_line_takes_no_less_than_the_least_time_and_not_much_mor
 
 
 def test_which_starts_get_a_join():
-    """A join unless the robot is within JOIN_NEAR of the path point facing along it; none with join_max = 0 or
-    one too short for any join, none for the paper's law or a reference read from the inputs; the same inputs
-    give the same plan."""
-    assert plan((2.0, 0.05, math.pi / 2)) == ()  # 5 cm from the path point, facing along
-    assert plan((2.0, 0.05, -math.pi / 2))  # facing against
-    assert plan((2.0, 0.2, math.pi / 2))  # 20 cm away
+    """A join from every start, on the path point at rest too; none with join_max = 0 or one too short for any join,
+    none for the paper's law or a reference read from the inputs; the same inputs give the same plan."""
+    assert plan((2.0, 0.0, math.pi / 2))  # on the path point, facing along, at rest: the path moves away
+    assert plan((2.0, 0.0, -math.pi / 2))
     assert plan((1.5, -0.5, 0.0))  # the paper's start, 0.71 m away
     assert plan((-1.5, 0.0, 0.0), join_max=0.0) == ()
     assert plan((-1.5, 0.0, 0.0), join_max=2.0) == ()  # 3.5 m behind a point that moves at 0.6 m/s: no join that short
-    assert plan((-1.5, 0.0, 0.0)) == plan((-1.5, 0.0, 0.0))
+    kept = plan((-1.5, 0.0, 0.0))
+    join._plans.clear()
+    again = plan((-1.5, 0.0, 0.0))
+    assert again == kept and again is not kept  # planned anew: nothing random in it
+    assert plan((-1.5, 0.0, 0.0)) is again and plan((-1.5, 0.0, 0.0), speeds=(0.1, 0.0)) != again  # kept per input
     for law, kind in (("damped", "circle"), ("paper", "circle"), ("damped", "input")):
         controller = ISMCController(resolve({"law": law, "trajectory.kind": kind}))
         assert bool(controller.join_max) == (law == "damped" and kind == "circle"), (law, kind)
@@ -141,12 +143,12 @@ def simulate(sc, start, stop_time, **controller):
     return np.rec.fromrecords(rows, names=("time",) + inprocess.RECORDED)
 
 
-@pytest.mark.parametrize("start", [(1.5, -0.5, 0.0), (-1.5, 0.0, 0.0), RNG_STARTS[0]])
+@pytest.mark.parametrize("start", [(1.5, -0.5, 0.0), (-1.5, 0.0, 0.0), (2.0, 0.0, math.pi / 2), RNG_STARTS[0]])
 def test_the_loop_tracks_the_join_and_settles_on_the_path_by_8_s(start):
     """paper-circle with its damped gains, the paper's disturbances and the torque limit: from the paper's start
-    (issue 18: within 1 cm by 8 s), 3.5 m behind the path's first point and a random start, the law tracks the
-    join within 2 cm, settles on the path by 8 s and stays within 1 mm after it, with |tau applied| <= 0.7 N m,
-    sooner than with the join off. path.error is the distance to the path, not to the join."""
+    (issue 18: within 1 cm by 8 s), 3.5 m behind the path's first point, on it at rest and a random start, the law
+    tracks the join within 2 cm, settles on the path by 8 s and stays within 1 mm after it, with |tau applied| <=
+    0.7 N m, sooner than with the join off. path.error is the distance to the path, not to the join."""
     sc = scenario.load("paper-circle")
     joined = simulate(sc, start, 20.0, law="damped")
     off = simulate(sc, start, 20.0, law="damped", **{"start.join_max": 0.0})

@@ -200,10 +200,13 @@ def test_the_rest_to_rest_example_through_both_runtimes(native_fmu_paths, fmu_pa
         runs[runtime] = np.array(rows)
     assert np.array_equal(runs["native"], runs["python"])
     # WMRReference.fmu keeps its own previous heading as the controller does: three FMUs equal two, stops too
-    three = []
-    master.run(EXAMPLE, fmus={k: native_fmu_paths[k] for k in ("controller", "plant", "reference")},
-               on_row=lambda t, values: three.append((t, *values)))
-    assert np.array_equal(np.array(three), runs["native"])
+    # (the two without the planned join, which a reference read from the inputs does not get)
+    no_join = EXAMPLE.replace(controller={"start.join_max": 0.0})
+    two, three = [], []
+    for rows, models in ((two, ("controller", "plant")), (three, ("controller", "plant", "reference"))):
+        master.run(no_join, fmus={k: native_fmu_paths[k] for k in models},
+                   on_row=lambda t, values, rows=rows: rows.append((t, *values)))
+    assert np.array_equal(np.array(three), np.array(two))
     measured = _must_show(runs["native"])
     print({k: f"{v:.3g}" for k, v in measured.items()})
     assert measured["late leg 1"] < 0.01 and measured["late leg 2"] < 0.01

@@ -12,7 +12,6 @@
 #include "trajectories.h"
 #include "join.h"
 
-#define JOIN_NEAR 0.1
 #define JOIN_STEPS 6
 #define JOIN_TORQUE 0.7
 #define JOIN_SPEED 0.9
@@ -456,19 +455,14 @@ static void guesses(double accel_v, double accel_w, double out[JOIN_GUESSES][JOI
     }
 }
 
-/* join.attempt: the best knots z_best of a join of this duration from the guesses (warm first, if not NULL),
-   the path's sample goal at its end; returns their sum of squares (problem's status not MODEL_OK: the path
-   is undefined there, nothing planned) */
-static double attempt(const Trajectory *tr, double t, const double start[5], const double limits[3],
-                      double duration, const double *warm, double z_best[JOIN_VARIABLES], Reference *goal,
-                      Problem *problem)
+/* join.attempt: the best knots z_best of a join of this duration to goal from the guesses (warm first, if not
+   NULL); returns their sum of squares */
+static double attempt(const double start[5], const Reference *goal, const double limits[3], double duration,
+                      const double *warm, double z_best[JOIN_VARIABLES])
 {
     JoinProblem join_problem;
     double starts[JOIN_GUESSES][JOIN_VARIABLES], z[JOIN_VARIABLES], cost, best_cost = 0.0;
     int g, have_best = 0;
-    trajectory_sample(tr, t + duration, 1, start[2], goal, problem);
-    if (problem->status != MODEL_OK)
-        return 0.0;
     new_problem(&join_problem, start, goal, limits, duration);
     guesses(limits[0], limits[1], starts);
     for (g = warm != NULL ? -1 : 0; g < JOIN_GUESSES; g++) {
@@ -485,23 +479,24 @@ static double attempt(const Trajectory *tr, double t, const double start[5], con
     return best_cost;
 }
 
+/* join.within: the path's state goal keeps the join's bounds (else no join ends there) */
+static int within(const Reference *goal, const double limits[3])
+{
+    return fabs(goal->vd) <= limits[2] && fabs(goal->wd) <= JOIN_TURN_RATE
+           && fabs(goal->vd_dot) / limits[0] + fabs(goal->wd_dot) / limits[1] <= JOIN_TORQUE;
+}
+
 void join_plan(const Trajectory *tr, double t, double x, double y, double theta, double v, double w,
                double join_max, double m_half_r, double ib_half_r, double tau_max, double v_max,
                double join[JOIN_FIELDS], Problem *problem)
 {
     const int n = JOIN_KNOTS;
-    Reference ref, goal, found_goal;
-    double longest, start[5], limits[3], z[JOIN_VARIABLES], found_z[JOIN_VARIABLES], cost, low, found, middle,
-           av[JOIN_KNOTS + 1], aw[JOIN_KNOTS + 1];
-    int b, k;
+    Reference goal, found_goal;
+    double longest, start[5], limits[3], z[JOIN_VARIABLES], found_z[JOIN_VARIABLES], cost, low, high, middle,
+           found = 0.0, av[JOIN_KNOTS + 1], aw[JOIN_KNOTS + 1];
+    int probe, k, have_found = 0;
     join[JOIN_DURATION] = 0.0;
     if (!(join_max > 0.0))
-        return;
-    trajectory_sample(tr, t, 0, 0.0, &ref, problem);
-    if (problem->status != MODEL_OK)
-        return;
-    if (!(sqrt((ref.xd - x) * (ref.xd - x) + (ref.yd - y) * (ref.yd - y)) > JOIN_NEAR
-          || faces_against(ref.thd, theta)))
         return;
     longest = tr->kind == KIND_CSV ? py_min(join_max, tr->t_end - t) : join_max;
     if (!(longest > JOIN_SHORTEST))
@@ -514,26 +509,32 @@ void join_plan(const Trajectory *tr, double t, double x, double y, double theta,
     limits[0] = tau_max / m_half_r;
     limits[1] = tau_max / ib_half_r;
     limits[2] = JOIN_SPEED * v_max;
-    cost = attempt(tr, t, start, limits, longest, NULL, z, &goal, problem);
-    if (problem->status != MODEL_OK || !(cost < JOIN_MET))
-        return;
+    /* the longest first, then bisection (join.plan) */
     low = JOIN_SHORTEST;
-    found = longest;
-    memcpy(found_z, z, sizeof z);
-    found_goal = goal;
-    for (b = 0; b < JOIN_BISECTIONS; b++) {
-        middle = 0.5 * (low + found);
-        cost = attempt(tr, t, start, limits, middle, found_z, z, &goal, problem);
+    high = middle = longest;
+    for (probe = 0; probe <= JOIN_BISECTIONS; probe++) {
+        trajectory_sample(tr, t + middle, 1, theta, &goal, problem);
         if (problem->status != MODEL_OK)
             return;
-        if (cost < JOIN_MET) {
-            found = middle;
-            memcpy(found_z, z, sizeof z);
-            found_goal = goal;
+        if (!within(&goal, limits)) {
+            high = middle;
         } else {
-            low = middle;
+            cost = attempt(start, &goal, limits, middle, have_found ? found_z : NULL, z);
+            if (cost < JOIN_MET) {
+                found = high = middle;
+                memcpy(found_z, z, sizeof z);
+                found_goal = goal;
+                have_found = 1;
+            } else if (probe == 0) {
+                return; /* not even the longest */
+            } else {
+                low = middle;
+            }
         }
+        middle = 0.5 * (low + high);
     }
+    if (!have_found)
+        return;
     for (k = 0; k < n; k++) {
         av[k] = found_z[k];
         aw[k] = found_z[n + k];

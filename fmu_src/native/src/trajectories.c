@@ -427,7 +427,8 @@ double lead_merge_time(double lead)
     return LEAD_MERGE > 3.0 * lead ? LEAD_MERGE : 3.0 * lead; /* Python's max(3 lead, LEAD_MERGE) */
 }
 
-int faces_against(double thd, double theta)
+/* trajectories.faces_against: a robot heading theta faces against a path heading thd (|theta_e| > pi/2) */
+static int faces_against(double thd, double theta)
 {
     return fabs(wrap_angle(thd - theta)) > 0.5 * PI;
 }

@@ -74,8 +74,6 @@ double start_lead(const Trajectory *tr, double t, double x, double y, double the
 void read_ahead(const Trajectory *tr, double t, double since_start, double lead, int has_heading, double heading,
                 Reference *ref, Problem *problem);
 void free_trajectory(Trajectory *tr);
-/* trajectories.faces_against: a robot heading theta faces against a path heading thd (|theta_e| > pi/2) */
-int faces_against(double thd, double theta);
 /* kinematic.wrap_angle: the angle wrapped to (-pi, pi] */
 double wrap_angle(double angle);
 
