@@ -144,3 +144,13 @@ def test_a_start_far_from_the_path_is_not_taken_for_divergence():
     sc = scenario.load("line").replace(stop_time=3.0, plant={"initial.x": -6.0, "initial.y": 0.0})
     summary = search.simulate(sc)
     assert summary is not None and summary["pos_err_final_m"] < 6.0
+
+
+def test_a_tie_in_settle_time_goes_to_the_faster_small_signal_decay():
+    """From a start a planned join decides, candidates settle at the same time: the faster slowest kinematic mode
+    ranks first; a later settle ranks after both whatever its modes; a run beyond the late error last."""
+    def make(settle, mode, late=0.0):
+        return search.Candidate(1.0, 1.0, 1.0, slowest_mode=mode, settle_time=settle, late_error=late,
+                                rates=(1.0, 1.0), law="damped")
+    slow, fast, later, off = make(4.96, -0.068 + 0.72j), make(4.96, -0.134 + 0.82j), make(4.97, -2.0), make(1.0, -3.0, 1.0)
+    assert search.ranked([slow, off, later, fast], 0.005) == [fast, slow, later, off]

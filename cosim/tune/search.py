@@ -17,8 +17,8 @@ The rule (docs/derivation.md, "Choosing the gains: wmr-cosim tune"):
    out, or None: (25) with the margin, and stable kinematic modes (linear/kinematic_modes.py).
 4. Every candidate that passes is simulated on the scenario (in process by default; the FMU
    co-simulation reproduces it to 1e-12), under the torque limit: the score is the settle time within
-   1 cm among the runs whose late error is at most ``late_error_max``; the linear model cannot see the
-   saturated transient. The best is refined by coordinate steps in sigma (and beta) by 1.25 and 0.8.
+   1 cm among the runs whose late error is at most ``late_error_max`` (ties, which a planned join makes
+   common, by the slowest kinematic mode); the linear model cannot see the saturated transient. The best is refined by coordinate steps in sigma (and beta) by 1.25 and 0.8.
    The scenario's own gains are a candidate too when they pass, so tuning never returns worse.
 5. The region of attraction (tune/region.py) is checked in rank order: the first candidate from whose
    starts every start that the scenario's own gains bring within 1 cm also converges is the choice.
@@ -81,9 +81,12 @@ class Candidate:
 
     @property
     def score(self):
-        """Sort key: acceptable runs by settle time, then the rest by late error."""
+        """Sort key: acceptable runs by settle time, then by the slowest kinematic mode (where a planned join
+        decides the settle time, many tie: the faster small-signal decay wins), then the rest by late error."""
         settled = math.isfinite(self.settle_time)
-        return (0 if settled else 1, self.settle_time if settled else self.late_error)
+        if settled:
+            return (0, self.settle_time, self.slowest_mode.real)
+        return (1, self.late_error, 0.0)
 
 
 def from_sigmas(sigma1, sigma2, sigma3, rates=(1.0, 1.0)):
