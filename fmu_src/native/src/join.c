@@ -212,8 +212,9 @@ static void new_problem(JoinProblem *p, const double start[5], const Reference *
             hat_integrals(k, (double)n * half, h, &p->first[n][k], &p->second[n][k]);
 }
 
-/* one row (residual r, derivatives grad[a] at variables index[a]) into J^T J and -J^T r, as
-   levenberg_marquardt's loop over a row of Python's list: each entry's contributions arrive in row order */
+/* one row (residual r, derivatives grad[a] at increasing variables index[a]) into the upper triangle of J^T J
+   and into -J^T r, as levenberg_marquardt's loop over a row of Python's list: each entry's contributions arrive
+   in row order */
 static void add_row(double jtj[][JOIN_VARIABLES], double jtr[JOIN_VARIABLES], double r, const int *index,
                     const double *grad, int count)
 {
@@ -222,7 +223,7 @@ static void add_row(double jtj[][JOIN_VARIABLES], double jtr[JOIN_VARIABLES], do
         int i = index[a];
         double gi = grad[a];
         jtr[i] -= gi * r;
-        for (b = 0; b < count; b++)
+        for (b = a; b < count; b++)
             jtj[i][index[b]] += gi * grad[b];
     }
 }
