@@ -135,7 +135,7 @@ class Problem:
     with the hat integrals of every knot there (what the residuals' derivatives are made of)."""
 
     def __init__(self, start, goal, limits, duration):
-        self.start, self.goal, self.limits, self.duration = start, goal, limits, duration
+        self.start, self.goal, self.limits = start, goal, limits
         h = duration / JOIN_KNOTS
         self.h = h
         half = h / (2 * JOIN_STEPS)

@@ -178,7 +178,7 @@ void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref)
    (the path at its end: x_d .. w_d'), the limits (A_v, A_w, v_top), and the Simpson nodes with the hat
    integrals of every knot there */
 typedef struct {
-    double start[5], goal[7], limits[3], duration, h;
+    double start[5], goal[7], limits[3], h;
     double weights[JOIN_NODES];
     int reach[JOIN_NODES];
     double first[JOIN_NODES][JOIN_KNOTS], second[JOIN_NODES][JOIN_KNOTS];
@@ -199,7 +199,6 @@ static void new_problem(JoinProblem *p, const double start[5], const Reference *
     p->goal[5] = goal->vd_dot;
     p->goal[6] = goal->wd_dot;
     memcpy(p->limits, limits, sizeof p->limits);
-    p->duration = duration;
     p->h = h;
     half = h / (2 * JOIN_STEPS);
     for (n = 0; n < JOIN_NODES; n++)
