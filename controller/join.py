@@ -298,7 +298,7 @@ def plan(trajectory, t, x, y, theta, v, w, join_max, model, tau_max, v_max):
     return _plans[key]
 
 
-PLANS_KEPT = 1000
+PLANS_KEPT = 64  # a tuning plans a few starts many times; a key holds a CSV path's samples, so not many more
 _plans = {}
 
 
