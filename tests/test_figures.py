@@ -122,3 +122,20 @@ def test_runs_that_coincide_are_one_line_named_together(figures, tmp_path):
                                  "d": np.stack([nearly["pose.x"], nearly["pose.y"]])})
     assert groups == [(["a", "d"], pytest.approx(1e-4))]
     assert drawing.group_label(*groups[0], "m") == "a, d (coincide, within 0.1 mm)"
+
+
+def test_errors_to_a_planned_join_are_said_to_be_so_and_the_distance_to_the_path_is_drawn(figures, tmp_path):
+    """A run whose law tracks a join (its errors are to the join, not to the path) is named in the error overlays'
+    titles; cmp_path_error draws path.error for every run; with no join no such note."""
+    plain, joined = made_up_run(), made_up_run()
+    joined["path.error"] = joined["path.error"] + 0.3  # the law's reference is not the path here
+    plots.plot_comparison({"plain": plain, "joined": joined}, tmp_path, tau_max=TAU_MAX)
+    title = figures["cmp_error_x.png"].axes[0].get_title()
+    assert "joined: a planned join or lead first" in title and "plain" not in title
+    drawn = [line.get_ydata() for line in figures["cmp_path_error.png"].axes[0].lines]
+    assert any(np.array_equal(y, joined["path.error"]) for y in drawn)
+    assert any(np.array_equal(y, plain["path.error"]) for y in drawn)
+    for fig in figures.values():
+        drawing.plt.close(fig)
+    plots.plot_comparison({"plain": plain, "again": plain.copy()}, tmp_path, tau_max=TAU_MAX)
+    assert figures["cmp_error_x.png"].axes[0].get_title() == "Longitudinal error x_e"

@@ -21,6 +21,7 @@ RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity",
                "fig13_sliding_variables")
 # overlays of several runs (paper Figs. 14-16 and more): (file stem, title, quantity, unit, column)
 COMPARISON_FIGURES = (
+    ("cmp_path_error", "Distance to the path", "|p - p_path|", "m", "path.error"),
     ("cmp_error_x", "Longitudinal error x_e", "x_e", "m", "error.x"),
     ("cmp_error_y", "Lateral error y_e", "y_e", "m", "error.y"),
     ("cmp_error_theta", "Heading error theta_e", "theta_e", "rad", "error.theta"),
@@ -287,11 +288,17 @@ def plot_comparison(runs, out_dir, tau_max=None):
     t = first["time"]
     saturated = np.any([data["saturated"] > 0.5 for data in runs.values()], axis=0)
     paths = [trajectory(runs, out_dir / "cmp_trajectory.png", title="Trajectories")]
+    # a planned join or a start-up lead: the law's errors are to the reference it tracks, not to the path
+    joined = [label for label, data in runs.items()
+              if not np.allclose(np.hypot(data["error.x"], data["error.y"]), path_error(data), rtol=0.0, atol=1e-9)]
     for stem, title, quantity, unit, column in COMPARISON_FIGURES:
         curves = {label: data[column] for label, data in runs.items()}
         reference = REFERENCE_OF.get(column)
         logged = None
-        if column.startswith("error."):
+        if column.startswith("error.") and joined:
+            title += (f", to the reference each law tracks\n({', '.join(joined)}: a planned join or lead first; "
+                      "the distance to the path: cmp_path_error)")
+        if column.startswith("error.") or column == "path.error":
             logged = (f"|{quantity}| ({unit}), log", curves)
         elif column.startswith("estimate."):
             logged = (f"|estimate - true| ({unit}), log",
