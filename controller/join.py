@@ -84,14 +84,20 @@ def motion(theta, v, w, a0, a1, b0, b1, h, u):
             w + u * (b0 + 0.5 * u * db), a0 + u * da, b0 + u * db)
 
 
-def simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, u0, u1):
-    """(x, y) after Simpson's rule from u0 to u1 into the interval of :func:`motion`, from (x, y) at u0."""
-    th0, v0 = motion(theta, v, w, a0, a1, b0, b1, h, u0)[:2]
+def velocity(theta, v, w, a0, a1, b0, b1, h, u):
+    """(x', y') = (v cos theta, v sin theta) at u into the interval of :func:`motion`."""
+    th, v_u = motion(theta, v, w, a0, a1, b0, b1, h, u)[:2]
+    return v_u * cos(th), v_u * sin(th)
+
+
+def simpson_step(x, y, start, theta, v, w, a0, a1, b0, b1, h, u0, u1):
+    """(x, y, (x', y') at u1) after Simpson's rule from u0 to u1 into the interval of :func:`motion`, from
+    (x, y) and ``start`` = (x', y') at u0: consecutive steps share their end points."""
     th1, v1 = motion(theta, v, w, a0, a1, b0, b1, h, 0.5 * (u0 + u1))[:2]
-    th2, v2 = motion(theta, v, w, a0, a1, b0, b1, h, u1)[:2]
+    end = velocity(theta, v, w, a0, a1, b0, b1, h, u1)
     s = (u1 - u0) / 6.0
-    return (x + s * (v0 * cos(th0) + 4.0 * v1 * cos(th1) + v2 * cos(th2)),
-            y + s * (v0 * sin(th0) + 4.0 * v1 * sin(th1) + v2 * sin(th2)))
+    return (x + s * (start[0] + 4.0 * v1 * cos(th1) + end[0]), y + s * (start[1] + 4.0 * v1 * sin(th1) + end[1]),
+            end)
 
 
 def knot_states(x, y, theta, v, w, av, aw, duration):
@@ -100,8 +106,10 @@ def knot_states(x, y, theta, v, w, av, aw, duration):
     s = h / JOIN_STEPS
     states = [x, y, theta, v, w]
     for k in range(JOIN_KNOTS):
+        rate = velocity(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, 0.0)
         for i in range(JOIN_STEPS):
-            x, y = simpson_step(x, y, theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, i * s, (i + 1) * s)
+            x, y, rate = simpson_step(x, y, rate, theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, i * s,
+                                      (i + 1) * s)
         theta, v, w = motion(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, h)[:3]
         states += [x, y, theta, v, w]
     return (duration,) + tuple(states) + tuple(av) + tuple(aw)
@@ -118,9 +126,10 @@ def sample(join, tau):
     a0, a1, b0, b1 = join[_V_DOT + k], join[_V_DOT + k + 1], join[_W_DOT + k], join[_W_DOT + k + 1]
     u = tau - k * h
     steps = min(int(u / s), JOIN_STEPS - 1)
+    rate = velocity(theta, v, w, a0, a1, b0, b1, h, 0.0)
     for i in range(steps):
-        x, y = simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, i * s, (i + 1) * s)
-    x, y = simpson_step(x, y, theta, v, w, a0, a1, b0, b1, h, steps * s, u)
+        x, y, rate = simpson_step(x, y, rate, theta, v, w, a0, a1, b0, b1, h, i * s, (i + 1) * s)
+    x, y, _ = simpson_step(x, y, rate, theta, v, w, a0, a1, b0, b1, h, steps * s, u)
     th, v_u, w_u, v_dot, w_dot = motion(theta, v, w, a0, a1, b0, b1, h, u)
     return x, y, wrap_angle(th), v_u, w_u, v_dot, w_dot
 

@@ -127,10 +127,15 @@ def test_which_starts_get_a_join():
 
 
 def test_a_join_on_a_sampled_path_ends_within_its_samples():
-    """join_max is 20 s, the path lasts 12 s: the join ends on the path within its samples."""
+    """join_max is 20 s, the path lasts 12 s: the planner reads the path within its samples only (its longest try
+    is 12 s), and the join ends on it."""
     ts = [0.1 * k for k in range(121)]
     path = trajectories.Sampled(ts, [0.5 * t for t in ts], [0.0] * len(ts), 0.7)
+    read, fitted = [], path.sample
+    path.sample = lambda t, heading=None: read.append(t) or fitted(t, heading)
+    join._plans.clear()
     j = plan((3.0, 3.0, 0.0), path)
+    assert read and max(read) == path.t_end
     assert j and join.duration(j) <= path.t_end
     assert join.sample(j, join.duration(j) - 1e-12)[:2] == pytest.approx(path.sample(join.duration(j))[:2], abs=1e-6)
 

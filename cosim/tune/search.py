@@ -18,7 +18,8 @@ The rule (docs/derivation.md, "Choosing the gains: wmr-cosim tune"):
 4. Every candidate that passes is simulated on the scenario (in process by default; the FMU
    co-simulation reproduces it to 1e-12), under the torque limit: the score is the settle time within
    1 cm among the runs whose late error is at most ``late_error_max`` (ties, which a planned join makes
-   common, by the slowest kinematic mode); the linear model cannot see the saturated transient. The best is refined by coordinate steps in sigma (and beta) by 1.25 and 0.8.
+   common, by the slowest kinematic mode); the linear model cannot see the saturated transient. The best
+   is refined by coordinate steps in sigma (and beta) by 1.25 and 0.8.
    The scenario's own gains are a candidate too when they pass, so tuning never returns worse.
 5. The region of attraction (tune/region.py) is checked in rank order: the first candidate from whose
    starts every start that the scenario's own gains bring within 1 cm also converges is the choice.

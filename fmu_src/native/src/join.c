@@ -90,24 +90,36 @@ static void motion(double theta, double v, double w, double a0, double a1, doubl
     out[4] = b0 + u * db;
 }
 
-/* (x, y) after Simpson's rule from u0 to u1 into the interval of motion, from (x, y) at u0 */
-static void simpson_step(double *x, double *y, double theta, double v, double w, double a0, double a1, double b0,
-                         double b1, double h, double u0, double u1)
+/* join.velocity: (x', y') = (v cos theta, v sin theta) at u into the interval of motion */
+static void velocity(double theta, double v, double w, double a0, double a1, double b0, double b1, double h, double u,
+                     double rate[2])
 {
-    double m0[5], m1[5], m2[5], s;
-    motion(theta, v, w, a0, a1, b0, b1, h, u0, m0);
+    double m[5];
+    motion(theta, v, w, a0, a1, b0, b1, h, u, m);
+    rate[0] = m[1] * cos(m[0]);
+    rate[1] = m[1] * sin(m[0]);
+}
+
+/* join.simpson_step: (x, y) after Simpson's rule from u0 to u1 into the interval of motion, from (x, y) and
+   rate = (x', y') at u0; rate becomes (x', y') at u1 (consecutive steps share their end points) */
+static void simpson_step(double *x, double *y, double rate[2], double theta, double v, double w, double a0,
+                         double a1, double b0, double b1, double h, double u0, double u1)
+{
+    double m1[5], end[2], s;
     motion(theta, v, w, a0, a1, b0, b1, h, 0.5 * (u0 + u1), m1);
-    motion(theta, v, w, a0, a1, b0, b1, h, u1, m2);
+    velocity(theta, v, w, a0, a1, b0, b1, h, u1, end);
     s = (u1 - u0) / 6.0;
-    *x = *x + s * (m0[1] * cos(m0[0]) + 4.0 * m1[1] * cos(m1[0]) + m2[1] * cos(m2[0]));
-    *y = *y + s * (m0[1] * sin(m0[0]) + 4.0 * m1[1] * sin(m1[0]) + m2[1] * sin(m2[0]));
+    *x = *x + s * (rate[0] + 4.0 * m1[1] * cos(m1[0]) + end[0]);
+    *y = *y + s * (rate[1] + 4.0 * m1[1] * sin(m1[0]) + end[1]);
+    rate[0] = end[0];
+    rate[1] = end[1];
 }
 
 /* the FIELDS of the join from (x, y, theta, v, w) with the knots av, aw of v', w' */
 static void knot_states(double x, double y, double theta, double v, double w, const double av[JOIN_KNOTS + 1],
                         const double aw[JOIN_KNOTS + 1], double duration, double join[JOIN_FIELDS])
 {
-    double h = duration / JOIN_KNOTS, s = h / JOIN_STEPS, m[5];
+    double h = duration / JOIN_KNOTS, s = h / JOIN_STEPS, m[5], rate[2];
     double *state = join + JOIN_STATES;
     int k, i;
     join[JOIN_DURATION] = duration;
@@ -117,8 +129,9 @@ static void knot_states(double x, double y, double theta, double v, double w, co
     state[3] = v;
     state[4] = w;
     for (k = 0; k < JOIN_KNOTS; k++) {
+        velocity(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, 0.0, rate);
         for (i = 0; i < JOIN_STEPS; i++)
-            simpson_step(&x, &y, theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, (double)i * s,
+            simpson_step(&x, &y, rate, theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, (double)i * s,
                          (double)(i + 1) * s);
         motion(theta, v, w, av[k], av[k + 1], aw[k], aw[k + 1], h, h, m);
         theta = m[0];
@@ -140,7 +153,7 @@ static void knot_states(double x, double y, double theta, double v, double w, co
 void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref)
 {
     double duration = join[JOIN_DURATION], h = duration / JOIN_KNOTS, s = h / JOIN_STEPS, quotient, x, y, theta, v,
-           w, a0, a1, b0, b1, u, m[5];
+           w, a0, a1, b0, b1, u, m[5], rate[2];
     const double *state;
     int k, steps, i;
     /* min(int(tau / h), JOIN_KNOTS - 1), int() truncating (tau >= 0); the test first keeps the cast defined */
@@ -159,9 +172,10 @@ void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref)
     u = tau - (double)k * h;
     quotient = u / s;
     steps = quotient < JOIN_STEPS - 1 ? (int)quotient : JOIN_STEPS - 1;
+    velocity(theta, v, w, a0, a1, b0, b1, h, 0.0, rate);
     for (i = 0; i < steps; i++)
-        simpson_step(&x, &y, theta, v, w, a0, a1, b0, b1, h, (double)i * s, (double)(i + 1) * s);
-    simpson_step(&x, &y, theta, v, w, a0, a1, b0, b1, h, (double)steps * s, u);
+        simpson_step(&x, &y, rate, theta, v, w, a0, a1, b0, b1, h, (double)i * s, (double)(i + 1) * s);
+    simpson_step(&x, &y, rate, theta, v, w, a0, a1, b0, b1, h, (double)steps * s, u);
     motion(theta, v, w, a0, a1, b0, b1, h, u, m);
     ref->xd = x;
     ref->yd = y;
