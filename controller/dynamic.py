@@ -1,23 +1,20 @@
 """Dynamic law: integral sliding mode (26)-(28), disturbance observer (33), auxiliary
-anti-saturation system (35)-(36), all in their corrected forms (docs/derivation.md).
+anti-saturation system (35)-(36), all in their corrected forms (docs/derivation.md): the pieces the
+paper's law and the damped law share (controller/paper_law.py, controller/damped_law.py).
 
 Per velocity channel j in (v, w), with e_v = nu - nu_r::
 
     s_j = e_j - e_j(0) + c_j int_0^t e_j dt                    (26): c multiplies the integral; s(0) = 0
     a_j = nu_r,j' - c_j e_j - lambda1 tanh(k s_j) - lambda2 s_j + K_s eps_j
-    a_v = min(a_v, g (v_max - v)),  a_v = max(a_v, -g (v_max + v))   speed limiter (damped law only)
     tau_c = Mbar a + Vbar nu + tau_hat                          (36)
-    above tau_max with |v| in [v_max - band, v_max] (damped law only): blended in with weight
-    (|v| - v_max + band)/band, the common mode (tau_R + tau_L)/2 is kept and the differential cut to what
-    the limit leaves, so the speed limiter's braking is not clipped away by the per-wheel saturation
     tau_hat' = -Mbar L s,   L = diag(L_v, L_w)             (33): L = eta (Mbar^T Mbar)^-1 is the paper's eta Mbar^-T
-    |tau_hat| <= observer.limit per wheel (damped law only): what the actuators cannot cancel is not estimated
     eps' = -K_eps eps + Mbar^-1 (tau - tau_c)                   (35): eps in velocity units
+    sat(tau) = max(-tau_max, min(tau_max, tau))                 (34): the controller's model of the actuators
 
 so that, with tau = tau_c and tau_hat = tau_d, s_j' = -lambda1 tanh(k s_j) - lambda2 s_j.
 eps collects the part of the commanded acceleration that the saturated actuator did not
 deliver; fed back with K_s > 0 it pulls the command back to the limit (back-calculation).
-Standard library only.
+Standard library only; ``fmu_src/native/controller/dynamic.c`` is its C twin.
 """
 
 from math import tanh
@@ -54,22 +51,6 @@ def torque_for_acceleration(a_v, a_w, v, w, tauhat_r, tauhat_l, model):
     tau_r, tau_l = model.torque(a_v, a_w)
     f_r, f_l = model.friction(v, w)
     return tau_r + f_r + tauhat_r, tau_l + f_l + tauhat_l
-
-
-def linear_first(tau_r, tau_l, tau_max):
-    """(tau_r, tau_l) within +-tau_max keeping the common mode (linear acceleration) before the
-    differential (turning): per-wheel clipping of a turning command above the limit loses the former."""
-    common, differential = 0.5 * (tau_r + tau_l), 0.5 * (tau_r - tau_l)
-    common = max(-tau_max, min(tau_max, common))
-    room = tau_max - abs(common)
-    differential = max(-room, min(room, differential))
-    return common + differential, common - differential
-
-
-def speed_limited(a_v, v, v_max, rate):
-    """a_v cut so that v' <= rate (v_max - v) and v' >= -rate (v_max + v): |v| cannot pass v_max
-    while the actuator delivers the command."""
-    return max(-rate * (v_max + v), min(rate * (v_max - v), a_v))
 
 
 def observer_rate(s_v, s_w, gain_v, gain_w, model):

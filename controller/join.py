@@ -46,7 +46,7 @@ JOIN_MET = 1e-14  # the sum of squared residuals (m^2, rad^2, (m/s)^2, ...) at w
 JOIN_PIVOT = 1e-9  # added to each diagonal before it is damped: a variable the residuals do not see stays put
 
 # the knot states (pose and speeds) at the interval ends, then the knots of the accelerations; times count
-# from the first sample (SampledController.t_start)
+# from the first sample (DampedLaw.t_start)
 STATE_NAMES = ("x", "y", "theta", "v", "w")
 FIELDS = (("duration",) + tuple(f"{name}{k}" for k in range(JOIN_KNOTS + 1) for name in STATE_NAMES)
           + tuple(f"v_dot{k}" for k in range(JOIN_KNOTS + 1)) + tuple(f"w_dot{k}" for k in range(JOIN_KNOTS + 1)))

@@ -41,37 +41,37 @@ def filter_sigmas(k1, k2, k3, beta1, beta2):
     return 1.0 / (2.0 * k2 * beta1), k1 / (4.0 * k3 * beta2), 4.0 / k1
 
 
-def tracking_error(xd, yd, thd, x, y, th):
+def tracking_error(xd, yd, thd, x, y, theta):
     """(x_e, y_e, theta_e) of (11): the pose error in the robot frame."""
-    c, s = cos(th), sin(th)
+    cos_theta, sin_theta = cos(theta), sin(theta)
     dx, dy = xd - x, yd - y
-    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(thd - th)
+    return cos_theta * dx + sin_theta * dy, -sin_theta * dx + cos_theta * dy, wrap_angle(thd - theta)
 
 
-def error_rates(xe, ye, the, v, w, vd, wd):
+def error_rates(xe, ye, theta_e, v, w, vd, wd):
     """(x_e', y_e', theta_e') of the corrected error dynamics (12)."""
-    return w * ye - v + vd * cos(the), -w * xe + vd * sin(the), wd - w
+    return w * ye - v + vd * cos(theta_e), -w * xe + vd * sin(theta_e), wd - w
 
 
-def kinematic_law(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3):
+def kinematic_law(xe, ye, theta_e, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3):
     """Virtual velocities (13), their derivatives and the filter inputs of (14), the paper's unit rates.
 
     Returns (v_r, w_r, v_r', w_r', u1, u2) with phi1' = -phi1 + u1, phi2' = -phi2 + u2.
     """
-    return kinematic_law_rates(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3,
+    return kinematic_law_rates(xe, ye, theta_e, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3,
                                1.0, 1.0)
 
 
-def kinematic_law_rates(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3,
+def kinematic_law_rates(xe, ye, theta_e, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, sigma1, sigma2, sigma3,
                         beta1, beta2):
     """:func:`kinematic_law` with filter rates: phi1' = beta1 (u1 - phi1), phi2' = beta2 (u2 - phi2)."""
-    sh, ch = sin(0.5 * the), cos(0.5 * the)
+    sh, ch = sin(0.5 * theta_e), cos(0.5 * theta_e)
     gamma2 = 1.0 + xe * xe + ye * ye
     gamma = sqrt(gamma2)
     g = (ye * ch - xe * sh) / gamma
     u1, u2 = sigma1 * xe / gamma, sigma2 * sh
-    dxe, dye, dthe = error_rates(xe, ye, the, v, w, vd, wd)
-    g_dot = ((dye * ch - 0.5 * dthe * ye * sh - dxe * sh - 0.5 * dthe * xe * ch) / gamma
+    dxe, dye, dtheta_e = error_rates(xe, ye, theta_e, v, w, vd, wd)
+    g_dot = ((dye * ch - 0.5 * dtheta_e * ye * sh - dxe * sh - 0.5 * dtheta_e * xe * ch) / gamma
              - g * (xe * dxe + ye * dye) / gamma2)
     vr = vd + phi1
     wr = wd + phi2 + sigma3 * vd * g
@@ -80,6 +80,6 @@ def kinematic_law_rates(xe, ye, the, v, w, vd, wd, vd_dot, wd_dot, phi1, phi2, s
     return vr, wr, vr_dot, wr_dot, u1, u2
 
 
-def lyapunov(xe, ye, the, phi1, phi2, k1, k2, k3):
+def lyapunov(xe, ye, theta_e, phi1, phi2, k1, k2, k3):
     """V of (17)."""
-    return sqrt(1.0 + xe * xe + ye * ye) - 1.0 + k1 * (1.0 - cos(0.5 * the)) + k2 * phi1 * phi1 + k3 * phi2 * phi2
+    return sqrt(1.0 + xe * xe + ye * ye) - 1.0 + k1 * (1.0 - cos(0.5 * theta_e)) + k2 * phi1 * phi1 + k3 * phi2 * phi2

@@ -169,7 +169,7 @@ CONTROLLER_INITIAL_INPUTS = {
     "error.v": _POSE + _VELOCITY + _DESIRED, "error.w": _POSE + _VELOCITY + _DESIRED,
     "sliding.v": _POSE + _VELOCITY + _DESIRED, "sliding.w": _POSE + _VELOCITY + _DESIRED,
     "estimate.right": (), "estimate.left": (), "auxiliary.v": (), "auxiliary.w": (),
-    "heading.hybrid": _POSE + _VELOCITY + _DESIRED, "bumpless.w": (),
+    "heading.continued": _POSE + _VELOCITY + _DESIRED, "bumpless.w": (),
     "lyapunov": _POSE + _VELOCITY + _DESIRED,
     "step.max": (),
 }

@@ -10,7 +10,7 @@ import pytest
 from wmr_ismc.controller import join, trajectories
 from wmr_ismc.controller.nominal_model import NominalModel
 from wmr_ismc.controller.parameters import resolve
-from wmr_ismc.controller.sampled import ISMCController
+from wmr_ismc.controller import make_controller
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.records.metrics import settle_time
@@ -122,8 +122,8 @@ def test_which_starts_get_a_join():
     assert again == kept and again is not kept  # planned anew: nothing random in it
     assert plan((-1.5, 0.0, 0.0)) is again and plan((-1.5, 0.0, 0.0), speeds=(0.1, 0.0)) != again  # kept per input
     for law, kind in (("damped", "circle"), ("paper", "circle"), ("damped", "input")):
-        controller = ISMCController(resolve({"law": law, "trajectory.kind": kind}))
-        assert bool(controller.join_max) == (law == "damped" and kind == "circle"), (law, kind)
+        controller = make_controller(resolve({"law": law, "trajectory.kind": kind}))
+        assert bool(getattr(controller, "join_max", 0.0)) == (law == "damped" and kind == "circle"), (law, kind)
 
 
 def test_a_join_on_a_sampled_path_ends_within_its_samples():

@@ -543,7 +543,7 @@ def test_the_start_up_lead_is_the_same_in_both_runtimes(name, native_fmu_paths, 
     runs = {runtime: _rows(lambda cb: master.run(sc, fmus={k: fmus[k] for k in ("controller", "plant")}, on_row=cb))
             for runtime, fmus in (("native", native_fmu_paths), ("python", fmu_paths))}
     in_process = _rows(lambda cb: inprocess.run(sc, on_row=cb))
-    lead = controller.trajectories.start_lead(path, 0.0, *start, sc.controller["start.lead_max"])
+    lead = controller.lead.start_lead(path, 0.0, *start, sc.controller["start.lead_max"])
     assert lead >= 1.0
     reference_v = runs["native"][0, 1 + inprocess.RECORDED.index("reference.v")]
     assert reference_v == pytest.approx(0.0, abs=1e-12)  # read ahead by 3 lead >= 3 s: it starts at rest

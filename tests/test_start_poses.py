@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from wmr_ismc.controller import check
-from wmr_ismc.controller.hybrid_heading import continued_heading, hysteresis_jump, offset_step
+from wmr_ismc.controller.heading import continued_heading, hysteresis_jump, offset_step
 from wmr_ismc.controller.parameters import DEFAULTS, LAW_GAINS
-from wmr_ismc.controller.sampled import ISMCController
+from wmr_ismc.controller import make_controller
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.records.metrics import settle_time
@@ -38,7 +38,7 @@ def test_hysteresis_jump_by_hand():
     assert hysteresis_jump(math.pi + 0.4, delta) == math.pi + 0.4  # inside the band: no jump
     assert hysteresis_jump(math.pi + 0.6, delta) == pytest.approx(0.6 - math.pi)
     assert hysteresis_jump(-math.pi - 0.6, delta) == pytest.approx(math.pi - 0.6)
-    # theta_e wrapped jumps from +pi to -pi; the hybrid error continues past pi instead
+    # theta_e wrapped jumps from +pi to -pi; the continued error goes past pi instead
     assert continued_heading(-math.pi + 0.1, math.pi - 0.05) == pytest.approx(math.pi + 0.1)
     assert continued_heading(0.2, 0.1) == pytest.approx(0.2)
 
@@ -67,7 +67,7 @@ def sampled_through_pi(law):
     """A controller sampled with the heading error driven through pi at 2 rad/s (a line reference along +x,
     the robot 1 m behind it; the inputs are prescribed, not a closed loop): the torque step of each sample
     and the bumpless offset of each sample."""
-    ctrl = ISMCController({"trajectory.kind": "line", "trajectory.speed": 0.5, "law": law,
+    ctrl = make_controller({"trajectory.kind": "line", "trajectory.speed": 0.5, "law": law,
                            "switch.aux": False})  # the applied torque is not fed back here
     v, w, dt, theta0 = 0.2, 2.0, 1e-3, math.pi - 0.3
     ctrl.sample(0.0, -1.0, 0.3, -theta0, v, w)
@@ -82,14 +82,14 @@ def sampled_through_pi(law):
 
 def test_command_stays_continuous_across_a_jump():
     """The paper's law (theta_e wrapped at +-pi) steps the command by tens of N m at the crossing; the damped
-    law's hybrid error jumps later (at pi + delta), the offset takes up the jump of w_r (about 1 rad/s here)
+    law's continued heading error jumps later (at pi + delta), the offset takes up the jump of w_r (about 1 rad/s here)
     and the torque steps around the jump are no larger than those of the smooth motion just before it."""
     paper_steps, _ = sampled_through_pi("paper")
     crossing = int(np.argmax(paper_steps))
     assert paper_steps[crossing] > 10.0 and paper_steps[crossing] > 20 * paper_steps[crossing - 50:crossing].max()
     steps, offset_changes = sampled_through_pi("damped")
     jump = int(np.argmax(np.abs(offset_changes)))
-    assert abs(offset_changes[jump]) > 0.5, "the test must take the hybrid error through its jump"
+    assert abs(offset_changes[jump]) > 0.5, "the test must take the continued heading error through its jump"
     assert steps[jump - 1:jump + 3].max() <= 1.05 * steps[jump - 50:jump - 1].max()
 
 

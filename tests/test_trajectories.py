@@ -8,6 +8,7 @@ import pytest
 
 from wmr_ismc.controller import trajectories
 from wmr_ismc.controller.kinematic import wrap_angle
+from wmr_ismc.controller.lead import LEAD_MERGE, lead_merge_time, read_ahead, start_lead
 
 
 def test_paper_circle_has_the_texts_speeds():
@@ -137,13 +138,13 @@ def test_the_start_up_lead_is_the_time_until_the_path_point_has_passed_the_robot
     the lead is 2.65 s (53 steps). Line from the origin along x at 0.6 m/s, robot at (1.2, 0.5) facing back:
     passed at t = 1.2 / 0.6 = 2 s. Facing along the path, behind the point, or with the lead off: no lead."""
     circle, line = trajectories.Circle(0.0, 0.0, 2.0, 0.3, 0.0), trajectories.Line(0.0, 0.0, 0.0, 0.6)
-    assert trajectories.start_lead(circle, 0.0, 3.0, 3.0, -math.pi / 2, 4.0) == pytest.approx(53 * 0.05)
-    assert trajectories.start_lead(circle, 0.0, 3.0, 3.0, -math.pi / 2, 2.0) == 2.0  # at most lead_max
-    assert trajectories.start_lead(line, 0.0, 1.2, 0.5, math.pi, 4.0) == pytest.approx(2.0)
-    assert trajectories.start_lead(line, 0.0, 1.2, 0.5, 0.3, 4.0) == 0.0  # facing along the path
-    assert trajectories.start_lead(line, 0.0, -1.0, 0.5, math.pi, 4.0) == 0.0  # behind the point
-    assert trajectories.start_lead(circle, 0.0, 1.5, -0.5, 0.0, 4.0) == 0.0  # the paper's start: |theta_e| = pi/2
-    assert trajectories.start_lead(line, 0.0, 1.2, 0.5, math.pi, 0.0) == 0.0
+    assert start_lead(circle, 0.0, 3.0, 3.0, -math.pi / 2, 4.0) == pytest.approx(53 * 0.05)
+    assert start_lead(circle, 0.0, 3.0, 3.0, -math.pi / 2, 2.0) == 2.0  # at most lead_max
+    assert start_lead(line, 0.0, 1.2, 0.5, math.pi, 4.0) == pytest.approx(2.0)
+    assert start_lead(line, 0.0, 1.2, 0.5, 0.3, 4.0) == 0.0  # facing along the path
+    assert start_lead(line, 0.0, -1.0, 0.5, math.pi, 4.0) == 0.0  # behind the point
+    assert start_lead(circle, 0.0, 1.5, -0.5, 0.0, 4.0) == 0.0  # the paper's start: |theta_e| = pi/2
+    assert start_lead(line, 0.0, 1.2, 0.5, math.pi, 0.0) == 0.0
 
 
 @pytest.mark.parametrize("lead", (0.5, 2.65))
@@ -151,20 +152,20 @@ def test_the_read_ahead_path_starts_at_rest_has_its_own_rates_and_merges_with_th
     """q_d(t + T(t)): at rest at the first sample when 3 lead >= 3 s, the speeds the derivatives of the
     positions (finite differences), and the path itself from the merge on."""
     circle = trajectories.Circle(0.0, 0.0, 2.0, 0.3, 0.0)
-    merge = trajectories.lead_merge_time(lead)
-    start = trajectories.read_ahead(circle, 0.0, 0.0, lead)
+    merge = lead_merge_time(lead)
+    start = read_ahead(circle, 0.0, 0.0, lead)
     assert start[:2] == pytest.approx(circle.sample(lead)[:2])
-    if 3 * lead >= trajectories.LEAD_MERGE:
+    if 3 * lead >= LEAD_MERGE:
         assert start[3] == pytest.approx(0.0, abs=1e-15) and start[4] == pytest.approx(0.0, abs=1e-15)
     h = 1e-6
     for t in np.linspace(0.1, merge - 0.1, 9):
-        x0, y0, th0, v0, w0, vdot0, wdot0 = trajectories.read_ahead(circle, t, t, lead)
-        x1, y1, th1, v1, w1 = trajectories.read_ahead(circle, t + h, t + h, lead)[:5]
+        x0, y0, th0, v0, w0, vdot0, wdot0 = read_ahead(circle, t, t, lead)
+        x1, y1, th1, v1, w1 = read_ahead(circle, t + h, t + h, lead)[:5]
         assert math.hypot(x1 - x0, y1 - y0) / h == pytest.approx(v0, abs=1e-5)
         assert wrap_angle(th1 - th0) / h == pytest.approx(w0, abs=1e-5)
         assert (v1 - v0) / h == pytest.approx(vdot0, abs=1e-4)
         assert (w1 - w0) / h == pytest.approx(wdot0, abs=1e-4)
     for t in (merge, merge + 1.0):
-        assert trajectories.read_ahead(circle, t, t, lead) == circle.sample(t)
-    just_before = trajectories.read_ahead(circle, merge - 1e-4, merge - 1e-4, lead)
+        assert read_ahead(circle, t, t, lead) == circle.sample(t)
+    just_before = read_ahead(circle, merge - 1e-4, merge - 1e-4, lead)
     assert just_before == pytest.approx(circle.sample(merge - 1e-4), abs=1e-5)  # C2: T, T', T'' -> 0

@@ -24,7 +24,7 @@ g_j, f_j the true plant's gain and friction in these units)::
     eps' = -K_eps eps + (q_applied - q_c)                        (35), zero input when unsaturated
 
 The sampled controller advances z and tau_hat by forward Euler and eps by the exact
-zero-order-hold exponential, with the signals of the previous sample (ISMCController._advance);
+zero-order-hold exponential, with the signals of the previous sample (PaperLaw._advance);
 the plant is the exact ZOH discretisation. The discrete models reproduce that.
 """
 

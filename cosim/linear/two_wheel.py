@@ -84,7 +84,7 @@ def controller_ss(lm):
 
 def controller_decays(lm):
     """{state index: rate} of the controller states with an exact exponential update (the ZOH exponential of
-    controller.dynamic.auxiliary_step): eps, at K_eps; z and tau_hat take forward-Euler steps (ISMCController._advance)."""
+    controller.dynamic.auxiliary_step): eps, at K_eps; z and tau_hat take forward-Euler steps (PaperLaw._advance)."""
     blocks = _controller_blocks(lm)
     if "eps" not in blocks:
         return {}

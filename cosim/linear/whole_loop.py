@@ -131,7 +131,7 @@ def full_components(lm):
 
 def full_controller_decays(lm):
     """The controller states with an exact exponential update (:func:`cosim.linear.sampled.sampled`): the
-    filters phi at their rates (14) beta1, beta2 (paper: 1) and eps at K_eps, as ISMCController._advance."""
+    filters phi at their rates (14) beta1, beta2 (paper: 1) and eps at K_eps, as PaperLaw._advance."""
     _, _, _, beta1, beta2 = kinematic_gains(lm.controller_params)
     decays = {KINEMATIC_STATES.index("phi1"): beta1, KINEMATIC_STATES.index("phi2"): beta2}
     if lm.use_aux:
