@@ -1,7 +1,7 @@
 """Whether this tree writes the same results.csv as another git revision, byte for byte.
 
 Run: python benchmarks/same_results.py REV [--rename OLD=NEW ...] [--scenario NAME ...] [--law LAW ...]
-                                           [--workers N] [--keep DIR]
+                                           [--way WAY ...] [--workers N] [--keep DIR]
 
 The revision is taken from git into a temporary folder and imported from there (:mod:`other_version`,
 ``PYTHONPATH``); this tree is the installed package, uncommitted changes included. Each side builds its
@@ -59,12 +59,14 @@ class Side:
         return subprocess.run([sys.executable, "-m", "wmr_ismc.cosim.cli", *args], env=self.env, cwd=self.folder,
                               capture_output=True, text=True)
 
-    def build(self, tree):
-        """Build the FMUs, after checking that this side imports the code of ``tree``."""
+    def build(self, tree, fmus):
+        """Build the FMUs if ``fmus``, after checking that this side imports the code of ``tree``."""
         where = subprocess.run([sys.executable, "-c", "import wmr_ismc.controller as c; print(c.__file__)"],
                                env=self.env, cwd=self.folder, capture_output=True, text=True).stdout.strip()
         if not Path(where).resolve().is_relative_to(Path(tree).resolve()):
             raise SystemExit(f"{self.name} imports {where!r}, not the code of {tree}")
+        if not fmus:
+            return
         result = self.cli("build", "--out", str(self.fmus))
         if result.returncode != 0:
             raise SystemExit(f"{self.name}: wmr-cosim build failed:\n{result.stderr}")
@@ -109,6 +111,7 @@ def main():
                         help="an output column renamed since the revision (repeatable)")
     parser.add_argument("--scenario", action="append", help="a built-in scenario (default: all both have)")
     parser.add_argument("--law", action="append", choices=LAWS, help="a law (default: all)")
+    parser.add_argument("--way", action="append", choices=WAYS, help="a way of running (default: all)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="runs at once (default: cores)")
     parser.add_argument("--keep", type=Path, help="keep both sides' builds and results in this folder")
     args = parser.parse_args()
@@ -119,9 +122,9 @@ def main():
         base = Side(f"revision {commit}", folder / "revision", importable(tree, folder / "revision-path"))
         this = Side("this tree", folder / "this")
         names = sorted(args.scenario or scenario_names(tree) & scenario_names(ROOT))
-        runs = list(itertools.product(names, args.law or LAWS, WAYS))
+        runs = list(itertools.product(names, args.law or LAWS, args.way or WAYS))
         with ThreadPoolExecutor(max(1, args.workers)) as pool:
-            list(pool.map(Side.build, (base, this), (tree, ROOT)))
+            list(pool.map(Side.build, (base, this), (tree, ROOT), [any(way != "inprocess" for *_, way in runs)] * 2))
             pairs = list(pool.map(lambda run: (base.run(*run), this.run(*run)), runs))
         same = 0
         for (scenario, law, way), (before, after) in zip(runs, pairs):
