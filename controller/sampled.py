@@ -23,7 +23,8 @@ from . import trajectories
 from .kinematic import tracking_error
 from .nominal_model import NominalModel
 from .parameters import resolve
-from .step_bound import Diverged, divergence_limits, divergence_reason, largest_sample_period, step_warning
+from .step_bound import (Diverged, divergence_limits, divergence_reason, divergence_scale, largest_sample_period,
+                         step_warning)
 
 Signal = namedtuple("Signal", "name attribute unit description start", defaults=(0.0,))
 
@@ -91,6 +92,7 @@ class SampledController:
         self.model = NominalModel.from_parameters(p)
         self.tau_max = p["limit.tau_max"]
         self.step_bound, self.step_bound_label = largest_sample_period(p)
+        self.divergence_scale = divergence_scale(p)
         self.reset()
 
     # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
@@ -143,7 +145,7 @@ class SampledController:
                 self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
             self._advance(dt, tau_applied_r, tau_applied_l)
         else:
-            self.v_div, self.w_div, self.tau_div = divergence_limits(self.params, v, w)
+            self.v_div, self.w_div, self.tau_div = divergence_limits(self.divergence_scale, self.model, self.tau_max, v, w)
             self._start(t, x, y, theta, v, w)
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)

@@ -28,8 +28,6 @@ Standard library only.
 
 from math import exp, inf, log
 
-from .nominal_model import NominalModel
-
 
 
 class Diverged(ValueError):
@@ -126,42 +124,62 @@ def largest_sample_period(p):
     return best, label
 
 
-def divergence_limits(p, v0, w0):
-    """(V, W, T): beyond |v| > V, |w| > W or a commanded wheel torque |tau| > T the loop has diverged.
-
-    V = 2 max(v_max, |v0|), W = 2 max(w_max, |w0|); T is the torque the law commands at those
-    speeds: Mbar (a + G (nu_lim + nu_max)) + Vbar nu_lim + tau_max per wheel, with a = (a_v, a_w)
-    the acceleration limits of (25) and G the law's gain from velocity error to acceleration
-    (c + lambda2 + lambda1 k, or k_p of the baseline).
-    """
-    model = NominalModel.from_parameters(p)
-    v_lim = SPEED_FACTOR * max(p["limit.v_max"], abs(v0))
-    w_lim = SPEED_FACTOR * max(p["limit.w_max"], abs(w0))
+def divergence_scale(p):
+    """(v_max, w_max, a_v, a_w, g_v, g_w) of checked controller parameters ``p``: the speed and acceleration limits
+    and the law's gain from velocity error to acceleration (c + lambda2 + lambda1 k, or k_p of the baseline)."""
     if p["law"] == "baseline":
         g_v = g_w = p["baseline.k_p"]
     else:
         kappa = p["gain.lambda1"] * p["gain.k_tanh"]
         g_v, g_w = p["gain.c_v"] + p["gain.lambda2"] + kappa, p["gain.c_w"] + p["gain.lambda2"] + kappa
-    a_v = p["limit.a_v"] + g_v * (v_lim + p["limit.v_max"])
-    a_w = p["limit.a_w"] + g_w * (w_lim + p["limit.w_max"])
-    tau = model.m_half_r * a_v + model.ib_half_r * a_w + model.f_over_r * (v_lim + model.b * w_lim) + p["limit.tau_max"]
+    return p["limit.v_max"], p["limit.w_max"], p["limit.a_v"], p["limit.a_w"], g_v, g_w
+
+
+def divergence_limits(scale, model, tau_max, v0, w0):
+    """(V, W, T): beyond |v| > V, |w| > W or a commanded wheel torque |tau| > T the loop has diverged.
+
+    V = 2 max(v_max, |v0|), W = 2 max(w_max, |w0|); T is the torque the law commands at those
+    speeds: Mbar (a + G (nu_lim + nu_max)) + Vbar nu_lim + tau_max per wheel, with a = (a_v, a_w)
+    the acceleration limits of (25) and G the law's gain (:func:`divergence_scale`); ``model`` is the
+    NominalModel.
+    """
+    v_max, w_max, a_v_max, a_w_max, g_v, g_w = scale
+    v_lim = SPEED_FACTOR * max(v_max, abs(v0))
+    w_lim = SPEED_FACTOR * max(w_max, abs(w0))
+    a_v = a_v_max + g_v * (v_lim + v_max)
+    a_w = a_w_max + g_w * (w_lim + w_max)
+    tau = model.m_half_r * a_v + model.ib_half_r * a_w + model.f_over_r * (v_lim + model.b * w_lim) + tau_max
     return v_lim, w_lim, tau
+
+
+def rounded_down(x):
+    """x > 0 with four significant digits, rounded down where rounding to the nearest would pass it: a bound a
+    person can read and keep to."""
+    text = f"{x:.4g}"
+    if float(text) <= x:
+        return text
+    mantissa, _, exponent = f"{x:.3e}".partition("e")
+    digits, exponent = int(mantissa.replace(".", "")) - 1, int(exponent) - 3
+    if digits < 1000:  # 1000e-5 rounded down is 9999e-6, not 999e-5
+        digits, exponent = 9999, exponent - 1
+    return f"{float(f'{digits}e{exponent}'):.4g}"
 
 
 def step_warning(h, bound, label):
     """What the controller tells the host, once, about a step beyond the bound."""
-    return (f"communication step h = {h:.6g} s exceeds {bound:.6g} s, the largest sample period these gains "
+    limit = rounded_down(bound)
+    return (f"communication step h = {h:.4g} s exceeds {limit} s, the largest sample period these gains "
             f"tolerate under the torque limit (set by the {label}; docs/derivation.md, 'The largest sample "
-            f"period'): the loop may diverge. Use a step <= {bound:.6g} s, or gains made for this step: "
-            f"`wmr-cosim tune --step {h:.6g}`")
+            f"period'): the loop may diverge. Use a step <= {limit} s, or gains made for this step: "
+            f"`wmr-cosim tune --step {h:.4g}`")
 
 
 def divergence_reason(t, what, value, limit, h, bound):
     """Why a sample is refused as diverged, with the likely cause."""
     if h is not None and h > bound:
-        cause = (f"the communication step h = {h:.6g} s exceeds the largest sample period {bound:.6g} s "
-                 f"(use a smaller step, or `wmr-cosim tune --step {h:.6g}`)")
+        cause = (f"the communication step h = {h:.4g} s exceeds the largest sample period {rounded_down(bound)} s "
+                 f"(use a smaller step, or `wmr-cosim tune --step {h:.4g}`)")
     else:
         cause = ("the plant does not follow the command (wiring, units, tau_applied, or a robot far from the "
                  "controller's model), or gains outside the checked conditions")
-    return f"the loop has diverged at t = {t:.6g} s: {what} = {value:.6g} beyond {limit:.6g}; likely cause: {cause}"
+    return f"the loop has diverged at t = {t:.4g} s: {what} = {value:.4g} beyond {limit:.4g}; likely cause: {cause}"

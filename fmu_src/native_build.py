@@ -46,10 +46,15 @@ STANDARD_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlat
                     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 GLUE = {fmi: (f"fmi{fmi}Functions.c", "instance.c", "instance.h", "model.h") for fmi in FMI_VERSIONS}
 MODEL_FILES = ("model.c", "model_state.h")
-# src/ files only some models use: the B-spline fit of CSV references (controller/bspline.py's twin), the
-# controller's planned join (controller/join.py's)
-LIBRARIES = {"WMRController": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h", "join.c", "join.h"),
-             "WMRReference": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h"), "WMRPlant": ()}
+# the C twins of controller/ (native/controller/, one file per module of the same name; pyfloat: Python's own
+# float operations) that each model compiles: the controller all, the reference generator the trajectories
+CONTROLLER = NATIVE / "controller"
+TRAJECTORY_FILES = ("pyfloat", "kinematic", "bspline", "trajectories")
+CONTROLLER_FILES = TRAJECTORY_FILES + ("nominal_model", "dynamic", "heading", "speed_limits", "lead", "join", "check",
+                                       "step_bound", "sampled", "paper_law", "damped_law", "baseline_law")
+LIBRARIES = {model: tuple(f"{name}{suffix}" for name in names for suffix in (".c", ".h"))
+             for model, names in (("WMRController", CONTROLLER_FILES), ("WMRReference", TRAJECTORY_FILES),
+                                  ("WMRPlant", ()))}
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
 LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")
 # no PE timestamp, no symbol table, no image base hashed from the path: reproducible; the gcc runtime linked in, so the DLL needs only Windows' own
@@ -207,7 +212,8 @@ def hand_written_sources(model_name, model_dir=None, fmi=2):
     """{file name: bytes} of the glue, the model, its libraries and the standard headers (flat, as in
     sources/); the model files come from ``model_dir`` if given (e.g. a no-op model for a benchmark)."""
     files = {name: (NATIVE / "include" / name).read_bytes() for name in STANDARD_HEADERS[fmi]}
-    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE[fmi] + LIBRARIES[model_name]})
+    files.update({name: (NATIVE / "src" / name).read_bytes() for name in GLUE[fmi]})
+    files.update({name: (CONTROLLER / name).read_bytes() for name in LIBRARIES[model_name]})
     files.update({name: (Path(model_dir or NATIVE / model_name) / name).read_bytes() for name in MODEL_FILES})
     return files
 
@@ -296,3 +302,31 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
     write_zip(path, entries)
     log.info("wrote %s (native, FMI %d.0, guid %s)", path, fmi, guid)
     return path
+
+
+TWIN_LIBRARY = "wmr_controller_twins.so"
+
+
+def build_twin_library(out_dir, extra_sources=None):
+    """The controller's C twins as one shared library for the tests (tests/twins/), never part of an FMU: the
+    WMRController model and the C files of native/controller/ without the FMI glue, compiled with the FMUs' CFLAGS
+    and every function visible, with ``extra_sources`` ({file name: bytes}: the tests' own helpers) beside them.
+    Returns its path.
+
+    Raises
+    ------
+    CompilerMissing
+        If there is no C compiler.
+    """
+    compiler = c_compiler()
+    if compiler is None:
+        raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
+    sources = {name: data for name, data in hand_written_sources("WMRController").items() if name not in GLUE[2]}
+    sources.update({"model.h": (NATIVE / "src" / "model.h").read_bytes(),
+                    "config.h": generated_sources("WMRController", "")["config.h"], **(extra_sources or {})})
+    units = ("model.c", *(name for name in sorted(sources) if name.endswith(".c") and name != "model.c"))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, data in sources.items():
+        (out_dir / name).write_bytes(data)
+    return compile_binary(out_dir, units, TWIN_LIBRARY, compiler, ("-shared", "-fPIC"))

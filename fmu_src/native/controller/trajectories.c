@@ -1,13 +1,15 @@
 /* Reference trajectories: the C twin of controller/trajectories.py, function for function and in the
-   same order of operations (see trajectories.h). Python's ``math.hypot`` and ``a % b`` are spelled out
-   (py_hypot, py_mod): CPython computes them itself, not by the libm calls of the same name. No FMI call here. */
+   same order of operations (see trajectories.h). Python's ``math.hypot`` is pyfloat.c's py_hypot: CPython
+   computes it itself, not by the libm call of the same name. No FMI call here. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "bspline.h"
 #include "model.h"
+#include "bspline.h"
+#include "kinematic.h"
+#include "pyfloat.h"
 #include "trajectories.h"
 
 #define STOP_CHECKS_PER_INTERVAL 16 /* speed checked this often per knot interval when looking for a heading */
@@ -17,94 +19,6 @@
 #define MAX_SAMPLES 1000000         /* of a CSV trajectory; Python has no limit */
 #define MAX_LINE 4096               /* characters of a CSV line; Python has no limit */
 #define SHOWN 80                    /* characters of a header or cell quoted in a message */
-
-
-#define PI 3.141592653589793
-#define TWO_PI (2.0 * PI)
-
-/* Python's float modulo: the sign of the divisor */
-static double py_mod(double a, double b)
-{
-    double mod = fmod(a, b);
-    if (mod != 0.0) {
-        if ((b < 0.0) != (mod < 0.0))
-            mod += b;
-    } else {
-        mod = copysign(0.0, b);
-    }
-    return mod;
-}
-
-/* kinematic.wrap_angle: the angle wrapped to (-pi, pi] */
-double wrap_angle(double angle)
-{
-    angle = py_mod(angle, TWO_PI);
-    return angle > PI ? angle - TWO_PI : angle;
-}
-
-/* math.hypot(x, y) of CPython 3.11 (Modules/mathmodule.c, vector_norm for two finite values):
-   exact squares by Veltkamp splitting, compensated sums, one correction step; correctly
-   rounded, which libm's hypot is not. */
-static double py_hypot(double x, double y)
-{
-    const double T27 = 134217729.0; /* 2**27 + 1 */
-    double values[2], max, scale, csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0, h, oldcsum, t, hi, lo, v;
-    int max_e, i;
-    values[0] = fabs(x);
-    values[1] = fabs(y);
-    max = values[1] > values[0] ? values[1] : values[0];
-    if (isinf(max))
-        return max;
-    if (isnan(values[0]) || isnan(values[1]))
-        return NAN;
-    if (max == 0.0)
-        return max;
-    frexp(max, &max_e);
-    if (max_e < -1023) { /* subnormal: ldexp(1.0, -max_e) would overflow */
-        for (i = 0; i < 2; i++) {
-            v = values[i] / max;
-            v = v * v;
-            oldcsum = csum;
-            csum += v;
-            frac1 += (oldcsum - csum) + v;
-        }
-        return max * sqrt(csum - 1.0 + frac1);
-    }
-    scale = ldexp(1.0, -max_e);
-    for (i = 0; i < 2; i++) {
-        v = values[i] * scale;
-        t = v * T27;
-        hi = t - (t - v);
-        lo = v - hi;
-        v = hi * hi;
-        oldcsum = csum;
-        csum += v;
-        frac1 += (oldcsum - csum) + v;
-        v = 2.0 * hi * lo;
-        oldcsum = csum;
-        csum += v;
-        frac2 += (oldcsum - csum) + v;
-        frac3 += lo * lo;
-    }
-    h = sqrt(csum - 1.0 + (frac1 + frac2 + frac3));
-    t = h * T27;
-    hi = t - (t - h);
-    lo = h - hi;
-    v = -hi * hi;
-    oldcsum = csum;
-    csum += v;
-    frac1 += (oldcsum - csum) + v;
-    v = -2.0 * hi * lo;
-    oldcsum = csum;
-    csum += v;
-    frac2 += (oldcsum - csum) + v;
-    v = -lo * lo;
-    oldcsum = csum;
-    csum += v;
-    frac3 += (oldcsum - csum) + v;
-    v = csum - 1.0 + (frac1 + frac2 + frac3);
-    return (h + v / (2.0 * h)) / scale;
-}
 
 /* has_heading, heading: the previous theta_d, which a reference slower than STOPPED_SPEED keeps
    (Python's heading is not None); it then moves only forward along it */
@@ -418,65 +332,6 @@ double sample_time(const Trajectory *tr, double t, int has_prev, double t_prev)
     if (tr->kind == KIND_CSV && has_prev && tr->t_end < t && t <= tr->t_end + END_TOLERANCE * (t - t_prev))
         return tr->t_end;
     return t;
-}
-
-/* -- the start-up lead (trajectories.py: the equations there) -- */
-
-double lead_merge_time(double lead)
-{
-    return LEAD_MERGE > 3.0 * lead ? LEAD_MERGE : 3.0 * lead; /* Python's max(3 lead, LEAD_MERGE) */
-}
-
-/* trajectories.faces_against: a robot heading theta faces against a path heading thd (|theta_e| > pi/2) */
-static int faces_against(double thd, double theta)
-{
-    return fabs(wrap_angle(thd - theta)) > 0.5 * PI;
-}
-
-static int passed(const Reference *ref, double x, double y)
-{
-    return (ref->xd - x) * cos(ref->thd) + (ref->yd - y) * sin(ref->thd) >= 0.0;
-}
-
-double start_lead(const Trajectory *tr, double t, double x, double y, double theta, double lead_max,
-                  Problem *problem)
-{
-    Reference ref;
-    long k = 1;
-    if (!(lead_max > 0.0) || (tr->kind == KIND_CSV && t + lead_merge_time(lead_max) > tr->t_end))
-        return 0.0;
-    trajectory_sample(tr, t, 0, 0.0, &ref, problem);
-    if (problem->status != MODEL_OK || !faces_against(ref.thd, theta) || passed(&ref, x, y))
-        return 0.0;
-    while ((double)k * LEAD_STEP < lead_max) {
-        trajectory_sample(tr, t + (double)k * LEAD_STEP, 0, 0.0, &ref, problem);
-        if (problem->status != MODEL_OK)
-            return 0.0;
-        if (passed(&ref, x, y))
-            break;
-        k++;
-    }
-    return lead_max < (double)k * LEAD_STEP ? lead_max : (double)k * LEAD_STEP; /* Python's min */
-}
-
-void read_ahead(const Trajectory *tr, double t, double since_start, double lead, int has_heading, double heading,
-                Reference *ref, Problem *problem)
-{
-    double merge = lead_merge_time(lead), r, ahead, rate, curvature, pace;
-    if (!(since_start < merge)) {
-        trajectory_sample(tr, t, has_heading, heading, ref, problem);
-        return;
-    }
-    r = 1.0 - since_start / merge;
-    ahead = lead * r * r * r;
-    rate = -3.0 * lead * r * r / merge;
-    curvature = 6.0 * lead * r / (merge * merge);
-    trajectory_sample(tr, t + ahead, has_heading, heading, ref, problem);
-    pace = 1.0 + rate;
-    ref->vd_dot = ref->vd_dot * pace * pace + ref->vd * curvature;
-    ref->wd_dot = ref->wd_dot * pace * pace + ref->wd * curvature;
-    ref->vd *= pace;
-    ref->wd *= pace;
 }
 
 static void sampled_sample(const Trajectory *tr, double t, int has_heading, double heading, Reference *ref,

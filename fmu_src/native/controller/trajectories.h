@@ -64,17 +64,6 @@ void trajectory_sample(const Trajectory *tr, double t, int has_heading, double h
    t_prev is not None): a sample less than END_TOLERANCE of its sample period past the last sample of a CSV
    path reads that sample (a host's communication points carry rounding) */
 double sample_time(const Trajectory *tr, double t, int has_prev, double t_prev);
-/* the start-up lead (trajectories.py): LEAD_STEP, LEAD_MERGE, lead_merge_time, start_lead (MODEL_DISCARD in
-   problem where the path is undefined), read_ahead (trajectory_sample of the path read ahead) */
-#define LEAD_STEP 0.05
-#define LEAD_MERGE 3.0
-double lead_merge_time(double lead);
-double start_lead(const Trajectory *tr, double t, double x, double y, double theta, double lead_max,
-                  Problem *problem);
-void read_ahead(const Trajectory *tr, double t, double since_start, double lead, int has_heading, double heading,
-                Reference *ref, Problem *problem);
 void free_trajectory(Trajectory *tr);
-/* kinematic.wrap_angle: the angle wrapped to (-pi, pi] */
-double wrap_angle(double angle);
 
 #endif

@@ -11,6 +11,8 @@
 #include "model.h"
 #include "trajectories.h"
 #include "join.h"
+#include "kinematic.h"
+#include "pyfloat.h"
 
 #define JOIN_STEPS 6
 #define JOIN_TORQUE 0.7
@@ -24,25 +26,12 @@
 #define JOIN_PIVOT 1e-9
 #define PIVOT_TOLERANCE 1e-10 /* bspline.PIVOT_TOLERANCE (bspline.c's): a Cholesky pivot below this fraction of
                                  its diagonal entry: singular */
-#define TWO_PI 6.283185307179586
 #define JOIN_VARIABLES (2 * JOIN_KNOTS) /* the free knots: v' then w' at knots 0 .. JOIN_KNOTS - 1 */
 #define JOIN_NODES (2 * JOIN_STEPS * JOIN_KNOTS + 1) /* the Simpson nodes: the ends and middles of the steps */
 #define JOIN_GUESSES 5 /* what join.guesses yields */
 
 /* join.FIELDS is what model_state.h's JOIN_FIELDS counts (a negative array size otherwise) */
 typedef char join_fields_check[JOIN_END == JOIN_FIELDS ? 1 : -1];
-
-/* Python's min(a, b): a unless b < a */
-static double py_min(double a, double b)
-{
-    return b < a ? b : a;
-}
-
-/* Python's max(a, b): a unless b > a */
-static double py_max(double a, double b)
-{
-    return b > a ? b : a;
-}
 
 /* (first, second) integral from 0 to t of the hat function of knot k (knots h apart, the first at 0) */
 static void hat_integrals(int k, double t, double h, double *first_out, double *second_out)
@@ -186,7 +175,7 @@ void join_sample(const double join[JOIN_FIELDS], double tau, Reference *ref)
     ref->wd_dot = m[4];
 }
 
-/* join.duration is join[JOIN_DURATION] (0 without a join): model.c reads the field */
+/* join.duration is join[JOIN_DURATION] (0 without a join): damped_law.c reads the field */
 
 /* join.Problem (the name Problem is trajectories.h's refusal): a join of fixed duration, the start, the goal
    (the path at its end: x_d .. w_d'), the limits (A_v, A_w, v_top), and the Simpson nodes with the hat

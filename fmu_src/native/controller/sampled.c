@@ -1,0 +1,173 @@
+/* The sampled controller every law shares: the C twin of controller/sampled.py (sampled.h), in the same order of
+   operations; the law's own steps are the slots of its table. No FMI call here. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+#include "pyfloat.h"
+#include "sampled.h"
+
+void sampled_build(const Parameters *p, ModelConstants *c, Problem *problem)
+{
+    if (strcmp(p->trajectory_kind, "input") == 0)
+        c->trajectory.kind = KIND_INPUT;
+    else
+        from_parameters(&c->trajectory, p, problem);
+    c->model = nominal_model(p->model_mass, p->model_inertia, p->model_wheel_radius, p->model_half_track,
+                             p->model_wheel_friction);
+    c->tau_max = p->limit_tau_max;
+    c->step_bound = largest_sample_period(p, c->step_bound_label);
+    c->divergence = divergence_scale(p);
+}
+
+void sampled_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Problem *problem)
+{
+    (void)c;
+    (void)s;
+    (void)t;
+    (void)u;
+    (void)problem;
+}
+
+void sampled_tracked(const ModelConstants *c, const ModelState *s, double t, double t_read, int has_held,
+                     double held, const Reference *on_path, Reference *ref, Problem *problem)
+{
+    (void)c;
+    (void)s;
+    (void)t;
+    (void)t_read;
+    (void)has_held;
+    (void)held;
+    (void)problem;
+    *ref = *on_path;
+}
+
+int sampled_check_reference(const ModelConstants *c, ModelState *s, double t, double vd, double wd, double vd_dot,
+                            double wd_dot, char *why, size_t n)
+{
+    (void)c;
+    (void)s;
+    (void)t;
+    (void)vd;
+    (void)wd;
+    (void)vd_dot;
+    (void)wd_dot;
+    (void)why;
+    (void)n;
+    return 0;
+}
+
+/* SampledController._reference_input: the reference inputs, v_d >= 0 (finite: the glue refuses others), checked
+   by the law's check_reference; 0 with MODEL_ERROR in problem for a refusal, MODEL_WARNING for an excursion */
+static int reference_input(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Reference *ref,
+                           Problem *problem)
+{
+    if (u->v_d < 0.0) {
+        REFUSE(problem, MODEL_ERROR, "controller input desired.v = %.17g m/s at t = %.17g%s: the reference speed "
+               "must be >= 0 (the law tracks forward motion; reverse the path's heading instead)", u->v_d, t,
+               u->v_d == NOT_SET_SPEED ? " (its start value: are the desired.* inputs connected, and set before "
+                                         "fmi2ExitInitializationMode?)" : "");
+        return 0;
+    }
+    if (c->law->check_reference(c, s, t, u->v_d, u->w_d, u->v_d_dot, u->w_d_dot, problem->why, problem->n))
+        problem->status = MODEL_WARNING;
+    ref->xd = u->x_d;
+    ref->yd = u->y_d;
+    ref->thd = u->theta_d;
+    ref->vd = u->v_d;
+    ref->wd = u->w_d;
+    ref->vd_dot = u->v_d_dot;
+    ref->wd_dot = u->w_d_dot;
+    return 1;
+}
+
+/* SampledController._check_divergence: MODEL_DISCARD with the reason where the speeds or the command leave the
+   limits of divergence_limits */
+static ModelStatus check_divergence(const ModelState *s, double t, const Inputs *u, double dt, char *why, size_t n)
+{
+    double tau = py_max(fabs(s->out.tau_r), fabs(s->out.tau_l));
+    if (fabs(u->v) <= s->v_div && fabs(u->w) <= s->w_div && tau <= s->tau_div) /* NaN fails too */
+        return MODEL_OK;
+    if (!(fabs(u->v) <= s->v_div))
+        divergence_reason(t, "|velocity.v| (m/s)", fabs(u->v), s->v_div, s->has_prev, dt, s->out.step_max, why, n);
+    else if (!(fabs(u->w) <= s->w_div))
+        divergence_reason(t, "|velocity.w| (rad/s)", fabs(u->w), s->w_div, s->has_prev, dt, s->out.step_max, why, n);
+    else
+        divergence_reason(t, "commanded |tau| (N.m)", tau, s->tau_div, s->has_prev, dt, s->out.step_max, why, n);
+    return MODEL_DISCARD;
+}
+
+ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, const Inputs *u, char *why, size_t n)
+{
+    Problem problem = {MODEL_OK, NULL, 0};
+    Reference ref, path;
+    double xe, ye, theta_e, dt = 0.0;
+    char step_message[512]; /* the step-bound warning, reported with the reference's if both */
+    step_message[0] = '\0';
+    problem.why = why;
+    problem.n = n;
+    if (s->has_prev) {
+        dt = t - s->t_prev;
+        if (!(dt > 0.0)) {
+            snprintf(why, n, "controller samples must advance in time: t = %.17g after %.17g", t, s->t_prev);
+            return MODEL_DISCARD;
+        }
+        if (dt > s->out.step_max && !s->step_warned) {
+            s->step_warned = 1;
+            step_warning(dt, s->out.step_max, c->step_bound_label, step_message, sizeof step_message);
+        }
+        c->law->advance(c, s, dt, u->tau_applied_r, u->tau_applied_l);
+    } else {
+        divergence_limits(&c->divergence, &c->model, c->tau_max, u->v, u->w, &s->v_div, &s->w_div, &s->tau_div);
+        c->law->start(c, s, t, u, &problem);
+        if (problem.status != MODEL_OK)
+            return problem.status;
+    }
+    if (c->trajectory.kind == KIND_INPUT) {
+        if (!reference_input(c, s, t, u, &ref, &problem))
+            return problem.status;
+        path = ref;
+    } else {
+        /* a reference that stands still keeps the heading it had (trajectories.py): the previous theta_d */
+        double t_read = sample_time(&c->trajectory, t, s->has_prev, s->t_prev);
+        Reference on_path;
+        trajectory_sample(&c->trajectory, t_read, s->has_prev, s->out.thd, &on_path, &problem);
+        if (problem.status != MODEL_OK)
+            return problem.status;
+        path = on_path;
+        c->law->tracked(c, s, t, t_read, s->has_prev, s->out.thd, &on_path, &ref, &problem);
+        if (problem.status != MODEL_OK)
+            return problem.status;
+    }
+    tracking_error(ref.xd, ref.yd, ref.thd, u->x, u->y, u->theta, &xe, &ye, &theta_e);
+    s->out.xd = ref.xd;
+    s->out.yd = ref.yd;
+    s->out.thd = ref.thd;
+    s->out.vd = ref.vd;
+    s->out.wd = ref.wd;
+    s->out.path_x = path.xd;
+    s->out.path_y = path.yd;
+    s->out.path_error = sqrt((u->x - path.xd) * (u->x - path.xd) + (u->y - path.yd) * (u->y - path.yd));
+    s->out.xe = xe;
+    s->out.ye = ye;
+    s->out.theta_e = theta_e;
+    s->out.saturated = 0; /* the law may set it from the command before it reshapes it (damped law) */
+    c->law->law(c, s, xe, ye, theta_e, u->v, u->w, ref.vd, ref.wd, ref.vd_dot, ref.wd_dot);
+    s->out.saturated = s->out.saturated || fabs(s->out.tau_r) > c->tau_max || fabs(s->out.tau_l) > c->tau_max;
+    if (check_divergence(s, t, u, dt, why, n) != MODEL_OK)
+        return MODEL_DISCARD;
+    s->t_prev = t;
+    s->has_prev = 1;
+    if (step_message[0] != '\0') { /* Python logs the two as two warnings, in this order */
+        if (problem.status == MODEL_WARNING) {
+            char reference_message[512];
+            snprintf(reference_message, sizeof reference_message, "%s", why);
+            snprintf(why, n, "%s; %s", step_message, reference_message);
+        } else {
+            snprintf(why, n, "%s", step_message);
+        }
+        return MODEL_WARNING;
+    }
+    return problem.status; /* MODEL_OK, or MODEL_WARNING from the reference check */
+}
