@@ -23,7 +23,7 @@ so the plan is a function of its inputs. The law then starts on its reference
 accelerations continuous there).
 
 The plan is a tuple of plain floats, :data:`FIELDS`, so that it is part of the saved controller state;
-() is no plan. Standard library only; ``fmu_src/native/src/join.c`` is its C twin, in the same order
+() is no plan. Standard library only; ``fmu_src/native/controller/join.c`` is its C twin, in the same order
 of operations.
 """
 

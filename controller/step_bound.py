@@ -17,7 +17,7 @@ beta = (1 - alpha)/K_eps, every mode of the sampled loop must be absolutely stab
     baseline            e+ = (1 - h theta k_p) e:                       h < 2/k_p
 
 The bound is the smallest of these; the FMU computes it at initialisation (its C twin is
-largest_sample_period in fmu_src/native/WMRController/model.c, same operations in the same order).
+largest_sample_period in fmu_src/native/controller/step_bound.c, same operations in the same order).
 
 A loop that diverges anyway is told apart from a legitimate transient by bounds that follow from
 the limits: the measured speeds within twice the larger of the speed limit and the start speed,

@@ -166,6 +166,7 @@ def test_the_wheel_installs_only_its_own_top_level_name(wheel):
     # what a run needs beyond the Python modules: packaged data and the bundled adapters
     data = [p for folder, patterns in (("cosim/scenarios", ("*.toml", "*.csv")), ("cosim/sweeps", ("*.toml",)),
                                        ("fmu_src/python", ("*.py",)), ("fmu_src/native/src", ("*.c", "*.h")),
+                                       ("fmu_src/native/controller", ("*.c", "*.h")),
                                        ("fmu_src/native/WMRController", ("*.c", "*.h")),
                                        ("cosim/engine", ("*.c",)))
             for pattern in patterns for p in (ROOT / folder).glob(pattern)]

@@ -30,7 +30,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, 
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
-STATE_FORMAT = 6  # bump when the layout of the saved FMU state changes (6: the planned join is knots in time)
+STATE_FORMAT = 7  # bump when the layout of the saved FMU state changes (7: each law its own state)
 MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
 
 # FMI 2.0 co-simulation states; stepInProgress and stepCanceled are never entered (no

@@ -1,5 +1,5 @@
 /* WMRReference: the C twin of controller/trajectories.py's Generator and of
-   fmu_src/python/reference_fmu.py: a trajectory of the built-in kinds or the CSV fit (src/trajectories.c,
+   fmu_src/python/reference_fmu.py: a trajectory of the built-in kinds or the CSV fit (controller/trajectories.c,
    the code the controller samples internally) as the seven desired.* outputs. No FMI call here.
 
    The template for a planner of your own: keep the outputs (their names connect to the controller's
