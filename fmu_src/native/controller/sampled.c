@@ -98,6 +98,21 @@ static ModelStatus check_divergence(const ModelState *s, double t, const Inputs 
     return MODEL_DISCARD;
 }
 
+/* why[n], which holds the reference check's message, as snprintf(why, n, "%s; %s", step_message, that message) */
+static void before_reference_message(const char *step_message, char *why, size_t n)
+{
+    size_t step_length = strlen(step_message), reference_length = strlen(why);
+    size_t shift = step_length + 2 < n ? step_length + 2 : n - 1; /* where the reference's message goes */
+    size_t kept = shift + reference_length < n ? reference_length : n - 1 - shift;
+    memmove(why + shift, why, kept);
+    why[shift + kept] = '\0';
+    memcpy(why, step_message, shift < step_length ? shift : step_length);
+    if (shift > step_length)
+        why[step_length] = ';';
+    if (shift > step_length + 1)
+        why[step_length + 1] = ' ';
+}
+
 ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, const Inputs *u, char *why, size_t n)
 {
     Problem problem = {MODEL_OK, NULL, 0};
@@ -160,13 +175,10 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
     s->t_prev = t;
     s->has_prev = 1;
     if (step_message[0] != '\0') { /* Python logs the two as two warnings, in this order */
-        if (problem.status == MODEL_WARNING) {
-            char reference_message[512];
-            snprintf(reference_message, sizeof reference_message, "%s", why);
-            snprintf(why, n, "%s; %s", step_message, reference_message);
-        } else {
+        if (problem.status == MODEL_WARNING)
+            before_reference_message(step_message, why, n);
+        else
             snprintf(why, n, "%s", step_message);
-        }
         return MODEL_WARNING;
     }
     return problem.status; /* MODEL_OK, or MODEL_WARNING from the reference check */

@@ -1,0 +1,153 @@
+"""The controller's C twins in one shared library, loaded with ctypes, for the differential tests of tests/twins/.
+
+The library is native_build.build_twin_library's: the C files of fmu_src/native/controller/ and the model entry
+WMRController/model.c, compiled with the FMUs' flags, with twin_support.c (the sizes of the structs the tests hold).
+The structs of the generated config.h (Parameters, Inputs, Outputs) are read from its text, so that a parameter set
+or a sample's inputs pass to C field for field by their FMU variable names.
+
+:func:`compares` marks a test with the C functions it compares with their Python twins; test_twins_pairing.py
+checks that every function the C headers declare is marked somewhere.
+"""
+
+import ctypes
+import math
+import re
+import struct
+from pathlib import Path
+
+from wmr_ismc.controller.parameters import resolve
+from wmr_ismc.fmu_src import native_build
+
+HERE = Path(__file__).resolve().parent
+C_TYPES = {"double": ctypes.c_double, "ModelBoolean": ctypes.c_int, "const char *": ctypes.c_char_p}
+FIELD = re.compile(r"^\s+(double|ModelBoolean|const char \*) (\w+); /\* (\S+) \[")
+WHY_SIZE = 4096
+MODEL_OK, MODEL_WARNING, MODEL_DISCARD, MODEL_ERROR = range(4)
+
+#: C function name -> the tests that compare it with its Python twin (filled by :func:`compares`)
+COMPARED = {}
+
+
+def compares(*c_names):
+    """Mark a test as the differential test of the C functions ``c_names``."""
+    def mark(test):
+        for name in c_names:
+            COMPARED.setdefault(name, []).append(test.__name__)
+        return test
+    return mark
+
+
+def bits(x):
+    """The bit pattern of a float: -0.0 and 0.0 differ, every NaN is one pattern (their payloads are not
+    computed by either runtime's arithmetic rules)."""
+    return "nan" if isinstance(x, float) and math.isnan(x) else struct.pack("<d", x)
+
+
+def same(a, b):
+    """Whether two values, or tuples of them, are bit for bit the same (bools, ints and strings equal)."""
+    if isinstance(a, (tuple, list)):
+        return isinstance(b, (tuple, list)) and len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, float) and isinstance(b, float) and bits(a) == bits(b)
+    return a == b
+
+
+def structs(config_h):
+    """{struct name: [(field, variable name, ctypes type)]} of the Inputs, Outputs and Parameters of config.h."""
+    found, fields = {}, []
+    for line in config_h.splitlines():
+        match = FIELD.match(line)
+        if match:
+            fields.append((match.group(2), match.group(3), C_TYPES[match.group(1)]))
+        elif line.startswith("} ") and line.endswith(";"):
+            found[line[2:-1]] = fields
+            fields = []
+    return found
+
+
+class NominalModel(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in ("m_half_r", "ib_half_r", "inv_rm", "b_over_ri", "f_over_r", "b")]
+
+
+class KinematicLaw(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in ("vr", "wr", "vr_dot", "wr_dot", "u1", "u2")]
+
+
+class Reference(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in ("xd", "yd", "thd", "vd", "wd", "vd_dot", "wd_dot")]
+
+
+class SampleCheck(ctypes.Structure):
+    _fields_ = [("bounds", ctypes.c_double * 5)] + [(name, ctypes.c_double) for name in
+                                                   ("sigma1", "sigma2", "sigma3", "beta1", "beta2")]
+
+
+class Problem(ctypes.Structure):
+    _fields_ = [("status", ctypes.c_int), ("why", ctypes.c_char_p), ("n", ctypes.c_size_t)]
+
+
+class Twins:
+    """The twin library built into ``folder`` and loaded; ``call(name, restype, argtypes, *args)`` calls one."""
+
+    def __init__(self, folder):
+        path = native_build.build_twin_library(folder, {"twin_support.c": (HERE / "twin_support.c").read_bytes()})
+        self.lib = ctypes.CDLL(str(path))
+        layout = structs((Path(folder) / "config.h").read_text())
+        self.Parameters, self.Inputs, self.Outputs = (
+            type(name, (ctypes.Structure,), {"_fields_": [(field, kind) for field, _, kind in layout[name]],
+                                            "variables": [(field, variable) for field, variable, _ in layout[name]]})
+            for name in ("Parameters", "Inputs", "Outputs"))
+        self.model_state_size = self.call("twin_sizeof_model_state", ctypes.c_size_t, [])
+        self.trajectory_size = self.call("twin_sizeof_trajectory", ctypes.c_size_t, [])
+        self._kept = []  # the byte strings a Parameters struct points to live as long as the library
+
+    def call(self, name, restype, argtypes, *args):
+        function = getattr(self.lib, name)
+        function.restype, function.argtypes = restype, argtypes
+        return function(*args)
+
+    def outputs(self, name, inputs, n_out, restype=None):
+        """(result, out1, ...) of a C function of double inputs and ``n_out`` trailing double* outputs; without a
+        result (void) just the outputs."""
+        out = [ctypes.c_double() for _ in range(n_out)]
+        result = self.call(name, restype, [ctypes.c_double] * len(inputs) + [ctypes.POINTER(ctypes.c_double)] * n_out,
+                           *inputs, *(ctypes.byref(o) for o in out))
+        values = tuple(o.value for o in out)
+        return values if restype is None else (result, *values)
+
+    def parameters(self, values):
+        """A Parameters struct of the controller parameter set ``values`` (resolved: every parameter)."""
+        p = self.Parameters()
+        resolved = resolve(values)
+        for field, variable in self.Parameters.variables:
+            value = resolved[variable]
+            if isinstance(value, str):
+                value = value.encode()
+                self._kept.append(value)
+            setattr(p, field, value)
+        return p
+
+    def inputs(self, values):
+        """An Inputs struct of {variable name: value} (the rest 0)."""
+        u = self.Inputs()
+        for field, variable in self.Inputs.variables:
+            setattr(u, field, values.get(variable, 0.0))
+        return u
+
+    def nominal_model(self, model):
+        """The C NominalModel of the Python one's entries."""
+        return NominalModel(*(getattr(model, name) for name, _ in NominalModel._fields_))
+
+    def trajectory(self, values):
+        """(Trajectory bytes, status, why) of the C from_parameters for the parameter set ``values``; free with
+        :meth:`free_trajectory`."""
+        trajectory = ctypes.create_string_buffer(self.trajectory_size)
+        why = ctypes.create_string_buffer(WHY_SIZE)
+        problem = Problem(MODEL_OK, ctypes.cast(why, ctypes.c_char_p), WHY_SIZE)
+        p = self.parameters(values)
+        self.call("from_parameters", None, [ctypes.c_void_p, ctypes.POINTER(self.Parameters), ctypes.POINTER(Problem)],
+                  trajectory, ctypes.byref(p), ctypes.byref(problem))
+        return trajectory, problem.status, why.value.decode()
+
+    def free_trajectory(self, trajectory):
+        self.call("free_trajectory", None, [ctypes.c_void_p], trajectory)
