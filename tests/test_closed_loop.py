@@ -43,9 +43,17 @@ def test_paper_circle_tracks_to_millimetres(paper):
 
 
 def test_paper_circle_respects_the_limits_at_every_step(paper):
+    """|v| <= v_max; the controller's saturation model is what the plant applied (each applied torque the last
+    command clipped to +-0.7 N m: what the anti-windup and the auxiliary system with aux.applied_torque = 'model'
+    assume), its flag is set exactly where its command exceeds the limit, and once started its command is within
+    the limit (measured: saturated until 1.83 s, |tau| <= 0.148 N m from 10 s on)."""
     assert np.abs(paper["velocity.v"]).max() <= 1.0
+    command = np.stack([paper["tau.right"], paper["tau.left"]])
     applied = np.stack([paper["tau_applied.right"], paper["tau_applied.left"]])
-    assert np.abs(applied).max() <= 0.7
+    assert np.array_equal(applied[:, 1:], np.clip(command[:, :-1], -0.7, 0.7))
+    over = (np.abs(command) > 0.7).any(axis=0)
+    assert over.any() and np.array_equal(paper["saturated"].astype(bool), over)
+    assert np.abs(command[:, paper["time"] >= 5.0]).max() <= 0.7
 
 
 def test_phi_filters_stay_within_sigma(paper):
@@ -115,13 +123,15 @@ def damped():
 
 def test_default_law_keeps_the_paper_start(damped, paper):
     """Issue 10's floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm
-    from <= 16.5 s, limits kept; and no worse than the paper's law on any of these."""
+    from <= 16.5 s, limits kept (the commanded torque within 0.7 N m, |v| <= 1 m/s); and no worse than the paper's law
+    on any of these."""
     data, _ = damped
     mine, theirs = summary(data), summary(paper)
     assert mine["pos_err_late_max_m"] <= min(0.005, theirs["pos_err_late_max_m"])
     assert mine["heading_err_late_max_rad"] <= min(0.01, theirs["heading_err_late_max_rad"])
     assert mine["settle_time_1cm_s"] <= min(16.5, theirs["settle_time_1cm_s"])
-    assert mine["tau_applied_abs_max_Nm"] <= 0.7 and mine["v_abs_max_mps"] <= 1.0
+    # the law's own command, not what the plant clips: the planned join keeps it within the limit (measured 0.588 N m)
+    assert mine["tau_commanded_abs_max_Nm"] <= 0.7 and mine["v_abs_max_mps"] <= 1.0
 
 
 def test_default_law_auxiliary_system_halves_the_torque_excess(damped):

@@ -117,13 +117,14 @@ def test_pi_crossing_on_the_paper_circle_has_no_torque_spike():
 @pytest.mark.parametrize("start", [(0.0, 0.0, math.pi / 2), (-1.0, 1.0, math.pi), (-3.0, -3.0, -math.pi / 2),
                                    (3.0, 3.0, -3 * math.pi / 4)])
 def test_far_starts_converge_within_30_s_under_the_torque_limit(start):
-    """Starts of issue 10 where the paper's law is metres away at 60 s: within 1 cm for t >= 30 s,
-    |tau applied| <= 0.7 N m, |v| <= 1 m/s."""
+    """Starts of issue 10 where the paper's law is metres away at 60 s: within 1 cm for t >= 30 s, the law's
+    commanded torque within 0.7 N m throughout (the planned join asks 70 % of what the limit gives; measured
+    0.575-0.593 N m), |v| <= 1 m/s."""
     x, y, theta = start
     data = simulate(DAMPED, {"initial.x": x, "initial.y": y, "initial.theta": theta}, 33.0)
     late = data["time"] >= 30.0
     assert np.hypot(data["error.x"], data["error.y"])[late].max() < 0.01
-    assert np.abs(np.stack([data["tau_applied.right"], data["tau_applied.left"]])).max() <= 0.7 + 1e-12
+    assert np.abs(np.stack([data["tau.right"], data["tau.left"]])).max() <= 0.7
     assert np.abs(data["velocity.v"]).max() <= 1.0
 
 
