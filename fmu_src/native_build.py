@@ -101,6 +101,14 @@ def c_compiler():
     return None
 
 
+def required_compiler():
+    """:func:`c_compiler`, or :class:`CompilerMissing` saying how to install one."""
+    compiler = c_compiler()
+    if compiler is None:
+        raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
+    return compiler
+
+
 def available():
     """Whether the native FMUs can be built on this machine."""
     return c_compiler() is not None
@@ -258,9 +266,7 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
     CompilerMissing
         If there is no C compiler.
     """
-    compiler = c_compiler()
-    if compiler is None:
-        raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
+    compiler = required_compiler()
     if fmi not in FMI_VERSIONS:
         raise ValueError(f"FMI version {fmi!r}: the native FMUs are built for {', '.join(map(str, FMI_VERSIONS))}")
     units = source_files(model_name, fmi)
@@ -318,9 +324,7 @@ def build_twin_library(out_dir, extra_sources=None):
     CompilerMissing
         If there is no C compiler.
     """
-    compiler = c_compiler()
-    if compiler is None:
-        raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
+    compiler = required_compiler()
     sources = {name: data for name, data in hand_written_sources("WMRController").items() if name not in GLUE[2]}
     sources.update({"model.h": (NATIVE / "src" / "model.h").read_bytes(),
                     "config.h": generated_sources("WMRController", "")["config.h"], **(extra_sources or {})})
