@@ -19,7 +19,7 @@ average. Rows:
   the SSP in one call, no recording); the container FMU that fmu-manipulation-toolbox builds from
   the native SSP (its C scheduler steps both FMUs inside one fmi2DoStep), stepped by this
   master's kernel. ecos needs libtbb from PyPI ``tbb``: :func:`load_ecospy` preloads it with
-  ctypes, so no LD_LIBRARY_PATH is needed (tests/test_hosts.py does the same); the test extra
+  ctypes, so no LD_LIBRARY_PATH is needed (tests/fmu/test_hosts.py does the same); the test extra
   installs both.
 - FMI 3.0: the native FMI 3.0 pair through both loops and through ``wmr-cosim run --fmi 3``,
   beside the FMI 2.0 rows of the same loops (issue 19's promise: FMI 3.0 within 10 % of FMI 2.0).

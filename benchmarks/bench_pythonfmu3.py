@@ -11,7 +11,7 @@ for pythonfmu 0.7) and measures, in one run:
 - paper-circle through the master with the native FMI 3.0 controller: results against the native
   FMI 3.0 plant (bit for bit?) and the cost per step, beside the pythonfmu 0.7 plant with the
   native FMI 2.0 controller;
-- the process exit after fmi3FreeInstance, with a C++ heap guard preloaded (tests/test_reliability.py's:
+- the process exit after fmi3FreeInstance, with a C++ heap guard preloaded (tests/fmu/test_reliability.py's:
   freed C++ memory becomes inaccessible) and without, ``--exits`` times each.
 """
 
@@ -147,7 +147,7 @@ def main():
     import pythonfmu3
     from fmpy.validation import validate_fmu
 
-    sys.path.insert(0, str(ROOT / "tests"))
+    sys.path[:0] = [str(ROOT / "tests" / "helpers"), str(ROOT / "tests" / "fmu")]
     from test_reliability import HEAP_GUARD_C
 
     sc = scenario.load("paper-circle").replace(stop_time=args.stop)

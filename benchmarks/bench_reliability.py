@@ -3,7 +3,7 @@
 Run: python benchmarks/bench_reliability.py [--examples N] [--cycles N] [--hours H] [--fmu-dir DIR]
      [--parts fuzz cycles long] [--runtime native|python] [--sanitize]
 
-1. tests/fuzz_driver.py with ``--keep-going`` on each FMU, in its own process: prints the number
+1. tests/helpers/fuzz_driver.py with ``--keep-going`` on each FMU, in its own process: prints the number
    of failing sequences (must be 0), the successful doSteps per sequence (at least half of the
    sequences must reach 100), the restores and resets after >= 100 steps, and the statuses seen.
 2. In one fresh process per FMU: instantiate, initialise, take 10 steps and free, ``--cycles``
@@ -78,7 +78,7 @@ def fuzz(paths, examples, env=None):
         with tempfile.TemporaryDirectory() as tmp:
             report = Path(tmp) / "report.json"
             started = time.perf_counter()
-            out = subprocess.run([sys.executable, str(ROOT / "tests" / "fuzz_driver.py"), str(Path(paths[key]).resolve()),
+            out = subprocess.run([sys.executable, str(ROOT / "tests" / "helpers" / "fuzz_driver.py"), str(Path(paths[key]).resolve()),
                                   "--seed", "1", "--examples", str(examples), "--keep-going", "--report", str(report),
                                   "--journal", str(Path(tmp) / "last.json")], cwd=tmp, capture_output=True, text=True,
                                  env=env)

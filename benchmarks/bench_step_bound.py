@@ -12,7 +12,7 @@ the run, and the run reached its stop time (a run the controller refuses as dive
 through the FMUs, counts as not settled, with its reason). The stop time is rounded down to a whole
 number of steps; every step is recorded. ``--law damped`` runs the default law with its default
 gains on the scenario's reference instead of the scenario's own law. ``--engine fmu`` runs the
-native FMUs through the master (bit-identical to the in-process loop, checked in tests/test_native.py).
+native FMUs through the master (bit-identical to the in-process loop, checked in tests/native/test_native.py).
 Prints one row per scenario with the load average.
 """
 

@@ -1,6 +1,6 @@
 """The variables tables of docs/fmu.md, generated from the same tables as the FMUs.
 
-``python -m wmr_ismc.fmu_src.docs`` prints them; tests/test_fmu.py checks that docs/fmu.md holds
+``python -m wmr_ismc.fmu_src.docs`` prints them; tests/fmu/test_fmu.py checks that docs/fmu.md holds
 exactly this text between the ``<!-- variables:NAME -->`` and ``<!-- end -->`` markers.
 """
 

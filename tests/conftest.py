@@ -1,11 +1,14 @@
-"""Shared fixtures."""
+"""Shared fixtures; the helper modules of tests/helpers/ are importable by name from every test folder."""
 
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "helpers"))
 
 try:
     import fcntl  # the xdist workers share their builds under a file lock (POSIX)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from locations import ROOT
+
 ARCHITECTURE = ROOT / "docs" / "architecture.md"
 TOP = ("controller", "plant", "fmu_src", "cosim")
 MAX_LINES = 500

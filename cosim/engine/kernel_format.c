@@ -9,7 +9,7 @@
    of a co-simulation but the tiny ones) 10^p < 2^128 and the product fits in three 64-bit
    words (fast_digits); otherwise, for |x| < 1e17, it is a big integer of at most 1216 bits
    (the smallest subnormal's); larger numbers, rare in a co-simulation, go to snprintf.
-   tests/test_kernel.py checks it against Python's format on random bit patterns over the whole
+   tests/cosim/test_kernel.py checks it against Python's format on random bit patterns over the whole
    range of doubles and on the ties of half to even. C99, no globals. */
 
 #include <math.h>

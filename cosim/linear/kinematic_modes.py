@@ -16,7 +16,7 @@ trace is -(beta1 + beta2) whatever the gains: the five modes' decay rates sum to
 slowest decays at most at (beta1 + beta2)/5 (:func:`decay_bound`; 0.4 1/s for the paper's law). With w_d = 0 the loop splits into
 s^2 + s + sigma1 (along the path) and s^3 + s^2 + (sigma2/2 + sigma3 v_d^2) s + sigma3 v_d^2
 (across it). These are the slow modes of the whole loop (whole_loop.full_closed_loop): the velocity
-loop is 20-100 times faster, and the two agree to 1e-5 on paper-circle (tests/test_kinematic_modes.py).
+loop is 20-100 times faster, and the two agree to 1e-5 on paper-circle (tests/cosim/test_kinematic_modes.py).
 For a reference whose (v_d, w_d) change (figure-eight, CSV) the modes are evaluated frozen at
 reference samples: an indication, not a stability proof.
 """

@@ -1,7 +1,7 @@
 """The linear-analysis report: ``analyze()`` writes report.md, linear.json and PNG figures.
 
 Every number in report.md is formatted by :func:`fmt` from the dict that is written to
-linear.json, so the two agree by construction (tests/test_linear.py checks it).
+linear.json, so the two agree by construction (tests/cosim/test_linear.py checks it).
 """
 
 import json

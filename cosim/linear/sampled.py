@@ -6,7 +6,7 @@ sample time h is then the same wiring closed over the discretised components: th
 zero-order hold (:func:`zoh`, the computation of ``control.c2d(..., "zoh")``), the controller by
 its own update rules (:func:`sampled`). Closing a wiring is plain linear algebra
 (:func:`close`), so a scan over h (the largest stable step, the floors, the gain sweeps) does not
-rebuild the interconnection at every h. tests/test_linear.py checks the result against
+rebuild the interconnection at every h. tests/cosim/test_linear.py checks the result against
 ``interconnect`` of the discretised components to round-off.
 """
 

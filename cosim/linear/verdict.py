@@ -2,7 +2,7 @@
 floors, the largest stable step, the slowest kinematic mode, and what to do when something fails.
 
 :func:`assess` computes it from the dict of :func:`cosim.linear.summary.compute` into a dict that goes
-into linear.json too, so every number of the verdict is one of linear.json (tests/test_linear.py).
+into linear.json too, so every number of the verdict is one of linear.json (tests/cosim/test_linear.py).
 """
 
 from .loop import CHANNELS

@@ -97,7 +97,7 @@ def test_analyze_reports_the_controllers_own_bound():
         assert torque_limit_step(loop_model(sc)) == largest_sample_period(sc.controller)
 
 
-# -- safe on every built-in, in process (bit-identical to the FMUs: tests/test_native.py) ---------
+# -- safe on every built-in, in process (bit-identical to the FMUs: tests/native/test_native.py) ---------
 
 def _at(sc, h, stop=None):
     stop = sc.stop_time if stop is None else stop

@@ -28,10 +28,10 @@ from wmr_ismc.cosim.engine import inprocess, master
 from wmr_ismc.cosim.records import csv_file, metrics
 from wmr_ismc.fmu_src import native_build
 
-from test_native import host_arguments
+from c_hosts import host_arguments
+from locations import HELPERS, ROOT
 
 pytestmark = pytest.mark.fmu
-HERE = Path(__file__).resolve().parent
 KEYS = ("controller", "plant")  # the pair of the built-in scenarios
 MODELS = {"controller": "WMRController", "plant": "WMRPlant", "reference": "WMRReference"}  # every native FMU
 
@@ -213,7 +213,7 @@ def test_win64_dlls_export_every_fmi3_function(native_fmi3_paths, tmp_path):
 def _host(tmp_path):
     host = tmp_path / "native_host3"
     subprocess.run([native_build.c_compiler(), "-std=c99", "-O2", f"-I{native_build.NATIVE / 'include'}",
-                    str(HERE / "native_host3.c"), "-o", str(host), "-ldl", "-lm"], check=True)
+                    str(HELPERS / "native_host3.c"), "-o", str(host), "-ldl", "-lm"], check=True)
     return host
 
 
@@ -345,14 +345,14 @@ def test_model_exchange_plant_in_closed_loop_reproduces_paper_circle(native_fmi3
 # -- the FMI 3.0 calling sequence ---------------------------------------------------------------------
 
 def test_every_call_the_fmi3_state_machine_forbids_is_refused_and_logged(native_fmi3_paths, tmp_path):
-    """tests/fmi3_table.py tries every (state, call) pair of tests/fmi3_states.py: what FMI 3.0 forbids
+    """tests/helpers/fmi3_table.py tries every (state, call) pair of tests/helpers/fmi3_states.py: what FMI 3.0 forbids
     is fmi3Error with a logged reason, what it allows is fmi3OK without one, what these FMUs do not
     provide is fmi3Error with the reason; docs/fmu.md shows the table."""
     from fmi3_states import ALLOWED_IN, NOT_PROVIDED, REACHABLE
     from state_table import markdown
-    from test_reliability import ROOT, _state_table
+    from state_table import run_in_subprocess as state_table
 
-    tables = {key: _state_table(native_fmi3_paths[key], tmp_path) for key in MODELS}
+    tables = {key: state_table(native_fmi3_paths[key], tmp_path) for key in MODELS}
     for key, table in tables.items():
         rows = {(r["state"], r["call"]): r for r in table["rows"]}
         assert set(rows) == {(state, call) for state in REACHABLE for call in ALLOWED_IN}
@@ -383,22 +383,22 @@ def _sanitized_run(command, cwd):
     return result
 
 
-FUZZED = ("WMRController", "WMRPlant")  # the fuzzer's model knows these libraries (tests/fuzz_driver.py)
+FUZZED = ("WMRController", "WMRPlant")  # the fuzzer's model knows these libraries (tests/helpers/fuzz_driver.py)
 
 
 @pytest.mark.parametrize("model", FUZZED)
 def test_fmi3_fuzzer_and_state_table_under_sanitizers_find_nothing(model, sanitized_fmi3, tmp_path):
-    """tests/fuzz_driver.py's random call sequences through the FMI 3.0 entry points (tests/fmi3_dialect.py:
+    """tests/helpers/fuzz_driver.py's random call sequences through the FMI 3.0 entry points (tests/helpers/fmi3_dialect.py:
     checked against the FMI 3.0 table), and every (state, call) pair, under ASan+UBSan: no report."""
     import json
 
     report = tmp_path / "report.json"
-    _sanitized_run([HERE / "fuzz_driver.py", sanitized_fmi3[model], "--seed", "3", "--examples", "100", "--report",
+    _sanitized_run([HELPERS / "fuzz_driver.py", sanitized_fmi3[model], "--seed", "3", "--examples", "100", "--report",
                     report], tmp_path)
     fuzzed = json.loads(report.read_text())
     assert fuzzed["runtime"] == "native-fmi3" and fuzzed["failures"] == 0 and fuzzed["share_with_100_steps"] > 0.5
     assert any(key.startswith("fmi3DoStep error") for key in fuzzed["statuses"])  # it reached refusals
-    table = _sanitized_run([HERE / "state_table.py", sanitized_fmi3[model]], tmp_path)
+    table = _sanitized_run([HELPERS / "state_table.py", sanitized_fmi3[model]], tmp_path)
     assert table.stdout.count("stepMode") >= 30  # it went through the table
 
 

@@ -15,9 +15,11 @@ from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from ctypes_host import HOST, run_host
+from fmu_loops import H_NS, STATE_NAMES, Slave, fmpy_loop, library_loop, start_loop, times
+from locations import ROOT
 from wmr_ismc import controller
 from wmr_ismc import plant
 from wmr_ismc.fmu_src import build as fmu_build
@@ -25,108 +27,39 @@ from wmr_ismc.fmu_src import description, docs
 
 pytestmark = pytest.mark.fmu
 
-ROOT = Path(__file__).resolve().parent.parent
-H_NS = 1_000_000  # libcosim keeps time in integer nanoseconds: 1 ms
 
 
-def times(n, h_ns=H_NS):
-    """(t_k, h_k) as libcosim computes them: t_k = k h_ns / 1e9, h_k = t_{k+1} - t_k."""
-    return [((k * h_ns) / 1e9, ((k + 1) * h_ns) / 1e9 - (k * h_ns) / 1e9) for k in range(n)]
-
-
-def library_loop(n, jacobi, controller_params=None, plant_params=None):
-    """Rows (pose.x, pose.y, pose.theta, velocity.v, velocity.w, tau.right, tau.left) at t_1..t_n.
-
-    The controller samples the plant at t_0 first; then per step the plant integrates with the
-    controller's last command and the controller samples the plant at t_{k+1} (Gauss-Seidel,
-    plant first: zero-delay sampled loop) or at t_k (Jacobi, as libcosim: one step old).
-    """
-    robot, law = plant.Robot(plant_params), controller.make_controller(controller_params)
-    y = robot.outputs()
-    law.sample(0.0, *y[:7])
-    rows = []
-    for t, h in times(n):
-        old = y
-        robot.step(t, h, law.tau_r, law.tau_l)
-        y = robot.outputs()
-        law.sample(t + h, *(old if jacobi else y)[:7])
-        rows.append(y[:5] + (law.tau_r, law.tau_l))
-    return rows
-
-
-class Slave:
-    """An fmpy FMU2Slave with name-based access; ``unzipped`` is shared by instances."""
-
-    def __init__(self, path, unzipped, name, logging_on=False):
-        md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.type = {v.name: v.type for v in md.modelVariables}
-        self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate(loggingOn=logging_on)
-
-    def set(self, **values):
-        for name, value in values.items():
-            name = name.replace("__", ".")
-            getattr(self.fmu, f"set{self.type[name]}")([self.vr[name]], [value])
-
-    def get(self, *names):
-        return [getattr(self.fmu, f"get{self.type[n]}")([self.vr[n]])[0] for n in names]
-
-    def init(self, **params):
-        self.fmu.setupExperiment(startTime=0.0)
-        self.set(**params)
-        self.fmu.enterInitializationMode()
-
-    def free(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
+def _unzip(paths, tmp_path_factory):
+    return {key: extract(str(paths[key]), unzipdir=str(tmp_path_factory.mktemp(key))) for key in ("controller", "plant")}
 
 
 @pytest.fixture(scope="module")
 def unzipped(fmu_paths, tmp_path_factory):
-    return {key: extract(str(fmu_paths[key]), unzipdir=str(tmp_path_factory.mktemp(key)))
-            for key in ("controller", "plant")}
+    """The pythonfmu FMUs, unzipped once for this module."""
+    return _unzip(fmu_paths, tmp_path_factory)
 
 
-PLANT_TO_CONTROLLER = [s.name for s in controller.INPUTS[:controller.sampled.N_MEASURED]]  # not desired.*
-STATE_NAMES = ["pose.x", "pose.y", "pose.theta", "velocity.v", "velocity.w"]
+@pytest.fixture(scope="module", params=("python", "native"))
+def fmus(request):
+    """The FMUs of each runtime in turn: what holds for any FMU is tested on both (native: skipped without a
+    C compiler)."""
+    return request.getfixturevalue("fmu_paths" if request.param == "python" else "native_fmu_paths")
 
 
-def fmpy_loop(ctrl, robot, steps, start=0, record=None):
-    """Gauss-Seidel loop (plant first) over ``steps`` from step index ``start``; returns rows."""
-    rows = []
-    for t, h in steps[start:]:
-        robot.set(**dict(zip(["tau.right", "tau.left"], ctrl.get("tau.right", "tau.left"))))
-        robot.fmu.doStep(t, h)
-        y = robot.get(*PLANT_TO_CONTROLLER)
-        ctrl.set(**dict(zip(PLANT_TO_CONTROLLER, y)))
-        ctrl.fmu.doStep(t, h)
-        rows.append(tuple(y[:5]) + tuple(ctrl.get("tau.right", "tau.left")))
-    return rows
-
-
-def start_loop(fmu_paths, unzipped, suffix="", controller_params=None, plant_params=None):
-    ctrl = Slave(fmu_paths["controller"], unzipped["controller"], "controller" + suffix)
-    robot = Slave(fmu_paths["plant"], unzipped["plant"], "plant" + suffix)
-    robot.init(**(plant_params or {}))
-    ctrl.init(**(controller_params or {}))
-    robot.fmu.exitInitializationMode()
-    ctrl.set(**dict(zip(PLANT_TO_CONTROLLER, robot.get(*PLANT_TO_CONTROLLER))))
-    ctrl.fmu.exitInitializationMode()
-    return ctrl, robot
+@pytest.fixture(scope="module")
+def fmus_unzipped(fmus, tmp_path_factory):
+    return _unzip(fmus, tmp_path_factory)
 
 
 # -- the model descriptions ---------------------------------------------------------------------
 
-def test_validate_fmu_reports_no_problem(fmu_paths):
-    assert validate_fmu(str(fmu_paths["controller"])) == []
-    assert validate_fmu(str(fmu_paths["plant"])) == []
+def test_validate_fmu_reports_no_problem(fmus):
+    assert validate_fmu(str(fmus["controller"])) == []
+    assert validate_fmu(str(fmus["plant"])) == []
 
 
-def test_model_description_units_capabilities_and_structure(fmu_paths):
-    md = read_model_description(str(fmu_paths["controller"]))
+def test_model_description_units_capabilities_and_structure(fmus):
+    md = read_model_description(str(fmus["controller"]))
     cs = md.coSimulation
     assert (cs.canHandleVariableCommunicationStepSize, cs.canGetAndSetFMUstate, cs.canSerializeFMUstate,
             cs.needsExecutionTool) == (True, True, True, False)
@@ -176,8 +109,8 @@ BASE_INPUTS = {"pose.x": 1.2, "pose.y": -0.4, "pose.theta": 0.3, "velocity.v": 0
                "tau_applied.right": 0.1, "tau_applied.left": -0.2}
 
 
-def _controller_initial_outputs(fmu_paths, unzipped, law, inputs):
-    s = Slave(fmu_paths["controller"], unzipped["controller"], "dep")
+def _controller_initial_outputs(fmus, fmus_unzipped, law, inputs):
+    s = Slave(fmus["controller"], fmus_unzipped["controller"], "dep")
     s.init(law=law)
     s.set(**inputs)
     s.fmu.exitInitializationMode()
@@ -188,18 +121,18 @@ def _controller_initial_outputs(fmu_paths, unzipped, law, inputs):
 
 @pytest.mark.parametrize("law", controller.parameters.LAWS)
 @pytest.mark.parametrize("start", ("near", "far"))  # far: 3.5 m from the path point, the damped law plans a join
-def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(fmu_paths, unzipped, law, start):
+def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(fmus, fmus_unzipped, law, start):
     inputs = BASE_INPUTS if start == "near" else dict(BASE_INPUTS, **{"pose.x": -1.5, "pose.y": 0.0})
-    base = _controller_initial_outputs(fmu_paths, unzipped, law, inputs)
+    base = _controller_initial_outputs(fmus, fmus_unzipped, law, inputs)
     for name in inputs:
-        moved = _controller_initial_outputs(fmu_paths, unzipped, law, dict(inputs, **{name: inputs[name] + 0.05}))
+        moved = _controller_initial_outputs(fmus, fmus_unzipped, law, dict(inputs, **{name: inputs[name] + 0.05}))
         for output, value in moved.items():
             if value != base[output]:
                 assert name in description.CONTROLLER_INITIAL_INPUTS[output], (output, name)
 
 
-def test_outputs_do_not_depend_directly_on_inputs(fmu_paths, unzipped):
-    ctrl, robot = start_loop(fmu_paths, unzipped, "-direct")
+def test_outputs_do_not_depend_directly_on_inputs(fmus, fmus_unzipped):
+    ctrl, robot = start_loop(fmus, fmus_unzipped, "-direct")
     for s, inputs in ((ctrl, {n: v + 0.3 for n, v in BASE_INPUTS.items()}), (robot, {"tau.right": 0.5, "tau.left": -0.5})):
         before = s.get(*s.outputs)
         s.set(**inputs)
@@ -207,9 +140,9 @@ def test_outputs_do_not_depend_directly_on_inputs(fmu_paths, unzipped):
         s.free()
 
 
-def test_plant_initial_unknowns_depend_only_on_the_declared_parameters(fmu_paths, unzipped):
+def test_plant_initial_unknowns_depend_only_on_the_declared_parameters(fmus, fmus_unzipped):
     def initial(**params):
-        s = Slave(fmu_paths["plant"], unzipped["plant"], "dep")
+        s = Slave(fmus["plant"], fmus_unzipped["plant"], "dep")
         s.init(**params)
         s.set(**{"tau.right": 0.3, "tau.left": -0.3})
         s.fmu.exitInitializationMode()
@@ -227,9 +160,9 @@ def test_plant_initial_unknowns_depend_only_on_the_declared_parameters(fmu_paths
 
 # -- closed loop, state, instances ------------------------------------------------------------------
 
-def test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(fmu_paths, unzipped):
+def test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(fmus, fmus_unzipped):
     n = 2000
-    ctrl, robot = start_loop(fmu_paths, unzipped, "-gs")
+    ctrl, robot = start_loop(fmus, fmus_unzipped, "-gs")
     started = time.perf_counter()
     rows = fmpy_loop(ctrl, robot, times(n))
     per_step = (time.perf_counter() - started) / n
@@ -238,10 +171,10 @@ def test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(fmu_paths, unzip
     assert rows == library_loop(n, jacobi=False)
 
 
-def test_state_round_trip_is_bit_identical(fmu_paths, unzipped):
+def test_state_round_trip_is_bit_identical(fmus, fmus_unzipped):
     steps = times(600)
     params = {"damped.k1": 1.1, "trajectory.radius": 2.5}  # not the defaults: deserializing must rebuild
-    ctrl, robot = start_loop(fmu_paths, unzipped, "-state", controller_params=params)
+    ctrl, robot = start_loop(fmus, fmus_unzipped, "-state", controller_params=params)
     fmpy_loop(ctrl, robot, steps[:300])  # into saturation and observer transients
     saved = [ctrl.fmu.getFMUstate(), robot.fmu.getFMUstate()]
     blobs = [s.fmu.serializeFMUstate(st) for s, st in zip((ctrl, robot), saved)]
@@ -255,18 +188,18 @@ def test_state_round_trip_is_bit_identical(fmu_paths, unzipped):
     assert fmpy_loop(ctrl, robot, steps, start=300) == reference
     ctrl.free(), robot.free()
 
-    fresh_ctrl, fresh_robot = start_loop(fmu_paths, unzipped, "-fresh")  # defaults, then the blob
+    fresh_ctrl, fresh_robot = start_loop(fmus, fmus_unzipped, "-fresh")  # defaults, then the blob
     for s, blob in zip((fresh_ctrl, fresh_robot), blobs):
         s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(blob))
     assert fmpy_loop(fresh_ctrl, fresh_robot, steps, start=300) == reference
     fresh_ctrl.free(), fresh_robot.free()
 
 
-def test_two_instances_side_by_side_are_independent(fmu_paths, unzipped):
+def test_two_instances_side_by_side_are_independent(fmus, fmus_unzipped):
     n = 400
     other = {"trajectory.kind": "figure-eight", "gain.c_v": 5.0}
-    a_ctrl, a_robot = start_loop(fmu_paths, unzipped, "-a")
-    b_ctrl, b_robot = start_loop(fmu_paths, unzipped, "-b", controller_params=other,
+    a_ctrl, a_robot = start_loop(fmus, fmus_unzipped, "-a")
+    b_ctrl, b_robot = start_loop(fmus, fmus_unzipped, "-b", controller_params=other,
                                  plant_params={"initial.x": 0.5, "robot.mass": 12.0})
     rows_a, rows_b = [], []
     for k in range(n):  # interleaved step by step
@@ -284,14 +217,14 @@ def test_two_instances_side_by_side_are_independent(fmu_paths, unzipped):
 LIBCOSIM_SECONDS = 3.0
 
 
-def test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(fmu_paths):
+def test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(fmus):
     libcosim = pytest.importorskip("libcosimpy.CosimExecution")
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
     n = int(LIBCOSIM_SECONDS * 1e9) // H_NS
-    execution = libcosim.CosimExecution.from_ssp_file(str(fmu_paths["ssp"]))
+    execution = libcosim.CosimExecution.from_ssp_file(str(fmus["ssp"]))
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     index = {s.name.decode(): s.index for s in execution.slave_infos()}
@@ -336,9 +269,9 @@ def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     assert result["controller.pose.x"][0] == result["plant.pose.x"][0]
 
 
-def test_readme_snippet_simulates_the_controller(fmu_paths, tmp_path):
+def test_readme_snippet_simulates_the_controller(fmus, tmp_path):
     snippet = ("from fmpy import simulate_fmu\n"
-               f"result = simulate_fmu({str(fmu_paths['controller'])!r}, stop_time=1.0)\n"
+               f"result = simulate_fmu({str(fmus['controller'])!r}, stop_time=1.0)\n"
                "print(result['tau.right'][-1])\n")
     out = subprocess.run([sys.executable, "-c", snippet], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
@@ -346,79 +279,6 @@ def test_readme_snippet_simulates_the_controller(fmu_paths, tmp_path):
 
 
 # -- a bare C-style host: isolated environment and bad input ------------------------------------------------
-
-# A minimal FMI 2.0 host in ctypes, standard library only. It runs under `python -I -S`: no
-# site-packages (so neither fmpy, numpy, pythonfmu nor this project, which is pip-installed in
-# editable mode here, can be imported), no PYTHONPATH, cwd outside the repository. The FMUs
-# must bring everything they import. It also shows what a C host has to do.
-HOST = r'''
-import ctypes, json, math, os, sys, tempfile, zipfile
-import xml.etree.ElementTree as ET
-
-LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
-ALLOCATE = ctypes.CFUNCTYPE(ctypes.c_void_p, ctypes.c_size_t, ctypes.c_size_t)
-FREE = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
-FINISHED = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int)
-
-
-class Callbacks(ctypes.Structure):
-    _fields_ = [("logger", LOGGER), ("allocateMemory", ALLOCATE), ("freeMemory", FREE),
-                ("stepFinished", FINISHED), ("componentEnvironment", ctypes.c_void_p)]
-
-
-class FMU:
-    def __init__(self, path, instance):
-        self.dir = tempfile.mkdtemp()
-        zipfile.ZipFile(path).extractall(self.dir)
-        root = ET.parse(os.path.join(self.dir, "modelDescription.xml")).getroot()
-        self.vars = {v.get("name"): (int(v.get("valueReference")), v[0].tag) for v in root.iter("ScalarVariable")}
-        ident = root.find("CoSimulation").get("modelIdentifier")
-        self.lib = ctypes.CDLL(os.path.join(self.dir, "binaries", "linux64", ident + ".so"))
-        self.messages = []
-        self.cb = Callbacks(LOGGER(lambda env, name, status, cat, msg: self.messages.append((status, msg.decode()))),
-                            ALLOCATE(lambda n, size: None), FREE(lambda p: None), FINISHED(lambda env, s: None), None)
-        self.lib.fmi2Instantiate.restype = ctypes.c_void_p
-        self.args = (instance.encode(), root.get("guid").encode(), ("file://" + self.dir + "/resources").encode())
-        self.instantiate()
-
-    def instantiate(self):
-        self.c = ctypes.c_void_p(self.lib.fmi2Instantiate(self.args[0], 1, self.args[1], self.args[2],
-                                                          ctypes.byref(self.cb), 0, 1))
-        assert self.c.value, self.messages
-
-    def call(self, name, *args):
-        return getattr(self.lib, name)(self.c, *args)
-
-    def setup(self, t0=0.0):
-        return self.call("fmi2SetupExperiment", 0, ctypes.c_double(0.0), ctypes.c_double(t0), 0, ctypes.c_double(0.0))
-
-    def init(self, **params):
-        statuses = [self.setup(), self.call("fmi2EnterInitializationMode")]
-        statuses += [self.set(name, value) for name, value in params.items()]
-        return max(statuses)
-
-    def set(self, name, value):
-        vr, kind = self.vars[name]
-        vrs = (ctypes.c_uint * 1)(vr)
-        if kind == "Real":
-            return self.call("fmi2SetReal", vrs, 1, (ctypes.c_double * 1)(value))
-        if kind == "Boolean":
-            return self.call("fmi2SetBoolean", vrs, 1, (ctypes.c_int * 1)(int(value)))
-        return self.call("fmi2SetString", vrs, 1, (ctypes.c_char_p * 1)(value.encode()))
-
-    def get(self, *names):
-        vrs = (ctypes.c_uint * len(names))(*(self.vars[n][0] for n in names))
-        values = (ctypes.c_double * len(names))()
-        status = self.call("fmi2GetReal", vrs, len(names), values)
-        assert status == 0, (status, self.messages)
-        return list(values)
-
-    def step(self, t, h):
-        return self.call("fmi2DoStep", ctypes.c_double(t), ctypes.c_double(h), 1)
-
-    def errors(self):
-        return [m for s, m in self.messages if s >= 3]
-'''
 
 ISOLATED_RUN = HOST + r'''
 args = json.loads(sys.argv[1])
@@ -445,13 +305,6 @@ files = {m: sys.modules[m].__file__ for m in bundled}
 print(json.dumps({"rows": rows, "bundled": bundled, "forbidden": forbidden, "files": files,
                   "pythonfmu": sys.modules["pythonfmu"].__file__, "path": sys.path}))
 '''
-
-
-def run_host(script, args, cwd, timeout=120):
-    """Run a host script in an isolated interpreter; returns (returncode, stdout, stderr)."""
-    out = subprocess.run([sys.executable, "-I", "-S", "-c", script, json.dumps(args)], cwd=cwd,
-                         capture_output=True, text=True, timeout=timeout, env={"PATH": "/usr/bin:/bin"})
-    return out.returncode, out.stdout, out.stderr
 
 
 def test_fmus_run_in_an_isolated_interpreter_with_only_the_standard_library(fmu_paths, tmp_path):

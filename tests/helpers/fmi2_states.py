@@ -2,7 +2,7 @@
 
 The table is the standard's (FMI 2.0.4, section 4.2.4, "State Machine of Calling Sequence
 from Master to Slave"), written here independently of the FMUs so that the fuzzer
-(tests/fuzz_driver.py) and the state-table test (tests/test_reliability.py) check the FMUs
+(tests/helpers/fuzz_driver.py) and the state-table test (tests/fmu/test_reliability.py) check the FMUs
 against the standard, not against themselves. The per-variable footnotes of the standard's
 table (which variables a setter may set in which state) are checked by the fuzzer's model.
 
@@ -82,7 +82,7 @@ class StatusPolicy:
         back a handle that fmi2SetFMUstate then refuses (pythonfmu: JSON, whitespace tolerated).
     discard_keeps_state : bool
         A discarded step leaves the FMU as before the call, still stepping (FMI 3.0, which has
-        no stepFailed: tests/fmi3_dialect.py), instead of in stepFailed.
+        no stepFailed: tests/helpers/fmi3_dialect.py), instead of in stepFailed.
     """
 
     name: str

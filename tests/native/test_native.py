@@ -1,6 +1,6 @@
 """The native (C) runtime: equivalence with pythonfmu and the library, portability, statuses.
 
-The FMU-level checks that hold for any runtime are test_fmu.py's, run here on the native FMUs;
+The FMU-level checks that hold for any runtime are tests/fmu/test_fmu.py's, run there on both runtimes;
 what is native only (a C host without Python, building from sources/, the win64 exports,
 fmi2Error statuses, sanitizers, memory) follows.
 """
@@ -18,7 +18,10 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-import test_fmu as common
+from c_hosts import compile_host, host_arguments
+from fmu_loops import Slave, fmpy_loop, library_loop, start_loop, times
+from hostile_files import HOSTILE_CSV, STOPPING
+from locations import HELPERS
 from raw_fmi import DISCARD, ERROR, OK, RawFmu
 from wmr_ismc import controller
 from wmr_ismc.controller.parameters import LAW_GAINS
@@ -27,7 +30,6 @@ from wmr_ismc.cosim.engine import inprocess, master
 from wmr_ismc.fmu_src import native_build
 
 pytestmark = pytest.mark.fmu
-HERE = Path(__file__).resolve().parent
 FMI2_FUNCTIONS = [line.split()[-1].rstrip(";") for line in
                   (native_build.NATIVE / "include" / "fmi2Functions.h").read_text().splitlines()
                   if line.strip().startswith("FMI2_Export fmi2")]
@@ -76,36 +78,15 @@ def test_native_cosimulation_equals_pythonfmu_and_the_library(name, native_fmu_p
     assert np.array_equal(a[:len(b)], b)
 
 
-# -- what test_fmu.py checks for the python runtime, on the native FMUs -------------------------------
+# -- beside the checks that hold for any runtime (tests/fmu/test_fmu.py) ---------------------------------
 
-def test_validate_fmu_reports_no_problem(native_fmu_paths):
-    common.test_validate_fmu_reports_no_problem(native_fmu_paths)
-
-
-def test_readme_snippet_simulates_the_native_controller(native_fmu_paths, tmp_path):
-    common.test_readme_snippet_simulates_the_controller(native_fmu_paths, tmp_path)
-
-
-def test_model_description_units_capabilities_and_structure(native_fmu_paths, fmu_paths):
-    common.test_model_description_units_capabilities_and_structure(native_fmu_paths)
+def test_model_description_is_the_pythonfmu_one_and_lists_the_sources(native_fmu_paths, fmu_paths):
     native, python = (read_model_description(str(p["controller"])) for p in (native_fmu_paths, fmu_paths))
     variables = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.type, v.unit, v.start, v.min,
                              v.max, v.description) for v in md.modelVariables]
     assert variables(native) == variables(python)  # one generator for both runtimes
     for key, model in (("controller", "WMRController"), ("plant", "WMRPlant")):
         assert source_files(native_fmu_paths[key]) == list(native_build.source_files(model))
-
-
-def test_gauss_seidel_loop_matches_the_library_bit_for_bit(native_fmu_paths, native_unzipped):
-    common.test_fmpy_gauss_seidel_loop_matches_the_library_bit_for_bit(native_fmu_paths, native_unzipped)
-
-
-def test_state_round_trip_is_bit_identical(native_fmu_paths, native_unzipped):
-    common.test_state_round_trip_is_bit_identical(native_fmu_paths, native_unzipped)
-
-
-def test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unzipped):
-    common.test_two_instances_side_by_side_are_independent(native_fmu_paths, native_unzipped)
 
 
 def test_instances_in_their_own_threads_are_independent(native_fmu_paths, native_unzipped):
@@ -117,8 +98,8 @@ def test_instances_in_their_own_threads_are_independent(native_fmu_paths, native
     results = {}
 
     def loop(label, params):
-        ctrl, robot = common.start_loop(native_fmu_paths, native_unzipped, "-" + label, controller_params=params)
-        results[label] = common.fmpy_loop(ctrl, robot, common.times(n))
+        ctrl, robot = start_loop(native_fmu_paths, native_unzipped, "-" + label, controller_params=params)
+        results[label] = fmpy_loop(ctrl, robot, times(n))
         ctrl.free(), robot.free()
 
     threads = [threading.Thread(target=loop, args=(f"t{i}", other if i % 2 else None)) for i in range(4)]
@@ -126,24 +107,8 @@ def test_instances_in_their_own_threads_are_independent(native_fmu_paths, native
         thread.start()
     for thread in threads:
         thread.join()
-    assert results["t0"] == results["t2"] == common.library_loop(n, jacobi=False)
-    assert results["t1"] == results["t3"] == common.library_loop(n, jacobi=False, controller_params=other)
-
-
-@pytest.mark.parametrize("law", controller.parameters.LAWS)
-@pytest.mark.parametrize("start", ("near", "far"))
-def test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law, start):
-    common.test_controller_initial_unknowns_depend_only_on_the_declared_inputs(native_fmu_paths, native_unzipped, law,
-                                                                               start)
-
-
-def test_plant_initial_unknowns_and_no_direct_feedthrough(native_fmu_paths, native_unzipped):
-    common.test_plant_initial_unknowns_depend_only_on_the_declared_parameters(native_fmu_paths, native_unzipped)
-    common.test_outputs_do_not_depend_directly_on_inputs(native_fmu_paths, native_unzipped)
-
-
-def test_libcosim_runs_the_native_ssp_like_the_in_process_jacobi_loop(native_fmu_paths):
-    common.test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(native_fmu_paths)
+    assert results["t0"] == results["t2"] == library_loop(n, jacobi=False)
+    assert results["t1"] == results["t3"] == library_loop(n, jacobi=False, controller_params=other)
 
 
 def test_build_is_reproducible(native_fmu_paths, tmp_path):
@@ -155,25 +120,6 @@ def test_build_is_reproducible(native_fmu_paths, tmp_path):
 
 
 # -- portability --------------------------------------------------------------------------------------
-
-def _compile_host(tmp_path):
-    host = tmp_path / "native_host"
-    compiler = native_build.c_compiler()
-    subprocess.run([compiler, "-std=c99", "-O2", f"-I{native_build.NATIVE / 'include'}", str(HERE / "native_host.c"),
-                    "-o", str(host), "-ldl"], check=True, capture_output=True, text=True)
-    return host
-
-
-def host_arguments(scenario):
-    """The scenario's parameters as the C hosts take them: ``controller|plant NAME=VALUE`` pairs."""
-    args = []
-    for role, values in (("controller", scenario.controller), ("plant", scenario.plant)):
-        for name, value in values.items():
-            text = ("true" if value else "false") if isinstance(value, bool) else value if isinstance(value, str) \
-                else repr(float(value))
-            args += [role, f"{name}={text}"]
-    return args
-
 
 @pytest.mark.parametrize("start", ("paper", "far"))  # far: the damped law from a start that gets a planned join
 def test_plain_c_host_reproduces_the_python_master(start, native_fmu_paths, native_unzipped, tmp_path):
@@ -187,7 +133,7 @@ def test_plain_c_host_reproduces_the_python_master(start, native_fmu_paths, nati
                                     plant={"initial.x": -2.0, "initial.y": -2.5, "initial.theta": 2.5})
     args = host_arguments(scenario)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
-    result = subprocess.run([str(_compile_host(tmp_path)), native_unzipped["controller"], native_unzipped["plant"],
+    result = subprocess.run([str(compile_host(tmp_path)), native_unzipped["controller"], native_unzipped["plant"],
                              repr(scenario.stop_time), repr(scenario.step), *args],
                             capture_output=True, text=True, env=env, timeout=120)
     assert result.returncode == 0, result.stderr
@@ -227,7 +173,7 @@ def test_fmu_compiles_from_its_own_sources(key, native_fmu_paths, native_unzippe
                     *source_files(native_fmu_paths[key]), "-o", str(binary), "-lm"], cwd=sources, check=True)
     rows = {}
     for label, directory in (("shipped", native_unzipped[key]), ("rebuilt", str(unzipped))):
-        s = common.Slave(native_fmu_paths[key], directory, label)
+        s = Slave(native_fmu_paths[key], directory, label)
         s.init(**params)
         s.set(**inputs)
         s.fmu.exitInitializationMode()
@@ -318,44 +264,6 @@ def test_logging_honours_logging_on_and_the_categories(native_fmu_paths, native_
     r.free()
 
 
-def _rows_text(times, x):
-    return "".join(f"{t!r},{x(t)!r},0\n" for t in times).encode()
-
-
-# (file, what the message says, trajectory.fit_time_scale); the fit's refusals mirror tests/test_trajectories.py
-HOSTILE_CSV = {
-    "binary": (b"t,x,y\n0,0,0\n\x00\x01\x02\xff\xfe\n", ":3: NUL byte", 2.0),
-    "non-monotone": (b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n2,3,0\n3,4,0\n", "time must increase strictly", 2.0),
-    "nan": (b"t,x,y\n0,0,0\n1,nan,0\n2,2,0\n3,3,0\n", ":3: expected a finite number in column 2 (x), got 'nan'", 2.0),
-    "long line": (b"t,x,y\n0,0,0\n" + b"1" * 100000 + b",0,0\n", ":3: line longer", 2.0),
-    "text": (b"t,x,y\n0,0,0\nhello,world,!\n", ":3: expected a finite number in column 1 (t), got 'hello'", 2.0),
-    "short row": (b"y,t,x\n0,0,0\n1,1\n", ":3: the row ends before column 3 (x)", 2.0),
-    "header names none": (b"# from a logger\na,b,c\n0,0,0\n", ":2: the header 'a,b,c' does not name t (or time), x or y",
-                          2.0),
-    "header without y": (b"Time [s],X [m],z\n0,0,0\n", ":1: the header 'Time [s],X [m],z' does not name y", 2.0),
-    "header names t twice": (b"t,x,y,time\n0,0,0,0\n", "names t twice (columns 1 and 4)", 2.0),
-    "header in mm": (b'"t","x (mm)","y (mm)"\n0,0,0\n', "gives x in 'mm' (column 2)", 2.0),
-    "long header": (b"t," + b"w" * 120 + b",x\n0,0,0\n", ":1: the header 't," + "w" * 78 + "...' does not name y", 2.0),
-    "too short": (b"0,0,0\n1,1,0\n", "at least 4 samples", 2.0),
-    "too few for the fit": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine a spline "
-                            "of 35 coefficients (time scale 0.1 s over 3.0 s)", 0.1),
-    "gap": (_rows_text([k / 10 for k in [*range(40), *range(120, 160)]], lambda t: t),
-            "the knot interval [3.975, 4.96875] s holds no sample", 1.0),  # 16 intervals of 15.9/16 s
-    # 3 s / 1e-310 s is inf intervals: the library's round() raises OverflowError, the C fit refuses it
-    "tiny time scale": (_rows_text([k / 10 for k in range(31)], lambda t: t), "31 samples cannot determine", 1e-310),
-    # t_end - t_start overflows to inf: the library's round() raises OverflowError again
-    "span beyond the largest double": (b"-1e308,0,0\n-1e300,1,0\n1e300,2,0\n1e308,3,0\n",
-                                       "4 samples cannot determine a spline of inf coefficients (time scale 2.0 s "
-                                       "over inf s)", 2.0),
-    "four samples for seven coefficients": (b"0,0,0\n1,1,0\n2,2,0\n3,3,0\n", "4 samples cannot determine a spline of 7",
-                                            2.0),
-    "too few between stops": (_rows_text([k / 10 for k in range(61)], lambda t: min(max(t - 1.0, 0.0), 1.0)),
-                              "(the part from 1 s to 2 s between stops): 11 samples cannot determine a spline of 19", 0.05),
-    "standing still": (b"".join(b"%g,1.0,2.0\n" % (0.1 * k) for k in range(201)),
-                       "the fitted trajectory never moves (its speed stays below 0.01 m/s)", 2.0),
-}
-
-
 # refused by the reader, Sampled and bspline.fit with the library's message word for word (not the
 # reader's limits of the C runtime, and not the times of the library's repr)
 SAME_MESSAGE = tuple(sorted(set(HOSTILE_CSV) - {"long line", "non-monotone", "tiny time scale",
@@ -431,7 +339,7 @@ def _open_loop(native_fmu_paths, native_unzipped, params, t_end, name):
     (which hold v_d' and w_d', so the third derivatives)."""
     pose = {"pose.x": 0.1, "pose.y": -0.2, "pose.theta": 0.3, "velocity.v": 0.2, "velocity.w": -0.1}
     names = ("reference.x", "reference.y", "reference.theta", "reference.v", "reference.w", "tau.right", "tau.left")
-    fmu = common.Slave(native_fmu_paths["controller"], native_unzipped["controller"], name)
+    fmu = Slave(native_fmu_paths["controller"], native_unzipped["controller"], name)
     fmu.init(**params)
     fmu.set(**pose)
     fmu.fmu.exitInitializationMode()
@@ -469,20 +377,6 @@ def test_the_c_fit_gives_the_library_reference_bit_for_bit(case, native_fmu_path
           f"|v_d - exact| <= {speed_error:.3g} m/s")
     assert np.array_equal(native, python)
     assert speed_error < 5e-3  # and it is the path: a check of what both fitted, independent of the code
-
-
-STOPPING = {  # (file text, trajectory.fit_time_scale, trajectory.stop_radius)
-    "halts": (_rows_text([k / 10 for k in range(101)], lambda t: min(t, 5.0)), 1.0, 0.001),
-    # rest, 2 m at 0.5 m/s, a 1 s stop, back the same way (it turns half round on the spot), rest
-    "there and back": (_rows_text([k / 20 for k in range(241)], lambda t: min(max(0.5 * (t - 1.0), 0.0), 2.0)
-                                  - min(max(0.5 * (t - 7.0), 0.0), 2.0)), 0.7, 0.001),
-    # 0.4 m out at 0.1 m/s and back without a stop: below 1 cm/s the fit creeps backwards against its
-    # held heading, where the reference stands
-    "turns back": (_rows_text([k / 20 for k in range(241)], lambda t: 0.4 - abs(0.4 - min(max(0.1 * (t - 1.0), 0.0),
-                                                                                      0.8))), 0.7, 0.001),
-    # the shipped example with 1 mm of noise, its stops found with a 5 mm radius
-    "noisy example": (None, 1.0, 0.005),
-}
 
 
 @pytest.mark.parametrize("case", sorted(STOPPING))
@@ -645,7 +539,7 @@ def sanitizer_env():
 @pytest.mark.parametrize("model", ("WMRController", "WMRPlant"))
 def test_fuzzer_under_sanitizers_finds_nothing(model, sanitized_fmus, tmp_path):
     report = tmp_path / "report.json"
-    result = subprocess.run([sys.executable, str(HERE / "fuzz_driver.py"), str(sanitized_fmus[model]), "--seed", "3",
+    result = subprocess.run([sys.executable, str(HELPERS / "fuzz_driver.py"), str(sanitized_fmus[model]), "--seed", "3",
                              "--examples", "150", "--report", str(report)], capture_output=True, text=True,
                             env=sanitizer_env(), timeout=600)
     found = [line for line in result.stderr.splitlines() if any(s in line for s in SANITIZER_REPORTS)]
@@ -656,24 +550,25 @@ def test_fuzzer_under_sanitizers_finds_nothing(model, sanitized_fmus, tmp_path):
 HOSTILE_UNDER_SANITIZERS = r"""
 import ctypes, sys
 sys.path.insert(0, sys.argv[1])
-import test_native
+from hostile_files import HOSTILE_CSV, STOPPING
+from raw_fmi import RawFmu
 from fmpy import extract
 paths = {"controller": sys.argv[2]}
 unzipped = {"controller": extract(sys.argv[2])}
-for i, (data, reason, time_scale) in enumerate(test_native.HOSTILE_CSV.values()):
+for i, (data, reason, time_scale) in enumerate(HOSTILE_CSV.values()):
     path = f"{sys.argv[3]}/{i}.csv"
     open(path, "wb").write(data)
-    r = test_native.Raw(paths, unzipped, "controller")
+    r = RawFmu(paths["controller"], unzipped["controller"], True)
     r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
     r.set_real("trajectory.fit_time_scale", time_scale)
     assert r.init() == 3 and any(reason in m for _, _, m in r.messages), (reason, r.messages[-1:])
     r.free()
-for i, (data, time_scale, radius) in enumerate(test_native.STOPPING.values()):  # through stops, to the end
+for i, (data, time_scale, radius) in enumerate(STOPPING.values()):  # through stops, to the end
     if data is None:
         continue
     path = f"{sys.argv[3]}/stops{i}.csv"
     open(path, "wb").write(data)
-    r = test_native.Raw(paths, unzipped, "controller")
+    r = RawFmu(paths["controller"], unzipped["controller"], True)
     r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", path)
     r.set_real("trajectory.fit_time_scale", time_scale); r.set_real("trajectory.stop_radius", radius)
     assert r.init() == 0 and all(r.step(k * 0.01, 0.01) == 0 for k in range(500)), r.messages[-1:]
@@ -683,13 +578,13 @@ with open(big, "w") as f:  # the most samples the reader takes: fitted (500,000 
     f.write("t,x,y\n")
     for k in range(1_000_000):
         f.write(f"{k},{k},0\n")
-r = test_native.Raw(paths, unzipped, "controller")
+r = RawFmu(paths["controller"], unzipped["controller"], True)
 r.set_string("law", "baseline"); r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
 assert r.init() == 0 and all(r.step(k * 0.25, 0.25) == 0 for k in range(100)), r.messages[-1:]  # within step.max
 r.free()
 with open(big, "a") as f:  # one more than the reader takes
     f.write("1000000,1000000,0\n")
-r = test_native.Raw(paths, unzipped, "controller")
+r = RawFmu(paths["controller"], unzipped["controller"], True)
 r.set_string("trajectory.kind", "csv"); r.set_string("trajectory.file", big)
 assert r.init() == 3 and any("more than 1000000 samples" in m for _, _, m in r.messages), r.messages[-1:]
 r.free()
@@ -698,7 +593,7 @@ print("ok")
 
 
 def test_hostile_csv_files_under_sanitizers(sanitized_fmus, tmp_path):
-    result = subprocess.run([sys.executable, "-c", HOSTILE_UNDER_SANITIZERS, str(HERE),
+    result = subprocess.run([sys.executable, "-c", HOSTILE_UNDER_SANITIZERS, str(HELPERS),
                              str(sanitized_fmus["WMRController"]), str(tmp_path)], capture_output=True, text=True,
                             env=sanitizer_env(), timeout=300)
     found = [line for line in result.stderr.splitlines() if any(s in line for s in SANITIZER_REPORTS)]
@@ -735,16 +630,16 @@ def test_instantiate_free_cycles_do_not_grow_memory(native_fmu_paths, native_unz
 
 
 def test_every_call_the_fmi_state_machine_forbids_is_refused_and_logged(native_fmu_paths, tmp_path):
-    """tests/state_table.py tries every (state, call) pair: what FMI 2.0 forbids is fmi2Error with
+    """tests/helpers/state_table.py tries every (state, call) pair: what FMI 2.0 forbids is fmi2Error with
     a logged reason; what it allows and the FMU provides is fmi2OK (status inquiries: fmi2Discard
     for the statuses that do not exist here; derivatives: fmi2Error, not provided)."""
     from fmi2_states import ALLOWED_IN, REACHABLE
-    from test_reliability import _state_table
+    from state_table import run_in_subprocess as state_table
 
     inquiries = ("fmi2GetStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus")
     not_provided = ("fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives")
     for key in ("controller", "plant"):
-        table = _state_table(native_fmu_paths[key], tmp_path)
+        table = state_table(native_fmu_paths[key], tmp_path)
         assert table["runtime"] == "native"
         rows = {(r["state"], r["call"]): r for r in table["rows"]}
         assert set(rows) == {(state, call) for state in REACHABLE for call in ALLOWED_IN}

@@ -139,14 +139,14 @@ def test_check_names_the_physical_acceleration_limits(caplog):
     assert by_label["drive shared"].value == pytest.approx(1.0 / a_v_max + 0.2 / a_w_max)
     assert check.margin(by_label["drive w"]) > 0 and check.margin(by_label["drive shared"]) > 0
     assert "drive" not in caplog.text  # within the physics: nothing to say
-    # the default a_w = 30 rad/s2 exceeds A_w: information, said once (tests/test_refusals.py), not a warning
+    # the default a_w = 30 rad/s2 exceeds A_w: information, said once (tests/cosim/test_refusals.py), not a warning
     by_label = {r.label: r for r in check.conditions({}, t_end=40.0)}
     assert check.margin(by_label["drive w"]) < 0 and by_label["drive w"].bound == pytest.approx(a_w_max)
 
 
 def test_the_start_up_lead_turns_a_start_against_the_path_into_one_behind_it():
     """(3, 3, -pi/2) faces against the paper circle's reference, which comes towards it: with the lead (2.65 s,
-    tests/test_trajectories.py; the planned join off, which would take this start) the law tracks the path read
+    tests/library/test_trajectories.py; the planned join off, which would take this start) the law tracks the path read
     ahead, which starts at rest at the circle's point of t = 2.65 s, merges with the path by 3 lead and is the
     path after; the robot settles within 1 cm more than 5 s sooner than with the lead off (docs/derivation.md
     section 11: 14.0 s against 25.1 s)."""

@@ -313,7 +313,7 @@ def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_n
     (tmp_path / "coarse.toml").write_text('stop_time = 40.0\nstep = 0.04\nrecord_interval = 0.04\n[controller]\n'
                                           'law = "paper"\n[controller.paper]\nk1 = 0.9\nk2 = 1.6666666666666667\n'
                                           'k3 = 1.4\n')
-    # the native FMUs where a C compiler is found (the command's default; tests/test_native.py: bit-identical to
+    # the native FMUs where a C compiler is found (the command's default; tests/native/test_native.py: bit-identical to
     # the pythonfmu ones, which step slower), built by the session's fixture before the command looks for them
     runtime = "native" if native_build.available() else "python"
     request.getfixturevalue("native_fmu_paths" if runtime == "native" else "fmu_paths")

@@ -2,7 +2,7 @@
 
 Everything that can crash the process (an FMU's C wrapper, a deliberately broken FMU) runs
 in a subprocess, so that a crash is a failed assertion on its exit code and not a dead
-test runner. The fuzzer is tests/fuzz_driver.py (its docstring has the table of allowed
+test runner. The fuzzer is tests/helpers/fuzz_driver.py (its docstring has the table of allowed
 statuses); benchmarks/bench_reliability.py runs it at 10,000 sequences per FMU.
 """
 
@@ -21,19 +21,19 @@ import pytest
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from cli_runner import run_cli
+from ctypes_host import HOST, run_host
+from locations import HELPERS, ROOT
+from state_table import run_in_subprocess as state_table
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.engine.errors import RunError
 from wmr_ismc.cosim.records import csv_file as results
-from test_fmu import HOST, run_host
 
 pytestmark = pytest.mark.fmu
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
 
 
 def _host(script, fmu_paths, tmp_path, timeout=60):
-    """Run ``script`` after the ctypes host of test_fmu.py; returns its JSON output."""
+    """Run ``script`` after the ctypes host of tests/helpers/ctypes_host.py; returns its JSON output."""
     rc, stdout, stderr = run_host(HOST + script, {"controller": str(fmu_paths["controller"]),
                                                   "plant": str(fmu_paths["plant"])}, tmp_path, timeout=timeout)
     assert rc == 0, f"the host crashed (rc {rc}): {stderr}"
@@ -176,20 +176,11 @@ def test_a_host_exits_cleanly_with_freed_cpp_memory_guarded(fmu_paths, heap_guar
 
 # -- the FMI 2.0 calling sequence -----------------------------------------------------------------
 
-def _state_table(fmu, tmp_path):
-    out = tmp_path / f"{Path(fmu).stem}.json"
-    run = subprocess.run([sys.executable, str(HERE / "state_table.py"), str(fmu), "--json", str(out), "--markdown"],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, f"the host crashed (rc {run.returncode}): {run.stderr[-2000:]}"
-    print(run.stdout)  # every (state, call) pair with its status and log line (pytest -s)
-    return json.loads(out.read_text())
-
-
 def test_every_call_the_fmi_state_machine_forbids_is_refused_and_logged(fmu_paths, tmp_path):
     from fmi2_states import ALLOWED_IN, POLICIES, REACHABLE, STATUS_NAMES
     from state_table import markdown
 
-    tables = {key: _state_table(fmu_paths[key], tmp_path) for key in ("controller", "plant")}
+    tables = {key: state_table(fmu_paths[key], tmp_path) for key in ("controller", "plant")}
     for key, table in tables.items():
         policy = POLICIES[table["runtime"]]
         assert policy.name == "pythonfmu"
@@ -218,7 +209,7 @@ FUZZ_EXAMPLES = 250  # per FMU in CI, about 6 s each; the benchmark runs 10,000
 @pytest.mark.parametrize("key", ["controller", "plant"])
 def test_random_fmi_call_sequences_are_answered_as_fmi_and_pythonfmu_allow(fmu_paths, tmp_path, key):
     report = tmp_path / "report.json"
-    command = [sys.executable, str(HERE / "fuzz_driver.py"), str(fmu_paths[key]), "--seed", "20240613",
+    command = [sys.executable, str(HELPERS / "fuzz_driver.py"), str(fmu_paths[key]), "--seed", "20240613",
                "--examples", str(FUZZ_EXAMPLES), "--report", str(report), "--journal", str(tmp_path / "last.json")]
     out = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode in (0, 1), f"the fuzzed host crashed (rc {out.returncode}) on the sequence in " \

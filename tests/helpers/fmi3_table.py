@@ -1,6 +1,6 @@
-"""Every (state, call) pair of the FMI 3.0 co-simulation table (tests/fmi3_states.py) on one FMU.
+"""Every (state, call) pair of the FMI 3.0 co-simulation table (tests/helpers/fmi3_states.py) on one FMU.
 
-The FMI 3.0 half of tests/state_table.py, which hands FMI 3.0 FMUs here: the same rows (state,
+The FMI 3.0 half of tests/helpers/state_table.py, which hands FMI 3.0 FMUs here: the same rows (state,
 call, allowed, status, errors logged), from raw calls through fmpy's FMU3Slave.
 """
 

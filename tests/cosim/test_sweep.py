@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from locations import ROOT
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim import sweep
 from wmr_ismc.cosim.sweep import execute as sweep_execute
 from wmr_ismc.fmu_src import native_build
 from wmr_ismc.cosim.sweep import worker as sweep_worker
 
-ROOT = Path(__file__).resolve().parent.parent
 BASE = scenario.load("paper-circle")
 
 MONTE_CARLO = """

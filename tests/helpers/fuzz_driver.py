@@ -3,7 +3,7 @@
 Run it as a separate process, so that a crash of the FMU (a segfault in the C wrapper, an
 abort) is a non-zero exit code of this process and not the death of the test runner::
 
-    python tests/fuzz_driver.py build/fmus/WMRPlant.fmu --seed 1 --examples 200 --report out.json
+    python tests/helpers/fuzz_driver.py build/fmus/WMRPlant.fmu --seed 1 --examples 200 --report out.json
 
 The sequences and the model speak FMI 2.0 co-simulation; an FMI 3.0 FMU is fuzzed with the same
 sequences through :mod:`fmi3_dialect`, which turns each call into its FMI 3.0 counterpart and checks

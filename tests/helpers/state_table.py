@@ -5,14 +5,15 @@ For each state a synchronous FMU can be in (:data:`fmi2_states.REACHABLE`, or
 fresh instance is brought into the state, the call is made with valid arguments, and its status
 and the errors it logged are recorded::
 
-    python tests/state_table.py build/fmus/WMRPlant.fmu --json table.json --markdown
+    python tests/helpers/state_table.py build/fmus/WMRPlant.fmu --json table.json --markdown
 
-Run as a separate process (tests/test_reliability.py does): a crash is an exit code.
+Run as a separate process (:func:`run_in_subprocess`, as the tests do): a crash is an exit code.
 """
 
 import argparse
 import ctypes
 import json
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -26,6 +27,16 @@ from fmi2_states import (ALLOWED_IN, INITIALIZATION, INSTANTIATED, POLICIES, REA
 from fuzz_driver import INQUIRIES, Host, inquiry_args  # noqa: E402
 
 TABLE_CALLS = tuple(call for call in ALLOWED_IN)
+
+
+def run_in_subprocess(fmu, folder):
+    """The table of ``fmu`` from this script run in its own process (in ``folder``): a crash fails the assertion."""
+    out = Path(folder) / f"{Path(fmu).stem}.json"
+    run = subprocess.run([sys.executable, __file__, str(fmu), "--json", str(out), "--markdown"],
+                         cwd=folder, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, f"the host crashed (rc {run.returncode}): {run.stderr[-2000:]}"
+    print(run.stdout)  # every (state, call) pair with its status and log line (pytest -s)
+    return json.loads(out.read_text())
 
 
 def _into(host, state):

@@ -1,4 +1,4 @@
-"""The FMI 3.0 calls behind the fuzzer's FMI 2.0 vocabulary (tests/fuzz_driver.py).
+"""The FMI 3.0 calls behind the fuzzer's FMI 2.0 vocabulary (tests/helpers/fuzz_driver.py).
 
 The fuzzer and its model speak FMI 2.0 co-simulation: operations, call names and states of
 :mod:`fmi2_states`. For an FMI 3.0 FMU, :class:`Dialect` turns each such call into its FMI 3.0
