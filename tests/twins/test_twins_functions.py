@@ -13,20 +13,11 @@ import operator
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from twin_library import KinematicLaw, SampleCheck, compares, same
+from twin_library import (ANGLE_EDGES, NUMBER_EDGES, PI, SPEED_EDGES, TAU_MAX, TORQUE_EDGES, KinematicLaw, SampleCheck,
+                          compares, same)
 from twin_library import NominalModel as NominalModelStruct
 from wmr_ismc.controller import check, dynamic, heading, kinematic, lead, speed_limits, step_bound
 from wmr_ismc.controller.nominal_model import NominalModel
-
-PI = math.pi
-ANGLE_EDGES = (PI, -PI, math.nextafter(PI, math.inf), math.nextafter(PI, 0.0), math.nextafter(-PI, -math.inf),
-               math.nextafter(-PI, 0.0), 2 * PI, -2 * PI, 3 * PI, -3 * PI, 0.5 * PI, -0.5 * PI, 0.0, -0.0,
-               PI + 0.5, -PI - 0.5, math.nextafter(PI + 0.5, math.inf), 5e-324)
-NUMBER_EDGES = (0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e-300, -1e-300, 2.2250738585072014e-308)
-SPEED_EDGES = (0.0, -0.0, 1.0, -1.0, 0.01, -0.01, math.nextafter(1.0, 2.0), 0.75, -0.75)
-TAU_MAX = 0.7
-TORQUE_EDGES = (TAU_MAX, -TAU_MAX, math.nextafter(TAU_MAX, 1.0), math.nextafter(TAU_MAX, 0.0),
-                math.nextafter(-TAU_MAX, -1.0), 0.0, -0.0, 0.35, -0.35)
 
 angles = st.floats(-4 * PI, 4 * PI) | st.sampled_from(ANGLE_EDGES)
 numbers = st.floats(-1e3, 1e3) | st.sampled_from(NUMBER_EDGES)

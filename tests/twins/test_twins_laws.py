@@ -12,7 +12,7 @@ import ctypes
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from test_twins_functions import ANGLE_EDGES, SPEED_EDGES, TORQUE_EDGES
+from twin_library import ANGLE_EDGES, SPEED_EDGES, TORQUE_EDGES
 from twin_library import MODEL_DISCARD, MODEL_ERROR, MODEL_OK, MODEL_WARNING, WHY_SIZE, compares, same
 from wmr_ismc.controller import INPUTS, make_controller
 from wmr_ismc.controller.step_bound import Diverged

@@ -5,19 +5,17 @@ either twinned in C or said to be Python's only, with the reason.
 A law function added on one side only, or a C twin no test compares, fails here by name.
 """
 
+import ast
 import inspect
 import re
 from pathlib import Path
 
-import test_twins_functions  # noqa: F401  (each marks what it compares)
-import test_twins_laws  # noqa: F401
-import test_twins_references  # noqa: F401
-from twin_library import COMPARED
 from wmr_ismc import controller
 from wmr_ismc.controller import (baseline_law, bspline, check, damped_law, dynamic, heading, join, kinematic, lead,
                                  nominal_model, paper_law, sampled, speed_limits, step_bound, trajectories)
 from wmr_ismc.fmu_src import native_build
 
+TWIN_TESTS = Path(__file__).resolve().parent
 PYTHON = Path(controller.__file__).resolve().parent
 C = native_build.CONTROLLER
 MODEL_H = native_build.NATIVE / "src" / "model.h"
@@ -113,6 +111,25 @@ PAIRED = (baseline_law, bspline, check, damped_law, dynamic, heading, join, kine
           paper_law, sampled, speed_limits, step_bound, trajectories)
 
 
+def compared():
+    """{C function: [tests]}: the @compares marks of the tests of tests/twins/, read from their source (a name
+    given as *NAME is a tuple of strings the module defines)."""
+    marks = {}
+    for path in sorted(TWIN_TESTS.glob("test_*.py")):
+        tree = ast.parse(path.read_text())
+        constants = {target.id: ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
+                     for target in node.targets if isinstance(target, ast.Name) and target.id.isupper()
+                     and isinstance(node.value, ast.Tuple) and all(isinstance(e, ast.Constant) for e in node.value.elts)}
+        for test in (node for node in tree.body if isinstance(node, ast.FunctionDef)):
+            for mark in test.decorator_list:
+                if isinstance(mark, ast.Call) and getattr(mark.func, "id", None) == "compares":
+                    for arg in mark.args:
+                        names = constants[arg.value.id] if isinstance(arg, ast.Starred) else (arg.value,)
+                        for name in names:
+                            marks.setdefault(name, []).append(f"{path.name}::{test.name}")
+    return marks
+
+
 def declared(header):
     """The functions a C header declares."""
     text = header.read_text()
@@ -148,10 +165,11 @@ def test_each_c_file_pairs_with_a_python_module_of_its_name():
 
 def test_every_c_twin_has_a_differential_test():
     functions = set().union(*(declared(header) for header in C.glob("*.h"))) | declared(MODEL_H)
-    untested = sorted(functions - set(COMPARED))
+    marks = compared()
+    untested = sorted(functions - set(marks))
     assert not untested, (f"C functions no test of tests/twins/ compares with their Python twin: {untested} (mark the "
                           "test that does with @compares(NAME), and name its twin in TWIN_OF)")
-    unknown = sorted(set(COMPARED) - functions)
+    unknown = sorted(set(marks) - functions)
     assert not unknown, f"tests mark C functions no header declares: {unknown}"
     assert sorted(functions - set(TWIN_OF)) == [], "every C function names its Python twin in TWIN_OF"
 

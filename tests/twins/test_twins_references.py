@@ -12,8 +12,7 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from test_twins_functions import ANGLE_EDGES
-from twin_library import MODEL_OK, WHY_SIZE, Problem, Reference, compares, same
+from twin_library import ANGLE_EDGES, MODEL_OK, WHY_SIZE, Problem, Reference, compares, same
 from wmr_ismc.controller import join, lead, trajectories
 from wmr_ismc.controller.nominal_model import NominalModel
 from wmr_ismc.controller.parameters import resolve

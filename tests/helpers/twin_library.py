@@ -5,8 +5,9 @@ WMRController/model.c, compiled with the FMUs' flags, with twin_support.c (the s
 The structs of the generated config.h (Parameters, Inputs, Outputs) are read from its text, so that a parameter set
 or a sample's inputs pass to C field for field by their FMU variable names.
 
-:func:`compares` marks a test with the C functions it compares with their Python twins; test_twins_pairing.py
-checks that every function the C headers declare is marked somewhere.
+:func:`compares` marks a test with the C functions it compares with their Python twins; tests/twins/
+test_twins_pairing.py reads the marks from the tests' source and checks that every function the C headers declare
+is marked somewhere. The edge values below are where the arithmetic turns.
 """
 
 import ctypes
@@ -19,22 +20,26 @@ from wmr_ismc.controller.parameters import resolve
 from wmr_ismc.fmu_src import native_build
 
 HERE = Path(__file__).resolve().parent
+PI = math.pi
+ANGLE_EDGES = (PI, -PI, math.nextafter(PI, math.inf), math.nextafter(PI, 0.0), math.nextafter(-PI, -math.inf),
+               math.nextafter(-PI, 0.0), 2 * PI, -2 * PI, 3 * PI, -3 * PI, 0.5 * PI, -0.5 * PI, 0.0, -0.0,
+               PI + 0.5, -PI - 0.5, math.nextafter(PI + 0.5, math.inf), 5e-324)
+NUMBER_EDGES = (0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e-300, -1e-300, 2.2250738585072014e-308)
+SPEED_EDGES = (0.0, -0.0, 1.0, -1.0, 0.01, -0.01, math.nextafter(1.0, 2.0), 0.75, -0.75)
+TAU_MAX = 0.7
+TORQUE_EDGES = (TAU_MAX, -TAU_MAX, math.nextafter(TAU_MAX, 1.0), math.nextafter(TAU_MAX, 0.0),
+                math.nextafter(-TAU_MAX, -1.0), 0.0, -0.0, 0.35, -0.35)
 C_TYPES = {"double": ctypes.c_double, "ModelBoolean": ctypes.c_int, "const char *": ctypes.c_char_p}
 FIELD = re.compile(r"^\s+(double|ModelBoolean|const char \*) (\w+); /\* (\S+) \[")
 WHY_SIZE = 4096
 MODEL_OK, MODEL_WARNING, MODEL_DISCARD, MODEL_ERROR = range(4)
 
-#: C function name -> the tests that compare it with its Python twin (filled by :func:`compares`)
-COMPARED = {}
 
 
 def compares(*c_names):
-    """Mark a test as the differential test of the C functions ``c_names``."""
-    def mark(test):
-        for name in c_names:
-            COMPARED.setdefault(name, []).append(test.__name__)
-        return test
-    return mark
+    """Mark a test as the differential test of the C functions ``c_names`` (a mark in the source, read by
+    test_twins_pairing.py; the test itself is unchanged)."""
+    return lambda test: test
 
 
 def bits(x):
