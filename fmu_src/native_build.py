@@ -310,14 +310,11 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
     return path
 
 
-TWIN_LIBRARY = "wmr_controller_twins.so"
-
-
-def build_twin_library(out_dir, extra_sources=None):
-    """The controller's C twins as one shared library for the tests (tests/twins/), never part of an FMU: the
-    WMRController model and the C files of native/controller/ without the FMI glue, compiled with the FMUs' CFLAGS
-    and every function visible, with ``extra_sources`` ({file name: bytes}: the tests' own helpers) beside them.
-    Returns its path.
+def build_twin_library(out_dir, model_name="WMRController", extra_sources=None):
+    """A model's C code as one shared library for the tests (tests/twins/), never part of an FMU: its model.c and
+    the C files of native/controller/ it uses, without the FMI glue, compiled with the FMUs' CFLAGS and every
+    function visible, with ``extra_sources`` ({file name: bytes}: the tests' own helpers) beside them. Returns the
+    path of ``<model_name>_twins.so``.
 
     Raises
     ------
@@ -325,12 +322,12 @@ def build_twin_library(out_dir, extra_sources=None):
         If there is no C compiler.
     """
     compiler = required_compiler()
-    sources = {name: data for name, data in hand_written_sources("WMRController").items() if name not in GLUE[2]}
+    sources = {name: data for name, data in hand_written_sources(model_name).items() if name not in GLUE[2]}
     sources.update({"model.h": (NATIVE / "src" / "model.h").read_bytes(),
-                    "config.h": generated_sources("WMRController", "")["config.h"], **(extra_sources or {})})
+                    "config.h": generated_sources(model_name, "")["config.h"], **(extra_sources or {})})
     units = ("model.c", *(name for name in sorted(sources) if name.endswith(".c") and name != "model.c"))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, data in sources.items():
         (out_dir / name).write_bytes(data)
-    return compile_binary(out_dir, units, TWIN_LIBRARY, compiler, ("-shared", "-fPIC"))
+    return compile_binary(out_dir, units, f"{model_name}_twins.so", compiler, ("-shared", "-fPIC"))

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from wmr_ismc.controller.parameters import resolve
 from wmr_ismc.fmu_src import native_build
+from wmr_ismc.plant.parameters import resolve as resolve_plant
 
 HERE = Path(__file__).resolve().parent
 PI = math.pi
@@ -91,20 +92,32 @@ class Problem(ctypes.Structure):
     _fields_ = [("status", ctypes.c_int), ("why", ctypes.c_char_p), ("n", ctypes.c_size_t)]
 
 
-class Twins:
-    """The twin library built into ``folder`` and loaded; ``call(name, restype, argtypes, *args)`` calls one."""
+class ModelLibrary:
+    """A model's twin library built into ``folder`` and loaded, with the structs of its config.h and a model
+    entry (:class:`Model`) over its ModelState of ``state_size`` bytes; ``call(name, restype, argtypes, *args)``
+    calls one of its functions."""
 
-    def __init__(self, folder):
-        path = native_build.build_twin_library(folder, {"twin_support.c": (HERE / "twin_support.c").read_bytes()})
+    def __init__(self, folder, model_name, support, resolver):
+        path = native_build.build_twin_library(folder, model_name, {support: (HERE / support).read_bytes()})
         self.lib = ctypes.CDLL(str(path))
+        self.resolve = resolver
         layout = structs((Path(folder) / "config.h").read_text())
         self.Parameters, self.Inputs, self.Outputs = (
             type(name, (ctypes.Structure,), {"_fields_": [(field, kind) for field, _, kind in layout[name]],
                                             "variables": [(field, variable) for field, variable, _ in layout[name]]})
             for name in ("Parameters", "Inputs", "Outputs"))
         self.model_state_size = self.call("twin_sizeof_model_state", ctypes.c_size_t, [])
-        self.trajectory_size = self.call("twin_sizeof_trajectory", ctypes.c_size_t, [])
         self._kept = []  # the byte strings a Parameters struct points to live as long as the library
+        lib = self.lib
+        lib.model_build.argtypes = [ctypes.POINTER(self.Parameters), ctypes.POINTER(ctypes.c_void_p), ctypes.c_char_p,
+                                    ctypes.c_size_t]
+        lib.model_reset.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double]
+        lib.model_start.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.POINTER(self.Inputs),
+                                    ctypes.c_char_p, ctypes.c_size_t]
+        lib.model_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                   ctypes.POINTER(self.Inputs), ctypes.c_char_p, ctypes.c_size_t]
+        lib.model_outputs.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(self.Outputs)]
+        lib.model_free.argtypes = [ctypes.c_void_p]
 
     def call(self, name, restype, argtypes, *args):
         function = getattr(self.lib, name)
@@ -121,9 +134,9 @@ class Twins:
         return values if restype is None else (result, *values)
 
     def parameters(self, values):
-        """A Parameters struct of the controller parameter set ``values`` (resolved: every parameter)."""
+        """A Parameters struct of the parameter set ``values`` (resolved: every parameter)."""
         p = self.Parameters()
-        resolved = resolve(values)
+        resolved = self.resolve(values)
         for field, variable in self.Parameters.variables:
             value = resolved[variable]
             if isinstance(value, str):
@@ -138,6 +151,47 @@ class Twins:
         for field, variable in self.Inputs.variables:
             setattr(u, field, values.get(variable, 0.0))
         return u
+
+    def model(self, params, why_size=WHY_SIZE):
+        """The model entry of this library built for the parameter set ``params``."""
+        return Model(self, params, why_size)
+
+
+class Model:
+    """A model's C code through its model entry (src/model.h): build, reset, start, step, outputs; ``status`` is
+    the build's, ``why`` the reason of the last call that gave one."""
+
+    def __init__(self, library, params, why_size=WHY_SIZE):
+        self.library, self.why, self.why_size = library, ctypes.create_string_buffer(why_size), why_size
+        self.p = library.parameters(params)
+        self.constants = ctypes.c_void_p()
+        self.state = ctypes.create_string_buffer(library.model_state_size)
+        self.status = library.lib.model_build(ctypes.byref(self.p), ctypes.byref(self.constants), self.why, why_size)
+
+    def start(self, t, inputs):
+        self.library.lib.model_reset(self.constants, self.state, t)
+        return self.library.lib.model_start(self.constants, self.state, t, ctypes.byref(inputs), self.why,
+                                            self.why_size)
+
+    def step(self, t, h, inputs):
+        return self.library.lib.model_step(self.constants, self.state, t, h, ctypes.byref(inputs), self.why,
+                                           self.why_size)
+
+    def outputs(self):
+        y = self.library.Outputs()
+        self.library.lib.model_outputs(self.constants, self.state, ctypes.byref(y))
+        return y
+
+    def free(self):
+        self.library.lib.model_free(self.constants)
+
+
+class Twins(ModelLibrary):
+    """The controller's twin library: its model entry and every C twin of fmu_src/native/controller/."""
+
+    def __init__(self, folder):
+        super().__init__(folder, "WMRController", "twin_support.c", resolve)
+        self.trajectory_size = self.call("twin_sizeof_trajectory", ctypes.c_size_t, [])
 
     def nominal_model(self, model):
         """The C NominalModel of the Python one's entries."""
@@ -156,3 +210,8 @@ class Twins:
 
     def free_trajectory(self, trajectory):
         self.call("free_trajectory", None, [ctypes.c_void_p], trajectory)
+
+
+def plant_library(folder):
+    """The plant's twin library: WMRPlant/model.c through its model entry."""
+    return ModelLibrary(folder, "WMRPlant", "plant_support.c", resolve_plant)

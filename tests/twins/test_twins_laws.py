@@ -7,8 +7,6 @@ references from the inputs break (25) or are refused, and loops are refused as d
 output is compared bit for bit, and so are what each reports: a warning's text, a divergence's reason, a refusal.
 """
 
-import ctypes
-
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -58,43 +56,6 @@ def runs(draw):
     return params, draw(st.sampled_from(STEPS)), [m + r for m, r in samples], draw(st.sampled_from((WHY_SIZE, 512, 100)))
 
 
-class CLaw:
-    """The C unit of a law through the model entry: build, reset, start, step, outputs."""
-
-    def __init__(self, twins, params, why_size=WHY_SIZE):
-        self.twins, self.why, self.why_size = twins, ctypes.create_string_buffer(why_size), why_size
-        self.p = twins.parameters(params)
-        self.constants = ctypes.c_void_p()
-        self.state = ctypes.create_string_buffer(twins.model_state_size)
-        lib = twins.lib
-        lib.model_build.argtypes = [ctypes.POINTER(twins.Parameters), ctypes.POINTER(ctypes.c_void_p),
-                                    ctypes.c_char_p, ctypes.c_size_t]
-        lib.model_reset.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double]
-        lib.model_start.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.POINTER(twins.Inputs),
-                                    ctypes.c_char_p, ctypes.c_size_t]
-        lib.model_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
-                                   ctypes.POINTER(twins.Inputs), ctypes.c_char_p, ctypes.c_size_t]
-        lib.model_outputs.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(twins.Outputs)]
-        lib.model_free.argtypes = [ctypes.c_void_p]
-        self.status = lib.model_build(ctypes.byref(self.p), ctypes.byref(self.constants), self.why, why_size)
-
-    def start(self, t, inputs):
-        self.twins.lib.model_reset(self.constants, self.state, t)
-        return self.twins.lib.model_start(self.constants, self.state, t, ctypes.byref(inputs), self.why, self.why_size)
-
-    def step(self, t, h, inputs):
-        return self.twins.lib.model_step(self.constants, self.state, t, h, ctypes.byref(inputs), self.why,
-                                         self.why_size)
-
-    def outputs(self):
-        y = self.twins.Outputs()
-        self.twins.lib.model_outputs(self.constants, self.state, ctypes.byref(y))
-        return y
-
-    def free(self):
-        self.twins.lib.model_free(self.constants)
-
-
 def python_sample(ctrl, t, values):
     """(status, text) of the Python unit's sample at t, as the C unit reports it."""
     try:
@@ -120,7 +81,7 @@ def assert_same_outputs(c_outputs, ctrl, where):
 def test_each_law_sample_for_sample(twins, run):
     params, h, samples, why_size = run
     names = [s.name for s in INPUTS]
-    c_law = CLaw(twins, params, why_size)
+    c_law = twins.model(params, why_size)
     try:
         ctrl = make_controller(params)
     except ValueError:
