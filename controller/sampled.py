@@ -145,7 +145,8 @@ class SampledController:
                 self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
             self._advance(dt, tau_applied_r, tau_applied_l)
         else:
-            self.v_div, self.w_div, self.tau_div = divergence_limits(self.divergence_scale, self.model, self.tau_max, v, w)
+            self.v_div, self.w_div, self.tau_div = divergence_limits(self.divergence_scale, self.model, self.tau_max,
+                                                                     v, w)
             self._start(t, x, y, theta, v, w)
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)

@@ -178,7 +178,8 @@ def test_commanded_torque(twins, errors, v, w, tauhat_r, tauhat_l, c_v, c_w, lam
     assert same(tuple(o.value for o in out), dynamic.torque_for_acceleration(a_v, a_w, v, w, tauhat_r, tauhat_l, model))
     twins.call("commanded_torque", None, [ctypes.c_double] * 17 + [MODEL] + [DOUBLE_OUT] * 2, *errors, v, w,
                tauhat_r, tauhat_l, *gains_, ctypes.byref(c_model), *(ctypes.byref(o) for o in out))
-    assert same(tuple(o.value for o in out), dynamic.commanded_torque(*errors, v, w, tauhat_r, tauhat_l, *gains_, model))
+    assert same(tuple(o.value for o in out),
+                dynamic.commanded_torque(*errors, v, w, tauhat_r, tauhat_l, *gains_, model))
 
 
 @compares("observer_rate")
@@ -209,8 +210,9 @@ def test_filter_and_auxiliary_steps(twins, eps_v, eps_w, decay, applied_r, appli
                 dynamic.filter_step(eps_v, eps_w, decay))
     model = NominalModel(*parameters)
     state = [ctypes.c_double(eps_v), ctypes.c_double(eps_w)]
-    twins.call("auxiliary_step", None, [DOUBLE_OUT] * 2 + [ctypes.c_double] * 6 + [MODEL], *(ctypes.byref(x) for x in state),
-               applied_r, applied_l, cmd_r, cmd_l, k_eps, decay, ctypes.byref(twins.nominal_model(model)))
+    twins.call("auxiliary_step", None, [DOUBLE_OUT] * 2 + [ctypes.c_double] * 6 + [MODEL],
+               *(ctypes.byref(x) for x in state), applied_r, applied_l, cmd_r, cmd_l, k_eps, decay,
+               ctypes.byref(twins.nominal_model(model)))
     assert same(tuple(x.value for x in state),
                 dynamic.auxiliary_step(eps_v, eps_w, applied_r, applied_l, cmd_r, cmd_l, k_eps, decay, model))
 
@@ -273,8 +275,10 @@ def test_linear_first(twins, tau_r, tau_l, tau_max, v, vd, v_max, band, weight):
 def test_lead_geometry(twins, lead_time, xd, yd, thd, x, y, theta):
     assert same(twins.call("lead_merge_time", ctypes.c_double, [ctypes.c_double], lead_time),
                 lead.lead_merge_time(lead_time))
-    assert twins.call("faces_against", ctypes.c_int, [ctypes.c_double] * 2, thd, theta) == lead.faces_against(thd, theta)
-    assert twins.call("passed", ctypes.c_int, [ctypes.c_double] * 5, xd, yd, thd, x, y) == lead.passed(xd, yd, thd, x, y)
+    faces = twins.call("faces_against", ctypes.c_int, [ctypes.c_double] * 2, thd, theta)
+    assert faces == lead.faces_against(thd, theta)
+    ahead = twins.call("passed", ctypes.c_int, [ctypes.c_double] * 5, xd, yd, thd, x, y)
+    assert ahead == lead.passed(xd, yd, thd, x, y)
 
 
 # -- check.c: (25) sample by sample --------------------------------------------------------------------------------

@@ -45,7 +45,8 @@ def runs(draw):
               "start.join_max": draw(st.sampled_from((0.0,) * 7 + (20.0,))),
               "start.lead_max": draw(st.sampled_from((0.0, 4.0))),
               "switch.observer": draw(st.booleans()), "switch.aux": draw(st.booleans()),
-              "switch.anti_windup": draw(st.booleans()), "aux.applied_torque": draw(st.sampled_from(("model", "input"))),
+              "switch.anti_windup": draw(st.booleans()),
+              "aux.applied_torque": draw(st.sampled_from(("model", "input"))),
               "heading.hysteresis": draw(st.sampled_from((0.5, 0.0, 3.0))),
               "limit.speed_band": draw(st.sampled_from((0.25, 1.0))),
               "observer.limit": draw(st.sampled_from((0.35, 0.05)))}
@@ -53,7 +54,8 @@ def runs(draw):
         params["start.join_max"] = 0.0  # no join on a reference from the inputs: nothing to plan (the same either way)
     samples = draw(st.lists(st.tuples(measured, references), min_size=2, max_size=30))
     # the size of the message buffer: the glue's 512 bytes cut the longest (a step warning with the reference's)
-    return params, draw(st.sampled_from(STEPS)), [m + r for m, r in samples], draw(st.sampled_from((WHY_SIZE, 512, 100)))
+    why_size = draw(st.sampled_from((WHY_SIZE, 512, 100)))
+    return params, draw(st.sampled_from(STEPS)), [m + r for m, r in samples], why_size
 
 
 def python_sample(ctrl, t, values):

@@ -119,7 +119,8 @@ def compared():
         tree = ast.parse(path.read_text())
         constants = {target.id: ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
                      for target in node.targets if isinstance(target, ast.Name) and target.id.isupper()
-                     and isinstance(node.value, ast.Tuple) and all(isinstance(e, ast.Constant) for e in node.value.elts)}
+                     and isinstance(node.value, ast.Tuple)
+                     and all(isinstance(e, ast.Constant) for e in node.value.elts)}
         for test in (node for node in tree.body if isinstance(node, ast.FunctionDef)):
             for mark in test.decorator_list:
                 if isinstance(mark, ast.Call) and getattr(mark.func, "id", None) == "compares":
