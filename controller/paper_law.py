@@ -1,5 +1,4 @@
-"""The paper's law as printed, with its errata (/work/shared/PAPER-NOTES.md; docs/derivation.md sections 2-5):
-``law = 'paper'``.
+"""The paper's law as printed, with its errata (docs/derivation.md sections 2-5): ``law = 'paper'``.
 
 State    phi1, phi2 the filters (14); int_v, int_w the integrals of (26) and e0_v, e0_w the errors of the
          first sample; tau_hat the disturbance estimate (33); eps the auxiliary state (35); the filter

@@ -12,7 +12,8 @@ from fmpy import extract
 from cli_runner import run_cli
 from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 from wmr_ismc.controller import make_controller
-from wmr_ismc.controller.step_bound import Diverged, auxiliary_bound, circle_criterion, largest_sample_period
+from wmr_ismc.controller.step_bound import (Diverged, auxiliary_bound, circle_criterion, largest_sample_period,
+                                            rounded_down)
 from wmr_ismc.cosim.commands.run import run
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import inprocess
@@ -128,7 +129,7 @@ def test_a_step_beyond_the_bound_is_reported_once_and_divergence_is_refused_in_p
     ctrl.sample(0.0, 1.5, -0.5, 0.0, 0.0, 0.0)
     ctrl.sample(1.3 * bound, 1.5, -0.5, 0.0, 0.0, 0.0)
     ctrl.sample(2.6 * bound, 1.5, -0.5, 0.0, 0.0, 0.0)
-    assert len(ctrl.warnings) == 1 and f"{1.3 * bound:.6g}" in ctrl.warnings[0]
+    assert len(ctrl.warnings) == 1 and f"h = {1.3 * bound:.4g} s exceeds {rounded_down(bound)} s" in ctrl.warnings[0]
     with pytest.raises(Diverged, match="velocity.v"):
         ctrl.sample(2.7 * bound, 1.5, -0.5, 0.0, 2.5 * ctrl.v_div, 0.0)
     with pytest.raises(RunError, match=r"diverged at t = 0\.56 s: commanded \|tau\|.*exceeds the largest sample"):
@@ -178,7 +179,7 @@ def test_the_fmu_warns_once_beyond_the_bound_and_never_below_it(fmus, runtime):
     # pythonfmu 0.7 cannot return fmi2Warning: its strongest is the logged warning with fmi2OK
     assert statuses == [WARNING if runtime == "native" else OK] + [OK] * 19
     (message,) = beyond.logged(WARNING)
-    assert f"h = {h:.6g} s exceeds {bound:.6g} s" in message and "wmr-cosim tune --step" in message
+    assert f"h = {h:.4g} s exceeds {rounded_down(bound)} s" in message and "wmr-cosim tune --step" in message
     beyond.free()
 
 

@@ -1,8 +1,5 @@
 /* The default law, the paper's law with its named parts: the C twin of controller/damped_law.py (damped_law.h),
    part for part and in the same order of operations. No FMI call here. */
-#include <math.h>
-#include <stdio.h>
-
 #include "model.h"
 #include "sampled.h"
 
@@ -15,34 +12,34 @@ const Law DAMPED_LAW = {
 void damped_build(const Parameters *p, ModelConstants *c, Problem *problem)
 {
     const double gains[5] = {p->damped_k1, p->damped_k2, p->damped_k3, p->damped_beta1, p->damped_beta2};
-    DampedConstants *law = &c->damped;
+    DampedConstants *damped = &c->damped;
     paper_gains_build(p, gains, c, problem);
-    law->hysteresis = p->heading_hysteresis;
-    law->bumpless_rate = p->heading_bumpless_rate;
-    law->v_max = p->limit_v_max;
-    law->speed_rate = p->limit_speed_rate;
-    law->speed_band = p->limit_speed_band;
-    law->estimate_limit = p->observer_limit;
+    damped->hysteresis = p->heading_hysteresis;
+    damped->bumpless_rate = p->heading_bumpless_rate;
+    damped->v_max = p->limit_v_max;
+    damped->speed_rate = p->limit_speed_rate;
+    damped->speed_band = p->limit_speed_band;
+    damped->estimate_limit = p->observer_limit;
     /* a reference from the inputs has no future to plan on */
-    law->join_max = c->trajectory.kind != KIND_INPUT ? p->start_join_max : 0.0;
-    law->lead_max = c->trajectory.kind != KIND_INPUT ? p->start_lead_max : 0.0;
+    damped->join_max = c->trajectory.kind != KIND_INPUT ? p->start_join_max : 0.0;
+    damped->lead_max = c->trajectory.kind != KIND_INPUT ? p->start_lead_max : 0.0;
 }
 
 /* -- start plan: join, lead -- */
 
 void damped_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Problem *problem)
 {
-    const DampedConstants *law = &c->damped;
+    const DampedConstants *damped = &c->damped;
     DampedState *state = &s->damped;
     state->t_start = t;
-    if (law->join_max != 0.0) {
-        join_plan(&c->trajectory, t, u->x, u->y, u->theta, u->v, u->w, law->join_max, c->model.m_half_r,
-                  c->model.ib_half_r, c->tau_max, law->v_max, state->join, problem);
+    if (damped->join_max != 0.0) {
+        join_plan(&c->trajectory, t, u->x, u->y, u->theta, u->v, u->w, damped->join_max, c->model.m_half_r,
+                  c->model.ib_half_r, c->tau_max, damped->v_max, state->join, problem);
         if (problem->status != MODEL_OK)
             return;
     }
-    if (law->lead_max != 0.0 && state->join[JOIN_DURATION] == 0.0)
-        state->lead = start_lead(&c->trajectory, t, u->x, u->y, u->theta, law->lead_max, problem);
+    if (damped->lead_max != 0.0 && state->join[JOIN_DURATION] == 0.0)
+        state->lead = start_lead(&c->trajectory, t, u->x, u->y, u->theta, damped->lead_max, problem);
 }
 
 void damped_tracked(const ModelConstants *c, const ModelState *s, double t, double t_read, int has_held, double held,

@@ -1,8 +1,6 @@
 /* Speed limiter and linear-first allocation: the C twin of controller/speed_limits.py (speed_limits.h), function
    for function and in the same order of operations; Python's min and max are pyfloat.c's. No FMI call here. */
 #include <math.h>
-#include <stddef.h>
-#include <stdio.h>
 
 #include "model.h"
 #include "pyfloat.h"
