@@ -2,9 +2,12 @@
 rates and named parts, each at one of the paper's law's hooks (docs/derivation.md section 16 lists them
 with what each is for and what measured it).
 
-Gains     k1, k2, k3, beta1, beta2 (damped.*): the filters (14) at rates beta_i, placed (section 8, change 1)
+Gains     k1, k2, k3, beta1, beta2 (damped.*): the filters (14) at rates beta_i, placed (section 8, change 1);
+          the velocity loop's poles at -damped.velocity_rate (parameters.velocity_gains)
 Parts, in the order a sample meets them (the hook; the module that holds its equations):
 
+    speed estimate        the measured speeds calibrated against the pose and tracked by an observer driven by
+                          the law's model of its last command (_speeds; controller/speed_estimate.py)
     start plan: join      at the first sample, a joining reference planned in time from the robot's pose and
                           speeds to the path, tracked until it ends (_start, _tracked; controller/join.py)
     start plan: lead      where no join is planned and the robot faces against a path that comes towards it,
@@ -19,8 +22,9 @@ Parts, in the order a sample meets them (the hook; the module that holds its equ
     estimate bound        the disturbance estimate within +-observer.limit per wheel (_limit_estimate;
                           dynamic.saturate)
 
-State     the paper's law's, and o' (o is the output bumpless.w, theta_h heading.continued); the first sample's
-          time, the join (join.FIELDS, or ()) and the lead chosen there.
+State     the paper's law's, and o' (o is the output bumpless.w, theta_h heading.continued); the join
+          (join.FIELDS, or ()) and the lead chosen at the first sample; the speed estimate's (per channel the
+          tracked position's innovation and the acceleration bias, the calibration's sums and the last pose)
 
 A new part is a module of its own (its C twin of the same name in fmu_src/native/controller/), its
 parameters in the table, its state in STATE and a method here at the hook it needs; a hook point the
@@ -28,20 +32,27 @@ paper's law lacks is one identity method there (and its slot in the C law table,
 ``fmu_src/native/controller/damped_law.c`` is the C twin, part for part.
 """
 
+from math import exp
+
 from . import join
 from .dynamic import saturate
 from .heading import continued_heading, hysteresis_jump, offset_step
 from .lead import lead_merge_time, read_ahead, start_lead
 from .paper_law import PaperLaw
+from .speed_estimate import (calibration_factor, calibration_step, pose_increments, tracker_gains,
+                             tracker_step)
 from .speed_limits import linear_first_blend, linear_first_weight, speed_limited
+
+CALIBRATION_WEIGHT = (0.05, 0.05)  # m, rad: the weight of kappa = 1 in the calibration, as this much travel
 
 
 class DampedLaw(PaperLaw):
-    """The paper's law with filter rates, heading continuation and hysteresis with bumpless transfer, speed
-    limiter, linear-first allocation, estimate bound and a start plan (join, lead)."""
+    """The paper's law with filter rates, a speed estimate, heading continuation and hysteresis with bumpless
+    transfer, speed limiter, linear-first allocation, estimate bound and a start plan (join, lead)."""
 
     LAW = "damped"
-    STATE = PaperLaw.STATE + ("off_w_dot", "t_start", "join", "lead")
+    STATE = PaperLaw.STATE + ("off_w_dot", "join", "lead", "tracked_v", "tracked_w", "calibration_sums",
+                              "pose_last")
 
     def __init__(self, params=None):
         super().__init__(params)
@@ -49,6 +60,9 @@ class DampedLaw(PaperLaw):
         self.hysteresis, self.bumpless_rate = p["heading.hysteresis"], p["heading.bumpless_rate"]
         self.v_max, self.speed_rate, self.speed_band = p["limit.v_max"], p["limit.speed_rate"], p["limit.speed_band"]
         self.estimate_limit = p["observer.limit"]
+        self.bandwidth = p["speed_estimate.bandwidth"]
+        self.calibration_time = p["speed_estimate.calibration_time"]
+        self._gains_h = None  # the interval of the last tracker gains and calibration decay
         # a reference from the inputs has no future to plan on
         self.join_max = p["start.join_max"] if self.trajectory is not None else 0.0
         self.lead_max = p["start.lead_max"] if self.trajectory is not None else 0.0
@@ -56,18 +70,59 @@ class DampedLaw(PaperLaw):
     def reset(self):
         super().reset()
         self.off_w_dot = 0.0
-        self.t_start = self.lead = 0.0
+        self.lead = 0.0
         self.join = ()
+        self.tracked_v = self.tracked_w = (0.0, 0.0)  # per channel: (innovation, acceleration bias)
+        self.calibration_sums = (0.0, 0.0, 0.0, 0.0)  # D_v, U_v, D_w, U_w
+        self.pose_last = ()
+
+    # -- speed estimate ------------------------------------------------------------------------------------
+
+    def _speeds(self, dt, x, y, theta, v, w):
+        if dt is None:
+            self.pose_last = (x, y, theta)
+            return self.kappa_v * v, self.kappa_w * w
+        if dt != self._gains_h:
+            self._gains_h, self._gains = dt, tracker_gains(self.bandwidth, dt)
+            self._calibration_decay = exp(-dt / self.calibration_time) if self.calibration_time else 0.0
+        if self.calibration_time:
+            d_v, d_w = pose_increments(x, y, theta, *self.pose_last)
+            d_sum_v, u_sum_v, d_sum_w, u_sum_w = self.calibration_sums
+            d_sum_v, u_sum_v = calibration_step(d_sum_v, u_sum_v, d_v, v * dt, 1.0 if self.v_used >= 0.0 else -1.0,
+                                                self._calibration_decay)
+            d_sum_w, u_sum_w = calibration_step(d_sum_w, u_sum_w, d_w, w * dt, 1.0 if self.w_used >= 0.0 else -1.0,
+                                                self._calibration_decay)
+            self.calibration_sums = d_sum_v, u_sum_v, d_sum_w, u_sum_w
+            self.kappa_v = calibration_factor(d_sum_v, u_sum_v, CALIBRATION_WEIGHT[0])
+            self.kappa_w = calibration_factor(d_sum_w, u_sum_w, CALIBRATION_WEIGHT[1])
+            self.pose_last = (x, y, theta)
+        v, w = self.kappa_v * v, self.kappa_w * w
+        if not self.bandwidth:
+            return v, w
+        # the acceleration the model expects over the last interval from the command of the last sample
+        v_last, w_last = self.v_used, self.w_used
+        f_r, f_l = self.model.friction(v_last, w_last)
+        a_v, a_w = self.model.acceleration(saturate(self.tau_r, self.tau_max) - f_r - self.tauhat_r,
+                                           saturate(self.tau_l, self.tau_max) - f_l - self.tauhat_l)
+        innovation, bias = self.tracked_v
+        innovation, v, bias = tracker_step(innovation, v_last, bias, v, a_v, dt, self._gains)
+        self.tracked_v = innovation, bias
+        innovation, bias = self.tracked_w
+        innovation, w, bias = tracker_step(innovation, w_last, bias, w, a_w, dt, self._gains)
+        self.tracked_w = innovation, bias
+        return v, w
 
     # -- start plan: join, lead ------------------------------------------------------------------------
 
     def _start(self, t, x, y, theta, v, w):
-        self.t_start = t
         if self.join_max:
             self.join = join.plan(self.trajectory, t, x, y, theta, v, w, self.join_max, self.model, self.tau_max,
                                   self.v_max)
         if self.lead_max and not self.join:
             self.lead = start_lead(self.trajectory, t, x, y, theta, self.lead_max)
+
+    def _due(self):
+        return self.t_start + max(join.duration(self.join), lead_merge_time(self.lead) if self.lead else 0.0)
 
     def _tracked(self, t, t_read, held, on_path):
         since_start = t - self.t_start

@@ -6,8 +6,8 @@ State    phi1, phi2 the filters (14); int_v, int_w the integrals of (26) and e0_
 Inputs   the pose error (11) and the measured (v, w) from :class:`SampledController`, the reference's
          (v_d, w_d, v_d', w_d'), the applied torque (or the controller's model of it, aux.applied_torque)
 Output   the commanded torque (36) tau_c = (tau_r, tau_l) and every signal of OUTPUTS on its way
-Params   k1, k2, k3 (paper.*), the filter rates beta1 = beta2 = 1; gain.*, observer.gain_*, aux.*,
-         switch.* (controller/parameters.py)
+Params   k1, k2, k3 (paper.*), the filter rates beta1 = beta2 = 1; gain.*, observer.gain_* (the velocity loop:
+         parameters.velocity_gains), aux.*, switch.* (controller/parameters.py)
 
 Equations as implemented, at each sample t_k (the functions that hold them)::
 
@@ -44,7 +44,7 @@ from .dynamic import (
     torque_for_acceleration,
 )
 from .kinematic import filter_sigmas, kinematic_law_rates, lyapunov
-from .parameters import kinematic_gains
+from .parameters import kinematic_gains, velocity_gains
 from .sampled import SampledController
 
 
@@ -60,9 +60,7 @@ class PaperLaw(SampledController):
         self.k1, self.k2, self.k3, self.beta1, self.beta2 = kinematic_gains(p)  # those of this law only
         self.sigma1, self.sigma2, self.sigma3 = filter_sigmas(self.k1, self.k2, self.k3, self.beta1, self.beta2)
         self.sample_check = SampleCheck(p)
-        self.c_v, self.c_w = p["gain.c_v"], p["gain.c_w"]
-        self.lambda1, self.lambda2, self.k_tanh = p["gain.lambda1"], p["gain.lambda2"], p["gain.k_tanh"]
-        self.gain_v, self.gain_w = p["observer.gain_v"], p["observer.gain_w"]
+        self.c_v, self.c_w, self.lambda1, self.lambda2, self.k_tanh, self.gain_v, self.gain_w = velocity_gains(p)
         self.k_eps, self.k_s = p["aux.k_eps"], p["aux.k_s"]
         self.use_observer, self.use_aux = p["switch.observer"], p["switch.aux"]
         self.applied_from_model = p["aux.applied_torque"] == "model"

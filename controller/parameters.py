@@ -66,6 +66,24 @@ PARAMETERS = (
               "damped law: where the robot starts facing against a reference that comes towards it, the law tracks "
               "the path read ahead by up to this time, merging with it by max(3 lead, 3 s), where no join is planned "
               "(0: off)"),
+    # the damped law's velocity loop and the speeds it uses (docs/derivation.md section 17)
+    Parameter("damped.velocity_rate", 8.0, "1/s", 0.0, 100.0,
+              "damped law: each velocity channel's three poles (sliding surface, reaching law, observer) at -rate: "
+              "c = rate, lambda2 = lambda1 k = rate, observer gain rate^2; slow enough for a 50 ms actuator lag "
+              "(0: gain.* and observer.gain_* as the paper's law)"),
+    Parameter("speed_estimate.bandwidth", 40.0, "rad/s", 0.0, 1000.0,
+              "damped law: the measured speeds tracked by an observer with its three poles at this rate, driven by "
+              "the law's model of its own command, so that encoder quantisation and noise do not reach the torque "
+              "(0: the measured speeds as they are)"),
+    Parameter("speed_estimate.calibration_time", 5.0, "s", 0.0, 1000.0,
+              "damped law: the scale of the measured speeds is calibrated against the pose over about this time, "
+              "so that a wheel radius or track other than the one the encoders assume leaves no tracking error "
+              "(0: no calibration)"),
+    # the tracking monitor of every law (controller/monitor.py)
+    Parameter("monitor.lost_distance", 0.05, "m", 0.0, inf,
+              "after the robot came within 1 cm of the path, this far from it is a warning that it is lost", True),
+    Parameter("monitor.converge_time", 20.0, "s", 0.0, inf,
+              "not within 1 cm of the path this long after the start (and its planned join) is a warning", True),
     # integral sliding mode (26)-(28), corrected
     Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
     Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),
@@ -165,6 +183,24 @@ def kinematic_gains(values, law=None):
     if law == "paper":
         return values["paper.k1"], values["paper.k2"], values["paper.k3"], 1.0, 1.0
     raise ValueError(f"law {law!r} has no kinematic gains k1-k3 (its gains: {', '.join(LAW_GAINS[law])})")
+
+
+def velocity_gains(values, law=None):
+    """(c_v, c_w, lambda1, lambda2, k_tanh, L_v, L_w): the velocity loop of the ISMC law ``law`` (default
+    ``values['law']``). The damped law places each channel's poles at -p, p = damped.velocity_rate:
+    c = p, lambda2 = p and lambda1 k = p (a reaching slope 2 p), observer gain L = p^2, so that the channel's
+    characteristic polynomial is (s + p)^3; with p = 0, and for the paper's law, gain.* and observer.gain_*."""
+    law = values["law"] if law is None else law
+    if law not in KINEMATIC_LAWS:
+        raise ValueError(f"law {law!r} has no sliding-mode velocity loop")
+    rate = values["damped.velocity_rate"] if law == "damped" else 0.0
+    lambda1 = values["gain.lambda1"]
+    if rate and lambda1:
+        return rate, rate, lambda1, rate, rate / lambda1, rate * rate, rate * rate
+    if rate:  # no tanh term: the linear reaching term takes the whole slope
+        return rate, rate, 0.0, 2.0 * rate, values["gain.k_tanh"], rate * rate, rate * rate
+    return (values["gain.c_v"], values["gain.c_w"], lambda1, values["gain.lambda2"], values["gain.k_tanh"],
+            values["observer.gain_v"], values["observer.gain_w"])
 
 
 def resolve(overrides=None):

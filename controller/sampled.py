@@ -8,8 +8,12 @@ the linear filters, forward Euler for the integrals), then evaluates the law at 
 A law is a subclass, one module each: the paper's (controller/paper_law.py), the default damped law
 (controller/damped_law.py: the paper's plus named parts) and the baseline (controller/baseline_law.py).
 It implements ``_advance`` (its states over the last interval) and ``_law`` (its command at t_k), and
-may override the hooks below, which do nothing here: ``_start`` (at the first sample), ``_tracked``
-(the reference it tracks instead of the path) and ``_check_reference`` (a reference input checked).
+may override the hooks below, which do nothing here: ``_speeds`` (the speeds the law uses, from the
+measured ones), ``_start`` (at the first sample), ``_tracked`` (the reference it tracks instead of the path),
+``_due`` (when the robot should be on the path) and ``_check_reference`` (a reference input checked).
+
+Every law is watched by the tracking monitor (controller/monitor.py), which warns once per episode when
+the robot is lost, does not converge, or its command chatters in saturation; it changes no command.
 
 INPUTS and OUTPUTS list the signals with the FMU variable name, the attribute that holds
 the value, unit and description; the FMU and the result files use the same names.
@@ -21,6 +25,7 @@ from math import isfinite, sqrt
 
 from . import trajectories
 from .kinematic import tracking_error
+from .monitor import LOST, START, monitor_sample
 from .nominal_model import NominalModel
 from .parameters import resolve
 from .step_bound import (Diverged, divergence_limits, divergence_reason, divergence_scale, largest_sample_period,
@@ -73,7 +78,18 @@ OUTPUTS = (
     Signal("lyapunov", "lyapunov", "1", "V of (17)"),
     Signal("step.max", "step_max", "s", "largest communication step (sample period) the gains tolerate under the "
            "torque limit; a longer step is reported once as a warning (docs/derivation.md)"),
+    Signal("speed.v", "v_used", "m/s", "linear velocity the law uses: the damped law's estimate, else velocity.v"),
+    Signal("speed.w", "w_used", "rad/s", "angular velocity the law uses: the damped law's estimate, else velocity.w"),
+    Signal("calibration.v", "kappa_v", "1", "true over measured linear velocity, calibrated against the pose "
+           "(damped law; 1 otherwise)", 1.0),
+    Signal("calibration.w", "kappa_w", "1", "true over measured angular velocity, calibrated against the pose "
+           "(damped law; 1 otherwise)", 1.0),
+    Signal("tracking.lost", "lost", "", "the robot left the path after tracking it, or has not converged "
+           "monitor.converge_time after it was due to (warned once per episode)"),
+    Signal("command.chatter", "chatter", "", "the command changes sign at most samples while it saturates "
+           "(warned once per episode)"),
 )
+BOOLEAN_OUTPUTS = ("saturated", "tracking.lost", "command.chatter")
 
 
 class SampledController:
@@ -93,13 +109,15 @@ class SampledController:
         self.tau_max = p["limit.tau_max"]
         self.step_bound, self.step_bound_label = largest_sample_period(p)
         self.divergence_scale = divergence_scale(p)
+        self.lost_distance, self.converge_time = p["monitor.lost_distance"], p["monitor.converge_time"]
         self.reset()
 
     # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
     # v_div, w_div, tau_div: the divergence limits, set at the first sample from its speeds;
-    # step_warned: the step beyond the bound has been reported
+    # step_warned: the step beyond the bound has been reported; t_start: the first sample's time; monitor: the
+    # tracking monitor's state (controller/monitor.py)
     STATE = (("t_prev", "excursions") + tuple(signal.attribute for signal in OUTPUTS)
-             + ("v_div", "w_div", "tau_div", "step_warned"))
+             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "monitor"))
 
     def get_state(self):
         """Every value that the next sample depends on, as a tuple of plain Python values."""
@@ -116,8 +134,10 @@ class SampledController:
         self.t_prev = None
         self.excursions = 0
         for signal in OUTPUTS:
-            setattr(self, signal.attribute, 0.0)
-        self.saturated = False
+            setattr(self, signal.attribute, signal.start)
+        self.saturated = self.lost = self.chatter = False
+        self.t_start = 0.0
+        self.monitor = START
         self.step_max = self.step_bound
         self.v_div = self.w_div = self.tau_div = 0.0
         self.step_warned = False
@@ -143,10 +163,13 @@ class SampledController:
             if dt > self.step_max and not self.step_warned:
                 self.step_warned = True
                 self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
+        v, w = self.v_used, self.w_used = self._speeds(dt, x, y, theta, v, w)
+        if dt is not None:
             self._advance(dt, tau_applied_r, tau_applied_l)
         else:
             self.v_div, self.w_div, self.tau_div = divergence_limits(self.divergence_scale, self.model, self.tau_max,
                                                                      v, w)
+            self.t_start = t
             self._start(t, x, y, theta, v, w)
         if self.trajectory is None:
             xd, yd, thd, vd, wd, vd_dot, wd_dot = self._reference_input(t, reference)
@@ -164,9 +187,17 @@ class SampledController:
         self.path_error = sqrt((x - path[0]) * (x - path[0]) + (y - path[1]) * (y - path[1]))
         self.xe, self.ye, self.theta_e = xe, ye, theta_e
         self.saturated = False  # the law may set it from the command before it reshapes it (damped law)
+        tau_last = self.tau_r, self.tau_l
         self._law(xe, ye, theta_e, v, w, vd, wd, vd_dot, wd_dot)
         self.saturated = self.saturated or abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
         self._check_divergence(t, v, w, dt)
+        if dt is not None:
+            self.monitor, message = monitor_sample(self.monitor, t, dt, self.path_error, (self.tau_r, self.tau_l),
+                                                   tau_last, self.saturated, self._due(), self.step_max,
+                                                   self.lost_distance, self.converge_time, self.tau_max)
+            self.lost, self.chatter = self.monitor[0] == LOST, self.monitor[5]
+            if message is not None:
+                self.warnings.append(message)
         self.t_prev = t
 
     def _advance(self, dt, tau_applied_r, tau_applied_l):
@@ -177,12 +208,21 @@ class SampledController:
         """The law at this sample: sets tau_r, tau_l and the law's outputs."""
         raise NotImplementedError
 
+    def _speeds(self, dt, x, y, theta, v, w):
+        """The speeds the law uses at this sample (dt: the interval since the last one, None at the first): the
+        measured ones."""
+        return v, w
+
     def _start(self, t, x, y, theta, v, w):
         """At the first sample, from the robot's pose and speeds: nothing to plan."""
 
     def _tracked(self, t, t_read, held, on_path):
         """The reference the law tracks at t: the path, read at t_read (``on_path``)."""
         return on_path
+
+    def _due(self):
+        """The time from which the robot should be on the path: its start."""
+        return self.t_start
 
     def _check_reference(self, t, vd, wd, vd_dot, wd_dot):
         """A message about a reference input that leaves what the law is certified for, or None: no check."""

@@ -28,6 +28,8 @@ Standard library only.
 
 from math import exp, inf, log
 
+from .parameters import velocity_gains
+
 
 
 class Diverged(ValueError):
@@ -99,9 +101,10 @@ def sample_period_terms(p):
     law = p["law"]
     if law == "baseline":
         return [("computed-torque velocity loop, 2/k_p", 2.0 / p["baseline.k_p"])]
-    lambda2, kappa = p["gain.lambda2"], p["gain.lambda1"] * p["gain.k_tanh"]
+    c_v, c_w, lambda1, lambda2, k_tanh, gain_v, gain_w = velocity_gains(p)
+    kappa = lambda1 * k_tanh
     terms = []
-    for channel, c, gain in (("v", p["gain.c_v"], p["observer.gain_v"]), ("w", p["gain.c_w"], p["observer.gain_w"])):
+    for channel, c, gain in (("v", c_v, gain_v), ("w", c_w, gain_w)):
         terms.append((f"reaching term and observer, channel {channel} (circle criterion)",
                       reaching_bound(lambda2, kappa, gain, p["switch.observer"])))
         terms.append((f"integral weight c_{channel}, 2/c", 2.0 / c))
@@ -130,8 +133,8 @@ def divergence_scale(p):
     if p["law"] == "baseline":
         g_v = g_w = p["baseline.k_p"]
     else:
-        kappa = p["gain.lambda1"] * p["gain.k_tanh"]
-        g_v, g_w = p["gain.c_v"] + p["gain.lambda2"] + kappa, p["gain.c_w"] + p["gain.lambda2"] + kappa
+        c_v, c_w, lambda1, lambda2, k_tanh, _, _ = velocity_gains(p)
+        g_v, g_w = c_v + lambda2 + lambda1 * k_tanh, c_w + lambda2 + lambda1 * k_tanh
     return p["limit.v_max"], p["limit.w_max"], p["limit.a_v"], p["limit.a_w"], g_v, g_w
 
 
