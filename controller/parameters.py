@@ -16,6 +16,8 @@ LAWS = ("damped", "paper", "baseline")
 TRAJECTORIES = ("circle", "figure-eight", "line", "csv", "input")
 # what the auxiliary system (35) takes as the torque the actuators applied
 APPLIED_TORQUE = ("model", "input")
+# what an FMI call that completes with a warning returns, in the order of FMI's statuses (fmi2OK = 0, ...)
+WARNING_STATUSES = ("ok", "warning", "discard")
 
 PARAMETERS = (
     Parameter("law", "damped", "", None, None,
@@ -112,11 +114,18 @@ PARAMETERS = (
     Parameter("switch.observer", True, "", None, None, "use the disturbance observer"),
     Parameter("switch.aux", True, "", None, None, "use the auxiliary anti-saturation system"),
     Parameter("switch.anti_windup", True, "", None, None, "hold the integrators while the command saturates"),
+    # the FMU's answer to a host (docs/fmu.md, "A step above the bound in a strict importer")
+    Parameter("fmi.warning_status", "ok", "", None, None,
+              "status of an FMI call that completes with a warning (the first step longer than step.max, a reference "
+              "sample outside (25)): 'ok' (the warning is logged and the call returns fmi2OK: importers such as "
+              "fmusim stop at any other status), 'warning' (fmi2Warning) or 'discard' (the step is refused, "
+              "fmi2Discard; at initialisation fmi2Error)"),
 )
 
 DEFAULTS = {p.name: p.default for p in PARAMETERS}
 BY_NAME = {p.name: p for p in PARAMETERS}
-CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES, "aux.applied_torque": APPLIED_TORQUE}
+CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES, "aux.applied_torque": APPLIED_TORQUE,
+           "fmi.warning_status": WARNING_STATUSES}
 
 
 def check_value(name, value):

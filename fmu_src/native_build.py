@@ -58,6 +58,9 @@ MINGW = "x86_64-w64-mingw32-gcc"
 INSTALL_HINT = ("install a C compiler to build the native FMUs (Debian/Ubuntu: apt-get install gcc; "
                 "or set CC); the win64 binary needs MinGW-w64 (apt-get install gcc-mingw-w64-x86-64)")
 
+# the parameter that says what a call completed with a warning returns (controller/parameters.py)
+WARNING_STATUS = "fmi.warning_status"
+
 MODELS = {
     # FMU name: (its description.Structure for model_exchange = False/True, signal tables whose
     # attributes name the C fields, whether it has continuous states: then it is Model Exchange too)
@@ -166,6 +169,8 @@ def generated_sources(model_name, guid):
               "#define STATE_REFERENCES {" + ", ".join(str(i) for i in states) + "}",
               "#define LOG_CATEGORIES {" + ", ".join(_c_string(name) for name, _ in description.LOG_CATEGORIES) + "}",
               ""]
+    if WARNING_STATUS in names:  # the glue returns a warning as this parameter says (instance.c, warning_status)
+        header += [f"#define WARNING_STATUS_REFERENCE {names.index(WARNING_STATUS)} /* {WARNING_STATUS} */", ""]
     for struct, causality in (("Inputs", "input"), ("Outputs", "output"), ("Parameters", "parameter")):
         header += _struct(struct, by_causality[causality], attributes)
     header += ["extern const VariableInfo VARIABLES[N_VARIABLES];", "", "#endif", ""]

@@ -365,14 +365,19 @@ class AdapterSlave(Fmi2Slave):
         # the wrapper passes the text to the host logger as a printf format string
         self.log(str(message).replace("%", "%%"), status)
 
-    def _warn(self, messages):
+    def _warn(self, messages, refuse=False):
         """Log each of the library's ``messages`` as a warning and empty the list.
 
-        The step or start is done: native FMUs return fmi2Warning here; pythonfmu can only
-        return fmi2OK, so the log line is what the host gets."""
-        for message in messages:
-            self._log(message, Fmi2Status.warning)
+        The step or start is done: native FMUs return what the controller's fmi.warning_status
+        says; pythonfmu can only return fmi2OK, so the log line is what the host gets. With
+        ``refuse`` (fmi.warning_status = 'discard') the call is refused instead: this raises, and
+        the caller's refusal makes the step fmi2Discard (the start an error)."""
+        said = list(messages)
         messages.clear()
+        if refuse:
+            raise ValueError(f"{'; '.join(said)} (refused: fmi.warning_status = 'discard')")
+        for message in said:
+            self._log(message, Fmi2Status.warning)
 
     def _fail(self, message, state=ERROR):
         """Log ``message`` as an error and move to ``state`` (error, or stepFailed for a refused

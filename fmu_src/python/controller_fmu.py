@@ -57,10 +57,10 @@ class WMRController(AdapterSlave):
     def _start(self, model, start_time):
         model.sample(start_time, *self._inputs)
         if model.warnings:
-            self._warn(model.warnings)
+            self._warn(model.warnings, refuse=model.params["fmi.warning_status"] == "discard")
 
     def _step(self, t, h):
         model = self._model
         model.sample(t + h, *self._inputs)
         if model.warnings:
-            self._warn(model.warnings)
+            self._warn(model.warnings, refuse=model.params["fmi.warning_status"] == "discard")

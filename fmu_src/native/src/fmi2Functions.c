@@ -318,64 +318,87 @@ fmi2Status fmi2CancelStep(fmi2Component c)
     return (fmi2Status)instance_fail(c, "fmi2CancelStep", "fmi2DoStep is synchronous here: there is no step to cancel");
 }
 
-/* the status inquiries: FMI allows them after a step (complete or failed) and after fmi2Terminate */
-static Status can_inquire(Instance *in, const char *function)
+/* The status inquiries (FMI 2.0.4, section 4.2.3): FMI allows them after a step (complete or
+   failed) and after fmi2Terminate. Each kind belongs to one function: fmi2DoStepStatus to
+   fmi2GetStatus and fmi2PendingStatus to fmi2GetStringStatus (both only after fmi2Pending, which
+   these synchronous steps never return), fmi2LastSuccessfulTime to fmi2GetRealStatus and
+   fmi2Terminated to fmi2GetBooleanStatus (asked after fmi2Discard). A kind the FMU cannot answer
+   is fmi2Discard, as the standard says; a value that is no kind, or a NULL value, fmi2Error. */
+static const char *const STATUS_KINDS[] = {"fmi2DoStepStatus", "fmi2PendingStatus", "fmi2LastSuccessfulTime",
+                                           "fmi2Terminated"};
+static const char *const STATUS_FUNCTIONS[] = {"fmi2GetStatus", "fmi2GetStringStatus", "fmi2GetRealStatus",
+                                               "fmi2GetBooleanStatus"};
+
+/* STATUS_OK if ``function`` may answer kind ``s`` into ``value`` now (logged and latched if not) */
+static Status can_inquire(Instance *in, const char *function, fmi2StatusKind s, const void *value)
 {
     if (instance_refuse_if_latched(in, function) != STATUS_OK || not_co_simulation(in, function))
         return STATUS_ERROR;
     if (in->now.mode != MODE_STEPPING && in->now.mode != MODE_STEP_FAILED && in->now.mode != MODE_TERMINATED)
         return instance_fail(in, function, "only allowed after fmi2ExitInitializationMode");
+    if ((unsigned)s > (unsigned)fmi2Terminated)
+        return instance_fail(in, function, "status kind %d is not an fmi2StatusKind (fmi2DoStepStatus, "
+                             "fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated)", (int)s);
+    if (value == NULL)
+        return instance_fail(in, function, "NULL value for %s", STATUS_KINDS[s]);
     return STATUS_OK;
 }
 
-static fmi2Status no_status(fmi2Component c, const char *function)
+/* fmi2Discard, and why: the kind is another function's, or asks about an asynchronous step */
+static fmi2Status cannot_answer(Instance *in, const char *function, fmi2StatusKind s)
 {
-    Instance *in = c;
-    if (in == NULL || can_inquire(in, function) != STATUS_OK)
-        return fmi2Error;
-    instance_log(in, STATUS_DISCARD, function, "fmi2DoStep never returns fmi2Pending here: there is no "
-                 "asynchronous status to report");
+    if (strcmp(function, STATUS_FUNCTIONS[s]) != 0)
+        instance_log(in, STATUS_DISCARD, function, "%s is answered by %s, not by %s", STATUS_KINDS[s],
+                     STATUS_FUNCTIONS[s], function);
+    else
+        instance_log(in, STATUS_DISCARD, function, "%s: fmi2DoStep never returns fmi2Pending here (the steps are "
+                     "synchronous), so there is no asynchronous step to report", STATUS_KINDS[s]);
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
-    (void)s;
-    (void)value;
-    return no_status(c, "fmi2GetStatus");
+    if (c == NULL || can_inquire(c, "fmi2GetStatus", s, value) != STATUS_OK)
+        return fmi2Error;
+    return cannot_answer(c, "fmi2GetStatus", s);
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     Instance *in = c;
-    if (in != NULL && s == fmi2LastSuccessfulTime && value != NULL) {
-        if (can_inquire(in, "fmi2GetRealStatus") != STATUS_OK)
-            return fmi2Error;
-        *value = in->now.time;
-        return fmi2OK;
-    }
-    return no_status(c, "fmi2GetRealStatus");
+    if (in == NULL || can_inquire(in, "fmi2GetRealStatus", s, value) != STATUS_OK)
+        return fmi2Error;
+    if (s != fmi2LastSuccessfulTime)
+        return cannot_answer(in, "fmi2GetRealStatus", s);
+    *value = in->now.time; /* the end of the last completed step: a discarded step leaves the time */
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
-    (void)s;
-    (void)value;
-    return no_status(c, "fmi2GetIntegerStatus");
+    if (c == NULL || can_inquire(c, "fmi2GetIntegerStatus", s, value) != STATUS_OK)
+        return fmi2Error;
+    return cannot_answer(c, "fmi2GetIntegerStatus", s);
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
-    (void)s;
-    (void)value;
-    return no_status(c, "fmi2GetBooleanStatus");
+    Instance *in = c;
+    if (in == NULL || can_inquire(in, "fmi2GetBooleanStatus", s, value) != STATUS_OK)
+        return fmi2Error;
+    if (s != fmi2Terminated)
+        return cannot_answer(in, "fmi2GetBooleanStatus", s);
+    /* after a discarded step (stepFailed) the FMU cannot step on, and after fmi2Terminate it is done: it
+       asks the master to end the simulation at fmi2LastSuccessfulTime */
+    *value = in->now.mode != MODE_STEPPING;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
-    (void)s;
-    (void)value;
-    return no_status(c, "fmi2GetStringStatus");
+    if (c == NULL || can_inquire(c, "fmi2GetStringStatus", s, value) != STATUS_OK)
+        return fmi2Error;
+    return cannot_answer(c, "fmi2GetStringStatus", s);
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,

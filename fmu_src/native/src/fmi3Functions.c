@@ -627,7 +627,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
                                          self->stop_time);
     status = instance_step(in, "fmi3DoStep", t, h);
     *event_handling_needed = fmi3False;
-    *terminate = fmi3False;
+    /* after a discarded step the FMU is as before the call, at lastSuccessfulTime = t: it asks the host to
+       end the simulation there (an importer that can may still retry a shorter step) */
+    *terminate = status == STATUS_DISCARD;
     *early_return = fmi3False;
     *last_successful_time = in->now.time;
     return (fmi3Status)status;

@@ -344,6 +344,25 @@ Status instance_reset(Instance *in, const char *function)
 
 /* ------------------------------------------------------- initialisation and steps */
 
+/* What a call that completed with a warning returns: the choice of the model's parameter
+   WARNING_STATUS_REFERENCE (config.h), whose choices are in the order of the statuses (ok, warning,
+   discard); fmi2Warning / fmi3Warning for a model without it. Read from the parameters the model was
+   built with: the ones in force. */
+static Status warning_status(const Instance *in)
+{
+#ifdef WARNING_STATUS_REFERENCE
+    const VariableInfo *v = &VARIABLES[WARNING_STATUS_REFERENCE];
+    const char *choice = *(const char *const *)((const char *)&in->now.model_parameters + v->offset);
+    int k;
+    for (k = 0; v->choices[k] != NULL; k++)
+        if (strcmp(v->choices[k], choice) == 0)
+            return (Status)k;
+#else
+    (void)in;
+#endif
+    return STATUS_WARNING;
+}
+
 Status instance_setup(Instance *in, const char *function, double start_time)
 {
     if (!isfinite(start_time))
@@ -363,12 +382,15 @@ Status instance_exit_initialization(Instance *in, const char *function)
     status = model_start(in->constants, &model, in->now.start_time, &in->now.inputs, why, sizeof why);
     if (status != MODEL_OK && status != MODEL_WARNING)
         return instance_fail(in, function, "%s", why);
-    if (status == MODEL_WARNING)
+    if (status == MODEL_WARNING) {
+        if (warning_status(in) == STATUS_DISCARD) /* no discard here: the run does not start */
+            return instance_fail(in, function, "%s (refused: fmi.warning_status = 'discard')", why);
         instance_log(in, STATUS_WARNING, function, "%s", why);
+    }
     in->now.model = model;
     in->now.time = in->now.start_time;
     model_outputs(in->constants, &in->now.model, &in->outputs);
-    return status == MODEL_WARNING ? STATUS_WARNING : STATUS_OK;
+    return status == MODEL_WARNING ? warning_status(in) : STATUS_OK;
 }
 
 Status instance_step(Instance *in, const char *function, double t, double h)
@@ -390,6 +412,10 @@ Status instance_step(Instance *in, const char *function, double t, double h)
     status = model_step(in->constants, &in->now.model, t, h, &in->now.inputs, why, sizeof why);
     if (status == MODEL_ERROR)
         return instance_fail(in, function, "at t = %.17g s, h = %.17g s: %s", t, h, why);
+    if (status == MODEL_WARNING && warning_status(in) == STATUS_DISCARD) {
+        status = MODEL_DISCARD;
+        strncat(why, " (refused: fmi.warning_status = 'discard')", MESSAGE_SIZE - strlen(why) - 1);
+    }
     if (status == MODEL_DISCARD) {
         if (in->keep_state_on_discard) { /* the FMU is as before the call */
             in->now.model = before;
@@ -405,7 +431,7 @@ Status instance_step(Instance *in, const char *function, double t, double h)
     model_outputs(in->constants, &in->now.model, &in->outputs);
     if (status == MODEL_WARNING) {
         instance_log(in, STATUS_WARNING, function, "at t = %.17g s, h = %.17g s: %s", t, h, why);
-        return STATUS_WARNING;
+        return warning_status(in);
     }
     return STATUS_OK;
 }
