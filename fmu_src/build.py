@@ -35,7 +35,7 @@ import pythonfmu
 
 from wmr_ismc.controller import DEFAULTS as CONTROLLER_DEFAULTS
 
-from . import description, native_build, ssp
+from . import description, native_build, platforms, ssp
 from .archive import write_zip
 
 log = logging.getLogger(__name__)
@@ -196,8 +196,9 @@ def ssp_name(name, fmi=2):
     return name if fmi == 2 else f"{Path(name).stem}-fmi{fmi}.ssp"
 
 
-def build(out_dir="build/fmus", runtime="python", fmi=2):
-    """Build the FMUs of one runtime and FMI version and the SSPs into ``out_dir``.
+def build(out_dir="build/fmus", runtime="python", fmi=2, report=True):
+    """Build the FMUs of one runtime and FMI version and the SSPs into ``out_dir``; with ``report``, log the
+    platforms each FMU got and why any is missing (:func:`fmu_src.platforms.report`).
 
     Parameters
     ----------
@@ -231,6 +232,8 @@ def build(out_dir="build/fmus", runtime="python", fmi=2):
     paths = {key: fmus[model] for key, model in MODEL_KEYS.items()}
     for system, (name, _) in SYSTEMS.items():
         paths[SYSTEM_KEYS[system]] = build_ssp(out_dir / ssp_name(name, fmi), fmus, system)
+    if report:
+        log.info("%s", platforms.report(out_dir, fmus.values()))
     return paths
 
 
@@ -259,7 +262,11 @@ def build_runtimes(out_dir="build/fmus", runtime="all", fmi="all"):
         for version in versions:
             if name == "python" and version != 2:
                 continue  # pythonfmu 0.7 is FMI 2.0 (docs/fmu.md, "FMI 3.0")
-            built[name, version] = build(Path(out_dir) / name, runtime=name, fmi=version)
+            built[name, version] = build(Path(out_dir) / name, runtime=name, fmi=version, report=False)
+        # one report per folder, for the FMUs of every FMI version in it
+        fmus = [path for (folder, _), paths in built.items() if folder == name
+                for key, path in paths.items() if key in MODEL_KEYS]
+        log.info("%s", platforms.report(Path(out_dir) / name, fmus))
     return built
 
 

@@ -10,13 +10,14 @@ Inputs, Outputs and Parameters structs, model name, GUID, number of states, log 
 :mod:`fmu_src.description`, which also writes modelDescription.xml for both runtimes (FMI 3.0:
 :mod:`fmu_src.fmi3_description`).
 
-Each FMU carries ``binaries/linux64`` (the C compiler, ``$CC`` or cc/gcc/clang), ``binaries/win64``
-where ``x86_64-w64-mingw32-gcc`` is found (FMI 3.0: ``x86_64-linux``, ``x86_64-windows``), and
-``sources/`` (all files flat, listed in ``<SourceFiles>``; FMI 3.0: ``buildDescription.xml``), so
-a tool can compile it for another platform. The compile flags keep the arithmetic that of
-Python's: ``-ffp-contract=off`` (no fused multiply-add), no fast-math. The GUID is a hash of the
-sources and the description; the zip is written like the python runtime's (sorted entries, fixed
-times), and the compilers run on fixed relative paths, so two builds are byte-identical.
+Each FMU carries a binary for every platform a compiler is found for (:mod:`fmu_src.platforms`: the
+host's with its C compiler, the others with zig's from the ``cross`` extra, win64 also with MinGW-w64)
+and ``sources/`` (all files flat, listed in ``<SourceFiles>``; FMI 3.0: ``buildDescription.xml``), so
+a tool can compile it for yet another platform. The compile flags keep the arithmetic that of
+Python's on every platform: ``-ffp-contract=off`` (no fused multiply-add), no fast-math. The GUID is a
+hash of the sources and the description; the zip is written like the python runtime's (sorted
+entries, fixed times), and the compilers run on fixed relative paths without debug information, so
+two builds are byte-identical.
 """
 
 import hashlib
@@ -33,7 +34,7 @@ from wmr_ismc import controller
 from wmr_ismc.controller.parameters import CHOICES
 from wmr_ismc.controller.sampled import N_MEASURED
 
-from . import description, fmi3_description
+from . import description, fmi3_description, platforms
 from .archive import write_zip
 
 log = logging.getLogger(__name__)
@@ -50,13 +51,12 @@ MODEL_FILES = ("model.c", "model_state.h")
 # controller's planned join (controller/join.py's)
 LIBRARIES = {"WMRController": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h", "join.c", "join.h"),
              "WMRReference": ("trajectories.c", "trajectories.h", "bspline.c", "bspline.h"), "WMRPlant": ()}
+# the same on every platform, so that every binary does the same IEEE operations in the same order: no fused
+# multiply-add (clang, and so zig, contracts by default; aarch64 has FMA instructions), no fast-math
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
-LINUX_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden")
-# no PE timestamp, no symbol table, no image base hashed from the path: reproducible; the gcc runtime linked in, so the DLL needs only Windows' own
-WINDOWS_FLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
-MINGW = "x86_64-w64-mingw32-gcc"
+MINGW = platforms.MINGW
 INSTALL_HINT = ("install a C compiler to build the native FMUs (Debian/Ubuntu: apt-get install gcc; "
-                "or set CC); the win64 binary needs MinGW-w64 (apt-get install gcc-mingw-w64-x86-64)")
+                f"or set CC); the other platforms' binaries need {platforms.CROSS_HINT}")
 
 # the parameter that says what a call completed with a warning returns (controller/parameters.py)
 WARNING_STATUS = "fmi.warning_status"
@@ -93,14 +93,11 @@ class CompilerMissing(RuntimeError):
 
 def c_compiler():
     """The C compiler for this platform (``$CC``, else cc, gcc or clang), or None."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
+    return platforms.host_compiler()
 
 
 def available():
-    """Whether the native FMUs can be built on this machine."""
+    """Whether the native FMUs can be built on this machine (with a binary for it)."""
     return c_compiler() is not None
 
 
@@ -234,31 +231,33 @@ def _description(model_name, fmi, units):
 
 def compile_binary(sources_dir, units, output, compiler, flags, extra_flags=()):
     """Compile the translation units ``units`` in ``sources_dir`` into the shared library ``sources_dir/output``
-    (a bare file name: the linker may hash the path it is given into the binary)."""
-    command = [compiler, *CFLAGS, *flags, *extra_flags, "-I.", *units, "-o", output, "-lm"]
+    (a bare file name: the linker may hash the path it is given into the binary); ``compiler`` is a path or
+    a command (a tuple: ``python -m ziglang cc -target ...``)."""
+    command = [*(compiler if isinstance(compiler, tuple) else (compiler,)), *CFLAGS, *flags, *extra_flags, "-I.",
+               *units, "-o", output, "-lm"]
     result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed in {sources_dir}:\n{result.stderr.strip()}")
     if result.stderr.strip():
-        log.warning("%s: %s", Path(compiler).name, result.stderr.strip())
+        log.warning("%s: %s", " ".join(command[:len(compiler)] if isinstance(compiler, tuple) else [compiler]),
+                    result.stderr.strip())
     return Path(sources_dir) / output
 
 
 def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
     """Build the native ``model_name`` FMU of FMI version ``fmi`` into ``out_dir``; returns its path
-    (:func:`fmu_name`).
+    (:func:`fmu_name`). It carries a binary for every platform of :data:`platforms.PLATFORMS` a compiler is
+    found for (:func:`platforms.toolchains`).
 
-    ``extra_cflags`` are added to the linux64 compile (e.g. sanitizers for the tests; such a test
-    build has no win64 binary);
-    ``model_dir`` replaces ``fmu_src/native/<model_name>/`` (model.c and model_state.h).
+    ``extra_cflags`` (e.g. sanitizers) and ``model_dir`` (replacing ``fmu_src/native/<model_name>/``:
+    model.c and model_state.h) make a test build: the host's binary only, with these flags.
 
     Raises
     ------
     CompilerMissing
-        If there is no C compiler.
+        If there is no C compiler for this machine.
     """
-    compiler = c_compiler()
-    if compiler is None:
+    if c_compiler() is None or platforms.host_tuple() is None:
         raise CompilerMissing(f"no C compiler found: {INSTALL_HINT}")
     if fmi not in FMI_VERSIONS:
         raise ValueError(f"FMI version {fmi!r}: the native FMUs are built for {', '.join(map(str, FMI_VERSIONS))}")
@@ -276,28 +275,36 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
 
     entries = {"modelDescription.xml": xml(guid)}
     entries.update({f"sources/{name}": data for name, data in sources.items()})
-    platforms = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}[fmi]
+    test_build = bool(extra_cflags) or model_dir is not None
+    found = platforms.toolchains()
     with tempfile.TemporaryDirectory(prefix="wmr_native_") as tmp:
         work = Path(tmp) / "sources"
         work.mkdir()
         for name, data in sources.items():
             (work / name).write_bytes(data)
-        binaries = {f"binaries/{platforms[0]}/{model_name}.so": (f"{model_name}.so", compiler, LINUX_FLAGS, extra_cflags)}
-        mingw = shutil.which(MINGW)
-        if extra_cflags:
-            pass  # a test build (sanitizers): linux only
-        elif mingw is not None:
-            binaries[f"binaries/{platforms[1]}/{model_name}.dll"] = (f"{model_name}.dll", mingw, WINDOWS_FLAGS, ())
-        else:
-            log.warning("%s not found: %s has no win64 binary (apt-get install gcc-mingw-w64-x86-64)",
-                        MINGW, fmu_name(model_name, fmi))
-        # the compilers are separate processes writing separate files: run them at once
+        binaries = {}
+        for platform in platforms.PLATFORMS:
+            toolchain = found[platform.fmi3]
+            if isinstance(toolchain, str) or (test_build and platform.fmi3 != platforms.host_tuple()):
+                continue
+            library = f"{model_name}{platform.extension}"
+            binaries[f"binaries/{platforms.folder(platform, fmi)}/{library}"] = (
+                library, toolchain.command, toolchain.flags, extra_cflags)
+        # each compiler writes its own folder (the same file name for several platforms), all at once
         with ThreadPoolExecutor(len(binaries)) as pool:
-            built = {entry: pool.submit(compile_binary, work, units, *how) for entry, how in binaries.items()}
-            entries.update({entry: future.result().read_bytes() for entry, future in built.items()})
+            built = {entry: pool.submit(_compile_apart, work, entry, units, *how) for entry, how in binaries.items()}
+            entries.update({entry: future.result() for entry, future in built.items()})
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / fmu_name(model_name, fmi)
     write_zip(path, entries)
     log.info("wrote %s (native, FMI %d.0, guid %s)", path, fmi, guid)
     return path
+
+
+def _compile_apart(work, entry, units, library, compiler, flags, extra_flags):
+    """The bytes of one platform's ``library``, compiled in a copy of the sources named after its entry (the
+    compilers run at once and their outputs share a name)."""
+    apart = work.parent / entry.split("/")[1]
+    shutil.copytree(work, apart)
+    return compile_binary(apart, units, library, compiler, flags, extra_flags).read_bytes()

@@ -10,6 +10,17 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* the binaries/ folders of the platform the host is compiled for (a cross-compiled host loads its own
+   platform's binaries): FMI 3.0's platform tuple, and FMI 2.0's name, the standard's linux64 for x86_64
+   and FMI 2.0.4's platform tuple for the others */
+#if defined(__aarch64__)
+#define HOST_FMI3_FOLDER "aarch64-linux"
+#define HOST_FMI2_FOLDER "aarch64-linux"
+#else
+#define HOST_FMI3_FOLDER "x86_64-linux"
+#define HOST_FMI2_FOLDER "linux64"
+#endif
+
 static void *symbol_of(void *library, const char *name)
 {
     void *p = dlsym(library, name);

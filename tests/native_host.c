@@ -1,6 +1,7 @@
 /* A plain C FMI 2.0 host: no Python in the process. It loads the native WMRController and
    WMRPlant binaries with dlopen, wires them by name as the Python master does (Gauss-Seidel,
-   plant first), co-simulates and prints the plant's final pose with 17 digits.
+   plant first), co-simulates and prints the plant's final pose and the controller's last torques
+   (right, left) with 17 digits.
 
    usage: native_host CONTROLLER_DIR PLANT_DIR STOP STEP [controller|plant NAME=VALUE]...
    where a *_DIR is an extracted FMU; the GUID is read from its modelDescription.xml. */
@@ -77,7 +78,7 @@ static void load(Fmu *f, const char *dir, const char *model, fmi2CallbackFunctio
     }
     fclose(file);
     f->xml[n] = '\0';
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
+    snprintf(path, sizeof path, "%s/binaries/" HOST_FMI2_FOLDER "/%s.so", dir, model);
     if ((f->library = dlopen(path, RTLD_NOW | RTLD_LOCAL)) == NULL) {
         fprintf(stderr, "dlopen %s: %s\n", path, dlerror());
         exit(2);
@@ -183,7 +184,8 @@ int main(int argc, char **argv)
         check(ctrl.do_step(ctrl.c, t, h, fmi2True), "controller step");
     }
     check(plant.get_real(plant.c, pose, 3, q), "get pose");
-    printf("%.17g %.17g %.17g\n", q[0], q[1], q[2]);
+    check(ctrl.get_real(ctrl.c, from_ctrl, 2, u), "get tau");
+    printf("%.17g %.17g %.17g %.17g %.17g\n", q[0], q[1], q[2], u[0], u[1]);
     plant.terminate(plant.c);
     ctrl.terminate(ctrl.c);
     plant.free_instance(plant.c);

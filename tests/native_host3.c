@@ -94,7 +94,7 @@ static void load(Fmu *f, const char *dir, const char *model, int model_exchange)
     }
     fclose(file);
     f->xml[n] = '\0';
-    snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", dir, model);
+    snprintf(path, sizeof path, "%s/binaries/" HOST_FMI3_FOLDER "/%s.so", dir, model);
     if ((f->library = dlopen(path, RTLD_NOW | RTLD_LOCAL)) == NULL) {
         fprintf(stderr, "dlopen %s: %s\n", path, dlerror());
         exit(2);

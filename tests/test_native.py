@@ -191,7 +191,7 @@ def test_plain_c_host_reproduces_the_python_master(start, native_fmu_paths, nati
                              repr(scenario.stop_time), repr(scenario.step), *args],
                             capture_output=True, text=True, env=env, timeout=120)
     assert result.returncode == 0, result.stderr
-    pose = [float(x) for x in result.stdout.split()]
+    pose = [float(x) for x in result.stdout.split()[:3]]  # then the last torques
     rows = _rows(lambda cb: master.run(scenario, fmus={k: native_fmu_paths[k] for k in ("controller", "plant")},
                                        on_row=cb))
     python_pose = rows[-1, 1:4]
