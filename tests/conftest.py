@@ -94,3 +94,19 @@ def native_fmi3_paths(fmu_root, native_fmu_paths):
     from wmr_ismc.fmu_src.build import build
 
     return built_once(fmu_root / "native", lambda folder: build(folder, runtime="native", fmi=3), "fmi3")
+
+
+# the runs in the FMI standard's own importers (tests/importers.py): CI shows how many ran and how many skipped
+IMPORTER_TESTS = ("test_compliance_checker.py", "test_fmusim.py")
+
+
+def pytest_terminal_summary(terminalreporter):
+    outcomes = {}
+    for outcome in ("passed", "failed", "skipped"):
+        for report in terminalreporter.stats.get(outcome, []):
+            if any(name in getattr(report, "nodeid", "") for name in IMPORTER_TESTS):
+                outcomes.setdefault(report.nodeid, outcome)
+    if outcomes:
+        counts = {outcome: list(outcomes.values()).count(outcome) for outcome in ("passed", "failed", "skipped")}
+        terminalreporter.write_line(f"importer runs (FMU Compliance Checker, fmusim): {counts['passed']} passed, "
+                                    f"{counts['failed']} failed, {counts['skipped']} skipped")

@@ -116,6 +116,10 @@ def _release_at_exit(release):
         release()
 
 
+class WarningRefused(ValueError):
+    """A call that completed with a warning, refused as fmi.warning_status = 'discard' asks."""
+
+
 class AdapterSlave(Fmi2Slave):
     """A slave whose variables come from a library's parameter and signal tables.
 
@@ -135,6 +139,9 @@ class AdapterSlave(Fmi2Slave):
     parameter_table = ()
     input_table = ()
     input_starts = ()
+    # what the library raises for a step it cannot take but that is no error (the native FMUs' fmi2Discard):
+    # logged at discard level, the step fmi2Discard, as for any refused step
+    discards = ()
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -375,14 +382,14 @@ class AdapterSlave(Fmi2Slave):
         said = list(messages)
         messages.clear()
         if refuse:
-            raise ValueError(f"{'; '.join(said)} (refused: fmi.warning_status = 'discard')")
+            raise WarningRefused(f"{'; '.join(said)} (refused: fmi.warning_status = 'discard')")
         for message in said:
             self._log(message, Fmi2Status.warning)
 
-    def _fail(self, message, state=ERROR):
-        """Log ``message`` as an error and move to ``state`` (error, or stepFailed for a refused
-        step); the first such message is kept as the reason. Returns False for do_step."""
-        self._log(message, Fmi2Status.error)
+    def _fail(self, message, state=ERROR, status=Fmi2Status.error):
+        """Log ``message`` as an error (or ``status``) and move to ``state`` (error, or stepFailed for a
+        refused step); the first such message is kept as the reason. Returns False for do_step."""
+        self._log(message, status)
         if self._error is None:
             self._error = str(message)
         self._state = state
@@ -442,7 +449,8 @@ class AdapterSlave(Fmi2Slave):
             return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
                               f"the time of this FMU, {self._time!r} s", STEP_FAILED)
         except Exception as error:
-            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}", STEP_FAILED)
+            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}", STEP_FAILED,
+                              Fmi2Status.discard if isinstance(error, self.discards) else Fmi2Status.error)
 
     # -- FMU state -----------------------------------------------------------------------------
 

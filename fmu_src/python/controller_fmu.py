@@ -17,8 +17,9 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 
 from . import INPUTS, OUTPUTS, make_controller
-from ._slave_base import AdapterSlave
+from ._slave_base import AdapterSlave, WarningRefused
 from .parameters import PARAMETERS, check_value
+from .step_bound import Diverged
 
 
 class WMRController(AdapterSlave):
@@ -31,6 +32,7 @@ class WMRController(AdapterSlave):
     input_starts = tuple(s.start for s in INPUTS)
     check_parameter = staticmethod(check_value)
     output_getter = staticmethod(attrgetter)
+    discards = (Diverged, WarningRefused)
 
     def _register_outputs(self):
         self._output_keys = {}  # valueReference -> attribute of a Real output, for the fast fmi2GetReal
