@@ -30,7 +30,7 @@ class RawFmu:
         self.messages = []
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda env, _, status, category, message: self.messages.append((status, category.decode(),
+            lambda env, _, status, category, message: self.messages.append((status, (category or b"").decode(),
                                                                             message.decode())))
         addLoggerProxy(ctypes.byref(self.callbacks))
         resources = (Path(unzipped) / "resources").as_uri().encode()

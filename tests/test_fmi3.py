@@ -432,6 +432,8 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
     fmu = native_build.build_fmu("WMRController", tmp_path / "out", model_dir=model_dir, fmi=fmi)
     unzipped = extract(str(fmu), unzipdir=str(tmp_path / "x"))
     md = read_model_description(str(fmu))
+    # fmi2Warning / fmi3Warning where fmi.warning_status asks for it (its default 'ok' returns OK)
+    warning_status = next(v.valueReference for v in md.modelVariables if v.name == "fmi.warning_status")
     said = []
     if fmi == 2:
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
@@ -443,6 +445,7 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
         addLoggerProxy(ctypes.byref(callbacks))
         c = slave._functions["fmi2Instantiate"](b"w", 1, md.guid.encode(), b"", ctypes.byref(callbacks), 0, 1)
         fn = slave._functions
+        assert fn["fmi2SetString"](c, (ctypes.c_uint * 1)(warning_status), 1, (ctypes.c_char_p * 1)(b"warning")) == 0
         assert fn["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0) == 0 and fn["fmi2EnterInitializationMode"](c) == 0
         statuses = [fn["fmi2ExitInitializationMode"](c), fn["fmi2DoStep"](c, 0.0, 1e-3, 1)]
         fn["fmi2FreeInstance"](c)
@@ -453,6 +456,7 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
         fn = slave._functions
         c = fn["fmi3InstantiateCoSimulation"](b"w", md.guid.encode(), b"", False, True, False, False, None, 0, None,
                                               logger, fmi3IntermediateUpdateCallback())
+        assert fn["fmi3SetString"](c, (ctypes.c_uint * 1)(warning_status), 1, (ctypes.c_char_p * 1)(b"warning"), 1) == 0
         assert fn["fmi3EnterInitializationMode"](c, False, 0.0, 0.0, False, 0.0) == 0
         statuses = [fn["fmi3ExitInitializationMode"](c),
                     fn["fmi3DoStep"](c, 0.0, 1e-3, True, *(ctypes.byref(ctypes.c_bool()),) * 3,

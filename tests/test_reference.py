@@ -138,7 +138,8 @@ def test_excursions_are_one_warning_each_and_bad_reference_inputs_are_refused(pa
     native = "native" in str(paths["controller"])
     # a reference that stops twice (v_d = 0 breaks (25.2)): one warning per excursion, not per sample
     ctrl = Instance(paths["controller"], tmp_path)
-    ctrl.set({"trajectory.kind": "input", "pose.x": 2.0, **dict(zip(DESIRED, _circle_sample(0.0)))})
+    ctrl.set({"trajectory.kind": "input", "fmi.warning_status": "warning", "pose.x": 2.0,
+              **dict(zip(DESIRED, _circle_sample(0.0)))})
     assert ctrl.init() == OK
     statuses = []
     for k in range(40):

@@ -172,7 +172,7 @@ def test_the_fmu_warns_once_beyond_the_bound_and_never_below_it(fmus, runtime):
     below = Controller(fmus, runtime, p)
     assert [below.step(k * 0.9 * bound, 0.9 * bound) for k in range(20)] == [OK] * 20 and below.logged(WARNING) == []
     below.free()
-    beyond = Controller(fmus, runtime, p)
+    beyond = Controller(fmus, runtime, {**p, "fmi.warning_status": "warning"})  # the default 'ok' returns fmi2OK
     h = 1.3 * bound
     statuses = [beyond.step(k * h, h) for k in range(20)]
     # pythonfmu 0.7 cannot return fmi2Warning: its strongest is the logged warning with fmi2OK
@@ -192,7 +192,7 @@ def test_bad_steps_are_refused_and_a_huge_one_is_a_warning(fmus, runtime):
         assert ctrl.step(0.0, h) == (ERROR if runtime == "native" else DISCARD)
         assert any("communicationStepSize" in m and "positive and finite" in m for _, _, m in ctrl.messages)
         ctrl.free()
-    ctrl = Controller(fmus, runtime, p)  # 1e9 s: the integrators hold (saturated at t = 0), nothing diverges
+    ctrl = Controller(fmus, runtime, {**p, "fmi.warning_status": "warning"})  # 1e9 s: the integrators hold
     assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK) and len(ctrl.logged(WARNING)) == 1
     ctrl.free()
 

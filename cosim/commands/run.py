@@ -193,7 +193,10 @@ def register(subparsers):
                    help="ordering of the fmpy engine (default gauss-seidel: plant, then controller)")
     p.add_argument("--reference", choices=REFERENCES, default="internal",
                    help="internal: the controller's own trajectory (WMRSystem.ssp, default); fmu: WMRReference.fmu "
-                        "generates it into the controller's inputs (WMRReferenceSystem.ssp: three FMUs)")
+                        "generates it into the controller's inputs (WMRReferenceSystem.ssp: three FMUs). A reference "
+                        "from inputs has no future, so the controller plans no join or lead from its start: where "
+                        "internal plans one, the runs differ (line 0.23 m, own-path 0.38 m, figure-eight 0.67 m; "
+                        "equal where the start is on the path: paper-circle, unit-circle)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     p.add_argument("--no-plot", dest="plot", action="store_false", help="do not write the PNG figures")
     p.add_argument("--out", help="output folder (default results/<scenario>)")
