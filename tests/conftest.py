@@ -1,11 +1,14 @@
-"""Shared fixtures."""
+"""Shared fixtures; the helper modules of tests/helpers/ are importable by name from every test folder."""
 
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "helpers"))
 
 try:
     import fcntl  # the xdist workers share their builds under a file lock (POSIX)
@@ -96,7 +99,7 @@ def native_fmi3_paths(fmu_root, native_fmu_paths):
     return built_once(fmu_root / "native", lambda folder: build(folder, runtime="native", fmi=3), "fmi3")
 
 
-# the runs in the FMI standard's own importers (tests/importers.py): CI shows how many ran and how many skipped
+# the runs in the FMI standard's own importers (tests/helpers/importers.py): CI shows how many ran and how many skipped
 IMPORTER_TESTS = ("test_compliance_checker.py", "test_fmusim.py")
 
 

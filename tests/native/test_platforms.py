@@ -24,9 +24,9 @@ from fmpy import extract
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.fmu_src import build, native_build, platforms
 
-from test_native import host_arguments
+from c_hosts import host_arguments
+from locations import HELPERS
 
-HERE = Path(__file__).resolve().parent
 MODELS = {"controller": "WMRController", "plant": "WMRPlant", "reference": "WMRReference"}
 QEMU = "qemu-aarch64"
 SYSROOT = Path("/usr/aarch64-linux-gnu")  # Debian's libc6-arm64-cross: the aarch64 glibc qemu-user loads
@@ -147,7 +147,7 @@ def test_without_a_cross_compiler_the_reason_names_what_installs_one(monkeypatch
 
 def _hosts(tmp_path, source, libraries):
     """The plain C host ``source`` compiled for this machine and for aarch64 (same flags)."""
-    flags = ["-std=c99", "-O2", "-ffp-contract=off", f"-I{native_build.NATIVE / 'include'}", str(HERE / source)]
+    flags = ["-std=c99", "-O2", "-ffp-contract=off", f"-I{native_build.NATIVE / 'include'}", str(HELPERS / source)]
     x86 = tmp_path / f"{source}.x86_64"
     arm = tmp_path / f"{source}.aarch64"
     subprocess.run([native_build.c_compiler(), *flags, "-o", str(x86), *libraries], check=True)
