@@ -35,16 +35,6 @@ static void emit(const Instance *in, Status status, const char *category, const 
 
 #define ME(in) ((in)->interface == INTERFACE_MODEL_EXCHANGE)
 
-/* a co-simulation function called on a model-exchange instance: refused */
-static int not_co_simulation(Instance *in, const char *function)
-{
-    if (!ME(in))
-        return 0;
-    instance_fail(in, function, "a co-simulation function: this instance was made for model exchange "
-                  "(fmuType = fmi2ModelExchange)");
-    return 1;
-}
-
 /* -------------------------------------------------------------------- life cycle */
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -94,25 +84,16 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, f
     (void)tolerance;
     (void)stop_time_defined;
     (void)stop_time;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi2SetupExperiment", CALL_SETUP_EXPERIMENT))
         return fmi2Error;
-    if (instance_refuse_if_latched(in, "fmi2SetupExperiment") != STATUS_OK)
-        return fmi2Error;
-    if (in->now.mode != MODE_INSTANTIATED)
-        return (fmi2Status)instance_fail(in, "fmi2SetupExperiment", "only allowed after fmi2Instantiate or fmi2Reset");
     return (fmi2Status)instance_setup(in, "fmi2SetupExperiment", start_time);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     Instance *in = c;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi2EnterInitializationMode", CALL_ENTER_INITIALIZATION))
         return fmi2Error;
-    if (instance_refuse_if_latched(in, "fmi2EnterInitializationMode") != STATUS_OK)
-        return fmi2Error;
-    if (in->now.mode != MODE_INSTANTIATED)
-        return (fmi2Status)instance_fail(in, "fmi2EnterInitializationMode",
-                                         "only allowed once, after fmi2Instantiate or fmi2Reset");
     in->now.mode = MODE_INITIALIZATION;
     return fmi2OK;
 }
@@ -121,13 +102,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     Instance *in = c;
     Status status;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi2ExitInitializationMode", CALL_EXIT_INITIALIZATION))
         return fmi2Error;
-    if (instance_refuse_if_latched(in, "fmi2ExitInitializationMode") != STATUS_OK)
-        return fmi2Error;
-    if (in->now.mode != MODE_INITIALIZATION)
-        return (fmi2Status)instance_fail(in, "fmi2ExitInitializationMode", "only allowed in initialisation mode "
-                                         "(after fmi2EnterInitializationMode; use fmi2Reset to start again)");
     status = instance_exit_initialization(in, "fmi2ExitInitializationMode");
     if (status >= STATUS_DISCARD)
         return (fmi2Status)status;
@@ -139,13 +115,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     Instance *in = c;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi2Terminate", CALL_TERMINATE))
         return fmi2Error;
-    if (instance_refuse_if_latched(in, "fmi2Terminate") != STATUS_OK)
-        return fmi2Error;
-    if (ME(in) ? in->now.mode != MODE_EVENT && in->now.mode != MODE_CONTINUOUS
-               : in->now.mode != MODE_STEPPING && in->now.mode != MODE_STEP_FAILED)
-        return (fmi2Status)instance_fail(in, "fmi2Terminate", "only allowed after initialisation, once");
     in->now.mode = MODE_TERMINATED;
     return fmi2OK;
 }
@@ -159,137 +130,47 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 /* ------------------------------------------------------------------ get and set */
 
-static Status can_get(Instance *in, const char *function, size_t n, const void *vr, const void *value)
-{
-    if (instance_arrays(in, function, n, vr, value) != STATUS_OK)
-        return STATUS_ERROR;
-    if (in->now.mode == MODE_INSTANTIATED && !in->now.error) /* after an error: values for debugging */
-        return instance_fail(in, function, "not allowed before fmi2EnterInitializationMode");
-    instance_initial_outputs(in);
-    return STATUS_OK;
-}
+static ModelBoolean get_boolean(Instance *in, const VariableInfo *v) { return instance_get_boolean(in, v); }
 
-static Status begin_set(Instance *in, const char *function, size_t n, const void *vr, const void *value)
-{
-    if (instance_refuse_if_latched(in, function) != STATUS_OK)
-        return STATUS_ERROR;
-    if (in->now.mode == MODE_TERMINATED || in->now.mode == MODE_STEP_FAILED)
-        return instance_fail(in, function, "not allowed %s", in->now.mode == MODE_TERMINATED ? "after fmi2Terminate"
-                             : "after a discarded step (fmi2Reset, or fmi2SetFMUstate with an earlier state)");
-    if (in->now.mode == MODE_CONTINUOUS && strcmp(function, "fmi2SetReal") != 0)
-        return instance_fail(in, function, "not allowed in continuous-time mode (only inputs and states are "
-                             "set there; use fmi2EnterEventMode)");
-    return instance_arrays(in, function, n, vr, value);
-}
-
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || can_get(in, "fmi2GetReal", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2GetReal", vr[i], TYPE_REAL);
-        if (v == NULL)
-            return fmi2Error;
-        value[i] = instance_get_real(in, v);
+/* fmi2Get{NAME} and fmi2Set{NAME} of the variables of type TYPE: the loops of instance.h; CALL the setter's
+   row of the state machine (only Real inputs may be set in continuous-time mode) */
+#define ACCESSORS(NAME, TYPE, CTYPE, READ, WRITE, CALL)                                                     \
+    fmi2Status fmi2Get##NAME(fmi2Component c, const fmi2ValueReference vr[], size_t n, CTYPE value[])       \
+    {                                                                                                      \
+        Instance *in = c;                                                                                  \
+        if (in == NULL || instance_begin_get(in, "fmi2Get" #NAME, n, vr, value) != STATUS_OK)               \
+            return fmi2Error;                                                                              \
+        INSTANCE_GET_VALUES(in, "fmi2Get" #NAME, TYPE, vr, n, value, READ, fmi2Error);                    \
+        return fmi2OK;                                                                                     \
+    }                                                                                                      \
+    fmi2Status fmi2Set##NAME(fmi2Component c, const fmi2ValueReference vr[], size_t n, const CTYPE value[]) \
+    {                                                                                                      \
+        Instance *in = c;                                                                                  \
+        if (in == NULL || instance_begin_set(in, "fmi2Set" #NAME, CALL, n, vr, value) != STATUS_OK)         \
+            return fmi2Error;                                                                              \
+        INSTANCE_SET_VALUES(in, "fmi2Set" #NAME, TYPE, vr, n, value, WRITE, fmi2Error);                   \
+        instance_refresh(in);                                                                              \
+        return fmi2OK;                                                                                     \
     }
-    return fmi2OK;
-}
 
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || can_get(in, "fmi2GetBoolean", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2GetBoolean", vr[i], TYPE_BOOLEAN);
-        if (v == NULL)
-            return fmi2Error;
-        value[i] = instance_get_boolean(in, v);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || can_get(in, "fmi2GetString", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2GetString", vr[i], TYPE_STRING);
-        if (v == NULL)
-            return fmi2Error;
-        value[i] = instance_get_string(in, v);
-    }
-    return fmi2OK;
-}
+ACCESSORS(Real, TYPE_REAL, fmi2Real, instance_get_real, instance_set_real, CALL_SET_CONTINUOUS)
+ACCESSORS(Boolean, TYPE_BOOLEAN, fmi2Boolean, get_boolean, instance_set_boolean, CALL_SET_DISCRETE)
+ACCESSORS(String, TYPE_STRING, fmi2String, instance_get_string, instance_set_string, CALL_SET_DISCRETE)
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
 {
     Instance *in = c;
-    if (in == NULL || can_get(in, "fmi2GetInteger", n, vr, value) != STATUS_OK)
+    if (in == NULL || instance_begin_get(in, "fmi2GetInteger", n, vr, value) != STATUS_OK)
         return fmi2Error;
-    if (n > 0)
-        return (fmi2Status)instance_fail(in, "fmi2GetInteger", "valueReference %u: %s has no Integer variables",
-                                         (unsigned)vr[0], MODEL_NAME);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || begin_set(in, "fmi2SetReal", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2SetReal", vr[i], TYPE_REAL);
-        if (v == NULL || instance_set_real(in, "fmi2SetReal", v, value[i]) != STATUS_OK)
-            return fmi2Error;
-    }
-    instance_refresh(in);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || begin_set(in, "fmi2SetBoolean", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2SetBoolean", vr[i], TYPE_BOOLEAN);
-        if (v == NULL || instance_set_boolean(in, "fmi2SetBoolean", v, value[i] != fmi2False) != STATUS_OK)
-            return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[])
-{
-    Instance *in = c;
-    size_t i;
-    if (in == NULL || begin_set(in, "fmi2SetString", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi2SetString", vr[i], TYPE_STRING);
-        if (v == NULL || instance_set_string(in, "fmi2SetString", v, value[i]) != STATUS_OK)
-            return fmi2Error;
-    }
-    return fmi2OK;
+    return (fmi2Status)instance_none_of(in, "fmi2GetInteger", "Integer", n, vr, value);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
 {
     Instance *in = c;
-    if (in == NULL || begin_set(in, "fmi2SetInteger", n, vr, value) != STATUS_OK)
+    if (in == NULL || instance_begin_set(in, "fmi2SetInteger", CALL_SET_DISCRETE, n, vr, value) != STATUS_OK)
         return fmi2Error;
-    if (n > 0)
-        return (fmi2Status)instance_fail(in, "fmi2SetInteger", "valueReference %u: %s has no Integer variables",
-                                         (unsigned)vr[0], MODEL_NAME);
-    return fmi2OK;
+    return (fmi2Status)instance_none_of(in, "fmi2SetInteger", "Integer", n, vr, value);
 }
 
 /* ------------------------------------------------------------------------- steps */
@@ -298,16 +179,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
 {
     Instance *in = c;
     (void)no_set_prior;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi2DoStep", CALL_DO_STEP))
         return fmi2Error;
-    if (in->now.error || in->now.mode != MODE_STEPPING) {
-        if (instance_refuse_if_latched(in, "fmi2DoStep") != STATUS_OK || not_co_simulation(in, "fmi2DoStep"))
-            return fmi2Error;
-        return (fmi2Status)instance_fail(in, "fmi2DoStep", in->now.mode == MODE_TERMINATED
-                                         ? "not allowed after fmi2Terminate" : in->now.mode == MODE_STEP_FAILED
-                                         ? "not allowed after a discarded step (fmi2Reset, or fmi2SetFMUstate with "
-                                         "an earlier state)" : "not allowed before fmi2ExitInitializationMode");
-    }
     return (fmi2Status)instance_step(in, "fmi2DoStep", t, h);
 }
 
@@ -332,10 +205,8 @@ static const char *const STATUS_FUNCTIONS[] = {"fmi2GetStatus", "fmi2GetStringSt
 /* STATUS_OK if ``function`` may answer kind ``s`` into ``value`` now (logged and latched if not) */
 static Status can_inquire(Instance *in, const char *function, fmi2StatusKind s, const void *value)
 {
-    if (instance_refuse_if_latched(in, function) != STATUS_OK || not_co_simulation(in, function))
+    if (!instance_allowed(in, function, CALL_STATUS))
         return STATUS_ERROR;
-    if (in->now.mode != MODE_STEPPING && in->now.mode != MODE_STEP_FAILED && in->now.mode != MODE_TERMINATED)
-        return instance_fail(in, function, "only allowed after fmi2ExitInitializationMode");
     if ((unsigned)s > (unsigned)fmi2Terminated)
         return instance_fail(in, function, "status kind %d is not an fmi2StatusKind (fmi2DoStepStatus, "
                              "fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated)", (int)s);
@@ -401,6 +272,14 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     return cannot_answer(c, "fmi2GetStringStatus", s);
 }
 
+/* a call these FMUs do not provide: refused where the state machine forbids it, else for what it is */
+static fmi2Status not_provided(fmi2Component c, const char *function, Call call, const char *why)
+{
+    if (c == NULL || !instance_allowed(c, function, call))
+        return fmi2Error;
+    return (fmi2Status)instance_fail(c, function, "%s", why);
+}
+
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
@@ -408,10 +287,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     (void)n;
     (void)order;
     (void)value;
-    if (c == NULL)
-        return fmi2Error;
-    return (fmi2Status)instance_fail(c, "fmi2SetRealInputDerivatives",
-                                     "canInterpolateInputs is false: inputs are held over a step");
+    return not_provided(c, "fmi2SetRealInputDerivatives", CALL_INPUT_DERIVATIVES,
+                        "canInterpolateInputs is false: inputs are held over a step");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -421,9 +298,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)n;
     (void)order;
     (void)value;
-    if (c == NULL)
-        return fmi2Error;
-    return (fmi2Status)instance_fail(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+    return not_provided(c, "fmi2GetRealOutputDerivatives", CALL_OUTPUT_DERIVATIVES, "maxOutputDerivativeOrder is 0");
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,
@@ -436,9 +311,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     (void)n_known;
     (void)dv_known;
     (void)dv_unknown;
-    if (c == NULL)
-        return fmi2Error;
-    return (fmi2Status)instance_fail(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    return not_provided(c, "fmi2GetDirectionalDerivative", CALL_DIRECTIONAL_DERIVATIVE,
+                        "providesDirectionalDerivative is false");
 }
 
 /* ------------------------------------------------------------------------ FMU state */
@@ -488,41 +362,10 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
 
 /* ------------------------------------------------------------------ Model Exchange */
 
-/* a model-exchange function called on a co-simulation instance, or on an FMU without states */
-static int not_model_exchange(Instance *in, const char *function)
-{
-    if (ME(in))
-        return 0;
-    if (N_STATES > 0)
-        instance_fail(in, function, "a model-exchange function: this instance was made for co-simulation "
-                      "(fmuType = fmi2CoSimulation)");
-    else
-        instance_fail(in, function, "%s is a co-simulation FMU: Model Exchange functions are not provided",
-                      MODEL_NAME);
-    return 1;
-}
-
-/* the mode a model-exchange call needs; ``allowed`` is a mask of (1 << mode), the error latch
-   counts as its own state (the getters of states and derivatives are allowed there) */
-static Status me_call(Instance *in, const char *function, unsigned allowed, int allowed_in_error, const char *where)
-{
-    if (not_model_exchange(in, function))
-        return STATUS_ERROR;
-    if (in->now.error && !allowed_in_error)
-        return instance_refuse_if_latched(in, function);
-    if (!in->now.error && !(allowed & 1u << in->now.mode))
-        return instance_fail(in, function, "only allowed %s", where);
-    return STATUS_OK;
-}
-
-#define EVALUATED (1u << MODE_INITIALIZATION | 1u << MODE_EVENT | 1u << MODE_CONTINUOUS | 1u << MODE_TERMINATED)
-#define EVALUATED_WHERE "after fmi2EnterInitializationMode"
-
 fmi2Status fmi2EnterEventMode(fmi2Component c)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2EnterEventMode", 1u << MODE_EVENT | 1u << MODE_CONTINUOUS, 0,
-                              "in event or continuous-time mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2EnterEventMode", CALL_ENTER_EVENT_MODE))
         return fmi2Error;
     in->now.mode = MODE_EVENT;
     return fmi2OK;
@@ -531,7 +374,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component c)
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2NewDiscreteStates", 1u << MODE_EVENT, 0, "in event mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2NewDiscreteStates", CALL_UPDATE_DISCRETE_STATES))
         return fmi2Error;
     if (info == NULL)
         return (fmi2Status)instance_fail(in, "fmi2NewDiscreteStates", "NULL eventInfo");
@@ -548,7 +391,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2EnterContinuousTimeMode", 1u << MODE_EVENT, 0, "in event mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2EnterContinuousTimeMode", CALL_ENTER_CONTINUOUS_TIME_MODE))
         return fmi2Error;
     in->now.mode = MODE_CONTINUOUS;
     return fmi2OK;
@@ -559,8 +402,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_set_prior
 {
     Instance *in = c;
     (void)no_set_prior;
-    if (in == NULL || me_call(in, "fmi2CompletedIntegratorStep", 1u << MODE_CONTINUOUS, 0,
-                              "in continuous-time mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2CompletedIntegratorStep", CALL_COMPLETED_INTEGRATOR_STEP))
         return fmi2Error;
     if (enter_event == NULL || terminate == NULL)
         return (fmi2Status)instance_fail(in, "fmi2CompletedIntegratorStep", "NULL enterEventMode or terminateSimulation");
@@ -573,7 +415,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_set_prior
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2SetTime", 1u << MODE_CONTINUOUS, 0, "in continuous-time mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2SetTime", CALL_SET_TIME))
         return fmi2Error;
     return (fmi2Status)instance_set_time(in, "fmi2SetTime", time);
 }
@@ -581,8 +423,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2SetContinuousStates", 1u << MODE_CONTINUOUS, 0,
-                              "in continuous-time mode") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2SetContinuousStates", CALL_SET_STATES))
         return fmi2Error;
     return (fmi2Status)instance_set_states(in, "fmi2SetContinuousStates", x, n);
 }
@@ -590,7 +431,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t n)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2GetDerivatives", EVALUATED, 1, EVALUATED_WHERE) != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2GetDerivatives", CALL_GET_EVALUATED))
         return fmi2Error;
     return (fmi2Status)instance_get_derivatives(in, "fmi2GetDerivatives", derivatives, n);
 }
@@ -598,7 +439,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t n)
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2GetContinuousStates", EVALUATED, 1, EVALUATED_WHERE) != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2GetContinuousStates", CALL_GET_EVALUATED))
         return fmi2Error;
     return (fmi2Status)instance_get_states(in, "fmi2GetContinuousStates", x, n);
 }
@@ -606,51 +447,49 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real nominals[], size_t n)
 {
     Instance *in = c;
-    if (in == NULL || me_call(in, "fmi2GetNominalsOfContinuousStates", EVALUATED | 1u << MODE_INSTANTIATED, 1,
-                              "after fmi2Instantiate") != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2GetNominalsOfContinuousStates", CALL_GET_NOMINALS))
         return fmi2Error;
     return (fmi2Status)instance_get_nominals(in, "fmi2GetNominalsOfContinuousStates", nominals, n);
 }
 #else
-static fmi2Status no_states(fmi2Component c, const char *function)
+/* a model without states makes no model-exchange instance: these refuse every instance */
+static fmi2Status no_states(fmi2Component c, const char *function, Call call)
 {
-    if (c == NULL || not_model_exchange(c, function))
-        return fmi2Error;
-    return fmi2OK; /* not reached: an FMU without states makes no model-exchange instance */
+    return c != NULL && instance_allowed(c, function, call) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
     (void)time;
-    return no_states(c, "fmi2SetTime");
+    return no_states(c, "fmi2SetTime", CALL_SET_TIME);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n)
 {
     (void)x;
     (void)n;
-    return no_states(c, "fmi2SetContinuousStates");
+    return no_states(c, "fmi2SetContinuousStates", CALL_SET_STATES);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t n)
 {
     (void)derivatives;
     (void)n;
-    return no_states(c, "fmi2GetDerivatives");
+    return no_states(c, "fmi2GetDerivatives", CALL_GET_EVALUATED);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
 {
     (void)x;
     (void)n;
-    return no_states(c, "fmi2GetContinuousStates");
+    return no_states(c, "fmi2GetContinuousStates", CALL_GET_EVALUATED);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real nominals[], size_t n)
 {
     (void)nominals;
     (void)n;
-    return no_states(c, "fmi2GetNominalsOfContinuousStates");
+    return no_states(c, "fmi2GetNominalsOfContinuousStates", CALL_GET_NOMINALS);
 }
 #endif
 
@@ -658,7 +497,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real indicators[], size_t
 {
     Instance *in = c;
     (void)indicators;
-    if (in == NULL || me_call(in, "fmi2GetEventIndicators", EVALUATED, 1, EVALUATED_WHERE) != STATUS_OK)
+    if (in == NULL || !instance_allowed(in, "fmi2GetEventIndicators", CALL_GET_EVALUATED))
         return fmi2Error;
     if (n > 0)
         return (fmi2Status)instance_fail(in, "fmi2GetEventIndicators", "%lu event indicators asked for: %s has none "

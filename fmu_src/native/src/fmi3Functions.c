@@ -16,14 +16,12 @@
      update, no early return, no directional or adjoint derivatives;
    - fmi3Fatal is never returned.
    The independent variable ``time`` has the value reference after the table's last
-   (TIME_REFERENCE): it can be read, not set. */
+   (instance.c): it can be read, not set. */
 #include <math.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
 #include "instance.h"
-
-#define TIME_REFERENCE N_VARIABLES
 
 typedef struct {
     Instance base; /* first: an fmi3Instance is an Instance */
@@ -41,54 +39,13 @@ static void emit(const Instance *in, Status status, const char *category, const 
 }
 
 #define ME(in) ((in)->interface == INTERFACE_MODEL_EXCHANGE)
-#define IN(mode) (1u << (mode))
-#define ANY_STATE (~0u)
-/* the super state Initialized: after fmi3ExitInitializationMode, before fmi3Terminate */
-#define INITIALIZED (IN(MODE_STEPPING) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS))
 
-static const char *mode_name(Mode mode)
+/* a call these FMUs do not provide: refused where the state machine forbids it, else for what it is */
+static fmi3Status not_provided(fmi3Instance instance, const char *function, Call call, const char *why)
 {
-    static const char *const NAMES[] = {"Instantiated", "Initialization Mode", "Step Mode", "Step Mode",
-                                        "Terminated", "Event Mode", "Continuous-Time Mode"};
-    return NAMES[mode];
-}
-
-/* Whether ``function`` may be called in the instance's state (a mask of IN(mode)); an instance
-   latched by an error is in Terminated. A refusal is logged; it latches an unlatched instance. */
-static int allowed(Instance *in, const char *function, unsigned states)
-{
-    if (in->now.error) {
-        if (states & IN(MODE_TERMINATED))
-            return 1;
-        instance_refuse_if_latched(in, function);
-        return 0;
-    }
-    if (states & IN(in->now.mode))
-        return 1;
-    instance_fail(in, function, "not allowed in %s (FMI 3.0 %s state machine; fmi3Reset starts again)",
-                  mode_name(in->now.mode), ME(in) ? "model-exchange" : "co-simulation");
-    return 0;
-}
-
-/* a function of the other interface: refused */
-static int wrong_interface(Instance *in, const char *function, int needs_model_exchange)
-{
-    if (ME(in) == needs_model_exchange)
-        return 0;
-    instance_fail(in, function, needs_model_exchange
-                  ? "a model-exchange function: this instance was made by fmi3InstantiateCoSimulation"
-                  : "a co-simulation function: this instance was made by fmi3InstantiateModelExchange");
-    return 1;
-}
-
-static fmi3Status not_provided(fmi3Instance instance, const char *function, unsigned states, const char *why)
-{
-    Instance *in = instance;
-    if (in == NULL)
+    if (instance == NULL || !instance_allowed(instance, function, call))
         return fmi3Error;
-    if (!allowed(in, function, states))
-        return fmi3Error;
-    return (fmi3Status)instance_fail(in, function, "%s", why);
+    return (fmi3Status)instance_fail(instance, function, "%s", why);
 }
 
 /* -------------------------------------------------------------------- life cycle */
@@ -107,6 +64,7 @@ static Instance *instantiate(const char *function, fmi3String name, fmi3String t
     self->environment = environment;
     self->log_message = log_message;
     in->keep_state_on_discard = 1;
+    in->time_is_variable = 1;
     if (refusal == NULL && (token == NULL || strcmp(token, INSTANTIATION_TOKEN) != 0))
         refusal = "the instantiationToken does not match this binary's " INSTANTIATION_TOKEN;
     if (refusal != NULL) {
@@ -176,7 +134,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     Fmi3Instance *self = instance;
     (void)tolerance_defined;
     (void)tolerance;
-    if (in == NULL || !allowed(in, "fmi3EnterInitializationMode", IN(MODE_INSTANTIATED)))
+    if (in == NULL || !instance_allowed(in, "fmi3EnterInitializationMode", CALL_ENTER_INITIALIZATION))
         return fmi3Error;
     if (instance_setup(in, "fmi3EnterInitializationMode", start_time) != STATUS_OK)
         return fmi3Error;
@@ -193,7 +151,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 {
     Instance *in = instance;
     Status status;
-    if (in == NULL || !allowed(in, "fmi3ExitInitializationMode", IN(MODE_INITIALIZATION)))
+    if (in == NULL || !instance_allowed(in, "fmi3ExitInitializationMode", CALL_EXIT_INITIALIZATION))
         return fmi3Error;
     status = instance_exit_initialization(in, "fmi3ExitInitializationMode");
     if (status >= STATUS_DISCARD)
@@ -206,8 +164,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 {
     Instance *in = instance;
-    if (in == NULL || wrong_interface(in, "fmi3EnterEventMode", 1)
-        || !allowed(in, "fmi3EnterEventMode", IN(MODE_CONTINUOUS)))
+    if (in == NULL || !instance_allowed(in, "fmi3EnterEventMode", CALL_ENTER_EVENT_MODE))
         return fmi3Error;
     in->now.mode = MODE_EVENT;
     return fmi3OK;
@@ -216,7 +173,7 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 fmi3Status fmi3Terminate(fmi3Instance instance)
 {
     Instance *in = instance;
-    if (in == NULL || !allowed(in, "fmi3Terminate", INITIALIZED))
+    if (in == NULL || !instance_allowed(in, "fmi3Terminate", CALL_TERMINATE))
         return fmi3Error;
     in->now.mode = MODE_TERMINATED;
     return fmi3OK;
@@ -231,161 +188,69 @@ fmi3Status fmi3Reset(fmi3Instance instance)
 
 /* ------------------------------------------------------------------ get and set */
 
-/* where fmi3Set{VariableType} may be called (which variables: can_set of instance.c) */
-#define SETTABLE (IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | INITIALIZED)
+static fmi3Boolean get_boolean(Instance *in, const VariableInfo *v) { return instance_get_boolean(in, v) != 0; }
 
-static Status begin(Instance *in, const char *function, unsigned states, size_t n, const void *vr,
-                    const void *value, size_t n_values)
+/* every variable of these FMUs is a scalar: as many values as value references */
+static Status scalars(Instance *in, const char *function, size_t n, size_t n_values)
 {
-    if (!allowed(in, function, states) || instance_arrays(in, function, n, vr, value) != STATUS_OK)
-        return STATUS_ERROR;
-    if (states == ANY_STATE) /* a getter */
-        instance_initial_outputs(in);
     if (n_values != n)
-        return instance_fail(in, function, "nValues = %lu for %lu value references: every variable of %s is "
-                             "a scalar", (unsigned long)n_values, (unsigned long)n, MODEL_NAME);
+        return instance_fail(in, function, "nValues = %lu for %lu value references: every variable of %s is a "
+                             "scalar", (unsigned long)n_values, (unsigned long)n, MODEL_NAME);
     return STATUS_OK;
 }
 
-/* the variable of a setter; NULL (logged) for the independent variable and other refusals */
-static const VariableInfo *to_set(Instance *in, const char *function, fmi3ValueReference vr, VariableType type)
-{
-    if (vr == TIME_REFERENCE) {
-        instance_fail(in, function, "time (valueReference %u) is the independent variable: it cannot be set",
-                      (unsigned)vr);
-        return NULL;
+/* fmi3Get{NAME} and fmi3Set{NAME} of the variables of type TYPE: the loops of instance.h; CALL the setter's
+   row of the state machine (only Float64 inputs and states may be set in Continuous-Time Mode). The
+   independent variable time (value reference N_VARIABLES) is a Float64 that can be read, not set. */
+#define ACCESSORS(NAME, TYPE, CTYPE, READ, WRITE, CALL)                                                        \
+    fmi3Status fmi3Get##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, CTYPE values[],  \
+                             size_t n_values)                                                                 \
+    {                                                                                                         \
+        Instance *in = instance;                                                                              \
+        if (in == NULL || instance_begin_get(in, "fmi3Get" #NAME, n, vr, values) != STATUS_OK                  \
+            || scalars(in, "fmi3Get" #NAME, n, n_values) != STATUS_OK)                                        \
+            return fmi3Error;                                                                                 \
+        INSTANCE_GET_VALUES(in, "fmi3Get" #NAME, TYPE, vr, n, values, READ, fmi3Error);                      \
+        return fmi3OK;                                                                                        \
+    }                                                                                                         \
+    fmi3Status fmi3Set##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,                  \
+                             const CTYPE values[], size_t n_values)                                           \
+    {                                                                                                         \
+        Instance *in = instance;                                                                              \
+        if (in == NULL || instance_begin_set(in, "fmi3Set" #NAME, CALL, n, vr, values) != STATUS_OK            \
+            || scalars(in, "fmi3Set" #NAME, n, n_values) != STATUS_OK)                                        \
+            return fmi3Error;                                                                                 \
+        INSTANCE_SET_VALUES(in, "fmi3Set" #NAME, TYPE, vr, n, values, WRITE, fmi3Error);                     \
+        instance_refresh(in);                                                                                 \
+        return fmi3OK;                                                                                        \
     }
-    if (in->now.mode == MODE_CONTINUOUS && type != TYPE_REAL) { /* only continuous inputs and states */
-        instance_fail(in, function, "not allowed in Continuous-Time Mode (fmi3EnterEventMode first)");
-        return NULL;
-    }
-    return instance_lookup(in, function, vr, type);
-}
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 values[],
-                          size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3GetFloat64", ANY_STATE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v;
-        if (vr[i] == TIME_REFERENCE) {
-            values[i] = in->now.time;
-            continue;
-        }
-        if ((v = instance_lookup(in, "fmi3GetFloat64", vr[i], TYPE_REAL)) == NULL)
-            return fmi3Error;
-        values[i] = instance_get_real(in, v);
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Boolean values[],
-                          size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3GetBoolean", ANY_STATE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi3GetBoolean", vr[i], TYPE_BOOLEAN);
-        if (v == NULL)
-            return fmi3Error;
-        values[i] = instance_get_boolean(in, v) != 0;
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3String values[],
-                         size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3GetString", ANY_STATE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = instance_lookup(in, "fmi3GetString", vr[i], TYPE_STRING);
-        if (v == NULL)
-            return fmi3Error;
-        values[i] = instance_get_string(in, v);
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 values[],
-                          size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3SetFloat64", SETTABLE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = to_set(in, "fmi3SetFloat64", vr[i], TYPE_REAL);
-        if (v == NULL || instance_set_real(in, "fmi3SetFloat64", v, values[i]) != STATUS_OK)
-            return fmi3Error;
-    }
-    instance_refresh(in);
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Boolean values[],
-                          size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3SetBoolean", SETTABLE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = to_set(in, "fmi3SetBoolean", vr[i], TYPE_BOOLEAN);
-        if (v == NULL || instance_set_boolean(in, "fmi3SetBoolean", v, values[i]) != STATUS_OK)
-            return fmi3Error;
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3String values[],
-                         size_t n_values)
-{
-    Instance *in = instance;
-    size_t i;
-    if (in == NULL || begin(in, "fmi3SetString", SETTABLE, n, vr, values, n_values) != STATUS_OK)
-        return fmi3Error;
-    for (i = 0; i < n; i++) {
-        const VariableInfo *v = to_set(in, "fmi3SetString", vr[i], TYPE_STRING);
-        if (v == NULL || instance_set_string(in, "fmi3SetString", v, values[i]) != STATUS_OK)
-            return fmi3Error;
-    }
-    return fmi3OK;
-}
+ACCESSORS(Float64, TYPE_REAL, fmi3Float64, instance_get_real, instance_set_real, CALL_SET_CONTINUOUS)
+ACCESSORS(Boolean, TYPE_BOOLEAN, fmi3Boolean, get_boolean, instance_set_boolean, CALL_SET_DISCRETE)
+ACCESSORS(String, TYPE_STRING, fmi3String, instance_get_string, instance_set_string, CALL_SET_DISCRETE)
 
 /* the variable types the FMU has none of: any value reference is unknown */
-static fmi3Status none_of(fmi3Instance instance, const char *function, const char *type, unsigned states,
-                          const fmi3ValueReference vr[], size_t n, const void *values)
-{
-    Instance *in = instance;
-    if (in == NULL || !allowed(in, function, states) || instance_arrays(in, function, n, vr, values) != STATUS_OK)
-        return fmi3Error;
-    if (n > 0)
-        return (fmi3Status)instance_fail(in, function, "valueReference %u: %s has no %s variables", (unsigned)vr[0],
-                                         MODEL_NAME, type);
-    return fmi3OK;
-}
-
 #define NONE_OF(TYPE, CTYPE)                                                                                     \
     fmi3Status fmi3Get##TYPE(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, CTYPE values[],    \
                              size_t n_values)                                                                     \
     {                                                                                                            \
         (void)n_values;                                                                                          \
-        return none_of(instance, "fmi3Get" #TYPE, #TYPE, ANY_STATE, vr, n, values);                              \
+        return none_of(instance, "fmi3Get" #TYPE, #TYPE, CALL_GET, vr, n, values);                               \
     }                                                                                                            \
     fmi3Status fmi3Set##TYPE(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const CTYPE values[], \
                              size_t n_values)                                                                     \
     {                                                                                                            \
         (void)n_values;                                                                                          \
-        return none_of(instance, "fmi3Set" #TYPE, #TYPE, SETTABLE, vr, n, values);                               \
+        return none_of(instance, "fmi3Set" #TYPE, #TYPE, CALL_SET_DISCRETE, vr, n, values);                      \
     }
+
+static fmi3Status none_of(fmi3Instance instance, const char *function, const char *type, Call call,
+                          const fmi3ValueReference vr[], size_t n, const void *values)
+{
+    if (instance == NULL || !instance_allowed(instance, function, call))
+        return fmi3Error;
+    return (fmi3Status)instance_none_of(instance, function, type, n, vr, values);
+}
 
 NONE_OF(Float32, fmi3Float32)
 NONE_OF(Int8, fmi3Int8)
@@ -402,7 +267,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 {
     (void)sizes;
     (void)n_values;
-    return none_of(instance, "fmi3GetBinary", "Binary", ANY_STATE, vr, n, values);
+    return none_of(instance, "fmi3GetBinary", "Binary", CALL_GET, vr, n, values);
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const size_t sizes[],
@@ -410,17 +275,17 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 {
     (void)sizes;
     (void)n_values;
-    return none_of(instance, "fmi3SetBinary", "Binary", SETTABLE, vr, n, values);
+    return none_of(instance, "fmi3SetBinary", "Binary", CALL_SET_DISCRETE, vr, n, values);
 }
 
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock values[])
 {
-    return none_of(instance, "fmi3GetClock", "Clock", ANY_STATE, vr, n, values);
+    return none_of(instance, "fmi3GetClock", "Clock", CALL_ANYWHERE, vr, n, values);
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock values[])
 {
-    return none_of(instance, "fmi3SetClock", "Clock", SETTABLE, vr, n, values);
+    return none_of(instance, "fmi3SetClock", "Clock", CALL_SET_DISCRETE, vr, n, values);
 }
 
 /* -------------------------------------------------- what these FMUs do not provide */
@@ -430,7 +295,7 @@ fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], si
 static fmi3Status no_clocks(fmi3Instance instance, const char *function)
 {
     Instance *in = instance;
-    if (in == NULL || !allowed(in, function, ANY_STATE))
+    if (in == NULL || !instance_allowed(in, function, CALL_ANYWHERE))
         return fmi3Error;
     return (fmi3Status)instance_fail(in, function, NO_CLOCKS, MODEL_NAME);
 }
@@ -499,7 +364,7 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference vr, size_t *n)
 {
     (void)vr, (void)n;
-    return not_provided(instance, "fmi3GetNumberOfVariableDependencies", ANY_STATE,
+    return not_provided(instance, "fmi3GetNumberOfVariableDependencies", CALL_ANYWHERE,
                         "providesPerElementDependencies is false: the dependencies are in modelDescription.xml");
 }
 
@@ -508,12 +373,9 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                                        fmi3DependencyKind kinds[], size_t n)
 {
     (void)dependent, (void)element, (void)independents, (void)independent_elements, (void)kinds, (void)n;
-    return not_provided(instance, "fmi3GetVariableDependencies", ANY_STATE,
+    return not_provided(instance, "fmi3GetVariableDependencies", CALL_ANYWHERE,
                         "providesPerElementDependencies is false: the dependencies are in modelDescription.xml");
 }
-
-/* where the partial derivatives could be asked for, had the FMU them */
-#define DERIVATIVES_STATES (IN(MODE_INITIALIZATION) | INITIALIZED | IN(MODE_TERMINATED))
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t n_unknowns,
                                         const fmi3ValueReference knowns[], size_t n_knowns, const fmi3Float64 seed[],
@@ -521,7 +383,7 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueRe
 {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed, (void)sensitivity,
         (void)n_sensitivity;
-    return not_provided(instance, "fmi3GetDirectionalDerivative", DERIVATIVES_STATES,
+    return not_provided(instance, "fmi3GetDirectionalDerivative", CALL_DIRECTIONAL_DERIVATIVE,
                         "providesDirectionalDerivatives is false");
 }
 
@@ -531,30 +393,26 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
 {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed, (void)sensitivity,
         (void)n_sensitivity;
-    return not_provided(instance, "fmi3GetAdjointDerivative", DERIVATIVES_STATES, "providesAdjointDerivatives is false");
+    return not_provided(instance, "fmi3GetAdjointDerivative", CALL_DIRECTIONAL_DERIVATIVE,
+                        "providesAdjointDerivatives is false");
 }
 
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance)
 {
-    return not_provided(instance, "fmi3EnterConfigurationMode", IN(MODE_INSTANTIATED) | INITIALIZED,
+    return not_provided(instance, "fmi3EnterConfigurationMode", CALL_ENTER_CONFIGURATION,
                         "there are no structural parameters to configure");
 }
 
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
 {
-    Instance *in = instance;
-    if (in == NULL)
-        return fmi3Error;
-    allowed(in, "fmi3ExitConfigurationMode", 0u); /* never in (Re)configuration Mode: always refused */
+    if (instance != NULL) /* never in (Re)configuration Mode: always refused */
+        instance_allowed(instance, "fmi3ExitConfigurationMode", CALL_EXIT_CONFIGURATION);
     return fmi3Error;
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
 {
-    Instance *in = instance;
-    if (in == NULL || wrong_interface(in, "fmi3EvaluateDiscreteStates", 1))
-        return fmi3Error;
-    return not_provided(instance, "fmi3EvaluateDiscreteStates", IN(MODE_EVENT),
+    return not_provided(instance, "fmi3EvaluateDiscreteStates", CALL_UPDATE_DISCRETE_STATES,
                         "providesEvaluateDiscreteStates is false (there are no discrete states)");
 }
 
@@ -563,8 +421,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *update_n
                                     fmi3Boolean *next_event_time_defined, fmi3Float64 *next_event_time)
 {
     Instance *in = instance;
-    if (in == NULL || wrong_interface(in, "fmi3UpdateDiscreteStates", 1)
-        || !allowed(in, "fmi3UpdateDiscreteStates", IN(MODE_EVENT)))
+    if (in == NULL || !instance_allowed(in, "fmi3UpdateDiscreteStates", CALL_UPDATE_DISCRETE_STATES))
         return fmi3Error;
     /* no discrete states and no time events: nothing changes at an event (NULL arguments are not asked for) */
     if (update_needed != NULL)
@@ -586,21 +443,15 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *update_n
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance)
 {
-    Instance *in = instance;
-    if (in == NULL || wrong_interface(in, "fmi3EnterStepMode", 0))
-        return fmi3Error;
-    return not_provided(instance, "fmi3EnterStepMode", IN(MODE_EVENT), "hasEventMode is false: there is no Event "
+    return not_provided(instance, "fmi3EnterStepMode", CALL_ENTER_STEP_MODE, "hasEventMode is false: there is no Event "
                         "Mode to leave (fmi3ExitInitializationMode enters Step Mode)");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                                     const fmi3Int32 orders[], fmi3Float64 values[], size_t n_values)
 {
-    Instance *in = instance;
     (void)vr, (void)n, (void)orders, (void)values, (void)n_values;
-    if (in == NULL || wrong_interface(in, "fmi3GetOutputDerivatives", 0))
-        return fmi3Error;
-    return not_provided(instance, "fmi3GetOutputDerivatives", IN(MODE_STEPPING) | IN(MODE_TERMINATED),
+    return not_provided(instance, "fmi3GetOutputDerivatives", CALL_OUTPUT_DERIVATIVES,
                         "maxOutputDerivativeOrder is 0");
 }
 
@@ -612,13 +463,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     Fmi3Instance *self = instance;
     Status status;
     (void)no_set_prior;
-    if (in == NULL)
+    if (in == NULL || !instance_allowed(in, "fmi3DoStep", CALL_DO_STEP))
         return fmi3Error;
-    if (in->now.error || in->now.mode != MODE_STEPPING) {
-        if (!wrong_interface(in, "fmi3DoStep", 0))
-            allowed(in, "fmi3DoStep", IN(MODE_STEPPING));
-        return fmi3Error;
-    }
     if (event_handling_needed == NULL || terminate == NULL || early_return == NULL || last_successful_time == NULL)
         return (fmi3Status)instance_fail(in, "fmi3DoStep", "NULL pointer for eventHandlingNeeded, "
                                          "terminateSimulation, earlyReturn or lastSuccessfulTime");
@@ -637,18 +483,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
 
 /* ------------------------------------------------------------------ model exchange */
 
-/* where the model-exchange values are evaluated */
-#define EVALUATED (IN(MODE_INITIALIZATION) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS) | IN(MODE_TERMINATED))
-
-static int model_exchange_call(Instance *in, const char *function, unsigned states)
-{
-    return in != NULL && !wrong_interface(in, function, 1) && allowed(in, function, states);
-}
-
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3EnterContinuousTimeMode", IN(MODE_EVENT)))
+    if (in == NULL || !instance_allowed(in, "fmi3EnterContinuousTimeMode", CALL_ENTER_CONTINUOUS_TIME_MODE))
         return fmi3Error;
     in->now.mode = MODE_CONTINUOUS;
     return fmi3OK;
@@ -659,7 +497,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean no_set
 {
     Instance *in = instance;
     (void)no_set_prior;
-    if (!model_exchange_call(in, "fmi3CompletedIntegratorStep", IN(MODE_CONTINUOUS)))
+    if (in == NULL || !instance_allowed(in, "fmi3CompletedIntegratorStep", CALL_COMPLETED_INTEGRATOR_STEP))
         return fmi3Error;
     if (enter_event == NULL || terminate == NULL)
         return (fmi3Status)instance_fail(in, "fmi3CompletedIntegratorStep", "NULL enterEventMode or terminateSimulation");
@@ -671,7 +509,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean no_set
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3GetNumberOfContinuousStates", IN(MODE_INSTANTIATED) | IN(MODE_EVENT)))
+    if (in == NULL || !instance_allowed(in, "fmi3GetNumberOfContinuousStates", CALL_GET_NUMBER_OF))
         return fmi3Error;
     if (n == NULL)
         return (fmi3Status)instance_fail(in, "fmi3GetNumberOfContinuousStates", "NULL nContinuousStates");
@@ -682,7 +520,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n)
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3GetNumberOfEventIndicators", IN(MODE_INSTANTIATED) | IN(MODE_EVENT)))
+    if (in == NULL || !instance_allowed(in, "fmi3GetNumberOfEventIndicators", CALL_GET_NUMBER_OF))
         return fmi3Error;
     if (n == NULL)
         return (fmi3Status)instance_fail(in, "fmi3GetNumberOfEventIndicators", "NULL nEventIndicators");
@@ -694,7 +532,7 @@ fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 indicators[
 {
     Instance *in = instance;
     (void)indicators;
-    if (!model_exchange_call(in, "fmi3GetEventIndicators", EVALUATED))
+    if (in == NULL || !instance_allowed(in, "fmi3GetEventIndicators", CALL_GET_EVALUATED))
         return fmi3Error;
     if (n > 0)
         return (fmi3Status)instance_fail(in, "fmi3GetEventIndicators", "%lu event indicators asked for: %s has none",
@@ -706,7 +544,7 @@ fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 indicators[
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3SetTime", IN(MODE_CONTINUOUS)))
+    if (in == NULL || !instance_allowed(in, "fmi3SetTime", CALL_SET_TIME))
         return fmi3Error;
     return (fmi3Status)instance_set_time(in, "fmi3SetTime", time);
 }
@@ -714,7 +552,7 @@ fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3SetContinuousStates", IN(MODE_CONTINUOUS)))
+    if (in == NULL || !instance_allowed(in, "fmi3SetContinuousStates", CALL_SET_STATES))
         return fmi3Error;
     return (fmi3Status)instance_set_states(in, "fmi3SetContinuousStates", x, n);
 }
@@ -722,7 +560,7 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[],
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3GetContinuousStateDerivatives", EVALUATED))
+    if (in == NULL || !instance_allowed(in, "fmi3GetContinuousStateDerivatives", CALL_GET_EVALUATED))
         return fmi3Error;
     return (fmi3Status)instance_get_derivatives(in, "fmi3GetContinuousStateDerivatives", derivatives, n);
 }
@@ -730,7 +568,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3GetContinuousStates", EVALUATED))
+    if (in == NULL || !instance_allowed(in, "fmi3GetContinuousStates", CALL_GET_EVALUATED))
         return fmi3Error;
     return (fmi3Status)instance_get_states(in, "fmi3GetContinuousStates", x, n);
 }
@@ -738,7 +576,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t n)
 {
     Instance *in = instance;
-    if (!model_exchange_call(in, "fmi3GetNominalsOfContinuousStates", EVALUATED))
+    if (in == NULL || !instance_allowed(in, "fmi3GetNominalsOfContinuousStates", CALL_GET_NOMINALS))
         return fmi3Error;
     return (fmi3Status)instance_get_nominals(in, "fmi3GetNominalsOfContinuousStates", nominals, n);
 }
@@ -747,31 +585,36 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 {
     (void)time;
-    return model_exchange_call(instance, "fmi3SetTime", 0u) ? fmi3OK : fmi3Error;
+    return instance != NULL && instance_allowed(instance, "fmi3SetTime", CALL_SET_TIME) ? fmi3OK
+                                                                                                 : fmi3Error;
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t n)
 {
     (void)x, (void)n;
-    return model_exchange_call(instance, "fmi3SetContinuousStates", 0u) ? fmi3OK : fmi3Error;
+    return instance != NULL && instance_allowed(instance, "fmi3SetContinuousStates", CALL_SET_STATES) ? fmi3OK
+                                                                                                 : fmi3Error;
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t n)
 {
     (void)derivatives, (void)n;
-    return model_exchange_call(instance, "fmi3GetContinuousStateDerivatives", 0u) ? fmi3OK : fmi3Error;
+    return instance != NULL && instance_allowed(instance, "fmi3GetContinuousStateDerivatives", CALL_GET_EVALUATED) ? fmi3OK
+                                                                                                 : fmi3Error;
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n)
 {
     (void)x, (void)n;
-    return model_exchange_call(instance, "fmi3GetContinuousStates", 0u) ? fmi3OK : fmi3Error;
+    return instance != NULL && instance_allowed(instance, "fmi3GetContinuousStates", CALL_GET_EVALUATED) ? fmi3OK
+                                                                                                 : fmi3Error;
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t n)
 {
     (void)nominals, (void)n;
-    return model_exchange_call(instance, "fmi3GetNominalsOfContinuousStates", 0u) ? fmi3OK : fmi3Error;
+    return instance != NULL && instance_allowed(instance, "fmi3GetNominalsOfContinuousStates", CALL_GET_NOMINALS) ? fmi3OK
+                                                                                                 : fmi3Error;
 }
 #endif
 

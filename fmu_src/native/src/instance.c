@@ -71,6 +71,114 @@ Status instance_refuse_if_latched(Instance *in, const char *function)
     return STATUS_ERROR;
 }
 
+/* ----------------------------------------------------------------- the state machine */
+
+#define IN(mode) (1u << (mode))
+#define LATCHED (1u << (LAST_MODE + 1)) /* FMI 2.0's state "error"; FMI 3.0's Terminated after fmi3Error */
+#define ALL_MODES (IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_STEPPING) | IN(MODE_STEP_FAILED) \
+                   | IN(MODE_TERMINATED) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS))
+#define INITIALIZED (IN(MODE_STEPPING) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS)) /* FMI 3.0's super state */
+#define EVALUATED (IN(MODE_INITIALIZATION) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS) | IN(MODE_TERMINATED) | LATCHED)
+#define CO_SIMULATION_MODES (IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_STEPPING) \
+                             | IN(MODE_STEP_FAILED) | IN(MODE_TERMINATED))
+#define MODEL_EXCHANGE_MODES (IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS) \
+                              | IN(MODE_TERMINATED))
+
+typedef enum { EITHER, CO_SIMULATION_ONLY, MODEL_EXCHANGE_ONLY } Needs;
+
+/* Where each call is allowed, as FMI 2.0.4 (section 4.2.4 for co-simulation, 3.2.3 for model exchange) and FMI
+   3.0.2 (sections 2.3, 3.2 and 4.2) have it, for the states these FMUs reach (the modes and the error latch),
+   and which interface it belongs to. A latched FMI 3.0 instance is in Terminated: wherever Terminated is
+   allowed, so is LATCHED. 0: the version has no such call, or these FMUs never reach its states. */
+static const struct { unsigned fmi2, fmi3; Needs needs; } STATE_MACHINE[N_CALLS] = {
+    [CALL_SETUP_EXPERIMENT] = {IN(MODE_INSTANTIATED), 0, EITHER},
+    [CALL_ENTER_INITIALIZATION] = {IN(MODE_INSTANTIATED), IN(MODE_INSTANTIATED), EITHER},
+    [CALL_EXIT_INITIALIZATION] = {IN(MODE_INITIALIZATION), IN(MODE_INITIALIZATION), EITHER},
+    [CALL_TERMINATE] = {IN(MODE_STEPPING) | IN(MODE_STEP_FAILED) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS), INITIALIZED,
+                        EITHER},
+    /* FMI 3.0.2: in Instantiated the getters return the start values; after an error, values for debugging */
+    [CALL_GET] = {(ALL_MODES & ~IN(MODE_INSTANTIATED)) | LATCHED, ALL_MODES | LATCHED, EITHER},
+    [CALL_SET_CONTINUOUS] = {IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | INITIALIZED,
+                             IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | INITIALIZED, EITHER},
+    [CALL_SET_DISCRETE] = {IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_STEPPING) | IN(MODE_EVENT),
+                           IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_STEPPING) | IN(MODE_EVENT),
+                           EITHER},
+    [CALL_DO_STEP] = {IN(MODE_STEPPING), IN(MODE_STEPPING), CO_SIMULATION_ONLY},
+    [CALL_STATUS] = {IN(MODE_STEPPING) | IN(MODE_STEP_FAILED) | IN(MODE_TERMINATED), 0, CO_SIMULATION_ONLY},
+    [CALL_DIRECTIONAL_DERIVATIVE] = {(ALL_MODES & ~IN(MODE_INSTANTIATED)) | LATCHED,
+                                     IN(MODE_INITIALIZATION) | INITIALIZED | IN(MODE_TERMINATED) | LATCHED, EITHER},
+    [CALL_INPUT_DERIVATIVES] = {IN(MODE_INSTANTIATED) | IN(MODE_INITIALIZATION) | IN(MODE_STEPPING), 0,
+                                CO_SIMULATION_ONLY},
+    [CALL_OUTPUT_DERIVATIVES] = {IN(MODE_STEPPING) | IN(MODE_STEP_FAILED) | IN(MODE_TERMINATED) | LATCHED,
+                                 IN(MODE_STEPPING) | IN(MODE_TERMINATED) | LATCHED, CO_SIMULATION_ONLY},
+    [CALL_ENTER_CONFIGURATION] = {0, IN(MODE_INSTANTIATED) | INITIALIZED, EITHER},
+    [CALL_EXIT_CONFIGURATION] = {0, 0, EITHER},
+    [CALL_ANYWHERE] = {ALL_MODES | LATCHED, ALL_MODES | LATCHED, EITHER},
+    [CALL_ENTER_STEP_MODE] = {0, IN(MODE_EVENT), CO_SIMULATION_ONLY},
+    [CALL_ENTER_EVENT_MODE] = {IN(MODE_EVENT) | IN(MODE_CONTINUOUS), IN(MODE_CONTINUOUS), MODEL_EXCHANGE_ONLY},
+    [CALL_UPDATE_DISCRETE_STATES] = {IN(MODE_EVENT), IN(MODE_EVENT), MODEL_EXCHANGE_ONLY},
+    [CALL_ENTER_CONTINUOUS_TIME_MODE] = {IN(MODE_EVENT), IN(MODE_EVENT), MODEL_EXCHANGE_ONLY},
+    [CALL_COMPLETED_INTEGRATOR_STEP] = {IN(MODE_CONTINUOUS), IN(MODE_CONTINUOUS), MODEL_EXCHANGE_ONLY},
+    [CALL_SET_TIME] = {IN(MODE_CONTINUOUS), IN(MODE_CONTINUOUS), MODEL_EXCHANGE_ONLY},
+    [CALL_SET_STATES] = {IN(MODE_CONTINUOUS), IN(MODE_CONTINUOUS), MODEL_EXCHANGE_ONLY},
+    [CALL_GET_EVALUATED] = {EVALUATED, EVALUATED, MODEL_EXCHANGE_ONLY},
+    [CALL_GET_NOMINALS] = {EVALUATED | IN(MODE_INSTANTIATED), EVALUATED, MODEL_EXCHANGE_ONLY},
+    [CALL_GET_NUMBER_OF] = {0, IN(MODE_INSTANTIATED) | IN(MODE_EVENT), MODEL_EXCHANGE_ONLY},
+};
+
+/* the states by each version's names, and where the instance is (FMI 2.0: how it got there) */
+static const char *const STATE_NAMES[2][LAST_MODE + 1] = {
+    {"instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "Event Mode",
+     "Continuous-Time Mode"},
+    {"Instantiated", "Initialization Mode", "Step Mode", "Step Mode", "Terminated", "Event Mode",
+     "Continuous-Time Mode"}};
+static const char *const STATE_GLOSSES[2][LAST_MODE + 1] = {
+    {", before fmi2ExitInitializationMode", ", before fmi2ExitInitializationMode", "", ", after a discarded step",
+     ", after fmi2Terminate", "", ""},
+    {"", "", "", "", "", "", ""}};
+
+/* a call of the other interface: refused, naming both */
+static int wrong_interface(Instance *in, const char *function, Needs needs)
+{
+    int model_exchange = in->interface == INTERFACE_MODEL_EXCHANGE;
+    if (needs == EITHER || (needs == MODEL_EXCHANGE_ONLY) == model_exchange)
+        return 0;
+    if (needs == MODEL_EXCHANGE_ONLY && N_STATES == 0)
+        instance_fail(in, function, "%s is a co-simulation FMU: Model Exchange functions are not provided", MODEL_NAME);
+    else
+        instance_fail(in, function, "a %s function: this instance was made for %s", model_exchange ? "co-simulation"
+                      : "model-exchange", model_exchange ? "model exchange" : "co-simulation");
+    return 1;
+}
+
+int instance_allowed(Instance *in, const char *function, Call call)
+{
+    unsigned where = in->version == 2 ? STATE_MACHINE[call].fmi2 : STATE_MACHINE[call].fmi3;
+    unsigned ours = in->interface == INTERFACE_MODEL_EXCHANGE ? MODEL_EXCHANGE_MODES : CO_SIMULATION_MODES;
+    const int v = in->version == 2 ? 0 : 1;
+    char list[160] = "";
+    int mode;
+    if (wrong_interface(in, function, STATE_MACHINE[call].needs))
+        return 0;
+    if (in->now.error) {
+        if (where & LATCHED)
+            return 1;
+        instance_refuse_if_latched(in, function);
+        return 0;
+    }
+    if (where & IN(in->now.mode))
+        return 1;
+    for (mode = 0; mode <= LAST_MODE; mode++)
+        if (where & ours & IN(mode) && !strstr(list, STATE_NAMES[v][mode]))
+            snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", list[0] ? ", " : "",
+                     STATE_NAMES[v][mode]);
+    instance_fail(in, function, "not allowed in %s%s (the FMI %d.0 %s state machine allows it %s%s; %sReset starts "
+                  "again)", STATE_NAMES[v][in->now.mode], STATE_GLOSSES[v][in->now.mode], in->version,
+                  in->interface == INTERFACE_MODEL_EXCHANGE ? "model-exchange" : "co-simulation",
+                  list[0] ? "in " : "in no state these FMUs reach", list, in->fmi);
+    return 0;
+}
+
 Status instance_set_debug_logging(Instance *in, const char *function, int logging_on, size_t n,
                                   const char *const categories[])
 {
@@ -301,6 +409,7 @@ Instance *instance_new(size_t size, const char *name, const char *fmi, Interface
     if (in == NULL)
         return NULL;
     in->fmi = fmi;
+    in->version = strcmp(fmi, "fmi3") == 0 ? 3 : 2;
     in->interface = interface;
     in->emit = emit;
     in->logging_on = logging_on;
@@ -438,9 +547,15 @@ Status instance_step(Instance *in, const char *function, double t, double h)
 
 /* ------------------------------------------------------------------ get and set */
 
+/* FMI 3.0's independent variable, read as the instance's time (instance_field) */
+static const VariableInfo TIME_VARIABLE = {"time", TYPE_REAL, CAUSALITY_INDEPENDENT, 0, 0.0, "", -INFINITY, INFINITY, 0,
+                                           NULL, "s"};
+
 const VariableInfo *instance_lookup_failed(Instance *in, const char *function, unsigned vr, VariableType type)
 {
     static const char *const TYPE_NAMES[] = {"Real", "Boolean", "String"};
+    if (vr == N_VARIABLES && in->time_is_variable && type == TYPE_REAL)
+        return &TIME_VARIABLE;
     if (vr >= N_VARIABLES)
         instance_fail(in, function, "valueReference %u is not a variable of %s", vr, MODEL_NAME);
     else
@@ -453,6 +568,32 @@ Status instance_arrays(Instance *in, const char *function, size_t n, const void 
 {
     if (n > 0 && (vr == NULL || value == NULL))
         return instance_fail(in, function, "NULL array for %lu values", (unsigned long)n);
+    return STATUS_OK;
+}
+
+Status instance_begin_get(Instance *in, const char *function, size_t n, const void *vr, const void *value)
+{
+    if (!instance_allowed(in, function, CALL_GET) || instance_arrays(in, function, n, vr, value) != STATUS_OK)
+        return STATUS_ERROR;
+    instance_initial_outputs(in);
+    return STATUS_OK;
+}
+
+Status instance_begin_set(Instance *in, const char *function, Call call, size_t n, const void *vr, const void *value)
+{
+    if (!instance_allowed(in, function, call))
+        return STATUS_ERROR;
+    return instance_arrays(in, function, n, vr, value);
+}
+
+Status instance_none_of(Instance *in, const char *function, const char *type, size_t n, const void *vr,
+                        const void *value)
+{
+    if (instance_arrays(in, function, n, vr, value) != STATUS_OK)
+        return STATUS_ERROR;
+    if (n > 0)
+        return instance_fail(in, function, "valueReference %u: %s has no %s variables", *(const unsigned *)vr,
+                             MODEL_NAME, type);
     return STATUS_OK;
 }
 
@@ -489,9 +630,10 @@ double instance_derivative(Instance *in, const VariableInfo *v)
 /* whether a value may be set now; logs and latches the reason if not */
 static int can_set(Instance *in, const char *function, const VariableInfo *v)
 {
-    if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_LOCAL) {
+    if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_LOCAL || v->causality == CAUSALITY_INDEPENDENT) {
         instance_fail(in, function, "%s is %s: it cannot be set", v->name,
-                      v->causality == CAUSALITY_OUTPUT ? "an output" : "the derivative of a continuous state");
+                      v->causality == CAUSALITY_OUTPUT ? "an output" : v->causality == CAUSALITY_LOCAL
+                      ? "the derivative of a continuous state" : "the independent variable");
         return 0;
     }
     if (v->causality == CAUSALITY_PARAMETER && in->now.mode != MODE_INSTANTIATED

@@ -30,6 +30,24 @@ typedef enum {
 
 typedef enum { INTERFACE_CO_SIMULATION, INTERFACE_MODEL_EXCHANGE } Interface;
 
+/* The calls of both FMI versions by where they are allowed: one row each of the state-machine table
+   (instance.c, STATE_MACHINE) that both entry points ask through instance_allowed. */
+typedef enum {
+    CALL_SETUP_EXPERIMENT, CALL_ENTER_INITIALIZATION, CALL_EXIT_INITIALIZATION, CALL_TERMINATE,
+    CALL_GET,                  /* fmi2Get{Real,Integer,Boolean,String}, fmi3Get{VariableType} */
+    CALL_SET_CONTINUOUS,       /* fmi2SetReal, fmi3SetFloat64: also in Continuous-Time Mode */
+    CALL_SET_DISCRETE,         /* the other setters */
+    CALL_DO_STEP, CALL_STATUS, /* the FMI 2.0 status inquiries */
+    CALL_DIRECTIONAL_DERIVATIVE, CALL_INPUT_DERIVATIVES, CALL_OUTPUT_DERIVATIVES,
+    CALL_ENTER_CONFIGURATION, CALL_EXIT_CONFIGURATION,
+    CALL_ANYWHERE,             /* FMI 3.0's clocks and per-element dependencies: refused for what they are */
+    CALL_ENTER_STEP_MODE, CALL_ENTER_EVENT_MODE, CALL_UPDATE_DISCRETE_STATES, CALL_ENTER_CONTINUOUS_TIME_MODE,
+    CALL_COMPLETED_INTEGRATOR_STEP, CALL_SET_TIME, CALL_SET_STATES,
+    CALL_GET_EVALUATED,        /* states, derivatives, event indicators */
+    CALL_GET_NOMINALS, CALL_GET_NUMBER_OF,
+    N_CALLS
+} Call;
+
 /* everything an FMU state holds; an Instance holds one as its current state */
 typedef struct {
     Mode mode;
@@ -50,8 +68,10 @@ typedef void Emit(const Instance *in, Status status, const char *category, const
 struct Instance {
     char *name;
     const char *fmi;           /* "fmi2" or "fmi3": the prefix of function names in messages */
+    int version;               /* 2 or 3: the column of the state-machine table */
     Interface interface;
     int keep_state_on_discard; /* FMI 3.0: a discarded step leaves the FMU as before the call */
+    int time_is_variable;      /* FMI 3.0: the independent variable time has value reference N_VARIABLES */
     Emit *emit;
     int logging_on;
     unsigned categories;
@@ -78,6 +98,9 @@ void instance_log(const Instance *in, Status status, const char *function, const
 Status instance_fail(Instance *in, const char *function, const char *format, ...);
 /* STATUS_OK, or STATUS_ERROR (logged) if the instance is latched */
 Status instance_refuse_if_latched(Instance *in, const char *function);
+/* 1 if ``function``, the call ``call`` of the state-machine table, may be made now (in this interface, this
+   state, latched or not); otherwise 0 after logging why and latching */
+int instance_allowed(Instance *in, const char *function, Call call);
 Status instance_set_debug_logging(Instance *in, const char *function, int logging_on, size_t n,
                                   const char *const categories[]);
 
@@ -107,12 +130,42 @@ static inline const VariableInfo *instance_lookup(Instance *in, const char *func
 
 /* NULL arrays for n > 0 values are refused */
 Status instance_arrays(Instance *in, const char *function, size_t n, const void *vr, const void *value);
+/* the start of every getter (setter) of both versions: the state machine, the arrays, and for a getter in
+   initialisation mode the outputs a model gives there; STATUS_OK or the refusal (logged, latched) */
+Status instance_begin_get(Instance *in, const char *function, size_t n, const void *vr, const void *value);
+Status instance_begin_set(Instance *in, const char *function, Call call, size_t n, const void *vr, const void *value);
+
+/* The loop of every typed getter of both versions, written once: value[i] = READ(in, v) of the variable v
+   with value reference vr[i] and type TYPE (a variable of another type, an unknown value reference: the
+   version's error status ERROR, logged and latched). */
+#define INSTANCE_GET_VALUES(in, function, TYPE, vr, n, value, READ, ERROR)                       \
+    do {                                                                                        \
+        size_t i_;                                                                              \
+        for (i_ = 0; i_ < (n); i_++) {                                                          \
+            const VariableInfo *v_ = instance_lookup(in, function, (vr)[i_], TYPE);             \
+            if (v_ == NULL)                                                                     \
+                return ERROR;                                                                   \
+            (value)[i_] = READ(in, v_);                                                         \
+        }                                                                                       \
+    } while (0)
+
+/* ... and of every typed setter: WRITE(in, function, v, value[i]) != STATUS_OK returns ERROR */
+#define INSTANCE_SET_VALUES(in, function, TYPE, vr, n, value, WRITE, ERROR)                      \
+    do {                                                                                        \
+        size_t i_;                                                                              \
+        for (i_ = 0; i_ < (n); i_++) {                                                          \
+            const VariableInfo *v_ = instance_lookup(in, function, (vr)[i_], TYPE);             \
+            if (v_ == NULL || WRITE(in, function, v_, (value)[i_]) != STATUS_OK)                \
+                return ERROR;                                                                   \
+        }                                                                                       \
+    } while (0)
 
 /* the value of v in the instance: its input, output or parameter */
 static inline char *instance_field(const Instance *in, const VariableInfo *v)
 {
     const char *base = v->causality == CAUSALITY_INPUT ? (const char *)&in->now.inputs
                        : v->causality == CAUSALITY_OUTPUT ? (const char *)&in->outputs
+                       : v->causality == CAUSALITY_INDEPENDENT ? (const char *)&in->now.time
                        : (const char *)&in->now.parameters;
     return (char *)base + v->offset;
 }
@@ -154,6 +207,10 @@ static inline Status instance_set_real(Instance *in, const char *function, const
 }
 
 Status instance_set_boolean(Instance *in, const char *function, const VariableInfo *v, int value);
+/* the type none of these FMUs' variables has (FMI 2.0's Integer, FMI 3.0's Int8 ... Binary, Clock): every value
+   reference is refused, naming the type */
+Status instance_none_of(Instance *in, const char *function, const char *type, size_t n, const void *vr,
+                        const void *value);
 Status instance_set_string(Instance *in, const char *function, const VariableInfo *v, const char *value);
 /* a getter in initialisation mode: the outputs of a model that defines MODEL_OUTPUTS_IN_INITIALIZATION
    (they need no inputs) follow the parameters set so far */

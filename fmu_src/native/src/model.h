@@ -18,8 +18,11 @@
 typedef int ModelBoolean; /* the layout of fmi2Boolean; the FMI 3.0 glue converts from bool */
 
 typedef enum { TYPE_REAL, TYPE_BOOLEAN, TYPE_STRING } VariableType;
-/* CAUSALITY_LOCAL: the derivative of a continuous state (Model Exchange), computed on request */
-typedef enum { CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_PARAMETER, CAUSALITY_LOCAL } Causality;
+/* CAUSALITY_LOCAL: the derivative of a continuous state (Model Exchange), computed on request;
+   CAUSALITY_INDEPENDENT: FMI 3.0's time, which the glue declares (not in the table) */
+typedef enum {
+    CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_PARAMETER, CAUSALITY_LOCAL, CAUSALITY_INDEPENDENT
+} Causality;
 
 /* One row of the generated variable table; its index is the value reference. */
 typedef struct {
