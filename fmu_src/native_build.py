@@ -229,13 +229,14 @@ def _description(model_name, fmi, units):
 
 # -- compiling ------------------------------------------------------------------------------
 
-def compile_binary(sources_dir, units, output, compiler, flags, extra_flags=()):
+def compile_binary(sources_dir, units, output, compiler, flags, extra_flags=(), environment=None):
     """Compile the translation units ``units`` in ``sources_dir`` into the shared library ``sources_dir/output``
     (a bare file name: the linker may hash the path it is given into the binary); ``compiler`` is a path or
-    a command (a tuple: ``python -m ziglang cc -target ...``)."""
+    a command (a tuple: ``python -m ziglang cc -target ...``), run with ``environment`` added to the process's."""
     command = [*(compiler if isinstance(compiler, tuple) else (compiler,)), *CFLAGS, *flags, *extra_flags, "-I.",
                *units, "-o", output, "-lm"]
-    result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True)
+    result = subprocess.run(command, cwd=sources_dir, capture_output=True, text=True,
+                            env={**os.environ, **environment} if environment else None)
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed in {sources_dir}:\n{result.stderr.strip()}")
     if result.stderr.strip():
@@ -289,7 +290,7 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
                 continue
             library = f"{model_name}{platform.extension}"
             binaries[f"binaries/{platforms.folder(platform, fmi)}/{library}"] = (
-                library, toolchain.command, toolchain.flags, extra_cflags)
+                library, toolchain.command, toolchain.flags, extra_cflags, toolchain.environment)
         # each compiler writes its own folder (the same file name for several platforms), all at once
         with ThreadPoolExecutor(len(binaries)) as pool:
             built = {entry: pool.submit(_compile_apart, work, entry, units, *how) for entry, how in binaries.items()}
@@ -302,9 +303,9 @@ def build_fmu(model_name, out_dir, extra_cflags=(), model_dir=None, fmi=2):
     return path
 
 
-def _compile_apart(work, entry, units, library, compiler, flags, extra_flags):
+def _compile_apart(work, entry, units, library, compiler, flags, extra_flags, environment):
     """The bytes of one platform's ``library``, compiled in a copy of the sources named after its entry (the
     compilers run at once and their outputs share a name)."""
     apart = work.parent / entry.split("/")[1]
     shutil.copytree(work, apart)
-    return compile_binary(apart, units, library, compiler, flags, extra_flags).read_bytes()
+    return compile_binary(apart, units, library, compiler, flags, extra_flags, environment).read_bytes()

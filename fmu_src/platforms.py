@@ -14,8 +14,10 @@ import os
 import platform as host_machine
 import shutil
 import sys
+import tempfile
 import zipfile
 from collections import namedtuple
+from pathlib import Path
 
 # fmi2, fmi3: the binaries/ folder per FMI version; zig_target: zig's -target; extension of the library
 Platform = namedtuple("Platform", "fmi2 fmi3 zig_target extension")
@@ -25,8 +27,9 @@ PLATFORMS = (
     Platform("linux64", "x86_64-linux", "x86_64-linux-gnu.2.28", ".so"),
     Platform("aarch64-linux", "aarch64-linux", "aarch64-linux-gnu.2.28", ".so"),
     Platform("win64", "x86_64-windows", "x86_64-windows-gnu", ".dll"),
-    Platform("darwin64", "x86_64-darwin", "x86_64-macos", ".dylib"),
-    Platform("aarch64-darwin", "aarch64-darwin", "aarch64-macos", ".dylib"),
+    # macOS 11, the oldest zig supports (its default is its newest, which older Macs refuse to load)
+    Platform("darwin64", "x86_64-darwin", "x86_64-macos.11.0", ".dylib"),
+    Platform("aarch64-darwin", "aarch64-darwin", "aarch64-macos.11.0", ".dylib"),
 )
 BY_TUPLE = {p.fmi3: p for p in PLATFORMS}
 
@@ -43,8 +46,8 @@ MINGW = "x86_64-w64-mingw32-gcc"
 CROSS_HINT = "pip install 'wmr-ismc[cross]' (zig's C compiler)"
 MINGW_HINT = "apt-get install gcc-mingw-w64-x86-64"
 
-# (command, link flags) of one platform's compiler
-Toolchain = namedtuple("Toolchain", "command flags")
+# (command, link flags, what its environment needs besides the process's) of one platform's compiler
+Toolchain = namedtuple("Toolchain", "command flags environment")
 
 
 def host_tuple():
@@ -69,6 +72,19 @@ def zig_available():
     return importlib.util.find_spec("ziglang") is not None
 
 
+def zig_environment():
+    """zig keeps its cache (the targets' C libraries, compiled once: minutes) under $HOME or $XDG_CACHE_HOME,
+    and refuses to run without either; a process without them (a service, a bare environment) gets the one
+    of the user's home folder from the password database, or else one in the temporary folder."""
+    if any(os.environ.get(name) for name in ("ZIG_GLOBAL_CACHE_DIR", "XDG_CACHE_HOME", "HOME")):
+        return {}
+    try:
+        root = Path.home() / ".cache"
+    except (KeyError, RuntimeError):  # no home folder at all
+        root = Path(tempfile.gettempdir())
+    return {"ZIG_GLOBAL_CACHE_DIR": str(root / "zig")}
+
+
 def toolchains():
     """{FMI 3.0 platform tuple: Toolchain, or the reason there is none (a sentence with the remedy)}."""
     host, cc, zig = host_tuple(), host_compiler(), zig_available()
@@ -76,11 +92,12 @@ def toolchains():
     for p in PLATFORMS:
         flags = LINK_FLAGS[p.extension]
         if p.fmi3 == host and cc is not None:
-            found[p.fmi3] = Toolchain((cc,), flags)
+            found[p.fmi3] = Toolchain((cc,), flags, {})
         elif zig:
-            found[p.fmi3] = Toolchain((sys.executable, "-m", "ziglang", "cc", "-target", p.zig_target), flags + ZIG_FLAGS)
+            found[p.fmi3] = Toolchain((sys.executable, "-m", "ziglang", "cc", "-target", p.zig_target), flags + ZIG_FLAGS,
+                                      zig_environment())
         elif p.extension == ".dll" and shutil.which(MINGW):
-            found[p.fmi3] = Toolchain((shutil.which(MINGW),), MINGW_FLAGS)
+            found[p.fmi3] = Toolchain((shutil.which(MINGW),), MINGW_FLAGS, {})
         elif p.fmi3 == host:
             found[p.fmi3] = f"no C compiler (apt-get install gcc, set CC, or {CROSS_HINT})"
         else:

@@ -139,9 +139,7 @@ class AdapterSlave(Fmi2Slave):
     parameter_table = ()
     input_table = ()
     input_starts = ()
-    # what the library raises for a step it cannot take but that is no error (the native FMUs' fmi2Discard):
-    # logged at discard level, the step fmi2Discard, as for any refused step
-    discards = ()
+    discards = ()  # what the library raises for a step it cannot take that is no error: logged as a discard
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -373,14 +371,10 @@ class AdapterSlave(Fmi2Slave):
         self.log(str(message).replace("%", "%%"), status)
 
     def _warn(self, messages, refuse=False):
-        """Log each of the library's ``messages`` as a warning and empty the list.
-
-        The step or start is done: native FMUs return what the controller's fmi.warning_status
-        says; pythonfmu can only return fmi2OK, so the log line is what the host gets. With
-        ``refuse`` (fmi.warning_status = 'discard') the call is refused instead: this raises, and
-        the caller's refusal makes the step fmi2Discard (the start an error)."""
-        said = list(messages)
-        messages.clear()
+        """Log each of the library's ``messages`` as a warning (the call is done: pythonfmu can only return
+        fmi2OK, so the log line is what the host gets) and empty the list; with ``refuse``
+        (fmi.warning_status = 'discard') raise instead: the step is fmi2Discard, the start an error."""
+        said, messages[:] = list(messages), []
         if refuse:
             raise WarningRefused(f"{'; '.join(said)} (refused: fmi.warning_status = 'discard')")
         for message in said:

@@ -66,17 +66,25 @@ ARCHITECTURES = {  # LIEF's name of (format, architecture) for the FMI 3.0 tuple
     ("MachO", "x86_64"): lief.MachO.Header.CPU_TYPE.X86_64, ("MachO", "aarch64"): lief.MachO.Header.CPU_TYPE.ARM64,
 }
 FORMATS = {".so": "ELF", ".dll": "PE", ".dylib": "MachO"}
+OLDEST = {"MachO": (11, 0, 0), "ELF": (2, 28)}  # macOS 11, glibc 2.28: the targets of platforms.PLATFORMS
 
 
 def _inspect(data, extension):
-    """(format, architecture, exported names without Mach-O's leading underscore) of a shared library."""
+    """(format, architecture, exported names without Mach-O's leading underscore, the oldest system it loads
+    on: Mach-O's minimum macOS, ELF's newest glibc symbol version, as tuples of ints) of a shared library."""
     binary = lief.parse(list(data))
     kind = FORMATS[extension]
     assert type(binary).__module__.endswith(kind), (type(binary), extension)
     arch = {"ELF": lambda: binary.header.machine_type, "PE": lambda: binary.header.machine,
             "MachO": lambda: binary.header.cpu_type}[kind]()
     names = {f.name[1:] if kind == "MachO" and f.name.startswith("_") else f.name for f in binary.exported_functions}
-    return kind, arch, names
+    needs = None
+    if kind == "MachO":
+        needs = tuple(binary.build_version.minos)
+    elif kind == "ELF":
+        needs = max(tuple(map(int, a.name.split("_")[1].split("."))) for r in binary.symbols_version_requirement
+                    for a in r.get_auxiliary_symbols() if a.name.startswith("GLIBC_"))
+    return kind, arch, names, needs
 
 
 def test_every_binary_is_of_its_platform_and_exports_exactly_the_fmi_functions(native_fmus):
@@ -93,8 +101,10 @@ def test_every_binary_is_of_its_platform_and_exports_exactly_the_fmi_functions(n
                 entry = f"binaries/{platforms.folder(p, fmi)}/{MODELS[key]}{p.extension}"
                 if entry not in libraries:
                     continue
-                kind, arch, exported = _inspect(archive.read(entry), p.extension)
+                kind, arch, exported, needs = _inspect(archive.read(entry), p.extension)
                 assert arch == ARCHITECTURES[kind, p.fmi3.split("-")[0]], entry
+                if p.fmi3 != platforms.host_tuple():  # zig's: the oldest systems its target names
+                    assert needs is None or needs <= OLDEST[kind], (entry, needs)
                 assert expected <= exported, f"{fmu.name}:{entry} lacks {sorted(expected - exported)}"
                 if kind != "PE":  # Mach-O's linker adds its two symbols of the image itself
                     assert {n for n in exported if not n.startswith("fmi")} <= {"_mh_dylib_header", "__dso_handle"}
