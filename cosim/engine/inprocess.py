@@ -1,7 +1,8 @@
 """The in-process closed loop: the library controller and plant, no FMU in between.
 
 This is the reference that the FMU co-simulation must reproduce. At each communication point
-t_k = k h the controller samples the plant's outputs, then the plant integrates [t_k, t_k+1]
+t_k = k h the controller samples what the plant measures (its pose.* and velocity.* outputs, which a real
+robot's effects may make differ from the truth), then the plant integrates [t_k, t_k+1]
 with the commanded torque held, which is the Gauss-Seidel plant-then-controller ordering of
 the co-simulation master (the controller's doStep samples at its end point).
 """
@@ -42,7 +43,7 @@ def run(scenario, on_row=None, progress=None):
     start = time.perf_counter()
     t = 0.0
     try:
-        ctrl.sample(t, *robot.state, *robot.tau_applied)
+        ctrl.sample(t, *robot.measured())
         for k in range(steps + 1):
             t = k * h
             if on_row is not None and (k % every == 0 or k == steps):
@@ -50,7 +51,7 @@ def run(scenario, on_row=None, progress=None):
             if k == steps:
                 break
             robot.step(t, h, ctrl.tau_r, ctrl.tau_l)
-            ctrl.sample((k + 1) * h, *robot.state, *robot.tau_applied)
+            ctrl.sample((k + 1) * h, *robot.measured())
             if progress is not None and k % report_every == 0:
                 progress(k)
     except ValueError as error:
