@@ -86,7 +86,9 @@ def base_unit(unit):
 
 
 def _type_of(default):
-    return "Boolean" if isinstance(default, bool) else "String" if isinstance(default, str) else "Real"
+    if isinstance(default, bool):
+        return "Boolean"
+    return "String" if isinstance(default, str) else "Integer" if isinstance(default, int) else "Real"
 
 
 def _parameters(table):
@@ -116,8 +118,10 @@ def reference_variables():
 
 
 PLANT_DISCRETE_OUTPUTS = ("tau_applied.right", "tau_applied.left")
-# the continuous states of the Model Exchange plant, in the order of plant.STATE_NAMES
-PLANT_STATES = ("pose.x", "pose.y", "pose.theta", "velocity.v", "velocity.w")
+# the continuous states of the Model Exchange plant: the true state in the order of plant.STATE_NAMES, and the
+# wheel angles, which the encoders report exactly there (Model Exchange refuses sensor.counts_per_rev > 0)
+PLANT_STATES = ("true_pose.x", "true_pose.y", "true_pose.theta", "true_velocity.v", "true_velocity.w",
+                "encoder.right", "encoder.left")
 _DERIVATIVE_UNITS = {"m": "m/s", "rad": "rad/s", "m/s": "m/s2", "rad/s": "rad/s2"}
 
 
@@ -174,14 +178,21 @@ CONTROLLER_INITIAL_INPUTS = {
     "step.max": (),
 }
 
-# The plant starts in its initial state; the applied torque starts at zero.
+# The plant starts in its initial state; the applied torque starts at zero, the encoders at their start. The
+# first measurement is the initial state with the first noise draw, the speeds read with the encoders' geometry
 _DISTURBANCE = ("initial.theta", "robot.wheel_radius", "robot.half_track", "disturbance.torque_scale",
                 "disturbance.force_scale")
+_GEOMETRY = ("robot.wheel_radius", "robot.half_track", "sensor.wheel_radius", "sensor.half_track")
 PLANT_INITIAL_PARAMETERS = {
-    "pose.x": ("initial.x",), "pose.y": ("initial.y",), "pose.theta": ("initial.theta",),
-    "velocity.v": ("initial.v",), "velocity.w": ("initial.w",),
+    "pose.x": ("initial.x", "noise.x", "noise.seed"), "pose.y": ("initial.y", "noise.y", "noise.seed"),
+    "pose.theta": ("initial.theta", "noise.theta", "noise.seed"),
+    "velocity.v": ("initial.v", *_GEOMETRY, "noise.v", "noise.seed"),
+    "velocity.w": ("initial.w", *_GEOMETRY, "noise.w", "noise.seed"),
     "tau_applied.right": (), "tau_applied.left": (),
     "disturbance.right": _DISTURBANCE, "disturbance.left": _DISTURBANCE,
+    "true_pose.x": ("initial.x",), "true_pose.y": ("initial.y",), "true_pose.theta": ("initial.theta",),
+    "true_velocity.v": ("initial.v",), "true_velocity.w": ("initial.w",),
+    "encoder.right": (), "encoder.left": (),
 }
 
 
@@ -204,12 +215,17 @@ def plant_initial_dependencies(model_exchange=False):
 # continuous states; time is not listed). In co-simulation no output depends on an input
 # within a communication point; a plant that is both lists the Model Exchange dependencies,
 # a superset for co-simulation.
-_MOVING = ("pose.theta", "velocity.v", "velocity.w", "tau.right", "tau.left")
-PLANT_OUTPUT_DEPENDENCIES = {"tau_applied.right": ("tau.right",), "tau_applied.left": ("tau.left",),
-                             "disturbance.right": ("pose.theta",), "disturbance.left": ("pose.theta",)}
-PLANT_DERIVATIVE_DEPENDENCIES = {"der(pose.x)": ("pose.theta", "velocity.v"), "der(pose.y)": ("pose.theta", "velocity.v"),
-                                 "der(pose.theta)": ("velocity.w",), "der(velocity.v)": _MOVING,
-                                 "der(velocity.w)": _MOVING}
+_MOVING = ("true_pose.theta", "true_velocity.v", "true_velocity.w", "tau.right", "tau.left")
+_SPEEDS = ("true_velocity.v", "true_velocity.w")
+PLANT_OUTPUT_DEPENDENCIES = {"pose.x": ("true_pose.x",), "pose.y": ("true_pose.y",), "pose.theta": ("true_pose.theta",),
+                             "velocity.v": ("true_velocity.v",), "velocity.w": ("true_velocity.w",),
+                             "tau_applied.right": ("tau.right",), "tau_applied.left": ("tau.left",),
+                             "disturbance.right": ("true_pose.theta",), "disturbance.left": ("true_pose.theta",)}
+PLANT_DERIVATIVE_DEPENDENCIES = {"der(true_pose.x)": ("true_pose.theta", "true_velocity.v"),
+                                 "der(true_pose.y)": ("true_pose.theta", "true_velocity.v"),
+                                 "der(true_pose.theta)": ("true_velocity.w",), "der(true_velocity.v)": _MOVING,
+                                 "der(true_velocity.w)": _MOVING, "der(encoder.right)": _SPEEDS,
+                                 "der(encoder.left)": _SPEEDS}
 
 
 Structure = namedtuple("Structure", "variables initial output_dependencies derivative_dependencies")
@@ -245,11 +261,12 @@ def reference_initial_dependencies():
 # -- XML ----------------------------------------------------------------------------------------
 
 def format_start(kind, value):
+    """The text of a start, min or max value of type ``kind`` (FMI 2.0's name: Real, Integer, Boolean, String)."""
     if kind == "Boolean":
         return "true" if value else "false"
     if kind == "Real":
         return repr(float(value))  # shortest text that reads back as the same double
-    return str(value)
+    return str(int(value)) if kind == "Integer" else str(value)
 
 
 def rewrite(xml_bytes, variables, initial_dependencies, guid, output_dependencies=None,
@@ -297,9 +314,9 @@ def rewrite(xml_bytes, variables, initial_dependencies, guid, output_dependencie
         if var.derivative is not None:
             typed.set("derivative", str(1 + [v.name for v in variables].index(var.derivative)))
         if var.low is not None:
-            typed.set("min", repr(float(var.low)))
+            typed.set("min", format_start(var.type, var.low))
         if var.high is not None:
-            typed.set("max", repr(float(var.high)))
+            typed.set("max", format_start(var.type, var.high))
 
     for tag in ("UnitDefinitions", "DefaultExperiment"):
         for old in root.findall(tag):

@@ -16,13 +16,14 @@ def _start(var):
         return ""
     if var.type == "Boolean":
         return "true" if var.start else "false"
-    return repr(var.start) if var.type == "String" else repr(float(var.start))
+    return repr(var.start) if var.type == "String" else description.format_start(var.type, var.start)
 
 
 def _range(var):
     if var.low is None and var.high is None:
         return ""
-    return f"[{'' if var.low is None else repr(float(var.low))}, {'' if var.high is None else repr(float(var.high))}]"
+    low, high = ("" if bound is None else description.format_start(var.type, bound) for bound in (var.low, var.high))
+    return f"[{low}, {high}]"
 
 
 def variables_table(variables):

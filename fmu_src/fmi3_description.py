@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 
 from . import description
 
-TYPES = {"Real": "Float64", "Boolean": "Boolean", "String": "String"}
+TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 
 _COMMON = {
     "needsExecutionTool": "false",
@@ -49,9 +49,9 @@ def _variable(parent, reference, var, references):
     if var.start is not None and var.type != "String":
         element.set("start", description.format_start(var.type, var.start))
     if var.low is not None:
-        element.set("min", repr(float(var.low)))
+        element.set("min", description.format_start(var.type, var.low))
     if var.high is not None:
-        element.set("max", repr(float(var.high)))
+        element.set("max", description.format_start(var.type, var.high))
     if var.derivative is not None:
         element.set("derivative", references[var.derivative])
     if var.start is not None and var.type == "String":

@@ -142,7 +142,7 @@ def _field(var, attributes):
 
 
 def _struct(name, variables, attributes):
-    c_types = {"Real": "double", "Boolean": "ModelBoolean", "String": "const char *"}
+    c_types = {"Real": "double", "Integer": "ModelInteger", "Boolean": "ModelBoolean", "String": "const char *"}
     lines = ["typedef struct {"]
     lines += [f"    {c_types[v.type]} {_field(v, attributes)}; /* {v.name} [{v.unit}] */" for v in variables]
     if not variables:
@@ -166,6 +166,10 @@ def generated_sources(model_name, guid):
               "#define STATE_REFERENCES {" + ", ".join(str(i) for i in states) + "}",
               "#define LOG_CATEGORIES {" + ", ".join(_c_string(name) for name, _ in description.LOG_CATEGORIES) + "}",
               ""]
+    # the largest value of each bounded Integer parameter, for what the model sizes by it (a buffer of past values)
+    header += [f"#define MAX_{_field(v, attributes).upper()} {int(v.high)}" for v in by_causality["parameter"]
+               if v.type == "Integer" and v.high is not None]
+    header.append("")
     for struct, causality in (("Inputs", "input"), ("Outputs", "output"), ("Parameters", "parameter")):
         header += _struct(struct, by_causality[causality], attributes)
     header += ["extern const VariableInfo VARIABLES[N_VARIABLES];", "", "#endif", ""]
@@ -179,7 +183,8 @@ def generated_sources(model_name, guid):
                          "{" + ", ".join(_c_string(c) for c in choices) + ", NULL};")
     table += ["", "const VariableInfo VARIABLES[N_VARIABLES] = {"]
     for reference, v in enumerate(variables):
-        start = v.start if v.type == "Real" and v.start is not None else (1.0 if v.type == "Boolean" and v.start else 0.0)
+        numeric = v.type in ("Real", "Integer") and v.start is not None
+        start = v.start if numeric else (1.0 if v.type == "Boolean" and v.start else 0.0)
         low = -float("inf") if v.low is None else v.low
         high = float("inf") if v.high is None else v.high
         choices = f"CHOICES_{_field_name(v.name)}" if v.name in CHOICES else "NULL"

@@ -176,10 +176,11 @@ class Robot:
         self.actuator, self.wheel_angles, self.counts = tuple(actuator), tuple(angles), tuple(counts)
         self.rng, self.delay_line, self.head = int(rng), [tuple(m) for m in line], int(head)
 
-    def outputs(self):
-        """Values of OUTPUTS, in order."""
+    def outputs(self, disturbance=None):
+        """Values of OUTPUTS, in order; ``disturbance`` in place of the computed one if given (what is kept of
+        the outputs between steps, where the disturbance is computed when it is read)."""
         m = self.measurement
-        return m[:5] + self.tau_applied + self.disturbance() + self.state + m[5:]
+        return m[:5] + self.tau_applied + (disturbance or self.disturbance()) + self.state + m[5:]
 
     def disturbance(self):
         """The disturbance (right, left) in N.m acting in (5) at the current time and state."""

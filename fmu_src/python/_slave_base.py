@@ -26,11 +26,11 @@ import os
 import sys
 import threading
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
-STATE_FORMAT = 6  # bump when the layout of the saved FMU state changes (6: the planned join is knots in time)
+STATE_FORMAT = 7  # bump when the layout of the saved FMU state changes (7: the plant's sensors, lag and wheel angles)
 MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
 
 # FMI 2.0 co-simulation states; stepInProgress and stepCanceled are never entered (no
@@ -163,7 +163,8 @@ class AdapterSlave(Fmi2Slave):
             self._input_slots[vr] = index
         self._register_outputs()
         for spec in self.parameter_table:
-            kind = Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str) else Real
+            kind = (Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str)
+                    else Integer if isinstance(spec.default, int) else Real)
             self._add(kind, spec.name, spec.description, Fmi2Causality.parameter, Fmi2Variability.fixed,
                       (lambda n=spec.name: self._params[n]), (lambda value, n=spec.name: self._set_parameter(n, value)))
 
@@ -262,7 +263,7 @@ class AdapterSlave(Fmi2Slave):
             try:
                 entry = self._getters.get(vr)
                 if entry is None or entry[0] is not kind:
-                    raise ValueError(f"{self._describe(vr)} is not a {kind.__name__} variable of this FMU")
+                    raise ValueError(f"{self._describe(vr)} is not a variable of type {kind.__name__} of this FMU")
                 values.append(entry[1]())
             except Exception as error:
                 self._fail(f"fmi2Get{kind.__name__}: {error}")
@@ -291,10 +292,7 @@ class AdapterSlave(Fmi2Slave):
         self._set(String, vrs, values)
 
     def set_integer(self, vrs, values):
-        if self._refused("fmi2SetInteger"):
-            return
-        for vr in vrs:
-            self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
+        self._set(Integer, vrs, values)
 
     # True for a model whose outputs need no inputs (the plant, the reference): in initialisation mode they read
     # as the model's for the parameters set so far at the start time (_preview), for hosts that pass values
@@ -353,11 +351,7 @@ class AdapterSlave(Fmi2Slave):
         return self._get(String, vrs, "")
 
     def get_integer(self, vrs):
-        if self._refused("fmi2GetInteger"):
-            return [0] * len(vrs)
-        for vr in vrs:
-            self._fail(f"fmi2GetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
-        return [0] * len(vrs)
+        return self._get(Integer, vrs, 0)
 
     # -- errors --------------------------------------------------------------------------------
 

@@ -11,20 +11,21 @@ exitInitializationMode resets the robot to its initial state at the start time;
 the state at the end of the step, so they never depend directly on the inputs.
 """
 
+import math
 from math import ceil
 from operator import itemgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
-from . import INPUTS, OUTPUTS, STATE_NAMES, Robot
+from . import INPUTS, OUTPUTS, Robot
 from ._slave_base import AdapterSlave
 from .parameters import PARAMETERS, check_value
 
 # held over the step, so piecewise constant in time
 PIECEWISE_CONSTANT = ("tau_applied.right", "tau_applied.left")
-# Robot.outputs() is state + applied torque + disturbance: the first two are stored after each
-# step, the disturbance is computed on demand
-STORED = len(STATE_NAMES) + 2
+# the indices of Robot.outputs() that are computed on demand (the disturbance now); the others are stored
+# after each step
+COMPUTED = tuple(i for i, s in enumerate(OUTPUTS) if s.name.startswith("disturbance."))
 # RK4 substeps one fmi2DoStep may take (about 3 s of work): the robot cuts a step into
 # ceil(h / solver.max_step) substeps, so a huge step or a tiny max_step would otherwise hang the host
 MAX_SUBSTEPS = 1_000_000
@@ -46,12 +47,12 @@ class WMRPlant(AdapterSlave):
         for index, signal in enumerate(OUTPUTS):
             variability = Fmi2Variability.discrete if signal.name in PIECEWISE_CONSTANT else Fmi2Variability.continuous
             vr = self._add(Real, signal.name, signal.description, Fmi2Causality.output, variability,
-                           lambda i=index: (self._outputs + self._model.disturbance())[i])
+                           lambda i=index: (self._model.outputs() if i in COMPUTED else self._outputs)[i])
             self._output_keys[vr] = index
 
     def _output_source(self, keys):
-        if max(keys) >= STORED:  # the disturbance, evaluated only when asked for
-            return lambda: self._outputs + self._model.disturbance()
+        if any(key in COMPUTED for key in keys):  # the disturbance, evaluated only when asked for
+            return self._model.outputs
         return lambda: self._outputs
 
     def _build(self, params):
@@ -78,6 +79,7 @@ class WMRPlant(AdapterSlave):
 
     @staticmethod
     def _stored_outputs(model):
-        # pose, velocities and applied torque, kept once per step for every getter; the
-        # disturbance costs four trigonometric calls and a master reads it only when recording
-        return model.state + model.tau_applied
+        # the outputs of Robot.outputs(), kept once per step for every getter, except the disturbance (NaN
+        # here, never read from this tuple): it costs four trigonometric calls and a master reads it only when
+        # recording
+        return model.outputs((math.nan,) * len(COMPUTED))

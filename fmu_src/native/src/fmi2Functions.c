@@ -230,11 +230,15 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
 {
     Instance *in = c;
+    size_t i;
     if (in == NULL || can_get(in, "fmi2GetInteger", n, vr, value) != STATUS_OK)
         return fmi2Error;
-    if (n > 0)
-        return (fmi2Status)instance_fail(in, "fmi2GetInteger", "valueReference %u: %s has no Integer variables",
-                                         (unsigned)vr[0], MODEL_NAME);
+    for (i = 0; i < n; i++) {
+        const VariableInfo *v = instance_lookup(in, "fmi2GetInteger", vr[i], TYPE_INTEGER);
+        if (v == NULL)
+            return fmi2Error;
+        value[i] = instance_get_integer(in, v);
+    }
     return fmi2OK;
 }
 
@@ -284,11 +288,14 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
 {
     Instance *in = c;
+    size_t i;
     if (in == NULL || begin_set(in, "fmi2SetInteger", n, vr, value) != STATUS_OK)
         return fmi2Error;
-    if (n > 0)
-        return (fmi2Status)instance_fail(in, "fmi2SetInteger", "valueReference %u: %s has no Integer variables",
-                                         (unsigned)vr[0], MODEL_NAME);
+    for (i = 0; i < n; i++) {
+        const VariableInfo *v = instance_lookup(in, "fmi2SetInteger", vr[i], TYPE_INTEGER);
+        if (v == NULL || instance_set_integer(in, "fmi2SetInteger", v, value[i]) != STATUS_OK)
+            return fmi2Error;
+    }
     return fmi2OK;
 }
 

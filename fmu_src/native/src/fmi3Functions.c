@@ -298,6 +298,22 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     return fmi3OK;
 }
 
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Int32 values[],
+                        size_t n_values)
+{
+    Instance *in = instance;
+    size_t i;
+    if (in == NULL || begin(in, "fmi3GetInt32", ANY_STATE, n, vr, values, n_values) != STATUS_OK)
+        return fmi3Error;
+    for (i = 0; i < n; i++) {
+        const VariableInfo *v = instance_lookup(in, "fmi3GetInt32", vr[i], TYPE_INTEGER);
+        if (v == NULL)
+            return fmi3Error;
+        values[i] = instance_get_integer(in, v);
+    }
+    return fmi3OK;
+}
+
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3String values[],
                          size_t n_values)
 {
@@ -340,6 +356,21 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     for (i = 0; i < n; i++) {
         const VariableInfo *v = to_set(in, "fmi3SetBoolean", vr[i], TYPE_BOOLEAN);
         if (v == NULL || instance_set_boolean(in, "fmi3SetBoolean", v, values[i]) != STATUS_OK)
+            return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Int32 values[],
+                        size_t n_values)
+{
+    Instance *in = instance;
+    size_t i;
+    if (in == NULL || begin(in, "fmi3SetInt32", SETTABLE, n, vr, values, n_values) != STATUS_OK)
+        return fmi3Error;
+    for (i = 0; i < n; i++) {
+        const VariableInfo *v = to_set(in, "fmi3SetInt32", vr[i], TYPE_INTEGER);
+        if (v == NULL || instance_set_integer(in, "fmi3SetInt32", v, values[i]) != STATUS_OK)
             return fmi3Error;
     }
     return fmi3OK;
@@ -392,7 +423,6 @@ NONE_OF(Int8, fmi3Int8)
 NONE_OF(UInt8, fmi3UInt8)
 NONE_OF(Int16, fmi3Int16)
 NONE_OF(UInt16, fmi3UInt16)
-NONE_OF(Int32, fmi3Int32)
 NONE_OF(UInt32, fmi3UInt32)
 NONE_OF(Int64, fmi3Int64)
 NONE_OF(UInt64, fmi3UInt64)

@@ -13,8 +13,9 @@
 #include "instance.h"
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
-/* bump when the serialized layout or its meaning changes (7: the planned join is knots in time) */
-#define STATE_FORMAT 7u
+/* bump when the serialized layout or its meaning changes (8: Integer parameters; the plant's sensors, lag and
+   wheel angles) */
+#define STATE_FORMAT 8u
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
 
@@ -185,6 +186,8 @@ static int default_parameters(Parameters *p)
             continue;
         if (v->type == TYPE_REAL)
             *(double *)field = v->start;
+        else if (v->type == TYPE_INTEGER)
+            *(ModelInteger *)field = (ModelInteger)v->start;
         else if (v->type == TYPE_BOOLEAN)
             *(ModelBoolean *)field = v->start != 0.0;
         else if ((*(const char **)field = copy_string(v->start_string)) == NULL) {
@@ -213,6 +216,7 @@ static int same_parameters(const Parameters *a, const Parameters *b)
         if (v->causality != CAUSALITY_PARAMETER)
             continue;
         if (v->type == TYPE_REAL ? *(const double *)x != *(const double *)y
+            : v->type == TYPE_INTEGER ? *(const ModelInteger *)x != *(const ModelInteger *)y
             : v->type == TYPE_BOOLEAN ? *(const ModelBoolean *)x != *(const ModelBoolean *)y
             : strcmp(*(const char *const *)x, *(const char *const *)y) != 0)
             return 0;
@@ -228,6 +232,17 @@ static int check_real_parameter(const VariableInfo *v, double value, char *why, 
         return 1;
     snprintf(why, n, "parameter %s = %.17g must be finite, %s %.17g and <= %.17g (%s)", v->name, value,
              v->strict ? ">" : ">=", v->low, v->high, v->unit);
+    return 0;
+}
+
+/* The bounds of an Integer parameter (plant/parameters.py check_value); long: a value out of ModelInteger's
+   range is refused, not wrapped. */
+static int check_integer_parameter(const VariableInfo *v, long value, char *why, size_t n)
+{
+    if ((double)value >= v->low && (double)value <= v->high)
+        return 1;
+    snprintf(why, n, "parameter %s = %ld must be a whole number from %.17g to %.17g (%s)", v->name, value, v->low,
+             v->high, v->unit);
     return 0;
 }
 
@@ -359,6 +374,10 @@ Status instance_exit_initialization(Instance *in, const char *function)
     ModelStatus status;
     if (build(in, function) != STATUS_OK)
         return STATUS_ERROR;
+#if N_STATES > 0
+    if (in->interface == INTERFACE_MODEL_EXCHANGE && model_exchange_refusal(in->constants, why, sizeof why) != MODEL_OK)
+        return instance_fail(in, function, "%s", why);
+#endif
     model_reset(in->constants, &model, in->now.start_time);
     status = model_start(in->constants, &model, in->now.start_time, &in->now.inputs, why, sizeof why);
     if (status != MODEL_OK && status != MODEL_WARNING)
@@ -414,7 +433,7 @@ Status instance_step(Instance *in, const char *function, double t, double h)
 
 const VariableInfo *instance_lookup_failed(Instance *in, const char *function, unsigned vr, VariableType type)
 {
-    static const char *const TYPE_NAMES[] = {"Real", "Boolean", "String"};
+    static const char *const TYPE_NAMES[] = {"Real", "Boolean", "String", "Integer"};
     if (vr >= N_VARIABLES)
         instance_fail(in, function, "valueReference %u is not a variable of %s", vr, MODEL_NAME);
     else
@@ -497,6 +516,17 @@ Status instance_set_boolean(Instance *in, const char *function, const VariableIn
     if (!can_set(in, function, v))
         return STATUS_ERROR;
     *(ModelBoolean *)instance_field(in, v) = value != 0; /* any non-zero value is true, as in C (and in pythonfmu) */
+    return STATUS_OK;
+}
+
+Status instance_set_integer(Instance *in, const char *function, const VariableInfo *v, long value)
+{
+    char why[MESSAGE_SIZE];
+    if (!can_set(in, function, v))
+        return STATUS_ERROR;
+    if (!check_integer_parameter(v, value, why, sizeof why))
+        return instance_fail(in, function, "%s", why);
+    *(ModelInteger *)instance_field(in, v) = (ModelInteger)value;
     return STATUS_OK;
 }
 
@@ -693,7 +723,7 @@ void instance_free_state(void **state)
    mode:i32 error:i32 error_message:string start_time:f64 time:f64
    inputs:blob parameters:values model_parameters:values model:blob
    where string = u32 length + bytes (no NUL), blob = u64 size + bytes, values = one entry per
-   parameter in table order (Real f64, Boolean i32, String string). */
+   parameter in table order (Real f64, Integer i32, Boolean i32, String string). */
 
 typedef struct {
     unsigned char *data; /* NULL: only count */
@@ -732,6 +762,8 @@ static void put_parameters(Writer *w, const Parameters *p)
             continue;
         if (v->type == TYPE_REAL)
             put(w, f, sizeof(double));
+        else if (v->type == TYPE_INTEGER)
+            put(w, f, sizeof(ModelInteger));
         else if (v->type == TYPE_BOOLEAN)
             put_u32(w, (uint32_t) * (const ModelBoolean *)f);
         else
@@ -855,6 +887,9 @@ static void take_parameters(Reader *r, Parameters *p, char *why, size_t n)
             continue;
         if (v->type == TYPE_REAL) {
             if (take(r, f, sizeof(double), v->name) && !check_real_parameter(v, *(double *)f, why, n))
+                r->problem = v->name;
+        } else if (v->type == TYPE_INTEGER) {
+            if (take(r, f, sizeof(ModelInteger), v->name) && !check_integer_parameter(v, *(ModelInteger *)f, why, n))
                 r->problem = v->name;
         } else if (v->type == TYPE_BOOLEAN) {
             uint32_t x = take_u32(r, v->name);

@@ -136,6 +136,11 @@ static inline ModelBoolean instance_get_boolean(const Instance *in, const Variab
     return *(const ModelBoolean *)instance_field(in, v);
 }
 
+static inline ModelInteger instance_get_integer(const Instance *in, const VariableInfo *v)
+{
+    return *(const ModelInteger *)instance_field(in, v);
+}
+
 static inline const char *instance_get_string(const Instance *in, const VariableInfo *v)
 {
     return *(const char *const *)instance_field(in, v);
@@ -154,6 +159,7 @@ static inline Status instance_set_real(Instance *in, const char *function, const
 }
 
 Status instance_set_boolean(Instance *in, const char *function, const VariableInfo *v, int value);
+Status instance_set_integer(Instance *in, const char *function, const VariableInfo *v, long value);
 Status instance_set_string(Instance *in, const char *function, const VariableInfo *v, const char *value);
 /* a getter in initialisation mode: the outputs of a model that defines MODEL_OUTPUTS_IN_INITIALIZATION
    (they need no inputs) follow the parameters set so far */

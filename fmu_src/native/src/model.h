@@ -16,8 +16,9 @@
 #include <stddef.h>
 
 typedef int ModelBoolean; /* the layout of fmi2Boolean; the FMI 3.0 glue converts from bool */
+typedef int ModelInteger; /* fmi2Integer, fmi3Int32: 32 bits on every platform built for */
 
-typedef enum { TYPE_REAL, TYPE_BOOLEAN, TYPE_STRING } VariableType;
+typedef enum { TYPE_REAL, TYPE_BOOLEAN, TYPE_STRING, TYPE_INTEGER } VariableType;
 /* CAUSALITY_LOCAL: the derivative of a continuous state (Model Exchange), computed on request */
 typedef enum { CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_PARAMETER, CAUSALITY_LOCAL } Causality;
 
@@ -27,9 +28,9 @@ typedef struct {
     VariableType type;
     Causality causality;
     size_t offset;               /* into Inputs, Outputs or Parameters by causality; a state index (local) */
-    double start;                /* Real and Boolean */
+    double start;                /* Real, Integer and Boolean */
     const char *start_string;    /* String */
-    double low, high;            /* inclusive bounds of a Real parameter (-inf, inf: none) */
+    double low, high;            /* inclusive bounds of a Real or Integer parameter (-inf, inf: none) */
     int strict;                  /* the lower bound is exclusive */
     const char *const *choices;  /* NULL-terminated allowed values of a String, or NULL */
     const char *unit;
@@ -61,7 +62,10 @@ void model_outputs(const ModelConstants *c, const ModelState *s, Outputs *y);
 
 #if N_STATES > 0
 /* Model Exchange, for a model with continuous states (N_STATES in config.h, in the order of
-   the derivative variables of the table): the host integrates them. */
+   the derivative variables of the table): the host integrates them. What of the model only a
+   sampled step can carry is refused: model_exchange_refusal writes why to why[n] and returns
+   MODEL_ERROR for constants Model Exchange cannot run (ExitInitializationMode fails with it). */
+ModelStatus model_exchange_refusal(const ModelConstants *c, char *why, size_t n);
 void model_get_states(const ModelState *s, double x[N_STATES]);
 /* The model at ``time`` with the states x and the inputs acting now (the outputs follow). */
 void model_set_states(const ModelConstants *c, ModelState *s, double time, const double x[N_STATES],
