@@ -25,6 +25,7 @@ typedef struct {
     fmi2SetRealTYPE *set_real;
     fmi2GetRealTYPE *get_real;
     fmi2SetBooleanTYPE *set_boolean;
+    fmi2SetIntegerTYPE *set_integer;
     fmi2SetStringTYPE *set_string;
     fmi2TerminateTYPE *terminate;
     char xml[1 << 16];
@@ -91,6 +92,7 @@ static void load(Fmu *f, const char *dir, const char *model, fmi2CallbackFunctio
     f->set_real = symbol(f, "fmi2SetReal");
     f->get_real = symbol(f, "fmi2GetReal");
     f->set_boolean = symbol(f, "fmi2SetBoolean");
+    f->set_integer = symbol(f, "fmi2SetInteger");
     f->set_string = symbol(f, "fmi2SetString");
     f->terminate = symbol(f, "fmi2Terminate");
     attribute(f->xml, NULL, "guid", guid, sizeof guid);
@@ -124,6 +126,9 @@ static void set_parameter(Fmu *f, const char *assignment)
     } else if (strcmp(type, "Boolean") == 0) {
         fmi2Boolean b = strcmp(eq + 1, "true") == 0;
         check(f->set_boolean(f->c, &vr, 1, &b), name);
+    } else if (strcmp(type, "Integer") == 0) {
+        fmi2Integer k = (fmi2Integer)strtol(eq + 1, NULL, 10);
+        check(f->set_integer(f->c, &vr, 1, &k), name);
     } else {
         fmi2String s = eq + 1;
         check(f->set_string(f->c, &vr, 1, &s), name);

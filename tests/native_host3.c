@@ -19,7 +19,7 @@
 #include "fmi3Functions.h"
 #include "host_xml.h"
 
-#define N_STATES 5
+#define N_STATES 7 /* the plant's continuous states: the true pose and speeds, the wheel angles */
 
 typedef struct {
     void *library;
@@ -34,6 +34,7 @@ typedef struct {
     fmi3GetFloat64TYPE *get_real;
     fmi3SetBooleanTYPE *set_boolean;
     fmi3GetBooleanTYPE *get_boolean;
+    fmi3SetInt32TYPE *set_int32;
     fmi3SetStringTYPE *set_string;
     fmi3TerminateTYPE *terminate;
     fmi3EnterEventModeTYPE *enter_event;
@@ -66,7 +67,7 @@ static fmi3ValueReference reference(Fmu *f, const char *name)
     return (fmi3ValueReference)strtoul(text, NULL, 10);
 }
 
-/* Float64, Boolean, String: the element's tag */
+/* Float64, Int32, Boolean, String: the element's tag */
 static void type_of(Fmu *f, const char *name, char *type, size_t n)
 {
     const char *at = element(f->xml, name);
@@ -109,6 +110,7 @@ static void load(Fmu *f, const char *dir, const char *model, int model_exchange)
     f->get_real = symbol(f, "fmi3GetFloat64");
     f->set_boolean = symbol(f, "fmi3SetBoolean");
     f->get_boolean = symbol(f, "fmi3GetBoolean");
+    f->set_int32 = symbol(f, "fmi3SetInt32");
     f->set_string = symbol(f, "fmi3SetString");
     f->terminate = symbol(f, "fmi3Terminate");
     f->enter_event = symbol(f, "fmi3EnterEventMode");
@@ -146,6 +148,9 @@ static void set_parameter(Fmu *f, const char *assignment)
     } else if (strcmp(type, "Boolean") == 0) {
         fmi3Boolean b = strcmp(eq + 1, "true") == 0;
         check(f->set_boolean(f->c, &vr, 1, &b, 1), name);
+    } else if (strcmp(type, "Int32") == 0) {
+        fmi3Int32 k = (fmi3Int32)strtol(eq + 1, NULL, 10);
+        check(f->set_int32(f->c, &vr, 1, &k, 1), name);
     } else {
         fmi3String s = eq + 1;
         check(f->set_string(f->c, &vr, 1, &s, 1), name);

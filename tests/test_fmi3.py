@@ -80,7 +80,9 @@ def test_every_fmi3_fmu_validates_and_is_what_it_says(native_fmi3_paths, native_
         same = [(v.name, v.valueReference, v.causality, v.unit, v.min, v.max, v.start) for v in md2.modelVariables]
         assert [(v.name, v.valueReference, v.causality, v.unit, v.min, v.max, v.start)
                 for v in md3.modelVariables if v.causality != "independent"] == same
-        assert {v.type for v in md3.modelVariables} <= {"Float64", "Boolean", "String"}
+        # each variable of FMI 3.0's type for FMI 2.0's: Real as Float64, Integer as Int32
+        assert [v.type for v in md3.modelVariables if v.causality != "independent"] == \
+            [{"Real": "Float64", "Integer": "Int32"}.get(v.type, v.type) for v in md2.modelVariables]
     assert validate_fmu(str(native_fmu_paths["plant"])) == []  # FMI 2.0, now Model Exchange too
 
 

@@ -217,12 +217,15 @@ def test_plant_initial_unknowns_depend_only_on_the_declared_parameters(fmu_paths
         s.free()
         return values
 
-    base = initial()
-    for p in plant.PARAMETERS:
-        moved = initial(**{p.name: p.default * 1.5 + 0.1})
-        for output, value in moved.items():
-            if value != base[output]:
-                assert p.name in description.PLANT_INITIAL_PARAMETERS[output], (output, p.name)
+    # from the defaults, and from a noisy robot (where the seed and the noise levels act at once)
+    for start in ({}, {f"noise.{name}": 0.01 for name in ("x", "y", "theta", "v", "w")}):
+        base = initial(**start)
+        for p in plant.PARAMETERS:
+            moved = initial(**{**start, p.name: p.default + 1 if isinstance(p.default, int)
+                               else start.get(p.name, p.default) * 1.5 + 0.1})
+            for output, value in moved.items():
+                if value != base[output]:
+                    assert p.name in description.PLANT_INITIAL_PARAMETERS[output], (output, p.name)
 
 
 # -- closed loop, state, instances ------------------------------------------------------------------

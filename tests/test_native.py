@@ -169,8 +169,8 @@ def host_arguments(scenario):
     args = []
     for role, values in (("controller", scenario.controller), ("plant", scenario.plant)):
         for name, value in values.items():
-            text = ("true" if value else "false") if isinstance(value, bool) else value if isinstance(value, str) \
-                else repr(float(value))
+            text = (("true" if value else "false") if isinstance(value, bool) else value if isinstance(value, str)
+                    else str(value) if isinstance(value, int) else repr(float(value)))
             args += [role, f"{name}={text}"]
     return args
 

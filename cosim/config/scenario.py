@@ -138,7 +138,7 @@ def _toml_value(value):
         return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return repr(float(value))
+    return str(value) if isinstance(value, int) else repr(float(value))  # int: a whole-number plant parameter
 
 
 def dumps(sc, base_dir=None):

@@ -2,7 +2,8 @@
 
 Every function takes result arrays as read by :func:`cosim.records.csv_file.read` (columns of
 :data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
-paths. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
+paths. The robot's path, errors and speeds are its true ones where the plant reports them
+(:func:`.metrics.truth`); what the controller measured is drawn beside them where it differs. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
 that the millimetres of the late error show beside the metres of the start; the reference is drawn
 on top in black dashes; limits are lines with a legend entry.
 """
@@ -13,7 +14,7 @@ import numpy as np
 
 from . import drawing
 from .drawing import LIMIT, REFERENCE
-from .metrics import SETTLE_BAND, path_error, settle_time
+from .metrics import SETTLE_BAND, path_error, settle_time, truth
 
 # the figures of one run (paper Figs. 5-13), by file stem
 RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity", "fig08_angular_velocity",
@@ -47,18 +48,18 @@ def trajectory(runs, path, title="Trajectory in the plane"):
     joined = "path.x" in first.dtype.names and not (np.array_equal(first["path.x"], reference[0])
                                                      and np.array_equal(first["path.y"], reference[1]))
     path_line = (first["path.x"], first["path.y"]) if joined else None
-    fig, ax, legend = drawing.plane_axes([reference] + ([path_line] if joined else [])
-                                         + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
+    positions = {label: np.stack([truth(d, "pose.x"), truth(d, "pose.y")]) for label, d in runs.items()}
+    fig, ax, legend = drawing.plane_axes([reference] + ([path_line] if joined else []) + list(positions.values()), title)
     colours = dict(zip(runs, drawing.COLOURS))
-    groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
+    groups = drawing.coinciding(positions)
     # the robot's labels on the side of the reference's away from them (only one robot's are named)
-    below = tuple(bool(first["pose.y"][k] < reference[1][k]) for k in (0, -1))
+    first_y = next(iter(positions.values()))[1]
+    below = tuple(bool(first_y[k] < reference[1][k]) for k in (0, -1))
     for (labels, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
-        data = runs[labels[0]]
+        x, y = positions[labels[0]]
         colour = colours[labels[0]]
-        ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
-        drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour, name="robot" if len(groups) == 1 else None,
-                          below=below)
+        ax.plot(x, y, color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
+        drawing.mark_ends(ax, x, y, colour, name="robot" if len(groups) == 1 else None, below=below)
     if joined:
         ax.plot(*path_line, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
     ax.plot(*reference, label="reference the law tracks (the join, then the path)" if joined else "reference",
@@ -133,11 +134,12 @@ def _pose_errors(data, path):
     """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
     t = data["time"]
     position = path_error(data)
-    tracked = np.hypot(data["error.x"], data["error.y"])
+    error_x, error_y, error_theta = (truth(data, f"error.{name}") for name in ("x", "y", "theta"))
+    tracked = np.hypot(error_x, error_y)
     fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
     (signed_m, log_m), (signed_rad, log_rad) = axes
-    signed_m.plot(t, data["error.x"], color="tab:blue", lw=1.2, label="x_e (along the path)")
-    signed_m.plot(t, data["error.y"], color="tab:orange", lw=1.2, label="y_e (across)")
+    signed_m.plot(t, error_x, color="tab:blue", lw=1.2, label="x_e (along the path)")
+    signed_m.plot(t, error_y, color="tab:orange", lw=1.2, label="y_e (across)")
     signed_m.set_ylabel("position error (m)")
     drawing.log_magnitude(log_m, t, position, "distance to the path", color="tab:blue", lw=1.2)
     if not np.allclose(tracked, position, rtol=0.0, atol=1e-9):  # a planned join or a start-up lead
@@ -149,9 +151,9 @@ def _pose_errors(data, path):
         log_m.axvline(settled, color="gray", lw=1.0, ls="--", label=f"within the band from t = {drawing.fmt(settled)} s")
     drawing.log_limits(log_m, [position])
     log_m.set_ylabel("|e| (m), log scale")
-    signed_rad.plot(t, data["error.theta"], color="tab:green", lw=1.2, label="theta_e")
+    signed_rad.plot(t, error_theta, color="tab:green", lw=1.2, label="theta_e")
     signed_rad.set_ylabel("heading error (rad)")
-    heading = drawing.log_magnitude(log_rad, t, data["error.theta"], "|theta_e|", color="tab:green", lw=1.2)
+    heading = drawing.log_magnitude(log_rad, t, error_theta, "|theta_e|", color="tab:green", lw=1.2)
     drawing.log_limits(log_rad, [heading])
     log_rad.set_ylabel("|theta_e| (rad), log scale")
     for ax in axes.ravel():
@@ -167,7 +169,10 @@ def _velocity(data, path, name, unit, controller):
     """Figs. 7-8: the desired velocity (the reference, on top), the virtual one of the kinematic law, the actual one."""
     t = data["time"]
     fig, ((ax,),) = drawing.figure(size=(9.0, 3.6))
-    ax.plot(t, data[f"velocity.{name}"], color="tab:blue", lw=1.5, label=f"{name} (actual)")
+    actual, measured = truth(data, f"velocity.{name}"), data[f"velocity.{name}"]
+    if not np.array_equal(actual, measured):
+        ax.plot(t, measured, color="tab:cyan", lw=0.6, label=f"{name} (measured: what the controller saw)")
+    ax.plot(t, actual, color="tab:blue", lw=1.5, label=f"{name} (actual)")
     ax.plot(t, data[f"virtual.{name}"], color="tab:orange", lw=1.1, label=f"{name}_r (virtual, kinematic law)")
     ax.plot(t, data[f"reference.{name}"], label=f"{name}_d (reference)", **REFERENCE)
     if name == "v" and "limit.v_max" in controller:
@@ -290,9 +295,10 @@ def plot_comparison(runs, out_dir, tau_max=None):
     paths = [trajectory(runs, out_dir / "cmp_trajectory.png", title="Trajectories")]
     # a planned join or a start-up lead: the law's errors are to the reference it tracks, not to the path
     joined = [label for label, data in runs.items()
-              if not np.allclose(np.hypot(data["error.x"], data["error.y"]), path_error(data), rtol=0.0, atol=1e-9)]
+              if not np.allclose(np.hypot(truth(data, "error.x"), truth(data, "error.y")), path_error(data), rtol=0.0,
+                                 atol=1e-9)]
     for stem, title, quantity, unit, column in COMPARISON_FIGURES:
-        curves = {label: data[column] for label, data in runs.items()}
+        curves = {label: truth(data, column) for label, data in runs.items()}
         reference = REFERENCE_OF.get(column)
         logged = None
         if column.startswith("error.") and joined:

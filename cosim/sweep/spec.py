@@ -38,7 +38,9 @@ value::
     worst = 10
 
 Targets are ``controller.<name>`` (:data:`controller.parameters.BY_NAME`), ``plant.<name>``
-(:data:`plant.parameters.DEFAULTS`), ``step`` or ``stop_time``. Every name, range, count and
+(:data:`plant.parameters.DEFAULTS`: the real robot's effects too, ``plant.noise.seed`` for noise draws
+that differ per case), ``step`` or ``stop_time``. A whole-number parameter (``plant.sensor.counts_per_rev``,
+``plant.delay.steps``, ``plant.noise.seed``) takes whole-number values, neither a scale nor a distribution. Every name, range, count and
 distribution is checked, and every case's parameter set is resolved against the parameter
 tables, before anything runs; a problem is a :class:`SweepError` naming the key.
 
@@ -238,10 +240,14 @@ def _parse_parameter(label, entry, where):
         values, distribution = _parse_grid(entry, where), None
     numeric = distribution is not None or all(_is_number(v) for v in values)
     if (scale or distribution is not None) and any(k is not float for k in kinds):
-        raise SweepError(f"{where}: scale and distributions need numeric targets; "
-                         f"{', '.join(t for t, k in zip(targets, kinds) if k is not float)} is not")
-    if not numeric and any(k is float for k in kinds):
+        raise SweepError(f"{where}: scale and distributions need real-valued targets; "
+                         f"{', '.join(t for t, k in zip(targets, kinds) if k is not float)} is not "
+                         "(give whole numbers, text or switches as values)")
+    if not numeric and any(k in (float, int) for k in kinds):
         raise SweepError(f"{where}: values for numeric parameters must be numbers, got {values!r}")
+    if int in kinds and not all(float(v).is_integer() for v in values):
+        raise SweepError(f"{where}: {', '.join(t for t, k in zip(targets, kinds) if k is int)} takes whole "
+                         f"numbers, got {values!r}")
     return Parameter(label, tuple(targets), scale, values, distribution)
 
 
@@ -258,7 +264,8 @@ def _target_kind(target, where):
         raise SweepError(f"{where}: unknown {section} parameter {key!r} in {target!r}; known: "
                          f"{', '.join(sorted(tables[section]))}")
     default = tables[section][key]
-    return bool if isinstance(default, bool) else str if isinstance(default, str) else float
+    return bool if isinstance(default, bool) else str if isinstance(default, str) else int if isinstance(default, int) \
+        else float
 
 
 def _parse_grid(entry, where):

@@ -127,7 +127,7 @@ def run_case(task, files):
         if not task["override_constraints"]:
             _enforce(sc.controller, sc.stop_time)  # quiet: the client said it once, before starting
         blocks = []
-        ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
+        distance = metrics.reference_distance(("time",) + inprocess.RECORDED)  # the robot's, from its true pose
         growth = task["divergence_m"]
         initial = []  # the first recorded position error
 
@@ -136,7 +136,7 @@ def run_case(task, files):
             finite = np.isfinite(block).all(axis=1)
             if not finite.all():
                 raise Diverged(f"non-finite value at t = {block[np.argmin(finite), 0]:.6g} s")
-            error = np.hypot(block[:, 1 + ex], block[:, 1 + ey])
+            error = distance(block)
             if not initial:
                 initial.append(float(error[0]))
             grown = diverged(error, initial[0], growth)

@@ -236,11 +236,14 @@ class _Diverged(Exception):
 def simulate(sc, runner=inprocess.run):
     """Metrics of one run of ``sc`` by ``runner`` (an engine's ``(scenario, on_row)``), or None if it diverged."""
     rows = []
-    ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
+    distance = metrics.reference_distance(inprocess.RECORDED)  # the robot's, from its true pose
+    initial = []
 
     def keep(t, values):
-        error = math.hypot(values[ex], values[ey])
-        if not error <= DIVERGED_M + (math.hypot(rows[0][1 + ex], rows[0][1 + ey]) if rows else error):
+        error = float(distance(np.array([values], dtype=float))[0])
+        if not initial:
+            initial.append(error)
+        if not error <= DIVERGED_M + initial[0]:
             raise _Diverged
         rows.append((t, *values))
 
