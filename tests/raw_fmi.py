@@ -7,8 +7,8 @@ import ctypes
 from pathlib import Path
 
 from fmpy import read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2String,
-                       fmi2ValueReference)
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2Boolean, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real,
+                       fmi2String, fmi2ValueReference)
 from fmpy.logging import addLoggerProxy
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
@@ -21,11 +21,12 @@ class RawFmu:
     alive at once, every instance's lines land in the newest one's ``messages``.
     """
 
-    def __init__(self, fmu, unzipped, logging_on=True, name="raw"):
+    def __init__(self, fmu, unzipped, logging_on=True, name="raw", model_exchange=False):
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped),
-                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        interface = md.modelExchange if model_exchange else md.coSimulation
+        self.slave = (FMU2Model if model_exchange else FMU2Slave)(
+            guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=interface.modelIdentifier, instanceName=name)
         self.fn = self.slave._functions
         self.messages = []
         self.callbacks = fmi2CallbackFunctions()
@@ -34,15 +35,15 @@ class RawFmu:
                                                                             message.decode())))
         addLoggerProxy(ctypes.byref(self.callbacks))
         resources = (Path(unzipped) / "resources").as_uri().encode()
-        self.c = self.fn["fmi2Instantiate"](name.encode(), 1, md.guid.encode(), resources, ctypes.byref(self.callbacks),
-                                            0, int(logging_on))
+        self.c = self.fn["fmi2Instantiate"](name.encode(), 0 if model_exchange else 1, md.guid.encode(), resources,
+                                            ctypes.byref(self.callbacks), 0, int(logging_on))
         assert self.c
 
     def __call__(self, function, *args):
         return self.fn[function](self.c, *args)
 
     def set(self, values):
-        """Set each value by its type (str, bool, else Real); the worst status of the calls."""
+        """Set each value by its type (str, bool, int as Integer, else Real); the worst status of the calls."""
         status = OK
         for name, value in values.items():
             vr = (fmi2ValueReference * 1)(self.vr[name])
@@ -50,6 +51,8 @@ class RawFmu:
                 status = max(status, self("fmi2SetString", vr, ctypes.c_size_t(1), (fmi2String * 1)(value.encode())))
             elif isinstance(value, bool):
                 status = max(status, self("fmi2SetBoolean", vr, ctypes.c_size_t(1), (fmi2Boolean * 1)(value)))
+            elif isinstance(value, int):
+                status = max(status, self("fmi2SetInteger", vr, ctypes.c_size_t(1), (fmi2Integer * 1)(value)))
             else:
                 status = max(status, self("fmi2SetReal", vr, ctypes.c_size_t(1), (fmi2Real * 1)(value)))
         return status

@@ -31,11 +31,16 @@ def figures(monkeypatch):
         drawing.plt.close(fig)
 
 
+# the columns of a result file without the plant's truth (true_pose.*, true_velocity.*): the figures then draw
+# the recorded pose and errors, which these made-up runs set
+COLUMNS = tuple(name for name in RECORDED if not name.startswith(("true_pose.", "true_velocity.")))
+
+
 def made_up_run(duration=60.0, n=6001, offset=0.05):
     """An S-curve 18 m long and 3 m wide, a robot 5 cm to its side whose error decays from 1 m to 1 mm,
     a torque command of 4.9 N m at t = 0 that saturates for the first 3 s."""
     t = np.linspace(0.0, duration, n)
-    data = {name: np.zeros(n) for name in RECORDED}
+    data = {name: np.zeros(n) for name in COLUMNS}
     data["reference.x"] = 18.0 * t / duration
     data["reference.y"] = 1.5 * np.sin(2 * math.pi * data["reference.x"] / 9.0)
     data["pose.x"], data["pose.y"] = data["reference.x"], data["reference.y"] + offset
@@ -51,7 +56,7 @@ def made_up_run(duration=60.0, n=6001, offset=0.05):
     data["disturbance.right"] = data["disturbance.left"] = 0.1 * np.cos(0.5 * t)
     data["estimate.right"] = np.where(t < 3.0, 0.0, data["disturbance.right"] + 1e-3 * np.exp(-t))
     data["reference.v"] = np.full(n, 0.3)
-    return np.rec.fromarrays([t] + [data[name] for name in RECORDED], names=("time",) + RECORDED)
+    return np.rec.fromarrays([t] + [data[name] for name in COLUMNS], names=("time",) + COLUMNS)
 
 
 def _legend_texts(fig):

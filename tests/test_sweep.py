@@ -118,7 +118,7 @@ def test_draws_depend_on_seed_and_label_only_and_respect_bounds():
     ('samples = 2\nseed = 1\n[parameters.step]\ndistribution = "normal"\nmean = 1\nstd = 0', "std must be positive"),
     ('samples = 2\nseed = 1\n[parameters.step]\ndistribution = "normal"\nmean = 0\nstd = 1\nlow = 50\nhigh = 60',
      "hold no probability"),
-    ('[parameters."controller.law"]\nvalues = ["paper"]\nscale = true', "need numeric targets"),
+    ('[parameters."controller.law"]\nvalues = ["paper"]\nscale = true', "need real-valued targets"),
     ('[parameters.a]\ntargets = ["step"]\nvalues = [0.001]\n[parameters.b]\ntargets = ["step"]\nvalues = [0.002]',
      "'step' is set by both 'a' and 'b'"),
     ('sample = 3\n[parameters.step]\nvalues = [0.001]', "unknown key(s) sample"),
