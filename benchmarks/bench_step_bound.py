@@ -28,6 +28,7 @@ from wmr_ismc.controller.step_bound import largest_sample_period
 from wmr_ismc.cosim.config import scenario as scenarios
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.engine.errors import RunError
+from wmr_ismc.cosim.records import metrics
 
 DAMPED = {"law": "damped", **{name: DEFAULTS[name] for name in LAW_GAINS["damped"]}}
 
@@ -41,9 +42,9 @@ def at_step(sc, h):
 def outcome(sc, runner):
     """(settled, late error in m or None, reason or '') of one run."""
     rows = []
-    ex, ey = inprocess.RECORDED.index("error.x"), inprocess.RECORDED.index("error.y")
+    distance = metrics.reference_distance(inprocess.RECORDED)  # the robot's: from its true pose
     try:
-        runner(sc, on_row=lambda t, values: rows.append((t, math.hypot(values[ex], values[ey]))))
+        runner(sc, on_row=lambda t, values: rows.append((t, float(distance(np.array([values], dtype=float))[0]))))
     except RunError as error:
         return False, None, str(error).split("\n")[0][:160]
     data = np.array(rows)

@@ -198,14 +198,13 @@ class Robot:
             raise ValueError(f"commanded torque must be finite, got ({tau_commanded_r!r}, {tau_commanded_l!r})")
         n = max(1, ceil(h / self.max_step - 1e-9))
         dt = h / n
-        state, actuator, angles = self.state, self.actuator, self.wheel_angles
-        start = actuator if self.time_constant else tau
+        T = self.time_constant
+        state, angles = self.state, self.wheel_angles
+        start = actuator = self.actuator if T else tau  # without lag the torque is the command from the start
         for i in range(n):
-            state, actuator, angles = self._substep(t + i * dt, dt, state, actuator if self.time_constant else tau,
-                                                    tau, angles)
+            state, actuator, angles = self._substep(t + i * dt, dt, state, actuator, tau, angles)
         self.time = t + h
         self.state, self.actuator, self.wheel_angles = state, actuator, angles
-        T = self.time_constant
         self.tau_applied = tau if not T else tuple(c + (a0 - c) * (T / h) * -expm1(-h / T)
                                                    for a0, c in zip(start, tau))
         measurement, self.counts, self.rng = measure(self.sensors, state, angles, self.counts, h, self.rng)
