@@ -55,8 +55,6 @@ OUTPUTS = (
     Signal("encoder.right", "rad", "right wheel angle as the encoder reports it (a multiple of 2 pi / counts_per_rev)"),
     Signal("encoder.left", "rad", "left wheel angle as the encoder reports it (a multiple of 2 pi / counts_per_rev)"),
 )
-# the outputs that are the measurement, in Robot.measurement order
-MEASURED = ("pose.x", "pose.y", "pose.theta", "velocity.v", "velocity.w", "encoder.right", "encoder.left")
 
 
 def lagged(a0, tau, elapsed, time_constant):

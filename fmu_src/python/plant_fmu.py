@@ -4,11 +4,11 @@ build.py copies this file into the bundled copy of the ``plant`` package inside 
 (``resources/wmr_plant_<hash>/fmu_slave.py``), so ``.`` below is always the bundled library,
 never a host-installed ``plant``. It is not importable from the source tree for that reason.
 
-Semantics: in initialisation mode the outputs read as the initial state of the parameters set so far
-(a Jacobi master passes them to the controller before either leaves initialisation mode);
+Semantics: in initialisation mode the outputs read as the initial state and measurement of the parameters
+set so far (a Jacobi master passes them to the controller before either leaves initialisation mode);
 exitInitializationMode resets the robot to its initial state at the start time;
-``doStep(t, h)`` integrates [t, t + h] with the torque inputs held. The outputs are those of
-the state at the end of the step, so they never depend directly on the inputs.
+``doStep(t, h)`` integrates [t, t + h] with the torque inputs held. The outputs are the measurement
+and the state at the end of the step, so they never depend directly on the inputs.
 """
 
 import math

@@ -8,7 +8,7 @@
    initial state), so a host that passes values before exitInitializationMode (a Jacobi master) passes these */
 #define MODEL_OUTPUTS_IN_INITIALIZATION 1
 
-/* a measurement: pose (3), speeds (2), encoder angles (2), in plant/robot.py MEASURED order */
+/* a measurement: pose (3), speeds (2), encoder angles (2), as plant/robot.py MEASUREMENT */
 #define MEASUREMENT 7
 
 /* an angle with its cosine and sine */
