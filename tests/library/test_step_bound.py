@@ -104,7 +104,12 @@ def _at(sc, h, stop=None):
     return sc.replace(step=h, stop_time=math.floor(stop / h + 1e-9) * h, record_interval=h)
 
 
-@pytest.mark.parametrize("name", scenarios.builtin_names())
+# the bound is the controller's for the plant it models: on real-robot's plant (encoder speeds, a wrong geometry,
+# noise, delay, lag, friction: docs/derivation.md section 1) the default law is lost at any step
+IDEAL_PLANT = [name for name in scenarios.builtin_names() if name != "real-robot"]
+
+
+@pytest.mark.parametrize("name", IDEAL_PLANT)
 def test_runs_at_nine_tenths_of_the_bound_settle_without_a_warning(name):
     sc = scenarios.load(name)
     bound, _ = largest_sample_period(sc.controller)
