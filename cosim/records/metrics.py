@@ -50,7 +50,8 @@ def truth(data, column):
     distance from the true position to the path point (``path.x``, ``path.y``); ``error.x``, ``error.y``,
     ``error.theta`` the tracking error (11) of the true pose to the reference the law tracks (``reference.*``).
     They are computed with the controller's operations, so a run whose measurement is exact gives its
-    columns bit for bit. Without the truth, and for any other column: the column as recorded; ``path.error``
+    ``path.error`` and ``error.theta`` bit for bit and its ``error.x``, ``error.y`` to the rounding of numpy's
+    cosine and sine. Without the truth, and for any other column: the column as recorded; ``path.error``
     of a file written before the controller had it is hypot(``error.x``, ``error.y``) (then the reference the
     law tracked, which is the path except during a planned join or a start-up lead).
     """
