@@ -156,22 +156,7 @@ static ModelBoolean get_boolean(Instance *in, const VariableInfo *v) { return in
 ACCESSORS(Real, TYPE_REAL, fmi2Real, instance_get_real, instance_set_real, CALL_SET_CONTINUOUS)
 ACCESSORS(Boolean, TYPE_BOOLEAN, fmi2Boolean, get_boolean, instance_set_boolean, CALL_SET_DISCRETE)
 ACCESSORS(String, TYPE_STRING, fmi2String, instance_get_string, instance_set_string, CALL_SET_DISCRETE)
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
-{
-    Instance *in = c;
-    if (in == NULL || instance_begin_get(in, "fmi2GetInteger", n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    return (fmi2Status)instance_none_of(in, "fmi2GetInteger", "Integer", n, vr, value);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
-{
-    Instance *in = c;
-    if (in == NULL || instance_begin_set(in, "fmi2SetInteger", CALL_SET_DISCRETE, n, vr, value) != STATUS_OK)
-        return fmi2Error;
-    return (fmi2Status)instance_none_of(in, "fmi2SetInteger", "Integer", n, vr, value);
-}
+ACCESSORS(Integer, TYPE_INTEGER, fmi2Integer, instance_get_integer, instance_set_integer, CALL_SET_DISCRETE)
 
 /* ------------------------------------------------------------------------- steps */
 

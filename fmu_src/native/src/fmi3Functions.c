@@ -228,6 +228,7 @@ static Status scalars(Instance *in, const char *function, size_t n, size_t n_val
 ACCESSORS(Float64, TYPE_REAL, fmi3Float64, instance_get_real, instance_set_real, CALL_SET_CONTINUOUS)
 ACCESSORS(Boolean, TYPE_BOOLEAN, fmi3Boolean, get_boolean, instance_set_boolean, CALL_SET_DISCRETE)
 ACCESSORS(String, TYPE_STRING, fmi3String, instance_get_string, instance_set_string, CALL_SET_DISCRETE)
+ACCESSORS(Int32, TYPE_INTEGER, fmi3Int32, instance_get_integer, instance_set_integer, CALL_SET_DISCRETE)
 
 /* the variable types the FMU has none of: any value reference is unknown */
 #define NONE_OF(TYPE, CTYPE)                                                                                     \
@@ -257,7 +258,6 @@ NONE_OF(Int8, fmi3Int8)
 NONE_OF(UInt8, fmi3UInt8)
 NONE_OF(Int16, fmi3Int16)
 NONE_OF(UInt16, fmi3UInt16)
-NONE_OF(Int32, fmi3Int32)
 NONE_OF(UInt32, fmi3UInt32)
 NONE_OF(Int64, fmi3Int64)
 NONE_OF(UInt64, fmi3UInt64)

@@ -189,6 +189,11 @@ static inline ModelBoolean instance_get_boolean(const Instance *in, const Variab
     return *(const ModelBoolean *)instance_field(in, v);
 }
 
+static inline ModelInteger instance_get_integer(const Instance *in, const VariableInfo *v)
+{
+    return *(const ModelInteger *)instance_field(in, v);
+}
+
 static inline const char *instance_get_string(const Instance *in, const VariableInfo *v)
 {
     return *(const char *const *)instance_field(in, v);
@@ -207,7 +212,8 @@ static inline Status instance_set_real(Instance *in, const char *function, const
 }
 
 Status instance_set_boolean(Instance *in, const char *function, const VariableInfo *v, int value);
-/* the type none of these FMUs' variables has (FMI 2.0's Integer, FMI 3.0's Int8 ... Binary, Clock): every value
+Status instance_set_integer(Instance *in, const char *function, const VariableInfo *v, long value);
+/* the type none of these FMUs' variables has (FMI 3.0's Float32, Int8 ... Binary, Clock but Int32): every value
    reference is refused, naming the type */
 Status instance_none_of(Instance *in, const char *function, const char *type, size_t n, const void *vr,
                         const void *value);
