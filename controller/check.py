@@ -301,14 +301,11 @@ def _tell(failed, p, quiet):
                          f"{c.value * p['limit.tau_max']:.3g} N m"))
     if {"drive v", "drive w", "drive shared"} & set(labels):
         a_v_drive, a_w_drive = physical_accelerations(p)
-        needed = p["limit.tau_max"] * (p["limit.a_v"] / a_v_drive + p["limit.a_w"] / a_w_drive)
         messages.append((logging.INFO,
-                         f"(information) the virtual accelerations that (25) allows, limit.a_v = {p['limit.a_v']:.3g} "
-                         f"m/s2 and limit.a_w = {p['limit.a_w']:.3g} rad/s2, exceed what limit.tau_max = "
-                         f"{p['limit.tau_max']:.3g} N m gives the nominal robot (A_v = {a_v_drive:.3g} m/s2, A_w = "
-                         f"{a_w_drive:.3g} rad/s2, shared): where the kinematic law asks for more the actuators "
-                         f"saturate, which the anti-windup and the auxiliary system are for (docs/derivation.md "
-                         f"section 2); never to saturate there would take limit.tau_max >= {needed:.3g} N m"))
+                         f"(information) the torque will saturate at times, as designed: (25) allows limit.a_v = "
+                         f"{p['limit.a_v']:.3g} m/s2, limit.a_w = {p['limit.a_w']:.3g} rad/s2, limit.tau_max = "
+                         f"{p['limit.tau_max']:.3g} N m gives {a_v_drive:.3g}, {a_w_drive:.3g} (shared; "
+                         "docs/derivation.md section 2)"))
     for level, text in messages:
         if quiet:
             log.debug("%s", text)

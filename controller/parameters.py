@@ -137,12 +137,17 @@ def check_value(name, value):
         if name in CHOICES and value not in CHOICES[name]:
             raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(CHOICES[name])}")
         return value
-    value = float(value)
-    too_low = value <= spec.low if spec.strict else value < spec.low
-    if not isfinite(value) or too_low or value > spec.high:
-        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
-        raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
-    return value
+    try:  # a number, not text or a switch that float() would take
+        number = None if isinstance(value, (str, bool)) else float(value)
+    except (TypeError, ValueError):
+        number = None
+    if number is None or not isfinite(number) or (number <= spec.low if spec.strict else number < spec.low) \
+            or number > spec.high:
+        bounds = ((">" if spec.strict else ">=", spec.low), ("<=", spec.high))
+        bound = " and ".join(f"{op} {limit:g}" for op, limit in bounds if isfinite(limit))
+        raise ValueError(f"controller parameter {name!r} = {value!r} must be a finite number{' ' * bool(bound)}{bound} "
+                         f"({spec.unit})")
+    return number
 
 
 # The gains of each law, in the order of its law's functions; tune and the closed-form choice set these

@@ -5,7 +5,6 @@ parser and sets ``func`` to a function of the parsed arguments returning an exit
 Flags are kebab-case versions of the keyword arguments of the Python API.
 """
 
-import argparse
 import logging
 import sys
 
@@ -15,7 +14,7 @@ COMMANDS = (run, compare, analyze, sweep, tune, build, fmu_tools)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
+    parser = common.OneLineParser(
         prog="wmr-cosim", formatter_class=common.PlainFormatter,
         description="Integral sliding mode control of a wheeled mobile robot as FMUs: run, compare, analyse, sweep, "
                     "tune, build. 'wmr-cosim COMMAND --help' tells more.",

@@ -38,12 +38,17 @@ def check_value(name, value):
     spec = _BY_NAME.get(name)
     if spec is None:
         raise KeyError(f"unknown plant parameter {name!r}; known: {', '.join(sorted(_BY_NAME))}")
-    value = float(value)
-    too_low = value <= spec.low if spec.strict else value < spec.low
-    if not isfinite(value) or too_low or value > spec.high:
-        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
-        raise ValueError(f"plant parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
-    return value
+    try:  # a number, not text or a switch that float() would take
+        number = None if isinstance(value, (str, bool)) else float(value)
+    except (TypeError, ValueError):
+        number = None
+    if number is None or not isfinite(number) or (number <= spec.low if spec.strict else number < spec.low) \
+            or number > spec.high:
+        bounds = ((">" if spec.strict else ">=", spec.low), ("<=", spec.high))
+        bound = " and ".join(f"{op} {limit:g}" for op, limit in bounds if isfinite(limit))
+        raise ValueError(f"plant parameter {name!r} = {value!r} must be a finite number{' ' * bool(bound)}{bound} "
+                         f"({spec.unit})")
+    return number
 
 
 def resolve(overrides=None):

@@ -91,9 +91,11 @@ def test_the_physical_limits_are_information_said_once_and_no_warning_with_the_d
         for _ in range(3):
             reference.enforce(scenario.load("paper-circle"))
             reference.enforce(scenario.load("figure-eight"))
-    said = [r for r in caplog.records if "exceed what limit.tau_max" in r.message]
+    said = [r for r in caplog.records if "the torque will saturate at times" in r.message]
     assert len(said) == 1 and said[0].levelno == logging.INFO
-    assert "limit.tau_max >= " in said[0].message  # which parameter to set to what
+    # A_v = 2 tau_max / (r m) = 1.4 / 0.5 = 2.8 m/s2, A_w = 2 b tau_max / (r I) = 0.21 / 0.3942 = 0.533 rad/s2
+    assert "limit.tau_max = 0.7 N m gives 2.8, 0.533" in said[0].message
+    assert len(said[0].message.splitlines()) == 1 and len(said[0].message) < 240  # one short line
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
 
 

@@ -1,6 +1,8 @@
-"""What the subcommands share: the scenario option, the help formatter, the progress bar."""
+"""What the subcommands share: the scenario option, the number options' types, the parser that says a usage
+error in one line, the help formatter, the progress bar."""
 
 import argparse
+import math
 import sys
 import textwrap
 
@@ -22,6 +24,40 @@ class PlainFormatter(argparse.HelpFormatter):
             lines += textwrap.wrap(" ".join(line.split()), width, initial_indent=indent + item,
                                    subsequent_indent=indent + item + "  " * bool(item), break_on_hyphens=False) or [""]
         return "\n".join(lines)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser whose usage errors are one line (exit 2): what is wrong, and where the help is."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} (`{self.prog} --help` lists the options)\n")
+
+
+def number(what, low=0.0, low_included=False, high=math.inf, integer=False):
+    """An argparse type for an option that takes a finite number in (low, high] (``low_included``: [low, high]).
+
+    ``what`` says what it takes ("a number of seconds"): "must be a number of seconds > 0, got '0'". 0,
+    negative numbers, nan and inf are refused where they are outside the range; argparse names the option.
+    """
+    bound = " and ".join(text for text in (f"{'>=' if low_included else '>'} {low:g}",
+                                          f"<= {high:g}" if math.isfinite(high) else "") if text)
+
+    def convert(text):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            value = None
+        if value is None or not math.isfinite(value) or not (value >= low if low_included else value > low) \
+                or value > high:
+            raise argparse.ArgumentTypeError(f"must be {what} {bound}, got {text!r}")
+        return value
+
+    convert.__name__ = what  # argparse names the type by it in its own messages
+    return convert
+
+
+SECONDS = number("a number of seconds")  # a step, a stop time, an interval, a timeout
+PROCESSES = number("a whole number of processes", low=1, low_included=True, integer=True)
 
 
 def scenario_help():

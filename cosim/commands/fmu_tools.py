@@ -7,7 +7,8 @@ log = logging.getLogger(__name__)
 
 
 def info(fmu, causalities=("input", "output", "parameter")):
-    """The model information and the variables of ``fmu`` as text (fmpy's ``fmu_info``).
+    """The model information and the variables of ``fmu`` as text, after fmpy's ``fmu_info``, with every
+    column as wide as its longest cell (fmpy's cuts names longer than 18 characters).
 
     Raises
     ------
@@ -16,14 +17,35 @@ def info(fmu, causalities=("input", "output", "parameter")):
     """
     import zipfile
 
-    from fmpy.util import fmu_info
+    from fmpy import supported_platforms
+    from fmpy.model_description import read_model_description
 
     if not os.path.isfile(fmu):
         raise ValueError(f"{fmu}: no such file")
     if not zipfile.is_zipfile(fmu):
         raise ValueError(f"{fmu} is not an FMU: an FMU is a zip archive and this file is not one (truncated or "
                          "another kind of file?); rebuild it with `wmr-cosim build` or check the path")
-    return fmu_info(str(fmu), causalities=list(causalities))
+    md = read_model_description(str(fmu), validate=False)
+    kinds = [name for name, part in (("Model Exchange", md.modelExchange), ("Co-Simulation", md.coSimulation)) if part]
+    fields = [("FMI Version", md.fmiVersion), ("FMI Type", ", ".join(kinds)), ("Model Name", md.modelName),
+              ("Description", md.description), ("Platforms", ", ".join(supported_platforms(str(fmu)))),
+              ("Continuous States", md.numberOfContinuousStates), ("Event Indicators", md.numberOfEventIndicators),
+              ("Variables", len(md.modelVariables)), ("Generation Tool", md.generationTool)]
+    experiment = md.defaultExperiment
+    if experiment is not None:
+        fields += [(f"Default {label}", value) for label, value in (
+            ("Start Time", experiment.startTime), ("Stop Time", experiment.stopTime),
+            ("Tolerance", experiment.tolerance), ("Step Size", experiment.stepSize)) if value is not None]
+    lines = ["Model Info", ""] + [f"  {label:<22} {value}" for label, value in fields]
+    rows = [("Name", "Causality", "Start Value", "Unit", "Description")] + [
+        (v.name, v.causality, "" if v.start is None else str(v.start),
+         (v.declaredType.unit if v.declaredType else v.unit) or "", v.description or "")
+        for v in md.modelVariables if v.causality in causalities]
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    lines += ["", f"Variables ({', '.join(causalities)})", ""]
+    lines += ["  " + "  ".join([row[0].ljust(widths[0]), row[1].ljust(widths[1]), row[2].rjust(widths[2]),
+                                row[3].ljust(widths[3]), row[4]]).rstrip() for row in rows]
+    return "\n".join(lines)
 
 
 def validate(fmus):

@@ -16,6 +16,7 @@ from wmr_ismc.controller.parameters import LAWS
 from wmr_ismc.controller.step_bound import largest_sample_period, step_warning
 
 from ..config import reference as scenario_reference
+from ..config import robot
 from ..config import scenario as scenarios
 from ..engine import inprocess, kernel
 from ..engine.master import stepping_loop
@@ -26,6 +27,8 @@ from . import common
 
 log = logging.getLogger(__name__)
 CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline
+# engines whose FMUs' own log reaches this log: the controller FMU itself warns of a step above its bound there
+FMU_LOG_FORWARDED = ("fmpy",)
 
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
@@ -82,18 +85,15 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     controller = sc.controller["law"]
     scenario_reference.enforce(sc, override=override_constraints,
                                law_flag=f" --controller {controller}" if law else "")
-    log.info("running %s", scenario_reference.gains_note(sc))
     bound, label = largest_sample_period(sc.controller)
-    if sc.step > bound:
+    if sc.step > bound and engine not in FMU_LOG_FORWARDED:
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
     runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
     runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
     out = Path(out) if out is not None else default_out(sc.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
-    log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
-             sc.name, engine, f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time,
-             out)
+    log.info("%s", run_line(sc, f"{engine} engine" + (f", {runtime} FMI {fmi}.0 FMUs" if runtime else "")))
     bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
     try:
         with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
@@ -107,7 +107,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     summary = metrics.summarize(data, sc.plant["limit.tau_max"])
     summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
                    controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
-                   record_interval_s=sc.record_interval, step_bound_s=bound)
+                   record_interval_s=sc.record_interval, step_bound_s=bound,
+                   start=sc.start, model_mismatch=sc.mismatches)
     if engine == "fmpy":
         summary["algorithm"] = algorithm
         summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
@@ -120,6 +121,18 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         from ..records import plots  # loads matplotlib: when a figure is drawn, not at every CLI start
         plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
     return summary
+
+
+def run_line(sc, how):
+    """What a run of ``sc`` is about to do, in one line: the start pose, the law and its gains, where the
+    controller's model differs from the robot simulated, ``how`` it runs, the step and the stop time."""
+    at = {key: round(value, 4) + 0.0 for key, value in sc.start.items()}  # to 0.1 mm, + 0.0: no "-0"
+    start = f"from ({at['x']:g} m, {at['y']:g} m, {at['theta']:g} rad)"
+    start += f" at {at['v']:g} m/s, {at['w']:g} rad/s" if at["v"] or at["w"] else " at rest"
+    differs = sc.mismatches
+    model = f"; the controller's model differs: {robot.mismatch_text(differs)}" if differs else ""
+    return (f"running {sc.name} {start}: {scenario_reference.gains_note(sc)}{model}; {how}, step {sc.step:g} s to "
+            f"{sc.stop_time:g} s")
 
 
 def default_out(name):
@@ -144,8 +157,8 @@ def result_line(summary, out):
 def _fit_to_step(sc, step, stop, record_interval):
     """(stop time, record interval) that a step given alone can run: recording follows the step when the
     scenario records more often, and the stop time is cut to a whole number of steps; each change is logged."""
-    if step is None:
-        return stop, record_interval
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        return stop, record_interval  # no step given, or one the scenario's check refuses naming it
     if record_interval is None and sc.record_interval < step * (1 - 1e-9):
         log.info("%s records every %g s, more often than the step: recording every step (%g s)",
                  sc.name, sc.record_interval, step)
@@ -179,9 +192,9 @@ def register(subparsers):
                                           "(paper Figs. 5-13) into results/<scenario>/ or --out.",
                               formatter_class=common.PlainFormatter)
     common.add_scenario(p)
-    p.add_argument("--step", type=float, help="communication step and controller sample time (s)")
-    p.add_argument("--stop", type=float, help="stop time (s)")
-    p.add_argument("--record-interval", type=float, help="time between recorded rows (s)")
+    p.add_argument("--step", type=common.SECONDS, help="communication step and controller sample time (s)")
+    p.add_argument("--stop", type=common.SECONDS, help="stop time (s)")
+    p.add_argument("--record-interval", type=common.SECONDS, help="time between recorded rows (s)")
     p.add_argument("--no-observer", dest="observer", action="store_false", help="switch the disturbance observer off")
     p.add_argument("--no-aux", dest="aux", action="store_false", help="switch the auxiliary anti-saturation system off")
     p.add_argument("--controller", choices=CONTROLLERS, help="the law (default: the scenario's)")

@@ -23,14 +23,15 @@ def register(subparsers):
                    help=f"sweep file: built-in name ({', '.join(sweep.builtin_names())}) or a TOML file")
     p.add_argument("--dry-run", action="store_true",
                    help=f"print the number of cases and the first {DRY_RUN_SHOWN}, run nothing")
-    p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: CPU count)")
+    p.add_argument("--workers", type=common.PROCESSES,
+                   help="worker processes of the embedded cluster (default: CPU count)")
     p.add_argument("--scheduler", help="address of an existing Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--out", help="output folder (default results/sweep-<spec>); a rerun skips the cases done")
-    p.add_argument("--stop", type=float, help="override the scenario's stop time (s)")
+    p.add_argument("--stop", type=common.SECONDS, help="override the scenario's stop time (s)")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built (default build/fmus)")
     add_runtime_argument(p)
     p.add_argument("--retry-errors", action="store_true", help="rerun the cases recorded with status 'error'")
-    p.add_argument("--case-timeout", type=float, default=sweep.CASE_TIMEOUT_S,
+    p.add_argument("--case-timeout", type=common.SECONDS, default=sweep.CASE_TIMEOUT_S,
                    help="seconds a case may run; past it the case is an error and its worker is replaced "
                         f"(default {sweep.CASE_TIMEOUT_S:g})")
     p.add_argument("--no-report", dest="report", action="store_false", help="do not write sweep.md and figures")

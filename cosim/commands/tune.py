@@ -26,9 +26,10 @@ def register(subparsers):
                               formatter_class=common.PlainFormatter)
     common.add_scenario(p)
     p.add_argument("--out", help="the tuned scenario TOML (default results/tune/<scenario>.toml)")
-    p.add_argument("--margin", type=float, default=0.05,
+    p.add_argument("--margin", type=common.number("a fraction of each bound", low_included=True, high=0.5),
+                   default=0.05,
                    help="every row of (25) must hold by this fraction of its bound (default 0.05)")
-    p.add_argument("--late-error", type=float, default=0.005,
+    p.add_argument("--late-error", type=common.number("a distance in metres"), default=0.005,
                    help="largest acceptable late position error in m (default 0.005)")
     p.add_argument("--engine", choices=ENGINES, default="fmpy",
                    help="engine that ranks the candidates and verifies before and after (default fmpy: through the "
@@ -38,9 +39,9 @@ def register(subparsers):
     p.add_argument("--region", choices=REGIONS, default="lean",
                    help="start poses the choice must keep converging from (those the scenario's own gains converge "
                         "from): lean, 36 around the reference (default); grid, the 200 of the start-poses sweep; none")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+    p.add_argument("--workers", type=common.PROCESSES, default=os.cpu_count() or 1,
                    help="processes that run the candidates (default: the CPU count)")
-    p.add_argument("--step", type=float,
+    p.add_argument("--step", type=common.SECONDS,
                    help="the host's communication step H (s), e.g. 0.05 for 20 Hz: the velocity loop is slowed until "
                         "H is within its sample-period bound, the gains are tuned and verified at H")
     p.set_defaults(func=_main)

@@ -27,19 +27,33 @@ def _file_stamp(path):
     return stat.st_size, stat.st_mtime_ns
 
 
+def _key(controller):
+    key = tuple(sorted((k, v) for k, v in controller.items() if k.startswith("trajectory.")))
+    stamp = _file_stamp(controller["trajectory.file"]) if controller["trajectory.kind"] == "csv" else None
+    return key, stamp
+
+
 def reference(controller, stop_time):
     """(trajectory, bounds) of resolved controller parameters over [0, stop_time] (where it is defined).
 
     Raises ValueError (from the trajectory) where the reference cannot be built, e.g. a bad CSV file.
     """
-    key = tuple(sorted((k, v) for k, v in controller.items() if k.startswith("trajectory.")))
-    stamp = _file_stamp(controller["trajectory.file"]) if controller["trajectory.kind"] == "csv" else None
-    return _reference(key, stamp, stop_time)
+    return _reference(*_key(controller), stop_time)
+
+
+def trajectory_of(controller):
+    """The trajectory of resolved controller parameters (ValueError where it cannot be built)."""
+    return _trajectory(*_key(controller))
+
+
+@functools.lru_cache(maxsize=16)
+def _trajectory(key, stamp):
+    return trajectories.from_parameters(dict(key))
 
 
 @functools.lru_cache(maxsize=16)
 def _reference(key, stamp, stop_time):
-    trajectory = trajectories.from_parameters(dict(key))
+    trajectory = _trajectory(key, stamp)
     first, last = check.reference_span(trajectory, stop_time)
     return trajectory, check.trajectory_bounds(trajectory, max(0.0, first), min(stop_time, last))
 

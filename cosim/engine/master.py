@@ -60,7 +60,7 @@ __all__ = ["Connection", "FmuError", "SspError", "TerminationRequested", "Wiring
 log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
+LOG_LINES_KEPT = 20  # per instance; the tail (warnings aside, logged as they come) goes into the error of a failed run
 LOOPS = ("auto", "kernel", "python")
 LOOP_VARIABLE = "WMR_MASTER_LOOP"
 
@@ -87,10 +87,13 @@ class _Instance:
         self.step_outputs = self.api.step_outputs()  # fmi3DoStep's output arguments, kept alive here
 
     def _log(self, status, text):
-        """The instance's log: the tail kept for errors, everything forwarded to logging."""
+        """The instance's log, forwarded to logging: a warning as it comes, everything else at debug level and
+        into the tail that the error of a failed call carries (so that a reason is said once, in the error)."""
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        self.messages.append(f"[{label}] {text}")
-        log.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", self.name, label, text)
+        warning = status == 1
+        if not warning:
+            self.messages.append(f"[{label}] {text}")
+        log.log(logging.WARNING if warning else logging.DEBUG, "%s [%s] %s", self.name, label, text)
 
     def call(self, function, *args, time=0.0):
         """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""

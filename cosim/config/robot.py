@@ -1,0 +1,75 @@
+"""A scenario's ``[robot]`` table: your robot, set in the plant and in the controller's model at once.
+
+The plant is the robot a run simulates; the controller keeps its own model of it (``model.*``,
+``limit.tau_max``), from which the law, its planned join and the checks of (25) work. A robot of your own
+changes both, so ``[robot] mass = 20.0`` sets the plant's ``robot.mass`` and the controller's ``model.mass``.
+``[plant.*]`` and ``[controller.*]`` set one side only and override ``[robot]``: that is how a scenario
+models a controller that does not know the robot (model-mismatch), and :func:`mismatches` says where the
+two differ. Each row of :data:`ROWS` maps a key to the parameters it sets; their units, bounds and
+descriptions are those of the parameter tables, so a new key is one row here.
+"""
+
+from collections import namedtuple
+
+import wmr_ismc.controller.parameters as controller_parameters
+import wmr_ismc.plant.parameters as plant_parameters
+
+Row = namedtuple("Row", "key plant controller")  # plant, controller: the parameter names the key sets
+
+ROWS = (
+    Row("mass", ("robot.mass",), ("model.mass",)),
+    Row("inertia", ("robot.inertia",), ("model.inertia",)),
+    Row("wheel_radius", ("robot.wheel_radius",), ("model.wheel_radius",)),
+    Row("half_track", ("robot.half_track",), ("model.half_track",)),
+    Row("wheel_friction", ("robot.wheel_friction",), ("model.wheel_friction",)),
+    Row("tau_max", ("limit.tau_max",), ("limit.tau_max",)),
+    Row("v_max", (), ("limit.v_max",)),
+    Row("w_max", (), ("limit.w_max",)),
+)
+BY_KEY = {row.key: row for row in ROWS}
+SIDES = (("plant", plant_parameters), ("controller", controller_parameters))
+
+
+def split(table):
+    """({plant parameter: value}, {controller parameter: value}) that a ``[robot]`` table sets, each checked.
+
+    Raises KeyError for an unknown key and ValueError for a value out of its parameters' bounds, naming the key.
+    """
+    plant, controller = {}, {}
+    for key, value in table.items():
+        row = BY_KEY.get(key)
+        if row is None:
+            raise KeyError(f"unknown [robot] key {key!r}; known: {', '.join(BY_KEY)}")
+        for (side, parameters), names, values in zip(SIDES, (row.plant, row.controller), (plant, controller)):
+            for name in names:
+                try:
+                    values[name] = parameters.check_value(name, value)
+                except ValueError as error:
+                    raise ValueError(f"[robot] {key}: {error}") from None
+    return plant, controller
+
+
+def mismatches(plant, controller):
+    """{key: {"plant": value, "controller": value, "relative": plant / controller - 1}} for each row whose
+    robot value (its first plant parameter) differs from the controller's model of it (its first controller
+    parameter), in the resolved ``plant`` and ``controller`` values."""
+    found = {}
+    for row in ROWS:
+        if row.plant and row.controller and plant[row.plant[0]] != controller[row.controller[0]]:
+            true, model = plant[row.plant[0]], controller[row.controller[0]]
+            found[row.key] = {"plant": true, "controller": model, "relative": true / model - 1.0 if model else None}
+    return found
+
+
+def mismatch_text(found):
+    """What :func:`mismatches` found, for a person: "mass 10 kg vs the plant's 13 kg (+30 %), ..."."""
+    return ", ".join(f"{key} {d['controller']:.4g} vs the plant's {d['plant']:.4g} {unit(key)}"
+                     + (f" ({100 * d['relative']:+.3g} %)" if d["relative"] is not None else "")
+                     for key, d in found.items())
+
+
+def unit(key):
+    """The unit of a key's parameters."""
+    row = BY_KEY[key]
+    name, table = (row.plant[0], plant_parameters) if row.plant else (row.controller[0], controller_parameters)
+    return next(p.unit for p in table.PARAMETERS if p.name == name)
