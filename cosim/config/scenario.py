@@ -172,6 +172,8 @@ def parse(text, name="<scenario>", base_dir=None, source=None):
     for section in TABLES:
         if not isinstance(data.get(section, {}), dict):
             raise ScenarioError(f"{name}: '{section}' must be a table of parameters")
+    if not isinstance(data.get("description", ""), str):
+        raise ScenarioError(f"{name}: description must be text in quotes, got {data['description']!r}")
     robot_table, plant = data.get("robot", {}), _flatten(data.get("plant", {}))
     if any(isinstance(value, dict) for value in robot_table.values()):
         raise ScenarioError(f"{name}: [robot] holds values, not tables; known keys: {', '.join(robot.BY_KEY)}")
