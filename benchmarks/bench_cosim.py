@@ -22,7 +22,7 @@ average. Rows:
   ctypes, so no LD_LIBRARY_PATH is needed (tests/test_hosts.py does the same); the test extra
   installs both.
 - FMI 3.0: the native FMI 3.0 pair through both loops and through ``wmr-cosim run --fmi 3``,
-  beside the FMI 2.0 rows of the same loops (issue 19's promise: FMI 3.0 within 10 % of FMI 2.0).
+  beside the FMI 2.0 rows of the same loops (the aim: FMI 3.0 within 10 % of FMI 2.0).
 """
 
 import argparse
@@ -238,7 +238,7 @@ def main():
                                   ("Python loop, 2 no-op native FMUs", native_no_op, "python"),
                                   ("kernel loop, 2 no-op pythonfmu FMUs", python_no_op, "kernel"),
                                   ("Python loop, 2 no-op pythonfmu FMUs", python_no_op, "python")):
-            # the controller's desired.* inputs (issue 17) are left at their start values, as master.run leaves them
+            # the controller's desired.* inputs (the reference from a host) are left at their start values, as master.run leaves them
             row(f"floor: {label}", sc.steps, lambda: master.simulate(fmus, sc.stop_time, step=sc.step,
                                                                       order=("plant", "controller"), loop=loop,
                                                                       parameters={"controller": controller_values({})}))
@@ -282,7 +282,7 @@ def main():
         ("master, python loop", "master, python loop, native FMI 3.0 FMUs", "master, python loop, native FMUs"),
         ("wmr-cosim run, kernel", "wmr-cosim run: kernel loop, FMI 3.0, native FMUs",
          "wmr-cosim run: kernel loop, native FMUs"))}
-    print(f"native FMI 3.0 / FMI 2.0 (goal of issue 19 <= 1.10): "
+    print(f"native FMI 3.0 / FMI 2.0 (aim <= 1.10): "
           + ", ".join(f"{what} {ratio:.3f}" for what, ratio in fmi3.items())
           + f"; load average (1 min) now {os.getloadavg()[0]:.2f}")
 

@@ -1,4 +1,4 @@
-"""pythonfmu3 as the Python runtime's FMI 3.0 (issue 19): validation, statuses, speed, exit.
+"""pythonfmu3 as the Python runtime's FMI 3.0: validation, statuses, speed, exit.
 
 Run: pip install pythonfmu3 (into any environment with this project), then
 python benchmarks/bench_pythonfmu3.py [--repeat N] [--stop S] [--fmu-dir DIR]

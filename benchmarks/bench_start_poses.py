@@ -1,4 +1,4 @@
-"""Region of attraction under the 0.7 N m torque limit: the 200 start poses of issue 10.
+"""Region of attraction under the 0.7 N m torque limit: the grid of 200 start poses.
 
 Run: python benchmarks/bench_start_poses.py [--law damped|paper] [--gains scenario|chosen]
      [--engine inprocess|fmu] [--scenario NAME] [--stop S] [--settled-by S] [--mass-scale F --inertia-scale F]
@@ -18,7 +18,7 @@ on 2 processes; ``--engine fmu`` runs the same cases as
 a sweep through the FMUs on the embedded Dask cluster (2 workers), the ``wmr-cosim sweep`` machinery.
 Prints settled count, median and worst settle time, largest |tau applied| and |v|, wall time.
 
-Issue 18's floors, as measured in docs/derivation.md (section 8's table):
+The floors from any start (median <= 12 s, worst <= 20 s), as measured in docs/derivation.md (section 8's table):
 
     python benchmarks/bench_start_poses.py --law damped        # the 200 starts, paper-circle's damped gains
     python benchmarks/bench_start_poses.py --scenario figure-eight --random 40 --box 3.5 --stop 60 --settled-by 40

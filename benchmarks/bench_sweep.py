@@ -12,7 +12,7 @@ running takes a core from the 2-worker run. To tell that apart from Dask's overh
 utilisation is printed too: the cases' own compute time over (workers x sweep time), i.e. the
 fraction of the workers' time spent inside cases; contention slows the cases but does not lower
 it. The two sweep.csv files must be identical.
-Goal (issue 6): efficiency >= 80 % on 2 cores.
+Aim: efficiency >= 80 % on 2 cores.
 """
 
 import argparse

@@ -24,7 +24,7 @@ The score is the settle time within 1 cm among runs whose late error (the last q
 ``--settled-by`` from each of those starts (runs of ``--start-stop``), or it scores 50 s + its settle
 time: the search then keeps far starts (e.g. the slowest of the start-poses grid). Prints the
 best of each generation, the polished best, its (25) margin and its settle time over the scenario's
-stop time. It is slow (about 1000 runs, 15 min at load 7-11); `wmr-cosim tune` is the everyday rule.
+stop time. It is slow (about 1000 runs, 15 min on 2 busy cores); `wmr-cosim tune` is the everyday rule.
 What it finds is not checked on the start poses: set it as the scenario's ``[controller.damped]`` and
 run ``python benchmarks/bench_start_poses.py --law damped --scenario FILE``. Measured with it:
 docs/derivation.md section 11 ("8 s on paper-circle").

@@ -9,7 +9,7 @@ table (which variables a setter may set in which state) are checked by the fuzze
 A runtime's :class:`StatusPolicy` says which status a refused call comes back with. FMI says
 fmi2Error; pythonfmu 0.7.0's wrapper cannot return it (see :data:`PYTHONFMU`), so its FMUs
 refuse with the strongest status it can return and behave as after fmi2Error. Native FMUs
-(issue 11) use :data:`NATIVE`.
+(C, real statuses) use :data:`NATIVE`.
 """
 
 from dataclasses import dataclass, field

@@ -1,4 +1,4 @@
-"""The claims of issue 2 on full closed-loop runs of the in-process reference loop."""
+"""The paper's claims on full closed-loop runs of the in-process reference loop."""
 
 import math
 
@@ -114,7 +114,7 @@ def damped():
 
 
 def test_default_law_keeps_the_paper_start(damped, paper):
-    """Issue 10's floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm
+    """The floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm
     from <= 16.5 s, limits kept; and no worse than the paper's law on any of these."""
     data, _ = damped
     mine, theirs = summary(data), summary(paper)

@@ -1,4 +1,4 @@
-"""FMI 3.0 native FMUs and the Model Exchange plant (issue 19).
+"""FMI 3.0 native FMUs and the Model Exchange plant.
 
 FMI 3.0 co-simulation against FMI 2.0 (the same model code behind another glue: bit for bit),
 the standard's checks (fmpy's validation, the calling sequence, own sources), a plain C host

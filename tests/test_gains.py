@@ -1,4 +1,4 @@
-"""Gains belong to a law; a scenario without gains gets the closed-form choice for its reference (issues 18, 22)."""
+"""Gains belong to a law; a scenario without gains gets the closed-form choice for its reference (every ordinary path runs without a gain set by hand)."""
 
 import math
 
@@ -115,7 +115,7 @@ def test_a_scenario_without_gains_gets_the_closed_form_and_one_with_gains_keeps_
 
 @pytest.mark.parametrize("speed", [0.2, 0.3, 0.5])
 def test_paths_at_ordinary_speeds_without_gains_run_and_settle_through_the_fmus(speed, native_fmu_paths, tmp_path):
-    """Issue 22: a line at 0.2, 0.3 and 0.5 m/s, no gains in the scenario, the robot 0.3 m to the side and
+    """A line at 0.2, 0.3 and 0.5 m/s, no gains in the scenario, the robot 0.3 m to the side and
     20 degrees off: no refusal, within 1 cm by 50 s."""
     path = tmp_path / "path.toml"
     path.write_text(f'stop_time = 60.0\n[controller.trajectory]\nkind = "line"\nspeed = {speed}\n'

@@ -151,7 +151,7 @@ def simulate(sc, start, stop_time, **controller):
 @pytest.mark.parametrize("start", [(1.5, -0.5, 0.0), (-1.5, 0.0, 0.0), (2.0, 0.0, math.pi / 2), RNG_STARTS[0]])
 def test_the_loop_tracks_the_join_and_settles_on_the_path_by_8_s(start):
     """paper-circle with its damped gains, the paper's disturbances and the torque limit: from the paper's start
-    (issue 18: within 1 cm by 8 s), 3.5 m behind the path's first point, on it at rest and a random start, the law
+    (the aim: within 1 cm by 8 s), 3.5 m behind the path's first point, on it at rest and a random start, the law
     tracks the join within 2 cm, settles on the path by 8 s and stays within 1 mm after it, with |tau applied| <=
     0.7 N m, sooner than with the join off. path.error is the distance to the path, not to the join."""
     sc = scenario.load("paper-circle")

@@ -266,7 +266,7 @@ def test_frequency_response_fmus_matches_whole_loop_bode_below_bandwidth(fmu_pat
     assert max(frequencies) < bandwidth  # about 51 rad/s
     for ch in linear.CHANNELS:
         rows = linear.frequency_check("paper-circle", channel=ch, frequencies=frequencies, periods=2, backend=backend)
-        for r in rows:  # the tolerances of issue 18, met through the same window (measured: 1.3e-4 dB, 1.1e-3 deg)
+        for r in rows:  # the tolerances of the damped law's analysis, met through the same window (measured: 1.3e-4 dB, 1.1e-3 deg)
             assert abs(r["gain_error_db"]) < 0.011, (ch, r)
             assert abs(r["phase_error_deg"]) < 0.28, (ch, r)
     # two periods at 2 rad/s hold the transient of the lightly damped kinematic mode (1.32 rad/s, 58 s): that

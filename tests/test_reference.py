@@ -63,7 +63,7 @@ def test_without_torque_feedback_paper_circle_is_bit_identical_to_the_wired_run(
                         record=record, record_every=sc.record_every, on_row=lambda t, v: rows.append((t, *v)))
         return np.array(rows)
 
-    wired = run("input", None)  # before issue 17: the plant's applied torque into the auxiliary system
+    wired = run("input", None)  # the plant's applied torque into the auxiliary system
     all_wires = master.connect_by_name({k: read_model_description(str(p)) for k, p in fmus.items()})
     own_model = run("model", [c for c in all_wires if not c.input.startswith("tau_applied.")])
     assert np.array_equal(wired, own_model)

@@ -1,4 +1,4 @@
-"""Every refusal names the remedy that fits its cause, with the user's own scenario filled in (issues 18, 22).
+"""Every refusal names the remedy that fits its cause, with the user's own scenario filled in.
 
 The table of causes and messages is docs/derivation.md, "Refusals and their remedies"; each row has a test here.
 """

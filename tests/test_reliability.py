@@ -116,7 +116,7 @@ void _ZdlPvm(void *p, size_t n) { (void)n; release(p); }
 void _ZdaPvm(void *p, size_t n) { (void)n; release(p); }
 """
 
-# the sequence of issue 14: a refused step after a non-finite input, then exit (with or
+# the sequence that aborted at exit before the workaround: a refused step after a non-finite input, then exit (with or
 # without fmi2Terminate + fmi2FreeInstance, which in fmpy also dlcloses the library)
 EXIT_AFTER_REFUSED_STEP = r"""
 import ctypes, json, sys

@@ -117,7 +117,7 @@ def test_pi_crossing_on_the_paper_circle_has_no_torque_spike():
 @pytest.mark.parametrize("start", [(0.0, 0.0, math.pi / 2), (-1.0, 1.0, math.pi), (-3.0, -3.0, -math.pi / 2),
                                    (3.0, 3.0, -3 * math.pi / 4)])
 def test_far_starts_converge_within_30_s_under_the_torque_limit(start):
-    """Starts of issue 10 where the paper's law is metres away at 60 s: within 1 cm for t >= 30 s,
+    """Starts of the 200-pose grid where the paper's law is metres away at 60 s: within 1 cm for t >= 30 s,
     |tau applied| <= 0.7 N m, |v| <= 1 m/s."""
     x, y, theta = start
     data = simulate(DAMPED, {"initial.x": x, "initial.y": y, "initial.theta": theta}, 33.0)

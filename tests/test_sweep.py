@@ -63,7 +63,7 @@ def test_builtin_sweep_files_give_their_cases():
 
 
 def test_divergence_is_growth_above_the_initial_error():
-    """A start 5 m away is not diverged before it moves (issue 10); growing 5 m beyond its start is."""
+    """A start 5 m away is not diverged before it moves; growing 5 m beyond its start is."""
     assert not sweep_worker.diverged(5.8, 5.8, 5.0)
     assert not sweep_worker.diverged(10.8, 5.8, 5.0)
     assert sweep_worker.diverged(10.81, 5.8, 5.0)

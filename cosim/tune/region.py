@@ -17,7 +17,7 @@ from . import search
 log = logging.getLogger(__name__)
 
 LEAN = ((-3.0, 0.0, 3.0), tuple(k * math.pi / 2 for k in range(-1, 3)))  # m from the centre, headings: 36 starts
-GRID = ((-3.0, -1.5, 0.0, 1.5, 3.0), tuple(k * math.pi / 4 for k in range(-3, 5)))  # issue 10's 200 starts
+GRID = ((-3.0, -1.5, 0.0, 1.5, 3.0), tuple(k * math.pi / 4 for k in range(-3, 5)))  # the start-poses grid's 200 starts
 KINDS = {"lean": LEAN, "grid": GRID}
 SETTLED_BY = 0.75  # of the run
 TRIES = 4  # candidates checked in rank order before the scenario's own gains are kept
