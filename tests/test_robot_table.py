@@ -59,7 +59,7 @@ def test_every_robot_key_sets_parameters_of_one_unit_that_exist_in_the_tables(tm
                                                                     controller_parameters.PARAMETERS}
     for row in robot.ROWS:
         assert row.plant or row.controller, row
-        assert {units[0][n] for n in row.plant} | {units[1][n] for n in row.controller} == {robot.unit(row.key)}, row
+        assert {units[0][n] for n in row.plant} | {units[1][n] for n in row.controller} == {robot.parameter(row.key).unit}, row
     # a value in bounds of every row lands in each of its parameters, and in nothing else
     table = {row.key: 0.5 for row in robot.ROWS}
     sc = load(tmp_path, "[robot]\n" + "".join(f"{key} = 0.5\n" for key in table))
@@ -134,3 +134,10 @@ def test_your_robot_through_the_fmus_settles_as_with_both_tables_and_a_plant_onl
         "wheel_radius": {"plant": 0.08, "controller": 0.05, "relative": pytest.approx(0.6)},
         "tau_max": {"plant": 1.5, "controller": 0.7, "relative": pytest.approx(1.5 / 0.7 - 1)}}
     assert plant_only["settle_time_1cm_s"] > mine["settle_time_1cm_s"] + 5  # a controller designed for another robot
+
+
+def test_the_robot_keys_in_the_docs_are_the_tables():
+    text = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
+    block = re.search(r"<!-- robot-table -->\n(.*?)\n<!-- end -->", text, re.S)
+    assert block and block.group(1) == robot.markdown_table(), "docs/scenarios.md is stale: python -m " \
+                                                               "wmr_ismc.cosim.config.robot prints the table"

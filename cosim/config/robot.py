@@ -63,13 +63,28 @@ def mismatches(plant, controller):
 
 def mismatch_text(found):
     """What :func:`mismatches` found, for a person: "mass 10 kg vs the plant's 13 kg (+30 %), ..."."""
-    return ", ".join(f"{key} {d['controller']:.4g} vs the plant's {d['plant']:.4g} {unit(key)}"
+    return ", ".join(f"{key} {d['controller']:.4g} vs the plant's {d['plant']:.4g} {parameter(key).unit}"
                      + (f" ({100 * d['relative']:+.3g} %)" if d["relative"] is not None else "")
                      for key, d in found.items())
 
 
-def unit(key):
-    """The unit of a key's parameters."""
+def parameter(key):
+    """The parameter row (unit, bounds, description) of a key: that of its first plant parameter, or controller
+    parameter where it sets none in the plant."""
     row = BY_KEY[key]
     name, table = (row.plant[0], plant_parameters) if row.plant else (row.controller[0], controller_parameters)
-    return next(p.unit for p in table.PARAMETERS if p.name == name)
+    return next(p for p in table.PARAMETERS if p.name == name)
+
+
+def markdown_table():
+    """The keys of ``[robot]`` as a Markdown table, for docs/scenarios.md (tests/test_robot_table.py checks it)."""
+    lines = ["| `[robot]` key | unit | sets in the plant | sets in the controller's model | what |", "|---|---|---|---|---|"]
+    for row in ROWS:
+        names = [", ".join(f"`{n}`" for n in names) or "-" for names in (row.plant, row.controller)]
+        spec = parameter(row.key)
+        lines.append(f"| `{row.key}` | {spec.unit} | {names[0]} | {names[1]} | {spec.description} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(markdown_table())
