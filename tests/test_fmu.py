@@ -321,7 +321,7 @@ def test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(fmu_paths):
     assert worst(rows, gauss_seidel, pose) < 3e-2 and worst(rows, gauss_seidel, torque) < 0.6
 
 
-# -- fmpy's own SSP runner and the README snippet ---------------------------------------------------------
+# -- fmpy's own SSP runner and docs/fmu.md's snippet ---------------------------------------------------
 
 def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     from fmpy.ssp.simulation import simulate_ssp
@@ -336,7 +336,7 @@ def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     assert result["controller.pose.x"][0] == result["plant.pose.x"][0]
 
 
-def test_readme_snippet_simulates_the_controller(fmu_paths, tmp_path):
+def test_the_fmu_docs_snippet_simulates_the_controller(fmu_paths, tmp_path):
     snippet = ("from fmpy import simulate_fmu\n"
                f"result = simulate_fmu({str(fmu_paths['controller'])!r}, stop_time=1.0)\n"
                "print(result['tau.right'][-1])\n")

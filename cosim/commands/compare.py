@@ -85,7 +85,7 @@ class Column:
     absent: str = ""  # why it does not apply, for the note under the table
 
 
-# the README's columns first, then the rest of summary.json's torque and observer metrics
+# the columns of docs/results.md's table first, then the rest of summary.json's torque and observer metrics
 COLUMNS = (
     Column("pos_err_late_max_m", "late position error (mm)", 1e3),
     Column("heading_err_late_max_rad", "late heading error (rad)"),
