@@ -8,7 +8,8 @@ docs/derivation.md.
 """
 
 from collections import namedtuple
-from math import inf, isfinite
+from math import inf, isfinite, nan
+from numbers import Real
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
@@ -137,16 +138,12 @@ def check_value(name, value):
         if name in CHOICES and value not in CHOICES[name]:
             raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(CHOICES[name])}")
         return value
-    try:  # a number, not text or a switch that float() would take
-        number = None if isinstance(value, (str, bool)) else float(value)
-    except (TypeError, ValueError):
-        number = None
-    if number is None or not isfinite(number) or (number <= spec.low if spec.strict else number < spec.low) \
-            or number > spec.high:
-        bounds = ((">" if spec.strict else ">=", spec.low), ("<=", spec.high))
-        bound = " and ".join(f"{op} {limit:g}" for op, limit in bounds if isfinite(limit))
-        raise ValueError(f"controller parameter {name!r} = {value!r} must be a finite number{' ' * bool(bound)}{bound} "
-                         f"({spec.unit})")
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else nan  # not text or a switch
+    if not (isfinite(number) and (number > spec.low if spec.strict else number >= spec.low) and number <= spec.high):
+        bounds = [f"{'>' if spec.strict else '>='} {spec.low:g}"] * isfinite(spec.low)
+        bounds += [f"<= {spec.high:g}"] * isfinite(spec.high)
+        bound = " ".join(["a finite number", " and ".join(bounds)]).strip()  # as people write it: "> 0", not "<= inf"
+        raise ValueError(f"controller parameter {name!r} = {value!r} must be {bound} ({spec.unit})")
     return number
 
 

@@ -6,7 +6,8 @@ Bounds are inclusive; ``strict`` makes the lower bound exclusive.
 """
 
 from collections import namedtuple
-from math import inf, isfinite
+from math import inf, isfinite, nan
+from numbers import Real
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
@@ -38,16 +39,12 @@ def check_value(name, value):
     spec = _BY_NAME.get(name)
     if spec is None:
         raise KeyError(f"unknown plant parameter {name!r}; known: {', '.join(sorted(_BY_NAME))}")
-    try:  # a number, not text or a switch that float() would take
-        number = None if isinstance(value, (str, bool)) else float(value)
-    except (TypeError, ValueError):
-        number = None
-    if number is None or not isfinite(number) or (number <= spec.low if spec.strict else number < spec.low) \
-            or number > spec.high:
-        bounds = ((">" if spec.strict else ">=", spec.low), ("<=", spec.high))
-        bound = " and ".join(f"{op} {limit:g}" for op, limit in bounds if isfinite(limit))
-        raise ValueError(f"plant parameter {name!r} = {value!r} must be a finite number{' ' * bool(bound)}{bound} "
-                         f"({spec.unit})")
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else nan  # not text or a switch
+    if not (isfinite(number) and (number > spec.low if spec.strict else number >= spec.low) and number <= spec.high):
+        bounds = [f"{'>' if spec.strict else '>='} {spec.low:g}"] * isfinite(spec.low)
+        bounds += [f"<= {spec.high:g}"] * isfinite(spec.high)
+        bound = " ".join(["a finite number", " and ".join(bounds)]).strip()  # as people write it: "> 0", not "<= inf"
+        raise ValueError(f"plant parameter {name!r} = {value!r} must be {bound} ({spec.unit})")
     return number
 
 
