@@ -77,8 +77,9 @@ def parameter(key):
 
 
 def markdown_table():
-    """The keys of ``[robot]`` as a Markdown table, for docs/scenarios.md (tests/test_robot_table.py checks it)."""
-    lines = ["| `[robot]` key | unit | sets in the plant | sets in the controller's model | what |", "|---|---|---|---|---|"]
+    """The keys of ``[robot]`` as a Markdown table, for docs/scenarios.md (a test checks that it holds this)."""
+    lines = ["| `[robot]` key | unit | sets in the plant | sets in the controller's model | what |",
+             "|---|---|---|---|---|"]
     for row in ROWS:
         names = [", ".join(f"`{n}`" for n in names) or "-" for names in (row.plant, row.controller)]
         spec = parameter(row.key)

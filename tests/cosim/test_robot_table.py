@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 import cli_runner
+from locations import ROOT
 from wmr_ismc.controller import gains
 from wmr_ismc.controller import parameters as controller_parameters
 from wmr_ismc.cosim.config import reference, robot, scenario
@@ -137,7 +138,7 @@ def test_your_robot_through_the_fmus_settles_as_with_both_tables_and_a_plant_onl
 
 
 def test_the_robot_keys_in_the_docs_are_the_tables():
-    text = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
+    text = (ROOT / "docs" / "scenarios.md").read_text()
     block = re.search(r"<!-- robot-table -->\n(.*?)\n<!-- end -->", text, re.S)
     assert block and block.group(1) == robot.markdown_table(), "docs/scenarios.md is stale: python -m " \
                                                                "wmr_ismc.cosim.config.robot prints the table"

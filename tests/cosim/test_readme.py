@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 import cli_runner
+from locations import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 BLOCKS = re.findall(r"```(\w+)\n(.*?)```", README, re.S)  # (language, text) of every fenced block
 
