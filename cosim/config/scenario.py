@@ -76,7 +76,7 @@ class Scenario:
                     self.step if step is None else step,
                     self.record_interval if record_interval is None else record_interval,
                     {**{k: v for k, v in self.controller.items() if k in given}, **(controller or {})},
-                    {**self.plant, **(plant or {})}, source=self.source, robot=self.robot)
+                    {**self.plant, **(plant or {})}, source=self.source, robot_table=self.robot)
 
     @property
     def start(self):
@@ -105,12 +105,13 @@ def _flatten(table, prefix=""):
     return flat
 
 
-def make(name, description, stop_time, step, record_interval, controller=None, plant=None, source=None, robot=None):
+def make(name, description, stop_time, step, record_interval, controller=None, plant=None, source=None,
+         robot_table=None):
     """Check the run settings and parameters and return a :class:`Scenario`.
 
     ``controller`` holds the parameters the scenario sets; a kinematic law whose gains are not among
     them gets the closed-form choice for the reference. ``source`` is how the user named the scenario
-    (default ``name``). ``robot`` is a ``[robot]`` table: the plant and controller parameters it sets
+    (default ``name``). ``robot_table`` is a ``[robot]`` table: the plant and controller parameters it sets
     (:mod:`.robot`), which ``controller`` and ``plant`` override.
     """
     for key, value in (("stop_time", stop_time), ("step", step), ("record_interval", record_interval)):
@@ -121,11 +122,11 @@ def make(name, description, stop_time, step, record_interval, controller=None, p
         raise ScenarioError(f"{name}: stop_time = {stop_time} s is not a whole number of steps of {step} s")
     if record_interval < step * (1 - 1e-9):
         raise ScenarioError(f"{name}: record_interval = {record_interval} s is shorter than step = {step} s")
-    controller_values, plant_values = _resolve(name, robot, controller, plant)
+    controller_values, plant_values = _resolve(name, robot_table, controller, plant)
     given = frozenset(controller or ())
     controller_values.update(reference.chosen_gains(controller_values, float(stop_time), given))
     return Scenario(name, description, float(stop_time), float(step), float(record_interval),
-                    controller_values, plant_values, given, source or name, dict(robot or {}))
+                    controller_values, plant_values, given, source or name, dict(robot_table or {}))
 
 
 def _resolve(name, robot_table, controller, plant):
@@ -186,7 +187,7 @@ def parse(text, name="<scenario>", base_dir=None, source=None):
     end, start = _path_defaults(name, robot_table, controller, plant, step)
     stop_time = data.get("stop_time", STOP_TIME if end is None else end)
     return make(name, data.get("description", ""), stop_time, step, data.get("record_interval", 0.01), controller,
-                {**start, **plant}, source=source, robot=robot_table)
+                {**start, **plant}, source=source, robot_table=robot_table)
 
 
 def _toml_value(value):

@@ -90,7 +90,7 @@ def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0
     tuned = sc.replace(controller={"law": sc.controller["law"], **after.gains})
     tuned = scenarios.make(sc.name, tuned_description(sc.description, sc.name, after), tuned.stop_time, tuned.step,
                            tuned.record_interval, {k: tuned.controller[k] for k in tuned.given}, tuned.plant,
-                           robot=tuned.robot)
+                           robot_table=tuned.robot)
     out.write_text(scenarios.dumps(tuned, base_dir=out.parent.resolve()))
     return before, after, out
 
