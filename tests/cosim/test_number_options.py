@@ -39,11 +39,12 @@ def test_every_number_option_is_known_here():
     assert set(number_options()) == set(TAKES)
 
 
-@pytest.mark.parametrize("command, option", sorted(TAKES))
-@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "-inf", "ten"])
+SENSELESS = [(command, option, value) for (command, option), takes in sorted(TAKES.items())
+             for value in ("0", "-1", "nan", "inf", "-inf", "ten") if value not in MEANINGFUL.get(takes, ())]
+
+
+@pytest.mark.parametrize("command, option, value", SENSELESS)
 def test_a_senseless_number_is_refused_in_one_line_naming_the_option(command, option, value, capsys):
-    if value in MEANINGFUL.get(TAKES[command, option], ()):
-        pytest.skip(f"{option} {value} makes sense")
     with pytest.raises(SystemExit) as done:
         cli.main([command, f"{option}={value}"])  # '=': argparse reads '-1' as the option's value
     assert done.value.code == 2
