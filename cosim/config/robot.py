@@ -19,10 +19,14 @@ Row = namedtuple("Row", "key plant controller")  # plant, controller: the parame
 ROWS = (
     Row("mass", ("robot.mass",), ("model.mass",)),
     Row("inertia", ("robot.inertia",), ("model.inertia",)),
-    Row("wheel_radius", ("robot.wheel_radius",), ("model.wheel_radius",)),
-    Row("half_track", ("robot.half_track",), ("model.half_track",)),
+    # your robot's encoders assume its own geometry: [plant.sensor] sets a conversion that does not
+    Row("wheel_radius", ("robot.wheel_radius", "sensor.wheel_radius"), ("model.wheel_radius",)),
+    Row("half_track", ("robot.half_track", "sensor.half_track"), ("model.half_track",)),
     Row("wheel_friction", ("robot.wheel_friction",), ("model.wheel_friction",)),
+    Row("coulomb_friction", ("robot.coulomb_friction",), ()),
     Row("tau_max", ("limit.tau_max",), ("limit.tau_max",)),
+    Row("actuator_time_constant", ("actuator.time_constant",), ()),
+    Row("counts_per_rev", ("sensor.counts_per_rev",), ()),
     Row("v_max", (), ("limit.v_max",)),
     Row("w_max", (), ("limit.w_max",)),
 )

@@ -61,11 +61,13 @@ def test_every_robot_key_sets_parameters_of_one_unit_that_exist_in_the_tables(tm
     for row in robot.ROWS:
         assert row.plant or row.controller, row
         assert {units[0][n] for n in row.plant} | {units[1][n] for n in row.controller} == {robot.parameter(row.key).unit}, row
-    # a value in bounds of every row lands in each of its parameters, and in nothing else
-    table = {row.key: 0.5 for row in robot.ROWS}
-    sc = load(tmp_path, "[robot]\n" + "".join(f"{key} = 0.5\n" for key in table))
+    # a value in bounds of every row (twice its default, or 1 where that is 0) lands in each of its parameters,
+    # and in nothing else
+    table = {row.key: robot.parameter(row.key).default * 2 or 1 for row in robot.ROWS}
+    sc = load(tmp_path, "[robot]\n" + "".join(f"{key} = {value!r}\n" for key, value in table.items()))
     for row in robot.ROWS:
-        assert all(sc.plant[n] == 0.5 for n in row.plant) and all(sc.controller[n] == 0.5 for n in row.controller)
+        value = table[row.key]
+        assert all(sc.plant[n] == value for n in row.plant) and all(sc.controller[n] == value for n in row.controller)
     set_by_robot = {n for row in robot.ROWS for n in row.plant + row.controller}
     assert all(v == plant_parameters.DEFAULTS[n] for n, v in sc.plant.items() if n not in set_by_robot | set(
         scenario.START_POSE))
