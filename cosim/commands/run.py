@@ -130,7 +130,7 @@ def run_line(sc, how):
     start = f"from ({at['x']:g} m, {at['y']:g} m, {at['theta']:g} rad)"
     start += f" at {at['v']:g} m/s, {at['w']:g} rad/s" if at["v"] or at["w"] else " at rest"
     differs = sc.mismatches
-    model = f"; the controller's model differs: {robot.mismatch_text(differs)}" if differs else ""
+    model = f"; assumed other than the robot: {robot.mismatch_text(differs)}" if differs else ""
     return (f"running {sc.name} {start}: {scenario_reference.gains_note(sc)}{model}; {how}, step {sc.step:g} s to "
             f"{sc.stop_time:g} s")
 

@@ -5,8 +5,9 @@ The plant is the robot a run simulates; the controller keeps its own model of it
 changes both, so ``[robot] mass = 20.0`` sets the plant's ``robot.mass`` and the controller's ``model.mass``.
 ``[plant.*]`` and ``[controller.*]`` set one side only and override ``[robot]``: that is how a scenario
 models a controller that does not know the robot (model-mismatch), and :func:`mismatches` says where the
-two differ. Each row of :data:`ROWS` maps a key to the parameters it sets; their units, bounds and
-descriptions are those of the parameter tables, so a new key is one row here.
+two differ, or where the encoders convert with another geometry than the robot's. Each row of :data:`ROWS`
+maps a key to the parameters it sets, the robot's true one first; their units, bounds and descriptions are
+those of the parameter tables, so a new key is one row here.
 """
 
 from collections import namedtuple
@@ -54,22 +55,25 @@ def split(table):
 
 
 def mismatches(plant, controller):
-    """{key: {"plant": value, "controller": value, "relative": plant / controller - 1}} for each row whose
-    robot value (its first plant parameter) differs from the controller's model of it (its first controller
-    parameter), in the resolved ``plant`` and ``controller`` values."""
-    found = {}
+    """Each parameter of a row that assumes another robot than the one simulated, in the resolved ``plant`` and
+    ``controller`` values: a list of {"key", "parameter" ("controller.model.mass", as a scenario file names it),
+    "value", "robot" (the row's first plant parameter: the true value), "relative" (robot / value - 1)}."""
+    found = []
     for row in ROWS:
-        if row.plant and row.controller and plant[row.plant[0]] != controller[row.controller[0]]:
-            true, model = plant[row.plant[0]], controller[row.controller[0]]
-            found[row.key] = {"plant": true, "controller": model, "relative": true / model - 1.0 if model else None}
+        if not row.plant:
+            continue  # nothing simulated to differ from
+        true = plant[row.plant[0]]
+        others = [("plant", name, plant[name]) for name in row.plant[1:]]
+        others += [("controller", name, controller[name]) for name in row.controller]
+        found += [{"key": row.key, "parameter": f"{side}.{name}", "value": value, "robot": true,
+                   "relative": true / value - 1.0 if value else None} for side, name, value in others if value != true]
     return found
 
 
 def mismatch_text(found):
-    """What :func:`mismatches` found, for a person: "mass 10 kg vs the plant's 13 kg (+30 %), ..."."""
-    return ", ".join(f"{key} {d['controller']:.4g} vs the plant's {d['plant']:.4g} {parameter(key).unit}"
-                     + (f" ({100 * d['relative']:+.3g} %)" if d["relative"] is not None else "")
-                     for key, d in found.items())
+    """What :func:`mismatches` found, for a person: "controller.model.mass = 10 kg (the robot: 13, +30 %), ..."."""
+    return ", ".join(f"{d['parameter']} = {d['value']:.4g} {parameter(d['key']).unit} (the robot: {d['robot']:.4g}"
+                     + (f", {100 * d['relative']:+.3g} %)" if d["relative"] is not None else ")") for d in found)
 
 
 def parameter(key):

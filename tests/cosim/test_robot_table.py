@@ -32,15 +32,21 @@ def load(tmp_path, text, name="mine.toml"):
     return scenario.load(path)
 
 
-def test_the_robot_table_sets_the_plant_and_the_controllers_model_as_both_tables_would(tmp_path):
+# the same robot set table by table: the plant, the geometry its encoders assume, the controller's model
+EVERY_TABLE = ("[plant.robot]\nmass = 20.0\nwheel_radius = 0.08\n\n[plant.sensor]\nwheel_radius = 0.08\n\n"
+               "[plant.limit]\ntau_max = 1.5\n\n[controller.model]\nmass = 20.0\nwheel_radius = 0.08\n\n"
+               "[controller.limit]\ntau_max = 1.5\n\n")
+
+
+def test_the_robot_table_sets_the_plant_and_the_controllers_model_as_every_table_would(tmp_path):
     mine = load(tmp_path, with_robot(PAPER_CIRCLE, YOUR_ROBOT))
-    both = load(tmp_path, PAPER_CIRCLE + "\n[plant.robot]\nmass = 20.0\nwheel_radius = 0.08\n[plant.limit]\ntau_max = 1.5\n"
-                "[controller.model]\nmass = 20.0\nwheel_radius = 0.08\n[controller.limit]\ntau_max = 1.5\n", "both.toml")
+    every = load(tmp_path, PAPER_CIRCLE + "\n" + EVERY_TABLE, "every.toml")
     assert (mine.plant["robot.mass"], mine.plant["robot.wheel_radius"], mine.plant["limit.tau_max"]) == (20.0, 0.08, 1.5)
     assert (mine.controller["model.mass"], mine.controller["model.wheel_radius"],
             mine.controller["limit.tau_max"]) == (20.0, 0.08, 1.5)
-    assert (mine.controller, mine.plant) == (both.controller, both.plant)
-    assert mine.mismatches == {} and scenario.load("paper-circle").mismatches == {}
+    assert mine.plant["sensor.wheel_radius"] == 0.08  # the encoders' speeds assume the robot's own wheels
+    assert (mine.controller, mine.plant) == (every.controller, every.plant)
+    assert mine.mismatches == [] and scenario.load("paper-circle").mismatches == []
 
 
 def test_plant_and_controller_tables_override_the_robot_table_and_the_difference_is_reported(tmp_path):
@@ -48,11 +54,21 @@ def test_plant_and_controller_tables_override_the_robot_table_and_the_difference
     assert (sc.plant["robot.mass"], sc.controller["model.mass"]) == (26.0, 20.0)
     assert (sc.plant["limit.tau_max"], sc.controller["limit.tau_max"]) == (1.5, 1.2)
     found = sc.mismatches
-    assert list(found) == ["mass", "tau_max"]
-    assert found["mass"]["relative"] == pytest.approx(26 / 20 - 1) and found["tau_max"]["relative"] == pytest.approx(0.25)
-    assert robot.mismatch_text(found) == "mass 20 vs the plant's 26 kg (+30 %), tau_max 1.2 vs the plant's 1.5 N.m (+25 %)"
+    assert [(d["parameter"], d["value"], d["robot"]) for d in found] == [("controller.model.mass", 20.0, 26.0),
+                                                                       ("controller.limit.tau_max", 1.2, 1.5)]
+    assert [d["relative"] for d in found] == pytest.approx([26 / 20 - 1, 1.5 / 1.2 - 1])  # +30 %, +25 %
+    assert robot.mismatch_text(found) == ("controller.model.mass = 20 kg (the robot: 26, +30 %), "
+                                          "controller.limit.tau_max = 1.2 N.m (the robot: 1.5, +25 %)")
     # the built-in that keeps the nominal model while the robot is 30 % heavier
-    assert set(scenario.load("model-mismatch").mismatches) == {"mass", "inertia"}
+    assert {d["parameter"] for d in scenario.load("model-mismatch").mismatches} == {"controller.model.mass",
+                                                                                    "controller.model.inertia"}
+
+
+def test_encoders_that_assume_other_wheels_than_the_robots_are_reported_too(tmp_path):
+    """The robot set in [plant.robot] and [controller.model] alone: its encoders still convert with the nominal
+    0.05 m wheels, 0.08 / 0.05 - 1 = +60 %."""
+    sc = load(tmp_path, "[plant.robot]\nwheel_radius = 0.08\n[controller.model]\nwheel_radius = 0.08\n")
+    assert robot.mismatch_text(sc.mismatches) == "plant.sensor.wheel_radius = 0.05 m (the robot: 0.08, +60 %)"
 
 
 def test_every_robot_key_sets_parameters_of_one_unit_that_exist_in_the_tables(tmp_path):
@@ -115,28 +131,28 @@ def run_cli(tmp_path, fmu_dir, text, name, *args):
 
 
 @pytest.mark.fmu
-def test_your_robot_through_the_fmus_settles_as_with_both_tables_and_a_plant_only_change_says_so(native_fmu_paths,
+def test_your_robot_through_the_fmus_settles_as_with_every_table_and_a_plant_only_change_says_so(native_fmu_paths,
                                                                                                  tmp_path):
     fmu_dir = Path(native_fmu_paths["controller"]).parent.parent
     _, mine, mine_rows = run_cli(tmp_path, fmu_dir, with_robot(PAPER_CIRCLE, YOUR_ROBOT), "mine")
-    both_text = PAPER_CIRCLE.replace("[plant.disturbance]", "[plant.robot]\nmass = 20.0\nwheel_radius = 0.08\n\n"
-                                     "[plant.limit]\ntau_max = 1.5\n\n[controller.model]\nmass = 20.0\n"
-                                     "wheel_radius = 0.08\n\n[controller.limit]\ntau_max = 1.5\n\n[plant.disturbance]")
-    _, both, both_rows = run_cli(tmp_path, fmu_dir, both_text, "both")
-    assert mine_rows.read_bytes() == both_rows.read_bytes()  # the same run, bit for bit
-    assert mine["settle_time_1cm_s"] <= 7.2 and mine["model_mismatch"] == {}
+    _, every, every_rows = run_cli(tmp_path, fmu_dir, PAPER_CIRCLE.replace("[plant.disturbance]", EVERY_TABLE +
+                                                                           "[plant.disturbance]"), "every")
+    assert mine_rows.read_bytes() == every_rows.read_bytes()  # the same run, bit for bit
+    assert mine["settle_time_1cm_s"] <= 7.2 and mine["model_mismatch"] == []
     assert mine["tau_applied_abs_max_Nm"] > 0.7  # the plant's limit is 1.5 N m: the robot uses more than 0.7
     plant_text = PAPER_CIRCLE.replace("[plant.disturbance]", "[plant.robot]\nmass = 20.0\nwheel_radius = 0.08\n\n"
                                       "[plant.limit]\ntau_max = 1.5\n\n[plant.disturbance]")
     done, plant_only, _ = run_cli(tmp_path, fmu_dir, plant_text, "plant-only")
-    # 20/10 - 1 = +100 %, 0.08/0.05 - 1 = +60 %, 1.5/0.7 - 1 = +114 %
-    assert ("the controller's model differs: mass 10 vs the plant's 20 kg (+100 %), wheel_radius 0.05 vs the plant's "
-            "0.08 m (+60 %), tau_max 0.7 vs the plant's 1.5 N.m (+114 %)") in done.stderr
-    assert plant_only["model_mismatch"] == {
-        "mass": {"plant": 20.0, "controller": 10.0, "relative": pytest.approx(1.0)},
-        "wheel_radius": {"plant": 0.08, "controller": 0.05, "relative": pytest.approx(0.6)},
-        "tau_max": {"plant": 1.5, "controller": 0.7, "relative": pytest.approx(1.5 / 0.7 - 1)}}
-    assert plant_only["settle_time_1cm_s"] > mine["settle_time_1cm_s"] + 5  # a controller designed for another robot
+    # 20/10 - 1 = +100 %, 0.08/0.05 - 1 = +60 % (the encoders' conversion and the model), 1.5/0.7 - 1 = +114 %
+    assert ("assumed other than the robot: controller.model.mass = 10 kg (the robot: 20, +100 %), "
+            "plant.sensor.wheel_radius = 0.05 m (the robot: 0.08, +60 %), controller.model.wheel_radius = 0.05 m (the "
+            "robot: 0.08, +60 %), controller.limit.tau_max = 0.7 N.m (the robot: 1.5, +114 %)") in done.stderr
+    assert [(d["key"], d["parameter"], d["value"], d["robot"]) for d in plant_only["model_mismatch"]] == [
+        ("mass", "controller.model.mass", 10.0, 20.0), ("wheel_radius", "plant.sensor.wheel_radius", 0.05, 0.08),
+        ("wheel_radius", "controller.model.wheel_radius", 0.05, 0.08),
+        ("tau_max", "controller.limit.tau_max", 0.7, 1.5)]
+    assert [d["relative"] for d in plant_only["model_mismatch"]] == pytest.approx([1.0, 0.6, 0.6, 1.5 / 0.7 - 1])
+    assert plant_only["pos_err_late_max_m"] > 0.1  # encoders, model and limits for another robot: lost
 
 
 def test_the_robot_keys_in_the_docs_are_the_tables():
