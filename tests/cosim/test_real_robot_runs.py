@@ -53,7 +53,7 @@ def test_the_real_robot_scenario_is_paper_circle_with_the_moderate_effects():
 
 @pytest.mark.parametrize("name, value, said", [("sensor.counts_per_rev", 1024.5, "whole number"),
                                                ("delay.steps", MAX_DELAY_STEPS + 1, "from 0 to 50"),
-                                               ("noise.seed", True, "whole number"), ("noise.x", -0.1, ">= 0.0")])
+                                               ("noise.seed", True, "whole number"), ("noise.x", -0.1, r">= 0 \(m\)")])
 def test_a_scenario_with_a_bad_effect_is_an_error_naming_it(name, value, said):
     table, _, key = name.rpartition(".")
     text = f"[plant.{table}]\n{key} = {str(value).lower() if isinstance(value, bool) else value}\n"
