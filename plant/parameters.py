@@ -12,7 +12,8 @@ section 1 has their equations.
 """
 
 from collections import namedtuple
-from math import inf, isfinite
+from math import inf, isfinite, nan
+from numbers import Real
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
@@ -84,12 +85,13 @@ def check_value(name, value):
             raise ValueError(f"plant parameter {name!r} = {value!r} must be a whole number from {spec.low} to "
                              f"{spec.high} ({spec.unit})")
         return int(value)
-    value = float(value)
-    too_low = value <= spec.low if spec.strict else value < spec.low
-    if not isfinite(value) or too_low or value > spec.high:
-        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
-        raise ValueError(f"plant parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
-    return value
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else nan  # not text or a switch
+    if not (isfinite(number) and (number > spec.low if spec.strict else number >= spec.low) and number <= spec.high):
+        bounds = [f"{'>' if spec.strict else '>='} {spec.low:g}"] * isfinite(spec.low)
+        bounds += [f"<= {spec.high:g}"] * isfinite(spec.high)
+        bound = " ".join(["a finite number", " and ".join(bounds)]).strip()  # as people write it: "> 0", not "<= inf"
+        raise ValueError(f"plant parameter {name!r} = {value!r} must be {bound} ({spec.unit})")
+    return number
 
 
 def resolve(overrides=None):
