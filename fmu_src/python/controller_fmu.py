@@ -17,8 +17,9 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 
 from . import INPUTS, OUTPUTS, make_controller
-from ._slave_base import AdapterSlave
+from ._slave_base import AdapterSlave, WarningRefused
 from .parameters import PARAMETERS, check_value
+from .step_bound import Diverged
 
 
 class WMRController(AdapterSlave):
@@ -31,6 +32,7 @@ class WMRController(AdapterSlave):
     input_starts = tuple(s.start for s in INPUTS)
     check_parameter = staticmethod(check_value)
     output_getter = staticmethod(attrgetter)
+    discards = (Diverged, WarningRefused)
 
     def _register_outputs(self):
         self._output_keys = {}  # valueReference -> attribute of a Real output, for the fast fmi2GetReal
@@ -57,10 +59,10 @@ class WMRController(AdapterSlave):
     def _start(self, model, start_time):
         model.sample(start_time, *self._inputs)
         if model.warnings:
-            self._warn(model.warnings)
+            self._warn(model.warnings, refuse=model.params["fmi.warning_status"] == "discard")
 
     def _step(self, t, h):
         model = self._model
         model.sample(t + h, *self._inputs)
         if model.warnings:
-            self._warn(model.warnings)
+            self._warn(model.warnings, refuse=model.params["fmi.warning_status"] == "discard")

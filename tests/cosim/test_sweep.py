@@ -63,7 +63,7 @@ def test_builtin_sweep_files_give_their_cases():
 
 
 def test_divergence_is_growth_above_the_initial_error():
-    """A start 5 m away is not diverged before it moves (issue 10); growing 5 m beyond its start is."""
+    """A start 5 m away is not diverged before it moves; growing 5 m beyond its start is."""
     assert not sweep_worker.diverged(5.8, 5.8, 5.0)
     assert not sweep_worker.diverged(10.8, 5.8, 5.0)
     assert sweep_worker.diverged(10.81, 5.8, 5.0)
@@ -118,7 +118,7 @@ def test_draws_depend_on_seed_and_label_only_and_respect_bounds():
     ('samples = 2\nseed = 1\n[parameters.step]\ndistribution = "normal"\nmean = 1\nstd = 0', "std must be positive"),
     ('samples = 2\nseed = 1\n[parameters.step]\ndistribution = "normal"\nmean = 0\nstd = 1\nlow = 50\nhigh = 60',
      "hold no probability"),
-    ('[parameters."controller.law"]\nvalues = ["paper"]\nscale = true', "need numeric targets"),
+    ('[parameters."controller.law"]\nvalues = ["paper"]\nscale = true', "need real-valued targets"),
     ('[parameters.a]\ntargets = ["step"]\nvalues = [0.001]\n[parameters.b]\ntargets = ["step"]\nvalues = [0.002]',
      "'step' is set by both 'a' and 'b'"),
     ('sample = 3\n[parameters.step]\nvalues = [0.001]', "unknown key(s) sample"),

@@ -150,12 +150,15 @@ def test_plant_initial_unknowns_depend_only_on_the_declared_parameters(fmus, fmu
         s.free()
         return values
 
-    base = initial()
-    for p in plant.PARAMETERS:
-        moved = initial(**{p.name: p.default * 1.5 + 0.1})
-        for output, value in moved.items():
-            if value != base[output]:
-                assert p.name in description.PLANT_INITIAL_PARAMETERS[output], (output, p.name)
+    # from the defaults, and from a noisy robot (where the seed and the noise levels act at once)
+    for start in ({}, {f"noise.{name}": 0.01 for name in ("x", "y", "theta", "v", "w")}):
+        base = initial(**start)
+        for p in plant.PARAMETERS:
+            moved = initial(**{**start, p.name: p.default + 1 if isinstance(p.default, int)
+                               else start.get(p.name, p.default) * 1.5 + 0.1})
+            for output, value in moved.items():
+                if value != base[output]:
+                    assert p.name in description.PLANT_INITIAL_PARAMETERS[output], (output, p.name)
 
 
 # -- closed loop, state, instances ------------------------------------------------------------------
@@ -254,7 +257,7 @@ def test_libcosim_runs_the_ssp_like_the_in_process_jacobi_loop(fmus):
     assert worst(rows, gauss_seidel, pose) < 3e-2 and worst(rows, gauss_seidel, torque) < 0.6
 
 
-# -- fmpy's own SSP runner and the README snippet ---------------------------------------------------------
+# -- fmpy's own SSP runner and docs/fmu.md's snippet ---------------------------------------------------
 
 def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     from fmpy.ssp.simulation import simulate_ssp
@@ -269,7 +272,7 @@ def test_fmpy_simulate_ssp_runs_but_ignores_parameter_bindings(fmu_paths):
     assert result["controller.pose.x"][0] == result["plant.pose.x"][0]
 
 
-def test_readme_snippet_simulates_the_controller(fmus, tmp_path):
+def test_the_fmu_docs_snippet_simulates_the_controller(fmus, tmp_path):
     snippet = ("from fmpy import simulate_fmu\n"
                f"result = simulate_fmu({str(fmus['controller'])!r}, stop_time=1.0)\n"
                "print(result['tau.right'][-1])\n")

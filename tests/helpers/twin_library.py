@@ -30,8 +30,9 @@ SPEED_EDGES = (0.0, -0.0, 1.0, -1.0, 0.01, -0.01, math.nextafter(1.0, 2.0), 0.75
 TAU_MAX = 0.7
 TORQUE_EDGES = (TAU_MAX, -TAU_MAX, math.nextafter(TAU_MAX, 1.0), math.nextafter(TAU_MAX, 0.0),
                 math.nextafter(-TAU_MAX, -1.0), 0.0, -0.0, 0.35, -0.35)
-C_TYPES = {"double": ctypes.c_double, "ModelBoolean": ctypes.c_int, "const char *": ctypes.c_char_p}
-FIELD = re.compile(r"^\s+(double|ModelBoolean|const char \*) (\w+); /\* (\S+) \[")
+C_TYPES = {"double": ctypes.c_double, "ModelInteger": ctypes.c_int, "ModelBoolean": ctypes.c_int,
+           "const char *": ctypes.c_char_p}
+FIELD = re.compile(r"^\s+(double|ModelInteger|ModelBoolean|const char \*) (\w+); /\* (\S+) \[")
 WHY_SIZE = 4096
 MODEL_OK, MODEL_WARNING, MODEL_DISCARD, MODEL_ERROR = range(4)
 

@@ -1,4 +1,4 @@
-"""The claims of issue 2 on full closed-loop runs of the in-process reference loop."""
+"""The paper's claims on full closed-loop runs of the in-process reference loop."""
 
 import math
 
@@ -122,9 +122,9 @@ def damped():
 
 
 def test_default_law_keeps_the_paper_start(damped, paper):
-    """Issue 10's floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm
-    from <= 16.5 s, limits kept (the commanded torque within 0.7 N m, |v| <= 1 m/s); and no worse than the paper's law
-    on any of these."""
+    """The floors for the paper's own start: late error <= 5 mm, heading <= 0.01 rad, within 1 cm from <= 16.5 s,
+    limits kept (the commanded torque within 0.7 N m, |v| <= 1 m/s); and no worse than the paper's law on any of
+    these."""
     data, _ = damped
     mine, theirs = summary(data), summary(paper)
     assert mine["pos_err_late_max_m"] <= min(0.005, theirs["pos_err_late_max_m"])

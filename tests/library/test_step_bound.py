@@ -105,7 +105,12 @@ def _at(sc, h, stop=None):
     return sc.replace(step=h, stop_time=math.floor(stop / h + 1e-9) * h, record_interval=h)
 
 
-@pytest.mark.parametrize("name", scenarios.builtin_names())
+# the bound is the controller's for the plant it models: on real-robot's plant (encoder speeds, a wrong geometry,
+# noise, delay, lag, friction: docs/derivation.md section 1) the default law is lost at any step
+IDEAL_PLANT = [name for name in scenarios.builtin_names() if name != "real-robot"]
+
+
+@pytest.mark.parametrize("name", IDEAL_PLANT)
 def test_runs_at_nine_tenths_of_the_bound_settle_without_a_warning(name):
     sc = scenarios.load(name)
     bound, _ = largest_sample_period(sc.controller)
@@ -173,7 +178,7 @@ def test_the_fmu_warns_once_beyond_the_bound_and_never_below_it(fmus, runtime):
     below = Controller(fmus, runtime, p)
     assert [below.step(k * 0.9 * bound, 0.9 * bound) for k in range(20)] == [OK] * 20 and below.logged(WARNING) == []
     below.free()
-    beyond = Controller(fmus, runtime, p)
+    beyond = Controller(fmus, runtime, {**p, "fmi.warning_status": "warning"})  # the default 'ok' returns fmi2OK
     h = 1.3 * bound
     statuses = [beyond.step(k * h, h) for k in range(20)]
     # pythonfmu 0.7 cannot return fmi2Warning: its strongest is the logged warning with fmi2OK
@@ -193,7 +198,7 @@ def test_bad_steps_are_refused_and_a_huge_one_is_a_warning(fmus, runtime):
         assert ctrl.step(0.0, h) == (ERROR if runtime == "native" else DISCARD)
         assert any("communicationStepSize" in m and "positive and finite" in m for _, _, m in ctrl.messages)
         ctrl.free()
-    ctrl = Controller(fmus, runtime, p)  # 1e9 s: the integrators hold (saturated at t = 0), nothing diverges
+    ctrl = Controller(fmus, runtime, {**p, "fmi.warning_status": "warning"})  # 1e9 s: the integrators hold
     assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK) and len(ctrl.logged(WARNING)) == 1
     ctrl.free()
 

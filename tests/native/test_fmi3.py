@@ -1,4 +1,4 @@
-"""FMI 3.0 native FMUs and the Model Exchange plant (issue 19).
+"""FMI 3.0 native FMUs and the Model Exchange plant.
 
 FMI 3.0 co-simulation against FMI 2.0 (the same model code behind another glue: bit for bit),
 the standard's checks (fmpy's validation, the calling sequence, own sources), a plain C host
@@ -80,7 +80,9 @@ def test_every_fmi3_fmu_validates_and_is_what_it_says(native_fmi3_paths, native_
         same = [(v.name, v.valueReference, v.causality, v.unit, v.min, v.max, v.start) for v in md2.modelVariables]
         assert [(v.name, v.valueReference, v.causality, v.unit, v.min, v.max, v.start)
                 for v in md3.modelVariables if v.causality != "independent"] == same
-        assert {v.type for v in md3.modelVariables} <= {"Float64", "Boolean", "String"}
+        # each variable of FMI 3.0's type for FMI 2.0's: Real as Float64, Integer as Int32
+        assert [v.type for v in md3.modelVariables if v.causality != "independent"] == \
+            [{"Real": "Float64", "Integer": "Int32"}.get(v.type, v.type) for v in md2.modelVariables]
     assert validate_fmu(str(native_fmu_paths["plant"])) == []  # FMI 2.0, now Model Exchange too
 
 
@@ -432,6 +434,8 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
     fmu = native_build.build_fmu("WMRController", tmp_path / "out", model_dir=model_dir, fmi=fmi)
     unzipped = extract(str(fmu), unzipdir=str(tmp_path / "x"))
     md = read_model_description(str(fmu))
+    # fmi2Warning / fmi3Warning where fmi.warning_status asks for it (its default 'ok' returns OK)
+    warning_status = next(v.valueReference for v in md.modelVariables if v.name == "fmi.warning_status")
     said = []
     if fmi == 2:
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
@@ -443,6 +447,7 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
         addLoggerProxy(ctypes.byref(callbacks))
         c = slave._functions["fmi2Instantiate"](b"w", 1, md.guid.encode(), b"", ctypes.byref(callbacks), 0, 1)
         fn = slave._functions
+        assert fn["fmi2SetString"](c, (ctypes.c_uint * 1)(warning_status), 1, (ctypes.c_char_p * 1)(b"warning")) == 0
         assert fn["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0) == 0 and fn["fmi2EnterInitializationMode"](c) == 0
         statuses = [fn["fmi2ExitInitializationMode"](c), fn["fmi2DoStep"](c, 0.0, 1e-3, 1)]
         fn["fmi2FreeInstance"](c)
@@ -453,6 +458,7 @@ def test_a_model_warning_completes_the_call_and_is_logged(fmi, tmp_path):
         fn = slave._functions
         c = fn["fmi3InstantiateCoSimulation"](b"w", md.guid.encode(), b"", False, True, False, False, None, 0, None,
                                               logger, fmi3IntermediateUpdateCallback())
+        assert fn["fmi3SetString"](c, (ctypes.c_uint * 1)(warning_status), 1, (ctypes.c_char_p * 1)(b"warning"), 1) == 0
         assert fn["fmi3EnterInitializationMode"](c, False, 0.0, 0.0, False, 0.0) == 0
         statuses = [fn["fmi3ExitInitializationMode"](c),
                     fn["fmi3DoStep"](c, 0.0, 1e-3, True, *(ctypes.byref(ctypes.c_bool()),) * 3,

@@ -1,7 +1,8 @@
 """The plant's C model (WMRPlant/model.c) against its Python twin (plant.Robot), step for step and bit for bit
-through the model entry, on hypothesis-generated robots, starts, steps (one RK4 substep or many) and torque
-commands at and beyond the saturation limit. The plant's functions are compared as the model they make up: the
-plant is being extended, and its C functions stay its own (static) until it settles.
+through the model entry, on hypothesis-generated robots, starts, steps (one RK4 substep or many), torque commands at
+and beyond the saturation limit and a real robot's effects (Coulomb friction, actuator lag, encoders and the geometry
+they assume, noise, delay). The plant's functions are compared as the model they make up: its C functions stay its
+own (static).
 """
 
 import pytest
@@ -33,7 +34,16 @@ def runs(draw):
               "solver.max_step": draw(st.sampled_from((0.001, 0.0004, 0.02))),
               "initial.x": draw(st.floats(-5.0, 5.0)), "initial.y": draw(st.floats(-5.0, 5.0)),
               "initial.theta": draw(st.floats(-7.0, 7.0)), "initial.v": draw(st.floats(-1.0, 1.0)),
-              "initial.w": draw(st.floats(-3.0, 3.0))}
+              "initial.w": draw(st.floats(-3.0, 3.0)),
+              # a real robot's effects, each off in most runs
+              "robot.coulomb_friction": draw(st.sampled_from((0.0, 0.0, 0.05)) | st.floats(0.0, 0.3)),
+              "actuator.time_constant": draw(st.sampled_from((0.0, 0.0, 0.02)) | st.floats(1e-3, 0.2)),
+              "sensor.counts_per_rev": draw(st.sampled_from((0, 0, 1024, 4096)) | st.integers(1, 1 << 16)),
+              "sensor.wheel_radius": draw(st.sampled_from((0.05, 0.0525)) | st.floats(0.02, 0.2)),
+              "sensor.half_track": draw(st.sampled_from((0.15, 0.1575)) | st.floats(0.05, 0.5)),
+              **{f"noise.{name}": draw(st.sampled_from((0.0, 0.0, 0.01)) | st.floats(0.0, 0.1))
+                 for name in ("x", "y", "theta", "v", "w")},
+              "noise.seed": draw(st.integers(0, 2 ** 31 - 1)), "delay.steps": draw(st.sampled_from((0, 0, 1, 3)))}
     torques = st.floats(-3.0, 3.0) | st.sampled_from(TORQUE_EDGES)
     commands = draw(st.lists(st.tuples(torques, torques), min_size=1, max_size=20))
     return params, draw(st.sampled_from((0.001, 0.0025, 0.01, 0.05))), commands
