@@ -8,7 +8,8 @@ docs/derivation.md.
 """
 
 from collections import namedtuple
-from math import inf, isfinite
+from math import inf, isfinite, nan
+from numbers import Real
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
@@ -16,6 +17,8 @@ LAWS = ("damped", "paper", "baseline")
 TRAJECTORIES = ("circle", "figure-eight", "line", "csv", "input")
 # what the auxiliary system (35) takes as the torque the actuators applied
 APPLIED_TORQUE = ("model", "input")
+# what an FMI call that completes with a warning returns, in the order of FMI's statuses (fmi2OK = 0, ...)
+WARNING_STATUSES = ("ok", "warning", "discard")
 
 PARAMETERS = (
     Parameter("law", "damped", "", None, None,
@@ -130,11 +133,18 @@ PARAMETERS = (
     Parameter("switch.observer", True, "", None, None, "use the disturbance observer"),
     Parameter("switch.aux", True, "", None, None, "use the auxiliary anti-saturation system"),
     Parameter("switch.anti_windup", True, "", None, None, "hold the integrators while the command saturates"),
+    # the FMU's answer to a host (docs/fmu.md, "A step above the bound in a strict importer")
+    Parameter("fmi.warning_status", "ok", "", None, None,
+              "status of an FMI call that completes with a warning (the first step longer than step.max, a reference "
+              "sample outside (25)): 'ok' (the warning is logged and the call returns fmi2OK: importers such as "
+              "fmusim stop at any other status), 'warning' (fmi2Warning) or 'discard' (the step is refused, "
+              "fmi2Discard; at initialisation fmi2Error)"),
 )
 
 DEFAULTS = {p.name: p.default for p in PARAMETERS}
 BY_NAME = {p.name: p for p in PARAMETERS}
-CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES, "aux.applied_torque": APPLIED_TORQUE}
+CHOICES = {"law": LAWS, "trajectory.kind": TRAJECTORIES, "aux.applied_torque": APPLIED_TORQUE,
+           "fmi.warning_status": WARNING_STATUSES}
 
 
 def check_value(name, value):
@@ -155,12 +165,13 @@ def check_value(name, value):
         if name in CHOICES and value not in CHOICES[name]:
             raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(CHOICES[name])}")
         return value
-    value = float(value)
-    too_low = value <= spec.low if spec.strict else value < spec.low
-    if not isfinite(value) or too_low or value > spec.high:
-        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
-        raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
-    return value
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else nan  # not text or a switch
+    if not (isfinite(number) and (number > spec.low if spec.strict else number >= spec.low) and number <= spec.high):
+        bounds = [f"{'>' if spec.strict else '>='} {spec.low:g}"] * isfinite(spec.low)
+        bounds += [f"<= {spec.high:g}"] * isfinite(spec.high)
+        bound = " ".join(["a finite number", " and ".join(bounds)]).strip()  # as people write it: "> 0", not "<= inf"
+        raise ValueError(f"controller parameter {name!r} = {value!r} must be {bound} ({spec.unit})")
+    return number
 
 
 # The gains of each law, in the order of its law's functions; tune and the closed-form choice set these

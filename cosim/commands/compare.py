@@ -85,7 +85,7 @@ class Column:
     absent: str = ""  # why it does not apply, for the note under the table
 
 
-# the README's columns first, then the rest of summary.json's torque and observer metrics
+# the columns of docs/results.md's table first, then the rest of summary.json's torque and observer metrics
 COLUMNS = (
     Column("pos_err_late_max_m", "late position error (mm)", 1e3),
     Column("heading_err_late_max_rad", "late heading error (rad)"),
@@ -248,8 +248,8 @@ def register(subparsers):
         formatter_class=common.PlainFormatter)
     common.add_scenario(p)
     p.add_argument("--out", help="output folder (default results/<scenario>-comparison)")
-    p.add_argument("--stop", type=float, help="stop time (s)")
-    p.add_argument("--step", type=float, help="communication step (s)")
+    p.add_argument("--stop", type=common.SECONDS, help="stop time (s)")
+    p.add_argument("--step", type=common.SECONDS, help="communication step (s)")
     p.add_argument("--engine", choices=ENGINES, default="fmpy")
     p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where the FMUs are or are built")
     run_command.add_runtime_argument(p)

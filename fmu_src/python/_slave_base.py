@@ -26,11 +26,11 @@ import os
 import sys
 import threading
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
-STATE_FORMAT = 7  # bump when the layout of the saved FMU state changes (7: each law its own state)
+STATE_FORMAT = 8  # bump when the layout of the saved FMU state changes (8: each controller law its own state)
 MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
 
 # FMI 2.0 co-simulation states; stepInProgress and stepCanceled are never entered (no
@@ -116,6 +116,10 @@ def _release_at_exit(release):
         release()
 
 
+class WarningRefused(ValueError):
+    """A call that completed with a warning, refused as fmi.warning_status = 'discard' asks."""
+
+
 class AdapterSlave(Fmi2Slave):
     """A slave whose variables come from a library's parameter and signal tables.
 
@@ -135,6 +139,7 @@ class AdapterSlave(Fmi2Slave):
     parameter_table = ()
     input_table = ()
     input_starts = ()
+    discards = ()  # what the library raises for a step it cannot take that is no error: logged as a discard
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -163,7 +168,8 @@ class AdapterSlave(Fmi2Slave):
             self._input_slots[vr] = index
         self._register_outputs()
         for spec in self.parameter_table:
-            kind = Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str) else Real
+            kind = (Boolean if isinstance(spec.default, bool) else String if isinstance(spec.default, str)
+                    else Integer if isinstance(spec.default, int) else Real)
             self._add(kind, spec.name, spec.description, Fmi2Causality.parameter, Fmi2Variability.fixed,
                       (lambda n=spec.name: self._params[n]), (lambda value, n=spec.name: self._set_parameter(n, value)))
 
@@ -262,7 +268,7 @@ class AdapterSlave(Fmi2Slave):
             try:
                 entry = self._getters.get(vr)
                 if entry is None or entry[0] is not kind:
-                    raise ValueError(f"{self._describe(vr)} is not a {kind.__name__} variable of this FMU")
+                    raise ValueError(f"{self._describe(vr)} is not a variable of type {kind.__name__} of this FMU")
                 values.append(entry[1]())
             except Exception as error:
                 self._fail(f"fmi2Get{kind.__name__}: {error}")
@@ -291,10 +297,7 @@ class AdapterSlave(Fmi2Slave):
         self._set(String, vrs, values)
 
     def set_integer(self, vrs, values):
-        if self._refused("fmi2SetInteger"):
-            return
-        for vr in vrs:
-            self._fail(f"fmi2SetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
+        self._set(Integer, vrs, values)
 
     # True for a model whose outputs need no inputs (the plant, the reference): in initialisation mode they read
     # as the model's for the parameters set so far at the start time (_preview), for hosts that pass values
@@ -353,11 +356,7 @@ class AdapterSlave(Fmi2Slave):
         return self._get(String, vrs, "")
 
     def get_integer(self, vrs):
-        if self._refused("fmi2GetInteger"):
-            return [0] * len(vrs)
-        for vr in vrs:
-            self._fail(f"fmi2GetInteger: {self._describe(vr)} is not an Integer variable (this FMU has none)")
-        return [0] * len(vrs)
+        return self._get(Integer, vrs, 0)
 
     # -- errors --------------------------------------------------------------------------------
 
@@ -365,19 +364,20 @@ class AdapterSlave(Fmi2Slave):
         # the wrapper passes the text to the host logger as a printf format string
         self.log(str(message).replace("%", "%%"), status)
 
-    def _warn(self, messages):
-        """Log each of the library's ``messages`` as a warning and empty the list.
-
-        The step or start is done: native FMUs return fmi2Warning here; pythonfmu can only
-        return fmi2OK, so the log line is what the host gets."""
-        for message in messages:
+    def _warn(self, messages, refuse=False):
+        """Log each of the library's ``messages`` as a warning (the call is done: pythonfmu can only return
+        fmi2OK, so the log line is what the host gets) and empty the list; with ``refuse``
+        (fmi.warning_status = 'discard') raise instead: the step is fmi2Discard, the start an error."""
+        said, messages[:] = list(messages), []
+        if refuse:
+            raise WarningRefused(f"{'; '.join(said)} (refused: fmi.warning_status = 'discard')")
+        for message in said:
             self._log(message, Fmi2Status.warning)
-        messages.clear()
 
-    def _fail(self, message, state=ERROR):
-        """Log ``message`` as an error and move to ``state`` (error, or stepFailed for a refused
-        step); the first such message is kept as the reason. Returns False for do_step."""
-        self._log(message, Fmi2Status.error)
+    def _fail(self, message, state=ERROR, status=Fmi2Status.error):
+        """Log ``message`` as an error (or ``status``) and move to ``state`` (error, or stepFailed for a
+        refused step); the first such message is kept as the reason. Returns False for do_step."""
+        self._log(message, status)
         if self._error is None:
             self._error = str(message)
         self._state = state
@@ -437,7 +437,8 @@ class AdapterSlave(Fmi2Slave):
             return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
                               f"the time of this FMU, {self._time!r} s", STEP_FAILED)
         except Exception as error:
-            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}", STEP_FAILED)
+            return self._fail(f"fmi2DoStep at t = {current_time!r} s, h = {step_size!r} s: {error}", STEP_FAILED,
+                              Fmi2Status.discard if isinstance(error, self.discards) else Fmi2Status.error)
 
     # -- FMU state -----------------------------------------------------------------------------
 

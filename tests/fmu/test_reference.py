@@ -63,7 +63,7 @@ def test_without_torque_feedback_paper_circle_is_bit_identical_to_the_wired_run(
                         record=record, record_every=sc.record_every, on_row=lambda t, v: rows.append((t, *v)))
         return np.array(rows)
 
-    wired = run("input", None)  # before issue 17: the plant's applied torque into the auxiliary system
+    wired = run("input", None)  # the plant's applied torque into the auxiliary system
     all_wires = master.connect_by_name({k: read_model_description(str(p)) for k, p in fmus.items()})
     own_model = run("model", [c for c in all_wires if not c.input.startswith("tau_applied.")])
     assert np.array_equal(wired, own_model)
@@ -138,7 +138,8 @@ def test_excursions_are_one_warning_each_and_bad_reference_inputs_are_refused(pa
     native = "native" in str(paths["controller"])
     # a reference that stops twice (v_d = 0 breaks (25.2)): one warning per excursion, not per sample
     ctrl = Instance(paths["controller"], tmp_path)
-    ctrl.set({"trajectory.kind": "input", "pose.x": 2.0, **dict(zip(DESIRED, _circle_sample(0.0)))})
+    ctrl.set({"trajectory.kind": "input", "fmi.warning_status": "warning", "pose.x": 2.0,
+              **dict(zip(DESIRED, _circle_sample(0.0)))})
     assert ctrl.init() == OK
     statuses = []
     for k in range(40):
