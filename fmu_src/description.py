@@ -15,6 +15,7 @@ from collections import namedtuple
 from math import isfinite
 
 from wmr_ismc import controller, plant
+from wmr_ismc.controller.sampled import BOOLEAN_OUTPUTS
 from wmr_ismc.controller.trajectories import SIGNALS as DESIRED_SIGNALS
 
 # the order of the children of fmiModelDescription in the FMI 2.0 schema
@@ -101,7 +102,7 @@ def controller_variables():
     """Variables of WMRController in value-reference order: inputs, outputs, parameters."""
     return ([Variable(s.name, "input", "continuous", "Real", s.unit, s.description, s.start, None, None)
              for s in controller.INPUTS]
-            + [Variable(s.name, "output", "discrete", "Boolean" if s.name == "saturated" else "Real", s.unit,
+            + [Variable(s.name, "output", "discrete", "Boolean" if s.name in BOOLEAN_OUTPUTS else "Real", s.unit,
                         s.description, None, None, None) for s in controller.OUTPUTS]
             + _parameters(controller.PARAMETERS))
 
@@ -176,6 +177,10 @@ CONTROLLER_INITIAL_INPUTS = {
     "heading.continued": _POSE + _VELOCITY + _DESIRED, "bumpless.w": (),
     "lyapunov": _POSE + _VELOCITY + _DESIRED,
     "step.max": (),
+    # the first sample's speed estimate is the measured speeds with the calibration at its start, 1; the tracking
+    # monitor watches from the second sample on, so its outputs start false
+    "speed.v": ("velocity.v",), "speed.w": ("velocity.w",), "calibration.v": (), "calibration.w": (),
+    "tracking.lost": (), "command.chatter": (),
 }
 
 # The plant starts in its initial state; the applied torque starts at zero, the encoders at their start. The

@@ -51,8 +51,9 @@ MODEL_FILES = ("model.c", "model_state.h")
 # float operations) that each model compiles: the controller all, the reference generator the trajectories
 CONTROLLER = NATIVE / "controller"
 TRAJECTORY_FILES = ("pyfloat", "kinematic", "bspline", "trajectories")
-CONTROLLER_FILES = TRAJECTORY_FILES + ("nominal_model", "dynamic", "heading", "speed_limits", "lead", "join", "check",
-                                       "step_bound", "sampled", "paper_law", "damped_law", "baseline_law")
+CONTROLLER_FILES = TRAJECTORY_FILES + ("nominal_model", "dynamic", "heading", "speed_limits", "speed_estimate", "lead",
+                                       "join", "check", "parameters", "step_bound", "monitor", "sampled", "paper_law",
+                                       "damped_law", "baseline_law")
 LIBRARIES = {model: tuple(f"{name}{suffix}" for name in names for suffix in (".c", ".h"))
              for model, names in (("WMRController", CONTROLLER_FILES), ("WMRReference", TRAJECTORY_FILES),
                                   ("WMRPlant", ()))}
@@ -179,6 +180,11 @@ def generated_sources(model_name, guid):
         header += [f"#define WARNING_STATUS_REFERENCE {names.index(WARNING_STATUS)} /* {WARNING_STATUS} */", ""]
     for struct, causality in (("Inputs", "input"), ("Outputs", "output"), ("Parameters", "parameter")):
         header += _struct(struct, by_causality[causality], attributes)
+    # what a reset model's outputs hold before the first sample: the signal table's start (0 where it has none)
+    starts = {s.name: s.start for s in signals}
+    header += ["#define OUTPUTS_START {" + ", ".join(
+        str(int(bool(starts.get(v.name, 0.0)))) if v.type == "Boolean" else _c_double(starts.get(v.name, 0.0))
+        for v in by_causality["output"]) + "}", ""]
     header += ["extern const VariableInfo VARIABLES[N_VARIABLES];", "", "#endif", ""]
 
     struct_of = {"input": "Inputs", "output": "Outputs", "parameter": "Parameters"}

@@ -12,8 +12,9 @@ a whole number of nanoseconds.
 
 The values at t = 0 cannot come from the last-value observer (libcosim initialises inside the
 first step), so they come from a time-series observer that is stopped after the first chunk;
-that observer records only Real variables, and the Boolean ``saturated`` at t = 0 is therefore
-recomputed from the commanded torques with the controller's definition.
+that observer records only Real variables, so the Boolean outputs at t = 0 are recomputed: ``saturated``
+from the commanded torques with the controller's definition, the tracking monitor's (``tracking.lost``,
+``command.chatter``) false, as the monitor watches from the second sample on.
 """
 
 import logging
@@ -21,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from wmr_ismc.controller.sampled import BOOLEAN_OUTPUTS
 from wmr_ismc.fmu_src.ssp import with_reference
 
 from .errors import RunError
@@ -171,6 +173,8 @@ def _first_row(series, columns, tau_max, record):
             row.append(values[record[position]])
         elif record[position] == "saturated":
             row.append(float(abs(values["tau.right"]) > tau_max or abs(values["tau.left"]) > tau_max))
+        elif record[position] in BOOLEAN_OUTPUTS:  # the monitor's: false until it has watched a sample
+            row.append(0.0)
         else:
             raise ValueError(f"libcosim cannot record the non-Real {record[position]!r} at t = 0")
     return row

@@ -30,7 +30,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Status
 
 TIME_TOLERANCE = 1e-9  # relative (absolute below 1 s): doStep must start where the last one ended
-STATE_FORMAT = 8  # bump when the layout of the saved FMU state changes (8: each controller law its own state)
+STATE_FORMAT = 9  # bump when the layout of the saved FMU state changes (8: each controller law its own state;
+#                   9: the controller's speed estimate and tracking monitor)
 MAX_READERS = 64  # cached fmi2GetReal value-reference sets per instance
 
 # FMI 2.0 co-simulation states; stepInProgress and stepCanceled are never entered (no

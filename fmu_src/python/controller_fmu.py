@@ -19,6 +19,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 from . import INPUTS, OUTPUTS, make_controller
 from ._slave_base import AdapterSlave, WarningRefused
 from .parameters import PARAMETERS, check_value
+from .sampled import BOOLEAN_OUTPUTS
 from .step_bound import Diverged
 
 
@@ -37,7 +38,7 @@ class WMRController(AdapterSlave):
     def _register_outputs(self):
         self._output_keys = {}  # valueReference -> attribute of a Real output, for the fast fmi2GetReal
         for signal in OUTPUTS:
-            kind = Boolean if signal.name == "saturated" else Real
+            kind = Boolean if signal.name in BOOLEAN_OUTPUTS else Real
             # the outputs are piecewise constant: they change only when a sample is taken
             vr = self._add(kind, signal.name, signal.description, Fmi2Causality.output, Fmi2Variability.discrete,
                            lambda a=signal.attribute: getattr(self._model, a))

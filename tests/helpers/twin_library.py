@@ -89,6 +89,15 @@ class SampleCheck(ctypes.Structure):
                                                    ("sigma1", "sigma2", "sigma3", "beta1", "beta2")]
 
 
+class MonitorState(ctypes.Structure):
+    _fields_ = [("status", ctypes.c_int)] + [(name, ctypes.c_double) for name in (
+        "t_band", "saturated_fraction", "sign_fraction", "jitter_square")] + [("chatter", ctypes.c_int)]
+
+
+class VelocityGains(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in ("c_v", "c_w", "lambda1", "lambda2", "k_tanh", "gain_v", "gain_w")]
+
+
 class Problem(ctypes.Structure):
     _fields_ = [("status", ctypes.c_int), ("why", ctypes.c_char_p), ("n", ctypes.c_size_t)]
 

@@ -16,11 +16,13 @@ from wmr_ismc.controller import INPUTS, make_controller
 from wmr_ismc.controller.step_bound import Diverged
 
 LAW_UNITS = ("model_build", "model_free", "model_reset", "model_start", "model_step", "model_outputs",
-             "sampled_build", "sampled_sample", "sampled_start", "sampled_tracked", "sampled_check_reference",
+             "sampled_build", "sampled_sample", "sampled_speeds", "sampled_start", "sampled_tracked", "sampled_due",
+             "sampled_check_reference",
              "paper_gains_build", "paper_build", "paper_check_reference", "paper_advance", "paper_kinematic",
              "paper_law", "paper_advance_parts", "paper_limit_estimate", "paper_heading", "paper_angular_command",
              "paper_limit_acceleration", "paper_allocate",
-             "damped_build", "damped_start", "damped_tracked", "damped_heading", "damped_angular_command",
+             "damped_build", "damped_speeds", "damped_start", "damped_tracked", "damped_due", "damped_heading",
+             "damped_angular_command",
              "damped_advance_parts", "damped_limit_acceleration", "damped_allocate", "damped_limit_estimate",
              "baseline_build", "baseline_advance", "baseline_law",
              "largest_sample_period", "divergence_scale", "divergence_limits")
@@ -49,7 +51,15 @@ def runs(draw):
               "aux.applied_torque": draw(st.sampled_from(("model", "input"))),
               "heading.hysteresis": draw(st.sampled_from((0.5, 0.0, 3.0))),
               "limit.speed_band": draw(st.sampled_from((0.25, 1.0))),
-              "observer.limit": draw(st.sampled_from((0.35, 0.05)))}
+              "observer.limit": draw(st.sampled_from((0.35, 0.05))),
+              # the speed estimate and the velocity loop off and on; a calibration fast enough to move in 30 samples
+              "speed_estimate.bandwidth": draw(st.sampled_from((40.0, 0.0, 400.0))),
+              "speed_estimate.calibration_time": draw(st.sampled_from((5.0, 0.0, 0.05))),
+              "damped.velocity_rate": draw(st.sampled_from((8.0, 0.0))),
+              "gain.lambda1": draw(st.sampled_from((0.5, 0.0))),
+              # the monitor quick to warn: lost as soon as it leaves the band, not converged once due
+              "monitor.lost_distance": draw(st.sampled_from((0.05, 0.01))),
+              "monitor.converge_time": draw(st.sampled_from((20.0, 1e-3, 0.1)))}
     if kind == "input":
         params["start.join_max"] = 0.0  # no join on a reference from the inputs: nothing to plan (the same either way)
     samples = draw(st.lists(st.tuples(measured, references), min_size=2, max_size=30))
@@ -109,5 +119,8 @@ def test_each_law_sample_for_sample(twins, run):
             assert_same_outputs(c_law.outputs(), ctrl, k)
             if getattr(ctrl, "theta_h", 0.0) != ctrl.theta_e:
                 event("the heading error continued past +-pi")
+            for episode in ("from the path after", "has not come within", "chatters in saturation"):
+                if episode in text:
+                    event(f"the monitor warned: {episode}")
     finally:
         c_law.free()

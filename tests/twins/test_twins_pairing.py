@@ -12,7 +12,8 @@ from pathlib import Path
 
 from wmr_ismc import controller
 from wmr_ismc.controller import (baseline_law, bspline, check, damped_law, dynamic, heading, join, kinematic, lead,
-                                 nominal_model, paper_law, sampled, speed_limits, step_bound, trajectories)
+                                 monitor, nominal_model, paper_law, parameters, sampled, speed_estimate, speed_limits,
+                                 step_bound, trajectories)
 from wmr_ismc.fmu_src import native_build
 
 TWIN_TESTS = Path(__file__).resolve().parent
@@ -23,7 +24,6 @@ DECLARATION = re.compile(r"^(?!typedef|extern|#)[A-Za-z_][\w \*]*?\b(\w+)\(", re
 
 # controller/ modules without a C file of their own, and C files without a Python module
 PYTHON_ONLY_MODULES = {"__init__": "make_controller's table: its C twin is WMRController/model.c's law_named",
-                       "parameters": "the table: config.h and variables.c are generated from it",
                        "gains": "the closed-form gains, chosen before a run (cosim/config/reference.py)"}
 C_ONLY_FILES = {"pyfloat": "Python's own float operations (min, max, %, math.hypot), compared with the builtins"}
 
@@ -42,6 +42,10 @@ TWIN_OF = {
     **{name: f"speed_limits.{name}" for name in ("speed_limited", "linear_first", "linear_first_weight",
                                                  "linear_first_blend")},
     **{name: f"lead.{name}" for name in ("lead_merge_time", "faces_against", "passed", "start_lead", "read_ahead")},
+    **{name: f"speed_estimate.{name}" for name in ("calibration_step", "calibration_factor", "pose_increments",
+                                                   "tracker_gains", "tracker_step")},
+    **{name: f"monitor.{name}" for name in ("window_average", "sign_changed", "likely_cause", "monitor_sample")},
+    "velocity_gains": "parameters.velocity_gains",
     "condition_values": "check.condition_values", "sample_check": "check.SampleCheck.__init__",
     "check_sample": "check.SampleCheck.__call__",
     **{name: f"step_bound.{name}" for name in ("circle_criterion", "reaching_bound", "auxiliary_bound",
@@ -55,7 +59,8 @@ TWIN_OF = {
     "bspline_fit": "bspline.fit", "bspline_evaluate": "bspline.evaluate",
     "join_plan": "join.plan", "join_sample": "join.sample",
     "sampled_build": "sampled.SampledController.__init__", "sampled_sample": "sampled.SampledController.sample",
-    "sampled_start": "sampled.SampledController._start", "sampled_tracked": "sampled.SampledController._tracked",
+    "sampled_speeds": "sampled.SampledController._speeds", "sampled_start": "sampled.SampledController._start",
+    "sampled_tracked": "sampled.SampledController._tracked", "sampled_due": "sampled.SampledController._due",
     "sampled_check_reference": "sampled.SampledController._check_reference",
     "paper_gains_build": "paper_law.PaperLaw.__init__", "paper_build": "paper_law.PaperLaw.__init__",
     **{f"paper_{name}": f"paper_law.PaperLaw._{name}" for name in (
@@ -63,7 +68,7 @@ TWIN_OF = {
         "angular_command", "limit_acceleration", "allocate")},
     "damped_build": "damped_law.DampedLaw.__init__",
     **{f"damped_{name}": f"damped_law.DampedLaw._{name}" for name in (
-        "start", "tracked", "heading", "angular_command", "advance_parts", "limit_acceleration", "allocate",
+        "speeds", "start", "due", "tracked", "heading", "angular_command", "advance_parts", "limit_acceleration", "allocate",
         "limit_estimate")},
     "baseline_build": "baseline_law.BaselineLaw.__init__", "baseline_advance": "baseline_law.BaselineLaw._advance",
     "baseline_law": "baseline_law.BaselineLaw._law",
@@ -76,6 +81,9 @@ TWIN_OF = {
 
 # what the paired Python modules hold without a C function of their own, and why
 PYTHON_ONLY = {
+    **{f"parameters.{name}": "the table's, before a build: config.h and variables.c are generated from it, and the "
+       "glue checks each value against the bounds it carries" for name in ("check_value", "resolve")},
+    "parameters.kinematic_gains": "the gains array of paper_build and damped_build, each law's own parameters",
     **{f"check.{name}": "offline, before a run (the check of (25) and its remedies)" for name in (
         "trajectory_bounds", "reference_span", "conditions", "physical_accelerations", "margin", "cause_of", "remedy",
         "enforce", "ConstraintError.__init__")},
@@ -107,8 +115,8 @@ PYTHON_ONLY = {
                                                   "sampled_sample",
 }
 
-PAIRED = (baseline_law, bspline, check, damped_law, dynamic, heading, join, kinematic, lead, nominal_model,
-          paper_law, sampled, speed_limits, step_bound, trajectories)
+PAIRED = (baseline_law, bspline, check, damped_law, dynamic, heading, join, kinematic, lead, monitor, nominal_model,
+          paper_law, parameters, sampled, speed_estimate, speed_limits, step_bound, trajectories)
 
 
 def compared():

@@ -51,9 +51,14 @@ void model_free(ModelConstants *c)
 
 void model_reset(const ModelConstants *c, ModelState *s, double time)
 {
+    /* static: their padding is zero, so that the saved state's bytes are the same for the same state */
+    static const Outputs outputs = OUTPUTS_START;
+    static const MonitorState monitor = MONITOR_START;
     (void)time;
-    memset(s, 0, sizeof *s); /* t_prev = None, every output 0.0, saturated False, the laws' states 0, no join */
+    memset(s, 0, sizeof *s); /* t_prev = None, the laws' states 0, no join */
+    memcpy(&s->out, &outputs, sizeof outputs); /* the signal table's starts */
     s->out.step_max = c->step_bound;
+    memcpy(&s->monitor, &monitor, sizeof monitor);
 }
 
 ModelStatus model_start(const ModelConstants *c, ModelState *s, double start_time, const Inputs *u, char *why,

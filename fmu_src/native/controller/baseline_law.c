@@ -6,7 +6,8 @@
 #include "sampled.h"
 
 const Law BASELINE_LAW = {
-    baseline_build, sampled_start, sampled_tracked, sampled_check_reference, baseline_advance, baseline_law,
+    baseline_build, sampled_speeds, sampled_start, sampled_tracked, sampled_due, sampled_check_reference,
+    baseline_advance, baseline_law,
     NULL, NULL, NULL, NULL, NULL, NULL,
 };
 

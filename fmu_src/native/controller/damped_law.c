@@ -1,10 +1,18 @@
 /* The default law, the paper's law with its named parts: the C twin of controller/damped_law.py (damped_law.h),
    part for part and in the same order of operations. No FMI call here. */
+#include <math.h>
+
 #include "model.h"
+#include "pyfloat.h"
 #include "sampled.h"
 
+/* m, rad: the weight of kappa = 1 in the calibration, as this much travel */
+#define CALIBRATION_WEIGHT_V 0.05
+#define CALIBRATION_WEIGHT_W 0.05
+
 const Law DAMPED_LAW = {
-    damped_build, damped_start, damped_tracked, paper_check_reference, paper_advance, paper_law,
+    damped_build, damped_speeds, damped_start, damped_tracked, damped_due, paper_check_reference, paper_advance,
+    paper_law,
     damped_advance_parts, damped_limit_estimate, damped_heading, damped_angular_command, damped_limit_acceleration,
     damped_allocate,
 };
@@ -20,33 +28,93 @@ void damped_build(const Parameters *p, ModelConstants *c, Problem *problem)
     damped->speed_rate = p->limit_speed_rate;
     damped->speed_band = p->limit_speed_band;
     damped->estimate_limit = p->observer_limit;
+    damped->bandwidth = p->speed_estimate_bandwidth;
+    damped->calibration_time = p->speed_estimate_calibration_time;
     /* a reference from the inputs has no future to plan on */
     damped->join_max = c->trajectory.kind != KIND_INPUT ? p->start_join_max : 0.0;
     damped->lead_max = c->trajectory.kind != KIND_INPUT ? p->start_lead_max : 0.0;
 }
 
-/* -- start plan: join, lead -- */
+/* -- speed estimate -- */
 
-void damped_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Problem *problem)
+void damped_speeds(const ModelConstants *c, ModelState *s, double dt, double x, double y, double theta, double *v,
+                   double *w)
 {
     const DampedConstants *damped = &c->damped;
     DampedState *state = &s->damped;
-    state->t_start = t;
+    double v_last, w_last, f_r, f_l, a_v, a_w;
+    if (!s->has_prev) {
+        state->pose_last[0] = x;
+        state->pose_last[1] = y;
+        state->pose_last[2] = theta;
+        *v = s->out.kappa_v * *v;
+        *w = s->out.kappa_w * *w;
+        return;
+    }
+    if (dt != state->gains_h) {
+        state->gains_h = dt;
+        tracker_gains(damped->bandwidth, dt, state->gains);
+        state->calibration_decay = damped->calibration_time != 0.0 ? exp(-dt / damped->calibration_time) : 0.0;
+    }
+    if (damped->calibration_time != 0.0) {
+        double d_v, d_w;
+        double *sums = state->calibration_sums; /* D_v, U_v, D_w, U_w */
+        pose_increments(x, y, theta, state->pose_last[0], state->pose_last[1], state->pose_last[2], &d_v, &d_w);
+        calibration_step(&sums[0], &sums[1], d_v, *v * dt, s->out.v_used >= 0.0 ? 1.0 : -1.0,
+                         state->calibration_decay);
+        calibration_step(&sums[2], &sums[3], d_w, *w * dt, s->out.w_used >= 0.0 ? 1.0 : -1.0,
+                         state->calibration_decay);
+        s->out.kappa_v = calibration_factor(sums[0], sums[1], CALIBRATION_WEIGHT_V);
+        s->out.kappa_w = calibration_factor(sums[2], sums[3], CALIBRATION_WEIGHT_W);
+        state->pose_last[0] = x;
+        state->pose_last[1] = y;
+        state->pose_last[2] = theta;
+    }
+    *v = s->out.kappa_v * *v;
+    *w = s->out.kappa_w * *w;
+    if (damped->bandwidth == 0.0)
+        return;
+    /* the acceleration the model expects over the last interval from the command of the last sample */
+    v_last = s->out.v_used;
+    w_last = s->out.w_used;
+    nominal_friction(&c->model, v_last, w_last, &f_r, &f_l);
+    nominal_acceleration(&c->model, saturate(s->out.tau_r, c->tau_max) - f_r - s->out.tauhat_r,
+                         saturate(s->out.tau_l, c->tau_max) - f_l - s->out.tauhat_l, &a_v, &a_w);
+    tracker_step(&state->tracked_v[0], &v_last, &state->tracked_v[1], *v, a_v, dt, state->gains);
+    tracker_step(&state->tracked_w[0], &w_last, &state->tracked_w[1], *w, a_w, dt, state->gains);
+    *v = v_last;
+    *w = w_last;
+}
+
+/* -- start plan: join, lead -- */
+
+void damped_start(const ModelConstants *c, ModelState *s, double t, double x, double y, double theta, double v,
+                  double w, Problem *problem)
+{
+    const DampedConstants *damped = &c->damped;
+    DampedState *state = &s->damped;
     if (damped->join_max != 0.0) {
-        join_plan(&c->trajectory, t, u->x, u->y, u->theta, u->v, u->w, damped->join_max, c->model.m_half_r,
-                  c->model.ib_half_r, c->tau_max, damped->v_max, state->join, problem);
+        join_plan(&c->trajectory, t, x, y, theta, v, w, damped->join_max, c->model.m_half_r, c->model.ib_half_r,
+                  c->tau_max, damped->v_max, state->join, problem);
         if (problem->status != MODEL_OK)
             return;
     }
     if (damped->lead_max != 0.0 && state->join[JOIN_DURATION] == 0.0)
-        state->lead = start_lead(&c->trajectory, t, u->x, u->y, u->theta, damped->lead_max, problem);
+        state->lead = start_lead(&c->trajectory, t, x, y, theta, damped->lead_max, problem);
+}
+
+double damped_due(const ModelConstants *c, const ModelState *s)
+{
+    const DampedState *state = &s->damped;
+    (void)c;
+    return s->t_start + py_max(state->join[JOIN_DURATION], state->lead != 0.0 ? lead_merge_time(state->lead) : 0.0);
 }
 
 void damped_tracked(const ModelConstants *c, const ModelState *s, double t, double t_read, int has_held, double held,
                     const Reference *on_path, Reference *ref, Problem *problem)
 {
     const DampedState *state = &s->damped;
-    double since_start = t - state->t_start;
+    double since_start = t - s->t_start;
     if (since_start < state->join[JOIN_DURATION])
         join_sample(state->join, since_start, ref);
     else if (state->lead != 0.0 && since_start < lead_merge_time(state->lead))

@@ -7,14 +7,20 @@
 /* what DampedLaw.__init__ sets beyond PaperLaw's */
 typedef struct {
     double hysteresis, bumpless_rate, v_max, speed_rate, speed_band, estimate_limit;
+    double bandwidth, calibration_time; /* the speed estimate's */
     double join_max, lead_max; /* 0 where the reference comes from the inputs */
 } DampedConstants;
 
 extern const struct Law DAMPED_LAW;
 
 void damped_build(const Parameters *p, ModelConstants *c, Problem *problem);
+/* speed estimate */
+void damped_speeds(const ModelConstants *c, ModelState *s, double dt, double x, double y, double theta, double *v,
+                   double *w);
 /* start plan: join, lead */
-void damped_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Problem *problem);
+void damped_start(const ModelConstants *c, ModelState *s, double t, double x, double y, double theta, double v,
+                  double w, Problem *problem);
+double damped_due(const ModelConstants *c, const ModelState *s);
 void damped_tracked(const ModelConstants *c, const ModelState *s, double t, double t_read, int has_held, double held,
                     const Reference *on_path, Reference *ref, Problem *problem);
 /* heading continuation and hysteresis, bumpless transfer */

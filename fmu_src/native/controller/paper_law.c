@@ -7,7 +7,8 @@
 #include "sampled.h"
 
 const Law PAPER_LAW = {
-    paper_build, sampled_start, sampled_tracked, paper_check_reference, paper_advance, paper_law,
+    paper_build, sampled_speeds, sampled_start, sampled_tracked, sampled_due, paper_check_reference, paper_advance,
+    paper_law,
     paper_advance_parts, paper_limit_estimate, paper_heading, paper_angular_command, paper_limit_acceleration,
     paper_allocate,
 };
@@ -15,6 +16,7 @@ const Law PAPER_LAW = {
 void paper_gains_build(const Parameters *p, const double gains[5], ModelConstants *c, Problem *problem)
 {
     PaperConstants *paper = &c->paper;
+    VelocityGains velocity;
     sampled_build(p, c, problem);
     paper->k1 = gains[0];
     paper->k2 = gains[1];
@@ -24,13 +26,14 @@ void paper_gains_build(const Parameters *p, const double gains[5], ModelConstant
     filter_sigmas(paper->k1, paper->k2, paper->k3, paper->beta1, paper->beta2, &paper->sigma1, &paper->sigma2, &paper->sigma3);
     paper->sample_check = sample_check(p->limit_v_max, p->limit_v_min, p->limit_w_max, p->limit_a_v, p->limit_a_w,
                                      paper->k1, paper->k2, paper->k3, paper->beta1, paper->beta2);
-    paper->c_v = p->gain_c_v;
-    paper->c_w = p->gain_c_w;
-    paper->lambda1 = p->gain_lambda1;
-    paper->lambda2 = p->gain_lambda2;
-    paper->k_tanh = p->gain_k_tanh;
-    paper->gain_v = p->observer_gain_v;
-    paper->gain_w = p->observer_gain_w;
+    velocity = velocity_gains(p);
+    paper->c_v = velocity.c_v;
+    paper->c_w = velocity.c_w;
+    paper->lambda1 = velocity.lambda1;
+    paper->lambda2 = velocity.lambda2;
+    paper->k_tanh = velocity.k_tanh;
+    paper->gain_v = velocity.gain_v;
+    paper->gain_w = velocity.gain_w;
     paper->k_eps = p->aux_k_eps;
     paper->k_s = p->aux_k_s;
     paper->use_observer = p->switch_observer;

@@ -19,14 +19,34 @@ void sampled_build(const Parameters *p, ModelConstants *c, Problem *problem)
     c->tau_max = p->limit_tau_max;
     c->step_bound = largest_sample_period(p, c->step_bound_label);
     c->divergence = divergence_scale(p);
+    c->lost_distance = p->monitor_lost_distance;
+    c->converge_time = p->monitor_converge_time;
 }
 
-void sampled_start(const ModelConstants *c, ModelState *s, double t, const Inputs *u, Problem *problem)
+void sampled_speeds(const ModelConstants *c, ModelState *s, double dt, double x, double y, double theta, double *v,
+                    double *w)
+{
+    (void)c;
+    (void)s;
+    (void)dt;
+    (void)x;
+    (void)y;
+    (void)theta;
+    (void)v;
+    (void)w;
+}
+
+void sampled_start(const ModelConstants *c, ModelState *s, double t, double x, double y, double theta, double v,
+                   double w, Problem *problem)
 {
     (void)c;
     (void)s;
     (void)t;
-    (void)u;
+    (void)x;
+    (void)y;
+    (void)theta;
+    (void)v;
+    (void)w;
     (void)problem;
 }
 
@@ -41,6 +61,12 @@ void sampled_tracked(const ModelConstants *c, const ModelState *s, double t, dou
     (void)held;
     (void)problem;
     *ref = *on_path;
+}
+
+double sampled_due(const ModelConstants *c, const ModelState *s)
+{
+    (void)c;
+    return s->t_start;
 }
 
 int sampled_check_reference(const ModelConstants *c, ModelState *s, double t, double vd, double wd, double vd_dot,
@@ -82,17 +108,17 @@ static int reference_input(const ModelConstants *c, ModelState *s, double t, con
     return 1;
 }
 
-/* SampledController._check_divergence: MODEL_DISCARD with the reason where the speeds or the command leave the
-   limits of divergence_limits */
-static ModelStatus check_divergence(const ModelState *s, double t, const Inputs *u, double dt, char *why, size_t n)
+/* SampledController._check_divergence: MODEL_DISCARD with the reason where the speeds the law uses or the command
+   leave the limits of divergence_limits */
+static ModelStatus check_divergence(const ModelState *s, double t, double v, double w, double dt, char *why, size_t n)
 {
     double tau = py_max(fabs(s->out.tau_r), fabs(s->out.tau_l));
-    if (fabs(u->v) <= s->v_div && fabs(u->w) <= s->w_div && tau <= s->tau_div) /* NaN fails too */
+    if (fabs(v) <= s->v_div && fabs(w) <= s->w_div && tau <= s->tau_div) /* NaN fails too */
         return MODEL_OK;
-    if (!(fabs(u->v) <= s->v_div))
-        divergence_reason(t, "|velocity.v| (m/s)", fabs(u->v), s->v_div, s->has_prev, dt, s->out.step_max, why, n);
-    else if (!(fabs(u->w) <= s->w_div))
-        divergence_reason(t, "|velocity.w| (rad/s)", fabs(u->w), s->w_div, s->has_prev, dt, s->out.step_max, why, n);
+    if (!(fabs(v) <= s->v_div))
+        divergence_reason(t, "|velocity.v| (m/s)", fabs(v), s->v_div, s->has_prev, dt, s->out.step_max, why, n);
+    else if (!(fabs(w) <= s->w_div))
+        divergence_reason(t, "|velocity.w| (rad/s)", fabs(w), s->w_div, s->has_prev, dt, s->out.step_max, why, n);
     else
         divergence_reason(t, "commanded |tau| (N.m)", tau, s->tau_div, s->has_prev, dt, s->out.step_max, why, n);
     return MODEL_DISCARD;
@@ -117,9 +143,11 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
 {
     Problem problem = {MODEL_OK, NULL, 0};
     Reference ref, path;
-    double xe, ye, theta_e, dt = 0.0;
+    double xe, ye, theta_e, dt = 0.0, v = u->v, w = u->w, tau[2], tau_last[2];
     char step_message[512]; /* the step-bound warning, reported with the reference's if both */
+    char monitor_message[1024]; /* the tracking monitor's warning, reported after them */
     step_message[0] = '\0';
+    monitor_message[0] = '\0';
     problem.why = why;
     problem.n = n;
     if (s->has_prev) {
@@ -132,10 +160,16 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
             s->step_warned = 1;
             step_warning(dt, s->out.step_max, c->step_bound_label, step_message, sizeof step_message);
         }
+    }
+    c->law->speeds(c, s, dt, u->x, u->y, u->theta, &v, &w);
+    s->out.v_used = v;
+    s->out.w_used = w;
+    if (s->has_prev) {
         c->law->advance(c, s, dt, u->tau_applied_r, u->tau_applied_l);
     } else {
-        divergence_limits(&c->divergence, &c->model, c->tau_max, u->v, u->w, &s->v_div, &s->w_div, &s->tau_div);
-        c->law->start(c, s, t, u, &problem);
+        divergence_limits(&c->divergence, &c->model, c->tau_max, v, w, &s->v_div, &s->w_div, &s->tau_div);
+        s->t_start = t;
+        c->law->start(c, s, t, u->x, u->y, u->theta, v, w, &problem);
         if (problem.status != MODEL_OK)
             return problem.status;
     }
@@ -168,18 +202,35 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
     s->out.ye = ye;
     s->out.theta_e = theta_e;
     s->out.saturated = 0; /* the law may set it from the command before it reshapes it (damped law) */
-    c->law->law(c, s, xe, ye, theta_e, u->v, u->w, ref.vd, ref.wd, ref.vd_dot, ref.wd_dot);
+    tau_last[0] = s->out.tau_r;
+    tau_last[1] = s->out.tau_l;
+    c->law->law(c, s, xe, ye, theta_e, v, w, ref.vd, ref.wd, ref.vd_dot, ref.wd_dot);
     s->out.saturated = s->out.saturated || fabs(s->out.tau_r) > c->tau_max || fabs(s->out.tau_l) > c->tau_max;
-    if (check_divergence(s, t, u, dt, why, n) != MODEL_OK)
+    if (check_divergence(s, t, v, w, dt, why, n) != MODEL_OK)
         return MODEL_DISCARD;
+    if (s->has_prev) {
+        tau[0] = s->out.tau_r;
+        tau[1] = s->out.tau_l;
+        monitor_sample(&s->monitor, t, dt, s->out.path_error, tau, tau_last, s->out.saturated, c->law->due(c, s),
+                       s->out.step_max, c->lost_distance, c->converge_time, c->tau_max, monitor_message,
+                       sizeof monitor_message);
+        s->out.lost = s->monitor.status == LOST;
+        s->out.chatter = s->monitor.chatter;
+    }
     s->t_prev = t;
     s->has_prev = 1;
-    if (step_message[0] != '\0') { /* Python logs the two as two warnings, in this order */
+    /* Python logs them as warnings in this order: the step bound's, the reference check's, the monitor's */
+    if (step_message[0] != '\0') {
         if (problem.status == MODEL_WARNING)
             before_reference_message(step_message, why, n);
         else
             snprintf(why, n, "%s", step_message);
-        return MODEL_WARNING;
+        problem.status = MODEL_WARNING;
     }
-    return problem.status; /* MODEL_OK, or MODEL_WARNING from the reference check */
+    if (monitor_message[0] != '\0') {
+        size_t used = problem.status == MODEL_WARNING ? strlen(why) : 0;
+        snprintf(why + used, n - used, "%s%s", problem.status == MODEL_WARNING ? "; " : "", monitor_message);
+        problem.status = MODEL_WARNING;
+    }
+    return problem.status; /* MODEL_OK, or MODEL_WARNING with what the host must hear */
 }

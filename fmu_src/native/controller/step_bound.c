@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "parameters.h"
 #include "pyfloat.h"
 #include "step_bound.h"
 
@@ -81,28 +82,31 @@ static void take_term(double h, const char *label, double *best, char *best_labe
 
 double largest_sample_period(const Parameters *p, char label[LABEL_SIZE])
 {
-    double best = INFINITY, kappa = p->gain_lambda1 * p->gain_k_tanh;
+    double best = INFINITY, kappa;
     const char *channels[2] = {"v", "w"};
     double cs[2], gains[2];
     char text[LABEL_SIZE];
+    VelocityGains velocity;
     int j;
     snprintf(label, LABEL_SIZE, "none");
     if (strcmp(p->law, "baseline") == 0) {
         take_term(2.0 / p->baseline_k_p, "computed-torque velocity loop, 2/k_p", &best, label);
         return best;
     }
-    cs[0] = p->gain_c_v;
-    cs[1] = p->gain_c_w;
-    gains[0] = p->observer_gain_v;
-    gains[1] = p->observer_gain_w;
+    velocity = velocity_gains(p);
+    kappa = velocity.lambda1 * velocity.k_tanh;
+    cs[0] = velocity.c_v;
+    cs[1] = velocity.c_w;
+    gains[0] = velocity.gain_v;
+    gains[1] = velocity.gain_w;
     for (j = 0; j < 2; j++) {
         snprintf(text, sizeof text, "reaching term and observer, channel %s (circle criterion)", channels[j]);
-        take_term(reaching_bound(p->gain_lambda2, kappa, gains[j], p->switch_observer), text, &best, label);
+        take_term(reaching_bound(velocity.lambda2, kappa, gains[j], p->switch_observer), text, &best, label);
         snprintf(text, sizeof text, "integral weight c_%s, 2/c", channels[j]);
         take_term(2.0 / cs[j], text, &best, label);
         snprintf(text, sizeof text, "integrators held under saturation, channel %s, 2/(c + lambda2 + lambda1 k)",
                  channels[j]);
-        take_term(2.0 / (cs[j] + p->gain_lambda2 + kappa), text, &best, label);
+        take_term(2.0 / (cs[j] + velocity.lambda2 + kappa), text, &best, label);
     }
     if (p->switch_aux)
         take_term(auxiliary_bound(p->aux_k_eps, p->aux_k_s),
@@ -118,9 +122,9 @@ DivergenceScale divergence_scale(const Parameters *p)
     if (strcmp(p->law, "baseline") == 0) {
         d.g_v = d.g_w = p->baseline_k_p;
     } else {
-        double kappa = p->gain_lambda1 * p->gain_k_tanh;
-        d.g_v = p->gain_c_v + p->gain_lambda2 + kappa;
-        d.g_w = p->gain_c_w + p->gain_lambda2 + kappa;
+        VelocityGains velocity = velocity_gains(p);
+        d.g_v = velocity.c_v + velocity.lambda2 + velocity.lambda1 * velocity.k_tanh;
+        d.g_w = velocity.c_w + velocity.lambda2 + velocity.lambda1 * velocity.k_tanh;
     }
     d.v_max = p->limit_v_max;
     d.w_max = p->limit_w_max;

@@ -14,8 +14,8 @@
 
 #define TIME_TOLERANCE 1e-9 /* relative (absolute below 1 s): a step must start where the last ended */
 /* bump when the serialized layout or its meaning changes (8: Integer parameters; the plant's sensors, lag and
-   wheel angles) */
-#define STATE_FORMAT 8u
+   wheel angles; 9: the controller's speed estimate and tracking monitor) */
+#define STATE_FORMAT 9u
 
 static const char STATE_MAGIC[8] = {'W', 'M', 'R', 'F', 'M', 'U', 'S', '\n'};
 
