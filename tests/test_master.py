@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from wmr_ismc.cosim.engine import inprocess
+from wmr_ismc.cosim.engine import inprocess, instances
 from wmr_ismc.cosim.engine import libcosim as libcosim_engine
 from wmr_ismc.cosim.engine import master
 from wmr_ismc.cosim.records import csv_file as results
@@ -32,7 +32,9 @@ def _fmus(fmu_paths):
 
 
 def _temp_dirs():
-    return set(glob.glob(str(Path(tempfile.gettempdir()) / "wmr-master-*")))
+    """The master's temporary folders: an SSP's extraction, and the FMUs extracted for the idle instances."""
+    return {path for prefix in ("wmr-master-", "wmr-fmus-")
+            for path in glob.glob(str(Path(tempfile.gettempdir()) / f"{prefix}*"))}
 
 
 def test_cosimulation_equals_the_inprocess_runner(fmu_paths):
@@ -116,7 +118,8 @@ def test_failing_fmu_mid_run_keeps_a_partial_csv_and_names_fmu_time_and_log(fmu_
     partial = read_csv(tmp_path / "results.csv")  # readable by fmpy
     assert partial["time"][0] == 0.0 and partial["time"][-1] == pytest.approx(1.0)
     assert np.isfinite(partial["pose.x"]).all()
-    assert _temp_dirs() <= before  # extracted FMUs removed after the failure
+    instances.release()  # the failed instance is freed; the plant's is kept for the next run until released
+    assert _temp_dirs() <= before  # then the extracted FMUs are removed
 
 
 def _zip(path, members):

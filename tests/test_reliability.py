@@ -21,7 +21,7 @@ import pytest
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from cli_runner import run_cli
-from wmr_ismc.cosim.engine import master
+from wmr_ismc.cosim.engine import instances, master
 from wmr_ismc.cosim.engine.errors import RunError
 from wmr_ismc.cosim.records import csv_file as results
 from test_fmu import HOST, run_host
@@ -462,7 +462,7 @@ def _simulate_into_csv(fmus, csv_path, loop="auto", **kwargs):
                                         (3, "at t = 0.51 s: fmi2GetReal returned a non-finite value: y = nan")])
 def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_the_rows(faulty_fmu, tmp_path,
                                                                                        mode, said, loop):
-    before = set(Path(tempfile.gettempdir()).glob("wmr-master-*"))
+    before = set(Path(tempfile.gettempdir()).glob("wmr-fmus-*"))
     with pytest.raises(master.FmuError) as caught:
         _simulate_into_csv({"faulty": faulty_fmu}, tmp_path / "results.csv",
                            parameters={"faulty": {"u": 1.0, "mode": mode}}, record=["y"], loop=loop)
@@ -473,7 +473,8 @@ def test_an_fmu_that_fails_mid_run_stops_it_naming_the_fmu_and_time_and_keeps_th
     rows = np.loadtxt(tmp_path / "results.csv", delimiter=",", skiprows=1)
     assert rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(0.5)  # everything before the failure
     assert np.isfinite(rows).all()
-    assert set(Path(tempfile.gettempdir()).glob("wmr-master-*")) <= before  # the extracted FMUs are removed
+    instances.release()  # the extracted FMUs, kept for the next run of the same FMU, are removed then
+    assert set(Path(tempfile.gettempdir()).glob("wmr-fmus-*")) <= before
 
 
 @pytest.mark.parametrize("loop", ["kernel", "python"])

@@ -34,7 +34,6 @@ every FMU of a system must have the same.
 """
 
 
-import collections
 import contextlib
 import ctypes
 import logging
@@ -46,10 +45,10 @@ from fmpy.fmi2 import fmi2ValueReference
 
 from wmr_ismc.fmu_src.ssp import with_reference
 
+from . import instances as fmu_instances
 from . import kernel, plan
-from .errors import STATUS, FmuError, SspError, TerminationRequested, WiringError
-from .files import Connection, keep_pythonfmu_globals, read_description, read_ssp, safe_extract
-from .fmi_api import api_of
+from .errors import FmuError, SspError, TerminationRequested, WiringError
+from .files import Connection, read_description, read_ssp
 from .inprocess import RECORDED
 from .wiring import check_wiring, connect_by_name, controller_values
 
@@ -60,55 +59,8 @@ __all__ = ["Connection", "FmuError", "SspError", "TerminationRequested", "Wiring
 log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
 LOOPS = ("auto", "kernel", "python")
 LOOP_VARIABLE = "WMR_MASTER_LOOP"
-
-
-class _Instance:
-    """One instantiated FMU with its raw FMI functions and a tail of its log."""
-
-    def __init__(self, name, path, md, unzip_dir):
-        self.name, self.path, self.md = name, path, md
-        self.api = api_of(md)
-        self.slave = self.api.slave_class(guid=md.guid, unzipDirectory=str(unzip_dir), instanceName=name,
-                                          modelIdentifier=md.coSimulation.modelIdentifier)
-        self.fn = self.slave._functions  # raw ctypes functions: return the status, never raise
-        self.messages = collections.deque(maxlen=LOG_LINES_KEPT)
-        self.alive = False
-        keep_pythonfmu_globals(unzip_dir)
-        try:
-            self._callbacks = self.api.instantiate(self.slave, name, self._log)
-        except Exception:  # fmpy raises a bare Exception when the instantiation returns NULL
-            raise FmuError(name, f"{self.api.prefix}Instantiate", None, 0.0, self.messages) from None
-        self.alive = True
-        self.component = self.slave.component
-        self.handle = ctypes.c_void_p(self.component)
-        self.step_outputs = self.api.step_outputs()  # fmi3DoStep's output arguments, kept alive here
-
-    def _log(self, status, text):
-        """The instance's log: the tail kept for errors, everything forwarded to logging."""
-        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        self.messages.append(f"[{label}] {text}")
-        log.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", self.name, label, text)
-
-    def call(self, function, *args, time=0.0):
-        """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""
-        status = self.fn[function](self.component, *args)
-        if status > 1:
-            self.fail(function, status, time)
-        return status
-
-    def fail(self, function, status, time):
-        if status >= 3:  # after error or fatal only the FreeInstance call is allowed
-            self.alive = False
-        raise FmuError(self.name, function, status, time, self.messages)
-
-    def close(self, terminate):
-        if terminate and self.alive:
-            self.fn[self.api.terminate](self.component)
-        self.fn[self.api.free_instance](self.component)
-        self.slave.freeLibrary()
 
 
 def _set_values(instance, md, values, time):
@@ -186,10 +138,10 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
         # under Jacobi a value set after the steps feeds the next step, so the time would be off by one
         raise ValueError("inject needs algorithm='gauss-seidel'")
     with contextlib.ExitStack() as stack:
-        workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="wmr-master-")))
         if isinstance(fmus, dict):
             paths, defaults, ssp_connections, ssp_step = dict(fmus), {}, None, None
         else:
+            workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="wmr-master-")))
             system = read_ssp(fmus, workdir / "ssp")
             paths, defaults, ssp_connections, ssp_step = (system.components, system.parameters,
                                                           system.connections, system.step)
@@ -223,9 +175,8 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
         instances = {}
         failed = []
         try:
-            for name in order:
-                unzip_dir = safe_extract(paths[name], workdir / name)
-                instances[name] = _Instance(name, paths[name], descriptions[name], unzip_dir)
+            for name in order:  # idle instances of earlier runs, reset, where there are (.instances)
+                instances[name] = fmu_instances.take(name, paths[name], descriptions[name])
             wall = _run(instances, order, connections, values, algorithm, recorded, start_time, step, steps,
                         record_every, on_row, on_rows, progress, inject or {}, loop)
         except FmuError as error:
@@ -233,7 +184,7 @@ def simulate(fmus, stop_time, step=None, connections=None, parameters=None, orde
             raise
         finally:
             for name, instance in instances.items():
-                instance.close(terminate=name not in failed)
+                fmu_instances.give_back(instance, paths[name], failed=name in failed)
     return wall
 
 
