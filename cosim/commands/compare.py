@@ -24,7 +24,7 @@ from ..config import reference
 from ..config import scenario as scenarios
 from ..engine.runners import ENGINES, FMU_DIR
 from ..records import csv_file as results
-from ..records import metrics
+from ..records import metrics, painter, run_figures
 from . import common
 from . import run as run_command
 
@@ -134,17 +134,17 @@ def compare(scenario="paper-circle", out=None, stop=None, step=None, engine="fmp
     out = Path(out) if out is not None else Path("results") / f"{base.name}-comparison"
     out.mkdir(parents=True, exist_ok=True)
     summaries, runs, settings = {}, {}, {}
-    for variant in variants:
-        overrides = variant.overrides(base)
-        chosen = base.replace(controller=overrides)
-        settings[variant.name] = (overrides, chosen.controller)
-        summaries[variant.name] = run_command.run(
-            scenario=chosen, stop=stop, step=step, engine=engine, out=out / variant.name, fmu_dir=fmu_dir,
-            override_constraints=override_constraints, plot=False, runtime=runtime, fmi=fmi, progress=progress,
-            observer=chosen.controller["switch.observer"], aux=chosen.controller["switch.aux"])
-        runs[variant.name] = results.read(out / variant.name / "results.csv")
-    from ..records import plots  # loads matplotlib: when a figure is drawn, not at every CLI start
-    plots.plot_comparison(runs, out, tau_max=base.plant["limit.tau_max"])
+    with painter.Painter() as figures:  # its first process imports matplotlib while the variants run
+        for variant in variants:
+            overrides = variant.overrides(base)
+            chosen = base.replace(controller=overrides)
+            settings[variant.name] = (overrides, chosen.controller)
+            summaries[variant.name] = run_command.run(
+                scenario=chosen, stop=stop, step=step, engine=engine, out=out / variant.name, fmu_dir=fmu_dir,
+                override_constraints=override_constraints, plot=False, runtime=runtime, fmi=fmi, progress=progress,
+                observer=chosen.controller["switch.observer"], aux=chosen.controller["switch.aux"])
+            runs[variant.name] = results.read(out / variant.name / "results.csv")
+        run_figures.plot_comparison(runs, out, tau_max=base.plant["limit.tau_max"], painter=figures)
     (out / "comparison.md").write_text(report(summaries, variants, runs, settings))
     log.info("wrote the comparison of %s into %s", ", ".join(v.name for v in variants), out)
     return summaries

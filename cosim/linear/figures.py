@@ -5,6 +5,7 @@ phase margin is read against the -180 deg line.
 """
 
 import numpy as np
+from matplotlib import colormaps
 
 from ..records import drawing
 from ..records.drawing import LIMIT
@@ -109,7 +110,7 @@ def _nyquist(d, lm):
     ax.set(xlim=(-4, 2), ylim=(-3, 3), xlabel="Re L", ylabel="Im L", title="Nyquist of L, channel v, near -1")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside right upper", fontsize=8)
+    drawing.legend_right(fig, *ax.get_legend_handles_labels())
     return fig
 
 
@@ -161,7 +162,7 @@ def _steps(d):
         ax.set(title=f"channel {ch}", xlabel="time (s)", ylabel="q_c per unit step")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle("Command q_c after a torque step at the plant input")
+    drawing.suptitle(fig, "Command q_c after a torque step at the plant input")
     return fig
 
 
@@ -191,7 +192,8 @@ def _step_size(d):
     a1.set_ylabel("max |z|")
     a2.set_ylabel("phase margin (deg)")
     a3.set(ylabel="Ms, log scale", xlabel="sample time h (s)")
-    fig.suptitle(f"Stability and margins against the step ({d['scenario']}); margins drawn where the loop is stable")
+    drawing.suptitle(fig, f"Stability and margins against the step ({d['scenario']}); margins drawn where the loop "
+                          "is stable")
     for a in (a1, a2, a3):
         a.set_xscale("log")
         a.axvline(st["h_stable"], color="tab:red", lw=1.2,
@@ -211,7 +213,7 @@ def _gain_sweeps(d):
     floors = {key: d["floors"][key] for key in ("pm_deg", "ms")}
     fig, axes = drawing.figure(1 + len(rows), len(sweeps), size=(3.4 * len(sweeps) + 1.0, 11.0))
     factors = sorted({r["factor"] for rs in sweeps.values() for r in rs})
-    colours = dict(zip(factors, drawing.plt.cm.viridis(np.linspace(0, 0.9, len(factors)))))
+    colours = dict(zip(factors, colormaps["viridis"](np.linspace(0, 0.9, len(factors)))))
     for k, (param, rs) in enumerate(sweeps.items()):
         for r in rs:
             pp = np.array(r["poles"])
@@ -236,7 +238,7 @@ def _gain_sweeps(d):
         ax.set_ylabel(title)
     for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
-    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside right upper", fontsize=8, title="factor")
-    fig.suptitle(f"Gain sweeps, channel v as wired ({d['scenario']}); red dotted: the floors, grey dashed: the "
-                 "scenario's gains")
+    drawing.legend_right(fig, *axes[0, 0].get_legend_handles_labels(), title="factor")
+    drawing.suptitle(fig, f"Gain sweeps, channel v as wired ({d['scenario']}); red dotted: the floors, grey dashed: "
+                          "the scenario's gains")
     return fig

@@ -5,17 +5,21 @@ at equal scale (:func:`plane_axes`), magnitudes on a log axis so that millimetre
 metres (:func:`log_magnitude`), a scale that an initial spike does not set (:func:`robust_limits`,
 :func:`mark_off_scale`), curves that coincide at the figure's resolution drawn once and named
 together (:func:`coinciding`), intervals of a flag shaded (:func:`shade`), legends outside the
-data (:func:`legend_outside`). matplotlib runs on the Agg backend, so no display is needed.
+data (:func:`legend_outside`, :func:`legend_below`, :func:`legend_right`). The figures are matplotlib
+``Figure`` objects on the Agg canvas, without pyplot (no display, no global figure list, a tenth of a
+second less to import); :func:`save` lays them out (:mod:`.layout`) and writes them.
 """
 
 import logging
 
-import matplotlib
+import numpy as np
+from matplotlib import rc_context
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import FuncFormatter, LogLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
+from . import layout
 
 log = logging.getLogger(__name__)
 
@@ -30,22 +34,53 @@ RESOLUTION = 0.002  # curves closer than this fraction of the plotted range are 
 DPI = 100
 
 
+# matplotlib settings of every figure: titles where :mod:`.layout` puts them (at the top of their axes, above
+# an offset text), not moved at draw time after measuring every tick label again
+STYLE = {"axes.titley": 1.0}
+# PNG's zlib level: 1 writes a figure in a third of the time of the default 6, the file a third larger, the
+# pixels the same
+PNG_COMPRESSION = 1
+
+
+def new_figure(size):
+    """An empty figure of ``size`` (inches) on the Agg canvas."""
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def figure(rows=1, columns=1, size=(9.0, 3.4), **kwargs):
-    """A figure whose layout keeps legends and notes outside the data (constrained layout)."""
-    return plt.subplots(rows, columns, figsize=size, layout="constrained", squeeze=False, **kwargs)
+    """A figure of rows x columns axes in one grid (``kwargs`` as for ``Figure.subplots``: sharex,
+    width_ratios, ...), whose margins :func:`save` fits to its labels and legends (:func:`.layout.arrange`)."""
+    fig = new_figure(size)
+    with rc_context(STYLE):
+        return fig, fig.subplots(rows, columns, squeeze=False, **kwargs)
+
+
+def suptitle(fig, text, **kwargs):
+    """The title of the whole figure, above its grid."""
+    return layout.place(fig.suptitle(text, **kwargs), "title")
 
 
 def save(fig, path):
-    """Write ``fig`` as PNG and close it; returns ``path``."""
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    """Lay ``fig`` out, cut its long lines to its pixels (:func:`.layout.decimate`) and write it as PNG;
+    returns ``path``."""
+    layout.arrange(fig)
+    layout.decimate(fig)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     log.debug("wrote %s", path)
     return path
 
 
 def legend_outside(ax, **kwargs):
     """The axes' legend to the right of it, in readable type."""
-    return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
+    return layout.place(ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
+                                  **kwargs), "axes-right")
+
+
+def legend_right(fig, handles, labels, **kwargs):
+    """One legend for the figure, right of its grid, top-aligned."""
+    return layout.place(fig.legend(handles, labels, loc="upper left", fontsize=8, **kwargs), "right")
 
 
 def fmt(value):
@@ -125,9 +160,9 @@ def plane_axes(paths, title, width=7.5, longest=6.0, shortest=1.6):
     w, h = (min(width, longest / ratio), min(max(width * ratio, shortest), longest)) if ratio <= 1 else \
         (min(max(longest / ratio, shortest), width), longest)
     legend = "right" if ratio < 0.5 else "below"
-    fig = plt.figure(figsize=(w + 0.9 + 2.6 * (legend == "right"), h + 0.8 + 0.8 * (legend == "below")),
-                     layout="constrained")
-    ax = fig.add_subplot()
+    fig = new_figure((w + 0.9 + 2.6 * (legend == "right"), h + 0.8 + 0.8 * (legend == "below")))
+    with rc_context(STYLE):
+        ax = fig.add_subplot()
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.margins(pad / max(np.ptp(xs), pad), pad / max(np.ptp(ys), pad))
     ax.set_aspect("equal", adjustable="datalim")  # the limits, not the box, give way: the frame keeps its shape
@@ -138,8 +173,8 @@ def plane_axes(paths, title, width=7.5, longest=6.0, shortest=1.6):
 def plane_legend(fig, handles, where):
     """The legend of a figure of :func:`plane_axes`: right of a wide path, below the others."""
     if where == "right":
-        return fig.legend(handles=handles, loc="outside right upper", fontsize=8)
-    return fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
+        return legend_right(fig, handles, [h.get_label() for h in handles])
+    return layout.place(fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8), "below")
 
 
 def mark_ends(ax, x, y, colour, name=None, below=(False, False), hollow=False, zorder=11):
@@ -166,7 +201,6 @@ def mark_ends(ax, x, y, colour, name=None, below=(False, False), hollow=False, z
 
 def end_marker_handles(colour="dimgray"):
     """Legend entries of the start and end markers of :func:`mark_ends`."""
-    from matplotlib.lines import Line2D
     return [Line2D([], [], ls="none", marker="o", ms=7, mfc=colour, mec="white", label="start"),
             Line2D([], [], ls="none", marker="s", ms=7, mfc=colour, mec="white", label="end")]
 
@@ -283,7 +317,8 @@ def legend_below(fig, axes, ncol=3):
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
-    return fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncol=ncol, fontsize=8)
+    return layout.place(fig.legend(entries.values(), entries.keys(), loc="lower center", ncol=ncol, fontsize=8),
+                        "below")
 
 
 def shade(ax, t, mask, label, colour="tab:red", alpha=0.12):

@@ -1,8 +1,8 @@
 """PNG figures of runs, in the layout of the paper's Figs. 5-16, drawn to be read (see :mod:`.drawing`).
 
-Every function takes result arrays as read by :func:`cosim.records.csv_file.read` (columns of
-:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
-paths. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
+Every function draws one figure (which figures a run and a comparison have: :mod:`.run_figures`) from
+result arrays as read by :func:`cosim.records.csv_file.read` (columns of
+:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) into a file, and returns its path. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
 that the millimetres of the late error show beside the metres of the start; the reference is drawn
 on top in black dashes; limits are lines with a legend entry.
 """
@@ -15,22 +15,6 @@ from . import drawing
 from .drawing import LIMIT, REFERENCE
 from .metrics import SETTLE_BAND, path_error, settle_time
 
-# the figures of one run (paper Figs. 5-13), by file stem
-RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity", "fig08_angular_velocity",
-               "fig09_velocity_errors", "fig10_torques", "fig11_disturbance_right", "fig12_disturbance_left",
-               "fig13_sliding_variables")
-# overlays of several runs (paper Figs. 14-16 and more): (file stem, title, quantity, unit, column)
-COMPARISON_FIGURES = (
-    ("cmp_path_error", "Distance to the path", "|p - p_path|", "m", "path.error"),
-    ("cmp_error_x", "Longitudinal error x_e", "x_e", "m", "error.x"),
-    ("cmp_error_y", "Lateral error y_e", "y_e", "m", "error.y"),
-    ("cmp_error_theta", "Heading error theta_e", "theta_e", "rad", "error.theta"),
-    ("cmp_velocity_v", "Linear velocity", "v", "m/s", "velocity.v"),
-    ("cmp_velocity_w", "Angular velocity", "w", "rad/s", "velocity.w"),
-    ("cmp_torque_right", "Commanded torque, right wheel", "tau_r", "N m", "tau.right"),
-    ("cmp_torque_left", "Commanded torque, left wheel", "tau_l", "N m", "tau.left"),
-    ("cmp_estimate_right", "Disturbance estimate, right wheel", "tau_d,r", "N m", "estimate.right"),
-)
 REFERENCE_OF = {"velocity.v": ("reference.v", "v_d (reference)"), "velocity.w": ("reference.w", "w_d (reference)"),
                 "estimate.right": ("disturbance.right", "true disturbance")}
 WHEELS = (("right", "tab:blue"), ("left", "tab:orange"))
@@ -70,45 +54,16 @@ def trajectory(runs, path, title="Trajectory in the plane"):
     return drawing.save(fig, path)
 
 
-def plot_run(data, out_dir, tau_max=None, controller=None):
-    """The paper's figures of one run; returns the paths written.
-
-    Parameters
-    ----------
-    data : numpy structured array
-    out_dir : path
-    tau_max : float, optional
-        Torque limit of the plant, drawn on the torque figure.
-    controller : dict, optional
-        The run's controller parameters: the bounds of v_r and whether the observer ran and
-        was held while saturated, which the figures then say.
-    """
-    out_dir = Path(out_dir)
-    controller = controller or {}
-    figures = [trajectory({"robot": data}, out_dir / "fig05_trajectory.png"),
-               _pose_errors(data, out_dir / "fig06_pose_errors.png"),
-               _velocity(data, out_dir / "fig07_linear_velocity.png", "v", "m/s", controller),
-               _velocity(data, out_dir / "fig08_angular_velocity.png", "w", "rad/s", controller),
-               _signed_and_log(data["time"], out_dir / "fig09_velocity_errors.png", "Velocity errors",
-                               [("v - v_r", "m/s", {"v - v_r": data["error.v"]}),
-                                ("w - w_r", "rad/s", {"w - w_r": data["error.w"]})]),
-               _torques(data, out_dir / "fig10_torques.png", tau_max)]
-    figures += [_disturbance(data, out_dir / f"fig{11 + k}_disturbance_{wheel}.png", wheel, controller)
-                for k, (wheel, _) in enumerate(WHEELS)]
-    figures.append(_signed_and_log(data["time"], out_dir / "fig13_sliding_variables.png", "Sliding variables (26)",
-                                   [("s_v", "m/s", {"s_v": data["sliding.v"]}),
-                                    ("s_w", "rad/s", {"s_w": data["sliding.w"]})]))
-    return figures
-
-
-def _signed_and_log(t, path, title, rows):
+def signed_and_log(data, path, title, rows):
     """One row per quantity: the signed values (left) and their magnitude on a log axis (right).
 
-    ``rows`` are (quantity, unit, curves label -> values); curves that coincide are drawn once.
+    ``rows`` are (quantity, unit, curves label -> column of ``data``); curves that coincide are drawn once.
     """
+    t = data["time"]
     fig, axes = drawing.figure(len(rows), 2, size=(11.5, 2.7 * len(rows) + 0.6), sharex=True)
     palette = iter(drawing.COLOURS)
-    for (quantity, unit, curves), (linear, logarithmic) in zip(rows, axes):
+    for (quantity, unit, columns), (linear, logarithmic) in zip(rows, axes):
+        curves = {label: data[column] for label, column in columns.items()}
         magnitudes = []
         for labels, difference in drawing.coinciding(curves):
             colour = next(palette)
@@ -125,11 +80,11 @@ def _signed_and_log(t, path, title, rows):
         logarithmic.legend(fontsize=8, loc="best")
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-    fig.suptitle(title)
+    drawing.suptitle(fig, title)
     return drawing.save(fig, path)
 
 
-def _pose_errors(data, path):
+def pose_errors(data, path):
     """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
     t = data["time"]
     position = path_error(data)
@@ -159,11 +114,11 @@ def _pose_errors(data, path):
         ax.legend(fontsize=8, loc="best")
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-    fig.suptitle("Pose errors in the robot frame")
+    drawing.suptitle(fig, "Pose errors in the robot frame")
     return drawing.save(fig, path)
 
 
-def _velocity(data, path, name, unit, controller):
+def velocity(data, path, name, unit, controller):
     """Figs. 7-8: the desired velocity (the reference, on top), the virtual one of the kinematic law, the actual one."""
     t = data["time"]
     fig, ((ax,),) = drawing.figure(size=(9.0, 3.6))
@@ -205,7 +160,7 @@ def _finish_zoom(axes, t, window):
     axes[0, 1].set_title(f"start-up, t <= {drawing.fmt(window)} s", fontsize=9)
 
 
-def _torques(data, path, tau_max):
+def torques(data, path, tau_max):
     """Fig. 10: commanded (thin) and applied (broad, = commanded within the limit) torques.
 
     The whole run is clipped to a scale that the bulk of the samples sets (the command's spike at
@@ -244,7 +199,7 @@ def _observer_note(controller):
     return None
 
 
-def _disturbance(data, path, wheel, controller):
+def disturbance(data, path, wheel, controller):
     """Figs. 11-12: estimate against the truth, and the observer error on a log axis.
 
     While the command saturates, the controller holds the observer's integrator (anti-windup by
@@ -275,64 +230,61 @@ def _disturbance(data, path, wheel, controller):
     return drawing.save(fig, path)
 
 
-def plot_comparison(runs, out_dir, tau_max=None):
-    """Overlays of several runs (dict label -> data): trajectories and one figure per signal.
+def overlay(runs, path, spec, tau_max):
+    """One overlay of several runs (dict label -> data) of one signal: ``spec`` is (title, quantity, unit,
+    column) of :data:`.run_figures.COMPARISON_FIGURES`.
 
     Each run keeps its colour in every figure; runs that coincide on a figure are one line, named
     together in its legend. Errors and the estimate have a log panel of their magnitude (of the
     estimate's error); when the runs saturate only at the start, a zoom shows the start-up.
     """
-    out_dir = Path(out_dir)
+    title, quantity, unit, column = spec
     colours = dict(zip(runs, drawing.COLOURS))
     first = next(iter(runs.values()))
     t = first["time"]
     saturated = np.any([data["saturated"] > 0.5 for data in runs.values()], axis=0)
-    paths = [trajectory(runs, out_dir / "cmp_trajectory.png", title="Trajectories")]
     # a planned join or a start-up lead: the law's errors are to the reference it tracks, not to the path
     joined = [label for label, data in runs.items()
               if not np.allclose(np.hypot(data["error.x"], data["error.y"]), path_error(data), rtol=0.0, atol=1e-9)]
-    for stem, title, quantity, unit, column in COMPARISON_FIGURES:
-        curves = {label: data[column] for label, data in runs.items()}
-        reference = REFERENCE_OF.get(column)
-        logged = None
-        if column.startswith("error.") and joined:
-            title += (f", to the reference each law tracks\n({', '.join(joined)}: a planned join or lead first; "
-                      "the distance to the path: cmp_path_error)")
-        if column.startswith("error.") or column == "path.error":
-            logged = (f"|{quantity}| ({unit}), log", curves)
-        elif column.startswith("estimate."):
-            logged = (f"|estimate - true| ({unit}), log",
-                      {label: data[column] - data[reference[0]] for label, data in runs.items()})
-        fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
-        groups = drawing.coinciding(curves)
-        for ax in axes[0]:
-            for (labels, difference), width in zip(groups, drawing.widths(groups)):
-                ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
-                        label=drawing.group_label(labels, difference, unit))
-            if reference is not None:
-                ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
-            if column.startswith("tau.") and tau_max is not None:
-                _torque_limits(ax, tau_max)
-            ax.set_ylabel(f"{quantity} ({unit})")
-        if logged is not None:
-            log_groups = drawing.coinciding(logged[1])
-            for ax in axes[1]:
-                magnitudes = [drawing.log_magnitude(ax, t, logged[1][labels[0]], None, color=colours[labels[0]],
-                                                    lw=width)
-                              for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
-                drawing.log_limits(ax, magnitudes)
-                ax.set_ylabel(logged[0])
+    curves = {label: data[column] for label, data in runs.items()}
+    reference = REFERENCE_OF.get(column)
+    logged = None
+    if column.startswith("error.") and joined:
+        title += (f", to the reference each law tracks\n({', '.join(joined)}: a planned join or lead first; "
+                  "the distance to the path: cmp_path_error)")
+    if column.startswith("error.") or column == "path.error":
+        logged = (f"|{quantity}| ({unit}), log", curves)
+    elif column.startswith("estimate."):
+        logged = (f"|estimate - true| ({unit}), log",
+                  {label: data[column] - data[reference[0]] for label, data in runs.items()})
+    fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
+    groups = drawing.coinciding(curves)
+    for ax in axes[0]:
+        for (labels, difference), width in zip(groups, drawing.widths(groups)):
+            ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
+                    label=drawing.group_label(labels, difference, unit))
+        if reference is not None:
+            ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
         if column.startswith("tau.") and tau_max is not None:
-            limits = drawing.robust_limits(curves.values(), floor=1.5 * tau_max)
-            for label, values in curves.items():
-                drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
-            axes[0, 0].set_ylim(*limits)
-        for ax in axes.ravel():
-            ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
-        for ax in axes[-1]:
-            ax.set_xlabel("time (s)")
-        axes[0, 0].set_title(title)
-        _finish_zoom(axes, t, window)
-        drawing.legend_below(fig, axes[0, :1])
-        paths.append(drawing.save(fig, out_dir / f"{stem}.png"))
-    return paths
+            _torque_limits(ax, tau_max)
+        ax.set_ylabel(f"{quantity} ({unit})")
+    if logged is not None:
+        log_groups = drawing.coinciding(logged[1])
+        for ax in axes[1]:
+            magnitudes = [drawing.log_magnitude(ax, t, logged[1][labels[0]], None, color=colours[labels[0]], lw=width)
+                          for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
+            drawing.log_limits(ax, magnitudes)
+            ax.set_ylabel(logged[0])
+    if column.startswith("tau.") and tau_max is not None:
+        limits = drawing.robust_limits(curves.values(), floor=1.5 * tau_max)
+        for label, values in curves.items():
+            drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
+        axes[0, 0].set_ylim(*limits)
+    for ax in axes.ravel():
+        ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].set_title(title)
+    _finish_zoom(axes, t, window)
+    drawing.legend_below(fig, axes[0, :1])
+    return drawing.save(fig, path)

@@ -12,7 +12,7 @@ import cli_runner
 from wmr_ismc.cosim.commands import compare
 from wmr_ismc.cosim.records import metrics
 from wmr_ismc.fmu_src import native_build
-from wmr_ismc.cosim.records.plots import RUN_FIGURES
+from wmr_ismc.cosim.records.run_figures import RUN_FIGURES
 
 pytestmark = pytest.mark.fmu
 

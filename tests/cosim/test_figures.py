@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from wmr_ismc.cosim.engine.inprocess import RECORDED
-from wmr_ismc.cosim.records import drawing, plots
+from wmr_ismc.cosim.records import drawing, plots, run_figures
 
 TAU_MAX = 0.7
 
@@ -26,9 +26,7 @@ def figures(monkeypatch):
         return path
 
     monkeypatch.setattr(drawing, "save", keep)
-    yield saved
-    for fig in saved.values():
-        drawing.plt.close(fig)
+    return saved
 
 
 def made_up_run(duration=60.0, n=6001, offset=0.05):
@@ -80,7 +78,7 @@ def test_the_path_fills_a_frame_of_its_own_shape_at_equal_scale(figures, tmp_pat
 
 
 def test_torques_have_the_limits_in_the_legend_and_a_spike_off_the_scale(figures, tmp_path):
-    plots.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX)
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX)
     fig = figures["fig10_torques.png"]
     texts = _legend_texts(fig)
     assert f"limit +-{TAU_MAX:g} N m" in texts
@@ -91,7 +89,7 @@ def test_torques_have_the_limits_in_the_legend_and_a_spike_off_the_scale(figures
 
 
 def test_errors_have_one_unit_per_axis_and_a_log_panel(figures, tmp_path):
-    plots.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX)
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX)
     for name in ("fig06_pose_errors.png", "fig09_velocity_errors.png", "fig13_sliding_variables.png"):
         axes = figures[name].axes
         assert [ax.get_yscale() for ax in axes] == ["linear", "log"] * (len(axes) // 2), name
@@ -104,15 +102,15 @@ def test_errors_have_one_unit_per_axis_and_a_log_panel(figures, tmp_path):
 
 
 def test_the_held_estimate_is_explained(figures, tmp_path):
-    plots.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": True, "law": "paper"})
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": True, "law": "paper"})
     assert any("holds its estimate" in text for text in _legend_texts(figures["fig11_disturbance_right.png"]))
-    plots.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": False, "law": "paper"})
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": False, "law": "paper"})
     assert "observer switched off" in figures["fig11_disturbance_right.png"].axes[0].get_title()
 
 
 def test_runs_that_coincide_are_one_line_named_together(figures, tmp_path):
     same, other = made_up_run(), made_up_run(offset=0.5)
-    plots.plot_comparison({"a": same, "b": same.copy(), "c": other}, tmp_path, tau_max=TAU_MAX)
+    run_figures.plot_comparison({"a": same, "b": same.copy(), "c": other}, tmp_path, tau_max=TAU_MAX)
     texts = _legend_texts(figures["cmp_trajectory.png"])
     assert "a, b (identical)" in texts and "c" in texts and "reference" in texts
     labels = [line.get_label() for line in figures["cmp_trajectory.png"].axes[0].lines]
@@ -129,13 +127,11 @@ def test_errors_to_a_planned_join_are_said_to_be_so_and_the_distance_to_the_path
     titles; cmp_path_error draws path.error for every run; with no join no such note."""
     plain, joined = made_up_run(), made_up_run()
     joined["path.error"] = joined["path.error"] + 0.3  # the law's reference is not the path here
-    plots.plot_comparison({"plain": plain, "joined": joined}, tmp_path, tau_max=TAU_MAX)
+    run_figures.plot_comparison({"plain": plain, "joined": joined}, tmp_path, tau_max=TAU_MAX)
     title = figures["cmp_error_x.png"].axes[0].get_title()
     assert "joined: a planned join or lead first" in title and "plain" not in title
     drawn = [line.get_ydata() for line in figures["cmp_path_error.png"].axes[0].lines]
     assert any(np.array_equal(y, joined["path.error"]) for y in drawn)
     assert any(np.array_equal(y, plain["path.error"]) for y in drawn)
-    for fig in figures.values():
-        drawing.plt.close(fig)
-    plots.plot_comparison({"plain": plain, "again": plain.copy()}, tmp_path, tau_max=TAU_MAX)
+    run_figures.plot_comparison({"plain": plain, "again": plain.copy()}, tmp_path, tau_max=TAU_MAX)
     assert figures["cmp_error_x.png"].axes[0].get_title() == "Longitudinal error x_e"

@@ -1,0 +1,205 @@
+"""Where a figure's parts go, from the few texts that set the margins, and its long lines cut to its pixels.
+
+matplotlib's constrained layout measures every artist of a figure, every tick of every axis (which it
+creates for that), in two passes, and solves for the margins: half of the time of one of this tool's
+figures (docs/performance.md). :func:`arrange` sets the margins of the figure's grid from what each
+axes holds at its edges: the widest tick label (the strings of the axis' locator and formatter at its
+limits, measured as text: no tick is created for it), the axis labels, the title, the offset text; and
+per figure from the suptitle and the legends outside the axes (:func:`place`: below the grid, right of
+it, or right of one axes). Every axes of a figure is in one grid (:func:`cosim.records.drawing.figure`).
+
+:func:`decimate` keeps, per pixel column of its axes, the first, last, lowest and highest point of a
+long line (the M4 aggregation): the line through them covers the same pixels, so no peak or spike is
+lost, with at most four points a column where 40,001 samples would be drawn one on top of the other.
+"""
+
+import weakref
+
+import numpy as np
+from matplotlib import rcParams
+from matplotlib.font_manager import FontProperties
+
+PAD_PT = 5.0  # between a decoration and the figure's edge, and between the decorations of neighbouring axes
+SIDES = ("below", "right", "axes-right", "title")
+
+_PLACED = weakref.WeakKeyDictionary()  # artist -> its place of SIDES
+
+
+def place(artist, side):
+    """Mark an artist as outside the axes: a figure legend ``below`` or ``right`` of the figure's grid, an
+    axes legend at ``axes-right`` (anchored at its axes' right edge), the figure's ``title`` (its suptitle)."""
+    if side not in SIDES:
+        raise ValueError(f"unknown side {side!r}; choose one of {', '.join(SIDES)}")
+    _PLACED[artist] = side
+    return artist
+
+
+def _points(fig, value):
+    return value * fig.dpi / 72.0
+
+
+def _text_size(renderer, text, size):
+    """(width, height) in pixels of the box of ``text`` at font ``size``, as matplotlib's Text lays it out: a
+    line is at least as high as "lp" (its ascender and descender), whatever its characters."""
+    props = FontProperties(size=size)
+    width, height, _ = renderer.get_text_width_height_descent(text, props,
+                                                              ismath=text.startswith("$") and text.endswith("$"))
+    return width, max(height, renderer.get_text_width_height_descent("lp", props, ismath=False)[1])
+
+
+def _tick_labels(axis):
+    """The tick labels an axis will draw at its current limits: strings of its locators and formatters."""
+    low, high = sorted(axis.get_view_interval())
+    slack = 1e-9 * max(abs(low), abs(high), 1e-300)
+    labels = []
+    for locations, formatter in ((axis.get_majorticklocs(), axis.get_major_formatter()),
+                                 (axis.get_minorticklocs(), axis.get_minor_formatter())):
+        inside = [x for x in locations if low - slack <= x <= high + slack]
+        labels += [s for s in formatter.format_ticks(inside) if s]
+    return labels, axis.get_major_formatter().get_offset()
+
+
+def _tick_space(fig, axis, name):
+    """Pixels between the axes' edge and its tick labels: the tick length and the label pad."""
+    return _points(fig, rcParams[f"{name}tick.major.size"] + rcParams[f"{name}tick.major.pad"])
+
+
+def _margins(ax, renderer):
+    """(left, right, top, bottom) in pixels that the decorations of ``ax`` take outside its frame; the axis
+    labels and the title are put where they go (matplotlib would measure every tick label again for it)."""
+    fig = ax.figure
+    left = right = top = bottom = offset_top = 0.0
+    for axis, name in ((ax.yaxis, "y"), (ax.xaxis, "x")):
+        params = axis.get_tick_params(which="major")
+        size = params.get("labelsize", rcParams[f"{name}tick.labelsize"])
+        shown = params.get("labelleft" if name == "y" else "labelbottom", True)
+        labels, offset = _tick_labels(axis) if shown else ([], "")
+        measured = [_text_size(renderer, s, size) for s in labels]
+        # the tick marks stick out of the frame even where their labels are off (the inner axes of a shared x)
+        ticks = (max(w if name == "y" else h for w, h in measured) + _tick_space(fig, axis, name)) if measured \
+            else _points(fig, rcParams[f"{name}tick.major.size"])
+        label = axis.label.get_window_extent(renderer) if axis.label.get_text() else None
+        label_pad = _points(fig, axis.labelpad)
+        if name == "y":
+            axis.set_label_coords(-(ticks + label_pad) / ax.bbox.width, 0.5)
+            left = ticks + (label.width + label_pad if label is not None else 0.0)
+            if offset:
+                offset_top = _text_size(renderer, offset, size)[1] + _points(fig, PAD_PT)
+        else:
+            offset_height = _text_size(renderer, offset, size)[1] if offset else 0.0
+            axis.set_label_coords(0.5, -(ticks + offset_height + label_pad) / ax.bbox.height)
+            bottom = ticks + offset_height + (label.height + label_pad if label is not None else 0.0)
+    top = offset_top
+    if ax.title.get_text():
+        pad = _points(fig, rcParams["axes.titlepad"])
+        ax.title.set_y(1.0 + offset_top / ax.bbox.height)  # above the y axis' offset text, if it has one
+        top = offset_top + ax.title.get_window_extent(renderer).height + pad
+    legend = ax.get_legend()
+    if legend is not None and _PLACED.get(legend) == "axes-right":
+        anchor = legend.get_bbox_to_anchor()
+        right = legend.get_window_extent(renderer).width + max(0.0, anchor.x0 - ax.bbox.x1)
+    return left, right, top, bottom
+
+
+def arrange(fig):
+    """Set the margins and spacing of the figure's grid and place its suptitle and outside legends."""
+    renderer = fig.canvas.get_renderer()
+    axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None]
+    if not axes:
+        return
+    grid = axes[0].get_subplotspec().get_gridspec()
+    for _ in range(2):  # the second pass with the axes' own sizes, which set how many ticks they get
+        _arrange_grid(fig, grid, axes, renderer)
+
+
+def _arrange_grid(fig, grid, axes, renderer):
+    rows, columns = grid.get_geometry()
+    left, right, top, bottom = np.zeros(columns), np.zeros(columns), np.zeros(rows), np.zeros(rows)
+    for ax in axes:
+        spec = ax.get_subplotspec()
+        l, r, t, b = _margins(ax, renderer)
+        left[spec.colspan.start] = max(left[spec.colspan.start], l)
+        right[spec.colspan.stop - 1] = max(right[spec.colspan.stop - 1], r)
+        top[spec.rowspan.start] = max(top[spec.rowspan.start], t)
+        bottom[spec.rowspan.stop - 1] = max(bottom[spec.rowspan.stop - 1], b)
+    pad = _points(fig, PAD_PT)
+    width, height = fig.bbox.width, fig.bbox.height
+    legends = {side: [legend for legend in fig.legends if _PLACED.get(legend) == side] for side in ("below", "right")}
+    below = [legend.get_window_extent(renderer).height for legend in legends["below"]]
+    beside = [legend.get_window_extent(renderer).width for legend in legends["right"]]
+    title = next((text for text, side in _PLACED.items() if side == "title" and text.figure is fig), None)
+    if fig.get_suptitle() and title is None:
+        raise ValueError("a suptitle must be set with cosim.records.drawing.suptitle, which gives it its place")
+    title_height = title.get_window_extent(renderer).height + pad if title is not None else 0.0
+    x0 = left[0] + pad
+    x1 = width - right[-1] - pad - (max(beside) + pad if beside else 0.0)
+    y0 = bottom[-1] + pad + sum(h + pad for h in below)
+    y1 = height - top[0] - pad - title_height
+    gap_x = max(right[:-1] + left[1:], default=0.0) + pad
+    gap_y = max(bottom[:-1] + top[1:], default=0.0) + pad
+    axes_width = (x1 - x0 - (columns - 1) * gap_x) / columns
+    axes_height = (y1 - y0 - (rows - 1) * gap_y) / rows
+    if axes_width <= 0 or axes_height <= 0:
+        raise ValueError(f"the figure of {width / fig.dpi:.3g} x {height / fig.dpi:.3g} in is too small for its "
+                         "labels and legends: give it a larger size")
+    grid.update(left=x0 / width, right=x1 / width, bottom=y0 / height, top=y1 / height,
+                wspace=gap_x / axes_width, hspace=gap_y / axes_height)
+    for ax in axes:  # GridSpec.update moves the axes of pyplot's figures only
+        ax.set_position(ax.get_subplotspec().get_position(fig))
+    if title is not None:
+        title.set_position(((x0 + x1) / 2 / width, 1.0 - pad / height))
+        title.set_verticalalignment("top")
+    y = pad
+    for legend, h in zip(reversed(legends["below"]), reversed(below)):
+        legend.set_bbox_to_anchor((0.5, y / height), transform=fig.transFigure)
+        legend.set_loc("lower center")
+        y += h + pad
+    for legend in legends["right"]:
+        legend.set_bbox_to_anchor(((x1 + right[-1] + pad) / width, y1 / height), transform=fig.transFigure)
+        legend.set_loc("upper left")
+
+
+def _monotonic(x):
+    return x.size > 1 and bool(np.all(x[1:] >= x[:-1]))
+
+
+def decimate(fig):
+    """Cut every long line of the figure's axes to the first, last, lowest and highest point of each pixel
+    column it crosses (and every point next to a gap, a NaN); lines with markers or steps stay whole."""
+    for ax in fig.axes:
+        columns = max(1, int(round(ax.bbox.width)))
+        for line in ax.lines:
+            x, y = (np.asarray(v, dtype=float) for v in line.get_data(orig=True))
+            if (x.size <= 4 * columns or y.shape != x.shape or line.get_marker() not in ("None", "", " ", None)
+                    or line.get_drawstyle() != "default" or not _monotonic(x)):
+                continue
+            keep = pixel_extremes(x, y, ax.get_xlim(), columns, log=ax.get_xscale() == "log")
+            line.set_data(x[keep], y[keep])
+
+
+def pixel_extremes(x, y, limits, columns, log=False):
+    """Indices of the points kept by :func:`decimate`: for each pixel column (of ``columns`` across the x
+    ``limits``; points outside fall into one column each side) the first, last, lowest and highest finite
+    point, and every point that is not finite or is next to one (a gap in the line stays a gap)."""
+    low, high = sorted(limits)
+    position = np.log10(np.where(x > 0, x, np.nan)) if log else x
+    low, high = (np.log10(low), np.log10(high)) if log else (low, high)
+    column = np.clip(np.floor((position - low) / (high - low) * columns), -1, columns)
+    finite = np.isfinite(y) & np.isfinite(column)
+    keep = ~finite
+    keep[:-1] |= ~finite[1:]
+    keep[1:] |= ~finite[:-1]
+    keep[[0, -1]] = True
+    index = np.flatnonzero(finite)
+    if index.size == 0:
+        return keep
+    c = column[index]
+    starts = np.r_[True, (c[1:] != c[:-1]) | (np.diff(index) > 1)]  # a run: one column, no gap inside
+    run = np.cumsum(starts) - 1
+    ends = np.r_[starts[1:], True]
+    keep[index[starts]] = keep[index[ends]] = True
+    by_value = np.lexsort((y[index], run))  # within each run, from its lowest to its highest point
+    first_of_run = np.r_[True, run[by_value][1:] != run[by_value][:-1]]
+    last_of_run = np.r_[first_of_run[1:], True]
+    keep[index[by_value[first_of_run]]] = keep[index[by_value[last_of_run]]] = True
+    return keep

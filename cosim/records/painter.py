@@ -1,0 +1,169 @@
+"""Figures drawn in other processes: several at once, the first of those started before the caller needs it.
+
+A command that writes figures opens a :class:`Painter` before it simulates. The painter starts one
+process at once, which imports the figure modules (matplotlib: a quarter of a second of a CPU) while
+the caller goes on with its run. When the figures are asked for (:meth:`Painter.draw`, each a
+module-level function of its data and its file, named ``"module:function"`` so that the caller never
+imports matplotlib itself), that process draws them together with helpers it forks from itself, its
+imports done, one per further CPU: the figures of a run take the time of a few of them. The arrays a
+figure shows reach the painting processes as one .npy file per array (:meth:`Painter.share`), not
+pickled into every figure's arguments.
+
+The first painting process is forked from the caller where the platform forks safely (Linux), else
+started by multiprocessing's forkserver or spawn (macOS, Windows). With one worker (``workers=1``, or a
+single CPU) the figures are drawn in the calling process, one after the other, as they are asked for.
+"""
+
+import contextlib
+import importlib
+import multiprocessing
+import os
+import shutil
+import sys
+import tempfile
+import uuid
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+import numpy as np
+
+MAX_WORKERS = 4  # a run has 9 figures, an analysis 7 per law: more processes would mostly wait for each other
+FIGURES = (f"{__package__}.plots",)  # the module of a run's figures
+
+
+def default_workers():
+    """The CPUs this process may use, at most :data:`MAX_WORKERS`."""
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(usable, MAX_WORKERS))
+
+
+def _context(first):
+    """The start method of the first painting process (``first``) or of its helpers."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and (sys.platform.startswith("linux") or not first):
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def call(function, *args, **kwargs):
+    """Call the function named ``"module:name"``."""
+    module, _, name = function.partition(":")
+    return getattr(importlib.import_module(module), name)(*args, **kwargs)
+
+
+def _import(modules):
+    for module in modules:
+        importlib.import_module(module)
+
+
+class Shared:
+    """An array saved for the painting processes: pickles as its file, unpickles as the array."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return np.load, (self.path,)
+
+
+# in the first painting process: the pool of its helpers, forked at its first batch of figures
+_helpers = None
+
+
+def _draw_batch(jobs, helpers):
+    """Draw ``jobs`` (function, args, kwargs) here and in ``helpers`` processes forked from here; their results
+    in order. A job no helper has started yet is drawn here (cancelled there), so none waits for a busy one."""
+    global _helpers
+    if _helpers is None and helpers > 0:
+        _helpers = ProcessPoolExecutor(helpers, mp_context=_context(first=False))
+    if _helpers is None:
+        return [call(function, *args, **kwargs) for function, args, kwargs in jobs]
+    futures = [_helpers.submit(call, function, *args, **kwargs) for function, args, kwargs in jobs]
+    here = {}  # from the last job back, while the helpers take them from the first on
+    for k in reversed(range(len(jobs))):
+        if futures[k].cancel():
+            function, args, kwargs = jobs[k]
+            here[k] = call(function, *args, **kwargs)
+    return [here[k] if k in here else future.result() for k, future in enumerate(futures)]
+
+
+def _close_helpers():
+    global _helpers
+    if _helpers is not None:
+        _helpers.shutdown(wait=True, cancel_futures=True)
+        _helpers = None
+
+
+class Painter:
+    """Draws figures in ``workers`` processes (default :func:`default_workers`), or here for one.
+
+    ``preload``: the modules of the figure functions, which the first painting process imports as it starts.
+    """
+
+    def __init__(self, workers=None, preload=FIGURES):
+        self.workers = default_workers() if workers is None else workers
+        if self.workers < 1:
+            raise ValueError(f"workers must be at least 1, got {self.workers!r}")
+        self.pool, self.folder, self.batch, self.pending = None, None, [], []
+        if self.workers > 1:
+            self.pool = ProcessPoolExecutor(1, mp_context=_context(first=True), initializer=_import,
+                                            initargs=(tuple(preload),))
+            self.pool.submit(os.getpid)  # started now: it imports while the caller works
+
+    def share(self, array):
+        """``array`` as a figure function's argument: a :class:`Shared` file for other processes, or itself here."""
+        if self.pool is None:
+            return array
+        if self.folder is None:
+            self.folder = Path(tempfile.mkdtemp(prefix="wmr-figures-"))
+        path = self.folder / f"{uuid.uuid4().hex}.npy"
+        np.save(path, np.asarray(array), allow_pickle=False)
+        return Shared(path)
+
+    def draw(self, function, *args, **kwargs):
+        """Ask for a figure: ``function(*args, **kwargs)``, ``function`` named ``"module:name"`` (a module-level
+        function that returns what it wrote). Drawn at once here, else with the others at :meth:`send`."""
+        if self.pool is None:
+            self.pending.append([call(function, *args, **kwargs)])
+        else:
+            self.batch.append((function, args, kwargs))
+
+    def send(self):
+        """Start drawing the figures asked for so far; the caller goes on meanwhile."""
+        if self.batch:
+            self.pending.append(self.pool.submit(_draw_batch, self.batch, self.workers - 1))
+            self.batch = []
+
+    def finish(self):
+        """What every figure asked for since the last call returned, in order (an error of one is raised here)."""
+        self.send()
+        pending, self.pending = self.pending, []
+        return [result for item in pending for result in (item if isinstance(item, list) else item.result())]
+
+    def close(self):
+        if self.pool is not None:
+            self.batch = []
+            try:
+                with contextlib.suppress(BrokenProcessPool):  # a painting process that died has no helpers left
+                    self.pool.submit(_close_helpers).result()
+            finally:
+                self.pool.shutdown(wait=True, cancel_futures=True)
+                self.pool = None
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.folder = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def painting(enabled=True, workers=None, preload=FIGURES):
+    """A :class:`Painter` for a command's figures (a context manager), or a no-op context giving None when
+    ``enabled`` is false."""
+    if not enabled:
+        return contextlib.nullcontext()
+    return Painter(workers, preload)
