@@ -2,6 +2,10 @@
 step-size and gain sweeps. Each axis holds one quantity with its unit, every line has a legend entry,
 and the phase of L is unwrapped onto the branch where its gain crossover lies in (-360, 0] deg, so the
 phase margin is read against the -180 deg line.
+
+Each figure is drawn from the analysis' dict and the curves of :func:`cosim.linear.curves.curves`
+(frequency responses, zeros) alone: this module imports neither python-control nor the models, so the
+painter's processes draw the figures without loading them (:func:`cosim.linear.curves.draw_figures`).
 """
 
 import numpy as np
@@ -9,32 +13,20 @@ from matplotlib import colormaps
 
 from ..records import drawing
 from ..records.drawing import LIMIT
-from .channel import channel_loop_gain
-from .loop import CHANNELS
-from .merit import freqresp, frequency_grid
-from .summary import LOOPS, fmt
-from .whole_loop import full_loop_gain
+from .formats import LOOPS, fmt
 
-WIRINGS = (("as wired", True, "-"), ("actuator", False, "--"))
+WIRINGS = (("as wired", "-"), ("actuator", "--"))  # the responses of curves() in this order
 
 
-def _wirings(lm, omega):
-    """(label, line style, L(j omega)) of channel v for each wiring; wirings whose loop gains are the same
-    (the auxiliary system not fed by the measured torque: it cannot see a torque injected at the plant)
-    are one curve, named together."""
-    responses = {name: freqresp(channel_loop_gain(lm, 0, aux_path=aux_path), omega)
-                 for name, aux_path, _ in WIRINGS}
-    styles = {name: style for name, _, style in WIRINGS}
-    groups = drawing.coinciding({name: np.stack([r.real, r.imag]) for name, r in responses.items()}, resolution=1e-9)
+def _wirings(responses):
+    """(label, line style, L(j omega)) of channel v for each wiring (``responses`` in the order of WIRINGS);
+    wirings whose loop gains are the same (the auxiliary system not fed by the measured torque: it cannot
+    see a torque injected at the plant) are one curve, named together."""
+    by_name = dict(zip((name for name, _ in WIRINGS), responses))
+    styles = dict(WIRINGS)
+    groups = drawing.coinciding({name: np.stack([r.real, r.imag]) for name, r in by_name.items()}, resolution=1e-9)
     return [(" = ".join(names) + (", the same loop" if len(names) > 1 else ""), styles[names[0]],
-             responses[names[0]]) for names, _ in groups]
-
-
-def draw_figures(d, lm, out):
-    """Write every figure of the analysis ``d`` of the loop model ``lm`` into ``out``; returns name -> file name."""
-    figures = {"bode": _bode(d, lm), "sensitivity": _sensitivity(d, lm), "nyquist": _nyquist(d, lm),
-               "pzmap": _pzmap(d, lm), "steps": _steps(d), "step_size": _step_size(d), "gain_sweeps": _gain_sweeps(d)}
-    return {name: drawing.save(fig, out / f"{name}.png").name for name, fig in figures.items()}
+             by_name[names[0]]) for names, _ in groups]
 
 
 def crossover_branch(omega, response):
@@ -47,19 +39,17 @@ def crossover_branch(omega, response):
     return gain, phase - 360.0 * np.ceil(at / 360.0)
 
 
-def _bode(d, lm):
-    omega = frequency_grid(0)
+def bode(d, curves, path):
+    omega = curves["omega"]
     fig, ((ax_m,), (ax_p,)) = drawing.figure(2, 1, size=(10.0, 7.0), sharex=True)
-    for name, style, response in _wirings(lm, omega):
+    for name, style, response in _wirings(curves["wirings"]):
         gain, phase = crossover_branch(omega, response)
         ax_m.plot(omega, gain, style, color="tab:blue", lw=1.5, label=f"L v, velocity loop ({name})")
         ax_p.plot(omega, phase, style, color="tab:blue", lw=1.5)
     whole = "whole_loop" in d
     for ch, rows in d["nonlinear"]["frequency"].items():
         colour, marker = ("tab:red", "x") if ch == "v" else ("tab:purple", "+")
-        j = CHANNELS.index(ch)
-        loop = full_loop_gain(lm, j, aux_path=True) if whole else channel_loop_gain(lm, j)
-        gain, phase = crossover_branch(omega, freqresp(loop, omega))
+        gain, phase = crossover_branch(omega, curves["channels"][ch])
         label = f"L {ch}, {'whole loop' if whole else 'velocity loop'} (as wired)"
         ax_m.plot(omega, gain, ":", color=colour, lw=1.8, label=label)
         ax_p.plot(omega, phase, ":", color=colour, lw=1.8)
@@ -78,13 +68,13 @@ def _bode(d, lm):
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
     drawing.legend_below(fig, (ax_m, ax_p), ncol=2)
-    return fig
+    return drawing.save(fig, path)
 
 
-def _sensitivity(d, lm):
-    omega = frequency_grid(0)
+def sensitivity(d, curves, path):
+    omega = curves["omega"]
     fig, ((ax,),) = drawing.figure(size=(10.0, 4.2))
-    for name, style, L in _wirings(lm, omega):
+    for name, style, L in _wirings(curves["wirings"]):
         S = 1.0 / (1.0 + L)
         ax.plot(omega, 20 * np.log10(np.abs(S)), style, color="tab:orange", lw=1.5, label=f"|S| v ({name})")
         ax.plot(omega, 20 * np.log10(np.abs(L * S)), style, color="tab:green", lw=1.5, label=f"|T| v ({name})")
@@ -94,12 +84,12 @@ def _sensitivity(d, lm):
            title=f"Sensitivity S = 1/(1 + L) and T = L/(1 + L), channel v ({d['scenario']})")
     ax.grid(True, which="both", alpha=0.3)
     drawing.legend_outside(ax)
-    return fig
+    return drawing.save(fig, path)
 
 
-def _nyquist(d, lm):
+def nyquist(d, curves, path):
     fig, ((ax,),) = drawing.figure(size=(9.0, 5.6))
-    for (name, style, L), colour in zip(_wirings(lm, np.logspace(0, 4, 3000)), ("tab:blue", "tab:green")):
+    for (name, style, L), colour in zip(_wirings(curves["nyquist"]), ("tab:blue", "tab:green")):
         ax.plot(L.real, L.imag, style, color=colour, lw=1.5, label=f"L v ({name}), w from 1 rad/s up")
         ax.plot(L.real, -L.imag, style, color=colour, lw=0.8, alpha=0.4, label="its mirror (negative w)")
     t = np.linspace(0, 2 * np.pi, 200)
@@ -111,7 +101,7 @@ def _nyquist(d, lm):
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
     drawing.legend_right(fig, *ax.get_legend_handles_labels())
-    return fig
+    return drawing.save(fig, path)
 
 
 def _fit_plane(ax, points, extra=(), pad=0.15):
@@ -129,10 +119,10 @@ def _fit_plane(ax, points, extra=(), pad=0.15):
                         ha="right" if x == box[1] else "left", arrowprops={"arrowstyle": "->", "color": "tab:blue"})
 
 
-def _pzmap(d, lm):
+def pzmap(d, curves, path):
     fig, ((ax_c, ax_d),) = drawing.figure(1, 2, size=(12.0, 5.0))
     p = np.array([complex(*x) for x in d["poles"]["continuous"]])
-    z = np.asarray(channel_loop_gain(lm, 0).zeros(), dtype=complex)
+    z = np.asarray(curves["zeros"], dtype=complex)
     ax_c.plot(p.real, p.imag, "x", color="black", ms=9, mew=1.6, label="closed-loop poles")
     ax_c.plot(z.real, z.imag, "o", mfc="none", color="tab:blue", ms=8, label="zeros of L (v)")
     _fit_plane(ax_c, np.concatenate([p, [0j]]), extra=z)
@@ -147,10 +137,10 @@ def _pzmap(d, lm):
     for ax in (ax_c, ax_d):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-    return fig
+    return drawing.save(fig, path)
 
 
-def _steps(d):
+def steps(d, curves, path):
     steps = d["nonlinear"]["step"]
     fig, axes = drawing.figure(1, len(steps), size=(12.0, 4.2))
     for ax, (ch, r) in zip(axes[0], steps.items()):
@@ -163,10 +153,10 @@ def _steps(d):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
     drawing.suptitle(fig, "Command q_c after a torque step at the plant input")
-    return fig
+    return drawing.save(fig, path)
 
 
-def _step_size(d):
+def step_size(d, curves, path):
     st = d["step_size"]
     sweep = st["sweep"]
     hs = np.array([r["h"] for r in sweep])
@@ -204,10 +194,10 @@ def _step_size(d):
                   label=f"the scenario's step {fmt(d['sample_time_s'])} s")
         a.grid(True, which="both", alpha=0.3)
         drawing.legend_outside(a)
-    return fig
+    return drawing.save(fig, path)
 
 
-def _gain_sweeps(d):
+def gain_sweeps(d, curves, path):
     sweeps = d["gain_sweeps"]
     rows = (("PM (deg)", "pm_deg", 1.0), ("Ms", "ms", 1.0), ("largest stable step (ms)", "h_stable", 1e3))
     floors = {key: d["floors"][key] for key in ("pm_deg", "ms")}
@@ -241,4 +231,4 @@ def _gain_sweeps(d):
     drawing.legend_right(fig, *axes[0, 0].get_legend_handles_labels(), title="factor")
     drawing.suptitle(fig, f"Gain sweeps, channel v as wired ({d['scenario']}); red dotted: the floors, grey dashed: "
                           "the scenario's gains")
-    return fig
+    return drawing.save(fig, path)

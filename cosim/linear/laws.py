@@ -9,7 +9,7 @@ merit (:data:`SUMMARY_ROWS`), one column per law, every number from the dicts of
 from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS
 
 from .loop import CHANNELS
-from .summary import fmt, fmt_pole
+from .formats import fmt, fmt_pole
 
 
 def laws_of(sc):

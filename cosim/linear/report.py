@@ -13,11 +13,13 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..config import scenario as scenarios
-from .figures import draw_figures
+from ..records.painter import Painter
+from .curves import FIGURES, draw_figures
 from .laws import laws_of, side_by_side
 from .loop import CHANNELS, loop_model
 from . import verdict
-from .summary import LOOPS, analysed, compute, fmt, fmt_pole
+from .formats import LOOPS, fmt, fmt_pole
+from .summary import analysed, compute
 
 log = logging.getLogger(__name__)
 
@@ -241,18 +243,22 @@ def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     named = scenario if isinstance(scenario, str) else sc.name
     ds, text = {}, []
-    for law in laws or laws_of(sc):
-        folder = out / law
-        folder.mkdir(parents=True, exist_ok=True)
-        d = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
-        d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
-        if progress is not None:
-            progress("figures")
-        files = {name: f"{law}/{file}" for name, file in
-                 draw_figures(d, loop_model(analysed(sc, law)[0]), folder).items()}
-        d["figures"] = files
-        ds[law] = d
-        text.append(render(d, files, level="##"))
+    # the painter's first process imports matplotlib while the first law is analysed; a law's figures are drawn
+    # while the next is
+    with Painter(preload=(FIGURES,)) as painter:
+        for law in laws or laws_of(sc):
+            folder = out / law
+            folder.mkdir(parents=True, exist_ok=True)
+            d = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
+            d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
+            if progress is not None:
+                progress("figures")
+            files = {name: f"{law}/{file}" for name, file in
+                     draw_figures(d, loop_model(analysed(sc, law)[0]), folder, painter).items()}
+            d["figures"] = files
+            ds[law] = d
+            text.append(render(d, files, level="##"))
+        painter.finish()
     head = [f"# Linear analysis: {sc.name}", "",
             "The kinematic law closed through the error dynamics and the velocity loop (integral sliding mode, "
             "observer, auxiliary system), linearised along the reference and checked against the nonlinear loop "

@@ -14,6 +14,7 @@ from wmr_ismc.controller.parameters import kinematic_gains
 
 from ..config import scenario as scenarios
 from . import kinematic_modes
+from .formats import LOOPS
 from .channel import channel_closed_loop, channel_loop_gain
 from .checks import (
     fmu_backend,
@@ -51,32 +52,15 @@ QUICK_CHECK_FREQUENCIES = (2.0, 20.0)
 STEP_FACTORS = (0.9, 0.97, 1.03, 1.1)  # of the predicted largest stable step, co-simulated
 QUICK_STEP_FACTORS = (0.9, 1.1)
 BACKENDS = ("fmu", "inprocess")
-LOOPS = ("as_wired", "actuator")  # aux_path True / False in cosim.linear.channel
 BANDWIDTH_DB = -3
 # the stages of compute(), in order, for a progress bar (report.analyze adds "figures")
 STAGES = ("poles", "loop gains and margins", "the whole loop and step responses", "step-size sweep", "gain sweeps",
           "nonlinear step checks", "nonlinear frequency checks", "nonlinear stability checks")
 
 
-def fmt(x):
-    """The one number format of the report (4 significant digits)."""
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, int):
-        return str(x)
-    if x is None or not math.isfinite(x):
-        return "inf" if x == math.inf else ("-inf" if x == -math.inf else "n/a")
-    return f"{x:.4g}"
-
-
 def _pole_pairs(poles):
     """Poles as [re, im] pairs (JSON has no complex numbers)."""
     return [[float(p.real), float(p.imag)] for p in np.sort_complex(np.asarray(poles, dtype=complex))]
-
-
-def fmt_pole(p):
-    re, im = p
-    return fmt(re) if im == 0.0 else f"{fmt(re)} {'+' if im > 0 else '-'} {fmt(abs(im))} j"
 
 
 def _rel_diff(a, b):

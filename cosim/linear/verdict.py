@@ -6,7 +6,7 @@ into linear.json too, so every number of the verdict is one of linear.json (test
 """
 
 from .loop import CHANNELS
-from .summary import fmt
+from .formats import fmt
 
 DAMPING_FLOOR = 0.1  # a slowest kinematic mode damped less than this rings for many periods: tune the gains
 MARGINS = ("pm_deg", "gm_upper", "gm_lower", "ms")
