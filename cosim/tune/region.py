@@ -7,8 +7,10 @@ converge from some of the starts; a candidate is kept only if it converges from 
 """
 
 import dataclasses
+import functools
 import logging
 import math
+import typing
 
 from wmr_ismc.controller import check
 
@@ -28,6 +30,7 @@ class Region:
     """Start poses (x0, y0, theta0)."""
 
     starts: tuple
+    tries: typing.ClassVar[int] = TRIES  # the best candidates :meth:`choose` may need, in rank order
 
     @classmethod
     def around(cls, problem, kind="lean"):
@@ -41,17 +44,20 @@ class Region:
         return cls(tuple((cx + dx, cy + dy, th) for dx in offsets for dy in offsets for th in headings))
 
     def converged(self, problem, gains, runner, mapper, starts=None):
-        """Whether the run from each start (default all) with ``gains`` (a parameter dict) converges."""
+        """Whether the run from each start (default all) with ``gains`` (a parameter dict) converges, one after
+        the other as they finish (a caller that stops asking leaves the rest unrun, with a pool's ``map``). A run
+        stops as soon as it is outside the band after :data:`SETTLED_BY` of the run: then it has not converged."""
         settled_by = SETTLED_BY * problem.scenario.stop_time
-        runs = mapper(_FromStart(problem.scenario.replace(controller=gains), runner), starts or self.starts)
-        return [s is not None and math.isfinite(s["settle_time_1cm_s"]) and s["settle_time_1cm_s"] <= settled_by
-                for s in runs]
+        runs = mapper(_FromStart(problem.scenario.replace(controller=gains), runner, settled_by),
+                      starts or self.starts)
+        return (isinstance(s, dict) and math.isfinite(s["settle_time_1cm_s"]) and s["settle_time_1cm_s"] <= settled_by
+                for s in runs)
 
     def choose(self, problem, order, own, runner, mapper, late_error_max=0.005):
         """The first acceptable candidate of ``order`` (up to :data:`TRIES`) that converges from every start
         the scenario's own gains ``own`` (k1, k2, k3, rates) converge from; else the own gains' candidate."""
         mine = search.candidate(problem, own).gains
-        kept = [s for s, ok in zip(self.starts, self.converged(problem, mine, runner, mapper)) if ok]
+        kept = [s for s, ok in zip(self.starts, self.converged(problem, mine, runner, mapper)) if ok]  # all run
         for c in [c for c in order if search.acceptable(c, late_error_max)][:TRIES]:
             if c.gains == mine or all(self.converged(problem, c.gains, runner, mapper, kept)):
                 log.info("the choice converges from all %d of the %d starts that the scenario's own gains converge "
@@ -63,12 +69,13 @@ class Region:
 
 
 class _FromStart:
-    """The metrics of a run of one scenario from a start pose, picklable (for a process pool)."""
+    """The metrics of a run of one scenario from a start pose (:data:`search.STOPPED` once it is outside the
+    settling band after ``settled_by`` seconds), picklable (for a process pool)."""
 
-    def __init__(self, sc, runner):
-        self.sc, self.runner = sc, runner
+    def __init__(self, sc, runner, settled_by):
+        self.sc, self.runner, self.settled_by = sc, runner, settled_by
 
     def __call__(self, start):
         x, y, theta = start
         return search.simulate(self.sc.replace(plant={"initial.x": x, "initial.y": y, "initial.theta": theta}),
-                               self.runner)
+                               self.runner, settle_by=functools.partial(float, self.settled_by))

@@ -27,8 +27,10 @@ The rule (docs/derivation.md, "Choosing the gains: wmr-cosim tune"):
 """
 
 import dataclasses
+import inspect
 import logging
 import math
+import types
 
 import numpy as np
 
@@ -70,6 +72,7 @@ class Candidate:
     tau_max: float = math.nan
     rates: tuple = (1.0, 1.0)  # (beta1, beta2) of the filters (14): the damped law's are tuned, the paper's are 1
     law: str = "paper"
+    stopped: bool = False  # its run was stopped when it could no longer settle before the candidates it had to beat
 
     @property
     def sigmas(self):
@@ -233,22 +236,56 @@ class _Diverged(Exception):
     pass
 
 
-def simulate(sc, runner=inprocess.run):
-    """Metrics of one run of ``sc`` by ``runner`` (an engine's ``(scenario, on_row)``), or None if it diverged."""
+class _CannotSettleInTime(Exception):
+    pass
+
+
+STOPPED = "stopped"  # what simulate returns for a run stopped because it could not settle before its deadline
+BUFFERED_ROWS = 256  # rows of a runner that passes them one by one, checked together
+
+
+def simulate(sc, runner=inprocess.run, settle_by=None):
+    """Metrics of one run of ``sc`` by ``runner`` (an engine's ``(scenario, on_row)``, or ``on_rows`` for blocks of
+    rows), or None if it diverged.
+
+    ``settle_by``: a function returning a time (s), asked at every block of rows: the run is stopped, and
+    :data:`STOPPED` returned, at the first recorded row at or after that time whose distance to the path is
+    outside the settling band (its settle time, the first row after the last one outside, is later).
+    """
+    blocks = []
+    ex, ey, path = (1 + inprocess.RECORDED.index(n) for n in ("error.x", "error.y", "path.error"))
+    first = []
+
+    def check(block):
+        error = np.hypot(block[:, ex], block[:, ey])
+        if not first:
+            first.append(error[0])
+        if not np.all(error <= DIVERGED_M + first[0]):  # NaN fails too
+            raise _Diverged
+        if settle_by is not None and np.any((block[:, 0] >= settle_by()) & (block[:, path] >= metrics.SETTLE_BAND)):
+            raise _CannotSettleInTime
+        blocks.append(block.copy())  # the kernel reuses its buffer
+
     rows = []
-    ex, ey = (inprocess.RECORDED.index(n) for n in ("error.x", "error.y"))
 
     def keep(t, values):
-        error = math.hypot(values[ex], values[ey])
-        if not error <= DIVERGED_M + (math.hypot(rows[0][1 + ex], rows[0][1 + ey]) if rows else error):
-            raise _Diverged
         rows.append((t, *values))
+        if len(rows) == BUFFERED_ROWS:
+            check(np.array(rows))
+            rows.clear()
 
     try:
-        runner(sc, on_row=keep)
+        if "on_rows" in inspect.signature(runner).parameters:
+            runner(sc, on_rows=check)
+        else:
+            runner(sc, on_row=keep)
+            if rows:
+                check(np.array(rows))
     except (_Diverged, RunError):  # RunError: the controller refused a sample as diverged (fmi2Discard)
         return None
-    data = np.rec.fromarrays(np.array(rows).T, names=("time", *inprocess.RECORDED))
+    except _CannotSettleInTime:
+        return STOPPED
+    data = np.rec.fromarrays(np.concatenate(blocks).T, names=("time", *inprocess.RECORDED))
     return metrics.summarize(data, sc.plant["limit.tau_max"])
 
 
@@ -259,14 +296,17 @@ def candidate(problem, gains):
                      complex(slowest_mode(k1, k2, k3, problem.references, rates)), rates=tuple(rates), law=problem.law)
 
 
-def evaluate(problem, gains, runner=inprocess.run):
-    """:func:`candidate` and, if its modes are stable, a run of the scenario with it."""
+def evaluate(problem, gains, runner=inprocess.run, settle_by=None):
+    """:func:`candidate` and, if its modes are stable, a run of the scenario with it (stopped as :func:`simulate`
+    says with ``settle_by``: then the candidate is marked ``stopped``)."""
     c = candidate(problem, gains)
     if c.slowest_mode.real >= 0:
         return c
-    summary = simulate(problem.scenario.replace(controller=c.gains), runner)
+    summary = simulate(problem.scenario.replace(controller=c.gains), runner, settle_by)
     if summary is None:
         return dataclasses.replace(c, late_error=math.inf)
+    if summary is STOPPED:
+        return dataclasses.replace(c, late_error=math.inf, stopped=True)
     return dataclasses.replace(c, settle_time=summary["settle_time_1cm_s"], late_error=summary["pos_err_late_max_m"],
                                tau_max=summary["tau_applied_abs_max_Nm"])
 
@@ -303,6 +343,31 @@ def _key(gains):
     return tuple(round(g, 9) for g in (k1, k2, k3, *rates))
 
 
+# The settle time a candidate's run must beat to matter (that of the last of the best candidates the choice is
+# made from), read by every run at every block of rows: this process's own, or in a worker of a pool the
+# value shared with the tuning process (share_deadline)
+_deadline = types.SimpleNamespace(value=math.inf)
+
+
+def share_deadline(value):
+    """Read and write the deadline of the candidates' runs in ``value`` (a multiprocessing.Value made by the tuning
+    process, given to each worker of its pool as it starts); None: this process's own again."""
+    global _deadline
+    _deadline = types.SimpleNamespace(value=math.inf) if value is None else value
+
+
+def deadline():
+    """The settle time a candidate's run must beat, as :func:`tune` last set it."""
+    return _deadline.value
+
+
+def _to_beat(evaluated, late_error_max, needed):
+    """The settle time of the ``needed``-th best acceptable candidate (inf while there are fewer): a candidate
+    that settles later cannot be among the ones the choice is made from."""
+    times = sorted(c.settle_time for c in evaluated if acceptable(c, late_error_max))
+    return times[needed - 1] if len(times) >= needed else math.inf
+
+
 def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inprocess.run, progress=None, mapper=map,
          region=None):
     """Choose the gains of the scenario's kinematic law for scenario ``sc``.
@@ -324,6 +389,10 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
     region : tune.region.Region, optional
         The start poses whose convergence the choice must keep (None: not checked).
 
+    A candidate's run is stopped as soon as it cannot settle before the best candidates so far, those the
+    choice is made from (the best, or the region's :attr:`~tune.region.Region.tries`): it is then kept as
+    ``stopped``, and the choice is the one that running it to the end would give.
+
     Returns
     -------
     (Candidate, list of Candidate)
@@ -334,6 +403,7 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
     grid = [own, *candidates(problem)]  # the given gains, if they pass
     evaluated, seen = [], set()
     total = len(grid) + refine_rounds * len(neighbours(candidate(problem, own)))
+    needed = 1 if region is None else region.tries
 
     def run(batch):
         todo = []
@@ -347,15 +417,19 @@ def tune(sc, margin=0.05, late_error_max=0.005, refine_rounds=2, runner=inproces
                 todo.append(gains)
         for c in mapper(_Evaluate(problem, runner), todo):
             evaluated.append(c)
+            _deadline.value = _to_beat(evaluated, late_error_max, needed)
             if progress is not None:
                 progress(len(evaluated), total)
 
-    run(grid)
-    for _ in range(refine_rounds):
-        current = best(evaluated, late_error_max)
-        run([g for g in neighbours(current)])
-        if best(evaluated, late_error_max) == current:
-            break
+    try:
+        run(grid)
+        for _ in range(refine_rounds):
+            current = best(evaluated, late_error_max)
+            run([g for g in neighbours(current)])
+            if best(evaluated, late_error_max) == current:
+                break
+    finally:
+        _deadline.value = math.inf
     order = ranked(evaluated, late_error_max)
     choice = order[0]
     if region is not None:
@@ -373,7 +447,7 @@ class _Evaluate:
         self.problem, self.runner = problem, runner
 
     def __call__(self, gains):
-        return evaluate(self.problem, gains, self.runner)
+        return evaluate(self.problem, gains, self.runner, settle_by=deadline)
 
 
 def format_value(x, digits=4, missing="-"):

@@ -2,7 +2,9 @@
 
 import contextlib
 import logging
+import math
 import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ..config import scenario as scenarios
@@ -17,12 +19,27 @@ REGIONS = ("none", *KINDS)
 
 @contextlib.contextmanager
 def _mapper(workers):
-    """``map``, or the ``imap`` of a pool of ``workers`` processes."""
+    """``map``, or the ``map`` of a pool of ``workers`` processes, which share the deadline of the candidates'
+    runs with this process (:func:`search.share_deadline`): a run stops as soon as it cannot beat the best ones,
+    whichever process found them."""
     if workers <= 1:
         yield map
         return
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        yield pool.imap
+    # the workers forked from a server that imported this command once (spawn, where there is no forkserver,
+    # imports it in each)
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["__main__", __name__])
+    else:
+        context = multiprocessing.get_context("spawn")
+    shared = context.Value("d", math.inf, lock=False)  # one double: written here, read by the workers
+    search.share_deadline(shared)
+    try:
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=search.share_deadline,
+                                 initargs=(shared,)) as pool:
+            yield pool.map
+    finally:
+        search.share_deadline(None)
 
 
 def tune_and_verify(scenario="paper-circle", out=None, margin=0.05, late_error=0.005, engine="fmpy",
