@@ -1,12 +1,17 @@
 """Running a sweep on Dask: the cluster, the cases not yet done, sweep.csv as they finish, the report.
 
+The cases go to the workers in batches (:func:`batches`, about :data:`BATCHES_PER_WORKER` a worker),
+one Dask task each, whose cases run one after the other with one pair of FMU instances
+(:func:`worker.run_batch`): the scheduling, the transfers and the FMUs' loading are paid per batch, small
+beside the cases' own time (docs/sweeps.md, "Speed").
+
 A sweep cannot hang on one case: :class:`_Watchdog` times every running case from its start
 event (:data:`worker.CASE_STARTED`); a case still running after ``case_timeout`` seconds is
-recorded as ``error`` with the reason, cancelled, and its worker process is restarted (Dask's
-nanny starts a fresh one), and the sweep goes on. A worker process that dies in the middle of a
-case (killed, out of memory) costs that case a rerun on another worker: Dask reschedules it,
-up to its ``distributed.scheduler.allowed-failures`` (3 by default, then the case is an
-``error``). The FMUs reach the workers as the result of a task, not as scattered data, so a
+recorded as ``error`` with the reason, its batch is cancelled and its worker process restarted
+(Dask's nanny starts a fresh one), the batch's other cases are submitted again, and the sweep goes
+on. A worker process that dies in the middle of a batch (killed, out of memory) costs that batch a
+rerun on another worker: Dask reschedules it, up to its ``distributed.scheduler.allowed-failures``
+(3 by default, then its cases are ``error``). The FMUs reach the workers as the result of a task, not as scattered data, so a
 lost copy is recomputed instead of failing every case that needs it. The workers' FMU copies
 are removed when the sweep ends.
 """
@@ -16,6 +21,7 @@ import csv
 import hashlib
 import json
 import logging
+import math
 import os
 import threading
 import time
@@ -29,11 +35,12 @@ from ..config import scenario as scenarios
 from .cases import cases
 from .spec import FMU_NAMES, STATUSES, Spec, is_int, load_spec
 from .table import columns, format_value, resume_rows, write_rows
-from .worker import CASE_STARTED, remove_sweep_files, run_case, task_of
+from .worker import CASE_STARTED, case_key, remove_sweep_files, run_batch, task_of
 
 log = logging.getLogger(__name__)
 
 CASE_TIMEOUT_S = 600.0  # default time-out of one case; the built-in scenarios take seconds
+BATCHES_PER_WORKER = 8  # cases are sent to the workers in about this many batches each (see batches)
 
 
 @contextlib.contextmanager
@@ -203,18 +210,19 @@ def _remove_worker_files(client, token):
 
 
 class _Watchdog:
-    """Times the running cases; cancels a case past ``timeout`` and restarts its worker.
+    """Times the running cases; past ``timeout``, cancels the batch of the case and restarts its worker.
 
     The start of a case is taken when its start event reaches the client (events arrive within
-    milliseconds), so the worker's clock does not matter. A rerun after a lost worker starts
-    its clock again.
+    milliseconds), so the worker's clock does not matter. A batch runs its cases one after the other, so
+    each batch has at most one running case, the one whose start came last. A rerun after a lost worker
+    starts its clock again.
     """
 
-    def __init__(self, client, futures, timeout, poll=0.2):
-        self.client, self.futures, self.timeout, self.poll = client, futures, timeout, poll
-        self.by_key = {future.key: future for future in futures}
-        self.running = {}  # key -> (start on the client's clock, worker address, pid)
-        self.timed_out = {}  # key -> reason
+    def __init__(self, client, timeout, poll=0.2):
+        self.client, self.timeout, self.poll = client, timeout, poll
+        self.by_key = {}  # batch key -> future
+        self.running = {}  # batch key -> (case key, start on the client's clock, worker address, pid)
+        self.timed_out = {}  # batch key -> (case key, reason)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="wmr-sweep-watchdog", daemon=True)
@@ -232,8 +240,12 @@ class _Watchdog:
         with contextlib.suppress(Exception):  # a closed client has no subscription left
             self.client.unsubscribe_topic(CASE_STARTED)
 
+    def add(self, future):
+        with self._lock:
+            self.by_key[future.key] = future
+
     def finished(self, future):
-        """Forget a case that has its row: holding its future would keep its result on the workers,
+        """Forget a batch that has its rows: holding its future would keep its result on the workers,
         and a worker restarted later would then compute it again."""
         with self._lock:
             self.by_key.pop(future.key, None)
@@ -241,22 +253,24 @@ class _Watchdog:
 
     def _started(self, event):
         _, message = event
-        if message.get("key") in self.by_key:
+        if message.get("batch") in self.by_key:
             with self._lock:
-                self.running[message["key"]] = (time.monotonic(), message["worker"], message["pid"])
+                self.running[message["batch"]] = (message["key"], time.monotonic(), message["worker"], message["pid"])
 
     def _loop(self):
         while not self._stop.wait(self.poll):
             now = time.monotonic()
             with self._lock:
-                late = [(key, worker, pid, self.by_key[key]) for key, (start, worker, pid) in self.running.items()
-                        if now - start > self.timeout and not self.by_key[key].done()]
-                for key, _, _, _ in late:
-                    del self.running[key]
-            for key, worker, pid, future in late:
-                self.timed_out[key] = (f"time-out: still running after {self.timeout:g} s on worker {worker} "
-                                       f"(pid {pid}), which was restarted")
-                log.warning("case %s: %s", key, self.timed_out[key])
+                late = [(batch, case, worker, pid, self.by_key[batch])
+                        for batch, (case, start, worker, pid) in self.running.items()
+                        if now - start > self.timeout and not self.by_key[batch].done()]
+                for batch, *_ in late:
+                    del self.running[batch]
+            for batch, case, worker, pid, future in late:
+                reason = (f"time-out: still running after {self.timeout:g} s on worker {worker} (pid {pid}), which "
+                          "was restarted")
+                self.timed_out[batch] = (case, reason)
+                log.warning("case %s: %s", case, reason)
                 self.client.cancel([future])
                 try:
                     self.client.restart_workers([worker], raise_for_error=False)
@@ -264,8 +278,16 @@ class _Watchdog:
                     log.warning("could not restart worker %s: %s", worker, error)
 
 
+def batches(todo, workers, per_worker=BATCHES_PER_WORKER):
+    """The cases in batches of consecutive cases, about ``per_worker`` per worker: few enough that scheduling,
+    transfers and the FMUs' loading are paid rarely, enough that the workers finish about together."""
+    size = max(1, math.ceil(len(todo) / (workers * per_worker)))
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
 def _execute(client, todo, spec, files, csv_path, names, total, skipped, progress, case_timeout, runtime):
-    """Submit the cases, append each row to sweep.csv as it completes; returns the rows and the wall time."""
+    """Submit the cases in batches, append each row to sweep.csv as its batch completes; returns the rows and the
+    wall time."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -276,34 +298,50 @@ def _execute(client, todo, spec, files, csv_path, names, total, skipped, progres
     # content key of scatter, a second sweep on the same cluster once hung with both workers
     # fetching that key from each other.)
     shared = client.submit(_hold, files, key=f"wmr-files-{files['sweep']}", pure=False)
-    futures = {client.submit(run_case, task_of(c, spec, runtime), shared, key=f"wmr-case-{c.index}-{c.case_id}"): c
-               for c in todo}
+    cases_of = {}
     rows, failed = [], 0
     bar = tqdm(total=total, initial=skipped, unit="case", disable=None if progress else True, smoothing=0.1)
     try:
-        with open(csv_path, "a", newline="") as f, _Watchdog(client, list(futures), case_timeout) as watchdog:
+        with open(csv_path, "a", newline="") as f, _Watchdog(client, case_timeout) as watchdog:
+
+            def submit(batch):
+                future = client.submit(run_batch, [task_of(c, spec, runtime) for c in batch], shared,
+                                       key=f"wmr-batch-{batch[0].index}-{uuid.uuid4().hex[:8]}")
+                cases_of[future] = batch
+                watchdog.add(future)
+                return future
+
             writer = csv.writer(f)
-            for future in as_completed(futures):
-                case = futures.pop(future)
+            done = as_completed([submit(batch) for batch in batches(todo, sum(client.nthreads().values()) or 1)])
+            for future in done:
+                batch = cases_of.pop(future)
                 try:
-                    row = future.result()
-                except Exception as error:  # timed out, or the worker was lost too often: not the case's result
-                    reason = watchdog.timed_out.get(future.key, f"{type(error).__name__}: {error}")
-                    row = {"index": case.index, "case_id": case.case_id, **case.values, "status": "error",
-                           "error": reason, "wall_time_s": 0.0}
+                    finished = future.result()
+                except Exception as error:  # timed out, or the worker was lost too often: not the cases' result
+                    finished = []
+                    late = watchdog.timed_out.get(future.key)
+                    for case in batch:
+                        if late is None or case_key(task_of(case, spec, runtime)) == late[0]:
+                            finished.append({"index": case.index, "case_id": case.case_id, **case.values,
+                                             "status": "error", "wall_time_s": 0.0,
+                                             "error": late[1] if late else f"{type(error).__name__}: {error}"})
+                    rest = [c for c in batch if late is not None and case_key(task_of(c, spec, runtime)) != late[0]]
+                    if rest:  # the other cases of a batch that timed out: their rows were lost with it
+                        done.add(submit(rest))
                 watchdog.finished(future)
                 future.release()
-                writer.writerow([format_value(row.get(n)) for n in names])
+                for row in finished:
+                    writer.writerow([format_value(row.get(n)) for n in names])
+                    rows.append(row)
+                    failed += row["status"] != "ok"
+                    if row["status"] in ("error", "diverged"):
+                        log.debug("case %d %s: %s", row["index"], row["status"], row["error"])
                 f.flush()  # a row on disk is a case that a rerun will skip
-                rows.append(row)
-                failed += row["status"] != "ok"
-                if row["status"] in ("error", "diverged"):
-                    log.debug("case %d %s: %s", case.index, row["status"], row["error"])
                 bar.set_postfix_str(f"not ok {failed}", refresh=False)
-                bar.update(1)
+                bar.update(len(finished))
     finally:
         bar.close()
-        for future in futures:
+        for future in cases_of:
             future.cancel()
         shared.release()
     return rows, time.perf_counter() - start

@@ -1,8 +1,9 @@
 """One case on a worker: the FMUs from the shared bytes, one co-simulation, its metrics and status.
 
-A case announces its start on the Dask event topic :data:`CASE_STARTED` (its task key, this
-process's id and the worker's address), so that the client can time it and replace the worker
-of a case that runs past its time-out. Everything a case writes to disk (the FMU copies and
+Cases run in batches, one Dask task each (:func:`run_batch`). A case announces its start on the Dask
+event topic :data:`CASE_STARTED` (its key :func:`case_key`, its batch's task key, this process's id
+and the worker's address), so that the client can time it and replace the worker of a case that runs
+past its time-out. Everything a case writes to disk (the FMU copies and
 their extraction) lives in the sweep's own folder, :func:`sweep_dir`, which
 :func:`remove_sweep_files` deletes when the sweep ends, also after a worker was killed.
 """
@@ -47,9 +48,14 @@ def _worker():
         return None
 
 
-def _announce_start(worker):
+def case_key(task):
+    """The name of a case in the start events: ``wmr-case-<index>-<case id>``."""
+    return f"wmr-case-{task['index']}-{task['case_id']}"
+
+
+def _announce_start(worker, task):
     if worker is not None:
-        worker.log_event(CASE_STARTED, {"key": worker.get_current_task(), "pid": os.getpid(),
+        worker.log_event(CASE_STARTED, {"key": case_key(task), "batch": worker.get_current_task(), "pid": os.getpid(),
                                         "worker": worker.address})
 
 
@@ -113,7 +119,7 @@ def run_case(task, files):
 
     start = time.perf_counter()
     worker = _worker()
-    _announce_start(worker)
+    _announce_start(worker, task)
     folder = sweep_dir(files.get("sweep", "shared"))
     row = {"index": task["index"], "case_id": task["case_id"], "runtime": task["runtime"], **task["values"],
            "status": "ok", "error": ""}
@@ -163,6 +169,21 @@ def run_case(task, files):
         row.update(status="error", error=f"{type(error).__name__}: {error}")
     row["wall_time_s"] = time.perf_counter() - start
     return row
+
+
+def run_batch(tasks, files):
+    """:func:`run_case` of each task, one after the other; their rows in order.
+
+    The cases of a batch reuse one pair of FMU instances (reset between cases, :mod:`cosim.engine.instances`),
+    which are freed, and their extracted files removed, when the batch ends: a batch is one Dask task, so
+    the scheduling, the transfer of the rows and the FMUs' loading are paid once per batch, not per case.
+    """
+    try:
+        return [run_case(task, files) for task in tasks]
+    finally:
+        from ..engine import instances
+
+        instances.release()
 
 
 def _enforce(controller, stop_time):
