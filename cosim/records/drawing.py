@@ -177,26 +177,13 @@ def plane_legend(fig, handles, where):
     return layout.place(fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8), "below")
 
 
-def mark_ends(ax, x, y, colour, name=None, below=(False, False), hollow=False, zorder=11):
-    """A circle at the start of a path and a square at its end, labelled in the plot when ``name`` is given.
-
-    A label sits on the side of its marker toward the middle of the path (so it stays in the frame),
-    above the marker or under it (``below``: for the start, for the end), so that a robot's and the
-    reference's labels can be put on opposite sides. ``hollow`` markers (the reference's, on top)
-    let a robot's filled marker at the same place show through.
-    """
+def mark_ends(ax, x, y, colour, hollow=False, zorder=11):
+    """A circle at the start of a path and a square at its end (labelled with :func:`.layout.label_points`).
+    ``hollow`` markers (the path's, on top) let a robot's filled marker at the same place show through."""
     face, edge = ("none", colour) if hollow else (colour, "white")
     for k, marker in ((0, "o"), (-1, "s")):
         ax.plot(x[k], y[k], marker, ms=9 if hollow else 7, mfc=face, mec=edge, mew=1.5 if hollow else 1.0,
                 zorder=zorder)
-    if name:
-        middle = 0.5 * (np.min(x) + np.max(x))
-        for k, where, under in ((0, "start", below[0]), (-1, "end", below[1])):
-            inward = 1 if x[k] <= middle else -1
-            ax.annotate(f"{name} {where}", (x[k], y[k]), xytext=(7 * inward, -8 if under else 8),
-                        textcoords="offset points", fontsize=8, ha="left" if inward > 0 else "right",
-                        va="top" if under else "bottom", color=colour, zorder=zorder,
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
 
 
 def end_marker_handles(colour="dimgray"):

@@ -21,8 +21,15 @@ from matplotlib.font_manager import FontProperties
 
 PAD_PT = 5.0  # between a decoration and the figure's edge, and between the decorations of neighbouring axes
 SIDES = ("below", "right", "axes-right", "title")
+# where a point's label may go: offset (points) of the label's corner from the point, its alignment
+LABEL_SPOTS = ((7, 8, "left", "bottom"), (7, -8, "left", "top"), (-7, 8, "right", "bottom"),
+               (-7, -8, "right", "top"), (0, 12, "center", "bottom"), (0, -12, "center", "top"),
+               (12, 0, "left", "center"), (-12, 0, "right", "center"), (14, 22, "left", "bottom"),
+               (-14, 22, "right", "bottom"), (14, -22, "left", "top"), (-14, -22, "right", "top"))
+SAME_POINT_PT = 9.0  # labelled points closer than this on the figure get one label
 
 _PLACED = weakref.WeakKeyDictionary()  # artist -> its place of SIDES
+_LABELS = weakref.WeakKeyDictionary()  # axes -> the point labels to place when its figure is arranged
 
 
 def place(artist, side):
@@ -102,7 +109,8 @@ def _margins(ax, renderer):
 
 
 def arrange(fig):
-    """Set the margins and spacing of the figure's grid and place its suptitle and outside legends."""
+    """Set the margins and spacing of the figure's grid, place its suptitle and outside legends, then the labels
+    of points (:func:`label_points`), which need the axes' final scales."""
     renderer = fig.canvas.get_renderer()
     axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None]
     if not axes:
@@ -110,6 +118,75 @@ def arrange(fig):
     grid = axes[0].get_subplotspec().get_gridspec()
     for _ in range(2):  # the second pass with the axes' own sizes, which set how many ticks they get
         _arrange_grid(fig, grid, axes, renderer)
+    for ax in axes:
+        if ax in _LABELS:
+            _place_labels(ax, _LABELS.pop(ax), renderer)
+
+
+def label_points(ax, entries, fontsize=8):
+    """Label points of ``ax`` beside them: ``entries`` are (x, y, subject, what, colour), e.g. (0, 1, "robot",
+    "start", "tab:blue"). They are placed when the figure is arranged: no label covers another or another
+    labelled point, each stays in the frame, and points that fall together on the figure share one label
+    (one line per subject: "path start and end", then "robot end")."""
+    _LABELS.setdefault(ax, []).extend((float(x), float(y), subject, what, colour, fontsize)
+                                      for x, y, subject, what, colour in entries)
+
+
+def _place_labels(ax, entries, renderer):
+    fig = ax.figure
+    ax.apply_aspect()  # an equal-aspect axes settles its limits here: the points' pixels follow from them
+    pixels = ax.transData.transform([(x, y) for x, y, *_ in entries])
+    groups = []  # [the pixel of the first point, [its entries]]
+    for entry, pixel in zip(entries, pixels):
+        near = next((g for g in groups if np.hypot(*(g[0] - pixel)) < _points(fig, SAME_POINT_PT)), None)
+        if near is None:
+            groups.append([pixel, [entry]])
+        else:
+            near[1].append(entry)
+    taken = []
+    frame = ax.bbox
+    for pixel, members in groups:
+        lines = {}  # subject -> (whats, colour, fontsize), in order
+        for _, _, subject, what, colour, size in members:
+            lines.setdefault(subject, ([], colour, size))[0].append(what)
+        texts = [(f"{subject} {' and '.join(whats)}", colour, size) for subject, (whats, colour, size) in lines.items()]
+        sizes = [_text_size(renderer, text, size) for text, _, size in texts]
+        width, height = max(w for w, _ in sizes) + 4, sum(h for _, h in sizes) + 2 * len(sizes)
+        others = [p for p, _ in groups if p is not pixel]
+        best, best_cost = None, None
+        for dx, dy, ha, va in LABEL_SPOTS:
+            box = _label_box(fig, pixel, dx, dy, ha, va, width, height)
+            cost = (sum(_overlap(box, t) for t in taken) + 10 * sum(_inside(p, box) for p in others)
+                    + 10 * (width * height - _overlap(box, frame.extents)))
+            if best_cost is None or cost < best_cost:
+                best, best_cost = (dx, dy, ha, va, box), cost
+            if cost == 0:
+                break
+        dx, dy, ha, va, box = best
+        taken.append(box)
+        x, y = ax.transData.inverted().transform(pixel)
+        line_pt = [h * 72.0 / fig.dpi + 2 for _, h in sizes]
+        from_point = np.cumsum([0.0] + line_pt[:-1])  # each line's distance from the block's side nearest the point
+        for (text, colour, size), gap, h in zip(texts, from_point, line_pt):
+            shift = {"bottom": gap, "top": -gap, "center": sum(line_pt) / 2 - gap - h / 2}[va]
+            ax.annotate(text, (x, y), xytext=(dx, dy + shift), textcoords="offset points", fontsize=size,
+                        ha=ha, va=va, color=colour, zorder=13,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+
+
+def _label_box(fig, pixel, dx, dy, ha, va, width, height):
+    """(x0, y0, x1, y1) in pixels of a label block of ``width`` x ``height`` offset by (dx, dy) points."""
+    x = pixel[0] + _points(fig, dx) - {"left": 0.0, "center": width / 2, "right": width}[ha]
+    y = pixel[1] + _points(fig, dy) - {"bottom": 0.0, "center": height / 2, "top": height}[va]
+    return x, y, x + width, y + height
+
+
+def _overlap(a, b):
+    return max(0.0, min(a[2], b[2]) - max(a[0], b[0])) * max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+
+
+def _inside(point, box, slack=4.0):
+    return box[0] - slack <= point[0] <= box[2] + slack and box[1] - slack <= point[1] <= box[3] + slack
 
 
 def _arrange_grid(fig, grid, axes, renderer):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drawing
+from . import drawing, layout
 from .drawing import LIMIT, REFERENCE
 from .metrics import SETTLE_BAND, path_error, settle_time
 
@@ -23,32 +23,35 @@ WHEELS = (("right", "tab:blue"), ("left", "tab:orange"))
 def trajectory(runs, path, title="Trajectory in the plane"):
     """Fig. 5: the reference and each run's path in the x-y plane, at equal scale in a frame fitted to them.
 
-    Runs whose paths coincide at the figure's resolution are one line, named together in the legend.
+    Runs whose paths coincide at the figure's resolution are one line, named together in the legend. The
+    path's start and end are marked and labelled on the path, the robot's (of a single run) on its line; where
+    the law tracked a planned join or a start-up lead, the reference it tracked (from the robot's start to the
+    path) is drawn beside the path.
     """
     first = next(iter(runs.values()))
     reference = (first["reference.x"], first["reference.y"])
-    # where the law tracked a planned join or a start-up lead, the path it joins is drawn too
-    joined = "path.x" in first.dtype.names and not (np.array_equal(first["path.x"], reference[0])
-                                                     and np.array_equal(first["path.y"], reference[1]))
-    path_line = (first["path.x"], first["path.y"]) if joined else None
-    fig, ax, legend = drawing.plane_axes([reference] + ([path_line] if joined else [])
+    the_path = (first["path.x"], first["path.y"]) if "path.x" in first.dtype.names else reference
+    joined = not (np.array_equal(the_path[0], reference[0]) and np.array_equal(the_path[1], reference[1]))
+    fig, ax, legend = drawing.plane_axes([reference] + ([the_path] if joined else [])
                                          + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
     colours = dict(zip(runs, drawing.COLOURS))
     groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
-    # the robot's labels on the side of the reference's away from them (only one robot's are named)
-    below = tuple(bool(first["pose.y"][k] < reference[1][k]) for k in (0, -1))
-    for (labels, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
-        data = runs[labels[0]]
-        colour = colours[labels[0]]
-        ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
-        drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour, name="robot" if len(groups) == 1 else None,
-                          below=below)
+    labels = [(the_path[0][0], the_path[1][0], "path", "start", REFERENCE["color"]),
+              (the_path[0][-1], the_path[1][-1], "path", "end", REFERENCE["color"])]
+    for (names, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
+        data = runs[names[0]]
+        colour = colours[names[0]]
+        ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(names, difference, "m"))
+        drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour)
+        if len(groups) == 1:  # one robot: its ends are named
+            labels += [(data["pose.x"][k], data["pose.y"][k], "robot", what, colour) for k, what in ((0, "start"),
+                                                                                                       (-1, "end"))]
     if joined:
-        ax.plot(*path_line, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
+        ax.plot(*the_path, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
     ax.plot(*reference, label="reference the law tracks (the join, then the path)" if joined else "reference",
             **REFERENCE)
-    drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", below=tuple(not b for b in below),
-                      hollow=True, zorder=12)
+    drawing.mark_ends(ax, *the_path, REFERENCE["color"], hollow=True, zorder=12)
+    layout.label_points(ax, labels)
     handles, _ = ax.get_legend_handles_labels()
     drawing.plane_legend(fig, handles + drawing.end_marker_handles(), legend)
     return drawing.save(fig, path)
@@ -85,17 +88,26 @@ def signed_and_log(data, path, title, rows):
 
 
 def pose_errors(data, path):
-    """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
+    """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel.
+
+    The errors x_e, y_e, theta_e are the law's, to the reference it tracks: the path, or first a planned join
+    or a start-up lead onto it. Then the labels say so and the distance to the path is drawn beside them.
+    """
     t = data["time"]
     position = path_error(data)
     tracked = np.hypot(data["error.x"], data["error.y"])
+    joined = not np.allclose(tracked, position, rtol=0.0, atol=1e-9)  # a planned join or a start-up lead
+    to = "the reference the law tracks (a planned join or lead, then the path)" if joined else "the path"
     fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
     (signed_m, log_m), (signed_rad, log_rad) = axes
-    signed_m.plot(t, data["error.x"], color="tab:blue", lw=1.2, label="x_e (along the path)")
+    if joined:
+        signed_m.plot(t, position, color="tab:blue", lw=1.4, label="distance to the path")
+    signed_m.plot(t, data["error.x"], color="tab:purple" if joined else "tab:blue", lw=1.2,
+                  label=f"x_e, to {to}" if joined else "x_e (along the path)")
     signed_m.plot(t, data["error.y"], color="tab:orange", lw=1.2, label="y_e (across)")
     signed_m.set_ylabel("position error (m)")
     drawing.log_magnitude(log_m, t, position, "distance to the path", color="tab:blue", lw=1.2)
-    if not np.allclose(tracked, position, rtol=0.0, atol=1e-9):  # a planned join or a start-up lead
+    if joined:
         drawing.log_magnitude(log_m, t, tracked, "|e| = hypot(x_e, y_e), to the reference the law tracks",
                               color="tab:purple", lw=1.0, ls="--")
     log_m.axhline(SETTLE_BAND, **{**LIMIT, "label": f"settling band {100 * SETTLE_BAND:g} cm"})
@@ -104,7 +116,8 @@ def pose_errors(data, path):
         log_m.axvline(settled, color="gray", lw=1.0, ls="--", label=f"within the band from t = {drawing.fmt(settled)} s")
     drawing.log_limits(log_m, [position])
     log_m.set_ylabel("|e| (m), log scale")
-    signed_rad.plot(t, data["error.theta"], color="tab:green", lw=1.2, label="theta_e")
+    signed_rad.plot(t, data["error.theta"], color="tab:green", lw=1.2,
+                    label=f"theta_e, to {to}" if joined else "theta_e")
     signed_rad.set_ylabel("heading error (rad)")
     heading = drawing.log_magnitude(log_rad, t, data["error.theta"], "|theta_e|", color="tab:green", lw=1.2)
     drawing.log_limits(log_rad, [heading])
