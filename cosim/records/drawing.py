@@ -31,6 +31,7 @@ LIMIT = {"color": "tab:red", "linestyle": ":", "linewidth": 1.2, "zorder": 9}
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
            "tab:gray")
 RESOLUTION = 0.002  # curves closer than this fraction of the plotted range are one line on the figure
+FAR = 5.0  # a limit line farther out than this many times the values' scale is named off scale, not drawn
 DPI = 100
 
 
@@ -174,7 +175,7 @@ def plane_legend(fig, handles, where):
     """The legend of a figure of :func:`plane_axes`: right of a wide path, below the others."""
     if where == "right":
         return legend_right(fig, handles, [h.get_label() for h in handles])
-    return layout.place(fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8), "below")
+    return layout.place(fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8), "below", columns=3)
 
 
 def mark_ends(ax, x, y, colour, hollow=False, zorder=11):
@@ -236,11 +237,13 @@ def log_limits(ax, magnitudes, decades=6):
     ax.set_ylim(bottom, top * 2)
 
 
-def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
+def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15, keep_inside=None):
     """Symmetric limits +-L that the bulk of the samples sets, not a short spike.
 
     L is ``pad`` times the ``quantile`` of |value| over every array, at least ``floor`` (e.g.
-    1.5 times a limit line, so the line is inside the frame) and never more than the peak.
+    1.5 times a limit line, so that it sits inside the frame where the values come near it) and never more
+    than the peak; but at least 1.1 ``keep_inside`` (a limit line that must be in the frame) unless that
+    lies beyond :data:`FAR` times L, where it would flatten the values.
     """
     values = np.abs(np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]))
     values = values[np.isfinite(values)]
@@ -248,6 +251,8 @@ def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
         return -1.0, 1.0
     peak = values.max()
     bound = min(max(pad * np.quantile(values, quantile), floor), pad * peak) or 1.0
+    if keep_inside is not None and bound < 1.1 * keep_inside <= FAR * bound:
+        bound = 1.1 * keep_inside
     return -bound, bound
 
 
@@ -305,7 +310,7 @@ def legend_below(fig, axes, ncol=3):
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
     return layout.place(fig.legend(entries.values(), entries.keys(), loc="lower center", ncol=ncol, fontsize=8),
-                        "below")
+                        "below", columns=ncol)
 
 
 def shade(ax, t, mask, label, colour="tab:red", alpha=0.12):

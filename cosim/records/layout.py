@@ -29,15 +29,19 @@ LABEL_SPOTS = ((7, 8, "left", "bottom"), (7, -8, "left", "top"), (-7, 8, "right"
 SAME_POINT_PT = 9.0  # labelled points closer than this on the figure get one label
 
 _PLACED = weakref.WeakKeyDictionary()  # artist -> its place of SIDES
+_COLUMNS = weakref.WeakKeyDictionary()  # legend below -> its columns
 _LABELS = weakref.WeakKeyDictionary()  # axes -> the point labels to place when its figure is arranged
 
 
-def place(artist, side):
-    """Mark an artist as outside the axes: a figure legend ``below`` or ``right`` of the figure's grid, an
-    axes legend at ``axes-right`` (anchored at its axes' right edge), the figure's ``title`` (its suptitle)."""
+def place(artist, side, columns=1):
+    """Mark an artist as outside the axes: a figure legend ``below`` (in ``columns``, fewer where they do not fit
+    the figure's width) or ``right`` of the figure's grid, an axes legend at ``axes-right`` (anchored at its
+    axes' right edge), the figure's ``title`` (its suptitle)."""
     if side not in SIDES:
         raise ValueError(f"unknown side {side!r}; choose one of {', '.join(SIDES)}")
     _PLACED[artist] = side
+    if side == "below":
+        _COLUMNS[artist] = columns
     return artist
 
 
@@ -55,14 +59,15 @@ def _text_size(renderer, text, size):
 
 
 def _tick_labels(axis):
-    """The tick labels an axis will draw at its current limits: strings of its locators and formatters."""
+    """The tick labels an axis will draw at its current limits: (location, string) of its locators and
+    formatters, and the offset text."""
     low, high = sorted(axis.get_view_interval())
     slack = 1e-9 * max(abs(low), abs(high), 1e-300)
     labels = []
     for locations, formatter in ((axis.get_majorticklocs(), axis.get_major_formatter()),
                                  (axis.get_minorticklocs(), axis.get_minor_formatter())):
         inside = [x for x in locations if low - slack <= x <= high + slack]
-        labels += [s for s in formatter.format_ticks(inside) if s]
+        labels += [(x, s) for x, s in zip(inside, formatter.format_ticks(inside)) if s]
     return labels, axis.get_major_formatter().get_offset()
 
 
@@ -81,7 +86,7 @@ def _margins(ax, renderer):
         size = params.get("labelsize", rcParams[f"{name}tick.labelsize"])
         shown = params.get("labelleft" if name == "y" else "labelbottom", True)
         labels, offset = _tick_labels(axis) if shown else ([], "")
-        measured = [_text_size(renderer, s, size) for s in labels]
+        measured = [_text_size(renderer, s, size) for _, s in labels]
         # the tick marks stick out of the frame even where their labels are off (the inner axes of a shared x)
         ticks = (max(w if name == "y" else h for w, h in measured) + _tick_space(fig, axis, name)) if measured \
             else _points(fig, rcParams[f"{name}tick.major.size"])
@@ -96,6 +101,11 @@ def _margins(ax, renderer):
             offset_height = _text_size(renderer, offset, size)[1] if offset else 0.0
             axis.set_label_coords(0.5, -(ticks + offset_height + label_pad) / ax.bbox.height)
             bottom = ticks + offset_height + (label.height + label_pad if label is not None else 0.0)
+            # the labels of the ticks at the frame's sides stick out by half their width
+            y = ax.get_ylim()[1]
+            centres = ax.transData.transform([(x, y) for x, _ in labels])[:, 0] if labels else []
+            left = max([left] + [ax.bbox.x0 - (c - w / 2) for c, (w, _) in zip(centres, measured)])
+            right = max([right] + [c + w / 2 - ax.bbox.x1 for c, (w, _) in zip(centres, measured)])
     top = offset_top
     if ax.title.get_text():
         pad = _points(fig, rcParams["axes.titlepad"])
@@ -104,7 +114,7 @@ def _margins(ax, renderer):
     legend = ax.get_legend()
     if legend is not None and _PLACED.get(legend) == "axes-right":
         anchor = legend.get_bbox_to_anchor()
-        right = legend.get_window_extent(renderer).width + max(0.0, anchor.x0 - ax.bbox.x1)
+        right = max(right, legend.get_window_extent(renderer).width + max(0.0, anchor.x0 - ax.bbox.x1))
     return left, right, top, bottom
 
 
@@ -202,6 +212,10 @@ def _arrange_grid(fig, grid, axes, renderer):
     pad = _points(fig, PAD_PT)
     width, height = fig.bbox.width, fig.bbox.height
     legends = {side: [legend for legend in fig.legends if _PLACED.get(legend) == side] for side in ("below", "right")}
+    for legend in legends["below"]:  # fewer columns where its entries are too long for the figure's width
+        while _COLUMNS[legend] > 1 and legend.get_window_extent(renderer).width > width - 2 * _points(fig, PAD_PT):
+            _COLUMNS[legend] -= 1
+            legend.set_ncols(_COLUMNS[legend])
     below = [legend.get_window_extent(renderer).height for legend in legends["below"]]
     beside = [legend.get_window_extent(renderer).width for legend in legends["right"]]
     title = next((text for text, side in _PLACED.items() if side == "title" and text.figure is fig), None)

@@ -149,7 +149,21 @@ def velocity(data, path, name, unit, controller):
     return drawing.save(fig, path)
 
 
-def _torque_limits(ax, tau_max):
+def _torque_scale(curves, tau_max):
+    """(limits of the whole run's panel, whether the torque limit is drawn): the limit is inside every panel,
+    unless it is so far beyond the commands that it would flatten them (then its legend entry says so)."""
+    limits = drawing.robust_limits(curves, floor=1.5 * tau_max if tau_max else 0.0, keep_inside=tau_max)
+    return limits, tau_max is not None and tau_max <= limits[1]
+
+
+def _torque_limits(ax, tau_max, drawn, curves):
+    if tau_max is None:
+        return
+    if not drawn:
+        peak = max(float(np.nanmax(np.abs(c))) for c in curves)
+        ax.plot([], [], **{**LIMIT, "label": f"limit +-{drawing.fmt(tau_max)} N m, off the scale (commands within "
+                                             f"{drawing.fmt(peak)} N m)"})
+        return
     for sign in (1, -1):
         ax.axhline(sign * tau_max, **{**LIMIT, "label": f"limit +-{drawing.fmt(tau_max)} N m" if sign > 0 else None})
 
@@ -181,6 +195,8 @@ def torques(data, path, tau_max):
     """
     t = data["time"]
     saturated = data["saturated"] > 0.5
+    commanded = [data["tau.right"], data["tau.left"]]
+    limits, drawn = _torque_scale(commanded, tau_max)
     fig, axes, window = _startup_axes(1, t, saturated, size=(11.5, 4.4))
     for ax in axes[0]:
         drawing.shade(ax, t, saturated, "command beyond the limit")
@@ -188,12 +204,10 @@ def torques(data, path, tau_max):
             ax.plot(t, data[f"tau_applied.{wheel}"], color=colour, lw=4, alpha=0.3,
                     label=f"{wheel}, applied (broad line; = commanded within the limit)")
             ax.plot(t, data[f"tau.{wheel}"], color=colour, lw=1.0, label=f"{wheel}, commanded")
-        if tau_max is not None:
-            _torque_limits(ax, tau_max)
+        _torque_limits(ax, tau_max, drawn, commanded)
         ax.set(xlabel="time (s)", ylabel="torque (N m)")
         ax.grid(True, alpha=0.3)
     whole = axes[0, 0]
-    limits = drawing.robust_limits([data["tau.right"], data["tau.left"]], floor=1.5 * tau_max if tau_max else 0.0)
     for wheel, colour in WHEELS:
         drawing.mark_off_scale(whole, t, data[f"tau.{wheel}"], f"{wheel}, commanded", colour, "N m", limits)
     whole.set_ylim(*limits)
@@ -272,14 +286,17 @@ def overlay(runs, path, spec, tau_max):
                   {label: data[column] - data[reference[0]] for label, data in runs.items()})
     fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
     groups = drawing.coinciding(curves)
+    torque = column.startswith("tau.") and tau_max is not None
+    if torque:
+        limits, drawn = _torque_scale(list(curves.values()), tau_max)
     for ax in axes[0]:
         for (labels, difference), width in zip(groups, drawing.widths(groups)):
             ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
                     label=drawing.group_label(labels, difference, unit))
         if reference is not None:
             ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
-        if column.startswith("tau.") and tau_max is not None:
-            _torque_limits(ax, tau_max)
+        if torque:
+            _torque_limits(ax, tau_max, drawn, list(curves.values()))
         ax.set_ylabel(f"{quantity} ({unit})")
     if logged is not None:
         log_groups = drawing.coinciding(logged[1])
@@ -288,8 +305,7 @@ def overlay(runs, path, spec, tau_max):
                           for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
             drawing.log_limits(ax, magnitudes)
             ax.set_ylabel(logged[0])
-    if column.startswith("tau.") and tau_max is not None:
-        limits = drawing.robust_limits(curves.values(), floor=1.5 * tau_max)
+    if torque:
         for label, values in curves.items():
             drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
         axes[0, 0].set_ylim(*limits)

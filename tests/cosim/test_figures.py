@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from wmr_ismc.cosim.engine.inprocess import RECORDED
-from wmr_ismc.cosim.records import drawing, plots, run_figures
+from wmr_ismc.cosim.records import drawing, layout, plots, run_figures
 
 TAU_MAX = 0.7
 
@@ -73,8 +73,9 @@ def test_the_path_fills_a_frame_of_its_own_shape_at_equal_scale(figures, tmp_pat
     # the reference is on top of the robot's line and has a legend entry; start and end are labelled
     lines = {line.get_label(): line for line in ax.lines}
     assert lines["reference"].get_zorder() > lines["robot"].get_zorder()
+    layout.arrange(fig)  # what saving does: the labels of the ends are placed then
     labels = {text.get_text() for text in ax.texts}
-    assert {"robot start", "robot end", "reference start", "reference end"} <= labels
+    assert {"robot start", "robot end", "path start", "path end"} <= labels
 
 
 def test_torques_have_the_limits_in_the_legend_and_a_spike_off_the_scale(figures, tmp_path):
