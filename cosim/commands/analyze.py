@@ -57,7 +57,7 @@ def _main(args):
             v = d["verdict"]
             print(f"{sc.name}, {law} law: {'stable' if v['stable'] else 'UNSTABLE'} at h = {v['h']:.4g} s (largest "
                   f"stable step {v['h_stable']:.4g} s small signal, {d['step_size']['h_bound_torque_limit']:.4g} s "
-                  f"under the torque limit); PM v {v['margins']['v']['pm_deg']:.3g} deg, w "
+                  f"under the torque limit); PM (discrete, as wired) v {v['margins']['v']['pm_deg']:.3g} deg, w "
                   f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors")
         print(f"{sc.name}: report in {out / 'report.md'}")
     return 0

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib import colormaps
 
 from ..records import drawing
-from ..records.drawing import LIMIT
+from ..records.drawing import GUIDE, LIMIT
 from .formats import LOOPS, fmt
 
 WIRINGS = (("as wired", "-"), ("actuator", "--"))  # the responses of curves() in this order
@@ -39,13 +39,21 @@ def crossover_branch(omega, response):
     return gain, phase - 360.0 * np.ceil(at / 360.0)
 
 
+MAGNITUDE_DB = (-40.0, 80.0)  # the frame of |L|: its crossover region; a loop gain beyond is marked at the edge
+
+
 def bode(d, curves, path):
+    """|L| in a frame around the crossover (the part of a curve beyond it marked at the edge with its extreme) and
+    the phase; the 0 dB and -180 deg lines in the style of guides, not of a curve."""
     omega = curves["omega"]
     fig, ((ax_m,), (ax_p,)) = drawing.figure(2, 1, size=(10.0, 7.0), sharex=True)
+    drawn = []  # (label, colour, gain in dB): the magnitude beyond the frame is marked at its edge
     for name, style, response in _wirings(curves["wirings"]):
         gain, phase = crossover_branch(omega, response)
-        ax_m.plot(omega, gain, style, color="tab:blue", lw=1.5, label=f"L v, velocity loop ({name})")
+        label = f"L v, velocity loop ({name})"
+        ax_m.plot(omega, gain, style, color="tab:blue", lw=1.5, label=label)
         ax_p.plot(omega, phase, style, color="tab:blue", lw=1.5)
+        drawn.append((label, "tab:blue", gain))
     whole = "whole_loop" in d
     for ch, rows in d["nonlinear"]["frequency"].items():
         colour, marker = ("tab:red", "x") if ch == "v" else ("tab:purple", "+")
@@ -53,6 +61,7 @@ def bode(d, curves, path):
         label = f"L {ch}, {'whole loop' if whole else 'velocity loop'} (as wired)"
         ax_m.plot(omega, gain, ":", color=colour, lw=1.8, label=label)
         ax_p.plot(omega, phase, ":", color=colour, lw=1.8)
+        drawn.append((label, colour, gain))
         w = np.array([r["omega"] for r in rows])
         measured = np.array([r["phase_deg_measured"] for r in rows])
         on_branch = np.interp(np.log(w), np.log(omega), phase)
@@ -60,9 +69,15 @@ def bode(d, curves, path):
         ax_m.plot(w, [r["gain_db_measured"] for r in rows], marker, color="black", ms=9, mew=1.6,
                   label=f"L {ch} measured through the {d['backend'].replace('_backend', '')} backend")
         ax_p.plot(w, measured, marker, color="black", ms=9, mew=1.6)
-    ax_m.axhline(0.0, color="gray", lw=0.8)
-    ax_p.axhline(-180.0, **{**LIMIT, "label": "-180 deg: the phase margin is the distance to it at the crossover"})
-    ax_m.set(ylim=(-40, 80), ylabel="|L| (dB)", title=f"Loop gain L at the plant input ({d['scenario']})")
+    gains = np.array([gain for _, _, gain in drawn])
+    low, high = MAGNITUDE_DB
+    drawing.mark_off_scale(ax_m, omega, gains.max(axis=0), "|L|", "black", "dB", (-np.inf, high), x_name="w",
+                           x_unit="rad/s")
+    drawing.mark_off_scale(ax_m, omega, gains.min(axis=0), "|L|", "black", "dB", (low, np.inf), x_name="w",
+                           x_unit="rad/s")
+    ax_m.axhline(0.0, **{**GUIDE, "label": "0 dB: the gain crossover"})
+    ax_p.axhline(-180.0, **{**GUIDE, "label": "-180 deg: the phase margin is the distance to it at the crossover"})
+    ax_m.set(ylim=MAGNITUDE_DB, ylabel="|L| (dB)", title=f"Loop gain L at the plant input ({d['scenario']})")
     ax_p.set(ylabel="phase of L (deg)", xlabel="frequency (rad/s)")
     for ax in (ax_m, ax_p):
         ax.set_xscale("log")
@@ -180,8 +195,8 @@ def step_size(d, curves, path):
     a3.axhline(d["floors"]["ms"], **{**LIMIT, "label": f"floor {fmt(d['floors']['ms'])}"})
     drawing.log_axis(a3.yaxis)
     a1.set_ylabel("max |z|")
-    a2.set_ylabel("phase margin (deg)")
-    a3.set(ylabel="Ms, log scale", xlabel="sample time h (s)")
+    a2.set_ylabel("phase margin, discrete (deg)")
+    a3.set(ylabel="Ms, discrete, log scale", xlabel="sample time h (s)")
     drawing.suptitle(fig, f"Stability and margins against the step ({d['scenario']}); margins drawn where the loop "
                           "is stable")
     for a in (a1, a2, a3):
@@ -199,7 +214,8 @@ def step_size(d, curves, path):
 
 def gain_sweeps(d, curves, path):
     sweeps = d["gain_sweeps"]
-    rows = (("PM (deg)", "pm_deg", 1.0), ("Ms", "ms", 1.0), ("largest stable step (ms)", "h_stable", 1e3))
+    rows = (("PM, continuous (deg)", "pm_deg", 1.0), ("Ms, continuous", "ms", 1.0),
+            ("largest stable step (ms)", "h_stable", 1e3))
     floors = {key: d["floors"][key] for key in ("pm_deg", "ms")}
     fig, axes = drawing.figure(1 + len(rows), len(sweeps), size=(3.4 * len(sweeps) + 1.0, 11.0))
     factors = sorted({r["factor"] for rs in sweeps.values() for r in rs})

@@ -21,10 +21,11 @@ def laws_of(sc):
     return [own] + [law for law in KINEMATIC_LAWS if law != own and set(LAW_GAINS[law]) & sc.given]
 
 
-def _worst(d, key, pick):
-    """The worst of a figure over the two channels of the whole loop as wired (the velocity loop without one)."""
+def _worst(d, key, pick, discrete):
+    """The worst of a figure over the two channels of the whole loop as wired (the velocity loop without one),
+    of the discrete loop at the scenario's step or of the continuous one."""
     loops = d["whole_loop"]["loops"]["as_wired"] if "whole_loop" in d else d["loops"]["as_wired"]
-    return pick(loops[ch][key] for ch in CHANNELS)
+    return pick(loops[f"{ch}_discrete" if discrete else ch][key] for ch in CHANNELS)
 
 
 def _slowest(poles):
@@ -60,10 +61,11 @@ SUMMARY_ROWS = (
      lambda d: fmt(d["kinematic_modes"]["decay_bound"])),
     ("slowest pole of the whole loop (1/s)",
      lambda d: _slowest(d["whole_loop"]["poles"]) if "whole_loop" in d else "n/a"),
-    ("PM, worst channel, as wired (deg)", lambda d: fmt(_worst(d, "pm_deg", min))),
-    ("lower GM, worst channel", lambda d: fmt(_worst(d, "gm_lower", max))),
-    ("Ms, worst channel", lambda d: fmt(_worst(d, "ms", max))),
-    ("bandwidth, smallest (rad/s)", lambda d: fmt(_worst(d, "bandwidth", min))),
+    ("PM, worst channel, as wired, discrete at the step (deg)", lambda d: fmt(_worst(d, "pm_deg", min, True))),
+    ("PM, worst channel, as wired, continuous (deg)", lambda d: fmt(_worst(d, "pm_deg", min, False))),
+    ("lower GM, worst channel, discrete", lambda d: fmt(_worst(d, "gm_lower", max, True))),
+    ("Ms, worst channel, discrete", lambda d: fmt(_worst(d, "ms", max, True))),
+    ("bandwidth, smallest, discrete (rad/s)", lambda d: fmt(_worst(d, "bandwidth", min, True))),
     ("largest stable step, small signal (s)",
      lambda d: fmt(d["whole_loop"]["h_stable"] if "whole_loop" in d else d["step_size"]["h_stable"])),
     ("the step limit through the backend", _step_limit),

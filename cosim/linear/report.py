@@ -30,6 +30,12 @@ def _table(header, rows):
     return "\n".join(lines)
 
 
+def _cut(cut):
+    """A cut of the loop gain tables, saying whether its loop is the continuous or the discrete one."""
+    loop, discrete = cut.removesuffix("_discrete"), cut.endswith("_discrete")
+    return f"{loop.replace('_', ' ')}, {'discrete' if discrete else 'continuous'}"
+
+
 def render(d, files, level="#"):
     """report.md text of one law from the dict of :func:`compute` (numbers only through :func:`fmt`);
     ``level`` is the Markdown heading of its title, its sections one level below."""
@@ -76,9 +82,9 @@ def render(d, files, level="#"):
     for name in LOOPS:
         for cut in ("v", "w", "v_discrete", "w_discrete", "right_wheel", "left_wheel"):
             m = d["loops"][name][cut]
-            rows.append([name, cut] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower", "pm_deg",
-                                                            "w_gc", "ms", "disk_margin", "disk_gm", "disk_pm_deg",
-                                                            "bandwidth")])
+            rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower",
+                                                                  "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
+                                                                  "disk_pm_deg", "bandwidth")])
     out.append(_table(hdr, rows))
     out += ["", f"Bandwidth is where |T| = |L/(1+L)| falls {fmt(d['bandwidth_db'])} dB below its DC gain.", "",
             "MIMO, both wheels cut (disk margin from the unstructured bound on S - I/2, because MIMO "
@@ -87,8 +93,8 @@ def render(d, files, level="#"):
     for name in LOOPS:
         for cut in ("both", "both_discrete"):
             m = d["loops"][name][cut]
-            rows.append([name, cut] + [fmt(m[k]) for k in ("ms_sigma", "w_ms", "mt_sigma", "disk_margin", "disk_gm",
-                                                            "disk_pm_deg")])
+            rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("ms_sigma", "w_ms", "mt_sigma", "disk_margin",
+                                                                  "disk_gm", "disk_pm_deg")])
     out.append(_table(["loop", "cut", "max sigma(S)", "at (rad/s)", "max sigma(T)", "disk margin", "disk GM (dB)",
                        "disk PM (deg)"], rows))
     km = d["kinematic_modes"]
@@ -118,9 +124,9 @@ def render(d, files, level="#"):
         for name in LOOPS:
             for cut in ("v", "w", "v_discrete", "w_discrete"):
                 m = wl["loops"][name][cut]
-                rows.append([name, cut] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower",
-                                                                "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
-                                                                "disk_pm_deg", "bandwidth")])
+                rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower",
+                                                                      "w_gm_lower", "pm_deg", "w_gc", "ms", "disk_margin",
+                                                                      "disk_gm", "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
     out += ["", f"![Bode of L]({files['bode']})", "", f"![S and T]({files['sensitivity']})", "",
             f"![Nyquist]({files['nyquist']})", "",
@@ -148,7 +154,8 @@ def render(d, files, level="#"):
             "which warns once about a longer step), derived for the loop with the tanh slope anywhere in "
             "[0, lambda1 k] and the saturation and its anti-windup hold (docs/derivation.md, 'The largest "
             "sample period'). The small-signal step above holds only near the operating point.", ""]
-    out.append(_table(["h (s)", "max abs z", "PM as wired", "Ms as wired", "PM actuator", "Ms actuator"],
+    out.append(_table(["h (s)", "max abs z", "PM as wired, discrete (deg)", "Ms as wired, discrete",
+                       "PM actuator, discrete (deg)", "Ms actuator, discrete"],
                       [[fmt(r["h"]), fmt(r["spectral_radius"]), fmt(r["pm_deg_as_wired"]), fmt(r["ms_as_wired"]),
                         fmt(r["pm_deg_actuator"]), fmt(r["ms_actuator"])] for r in st["sweep"]]))
     out += ["", f"![step-size sweep]({files['step_size']})", "", f"{h2} Gain sweeps (channel v, as wired)", ""]
@@ -158,8 +165,8 @@ def render(d, files, level="#"):
             rows.append([param, fmt(r["factor"]), fmt(r["value"]), ", ".join(fmt_pole(p) for p in r["poles"]),
                          fmt(r["pm_deg"]), fmt(r["gm_upper"]), fmt(r["gm_lower"]), fmt(r["ms"]), fmt(r["bandwidth"]),
                          fmt(r["h_stable"])])
-    out.append(_table(["gain", "factor", "value", "closed-loop poles", "PM (deg)", "GM up", "GM down", "Ms",
-                       "bandwidth (rad/s)", "h_stable (s)"], rows))
+    out.append(_table(["gain", "factor", "value", "closed-loop poles", "PM, continuous (deg)", "GM up, continuous",
+                       "GM down, continuous", "Ms, continuous", "bandwidth, continuous (rad/s)", "h_stable (s)"], rows))
     nl = d["nonlinear"]
     out += ["", f"![gain sweeps]({files['gain_sweeps']})", "",
             f"{h2} Linear vs nonlinear ({d['backend']})", "",

@@ -27,6 +27,8 @@ log = logging.getLogger(__name__)
 REFERENCE = {"color": "black", "linestyle": (0, (5, 3)), "linewidth": 1.6, "zorder": 10}
 # the limits a signal must stay within
 LIMIT = {"color": "tab:red", "linestyle": ":", "linewidth": 1.2, "zorder": 9}
+# lines to read a curve against (0 dB, -180 deg): grey dash-dot, under the curves, in no curve's style
+GUIDE = {"color": "dimgray", "linestyle": "-.", "linewidth": 1.0, "zorder": 1}
 # the colours of runs; black is the reference's, red the limits'
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
            "tab:gray")
@@ -257,19 +259,19 @@ def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15, keep_inside=None):
 
 
 def mark_off_scale(ax, t, values, label, colour, unit, limits, x_name="t", x_unit="s"):
-    """Clip ``values`` to ``limits``: a triangle at the edge where the farthest value leaves the frame, and
-    that value in the legend."""
+    """Clip ``values`` to ``limits``: on each side the values leave the frame, a triangle at the edge where the
+    farthest of them is, and that value in the legend. Returns whether any was."""
     lo, hi = limits
     values, t = np.asarray(values, dtype=float), np.asarray(t, dtype=float)
-    beyond = np.maximum(values - hi, lo - values)
-    if not (beyond > 0).any():
-        return False
-    k = int(np.nanargmax(beyond))
-    top = values[k] > hi
-    ax.plot(t[k], hi if top else lo, "^" if top else "v", ms=8, color=colour, clip_on=False, zorder=12,
-            label=f"{label}: off scale, {'peak' if top else 'down to'} {fmt(values[k])} {unit} at "
-                  f"{x_name} = {fmt(t[k])} {x_unit}")
-    return True
+    marked = False
+    for beyond, edge, marker, word in ((values - hi, hi, "^", "peak"), (lo - values, lo, "v", "down to")):
+        if not (beyond > 0).any():
+            continue
+        k = int(np.nanargmax(beyond))
+        ax.plot(t[k], edge, marker, ms=8, color=colour, clip_on=False, zorder=12,
+                label=f"{label}: off scale, {word} {fmt(values[k])} {unit} at {x_name} = {fmt(t[k])} {x_unit}")
+        marked = True
+    return marked
 
 
 def startup_window(t, flag, fraction=0.1):

@@ -212,10 +212,9 @@ def _arrange_grid(fig, grid, axes, renderer):
     pad = _points(fig, PAD_PT)
     width, height = fig.bbox.width, fig.bbox.height
     legends = {side: [legend for legend in fig.legends if _PLACED.get(legend) == side] for side in ("below", "right")}
-    for legend in legends["below"]:  # fewer columns where its entries are too long for the figure's width
+    for k, legend in enumerate(legends["below"]):  # fewer columns where its entries are too long for the figure
         while _COLUMNS[legend] > 1 and legend.get_window_extent(renderer).width > width - 2 * _points(fig, PAD_PT):
-            _COLUMNS[legend] -= 1
-            legend.set_ncols(_COLUMNS[legend])
+            legend = legends["below"][k] = _with_columns(fig, legend, _COLUMNS[legend] - 1)
     below = [legend.get_window_extent(renderer).height for legend in legends["below"]]
     beside = [legend.get_window_extent(renderer).width for legend in legends["right"]]
     title = next((text for text, side in _PLACED.items() if side == "title" and text.figure is fig), None)
@@ -248,6 +247,14 @@ def _arrange_grid(fig, grid, axes, renderer):
     for legend in legends["right"]:
         legend.set_bbox_to_anchor(((x1 + right[-1] + pad) / width, y1 / height), transform=fig.transFigure)
         legend.set_loc("upper left")
+
+
+def _with_columns(fig, legend, columns):
+    """The figure legend ``legend`` made again in ``columns`` (matplotlib lays a legend's columns out once)."""
+    handles, labels = legend.legend_handles, [text.get_text() for text in legend.texts]
+    size = legend.texts[0].get_fontsize() if legend.texts else None
+    legend.remove()
+    return place(fig.legend(handles, labels, loc="lower center", ncol=columns, fontsize=size), "below", columns)
 
 
 def _monotonic(x):
