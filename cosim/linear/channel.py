@@ -5,7 +5,7 @@ import math
 import control as ct
 import numpy as np
 
-from .loop import CHANNEL_INPUTS, CHANNEL_OUTPUTS, CHANNELS
+from .loop import CHANNEL_INPUTS, CHANNEL_OUTPUTS, CHANNELS, built_once
 
 
 def channel_coefficients(lm, j):
@@ -34,6 +34,7 @@ def _channel_rows(lm, j):
     return states, c, K
 
 
+@built_once
 def channel_closed_loop(lm, j, dt=0):
     """Hand-built closed loop of channel j: inputs r, rdot, dist, inj; outputs nu, e, s, q_c, q.
 
@@ -109,6 +110,7 @@ def channel_closed_loop(lm, j, dt=0):
                  states=states, name=name)
 
 
+@built_once
 def channel_loop_gain(lm, j, dt=0, aux_path=True):
     """Hand-built loop gain of channel j broken at the plant input: L = -(q -> q_c).
 

@@ -4,6 +4,9 @@ A simulation backend is a function ``backend(scenario, step, stop_time, injectio
 of numpy arrays with keys time, tau_c (n, 2), tau_applied (n, 2), nu (n, 2), sampled at the
 communication points. ``injection(t) -> (d_right, d_left)`` is added between the controller
 output and the plant input.
+
+Each check builds the loop model of its scenario started on the reference (:func:`check_scenario`) unless it
+is given as ``lm`` (an analysis builds it once for all its checks, which then share its models).
 """
 
 import logging
@@ -156,7 +159,7 @@ def has_whole_loop(lm):
 
 
 def step_check(scenario="paper-circle", channel="v", amplitude=0.02, stop_time=1.0, backend=inprocess_backend,
-               step=None):
+               step=None, lm=None):
     """Linear vs nonlinear response to a small torque step injected at the plant input.
 
     The step is ``amplitude`` (nominal acceleration units, m/s2 or rad/s2) on one channel,
@@ -172,7 +175,7 @@ def step_check(scenario="paper-circle", channel="v", amplitude=0.02, stop_time=1
         peak), and both ratios against the velocity loop alone (``*_velocity_loop``).
     """
     sc = check_scenario(scenario)
-    lm = loop_model(sc, step=step)
+    lm = lm or loop_model(sc, step=step)
     h = lm.h
     tau_d = _channel_torque(lm, channel, amplitude)
     base = backend(sc, h, stop_time, None)
@@ -215,7 +218,7 @@ def _window_gain(tau_applied, tau_c, minv, j, phasor):
 
 
 def frequency_check(scenario="paper-circle", channel="v", frequencies=(2.0, 5.0, 10.0, 20.0, 40.0), amplitude=0.05,
-                    settle=1.5, periods=3, backend=inprocess_backend, step=None):
+                    settle=1.5, periods=3, backend=inprocess_backend, step=None, lm=None):
     """Loop gain at the plant input measured with sinusoidal torque injections, against the linear model.
 
     For each frequency the injection is ``amplitude`` sin(w t) on one channel from t = 0; after
@@ -235,7 +238,7 @@ def frequency_check(scenario="paper-circle", channel="v", frequencies=(2.0, 5.0,
     for reference.
     """
     sc = check_scenario(scenario)
-    lm = loop_model(sc, step=step)
+    lm = lm or loop_model(sc, step=step)
     h = lm.h
     j = CHANNELS.index(channel)
     minv = np.linalg.inv(lm.m_nominal)
@@ -279,7 +282,7 @@ def frequency_check(scenario="paper-circle", channel="v", frequencies=(2.0, 5.0,
 
 
 def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), stop_time=3.0,
-                    backend=inprocess_backend):
+                    backend=inprocess_backend, lm=None):
     """Simulate the loop at steps h_star * factor and report the growth of the velocity error.
 
     h_star defaults to the largest stable step of the whole loop (of the velocity loop when the
@@ -290,7 +293,7 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
     the peak over the first fifth (< 1: decaying).
     """
     sc = check_scenario(scenario)
-    lm = loop_model(sc)
+    lm = lm or loop_model(sc)
     whole = has_whole_loop(lm)
     if h_star is None:
         h_star = full_largest_stable_step(lm) if whole else largest_stable_step(lm)

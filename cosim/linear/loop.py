@@ -29,6 +29,7 @@ the plant is the exact ZOH discretisation. The discrete models reproduce that.
 """
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -57,11 +58,12 @@ FLOOR_PM_DEG = 30.0
 FLOOR_MS = 2.0
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class LoopModel:
     """Everything the linear velocity loop depends on, read from a scenario.
 
-    Matrices are 2x2 in wheel coordinates (right, left) x (v, w); gains are per channel (v, w).
+    Matrices are 2x2 in wheel coordinates (right, left) x (v, w); gains are per channel (v, w). Compared and
+    hashed by identity, so that each loop model's models are built once (:func:`built_once`).
     """
 
     scenario: str
@@ -108,6 +110,14 @@ def _matrix_of(linear_map, n_in=2):
         unit[i] = 1.0
         cols.append(linear_map(*unit))
     return np.array(cols, dtype=float).T
+
+
+def built_once(builder):
+    """A model builder ``builder(lm, *args)`` (args hashable) that builds each model once: the first call for a
+    loop model and arguments builds it, every later one (the figures of merit, the checks, the figures of one
+    analysis) gets the same object, which nobody changes. A changed copy (``lm.replace(...)``: another step, a
+    gain of a sweep) is another loop model, with models of its own."""
+    return functools.lru_cache(maxsize=256)(builder)
 
 
 def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):

@@ -9,7 +9,7 @@ from scipy import optimize
 from wmr_ismc.controller.step_bound import largest_sample_period
 
 from .channel import channel_closed_loop, channel_loop_gain
-from .loop import CHANNEL_INPUTS, CHANNEL_OUTPUTS, FLOOR_MS, FLOOR_PM_DEG
+from .loop import CHANNEL_INPUTS, CHANNEL_OUTPUTS, FLOOR_MS, FLOOR_PM_DEG, built_once
 from .two_wheel import mimo_closed_loop, velocity_loop
 
 
@@ -231,6 +231,7 @@ def stable_step(loop, h_lo, h_hi, n=60, xtol=1e-12):
     return float(optimize.brentq(lambda h: loop.spectral_radius(h) - 1.0, hs[i - 1], hs[i], xtol=xtol))
 
 
+@built_once
 def largest_stable_step(lm, h_lo=1e-5, h_hi=1.0):
     """Largest sample time at which the discrete velocity loop is stable (spectral radius < 1): :func:`stable_step`."""
     return stable_step(velocity_loop(lm), h_lo, h_hi)

@@ -16,10 +16,10 @@ from ..config import scenario as scenarios
 from ..records.painter import Painter
 from .curves import FIGURES, draw_figures
 from .laws import laws_of, side_by_side
-from .loop import CHANNELS, loop_model
+from .loop import CHANNELS
 from . import verdict
 from .formats import LOOPS, fmt, fmt_pole
-from .summary import analysed, compute
+from .summary import compute
 
 log = logging.getLogger(__name__)
 
@@ -256,12 +256,11 @@ def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=
         for law in laws or laws_of(sc):
             folder = out / law
             folder.mkdir(parents=True, exist_ok=True)
-            d = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
+            d, lm = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
             d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
             if progress is not None:
                 progress("figures")
-            files = {name: f"{law}/{file}" for name, file in
-                     draw_figures(d, loop_model(analysed(sc, law)[0]), folder, painter).items()}
+            files = {name: f"{law}/{file}" for name, file in draw_figures(d, lm, folder, painter).items()}
             d["figures"] = files
             ds[law] = d
             text.append(render(d, files, level="##"))

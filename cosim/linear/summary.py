@@ -17,6 +17,7 @@ from . import kinematic_modes
 from .formats import LOOPS
 from .channel import channel_closed_loop, channel_loop_gain
 from .checks import (
+    check_scenario,
     fmu_backend,
     frequency_check,
     has_whole_loop,
@@ -140,7 +141,8 @@ def analysed(scenario, law=None):
 
 
 def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progress=None):
-    """Every figure of merit of the loop of ``scenario`` with its law (or ``law``), as a JSON-ready dict.
+    """Every figure of merit of the loop of ``scenario`` with its law (or ``law``), as a JSON-ready dict, and the
+    loop model analysed (whose models, built once, the figures reuse).
 
     A reference whose (v_d, w_d) vary is analysed, and checked through the backend, at its frozen
     point with the slowest kinematic modes (:func:`cosim.linear.loop.frozen_reference`).
@@ -226,8 +228,9 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
     # nonlinear checks with the backend
     nl = {"step": {}, "frequency": {}, "stability": None}
     stage(STAGES[5])
+    checked = loop_model(check_scenario(sc))  # the checks' scenario starts on the reference; one model for all
     for ch in CHANNELS:
-        r = step_check(sc, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend)
+        r = step_check(sc, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend, lm=checked)
         nl["step"][ch] = {k: r[k] for k in ("amplitude", "saturated", "whole_loop", "max_error_ratio", "nu_error_ratio",
                                             "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
@@ -235,10 +238,11 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
     stage(STAGES[6])
     for ch in CHANNELS:
         nl["frequency"][ch] = frequency_check(sc, channel=ch, frequencies=freqs, backend=backend,
-                                                     periods=2 if quick else 3)
+                                              periods=2 if quick else 3, lm=checked)
     h_star = d["whole_loop"]["h_stable"] if whole else h_stable
     stage(STAGES[7])
     nl["stability"] = stability_check(sc, h_star=h_star, stop_time=1.5 if quick else 3.0,
-                                             factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend)
+                                      factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend,
+                                      lm=checked)
     d["nonlinear"] = nl
-    return d
+    return d, lm

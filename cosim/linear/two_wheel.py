@@ -12,6 +12,7 @@ from .loop import (
     PLANT_INPUTS,
     PLANT_OUTPUTS,
     WHEELS,
+    built_once,
 )
 from .sampled import SampledLoop
 
@@ -97,6 +98,7 @@ def _loop(lm, **wiring):
     return SampledLoop(actuator_ss(), plant_ss(lm), controller_ss(lm), controller_decays(lm), **wiring)
 
 
+@built_once
 def velocity_loop(lm):
     """The closed velocity loop from named signals (inputs LOOP_INPUTS, outputs LOOP_OUTPUTS), wired once:
     ``.continuous``, and the discrete loop at any sample time (``.system(h)``, ``.spectral_radius(h)``)."""
@@ -104,12 +106,14 @@ def velocity_loop(lm):
                  outputs=list(LOOP_OUTPUTS), name="velocity_loop")
 
 
+@built_once
 def mimo_closed_loop(lm, dt=0):
     """Closed velocity loop from named signals: inputs LOOP_INPUTS, outputs LOOP_OUTPUTS (discrete at lm.h if dt)."""
     loop = velocity_loop(lm)
     return loop.system(lm.h) if dt else loop.continuous
 
 
+@built_once
 def mimo_loop_gain(lm, dt=0, aux_path=True, broken=WHEELS):
     """Loop gain broken at the plant input tau: L = -(tau -> tau_c) over the broken wheels.
 

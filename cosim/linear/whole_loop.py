@@ -25,7 +25,7 @@ from wmr_ismc.controller.kinematic import error_rates, filter_sigmas, kinematic_
 from wmr_ismc.controller.parameters import kinematic_gains
 from wmr_ismc.plant.dynamics import derivatives, saturate
 
-from .loop import CHANNELS, CONTROLLER_OUTPUTS, PLANT_INPUTS, WHEELS
+from .loop import CHANNELS, CONTROLLER_OUTPUTS, PLANT_INPUTS, WHEELS, built_once
 from .merit import stable_step
 from .nonlinear import loop_torque, nominal_model_of, plant_coefficients
 from .sampled import SampledLoop
@@ -114,6 +114,7 @@ def full_operating_point(lm):
     return x_ctrl, u_ctrl, x_plant
 
 
+@built_once
 def full_components(lm):
     """(actuator, plant, controller) of the whole loop, linearised at :func:`full_operating_point` (continuous)."""
     x_ctrl, u_ctrl, x_plant = full_operating_point(lm)
@@ -146,6 +147,7 @@ def _loop(lm, **wiring):
     return SampledLoop(*full_components(lm), full_controller_decays(lm), **wiring)
 
 
+@built_once
 def full_loop(lm):
     """The whole loop wired once: ``.continuous`` and the discrete loop at any step (``.system(h)``);
     inputs inj_right, inj_left, dist_right, dist_left; outputs ERROR_STATES, tau_c_*, tau_*."""
@@ -154,12 +156,14 @@ def full_loop(lm):
     return _loop(lm, inplist=inputs, outlist=outputs, inputs=inputs, outputs=outputs, name="whole_loop")
 
 
+@built_once
 def full_closed_loop(lm, dt=0):
     """The whole loop (discrete at lm.h if ``dt``): see :func:`full_loop`."""
     loop = full_loop(lm)
     return loop.system(lm.h) if dt else loop.continuous
 
 
+@built_once
 def full_loop_gain(lm, j, dt=0, aux_path=True):
     """Loop gain of channel j at the plant input with the kinematic loop and the other channel closed.
 
@@ -188,6 +192,7 @@ def full_loop_gain(lm, j, dt=0, aux_path=True):
     return ct.ss(A2, B2, C2, D2, dt=sys.dt, inputs=["q"], outputs=["-q_c"], name=f"L_full_{CHANNELS[j]}")
 
 
+@built_once
 def full_largest_stable_step(lm, h_lo=1e-4, h_hi=0.2):
     """Largest sample time at which the whole discrete loop is stable, by a log scan and bisection."""
     return stable_step(full_loop(lm), h_lo, h_hi, n=30, xtol=1e-9)

@@ -7,7 +7,6 @@ that the millimetres of the late error show beside the metres of the start; the 
 on top in black dashes; limits are lines with a legend entry.
 """
 
-from pathlib import Path
 
 import numpy as np
 
