@@ -101,6 +101,12 @@ class LoopModel:
         """A copy with fields changed (gain sweeps); the operating point is kept."""
         return dataclasses.replace(self, **changes)
 
+    def velocity_key(self):
+        """The velocity loop's parameters as a hashable key: equal for two loop models whose velocity loops are the
+        same (those of two kinematic laws at one operating point), whatever their kinematic gains."""
+        return tuple((f.name, tuple(map(tuple, value)) if isinstance(value, np.ndarray) else value)
+                     for f in dataclasses.fields(self) if f.compare for value in (getattr(self, f.name),))
+
 
 def _matrix_of(linear_map, n_in=2):
     """Columns of a linear map R^n -> R^2 given as a function of n scalars."""

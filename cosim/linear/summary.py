@@ -5,6 +5,7 @@ and the nonlinear checks (checks) are put together here; report.md, linear.json 
 figures are all written from this dict, so they agree by construction.
 """
 
+import copy
 import logging
 import math
 
@@ -55,7 +56,7 @@ QUICK_STEP_FACTORS = (0.9, 1.1)
 BACKENDS = ("fmu", "inprocess")
 BANDWIDTH_DB = -3
 # the stages of compute(), in order, for a progress bar (report.analyze adds "figures")
-STAGES = ("poles", "loop gains and margins", "the whole loop and step responses", "step-size sweep", "gain sweeps",
+STAGES = ("poles", "loop gains and margins", "step responses", "step-size sweep", "gain sweeps", "the whole loop",
           "nonlinear step checks", "nonlinear frequency checks", "nonlinear stability checks")
 
 
@@ -140,6 +141,72 @@ def analysed(scenario, law=None):
     return sc, frozen, modes
 
 
+# (the velocity loop's parameters, quick) -> its figures of merit: the velocity loop is the dynamic law's, the same
+# for every kinematic law of a scenario whose reference it is analysed at (paper-circle's two laws), so an
+# analysis of both computes them once
+_VELOCITY_MERITS = {}
+VELOCITY_MERITS_KEPT = 8
+
+
+def _velocity_loop_merits(lm, quick, stage):
+    """The figures of merit of the velocity loop of ``lm`` alone (poles, loop gains, steps, step sizes but the
+    torque-limit bound, gain sweeps), computed once per velocity loop; ``stage`` as compute's ``progress``."""
+    key = (lm.velocity_key(), quick)
+    if key in _VELOCITY_MERITS:
+        for name in STAGES[:5]:
+            stage(name)
+        return _VELOCITY_MERITS[key]
+    stage(STAGES[0])
+    cont_poles = closed_loop_poles(lm)
+    disc_poles = closed_loop_poles(lm, dt=True)
+    out = {"poles": {"continuous": _pole_pairs(cont_poles), "discrete": _pole_pairs(disc_poles),
+                     "discrete_spectral_radius": float(np.abs(disc_poles).max())}}
+    try:
+        out["poles"]["analytic"] = {ch: _pole_pairs(analytic_poles(lm, j)) for j, ch in enumerate(CHANNELS)}
+    except ValueError:
+        pass
+    out["agreement"] = _agreement(lm)
+    stage(STAGES[1])
+    loops = {}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        entry = {}
+        for j, ch in enumerate(CHANNELS):
+            entry[ch] = siso_merits(channel_loop_gain(lm, j, aux_path=aux_path))
+            entry[f"{ch}_discrete"] = siso_merits(channel_loop_gain(lm, j, dt=True, aux_path=aux_path))
+        for wheel in WHEELS:
+            entry[f"{wheel}_wheel"] = siso_merits(mimo_loop_gain(lm, aux_path=aux_path, broken=(wheel,)))
+        entry["both"] = mimo_merits(mimo_loop_gain(lm, aux_path=aux_path))
+        entry["both_discrete"] = mimo_merits(mimo_loop_gain(lm, dt=True, aux_path=aux_path))
+        loops[name] = entry
+    out["loops"] = loops
+    stage(STAGES[2])
+    out["steps"] = {ch: {"continuous": step_metrics(lm, j), "discrete": step_metrics(lm, j, dt=True)}
+                    for j, ch in enumerate(CHANNELS)}
+    stage(STAGES[3])
+    h_stable = largest_stable_step(lm)
+    sizes = {"h_stable": h_stable, "h_stable_euler": _euler_step_limit(cont_poles)}
+    for name, aux_path in zip(LOOPS, (True, False)):
+        sizes[f"h_floor_{name}"] = largest_step_meeting_floors(lm, h_stable, aux_path=aux_path)
+    grid = np.concatenate([np.logspace(-4, math.log10(0.9 * h_stable), 6 if quick else 12),
+                           [0.99 * h_stable, 1.05 * h_stable]])
+    sweep = []
+    loop = velocity_loop(lm)
+    for hh in grid:
+        row = {"h": float(hh), "spectral_radius": loop.spectral_radius(hh)}
+        for name, aux_path in zip(LOOPS, (True, False)):
+            pm, ms, _ = floor_merits(lm, hh, aux_path=aux_path, loop=loop)
+            row[f"pm_deg_{name}"], row[f"ms_{name}"] = pm, ms
+        sweep.append(row)
+    sizes["sweep"] = sweep
+    out["step_size"] = sizes
+    stage(STAGES[4])
+    out["gain_sweeps"] = {p: gain_sweep(lm, p, QUICK_SWEEP_FACTORS if quick else SWEEP_FACTORS) for p in SWEEPS}
+    while len(_VELOCITY_MERITS) >= VELOCITY_MERITS_KEPT:
+        _VELOCITY_MERITS.pop(next(iter(_VELOCITY_MERITS)))
+    _VELOCITY_MERITS[key] = out
+    return out
+
+
 def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progress=None):
     """Every figure of merit of the loop of ``scenario`` with its law (or ``law``), as a JSON-ready dict, and the
     loop model analysed (whose models, built once, the figures reuse).
@@ -160,7 +227,6 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
         Called with each name of :data:`STAGES` as that stage starts.
     """
     stage = progress or (lambda name: None)
-    stage(STAGES[0])
     backend = resolve_backend(backend)
     sc, frozen, modes = analysed(scenario, law)
     lm = loop_model(sc)
@@ -175,59 +241,22 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
          "gains": {"c_v": lm.c[0], "c_w": lm.c[1], "lambda1": lm.lambda1, "lambda2": lm.lambda2, "k_tanh": lm.k_tanh,
                    "L_v": lm.gain[0], "L_w": lm.gain[1], "k_eps": lm.k_eps, "k_s": lm.k_s}}
     log.info("linear analysis of %s at h = %g s", lm.scenario, h)
-    cont_poles = closed_loop_poles(lm)
-    disc_poles = closed_loop_poles(lm, dt=True)
-    d["poles"] = {"continuous": _pole_pairs(cont_poles), "discrete": _pole_pairs(disc_poles),
-                  "discrete_spectral_radius": float(np.abs(disc_poles).max())}
-    try:
-        d["poles"]["analytic"] = {ch: _pole_pairs(analytic_poles(lm, j)) for j, ch in enumerate(CHANNELS)}
-    except ValueError:
-        pass
-    d["agreement"] = _agreement(lm)
-    stage(STAGES[1])
-    loops = {}
-    for name, aux_path in zip(LOOPS, (True, False)):
-        entry = {}
-        for j, ch in enumerate(CHANNELS):
-            entry[ch] = siso_merits(channel_loop_gain(lm, j, aux_path=aux_path))
-            entry[f"{ch}_discrete"] = siso_merits(channel_loop_gain(lm, j, dt=True, aux_path=aux_path))
-        for wheel in WHEELS:
-            entry[f"{wheel}_wheel"] = siso_merits(mimo_loop_gain(lm, aux_path=aux_path, broken=(wheel,)))
-        entry["both"] = mimo_merits(mimo_loop_gain(lm, aux_path=aux_path))
-        entry["both_discrete"] = mimo_merits(mimo_loop_gain(lm, dt=True, aux_path=aux_path))
-        loops[name] = entry
-    d["loops"] = loops
-    d["kinematic_modes"] = modes
+    velocity = copy.deepcopy(_velocity_loop_merits(lm, quick, stage))  # the caller's to change
+    d.update({key: velocity[key] for key in ("poles", "agreement", "loops")}, kinematic_modes=modes)
     whole = has_whole_loop(lm)
-    stage(STAGES[2])
+    stage(STAGES[5])
     if whole:
         d["whole_loop"] = _whole_loop(lm)
-    d["steps"] = {ch: {"continuous": step_metrics(lm, j), "discrete": step_metrics(lm, j, dt=True)}
-                  for j, ch in enumerate(CHANNELS)}
-    stage(STAGES[3])
-    h_stable = largest_stable_step(lm)
-    sizes = {"h_stable": h_stable, "h_stable_euler": _euler_step_limit(cont_poles)}
-    sizes["h_bound_torque_limit"], sizes["h_bound_torque_limit_set_by"] = torque_limit_step(lm)
-    for name, aux_path in zip(LOOPS, (True, False)):
-        sizes[f"h_floor_{name}"] = largest_step_meeting_floors(lm, h_stable, aux_path=aux_path)
-    grid = np.concatenate([np.logspace(-4, math.log10(0.9 * h_stable), 6 if quick else 12),
-                           [0.99 * h_stable, 1.05 * h_stable]])
-    sweep = []
-    loop = velocity_loop(lm)
-    for hh in grid:
-        row = {"h": float(hh), "spectral_radius": loop.spectral_radius(hh)}
-        for name, aux_path in zip(LOOPS, (True, False)):
-            pm, ms, _ = floor_merits(lm, hh, aux_path=aux_path, loop=loop)
-            row[f"pm_deg_{name}"], row[f"ms_{name}"] = pm, ms
-        sweep.append(row)
-    sizes["sweep"] = sweep
-    d["step_size"] = sizes
-    factors = QUICK_SWEEP_FACTORS if quick else SWEEP_FACTORS
-    stage(STAGES[4])
-    d["gain_sweeps"] = {p: gain_sweep(lm, p, factors) for p in SWEEPS}
+    sizes = velocity["step_size"]
+    h_stable = sizes["h_stable"]
+    bound = dict(zip(("h_bound_torque_limit", "h_bound_torque_limit_set_by"), torque_limit_step(lm)))
+    d.update(steps=velocity["steps"], step_size={"h_stable": h_stable, "h_stable_euler": sizes["h_stable_euler"],
+                                                 **bound, **{k: v for k, v in sizes.items() if k.startswith("h_floor")},
+                                                 "sweep": sizes["sweep"]},
+             gain_sweeps=velocity["gain_sweeps"])
     # nonlinear checks with the backend
     nl = {"step": {}, "frequency": {}, "stability": None}
-    stage(STAGES[5])
+    stage(STAGES[6])
     checked = loop_model(check_scenario(sc))  # the checks' scenario starts on the reference; one model for all
     for ch in CHANNELS:
         r = step_check(sc, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend, lm=checked)
@@ -235,12 +264,12 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
                                             "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
     freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
-    stage(STAGES[6])
+    stage(STAGES[7])
     for ch in CHANNELS:
         nl["frequency"][ch] = frequency_check(sc, channel=ch, frequencies=freqs, backend=backend,
                                               periods=2 if quick else 3, lm=checked)
     h_star = d["whole_loop"]["h_stable"] if whole else h_stable
-    stage(STAGES[7])
+    stage(STAGES[8])
     nl["stability"] = stability_check(sc, h_star=h_star, stop_time=1.5 if quick else 3.0,
                                       factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend,
                                       lm=checked)
