@@ -115,11 +115,11 @@ def fmu_backend(fmus):
         try:
             master.simulate(paths, (n + 1) * step, step,
                             parameters={"controller": master.controller_values(sc.controller), "plant": dict(sc.plant)},
-                            order=["plant", "controller"], record=FMU_RECORD, on_row=lambda t, r: rows.append(list(r)),
-                            inject=inject)
+                            order=["plant", "controller"], record=FMU_RECORD,
+                            on_rows=lambda block: rows.append(block[:, 1:].copy()), inject=inject)  # time dropped
         finally:
             master.log.removeFilter(probed)
-        data = np.array(rows)
+        data = np.concatenate(rows)
         return {"time": np.arange(n + 1) * step, "tau_c": data[:n + 1, 0:2], "tau_applied": data[1:, 2:4],
                 "nu": data[:n + 1, 4:6]}
 
