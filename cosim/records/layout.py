@@ -13,10 +13,12 @@ long line (the M4 aggregation): the line through them covers the same pixels, so
 lost, with at most four points a column where 40,001 samples would be drawn one on top of the other.
 """
 
+import functools
 import weakref
 
 import numpy as np
 from matplotlib import rcParams
+from matplotlib.backends.backend_agg import RendererAgg
 from matplotlib.font_manager import FontProperties
 
 PAD_PT = 5.0  # between a decoration and the figure's edge, and between the decorations of neighbouring axes
@@ -52,10 +54,22 @@ def _points(fig, value):
 def _text_size(renderer, text, size):
     """(width, height) in pixels of the box of ``text`` at font ``size``, as matplotlib's Text lays it out: a
     line is at least as high as "lp" (its ascender and descender), whatever its characters."""
-    props = FontProperties(size=size)
-    width, height, _ = renderer.get_text_width_height_descent(text, props,
-                                                              ismath=text.startswith("$") and text.endswith("$"))
-    return width, max(height, renderer.get_text_width_height_descent("lp", props, ismath=False)[1])
+    width, height = _measured(text, FontProperties(size=size).get_size_in_points(), renderer.dpi)
+    return width, max(height, _measured("lp", FontProperties(size=size).get_size_in_points(), renderer.dpi)[1])
+
+
+@functools.lru_cache(maxsize=4096)
+def _measured(text, points, dpi):
+    """(width, height) in pixels of a line of the default font: measured once per text, size and resolution in a
+    process (the tick labels of one figure recur in the next), by an Agg renderer as the figures' own."""
+    width, height, _ = _renderer(dpi).get_text_width_height_descent(
+        text, FontProperties(size=points), ismath=text.startswith("$") and text.endswith("$"))
+    return width, height
+
+
+@functools.lru_cache(maxsize=8)
+def _renderer(dpi):
+    return RendererAgg(1, 1, dpi)
 
 
 def _tick_labels(axis):
@@ -84,7 +98,8 @@ def _margins(ax, renderer):
     for axis, name in ((ax.yaxis, "y"), (ax.xaxis, "x")):
         params = axis.get_tick_params(which="major")
         size = params.get("labelsize", rcParams[f"{name}tick.labelsize"])
-        shown = params.get("labelleft" if name == "y" else "labelbottom", True)
+        sides = ("labelleft", "labelright") if name == "y" else ("labelbottom", "labeltop")
+        shown = params.get(sides[0], True) or params.get(sides[1], False)
         labels, offset = _tick_labels(axis) if shown else ([], "")
         measured = [_text_size(renderer, s, size) for _, s in labels]
         # the tick marks stick out of the frame even where their labels are off (the inner axes of a shared x)
@@ -92,9 +107,15 @@ def _margins(ax, renderer):
             else _points(fig, rcParams[f"{name}tick.major.size"])
         label = axis.label.get_window_extent(renderer) if axis.label.get_text() else None
         label_pad = _points(fig, axis.labelpad)
-        if name == "y":
-            axis.set_label_coords(-(ticks + label_pad) / ax.bbox.width, 0.5)
-            left = ticks + (label.width + label_pad if label is not None else 0.0)
+        if name == "y":  # the labels left, or right (a colour scale's)
+            right_side = params.get("labelright", False) and not params.get("labelleft", True)
+            room = ticks + (label.width + label_pad if label is not None else 0.0)
+            if right_side:
+                axis.set_label_coords(1.0 + (ticks + label_pad) / ax.bbox.width, 0.5)
+                right, left = room, 0.0
+            else:
+                axis.set_label_coords(-(ticks + label_pad) / ax.bbox.width, 0.5)
+                left = room
             if offset:
                 offset_top = _text_size(renderer, offset, size)[1] + _points(fig, PAD_PT)
         else:

@@ -9,8 +9,9 @@ imports done, one per further CPU: the figures of a run take the time of a few o
 figure shows reach the painting processes as one .npy file per array (:meth:`Painter.share`), not
 pickled into every figure's arguments.
 
-The first painting process is forked from the caller where the platform forks safely (Linux), else
-started by multiprocessing's forkserver or spawn (macOS, Windows). With one worker (``workers=1``, or a
+The first painting process is forked from the caller where that is safe (on Linux, from a process without
+other threads), else started by multiprocessing's forkserver (a process with threads, macOS) or spawn
+(Windows). With one worker (``workers=1``, or a
 single CPU) the figures are drawn in the calling process, one after the other, as they are asked for.
 """
 
@@ -21,6 +22,7 @@ import os
 import shutil
 import sys
 import tempfile
+import threading
 import uuid
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -38,12 +40,18 @@ def default_workers():
     return max(1, min(usable, MAX_WORKERS))
 
 
-def _context(first):
-    """The start method of the first painting process (``first``) or of its helpers."""
+def _context(first, preload=()):
+    """The start method of the first painting process (``first``) or of its helpers: forked where that is safe
+    (from a process of one thread on Linux; the helpers from the first painting process, which has no other),
+    else from a server that imported ``preload`` (forkserver), else spawned."""
     methods = multiprocessing.get_all_start_methods()
-    if "fork" in methods and (sys.platform.startswith("linux") or not first):
+    if "fork" in methods and (not first or (sys.platform.startswith("linux") and threading.active_count() == 1)):
         return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" in methods:
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["__main__", *preload])  # used when this process starts its server
+        return context
+    return multiprocessing.get_context("spawn")
 
 
 def call(function, *args, **kwargs):
@@ -107,7 +115,7 @@ class Painter:
             raise ValueError(f"workers must be at least 1, got {self.workers!r}")
         self.pool, self.folder, self.batch, self.pending = None, None, [], []
         if self.workers > 1:
-            self.pool = ProcessPoolExecutor(1, mp_context=_context(first=True), initializer=_import,
+            self.pool = ProcessPoolExecutor(1, mp_context=_context(True, preload), initializer=_import,
                                             initargs=(tuple(preload),))
             self.pool.submit(os.getpid)  # started now: it imports while the caller works
 

@@ -22,6 +22,7 @@ import hashlib
 import json
 import logging
 import math
+import multiprocessing
 import os
 import threading
 import time
@@ -32,6 +33,7 @@ from wmr_ismc.controller import check
 
 from ..config import reference
 from ..config import scenario as scenarios
+from ..records import painter
 from .cases import cases
 from .spec import FMU_NAMES, STATUSES, Spec, is_int, load_spec
 from .table import columns, format_value, resume_rows, write_rows
@@ -41,6 +43,7 @@ log = logging.getLogger(__name__)
 
 CASE_TIMEOUT_S = 600.0  # default time-out of one case; the built-in scenarios take seconds
 BATCHES_PER_WORKER = 8  # cases are sent to the workers in about this many batches each (see batches)
+REPORT_FIGURES = f"{__package__}.figures"
 
 
 @contextlib.contextmanager
@@ -51,6 +54,7 @@ def client_for(workers=None, scheduler=None):
     a case is CPU-bound Python, so threads would only share one GIL.
     """
     try:
+        import dask
         from distributed import Client, LocalCluster
     except ModuleNotFoundError:
         raise RuntimeError("sweeps run on dask.distributed: pip install 'dask[distributed]'") from None
@@ -63,9 +67,13 @@ def client_for(workers=None, scheduler=None):
     n = os.cpu_count() if workers is None else workers
     if not is_int(n) or n < 1:
         raise ValueError(f"workers must be a positive whole number, got {workers!r}")
-    # the scheduler's HTTP server on a free port: None would still take 8787 and warn beside another cluster
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.WARNING) as cluster, \
+    # the workers forked from a server that imported dask.distributed once, where the platform has one (spawn
+    # imports it in each: a second of the sweep's start); the scheduler's HTTP server on a free port (None
+    # would still take 8787 and warn beside another cluster)
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                         silence_logs=logging.WARNING) as cluster, \
             Client(cluster) as client:
         yield client
 
@@ -156,28 +164,32 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     if not spec.override_constraints:
         _say_rejections(todo)
     new_rows, wall = [], 0.0
-    if todo:
-        with contextlib.ExitStack() as stack:
-            if client is None:
-                client = stack.enter_context(client_for(workers, scheduler))
-            files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
-            try:
-                new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
-                                          progress, case_timeout, runtime)
-            finally:
-                _remove_worker_files(client, files["sweep"])
-    rows = list(done.values()) + new_rows
-    write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
-    counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
-    summary = {"sweep": spec.name, "scenario": sc.name, "runtime": runtime, "fmi": fmi, "cases": len(all_cases),
-               "run_now": len(todo),
-               "skipped": len(done), "counts": counts, "success_rate": counts["ok"] / len(all_cases),
-               "wall_time_s": wall, "case_time_s": sum(r["wall_time_s"] for r in new_rows),
-               "csv": str(csv_path)}
-    (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if report:
-        from .report import reference_path, write as write_sweep_md
-        summary["report"] = str(write_sweep_md(out, spec, sc.name, reference=reference_path(all_cases)))
+    # the report's painter starts before the cluster (its first process forked from this one while it has no
+    # threads) and has imported matplotlib when the cases are done
+    with painter.painting(report, preload=(REPORT_FIGURES,)) as figures:
+        if todo:
+            with contextlib.ExitStack() as stack:
+                if client is None:
+                    client = stack.enter_context(client_for(workers, scheduler))
+                files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
+                try:
+                    new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
+                                              progress, case_timeout, runtime)
+                finally:
+                    _remove_worker_files(client, files["sweep"])
+        rows = list(done.values()) + new_rows
+        write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
+        counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
+        summary = {"sweep": spec.name, "scenario": sc.name, "runtime": runtime, "fmi": fmi, "cases": len(all_cases),
+                   "run_now": len(todo),
+                   "skipped": len(done), "counts": counts, "success_rate": counts["ok"] / len(all_cases),
+                   "wall_time_s": wall, "case_time_s": sum(r["wall_time_s"] for r in new_rows),
+                   "csv": str(csv_path)}
+        (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if report:
+            from .report import reference_path, write as write_sweep_md
+            summary["report"] = str(write_sweep_md(out, spec, sc.name, reference=reference_path(all_cases),
+                                                   painter=figures))
     log.info("sweep %s: %d/%d ok (%s) in %.1f s; wrote %s", spec.name, counts["ok"], len(all_cases),
              ", ".join(f"{n} {s}" for s, n in counts.items() if n and s != "ok") or "no other", wall, out)
     return summary

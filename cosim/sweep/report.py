@@ -8,20 +8,23 @@ attraction, one arrow per start pose coloured by its settle time; and for two gr
 map of the report metric. When the sweep varies more than
 those two, each cell shows the worst (largest) value over the cases that share it, and a cell
 with a case that did not finish shows that case's status instead of a number.
+
+The figures are drawn by :mod:`.figures` from the numbers this module reads out of sweep.csv, through a
+painter (:mod:`cosim.records.painter`): the sweep starts it before its cases, so that its processes have
+imported matplotlib when the cases are done, and this process never loads it.
 """
+
+FIGURES = f"{__package__}.figures"
 
 import logging
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from .spec import STATUSES, metric_names  # noqa: E402
-from .table import format_value, read_rows  # noqa: E402
+from ..records.painter import Painter
+from .spec import STATUSES, metric_names
+from .table import format_value, read_rows
 
 log = logging.getLogger(__name__)
 
@@ -29,7 +32,7 @@ FINISHED = ("ok", "failed")
 ERROR_TEXT = 160  # characters of an error shown in the worst-case table
 
 
-def write(out, spec, scenario_name, reference=None):
+def write(out, spec, scenario_name, reference=None, painter=None):
     """Write ``out/sweep.md`` and its figures from ``out/sweep.csv``; returns the path of sweep.md.
 
     Parameters
@@ -41,8 +44,11 @@ def write(out, spec, scenario_name, reference=None):
     reference : (array, array), optional
         x and y (m) of the reference path every case tracks (:func:`reference_path`), drawn under
         the start poses.
+    painter : cosim.records.painter.Painter, optional
+        Who draws the figures; default this process, one after the other.
     """
     out = Path(out)
+    painter = painter or Painter(workers=1)
     rows, _ = read_rows(out / "sweep.csv")
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
@@ -70,7 +76,9 @@ def write(out, spec, scenario_name, reference=None):
     for name in metric_names():
         values = np.array([float(r[name]) for r in finished if r[name] != ""])
         finite = values[np.isfinite(values)]
-        path = _histogram(finite, name, figures / f"hist_{name}.png")
+        path = figures / f"hist_{name}.png" if finite.size else None
+        if path is not None:
+            painter.draw(f"{FIGURES}:histogram", finite, name, metric_label(name), path)
         if finite.size:
             q = np.quantile(finite, [0.0, 0.5, 0.9, 1.0])
             cells = " | ".join(f"{v:.4g}" for v in q)
@@ -92,10 +100,11 @@ def write(out, spec, scenario_name, reference=None):
 
     pose_labels = _start_pose_labels(spec)
     if pose_labels is not None:
-        lines += _start_pose_arrows(rows, pose_labels, figures, reference)
+        lines += _start_pose_arrows(rows, pose_labels, figures, reference, painter)
     axes = _heatmap_axes(spec)
     if axes is not None:
-        lines += _heatmap(rows, spec, axes, metric, figures)
+        lines += _heatmap(rows, spec, axes, metric, figures, painter)
+    painter.finish()
     path = out / "sweep.md"
     path.write_text("\n".join(lines) + "\n")
     log.info("wrote %s", path)
@@ -145,27 +154,6 @@ def parameter_label(parameter):
     return f"{parameter.label} ({unit})" if unit and unit != "1" else parameter.label
 
 
-def _histogram(values, name, path):
-    """Cases per bin; on log bins when the values span more than two decades (millimetres beside metres)."""
-    if values.size == 0:
-        return None
-    fig, ax = plt.subplots(figsize=(5.5, 3.4), layout="constrained")
-    bins = min(30, max(5, values.size // 3))
-    low, high = values.min(), values.max()
-    wide = low > 0 and high / low > 100
-    if wide:
-        bins = np.geomspace(low, high, bins + 1)
-        ax.set_xscale("log")
-    ax.hist(values, bins=bins)
-    ax.set_xlabel(metric_label(name) + (", log scale" if wide else ""))
-    ax.set_ylabel("cases")
-    same = " all equal" if low == high else ""
-    ax.set_title(f"{name}: {values.size} finished cases{same}", fontsize=10)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
 def _worst(rows, metric):
     """Cases that diverged or raised first (by index), then finished cases by ``metric``, largest first."""
     broken = [r for r in rows if r["status"] in ("diverged", "error")]
@@ -208,43 +196,16 @@ def reference_path(cases, samples=2000):
     return tuple(np.array(column) for column in zip(*points))
 
 
-def _start_pose_arrows(rows, labels, figures, reference=None):
+def _start_pose_arrows(rows, labels, figures, reference, painter):
     """One arrow per start pose, at (x0, y0) along theta0, coloured by settle_time_1cm_s, over the reference
-    path: Markdown and a PNG."""
-    fig, ax = plt.subplots(figsize=(8, 6.5), layout="constrained")
-    if reference is not None:
-        ax.plot(*reference, color="black", ls=(0, (5, 3)), lw=1.4, label="reference path", zorder=1)
-        ax.plot(reference[0][0], reference[1][0], "o", mfc="none", mec="black", ms=9, mew=1.5,
-                label="reference start")
+    path: Markdown, and the PNG asked of ``painter``."""
     settled, unsettled = [], []
     for r in rows:
         x, y, theta = (float(r[label]) for label in labels)
         value = float(r["settle_time_1cm_s"]) if r["status"] in FINISHED and r["settle_time_1cm_s"] != "" else math.nan
         (settled if math.isfinite(value) else unsettled).append((x, y, theta, value))
-    length = 0.55
-    if settled:
-        x, y, theta, value = (np.array(column) for column in zip(*settled))
-        arrows = ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), value, cmap="viridis",
-                           angles="xy", scale_units="xy", scale=1.0, width=0.006)
-        arrows.set_clim(0.0, max(value))
-        fig.colorbar(arrows, ax=ax, label="settle time (s): within 1 cm from then on")
-    if unsettled:
-        x, y, theta, _ = (np.array(column) for column in zip(*unsettled))
-        ax.quiver(x, y, length * np.cos(theta), length * np.sin(theta), color="red", angles="xy", scale_units="xy",
-                  scale=1.0, width=0.006, label="never within 1 cm, or did not finish")
-    xs = [float(r[labels[0]]) for r in rows] + (list(reference[0]) if reference is not None else [])
-    ys = [float(r[labels[1]]) for r in rows] + (list(reference[1]) if reference is not None else [])
-    ax.set_xlim(min(xs) - 1.5 * length, max(xs) + 1.5 * length)
-    ax.set_ylim(min(ys) - 1.5 * length, max(ys) + 1.5 * length)
-    ax.set_aspect("equal")
-    ax.set_xlabel(f"{labels[0]}: start x (m)")
-    ax.set_ylabel(f"{labels[1]}: start y (m)")
-    ax.set_title("Start poses: arrow = initial heading, colour = settle time")
-    if ax.get_legend_handles_labels()[0]:
-        fig.legend(loc="outside lower center", ncol=3, fontsize=8)
     path = figures / "start_poses.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    painter.draw(f"{FIGURES}:start_poses", settled, unsettled, labels, reference, path)
     values = sorted(v for *_, v in settled)
     summary = (f"Within 1 cm by the stop time: {len(settled)}/{len(rows)}; settle time median "
                f"{np.median(values):.2f} s, worst {values[-1]:.2f} s" if values else f"Settled: 0/{len(rows)}")
@@ -260,8 +221,9 @@ def _heatmap_axes(spec):
     return grid if len(grid) == 2 else None
 
 
-def _heatmap(rows, spec, axes, metric, figures):
-    """A heat map of the worst ``metric`` per cell of two grid parameters: Markdown lines and a PNG."""
+def _heatmap(rows, spec, axes, metric, figures, painter):
+    """A heat map of the worst ``metric`` per cell of two grid parameters: Markdown lines, and the PNG asked of
+    ``painter``."""
     by_label = {p.label: p for p in spec.parameters}
     xs, ys = (by_label[a].values for a in axes)
     keys = [[format_value(v) for v in values] for values in (xs, ys)]
@@ -276,31 +238,21 @@ def _heatmap(rows, spec, axes, metric, figures):
             marks[i][j] = r["status"]  # the first unfinished status decides the cell's label
     others = [p.label for p in spec.parameters if p.label not in axes and (p.values is None or len(p.values) > 1)]
     over = f", worst over {', '.join(others)}" if others else ""
-    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3.0, 0.8 * len(ys) + 2), layout="constrained")
-    shown = np.ma.masked_where(~np.isfinite(grid) | np.array([[bool(m) for m in row] for row in marks]), grid)
-    image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis")
-    fig.colorbar(image, ax=ax, label=metric_label(metric))
+
     def cell(i, j):
         if marks[i][j]:
             return marks[i][j]
         return f"{grid[i, j]:.3g}" if np.isfinite(grid[i, j]) else ("never" if grid[i, j] > 0 else "-")
 
-    for i in range(len(ys)):
-        for j in range(len(xs)):
-            ax.text(j, i, cell(i, j), ha="center", va="center", color="w" if not marks[i][j] else "k", fontsize=8)
-    ax.set_xticks(range(len(xs)), [_short(k) for k in keys[0]])
-    ax.set_yticks(range(len(ys)), [_short(k) for k in keys[1]])
-    ax.set_xlabel(parameter_label(by_label[axes[0]]))
-    ax.set_ylabel(parameter_label(by_label[axes[1]]))
-    ax.set_title(f"{metric}{over}", fontsize=9)
+    cells = [[cell(i, j) for j in range(len(xs))] for i in range(len(ys))]
     path = figures / f"heatmap_{axes[0]}_{axes[1]}.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    painter.draw(f"{FIGURES}:heatmap", grid, marks, cells, [[_short(k) for k in ks] for ks in keys],
+                 [parameter_label(by_label[a]) for a in axes], metric_label(metric), f"{metric}{over}", path)
     lines = [f"## `{metric}` over `{axes[0]}` and `{axes[1]}`", "",
              f"Largest value per cell{over}; a status instead of a number: a case of the cell did not finish.", "",
              f"![heat map](figures/{path.name})", "",
              f"| {axes[1]} \\ {axes[0]} | " + " | ".join(_short(k) for k in keys[0]) + " |",
              "|" + "---|" * (len(xs) + 1)]
     for i in reversed(range(len(ys))):
-        lines.append(f"| {_short(keys[1][i])} | " + " | ".join(cell(i, j) for j in range(len(xs))) + " |")
+        lines.append(f"| {_short(keys[1][i])} | " + " | ".join(cells[i]) + " |")
     return lines + [""]
