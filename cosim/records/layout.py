@@ -286,24 +286,25 @@ def decimate(fig):
     """Cut every long line of the figure's axes to the first, last, lowest and highest point of each pixel
     column it crosses (and every point next to a gap, a NaN); lines with markers or steps stay whole."""
     for ax in fig.axes:
-        columns = max(1, int(round(ax.bbox.width)))
+        frame = ax.get_window_extent()
         for line in ax.lines:
             x, y = (np.asarray(v, dtype=float) for v in line.get_data(orig=True))
-            if (x.size <= 4 * columns or y.shape != x.shape or line.get_marker() not in ("None", "", " ", None)
-                    or line.get_drawstyle() != "default" or not _monotonic(x)):
+            if (x.size <= 4 * max(frame.width, 1.0) or y.shape != x.shape or line.get_transform() is not ax.transData
+                    or line.get_marker() not in ("None", "", " ", None) or line.get_drawstyle() != "default"
+                    or not _monotonic(x)):
                 continue
-            keep = pixel_extremes(x, y, ax.get_xlim(), columns, log=ax.get_xscale() == "log")
+            with np.errstate(invalid="ignore", divide="ignore"):  # a log axis' non-positive x: no column
+                pixel = ax.transData.transform(np.column_stack([x, np.full(x.size, ax.get_ylim()[1])]))[:, 0]
+            keep = pixel_extremes(np.floor(pixel), y, (np.floor(frame.x0) - 1, np.ceil(frame.x1) + 1))
             line.set_data(x[keep], y[keep])
 
 
-def pixel_extremes(x, y, limits, columns, log=False):
-    """Indices of the points kept by :func:`decimate`: for each pixel column (of ``columns`` across the x
-    ``limits``; points outside fall into one column each side) the first, last, lowest and highest finite
-    point, and every point that is not finite or is next to one (a gap in the line stays a gap)."""
-    low, high = sorted(limits)
-    position = np.log10(np.where(x > 0, x, np.nan)) if log else x
-    low, high = (np.log10(low), np.log10(high)) if log else (low, high)
-    column = np.clip(np.floor((position - low) / (high - low) * columns), -1, columns)
+def pixel_extremes(column, y, inside):
+    """Indices of the points kept by :func:`decimate`: for each pixel ``column`` (of the points, in the device
+    pixels the renderer fills; those outside ``inside`` fall into one column each side) the first, last,
+    lowest and highest finite point, and every point that is not finite or is next to one (a gap in the
+    line stays a gap)."""
+    column = np.clip(column, *inside)
     finite = np.isfinite(y) & np.isfinite(column)
     keep = ~finite
     keep[:-1] |= ~finite[1:]
