@@ -105,10 +105,10 @@ def measure(args):
         ratios = {(v, c): [] for v in versions for c in chosen}
         cases = {}  # (version, sweep) -> the cases' own time over the workers, per round
         loads = [os.getloadavg()[0]]
-        for _ in range(args.rounds):
+        for round_ in range(args.rounds):
             for command in chosen:
                 for version, (env, fmu_dir) in versions.items():
-                    out = tmp / "out" / version.split()[0] / command
+                    out = tmp / "out" / str(round_) / version.split()[0] / command  # a sweep would resume
 
                     def run(name):
                         wall = timed(command_lines(name, out if name != "yardstick" else out.parent / "yardstick",
@@ -127,7 +127,7 @@ def measure(args):
         if args.base:
             for command in chosen:
                 if command.startswith("sweep"):
-                    files = [(tmp / "out" / v.split()[0] / command / "sweep.csv").read_bytes() for v in versions]
+                    files = [(tmp / "out" / "0" / v.split()[0] / command / "sweep.csv").read_bytes() for v in versions]
                     same[command] = files[0] == files[1]
     print(f"{os.cpu_count()} CPUs, {args.rounds} rounds; load average (1 min) before and after each round: "
           f"{', '.join(f'{x:.2f}' for x in loads)}")

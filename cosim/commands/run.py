@@ -74,50 +74,52 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     """
     if controller is not None and controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
-    # the painter's workers start at once: they import matplotlib while the scenario is checked and run
-    with painter.painting(plot) as figures:
-        sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
-        law = {} if controller is None else {"law": controller}
-        stop, record_interval = _fit_to_step(sc, step, stop, record_interval)
-        sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
-                        controller={"switch.observer": observer, "switch.aux": aux, **law})
-        controller = sc.controller["law"]
-        scenario_reference.enforce(sc, override=override_constraints,
-                                   law_flag=f" --controller {controller}" if law else "")
-        log.info("running %s", scenario_reference.gains_note(sc))
-        bound, label = largest_sample_period(sc.controller)
-        if sc.step > bound:
-            log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
-        runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
-        runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
-        out = Path(out) if out is not None else default_out(sc.name)
-        out.mkdir(parents=True, exist_ok=True)
-        csv_path = out / "results.csv"
-        log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s", sc.name, engine,
-                 f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time, out)
-        bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
-        try:
-            with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
-                # the fmpy master hands over blocks of rows, which the kernel formats
-                rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
-                wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
-        finally:
-            if bar is not None:
-                bar.close()
-        data = results.read(csv_path)
-        summary = metrics.summarize(data, sc.plant["limit.tau_max"])
-        summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
-                       controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
-                       record_interval_s=sc.record_interval, step_bound_s=bound)
-        if engine == "fmpy":
-            summary["algorithm"] = algorithm
-            summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
-        if runtime is not None:
-            summary["runtime"] = runtime
-            summary["fmi"] = fmi
-            summary["reference"] = reference
-        (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
-        if figures is not None:
+    # started now, its first process imports matplotlib while the scenario is checked and run
+    figures = painter.Painter() if plot else None
+    sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
+    law = {} if controller is None else {"law": controller}
+    stop, record_interval = _fit_to_step(sc, step, stop, record_interval)
+    sc = sc.replace(stop_time=stop, step=step, record_interval=record_interval,
+                    controller={"switch.observer": observer, "switch.aux": aux, **law})
+    controller = sc.controller["law"]
+    scenario_reference.enforce(sc, override=override_constraints,
+                               law_flag=f" --controller {controller}" if law else "")
+    log.info("running %s", scenario_reference.gains_note(sc))
+    bound, label = largest_sample_period(sc.controller)
+    if sc.step > bound:
+        log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
+    runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
+    runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)
+    out = Path(out) if out is not None else default_out(sc.name)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "results.csv"
+    log.info("running %s (%s engine%s, %s controller, step %g s, %g s) into %s",
+             sc.name, engine, f", {runtime} FMI {fmi}.0 FMUs" if runtime else "", controller, sc.step, sc.stop_time,
+             out)
+    bar = common.progress_bar(sc.steps, out.name, unit="step", unit_scale=True) if progress else None
+    try:
+        with results.CsvWriter(csv_path, inprocess.RECORDED, fast_format=kernel.format_rows) as writer:
+            # the fmpy master hands over blocks of rows, which the kernel formats
+            rows = {"on_rows": writer.write_rows} if engine == "fmpy" else {"on_row": writer.write}
+            wall = runner(sc, progress=bar and (lambda k: bar.update(k - bar.n)), **rows)
+    finally:
+        if bar is not None:
+            bar.close()
+    data = results.read(csv_path)
+    summary = metrics.summarize(data, sc.plant["limit.tau_max"])
+    summary.update(wall_time_s=wall, real_time_factor=sc.stop_time / wall, scenario=sc.name, engine=engine,
+                   controller=controller, step_s=sc.step, stop_time_s=sc.stop_time, observer=observer, aux=aux,
+                   record_interval_s=sc.record_interval, step_bound_s=bound)
+    if engine == "fmpy":
+        summary["algorithm"] = algorithm
+        summary["master_loop"] = stepping_loop(loop, f"{fmi}.0")
+    if runtime is not None:
+        summary["runtime"] = runtime
+        summary["fmi"] = fmi
+        summary["reference"] = reference
+    (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
+    if figures is not None:
+        with figures:
             run_figures.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller,
                                  painter=figures)
     return summary

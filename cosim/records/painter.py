@@ -24,6 +24,7 @@ import sys
 import tempfile
 import threading
 import uuid
+import weakref
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -103,6 +104,17 @@ def _close_helpers():
         _helpers = None
 
 
+def _stop(pool, folder):
+    if pool is not None:
+        try:
+            with contextlib.suppress(BrokenProcessPool):  # a painting process that died has no helpers left
+                pool.submit(_close_helpers).result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 class Painter:
     """Draws figures in ``workers`` processes (default :func:`default_workers`), or here for one.
 
@@ -118,13 +130,14 @@ class Painter:
             self.pool = ProcessPoolExecutor(1, mp_context=_context(True, preload), initializer=_import,
                                             initargs=(tuple(preload),))
             self.pool.submit(os.getpid)  # started now: it imports while the caller works
+        self.folder = Path(tempfile.mkdtemp(prefix="wmr-figures-")) if self.pool is not None else None
+        # a painter its caller drops (an error before the figures) stops its processes and removes its files
+        self._finalizer = weakref.finalize(self, _stop, self.pool, self.folder)
 
     def share(self, array):
         """``array`` as a figure function's argument: a :class:`Shared` file for other processes, or itself here."""
         if self.pool is None:
             return array
-        if self.folder is None:
-            self.folder = Path(tempfile.mkdtemp(prefix="wmr-figures-"))
         path = self.folder / f"{uuid.uuid4().hex}.npy"
         np.save(path, np.asarray(array), allow_pickle=False)
         return Shared(path)
@@ -150,28 +163,12 @@ class Painter:
         return [result for item in pending for result in (item if isinstance(item, list) else item.result())]
 
     def close(self):
-        if self.pool is not None:
-            self.batch = []
-            try:
-                with contextlib.suppress(BrokenProcessPool):  # a painting process that died has no helpers left
-                    self.pool.submit(_close_helpers).result()
-            finally:
-                self.pool.shutdown(wait=True, cancel_futures=True)
-                self.pool = None
-        if self.folder is not None:
-            shutil.rmtree(self.folder, ignore_errors=True)
-            self.folder = None
+        """Stop the painting processes (after their figures) and remove the shared files."""
+        self.batch = []
+        self._finalizer()
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.close()
-
-
-def painting(enabled=True, workers=None, preload=FIGURES):
-    """A :class:`Painter` for a command's figures (a context manager), or a no-op context giving None when
-    ``enabled`` is false."""
-    if not enabled:
-        return contextlib.nullcontext()
-    return Painter(workers, preload)

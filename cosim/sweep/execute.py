@@ -166,28 +166,29 @@ def run(scenario="paper-circle", spec="robustness", out=None, workers=None, sche
     new_rows, wall = [], 0.0
     # the report's painter starts before the cluster (its first process forked from this one while it has no
     # threads) and has imported matplotlib when the cases are done
-    with painter.painting(report, preload=(REPORT_FIGURES,)) as figures:
-        if todo:
-            with contextlib.ExitStack() as stack:
-                if client is None:
-                    client = stack.enter_context(client_for(workers, scheduler))
-                files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
-                try:
-                    new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
-                                              progress, case_timeout, runtime)
-                finally:
-                    _remove_worker_files(client, files["sweep"])
-        rows = list(done.values()) + new_rows
-        write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
-        counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
-        summary = {"sweep": spec.name, "scenario": sc.name, "runtime": runtime, "fmi": fmi, "cases": len(all_cases),
-                   "run_now": len(todo),
-                   "skipped": len(done), "counts": counts, "success_rate": counts["ok"] / len(all_cases),
-                   "wall_time_s": wall, "case_time_s": sum(r["wall_time_s"] for r in new_rows),
-                   "csv": str(csv_path)}
-        (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
-        if report:
-            from .report import reference_path, write as write_sweep_md
+    figures = painter.Painter(preload=(REPORT_FIGURES,)) if report else None
+    if todo:
+        with contextlib.ExitStack() as stack:
+            if client is None:
+                client = stack.enter_context(client_for(workers, scheduler))
+            files["sweep"] = uuid.uuid4().hex[:12]  # names the workers' folder of this sweep
+            try:
+                new_rows, wall = _execute(client, todo, spec, files, csv_path, names, len(all_cases), len(done),
+                                          progress, case_timeout, runtime)
+            finally:
+                _remove_worker_files(client, files["sweep"])
+    rows = list(done.values()) + new_rows
+    write_rows(csv_path, names, sorted(rows, key=lambda r: int(r["index"])))
+    counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
+    summary = {"sweep": spec.name, "scenario": sc.name, "runtime": runtime, "fmi": fmi, "cases": len(all_cases),
+               "run_now": len(todo),
+               "skipped": len(done), "counts": counts, "success_rate": counts["ok"] / len(all_cases),
+               "wall_time_s": wall, "case_time_s": sum(r["wall_time_s"] for r in new_rows),
+               "csv": str(csv_path)}
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if figures is not None:
+        from .report import reference_path, write as write_sweep_md
+        with figures:
             summary["report"] = str(write_sweep_md(out, spec, sc.name, reference=reference_path(all_cases),
                                                    painter=figures))
     log.info("sweep %s: %d/%d ok (%s) in %.1f s; wrote %s", spec.name, counts["ok"], len(all_cases),
