@@ -11,8 +11,9 @@ pickled into every figure's arguments.
 
 The first painting process is forked from the caller where that is safe (on Linux, from a process without
 other threads), else started by multiprocessing's forkserver (a process with threads, macOS) or spawn
-(Windows). With one worker (``workers=1``, or a
-single CPU) the figures are drawn in the calling process, one after the other, as they are asked for.
+(Windows). With one worker (``workers=1``, a single CPU,
+or a machine whose load leaves no CPU idle: :func:`default_workers`) the figures are drawn in the calling
+process, one after the other, as they are asked for.
 """
 
 import contextlib
@@ -36,9 +37,12 @@ FIGURES = (f"{__package__}.plots",)  # the module of a run's figures
 
 
 def default_workers():
-    """The CPUs this process may use, at most :data:`MAX_WORKERS`."""
+    """The CPUs this process may use that the machine leaves idle (by the load average of the last minute, this
+    process's own included), at most :data:`MAX_WORKERS`, at least one: on a busy machine more processes would
+    only add their imports of matplotlib, and one worker draws in this process."""
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(usable, MAX_WORKERS))
+    busy = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0  # Windows has no load average
+    return max(1, min(MAX_WORKERS, int(usable - busy + 1)))
 
 
 def _context(first, preload=()):
