@@ -2,7 +2,10 @@
 
 Every function draws one figure (which figures a run and a comparison have: :mod:`.run_figures`) from
 result arrays as read by :func:`cosim.records.csv_file.read` (columns of
-:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) into a file, and returns its path. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
+:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) into a file, and returns its path. The robot's path,
+errors and speeds are its true ones where the plant reports them (:func:`.metrics.truth`); what the
+controller measured is drawn beside them where it differs. Each axis holds one quantity with its unit;
+errors have a log panel of their magnitude so
 that the millimetres of the late error show beside the metres of the start; the reference is drawn
 on top in black dashes; limits are lines with a legend entry.
 """
@@ -12,7 +15,7 @@ import numpy as np
 
 from . import drawing, layout
 from .drawing import LIMIT, REFERENCE
-from .metrics import SETTLE_BAND, path_error, settle_time
+from .metrics import SETTLE_BAND, path_error, settle_time, truth
 
 REFERENCE_OF = {"velocity.v": ("reference.v", "v_d (reference)"), "velocity.w": ("reference.w", "w_d (reference)"),
                 "estimate.right": ("disturbance.right", "true disturbance")}
@@ -31,20 +34,19 @@ def trajectory(runs, path, title="Trajectory in the plane"):
     reference = (first["reference.x"], first["reference.y"])
     the_path = (first["path.x"], first["path.y"]) if "path.x" in first.dtype.names else reference
     joined = not (np.array_equal(the_path[0], reference[0]) and np.array_equal(the_path[1], reference[1]))
-    fig, ax, legend = drawing.plane_axes([reference] + ([the_path] if joined else [])
-                                         + [(d["pose.x"], d["pose.y"]) for d in runs.values()], title)
+    positions = {label: np.stack([truth(d, "pose.x"), truth(d, "pose.y")]) for label, d in runs.items()}
+    fig, ax, legend = drawing.plane_axes([reference] + ([the_path] if joined else []) + list(positions.values()), title)
     colours = dict(zip(runs, drawing.COLOURS))
-    groups = drawing.coinciding({label: np.stack([d["pose.x"], d["pose.y"]]) for label, d in runs.items()})
+    groups = drawing.coinciding(positions)
     labels = [(the_path[0][0], the_path[1][0], "path", "start", REFERENCE["color"]),
               (the_path[0][-1], the_path[1][-1], "path", "end", REFERENCE["color"])]
     for (names, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
-        data = runs[names[0]]
+        x, y = positions[names[0]]
         colour = colours[names[0]]
-        ax.plot(data["pose.x"], data["pose.y"], color=colour, lw=width, label=drawing.group_label(names, difference, "m"))
-        drawing.mark_ends(ax, data["pose.x"], data["pose.y"], colour)
+        ax.plot(x, y, color=colour, lw=width, label=drawing.group_label(names, difference, "m"))
+        drawing.mark_ends(ax, x, y, colour)
         if len(groups) == 1:  # one robot: its ends are named
-            labels += [(data["pose.x"][k], data["pose.y"][k], "robot", what, colour) for k, what in ((0, "start"),
-                                                                                                       (-1, "end"))]
+            labels += [(x[k], y[k], "robot", what, colour) for k, what in ((0, "start"), (-1, "end"))]
     if joined:
         ax.plot(*the_path, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
     ax.plot(*reference, label="reference the law tracks (the join, then the path)" if joined else "reference",
@@ -94,16 +96,17 @@ def pose_errors(data, path):
     """
     t = data["time"]
     position = path_error(data)
-    tracked = np.hypot(data["error.x"], data["error.y"])
+    error_x, error_y, error_theta = (truth(data, f"error.{name}") for name in ("x", "y", "theta"))
+    tracked = np.hypot(error_x, error_y)
     joined = not np.allclose(tracked, position, rtol=0.0, atol=1e-9)  # a planned join or a start-up lead
     to = "the reference the law tracks (a planned join or lead, then the path)" if joined else "the path"
     fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
     (signed_m, log_m), (signed_rad, log_rad) = axes
     if joined:
         signed_m.plot(t, position, color="tab:blue", lw=1.4, label="distance to the path")
-    signed_m.plot(t, data["error.x"], color="tab:purple" if joined else "tab:blue", lw=1.2,
+    signed_m.plot(t, error_x, color="tab:purple" if joined else "tab:blue", lw=1.2,
                   label=f"x_e, to {to}" if joined else "x_e (along the path)")
-    signed_m.plot(t, data["error.y"], color="tab:orange", lw=1.2, label="y_e (across)")
+    signed_m.plot(t, error_y, color="tab:orange", lw=1.2, label="y_e (across)")
     signed_m.set_ylabel("position error (m)")
     drawing.log_magnitude(log_m, t, position, "distance to the path", color="tab:blue", lw=1.2)
     if joined:
@@ -115,10 +118,9 @@ def pose_errors(data, path):
         log_m.axvline(settled, color="gray", lw=1.0, ls="--", label=f"within the band from t = {drawing.fmt(settled)} s")
     drawing.log_limits(log_m, [position])
     log_m.set_ylabel("|e| (m), log scale")
-    signed_rad.plot(t, data["error.theta"], color="tab:green", lw=1.2,
-                    label=f"theta_e, to {to}" if joined else "theta_e")
+    signed_rad.plot(t, error_theta, color="tab:green", lw=1.2, label=f"theta_e, to {to}" if joined else "theta_e")
     signed_rad.set_ylabel("heading error (rad)")
-    heading = drawing.log_magnitude(log_rad, t, data["error.theta"], "|theta_e|", color="tab:green", lw=1.2)
+    heading = drawing.log_magnitude(log_rad, t, error_theta, "|theta_e|", color="tab:green", lw=1.2)
     drawing.log_limits(log_rad, [heading])
     log_rad.set_ylabel("|theta_e| (rad), log scale")
     for ax in axes.ravel():
@@ -134,7 +136,10 @@ def velocity(data, path, name, unit, controller):
     """Figs. 7-8: the desired velocity (the reference, on top), the virtual one of the kinematic law, the actual one."""
     t = data["time"]
     fig, ((ax,),) = drawing.figure(size=(9.0, 3.6))
-    ax.plot(t, data[f"velocity.{name}"], color="tab:blue", lw=1.5, label=f"{name} (actual)")
+    actual, measured = truth(data, f"velocity.{name}"), data[f"velocity.{name}"]
+    if not np.array_equal(actual, measured):
+        ax.plot(t, measured, color="tab:cyan", lw=0.6, label=f"{name} (measured: what the controller saw)")
+    ax.plot(t, actual, color="tab:blue", lw=1.5, label=f"{name} (actual)")
     ax.plot(t, data[f"virtual.{name}"], color="tab:orange", lw=1.1, label=f"{name}_r (virtual, kinematic law)")
     ax.plot(t, data[f"reference.{name}"], label=f"{name}_d (reference)", **REFERENCE)
     if name == "v" and "limit.v_max" in controller:
@@ -271,8 +276,9 @@ def overlay(runs, path, spec, tau_max):
     saturated = np.any([data["saturated"] > 0.5 for data in runs.values()], axis=0)
     # a planned join or a start-up lead: the law's errors are to the reference it tracks, not to the path
     joined = [label for label, data in runs.items()
-              if not np.allclose(np.hypot(data["error.x"], data["error.y"]), path_error(data), rtol=0.0, atol=1e-9)]
-    curves = {label: data[column] for label, data in runs.items()}
+              if not np.allclose(np.hypot(truth(data, "error.x"), truth(data, "error.y")), path_error(data), rtol=0.0,
+                                 atol=1e-9)]
+    curves = {label: truth(data, column) for label, data in runs.items()}
     reference = REFERENCE_OF.get(column)
     logged = None
     if column.startswith("error.") and joined:

@@ -253,16 +253,18 @@ def simulate(sc, runner=inprocess.run, settle_by=None):
     outside the settling band (its settle time, the first row after the last one outside, is later).
     """
     blocks = []
-    ex, ey, path = (1 + inprocess.RECORDED.index(n) for n in ("error.x", "error.y", "path.error"))
+    columns = ("time", *inprocess.RECORDED)
+    distance = metrics.reference_distance(columns)  # the robot's, from its true pose
+    to_path = metrics.path_distance(columns)  # what the settle time measures
     first = []
 
     def check(block):
-        error = np.hypot(block[:, ex], block[:, ey])
+        error = distance(block)
         if not first:
             first.append(error[0])
         if not np.all(error <= DIVERGED_M + first[0]):  # NaN fails too
             raise _Diverged
-        if settle_by is not None and np.any((block[:, 0] >= settle_by()) & (block[:, path] >= metrics.SETTLE_BAND)):
+        if settle_by is not None and np.any((block[:, 0] >= settle_by()) & (to_path(block) >= metrics.SETTLE_BAND)):
             raise _CannotSettleInTime
         blocks.append(block.copy())  # the kernel reuses its buffer
 

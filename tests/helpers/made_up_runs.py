@@ -8,6 +8,9 @@ import numpy as np
 from wmr_ismc.cosim.engine.inprocess import RECORDED
 
 TAU_MAX = 0.7
+# the columns of a result file without the plant's truth (true_pose.*, true_velocity.*): the figures then draw
+# the recorded pose and errors, which these runs set
+COLUMNS = tuple(name for name in RECORDED if not name.startswith(("true_pose.", "true_velocity.")))
 
 
 def made_up_run(n=4001, duration=40.0, peak=4.9, closed=False, joined=False):
@@ -15,7 +18,7 @@ def made_up_run(n=4001, duration=40.0, peak=4.9, closed=False, joined=False):
     starting 0.5 m off it whose error decays, a torque spike of ``peak`` N m at t = 0."""
     t = np.linspace(0.0, duration, n)
     s = 2 * math.pi * t / duration
-    data = {name: np.zeros(n) for name in RECORDED}
+    data = {name: np.zeros(n) for name in COLUMNS}
     if closed:
         data["reference.x"], data["reference.y"] = 2 * np.cos(s) / (1 + np.sin(s) ** 2), \
             2 * np.sin(s) * np.cos(s) / (1 + np.sin(s) ** 2)
@@ -34,4 +37,4 @@ def made_up_run(n=4001, duration=40.0, peak=4.9, closed=False, joined=False):
     data["tau_applied.right"] = np.clip(data["tau.right"], -TAU_MAX, TAU_MAX)
     data["tau_applied.left"] = -data["tau_applied.right"]
     data["saturated"] = (np.abs(data["tau.right"]) > TAU_MAX).astype(float)
-    return np.rec.fromarrays([t] + [data[name] for name in RECORDED], names=("time",) + RECORDED)
+    return np.rec.fromarrays([t] + [data[name] for name in COLUMNS], names=("time",) + COLUMNS)
