@@ -152,17 +152,15 @@ def test_run_records_the_truth_and_summarises_from_it(tmp_path):
 
 
 def test_the_figures_draw_the_robots_true_path_and_speed_beside_the_measured_one(monkeypatch, tmp_path):
-    from wmr_ismc.cosim.records import drawing, plots
+    from wmr_ismc.cosim.records import drawing, run_figures
 
     saved = {}
     monkeypatch.setattr(drawing, "save", lambda fig, path: saved.setdefault(path.name, fig) and path)
     data = _rows(scenarios.load("paper-circle").replace(stop_time=2.0, plant=NOISY))
-    plots.plot_run(data, tmp_path, tau_max=0.7)
+    run_figures.plot_run(data, tmp_path, tau_max=0.7)
     robot = next(line for line in saved["fig05_trajectory.png"].axes[0].lines if line.get_label() == "robot")
     assert np.array_equal(robot.get_xdata(), data["true_pose.x"]) and np.array_equal(robot.get_ydata(),
                                                                                       data["true_pose.y"])
     lines = {line.get_label(): line.get_ydata() for line in saved["fig07_linear_velocity.png"].axes[0].lines}
     assert np.array_equal(lines["v (actual)"], data["true_velocity.v"])
     assert np.array_equal(lines["v (measured: what the controller saw)"], data["velocity.v"])
-    for fig in saved.values():
-        drawing.plt.close(fig)
