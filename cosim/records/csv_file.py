@@ -7,6 +7,10 @@ number, more than a co-simulation step of the native FMUs, so a block writer can
 faster formatter that writes exactly the same text (the engine's compiled one).
 """
 
+import functools
+import os
+from pathlib import Path
+
 import numpy as np
 
 FLUSH_EVERY = 200  # rows; a run that fails keeps what it wrote up to then
@@ -56,7 +60,16 @@ class CsvWriter:
 
 
 def read(path):
-    """A results CSV as a structured array with ``time`` first (same as fmpy.util.read_csv)."""
+    """A results CSV as a structured array with ``time`` first (same as fmpy.util.read_csv).
+
+    Parsed once while the file stays the same (path, inode, size, modification time): a run reads its
+    results.csv back for its summary, ``compare`` then for its overlays. Each caller gets its own copy."""
+    stat = os.stat(path)
+    return _parsed(str(Path(path).resolve()), stat.st_ino, stat.st_size, stat.st_mtime_ns).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(path, inode, size, mtime_ns):
     with open(path) as f:
         names = f.readline().rstrip("\n").split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)

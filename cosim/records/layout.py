@@ -258,7 +258,7 @@ def _arrange_grid(fig, grid, axes, renderer):
     for ax in axes:  # GridSpec.update moves the axes of pyplot's figures only
         ax.set_position(ax.get_subplotspec().get_position(fig))
     if title is not None:
-        title.set_position(((x0 + x1) / 2 / width, 1.0 - pad / height))
+        title.set_position((0.5, 1.0 - pad / height))
         title.set_verticalalignment("top")
     y = pad
     for legend, h in zip(reversed(legends["below"]), reversed(below)):
