@@ -9,8 +9,10 @@ per figure from the suptitle and the legends outside the axes (:func:`place`: be
 it, or right of one axes). Every axes of a figure is in one grid (:func:`cosim.records.drawing.figure`).
 
 :func:`decimate` keeps, per pixel column of its axes, the first, last, lowest and highest point of a
-long line (the M4 aggregation): the line through them covers the same pixels, so no peak or spike is
-lost, with at most four points a column where 40,001 samples would be drawn one on top of the other.
+long line (the M4 aggregation): the line through them reaches every column's extremes, so no peak or
+spike is lost, and covers the whole line's pixels to within one (a steep stroke joins a column's extremes
+at other slopes), with at most four points a column where 40,001 samples would be drawn on top of each
+other.
 """
 
 import functools
@@ -85,7 +87,7 @@ def _tick_labels(axis):
     return labels, axis.get_major_formatter().get_offset()
 
 
-def _tick_space(fig, axis, name):
+def _tick_space(fig, name):
     """Pixels between the axes' edge and its tick labels: the tick length and the label pad."""
     return _points(fig, rcParams[f"{name}tick.major.size"] + rcParams[f"{name}tick.major.pad"])
 
@@ -103,7 +105,7 @@ def _margins(ax, renderer):
         labels, offset = _tick_labels(axis) if shown else ([], "")
         measured = [_text_size(renderer, s, size) for _, s in labels]
         # the tick marks stick out of the frame even where their labels are off (the inner axes of a shared x)
-        ticks = (max(w if name == "y" else h for w, h in measured) + _tick_space(fig, axis, name)) if measured \
+        ticks = (max(w if name == "y" else h for w, h in measured) + _tick_space(fig, name)) if measured \
             else _points(fig, rcParams[f"{name}tick.major.size"])
         label = axis.label.get_window_extent(renderer) if axis.label.get_text() else None
         label_pad = _points(fig, axis.labelpad)
