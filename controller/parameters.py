@@ -8,7 +8,8 @@ docs/derivation.md.
 """
 
 from collections import namedtuple
-from math import inf, isfinite
+from math import inf, isfinite, nan
+from numbers import Real
 
 Parameter = namedtuple("Parameter", "name default unit low high description strict", defaults=(False,))
 
@@ -137,12 +138,13 @@ def check_value(name, value):
         if name in CHOICES and value not in CHOICES[name]:
             raise ValueError(f"controller parameter {name!r} = {value!r} must be one of {', '.join(CHOICES[name])}")
         return value
-    value = float(value)
-    too_low = value <= spec.low if spec.strict else value < spec.low
-    if not isfinite(value) or too_low or value > spec.high:
-        bound = f"{'>' if spec.strict else '>='} {spec.low} and <= {spec.high}"
-        raise ValueError(f"controller parameter {name!r} = {value!r} must be finite, {bound} ({spec.unit})")
-    return value
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else nan  # not text or a switch
+    if not (isfinite(number) and (number > spec.low if spec.strict else number >= spec.low) and number <= spec.high):
+        bounds = [f"{'>' if spec.strict else '>='} {spec.low:g}"] * isfinite(spec.low)
+        bounds += [f"<= {spec.high:g}"] * isfinite(spec.high)
+        bound = " ".join(["a finite number", " and ".join(bounds)]).strip()  # as people write it: "> 0", not "<= inf"
+        raise ValueError(f"controller parameter {name!r} = {value!r} must be {bound} ({spec.unit})")
+    return number
 
 
 # The gains of each law, in the order of its law's functions; tune and the closed-form choice set these

@@ -38,7 +38,8 @@ from .fmi_api import api_of
 # an FMU's messages are the master's to report: filters on its logger (the analysis' checks add one) see them
 FMU_LOG = logging.getLogger(f"{__package__}.master")
 
-LOG_LINES_KEPT = 20  # per instance; the tail goes into the error of a failed run
+# per instance; the tail (warnings aside, logged as they come) goes into the error of a failed run
+LOG_LINES_KEPT = 20
 IDLE_PER_FMU = 4  # idle instances kept per FMU and instance name (a run takes one; threads may run at once)
 OWN_BUILD = " + fmu_src/"  # in the generationTool of every FMU this project builds (fmu_src/description.py)
 
@@ -65,10 +66,13 @@ class Instance:
         self.step_outputs = self.api.step_outputs()  # fmi3DoStep's output arguments, kept alive here
 
     def _log(self, status, text):
-        """The instance's log: the tail kept for errors, everything forwarded to logging."""
+        """The instance's log, forwarded to logging: a warning as it comes, everything else at debug level and
+        into the tail that the error of a failed call carries (so that a reason is said once, in the error)."""
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        self.messages.append(f"[{label}] {text}")
-        FMU_LOG.log(logging.DEBUG if status == 0 else logging.WARNING, "%s [%s] %s", self.name, label, text)
+        warning = status == 1
+        if not warning:
+            self.messages.append(f"[{label}] {text}")
+        FMU_LOG.log(logging.WARNING if warning else logging.DEBUG, "%s [%s] %s", self.name, label, text)
 
     def call(self, function, *args, time=0.0):
         """Call a raw FMI function, raising :class:`FmuError` on error, discard or fatal."""
