@@ -13,9 +13,9 @@ on whole runs of both runtimes and FMI versions; any other FMU is instantiated f
 
 :func:`take` hands out an idle instance of the same FMU file content and instance name, reset,
 or a new one; :func:`give_back` terminates an instance at the end of its run and keeps it for the
-next if the run ended without an error of that FMU; a failed instance is freed. An FMU is known by the sha256 of its file, so a copy
-of it at another path (an SSP's extraction, a sweep worker's copy) reuses its instances and a
-rebuilt FMU gets new ones. Each process extracts each FMU once, into its own temporary folder
+next if the run ended without an error of that FMU; a failed instance is freed. An FMU is known by
+the sha256 of its file, so a copy of it at another path (an SSP's extraction, a sweep worker's copy)
+reuses its instances and a rebuilt FMU gets new ones. Each process extracts each FMU once, into its own temporary folder
 (made where :func:`tempfile.gettempdir` points when the first FMU is extracted), which
 :func:`release` removes with the idle instances; it runs at exit.
 """

@@ -124,9 +124,9 @@ def render(d, files, level="#"):
         for name in LOOPS:
             for cut in ("v", "w", "v_discrete", "w_discrete"):
                 m = wl["loops"][name][cut]
-                rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower",
-                                                                      "w_gm_lower", "pm_deg", "w_gc", "ms", "disk_margin",
-                                                                      "disk_gm", "disk_pm_deg", "bandwidth")])
+                rows.append([name, _cut(cut)] + [fmt(m[k]) for k in (
+                    "gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower", "pm_deg", "w_gc", "ms", "disk_margin",
+                    "disk_gm", "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
     out += ["", f"![Bode of L]({files['bode']})", "", f"![S and T]({files['sensitivity']})", "",
             f"![Nyquist]({files['nyquist']})", "",
@@ -257,7 +257,8 @@ def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=
             folder = out / law
             folder.mkdir(parents=True, exist_ok=True)
             d, lm = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
-            d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
+            d["verdict"] = verdict.assess(d, named,
+                                          law_flag="" if law == sc.controller["law"] else f" --controller {law}")
             if progress is not None:
                 progress("figures")
             files = {name: f"{law}/{file}" for name, file in draw_figures(d, lm, folder, painter).items()}

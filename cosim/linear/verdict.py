@@ -43,7 +43,8 @@ def render(v, floors):
         lines = [f"**Verdict: stable** at the scenario's step h = {h} s (discrete {v['model']}: its largest pole "
                  f"magnitude |z| is {fmt(v['distance_from_one'])} below the stability limit 1); the margins at the plant input (as wired, discrete) "
                  + ("meet the floors " if v["meets_floors"] else f"are below the floors on channel {weak} ")
-                 + floor_text + ".", "", "| channel | PM, discrete (deg) | GM up, discrete | GM down, discrete | Ms, discrete |",
+                 + floor_text + ".", "",
+                 "| channel | PM, discrete (deg) | GM up, discrete | GM down, discrete | Ms, discrete |",
                  "|---|---|---|---|---|"]
         lines += [f"| {ch} | " + " | ".join(fmt(m[k]) for k in MARGINS) + " |" for ch, m in v["margins"].items()]
     else:

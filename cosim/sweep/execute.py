@@ -11,8 +11,8 @@ recorded as ``error`` with the reason, its batch is cancelled and its worker pro
 (Dask's nanny starts a fresh one), the batch's other cases are submitted again, and the sweep goes
 on. A worker process that dies in the middle of a batch (killed, out of memory) costs that batch a
 rerun on another worker: Dask reschedules it, up to its ``distributed.scheduler.allowed-failures``
-(3 by default, then its cases are ``error``). The FMUs reach the workers as the result of a task, not as scattered data, so a
-lost copy is recomputed instead of failing every case that needs it. The workers' FMU copies
+(3 by default, then its cases are ``error``). The FMUs reach the workers as the result of a task, not
+as scattered data, so a lost copy is recomputed instead of failing every case that needs it. The workers' FMU copies
 are removed when the sweep ends.
 """
 

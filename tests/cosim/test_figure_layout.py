@@ -148,7 +148,7 @@ def test_a_decimated_line_covers_the_pixels_of_the_whole_line():
     inside = (slice(1, -1), slice(1, -1))  # a pixel on the crop's edge has neighbours beyond it
     assert not (line_cut & ~grown(line))[inside].any() and not (line & ~grown(line_cut))[inside].any()
     rows = np.arange(line.shape[0])[:, np.newaxis]
-    tops, tops_cut = np.where(line, rows, line.shape[0]).min(axis=0), np.where(line_cut, rows, line.shape[0]).min(axis=0)
+    tops, tops_cut = (np.where(drawn, rows, line.shape[0]).min(axis=0) for drawn in (line, line_cut))
     assert tops.min() == tops_cut.min() < 0.2 * whole.shape[0]  # the spike's top, near the frame's
     assert abs(int(tops.argmin()) - int(tops_cut.argmin())) <= 1
 

@@ -108,9 +108,11 @@ def test_errors_have_one_unit_per_axis_and_a_log_panel(figures, tmp_path):
 
 
 def test_the_held_estimate_is_explained(figures, tmp_path):
-    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": True, "law": "paper"})
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX,
+                         controller={"switch.observer": True, "law": "paper"})
     assert any("holds its estimate" in text for text in _legend_texts(figures["fig11_disturbance_right.png"]))
-    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX, controller={"switch.observer": False, "law": "paper"})
+    run_figures.plot_run(made_up_run(), tmp_path, tau_max=TAU_MAX,
+                         controller={"switch.observer": False, "law": "paper"})
     assert "observer switched off" in figures["fig11_disturbance_right.png"].axes[0].get_title()
 
 
