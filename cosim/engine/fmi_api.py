@@ -10,6 +10,7 @@ arguments.
 """
 
 import ctypes
+import logging
 import weakref
 from dataclasses import dataclass, field
 
@@ -17,6 +18,8 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, free)
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3Int32, fmi3LogMessageCallback
 from fmpy.logging import addLoggerProxy
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -71,16 +74,8 @@ class Api:
         Returns the objects that must stay alive while the instance does."""
         if self.version == "2.0":
             route = _Fmi2Route(on_message)
-
-            def logger(env, instance_name, status, category, message):
-                # fmpy's proxy keeps one logger for the process (the last one given): the FMU's
-                # componentEnvironment says whose message it is
-                target = _FMI2_ROUTES.get(env)
-                (target.on_message if target else on_message)(status, message.decode(errors="replace")
-                                                               if message else "")
-
             callbacks = route.callbacks = fmi2CallbackFunctions()
-            callbacks.logger = route.logger = fmi2CallbackLoggerTYPE(logger)
+            callbacks.logger = _FMI2_LOGGER
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             callbacks.componentEnvironment = id(route)
@@ -95,6 +90,14 @@ class Api:
         slave.instantiate(loggingOn=True, logMessage=log_message)
         return slave.logMessage
 
+    def claim_logger(self):
+        """Point fmpy's FMI 2.0 logging proxy at this module's logger again, before an instance made
+        earlier runs (another instantiation through fmpy may have pointed it elsewhere since)."""
+        if self.version == "2.0":
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = _FMI2_LOGGER
+            addLoggerProxy(ctypes.byref(callbacks))
+
 
 class _Fmi2Route:
     """Whose log an FMI 2.0 message is (:data:`_FMI2_ROUTES`), with the callbacks it must outlive."""
@@ -105,6 +108,21 @@ class _Fmi2Route:
 
 # componentEnvironment -> _Fmi2Route, for as long as the instance keeps its route
 _FMI2_ROUTES = weakref.WeakValueDictionary()
+
+
+def _route_fmi2_message(env, instance_name, status, category, message):
+    text = message.decode(errors="replace") if message else ""
+    target = _FMI2_ROUTES.get(env)
+    if target is not None:
+        target.on_message(status, text)
+    else:  # an instance this module did not make, or one already freed
+        log.debug("%s [%s] %s", instance_name.decode(errors="replace") if instance_name else "?", status, text)
+
+
+# fmpy's logging proxy calls one Python logger for the whole process, the last one given to it, for every
+# FMI 2.0 instance: the logger lives as long as the process (an instance kept for the next run may log after
+# the instance made after it is freed) and the FMU's componentEnvironment says whose message it is
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_route_fmi2_message)
 
 
 FMI2 = Api("2.0", FMU2Slave,

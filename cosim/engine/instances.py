@@ -89,6 +89,7 @@ class Instance:
     def reset(self):
         """Back to the state of a fresh instance (fmiXReset); False if the FMU refused."""
         self.messages.clear()
+        self.api.claim_logger()
         return self.fn[f"{self.api.prefix}Reset"](self.component) <= 1
 
     def close(self):

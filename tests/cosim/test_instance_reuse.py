@@ -1,13 +1,16 @@
 """FMU instances kept for the next run (cosim/engine/instances.py): a reused instance runs bit for bit as a fresh
 one, a parameter set in one run does not reach the next, and only this project's FMUs that ran without an
-error are reused.
+error are reused; a kept instance's messages reach its run's error whichever logger fmpy's logging proxy was
+given last.
 
 Each check compares against a run on freshly instantiated FMUs (after ``instances.release()``), which is how
 every run was made before instances were kept.
 """
 
+import gc
 import zipfile
 
+import fmpy
 import numpy as np
 import pytest
 
@@ -101,3 +104,32 @@ def test_an_fmu_of_another_tool_is_instantiated_for_every_run(native_fmu_paths, 
     second = _rows(paths, sc)
     assert counted == {"controller": 2, "plant": 1}
     assert np.array_equal(first, second)
+
+
+def test_a_kept_instance_reports_its_messages_after_a_younger_instance_was_freed(native_fmu_paths, counted, tmp_path):
+    """fmpy's logging proxy calls the logger of the last instantiation for every FMI 2.0 instance: a kept
+    instance made before a freed one must still have its messages, which an error names."""
+    sc = scenario.load("paper-circle").replace(stop_time=1.0)
+    _rows(_pair(native_fmu_paths), sc)  # the controller and plant kept
+    foreign = {"controller": _foreign(native_fmu_paths["controller"], tmp_path), "plant": native_fmu_paths["plant"]}
+    _rows(foreign, sc)  # the last instantiation: another tool's controller, freed at the end of its run
+    gc.collect()
+    # 0.08 s steps: the loop diverges, and the kept controller's step is discarded with the reason
+    with pytest.raises(master.FmuError) as failure:
+        _rows(_pair(native_fmu_paths), sc.replace(step=0.08, stop_time=2.0, record_interval=0.08))
+    assert counted == {"controller": 2, "plant": 1}  # the third run's controller is the first run's, reset
+    assert "the loop has diverged at t = 0.56 s" in str(failure.value)
+
+
+def test_a_kept_instance_reports_its_messages_after_fmpy_simulated_with_its_own_logger(native_fmu_paths, counted):
+    """fmpy.simulate_fmu with a logger points fmpy's logging proxy at that logger, which is gone when it returns:
+    a kept instance points the proxy back before it runs again."""
+    sc = scenario.load("paper-circle").replace(stop_time=1.0)
+    _rows(_pair(native_fmu_paths), sc)
+    fmpy.simulate_fmu(str(native_fmu_paths["plant"]), stop_time=0.01, output_interval=0.001,
+                      logger=lambda *message: None)
+    gc.collect()
+    with pytest.raises(master.FmuError) as failure:
+        _rows(_pair(native_fmu_paths), sc.replace(step=0.08, stop_time=2.0, record_interval=0.08))
+    assert counted == {"controller": 1, "plant": 1}
+    assert "the loop has diverged at t = 0.56 s" in str(failure.value)
