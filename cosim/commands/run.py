@@ -22,7 +22,7 @@ from ..engine import inprocess, kernel
 from ..engine.master import stepping_loop
 from ..engine.runners import ENGINES, FMI_VERSIONS, FMU_DIR, REFERENCES, RUNTIMES, engine_runner, resolve_runtime
 from ..records import csv_file as results
-from ..records import metrics
+from ..records import metrics, painter, run_figures
 from . import common
 
 log = logging.getLogger(__name__)
@@ -77,6 +77,8 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     """
     if controller is not None and controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
+    # started now, its first process imports matplotlib while the scenario is checked and run
+    figures = painter.Painter() if plot else None
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     law = {} if controller is None else {"law": controller}
     stop, record_interval = _fit_to_step(sc, step, stop, record_interval)
@@ -117,9 +119,10 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
         summary["fmi"] = fmi
         summary["reference"] = reference
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
-    if plot:
-        from ..records import plots  # loads matplotlib: when a figure is drawn, not at every CLI start
-        plots.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller)
+    if figures is not None:
+        with figures:
+            run_figures.plot_run(data, out, tau_max=sc.plant["limit.tau_max"], controller=sc.controller,
+                                 painter=figures)
     return summary
 
 

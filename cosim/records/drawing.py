@@ -5,17 +5,21 @@ at equal scale (:func:`plane_axes`), magnitudes on a log axis so that millimetre
 metres (:func:`log_magnitude`), a scale that an initial spike does not set (:func:`robust_limits`,
 :func:`mark_off_scale`), curves that coincide at the figure's resolution drawn once and named
 together (:func:`coinciding`), intervals of a flag shaded (:func:`shade`), legends outside the
-data (:func:`legend_outside`). matplotlib runs on the Agg backend, so no display is needed.
+data (:func:`legend_outside`, :func:`legend_below`, :func:`legend_right`). The figures are matplotlib
+``Figure`` objects on the Agg canvas, without pyplot (no display, no global figure list, a tenth of a
+second less to import); :func:`save` lays them out (:mod:`.layout`) and writes them.
 """
 
 import logging
 
-import matplotlib
+import numpy as np
+from matplotlib import rc_context
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import FuncFormatter, LogLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
+from . import layout
 
 log = logging.getLogger(__name__)
 
@@ -23,29 +27,63 @@ log = logging.getLogger(__name__)
 REFERENCE = {"color": "black", "linestyle": (0, (5, 3)), "linewidth": 1.6, "zorder": 10}
 # the limits a signal must stay within
 LIMIT = {"color": "tab:red", "linestyle": ":", "linewidth": 1.2, "zorder": 9}
+# lines to read a curve against (0 dB, -180 deg): grey dash-dot, under the curves, in no curve's style
+GUIDE = {"color": "dimgray", "linestyle": "-.", "linewidth": 1.0, "zorder": 1}
 # the colours of runs; black is the reference's, red the limits'
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
            "tab:gray")
 RESOLUTION = 0.002  # curves closer than this fraction of the plotted range are one line on the figure
+FAR = 5.0  # a limit line farther out than this many times the values' scale is named off scale, not drawn
 DPI = 100
 
 
+# matplotlib settings of every figure: titles where :mod:`.layout` puts them (at the top of their axes, above
+# an offset text), not moved at draw time after measuring every tick label again
+STYLE = {"axes.titley": 1.0}
+# PNG's zlib level: 1 writes a figure in a third of the time of the default 6, the file a third larger, the
+# pixels the same
+PNG_COMPRESSION = 1
+
+
+def new_figure(size):
+    """An empty figure of ``size`` (inches) on the Agg canvas."""
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def figure(rows=1, columns=1, size=(9.0, 3.4), **kwargs):
-    """A figure whose layout keeps legends and notes outside the data (constrained layout)."""
-    return plt.subplots(rows, columns, figsize=size, layout="constrained", squeeze=False, **kwargs)
+    """A figure of rows x columns axes in one grid (``kwargs`` as for ``Figure.subplots``: sharex,
+    width_ratios, ...), whose margins :func:`save` fits to its labels and legends (:func:`.layout.arrange`)."""
+    fig = new_figure(size)
+    with rc_context(STYLE):
+        return fig, fig.subplots(rows, columns, squeeze=False, **kwargs)
+
+
+def suptitle(fig, text, **kwargs):
+    """The title of the whole figure, above its grid."""
+    return layout.place(fig.suptitle(text, **kwargs), "title")
 
 
 def save(fig, path):
-    """Write ``fig`` as PNG and close it; returns ``path``."""
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    """Lay ``fig`` out, cut its long lines to its pixels (:func:`.layout.decimate`) and write it as PNG;
+    returns ``path``."""
+    layout.arrange(fig)
+    layout.decimate(fig)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     log.debug("wrote %s", path)
     return path
 
 
 def legend_outside(ax, **kwargs):
     """The axes' legend to the right of it, in readable type."""
-    return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
+    return layout.place(ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
+                                  **kwargs), "axes-right")
+
+
+def legend_right(fig, handles, labels, **kwargs):
+    """One legend for the figure, right of its grid, top-aligned."""
+    return layout.place(fig.legend(handles, labels, loc="upper left", fontsize=8, **kwargs), "right")
 
 
 def fmt(value):
@@ -125,9 +163,9 @@ def plane_axes(paths, title, width=7.5, longest=6.0, shortest=1.6):
     w, h = (min(width, longest / ratio), min(max(width * ratio, shortest), longest)) if ratio <= 1 else \
         (min(max(longest / ratio, shortest), width), longest)
     legend = "right" if ratio < 0.5 else "below"
-    fig = plt.figure(figsize=(w + 0.9 + 2.6 * (legend == "right"), h + 0.8 + 0.8 * (legend == "below")),
-                     layout="constrained")
-    ax = fig.add_subplot()
+    fig = new_figure((w + 0.9 + 2.6 * (legend == "right"), h + 0.8 + 0.8 * (legend == "below")))
+    with rc_context(STYLE):
+        ax = fig.add_subplot()
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.margins(pad / max(np.ptp(xs), pad), pad / max(np.ptp(ys), pad))
     ax.set_aspect("equal", adjustable="datalim")  # the limits, not the box, give way: the frame keeps its shape
@@ -138,35 +176,21 @@ def plane_axes(paths, title, width=7.5, longest=6.0, shortest=1.6):
 def plane_legend(fig, handles, where):
     """The legend of a figure of :func:`plane_axes`: right of a wide path, below the others."""
     if where == "right":
-        return fig.legend(handles=handles, loc="outside right upper", fontsize=8)
-    return fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
+        return legend_right(fig, handles, [h.get_label() for h in handles])
+    return layout.place(fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8), "below", columns=3)
 
 
-def mark_ends(ax, x, y, colour, name=None, below=(False, False), hollow=False, zorder=11):
-    """A circle at the start of a path and a square at its end, labelled in the plot when ``name`` is given.
-
-    A label sits on the side of its marker toward the middle of the path (so it stays in the frame),
-    above the marker or under it (``below``: for the start, for the end), so that a robot's and the
-    reference's labels can be put on opposite sides. ``hollow`` markers (the reference's, on top)
-    let a robot's filled marker at the same place show through.
-    """
+def mark_ends(ax, x, y, colour, hollow=False, zorder=11):
+    """A circle at the start of a path and a square at its end (labelled with :func:`.layout.label_points`).
+    ``hollow`` markers (the path's, on top) let a robot's filled marker at the same place show through."""
     face, edge = ("none", colour) if hollow else (colour, "white")
     for k, marker in ((0, "o"), (-1, "s")):
         ax.plot(x[k], y[k], marker, ms=9 if hollow else 7, mfc=face, mec=edge, mew=1.5 if hollow else 1.0,
                 zorder=zorder)
-    if name:
-        middle = 0.5 * (np.min(x) + np.max(x))
-        for k, where, under in ((0, "start", below[0]), (-1, "end", below[1])):
-            inward = 1 if x[k] <= middle else -1
-            ax.annotate(f"{name} {where}", (x[k], y[k]), xytext=(7 * inward, -8 if under else 8),
-                        textcoords="offset points", fontsize=8, ha="left" if inward > 0 else "right",
-                        va="top" if under else "bottom", color=colour, zorder=zorder,
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
 
 
 def end_marker_handles(colour="dimgray"):
     """Legend entries of the start and end markers of :func:`mark_ends`."""
-    from matplotlib.lines import Line2D
     return [Line2D([], [], ls="none", marker="o", ms=7, mfc=colour, mec="white", label="start"),
             Line2D([], [], ls="none", marker="s", ms=7, mfc=colour, mec="white", label="end")]
 
@@ -215,11 +239,13 @@ def log_limits(ax, magnitudes, decades=6):
     ax.set_ylim(bottom, top * 2)
 
 
-def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
+def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15, keep_inside=None):
     """Symmetric limits +-L that the bulk of the samples sets, not a short spike.
 
     L is ``pad`` times the ``quantile`` of |value| over every array, at least ``floor`` (e.g.
-    1.5 times a limit line, so the line is inside the frame) and never more than the peak.
+    1.5 times a limit line, so that it sits inside the frame where the values come near it) and never more
+    than the peak; but at least 1.1 ``keep_inside`` (a limit line that must be in the frame) unless that
+    lies beyond :data:`FAR` times L, where it would flatten the values.
     """
     values = np.abs(np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]))
     values = values[np.isfinite(values)]
@@ -227,23 +253,25 @@ def robust_limits(arrays, floor=0.0, quantile=0.99, pad=1.15):
         return -1.0, 1.0
     peak = values.max()
     bound = min(max(pad * np.quantile(values, quantile), floor), pad * peak) or 1.0
+    if keep_inside is not None and bound < 1.1 * keep_inside <= FAR * bound:
+        bound = 1.1 * keep_inside
     return -bound, bound
 
 
 def mark_off_scale(ax, t, values, label, colour, unit, limits, x_name="t", x_unit="s"):
-    """Clip ``values`` to ``limits``: a triangle at the edge where the farthest value leaves the frame, and
-    that value in the legend."""
+    """Clip ``values`` to ``limits``: on each side the values leave the frame, a triangle at the edge where the
+    farthest of them is, and that value in the legend. Returns whether any was."""
     lo, hi = limits
     values, t = np.asarray(values, dtype=float), np.asarray(t, dtype=float)
-    beyond = np.maximum(values - hi, lo - values)
-    if not (beyond > 0).any():
-        return False
-    k = int(np.nanargmax(beyond))
-    top = values[k] > hi
-    ax.plot(t[k], hi if top else lo, "^" if top else "v", ms=8, color=colour, clip_on=False, zorder=12,
-            label=f"{label}: off scale, {'peak' if top else 'down to'} {fmt(values[k])} {unit} at "
-                  f"{x_name} = {fmt(t[k])} {x_unit}")
-    return True
+    marked = False
+    for beyond, edge, marker, word in ((values - hi, hi, "^", "peak"), (lo - values, lo, "v", "down to")):
+        if not (beyond > 0).any():
+            continue
+        k = int(np.nanargmax(beyond))
+        ax.plot(t[k], edge, marker, ms=8, color=colour, clip_on=False, zorder=12,
+                label=f"{label}: off scale, {word} {fmt(values[k])} {unit} at {x_name} = {fmt(t[k])} {x_unit}")
+        marked = True
+    return marked
 
 
 def startup_window(t, flag, fraction=0.1):
@@ -283,7 +311,8 @@ def legend_below(fig, axes, ncol=3):
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
-    return fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncol=ncol, fontsize=8)
+    return layout.place(fig.legend(entries.values(), entries.keys(), loc="lower center", ncol=ncol, fontsize=8),
+                        "below", columns=ncol)
 
 
 def shade(ax, t, mask, label, colour="tab:red", alpha=0.12):

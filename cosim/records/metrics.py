@@ -92,6 +92,24 @@ def reference_distance(columns):
     return lambda rows: np.hypot(rows[:, ex], rows[:, ey])
 
 
+def path_distance(columns):
+    """A function of a 2-D array of rows whose columns are named ``columns`` giving, per row, the distance from
+    the robot to the path point as :func:`path_error` computes it (the same operations, so the same numbers):
+    for the checks of a run's settling while it goes on."""
+    index = {name: i for i, name in enumerate(columns)}
+    if all(name in index for name in TRUE_OF.values()):
+        x, y, px, py = (index[name] for name in ("true_pose.x", "true_pose.y", "path.x", "path.y"))
+
+        def distance(rows):
+            dx, dy = rows[:, x] - rows[:, px], rows[:, y] - rows[:, py]
+            return np.sqrt(dx * dx + dy * dy)
+        return distance
+    if "path.error" in index:
+        return lambda rows: rows[:, index["path.error"]]
+    ex, ey = index["error.x"], index["error.y"]
+    return lambda rows: np.hypot(rows[:, ex], rows[:, ey])
+
+
 def summarize(data, tau_max):
     """Metrics of a structured array with the columns that the runners record.
 

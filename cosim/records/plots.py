@@ -1,37 +1,22 @@
 """PNG figures of runs, in the layout of the paper's Figs. 5-16, drawn to be read (see :mod:`.drawing`).
 
-Every function takes result arrays as read by :func:`cosim.records.csv_file.read` (columns of
-:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) and writes into a folder, returning the
-paths. The robot's path, errors and speeds are its true ones where the plant reports them
-(:func:`.metrics.truth`); what the controller measured is drawn beside them where it differs. Each axis holds one quantity with its unit; errors have a log panel of their magnitude so
+Every function draws one figure (which figures a run and a comparison have: :mod:`.run_figures`) from
+result arrays as read by :func:`cosim.records.csv_file.read` (columns of
+:data:`cosim.engine.inprocess.RECORDED`, ``time`` first) into a file, and returns its path. The robot's path,
+errors and speeds are its true ones where the plant reports them (:func:`.metrics.truth`); what the
+controller measured is drawn beside them where it differs. Each axis holds one quantity with its unit;
+errors have a log panel of their magnitude so
 that the millimetres of the late error show beside the metres of the start; the reference is drawn
 on top in black dashes; limits are lines with a legend entry.
 """
 
-from pathlib import Path
 
 import numpy as np
 
-from . import drawing
+from . import drawing, layout
 from .drawing import LIMIT, REFERENCE
 from .metrics import SETTLE_BAND, path_error, settle_time, truth
 
-# the figures of one run (paper Figs. 5-13), by file stem
-RUN_FIGURES = ("fig05_trajectory", "fig06_pose_errors", "fig07_linear_velocity", "fig08_angular_velocity",
-               "fig09_velocity_errors", "fig10_torques", "fig11_disturbance_right", "fig12_disturbance_left",
-               "fig13_sliding_variables")
-# overlays of several runs (paper Figs. 14-16 and more): (file stem, title, quantity, unit, column)
-COMPARISON_FIGURES = (
-    ("cmp_path_error", "Distance to the path", "|p - p_path|", "m", "path.error"),
-    ("cmp_error_x", "Longitudinal error x_e", "x_e", "m", "error.x"),
-    ("cmp_error_y", "Lateral error y_e", "y_e", "m", "error.y"),
-    ("cmp_error_theta", "Heading error theta_e", "theta_e", "rad", "error.theta"),
-    ("cmp_velocity_v", "Linear velocity", "v", "m/s", "velocity.v"),
-    ("cmp_velocity_w", "Angular velocity", "w", "rad/s", "velocity.w"),
-    ("cmp_torque_right", "Commanded torque, right wheel", "tau_r", "N m", "tau.right"),
-    ("cmp_torque_left", "Commanded torque, left wheel", "tau_l", "N m", "tau.left"),
-    ("cmp_estimate_right", "Disturbance estimate, right wheel", "tau_d,r", "N m", "estimate.right"),
-)
 REFERENCE_OF = {"velocity.v": ("reference.v", "v_d (reference)"), "velocity.w": ("reference.w", "w_d (reference)"),
                 "estimate.right": ("disturbance.right", "true disturbance")}
 WHEELS = (("right", "tab:blue"), ("left", "tab:orange"))
@@ -40,76 +25,49 @@ WHEELS = (("right", "tab:blue"), ("left", "tab:orange"))
 def trajectory(runs, path, title="Trajectory in the plane"):
     """Fig. 5: the reference and each run's path in the x-y plane, at equal scale in a frame fitted to them.
 
-    Runs whose paths coincide at the figure's resolution are one line, named together in the legend.
+    Runs whose paths coincide at the figure's resolution are one line, named together in the legend. The
+    path's start and end are marked and labelled on the path, the robot's (of a single run) on its line; where
+    the law tracked a planned join or a start-up lead, the reference it tracked (from the robot's start to the
+    path) is drawn beside the path.
     """
     first = next(iter(runs.values()))
     reference = (first["reference.x"], first["reference.y"])
-    # where the law tracked a planned join or a start-up lead, the path it joins is drawn too
-    joined = "path.x" in first.dtype.names and not (np.array_equal(first["path.x"], reference[0])
-                                                     and np.array_equal(first["path.y"], reference[1]))
-    path_line = (first["path.x"], first["path.y"]) if joined else None
+    the_path = (first["path.x"], first["path.y"]) if "path.x" in first.dtype.names else reference
+    joined = not (np.array_equal(the_path[0], reference[0]) and np.array_equal(the_path[1], reference[1]))
     positions = {label: np.stack([truth(d, "pose.x"), truth(d, "pose.y")]) for label, d in runs.items()}
-    fig, ax, legend = drawing.plane_axes([reference] + ([path_line] if joined else []) + list(positions.values()), title)
+    fig, ax, legend = drawing.plane_axes([reference] + ([the_path] if joined else []) + list(positions.values()), title)
     colours = dict(zip(runs, drawing.COLOURS))
     groups = drawing.coinciding(positions)
-    # the robot's labels on the side of the reference's away from them (only one robot's are named)
-    first_y = next(iter(positions.values()))[1]
-    below = tuple(bool(first_y[k] < reference[1][k]) for k in (0, -1))
-    for (labels, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
-        x, y = positions[labels[0]]
-        colour = colours[labels[0]]
-        ax.plot(x, y, color=colour, lw=width, label=drawing.group_label(labels, difference, "m"))
-        drawing.mark_ends(ax, x, y, colour, name="robot" if len(groups) == 1 else None, below=below)
+    labels = [(the_path[0][0], the_path[1][0], "path", "start", REFERENCE["color"]),
+              (the_path[0][-1], the_path[1][-1], "path", "end", REFERENCE["color"])]
+    for (names, difference), width in zip(groups, drawing.widths(groups, thinnest=1.6)):
+        x, y = positions[names[0]]
+        colour = colours[names[0]]
+        ax.plot(x, y, color=colour, lw=width, label=drawing.group_label(names, difference, "m"))
+        drawing.mark_ends(ax, x, y, colour)
+        if len(groups) == 1:  # one robot: its ends are named
+            labels += [(x[k], y[k], "robot", what, colour) for k, what in ((0, "start"), (-1, "end"))]
     if joined:
-        ax.plot(*path_line, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
+        ax.plot(*the_path, color="tab:gray", lw=1.0, zorder=9, label="path (the reference from the join's end on)")
     ax.plot(*reference, label="reference the law tracks (the join, then the path)" if joined else "reference",
             **REFERENCE)
-    drawing.mark_ends(ax, *reference, REFERENCE["color"], name="reference", below=tuple(not b for b in below),
-                      hollow=True, zorder=12)
+    drawing.mark_ends(ax, *the_path, REFERENCE["color"], hollow=True, zorder=12)
+    layout.label_points(ax, labels)
     handles, _ = ax.get_legend_handles_labels()
     drawing.plane_legend(fig, handles + drawing.end_marker_handles(), legend)
     return drawing.save(fig, path)
 
 
-def plot_run(data, out_dir, tau_max=None, controller=None):
-    """The paper's figures of one run; returns the paths written.
-
-    Parameters
-    ----------
-    data : numpy structured array
-    out_dir : path
-    tau_max : float, optional
-        Torque limit of the plant, drawn on the torque figure.
-    controller : dict, optional
-        The run's controller parameters: the bounds of v_r and whether the observer ran and
-        was held while saturated, which the figures then say.
-    """
-    out_dir = Path(out_dir)
-    controller = controller or {}
-    figures = [trajectory({"robot": data}, out_dir / "fig05_trajectory.png"),
-               _pose_errors(data, out_dir / "fig06_pose_errors.png"),
-               _velocity(data, out_dir / "fig07_linear_velocity.png", "v", "m/s", controller),
-               _velocity(data, out_dir / "fig08_angular_velocity.png", "w", "rad/s", controller),
-               _signed_and_log(data["time"], out_dir / "fig09_velocity_errors.png", "Velocity errors",
-                               [("v - v_r", "m/s", {"v - v_r": data["error.v"]}),
-                                ("w - w_r", "rad/s", {"w - w_r": data["error.w"]})]),
-               _torques(data, out_dir / "fig10_torques.png", tau_max)]
-    figures += [_disturbance(data, out_dir / f"fig{11 + k}_disturbance_{wheel}.png", wheel, controller)
-                for k, (wheel, _) in enumerate(WHEELS)]
-    figures.append(_signed_and_log(data["time"], out_dir / "fig13_sliding_variables.png", "Sliding variables (26)",
-                                   [("s_v", "m/s", {"s_v": data["sliding.v"]}),
-                                    ("s_w", "rad/s", {"s_w": data["sliding.w"]})]))
-    return figures
-
-
-def _signed_and_log(t, path, title, rows):
+def signed_and_log(data, path, title, rows):
     """One row per quantity: the signed values (left) and their magnitude on a log axis (right).
 
-    ``rows`` are (quantity, unit, curves label -> values); curves that coincide are drawn once.
+    ``rows`` are (quantity, unit, curves label -> column of ``data``); curves that coincide are drawn once.
     """
+    t = data["time"]
     fig, axes = drawing.figure(len(rows), 2, size=(11.5, 2.7 * len(rows) + 0.6), sharex=True)
     palette = iter(drawing.COLOURS)
-    for (quantity, unit, curves), (linear, logarithmic) in zip(rows, axes):
+    for (quantity, unit, columns), (linear, logarithmic) in zip(rows, axes):
+        curves = {label: data[column] for label, column in columns.items()}
         magnitudes = []
         for labels, difference in drawing.coinciding(curves):
             colour = next(palette)
@@ -126,23 +84,32 @@ def _signed_and_log(t, path, title, rows):
         logarithmic.legend(fontsize=8, loc="best")
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-    fig.suptitle(title)
+    drawing.suptitle(fig, title)
     return drawing.save(fig, path)
 
 
-def _pose_errors(data, path):
-    """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel."""
+def pose_errors(data, path):
+    """Fig. 6: position errors (m) and heading error (rad) on their own axes, each with a log panel.
+
+    The errors x_e, y_e, theta_e are the law's, to the reference it tracks: the path, or first a planned join
+    or a start-up lead onto it. Then the labels say so and the distance to the path is drawn beside them.
+    """
     t = data["time"]
     position = path_error(data)
     error_x, error_y, error_theta = (truth(data, f"error.{name}") for name in ("x", "y", "theta"))
     tracked = np.hypot(error_x, error_y)
+    joined = not np.allclose(tracked, position, rtol=0.0, atol=1e-9)  # a planned join or a start-up lead
+    to = "the reference the law tracks (a planned join or lead, then the path)" if joined else "the path"
     fig, axes = drawing.figure(2, 2, size=(11.5, 6.0), sharex=True)
     (signed_m, log_m), (signed_rad, log_rad) = axes
-    signed_m.plot(t, error_x, color="tab:blue", lw=1.2, label="x_e (along the path)")
+    if joined:
+        signed_m.plot(t, position, color="tab:blue", lw=1.4, label="distance to the path")
+    signed_m.plot(t, error_x, color="tab:purple" if joined else "tab:blue", lw=1.2,
+                  label=f"x_e, to {to}" if joined else "x_e (along the path)")
     signed_m.plot(t, error_y, color="tab:orange", lw=1.2, label="y_e (across)")
     signed_m.set_ylabel("position error (m)")
     drawing.log_magnitude(log_m, t, position, "distance to the path", color="tab:blue", lw=1.2)
-    if not np.allclose(tracked, position, rtol=0.0, atol=1e-9):  # a planned join or a start-up lead
+    if joined:
         drawing.log_magnitude(log_m, t, tracked, "|e| = hypot(x_e, y_e), to the reference the law tracks",
                               color="tab:purple", lw=1.0, ls="--")
     log_m.axhline(SETTLE_BAND, **{**LIMIT, "label": f"settling band {100 * SETTLE_BAND:g} cm"})
@@ -151,7 +118,7 @@ def _pose_errors(data, path):
         log_m.axvline(settled, color="gray", lw=1.0, ls="--", label=f"within the band from t = {drawing.fmt(settled)} s")
     drawing.log_limits(log_m, [position])
     log_m.set_ylabel("|e| (m), log scale")
-    signed_rad.plot(t, error_theta, color="tab:green", lw=1.2, label="theta_e")
+    signed_rad.plot(t, error_theta, color="tab:green", lw=1.2, label=f"theta_e, to {to}" if joined else "theta_e")
     signed_rad.set_ylabel("heading error (rad)")
     heading = drawing.log_magnitude(log_rad, t, error_theta, "|theta_e|", color="tab:green", lw=1.2)
     drawing.log_limits(log_rad, [heading])
@@ -161,11 +128,11 @@ def _pose_errors(data, path):
         ax.legend(fontsize=8, loc="best")
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-    fig.suptitle("Pose errors in the robot frame")
+    drawing.suptitle(fig, "Pose errors in the robot frame")
     return drawing.save(fig, path)
 
 
-def _velocity(data, path, name, unit, controller):
+def velocity(data, path, name, unit, controller):
     """Figs. 7-8: the desired velocity (the reference, on top), the virtual one of the kinematic law, the actual one."""
     t = data["time"]
     fig, ((ax,),) = drawing.figure(size=(9.0, 3.6))
@@ -186,7 +153,21 @@ def _velocity(data, path, name, unit, controller):
     return drawing.save(fig, path)
 
 
-def _torque_limits(ax, tau_max):
+def _torque_scale(curves, tau_max):
+    """(limits of the whole run's panel, whether the torque limit is drawn): the limit is inside every panel,
+    unless it is so far beyond the commands that it would flatten them (then its legend entry says so)."""
+    limits = drawing.robust_limits(curves, floor=1.5 * tau_max if tau_max else 0.0, keep_inside=tau_max)
+    return limits, tau_max is not None and tau_max <= limits[1]
+
+
+def _torque_limits(ax, tau_max, drawn, curves):
+    if tau_max is None:
+        return
+    if not drawn:
+        peak = max(float(np.nanmax(np.abs(c))) for c in curves)
+        ax.plot([], [], **{**LIMIT, "label": f"limit +-{drawing.fmt(tau_max)} N m, off the scale (commands within "
+                                             f"{drawing.fmt(peak)} N m)"})
+        return
     for sign in (1, -1):
         ax.axhline(sign * tau_max, **{**LIMIT, "label": f"limit +-{drawing.fmt(tau_max)} N m" if sign > 0 else None})
 
@@ -210,7 +191,7 @@ def _finish_zoom(axes, t, window):
     axes[0, 1].set_title(f"start-up, t <= {drawing.fmt(window)} s", fontsize=9)
 
 
-def _torques(data, path, tau_max):
+def torques(data, path, tau_max):
     """Fig. 10: commanded (thin) and applied (broad, = commanded within the limit) torques.
 
     The whole run is clipped to a scale that the bulk of the samples sets (the command's spike at
@@ -218,6 +199,8 @@ def _torques(data, path, tau_max):
     """
     t = data["time"]
     saturated = data["saturated"] > 0.5
+    commanded = [data["tau.right"], data["tau.left"]]
+    limits, drawn = _torque_scale(commanded, tau_max)
     fig, axes, window = _startup_axes(1, t, saturated, size=(11.5, 4.4))
     for ax in axes[0]:
         drawing.shade(ax, t, saturated, "command beyond the limit")
@@ -225,12 +208,10 @@ def _torques(data, path, tau_max):
             ax.plot(t, data[f"tau_applied.{wheel}"], color=colour, lw=4, alpha=0.3,
                     label=f"{wheel}, applied (broad line; = commanded within the limit)")
             ax.plot(t, data[f"tau.{wheel}"], color=colour, lw=1.0, label=f"{wheel}, commanded")
-        if tau_max is not None:
-            _torque_limits(ax, tau_max)
+        _torque_limits(ax, tau_max, drawn, commanded)
         ax.set(xlabel="time (s)", ylabel="torque (N m)")
         ax.grid(True, alpha=0.3)
     whole = axes[0, 0]
-    limits = drawing.robust_limits([data["tau.right"], data["tau.left"]], floor=1.5 * tau_max if tau_max else 0.0)
     for wheel, colour in WHEELS:
         drawing.mark_off_scale(whole, t, data[f"tau.{wheel}"], f"{wheel}, commanded", colour, "N m", limits)
     whole.set_ylim(*limits)
@@ -249,7 +230,7 @@ def _observer_note(controller):
     return None
 
 
-def _disturbance(data, path, wheel, controller):
+def disturbance(data, path, wheel, controller):
     """Figs. 11-12: estimate against the truth, and the observer error on a log axis.
 
     While the command saturates, the controller holds the observer's integrator (anti-windup by
@@ -280,65 +261,64 @@ def _disturbance(data, path, wheel, controller):
     return drawing.save(fig, path)
 
 
-def plot_comparison(runs, out_dir, tau_max=None):
-    """Overlays of several runs (dict label -> data): trajectories and one figure per signal.
+def overlay(runs, path, spec, tau_max):
+    """One overlay of several runs (dict label -> data) of one signal: ``spec`` is (title, quantity, unit,
+    column) of :data:`.run_figures.COMPARISON_FIGURES`.
 
     Each run keeps its colour in every figure; runs that coincide on a figure are one line, named
     together in its legend. Errors and the estimate have a log panel of their magnitude (of the
     estimate's error); when the runs saturate only at the start, a zoom shows the start-up.
     """
-    out_dir = Path(out_dir)
+    title, quantity, unit, column = spec
     colours = dict(zip(runs, drawing.COLOURS))
     first = next(iter(runs.values()))
     t = first["time"]
     saturated = np.any([data["saturated"] > 0.5 for data in runs.values()], axis=0)
-    paths = [trajectory(runs, out_dir / "cmp_trajectory.png", title="Trajectories")]
     # a planned join or a start-up lead: the law's errors are to the reference it tracks, not to the path
     joined = [label for label, data in runs.items()
               if not np.allclose(np.hypot(truth(data, "error.x"), truth(data, "error.y")), path_error(data), rtol=0.0,
                                  atol=1e-9)]
-    for stem, title, quantity, unit, column in COMPARISON_FIGURES:
-        curves = {label: truth(data, column) for label, data in runs.items()}
-        reference = REFERENCE_OF.get(column)
-        logged = None
-        if column.startswith("error.") and joined:
-            title += (f", to the reference each law tracks\n({', '.join(joined)}: a planned join or lead first; "
-                      "the distance to the path: cmp_path_error)")
-        if column.startswith("error.") or column == "path.error":
-            logged = (f"|{quantity}| ({unit}), log", curves)
-        elif column.startswith("estimate."):
-            logged = (f"|estimate - true| ({unit}), log",
-                      {label: data[column] - data[reference[0]] for label, data in runs.items()})
-        fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
-        groups = drawing.coinciding(curves)
-        for ax in axes[0]:
-            for (labels, difference), width in zip(groups, drawing.widths(groups)):
-                ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
-                        label=drawing.group_label(labels, difference, unit))
-            if reference is not None:
-                ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
-            if column.startswith("tau.") and tau_max is not None:
-                _torque_limits(ax, tau_max)
-            ax.set_ylabel(f"{quantity} ({unit})")
-        if logged is not None:
-            log_groups = drawing.coinciding(logged[1])
-            for ax in axes[1]:
-                magnitudes = [drawing.log_magnitude(ax, t, logged[1][labels[0]], None, color=colours[labels[0]],
-                                                    lw=width)
-                              for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
-                drawing.log_limits(ax, magnitudes)
-                ax.set_ylabel(logged[0])
-        if column.startswith("tau.") and tau_max is not None:
-            limits = drawing.robust_limits(curves.values(), floor=1.5 * tau_max)
-            for label, values in curves.items():
-                drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
-            axes[0, 0].set_ylim(*limits)
-        for ax in axes.ravel():
-            ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
-        for ax in axes[-1]:
-            ax.set_xlabel("time (s)")
-        axes[0, 0].set_title(title)
-        _finish_zoom(axes, t, window)
-        drawing.legend_below(fig, axes[0, :1])
-        paths.append(drawing.save(fig, out_dir / f"{stem}.png"))
-    return paths
+    curves = {label: truth(data, column) for label, data in runs.items()}
+    reference = REFERENCE_OF.get(column)
+    logged = None
+    if column.startswith("error.") and joined:
+        title += (f", to the reference each law tracks\n({', '.join(joined)}: a planned join or lead first; "
+                  "the distance to the path: cmp_path_error)")
+    if column.startswith("error.") or column == "path.error":
+        logged = (f"|{quantity}| ({unit}), log", curves)
+    elif column.startswith("estimate."):
+        logged = (f"|estimate - true| ({unit}), log",
+                  {label: data[column] - data[reference[0]] for label, data in runs.items()})
+    fig, axes, window = _startup_axes(1 + (logged is not None), t, saturated, size=(12.0, 3.0 + 2.6 * bool(logged)))
+    groups = drawing.coinciding(curves)
+    torque = column.startswith("tau.") and tau_max is not None
+    if torque:
+        limits, drawn = _torque_scale(list(curves.values()), tau_max)
+    for ax in axes[0]:
+        for (labels, difference), width in zip(groups, drawing.widths(groups)):
+            ax.plot(t, curves[labels[0]], color=colours[labels[0]], lw=width,
+                    label=drawing.group_label(labels, difference, unit))
+        if reference is not None:
+            ax.plot(t, first[reference[0]], label=reference[1], **REFERENCE)
+        if torque:
+            _torque_limits(ax, tau_max, drawn, list(curves.values()))
+        ax.set_ylabel(f"{quantity} ({unit})")
+    if logged is not None:
+        log_groups = drawing.coinciding(logged[1])
+        for ax in axes[1]:
+            magnitudes = [drawing.log_magnitude(ax, t, logged[1][labels[0]], None, color=colours[labels[0]], lw=width)
+                          for (labels, _), width in zip(log_groups, drawing.widths(log_groups))]
+            drawing.log_limits(ax, magnitudes)
+            ax.set_ylabel(logged[0])
+    if torque:
+        for label, values in curves.items():
+            drawing.mark_off_scale(axes[0, 0], t, values, label, colours[label], unit, limits)
+        axes[0, 0].set_ylim(*limits)
+    for ax in axes.ravel():
+        ax.grid(True, which="both" if ax.get_yscale() == "log" else "major", alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].set_title(title)
+    _finish_zoom(axes, t, window)
+    drawing.legend_below(fig, axes[0, :1])
+    return drawing.save(fig, path)
