@@ -153,7 +153,8 @@ def test_the_loop_tracks_the_join_and_settles_on_the_path_by_8_s(start):
     """paper-circle with its damped gains, the paper's disturbances and the torque limit: from the paper's start
     (the aim: within 1 cm by 8 s), 3.5 m behind the path's first point, on it at rest and a random start, the law
     tracks the join within 2 cm, settles on the path by 8 s and is within 1 mm from 15 s on (the join's last
-    millimetre decays slower under the placed velocity loop), with |tau applied| <= 0.7 N m, sooner than with the join off. path.error is the distance to the path, not to the join."""
+    millimetre decays slower under the placed velocity loop), with |tau applied| <= 0.7 N m, sooner than with the
+    join off. path.error is the distance to the path, not to the join."""
     sc = scenario.load("paper-circle")
     joined = simulate(sc, start, 20.0, law="damped")
     off = simulate(sc, start, 20.0, law="damped", **{"start.join_max": 0.0})
