@@ -154,7 +154,18 @@ def result_line(summary, out):
     clipped = f" (commanded {commanded:.4g} N m)" if summary["saturated_time_fraction"] > 0 else ""
     return (f"{summary['scenario']}: {settled}; late position error {late}, "
             f"late heading error {summary['heading_err_late_max_rad']:.4g} rad; max |tau applied| "
-            f"{applied:.4g} N m{clipped}; files in {Path(out)}/")
+            f"{applied:.4g} N m{clipped}{_monitored(summary)}; files in {Path(out)}/")
+
+
+def _monitored(summary):
+    """What the controller's monitor said, beside the figures: how often, and from when the first time."""
+    said = ""
+    for name, what in (("tracking_lost", "the controller found the robot lost"),
+                       ("command_chatter", "its command chattering in saturation")):
+        count = summary.get(f"{name}_episodes", 0)
+        if count:
+            said += f"; {what} from t = {summary[f'{name}_first_s']:.4g} s" + (f" ({count} times)" if count > 1 else "")
+    return said
 
 
 def _fit_to_step(sc, step, stop, record_interval):

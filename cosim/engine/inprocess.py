@@ -7,6 +7,7 @@ with the commanded torque held, which is the Gauss-Seidel plant-then-controller 
 the co-simulation master (the controller's doStep samples at its end point).
 """
 
+import logging
 import time
 
 from wmr_ismc.controller import OUTPUTS as CONTROLLER_OUTPUTS
@@ -16,6 +17,7 @@ from wmr_ismc.plant import Robot
 
 from .errors import RunError
 
+log = logging.getLogger(__name__)
 RECORDED = tuple(s.name for s in PLANT_OUTPUTS) + tuple(s.name for s in CONTROLLER_OUTPUTS)
 
 
@@ -44,6 +46,7 @@ def run(scenario, on_row=None, progress=None):
     t = 0.0
     try:
         ctrl.sample(t, *robot.measured())
+        _log_warnings(ctrl)
         for k in range(steps + 1):
             t = k * h
             if on_row is not None and (k % every == 0 or k == steps):
@@ -52,8 +55,17 @@ def run(scenario, on_row=None, progress=None):
                 break
             robot.step(t, h, ctrl.tau_r, ctrl.tau_l)
             ctrl.sample((k + 1) * h, *robot.measured())
+            if ctrl.warnings:
+                _log_warnings(ctrl)
             if progress is not None and k % report_every == 0:
                 progress(k)
     except ValueError as error:
         raise RunError(f"in-process run of {scenario.name!r} failed at t = {t:.6g} s: {error}", t) from error
     return time.perf_counter() - start
+
+
+def _log_warnings(ctrl):
+    """The controller's warnings as an FMU would log them (a step above its bound, the robot lost), once each."""
+    for message in ctrl.warnings:
+        log.warning("controller: %s", message)
+    ctrl.warnings.clear()

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 SETTLE_BAND = 0.01  # m
+MONITOR_COLUMNS = ("tracking.lost", "command.chatter")
 TWO_PI = 2.0 * math.pi
 # the measured columns of the controller's view and the plant's true ones
 TRUE_OF = {"pose.x": "true_pose.x", "pose.y": "true_pose.y", "pose.theta": "true_pose.theta",
@@ -30,6 +31,12 @@ def settle_time(t, position_error, band=SETTLE_BAND):
     if outside[-1] + 1 < len(t):
         return float(t[outside[-1] + 1])
     return math.nan  # never settled
+
+
+def episode_starts(t, flag):
+    """The times at which ``flag`` (a Boolean column, 0 or 1) turns on, the first row included."""
+    on = np.asarray(flag) > 0.5
+    return t[on & ~np.concatenate(([False], on[:-1]))]
 
 
 def has_truth(data):
@@ -135,6 +142,12 @@ def summarize(data, tau_max):
                                 np.abs(data["estimate.left"] - data["disturbance.left"]))
     settle = settle_time(t, position_error)
     applied = np.stack([data["tau_applied.right"], data["tau_applied.left"]])
+    # the controller's own verdicts (its monitor, which also logged a warning at each episode's start);
+    # result files written before the controller had them have no such columns
+    monitored = {}
+    for column in (c for c in MONITOR_COLUMNS if c in data.dtype.names):
+        starts, name = episode_starts(t, data[column]), column.replace(".", "_")
+        monitored |= {f"{name}_episodes": len(starts), f"{name}_first_s": float(starts[0]) if len(starts) else math.nan}
     return {
         "pos_err_late_max_m": float(position_error[late].max()),
         "heading_err_late_max_rad": float(np.abs(truth(data, "error.theta")[late]).max()),
@@ -147,4 +160,4 @@ def summarize(data, tau_max):
         "tau_excess_integral_Nms": float((excess * dt).sum()),
         "saturated_time_fraction": float((excess > 0).mean()),
         "observer_err_late_max_Nm": float(observer_error[late].max()),
-    }
+    } | monitored
