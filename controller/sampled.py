@@ -110,14 +110,18 @@ class SampledController:
         self.step_bound, self.step_bound_label = largest_sample_period(p)
         self.divergence_scale = divergence_scale(p)
         self.lost_distance, self.converge_time = p["monitor.lost_distance"], p["monitor.converge_time"]
+        # the most the torque limit can change the speeds in a second (v, w), which measured speeds that
+        # change faster from sample to sample exceed by their noise
+        self.speed_change_limits = (self.model.acceleration(self.tau_max, self.tau_max)[0],
+                                    self.model.acceleration(self.tau_max, -self.tau_max)[1])
         self.reset()
 
     # excursions: the conditions of (25) that the last reference input broke (trajectory.kind = 'input');
     # v_div, w_div, tau_div: the divergence limits, set at the first sample from its speeds;
     # step_warned: the step beyond the bound has been reported; t_start: the first sample's time; monitor: the
-    # tracking monitor's state (controller/monitor.py)
+    # tracking monitor's state (controller/monitor.py); measured_last: the speeds the last sample measured
     STATE = (("t_prev", "excursions") + tuple(signal.attribute for signal in OUTPUTS)
-             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "monitor"))
+             + ("v_div", "w_div", "tau_div", "step_warned", "t_start", "monitor", "measured_last"))
 
     def get_state(self):
         """Every value that the next sample depends on, as a tuple of plain Python values."""
@@ -138,6 +142,7 @@ class SampledController:
         self.saturated = self.lost = self.chatter = False
         self.t_start = 0.0
         self.monitor = START
+        self.measured_last = (0.0, 0.0)
         self.step_max = self.step_bound
         self.v_div = self.w_div = self.tau_div = 0.0
         self.step_warned = False
@@ -163,6 +168,7 @@ class SampledController:
             if dt > self.step_max and not self.step_warned:
                 self.step_warned = True
                 self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
+        previous, self.measured_last = self.measured_last, (v, w)
         v, w = self.v_used, self.w_used = self._speeds(dt, x, y, theta, v, w)
         if dt is not None:
             self._advance(dt, tau_applied_r, tau_applied_l)
@@ -192,9 +198,13 @@ class SampledController:
         self.saturated = self.saturated or abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
         self._check_divergence(t, v, w, dt)
         if dt is not None:
+            (v_now, w_now), (v_then, w_then) = self.measured_last, previous
+            speed_change = max(abs(v_now - v_then) / (self.speed_change_limits[0] * dt),
+                               abs(w_now - w_then) / (self.speed_change_limits[1] * dt))
             self.monitor, message = monitor_sample(self.monitor, t, dt, self.path_error, (self.tau_r, self.tau_l),
-                                                   tau_last, self.saturated, self._due(), self.step_max,
-                                                   self.lost_distance, self.converge_time, self.tau_max)
+                                                   tau_last, self.saturated, speed_change, self._due(),
+                                                   self.step_max, self.lost_distance, self.converge_time,
+                                                   self.tau_max)
             self.lost, self.chatter = self.monitor[0] == LOST, self.monitor[5]
             if message is not None:
                 self.warnings.append(message)

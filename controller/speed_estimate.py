@@ -12,8 +12,9 @@ State    per channel j in (v, w): the innovation e_j = P_j - p_j of the tracked 
 Inputs   the measured pose (x, y, theta) and speeds (v, w) of a sample, the interval h since the last one,
          the acceleration the law's model expects from its last command
 Output   the speeds the law uses, (nu_v, nu_w)
-Params   estimate.bandwidth omega (0: the measured speeds as they are), estimate.calibration_time T_c
-         (0: no calibration), estimate.calibration_weight D_0 (controller/parameters.py)
+Params   speed_estimate.bandwidth omega (0: the measured speeds as they are), speed_estimate.calibration_time
+         T_c (0: no calibration) (controller/parameters.py); the weight D_0 of kappa = 1, as so much travel
+         (damped_law.CALIBRATION_WEIGHT)
 
 Equations as implemented, at each sample after the first (the functions that hold them)::
 
