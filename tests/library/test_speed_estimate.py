@@ -1,11 +1,14 @@
 """The damped law's speed estimate (controller/speed_estimate.py) against hand-derived values: the tracker's
-poles and steady states, the calibration's closed form, the pose increments of an arc."""
+poles and steady states, the calibration's closed form, the pose increments of an arc; in the closed loop, the
+calibration of a wrong encoder geometry and the measured speeds passed through when it is off."""
 
 import math
 
 import numpy as np
 import pytest
 
+from wmr_ismc.cosim.config import scenario
+from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.controller.speed_estimate import (KAPPA_LIMIT, calibration_factor, calibration_step, pose_increments,
                                                 tracker_gains, tracker_step)
 
@@ -96,3 +99,32 @@ def test_the_pose_increments_of_an_arc_are_its_chord_and_its_turn(turn):
     d_v, d_w = pose_increments(x1, y1, theta1, 0.0, 0.0, theta0)
     assert d_v == pytest.approx(chord, abs=1e-12)
     assert d_w == pytest.approx(turn, abs=1e-12)
+
+
+def closed_loop(plant, controller=None, stop_time=20.0):
+    sc = scenario.load("paper-circle").replace(stop_time=stop_time, controller={"law": "damped", **(controller or {})},
+                                               plant=plant)
+    rows = []
+    inprocess.run(sc, on_row=lambda t, values: rows.append((t, *values)))
+    return np.rec.fromrecords(rows, names=("time",) + inprocess.RECORDED)
+
+
+def test_the_calibration_finds_the_encoders_geometry_error():
+    """True wheel radius 5 % above and half track 5 % below what the encoders assume: the true v is 1.05 times
+    the measured, the true w 1.05 / 0.95 times. After 20 s on the circle (the forgetting time 5 s) the factors
+    are those within 0.5 %, and the speeds the law uses are the true ones within 1 %."""
+    run = closed_loop({"robot.wheel_radius": 0.0525, "robot.half_track": 0.1425, "sensor.counts_per_rev": 65536})
+    late = run["time"] >= 15.0
+    assert run["calibration.v"][late] == pytest.approx(1.05, rel=5e-3)
+    assert run["calibration.w"][late] == pytest.approx(1.05 / 0.95, rel=5e-3)
+    assert run["speed.v"][late] == pytest.approx(run["true_velocity.v"][late], rel=1e-2)
+    assert run["speed.w"][late] == pytest.approx(run["true_velocity.w"][late], rel=1e-2)
+
+
+def test_with_its_three_rates_zero_the_law_uses_the_measured_speeds_as_they_are():
+    """damped.velocity_rate, speed_estimate.bandwidth and speed_estimate.calibration_time 0: the speeds the law
+    uses are the measured ones bit for bit (here noisy encoder speeds), the calibration stays 1."""
+    off = {"damped.velocity_rate": 0.0, "speed_estimate.bandwidth": 0.0, "speed_estimate.calibration_time": 0.0}
+    run = closed_loop({"sensor.counts_per_rev": 1024, "noise.v": 0.01}, off, stop_time=2.0)
+    assert np.array_equal(run["speed.v"], run["velocity.v"]) and np.array_equal(run["speed.w"], run["velocity.w"])
+    assert (run["calibration.v"] == 1.0).all() and (run["calibration.w"] == 1.0).all()
