@@ -6,8 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from wmr_ismc.controller.monitor import (BAND, CONVERGING, HOLD, LOST, START, TRACKING, WINDOW, likely_cause,
-                                         monitor_sample)
+from wmr_ismc.controller.monitor import (
+    BAND,
+    CONVERGING,
+    HOLD,
+    LOST,
+    START,
+    TRACKING,
+    WINDOW,
+    likely_cause,
+    monitor_sample,
+)
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
 from wmr_ismc.cosim.records import metrics

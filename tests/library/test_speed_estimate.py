@@ -7,10 +7,16 @@ import math
 import numpy as np
 import pytest
 
+from wmr_ismc.controller.speed_estimate import (
+    KAPPA_LIMIT,
+    calibration_factor,
+    calibration_step,
+    pose_increments,
+    tracker_gains,
+    tracker_step,
+)
 from wmr_ismc.cosim.config import scenario
 from wmr_ismc.cosim.engine import inprocess
-from wmr_ismc.controller.speed_estimate import (KAPPA_LIMIT, calibration_factor, calibration_step, pose_increments,
-                                                tracker_gains, tracker_step)
 
 
 def tracker_matrix(omega, h):
