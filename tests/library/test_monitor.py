@@ -119,8 +119,8 @@ def closed_loop(plant, stop_time=12.0):
 
 def test_the_ideal_loop_is_silent_and_a_hopeless_gyro_is_said():
     """The ideal plant: settled, no warning, tracking.lost never set. Gyro noise of 1 rad/s per sample: the robot
-    never converges, one warning (3 s after its join ends, at about 7 s) blaming noise, and the summary counts the episode from
-    the row at which tracking.lost turned on."""
+    never converges, one warning (3 s after its join ends, at about 7 s) blaming noise, and the summary counts the
+    episode from the row at which tracking.lost turned on."""
     ideal, said = closed_loop({})
     assert said == [] and not ideal["tracking.lost"].any() and not ideal["command.chatter"].any()
     noisy, said = closed_loop({"noise.w": 1.0})
