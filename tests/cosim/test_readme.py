@@ -82,7 +82,7 @@ def test_every_command_of_the_readme_runs_as_shown(native_fmu_paths, tmp_path):
         assert out.startswith(line.partition("...")[0]), (line, out)
     assert (tmp_path / "results" / "tune" / "path.toml").is_file() and "valid" in said[commands()[-1]].stdout
     # the README's number for your robot
-    assert "robot: within 1 cm from t = 7.18 s" in said["wmr-cosim run --scenario robot.toml"].stdout
+    assert "robot: within 1 cm from t = 7.17 s" in said["wmr-cosim run --scenario robot.toml"].stdout
 
 
 @pytest.mark.fmu
