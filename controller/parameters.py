@@ -19,6 +19,8 @@ TRAJECTORIES = ("circle", "figure-eight", "line", "csv", "input")
 APPLIED_TORQUE = ("model", "input")
 # what an FMI call that completes with a warning returns, in the order of FMI's statuses (fmi2OK = 0, ...)
 WARNING_STATUSES = ("ok", "warning", "discard")
+# the velocity gains that the damped law's damped.velocity_rate replaces (velocity_gains)
+PLACED_BY_RATE = " (the paper's law; the damped law places it at damped.velocity_rate unless that is 0)"
 
 PARAMETERS = (
     Parameter("law", "damped", "", None, None,
@@ -87,15 +89,19 @@ PARAMETERS = (
               "after the robot came within 1 cm of the path, this far from it is a warning that it is lost", True),
     Parameter("monitor.converge_time", 20.0, "s", 0.0, inf,
               "not within 1 cm of the path this long after the start (and its planned join) is a warning", True),
-    # integral sliding mode (26)-(28), corrected
-    Parameter("gain.c_v", 7.0, "1/s", 0.0, inf, "integral weight c1 of the linear-velocity sliding surface", True),
-    Parameter("gain.c_w", 7.0, "1/s", 0.0, inf, "integral weight c2 of the angular-velocity sliding surface", True),
+    # integral sliding mode (26)-(28), corrected; the damped law places them (velocity_gains)
+    Parameter("gain.c_v", 7.0, "1/s", 0.0, inf,
+              "integral weight c1 of the linear-velocity sliding surface" + PLACED_BY_RATE, True),
+    Parameter("gain.c_w", 7.0, "1/s", 0.0, inf,
+              "integral weight c2 of the angular-velocity sliding surface" + PLACED_BY_RATE, True),
     Parameter("gain.lambda1", 0.5, "1/s2", 0.0, inf, "amplitude of the tanh reaching term (m/s2 and rad/s2)"),
-    Parameter("gain.lambda2", 20.0, "1/s", 0.0, inf, "linear reaching gain", True),
-    Parameter("gain.k_tanh", 20.0, "1/s", 0.0, inf, "slope k of tanh(k s)", True),
+    Parameter("gain.lambda2", 20.0, "1/s", 0.0, inf, "linear reaching gain" + PLACED_BY_RATE, True),
+    Parameter("gain.k_tanh", 20.0, "1/s", 0.0, inf, "slope k of tanh(k s)" + PLACED_BY_RATE, True),
     # disturbance observer (33), corrected
-    Parameter("observer.gain_v", 1000.0, "1/s2", 0.0, inf, "observer gain of the linear channel (L_v)", True),
-    Parameter("observer.gain_w", 1000.0, "1/s2", 0.0, inf, "observer gain of the angular channel (L_w)", True),
+    Parameter("observer.gain_v", 1000.0, "1/s2", 0.0, inf,
+              "observer gain of the linear channel (L_v)" + PLACED_BY_RATE, True),
+    Parameter("observer.gain_w", 1000.0, "1/s2", 0.0, inf,
+              "observer gain of the angular channel (L_w)" + PLACED_BY_RATE, True),
     Parameter("observer.limit", 0.35, "N.m", 0.0, inf,
               "damped law: the estimate is kept within +-limit at each wheel (half the torque limit): one that the "
               "actuators cannot cancel is a transient wound into it, not a disturbance", True),
