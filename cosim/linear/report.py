@@ -13,11 +13,13 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..config import scenario as scenarios
-from .figures import draw_figures
+from ..records.painter import Painter
+from .curves import FIGURES, draw_figures
 from .laws import laws_of, side_by_side
-from .loop import CHANNELS, loop_model
+from .loop import CHANNELS
 from . import verdict
-from .summary import LOOPS, analysed, compute, fmt, fmt_pole
+from .formats import LOOPS, fmt, fmt_pole
+from .summary import compute
 
 log = logging.getLogger(__name__)
 
@@ -26,6 +28,12 @@ def _table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def _cut(cut):
+    """A cut of the loop gain tables, saying whether its loop is the continuous or the discrete one."""
+    loop, discrete = cut.removesuffix("_discrete"), cut.endswith("_discrete")
+    return f"{loop.replace('_', ' ')}, {'discrete' if discrete else 'continuous'}"
 
 
 def render(d, files, level="#"):
@@ -74,9 +82,9 @@ def render(d, files, level="#"):
     for name in LOOPS:
         for cut in ("v", "w", "v_discrete", "w_discrete", "right_wheel", "left_wheel"):
             m = d["loops"][name][cut]
-            rows.append([name, cut] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower", "pm_deg",
-                                                            "w_gc", "ms", "disk_margin", "disk_gm", "disk_pm_deg",
-                                                            "bandwidth")])
+            rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower",
+                                                                  "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
+                                                                  "disk_pm_deg", "bandwidth")])
     out.append(_table(hdr, rows))
     out += ["", f"Bandwidth is where |T| = |L/(1+L)| falls {fmt(d['bandwidth_db'])} dB below its DC gain.", "",
             "MIMO, both wheels cut (disk margin from the unstructured bound on S - I/2, because MIMO "
@@ -85,8 +93,8 @@ def render(d, files, level="#"):
     for name in LOOPS:
         for cut in ("both", "both_discrete"):
             m = d["loops"][name][cut]
-            rows.append([name, cut] + [fmt(m[k]) for k in ("ms_sigma", "w_ms", "mt_sigma", "disk_margin", "disk_gm",
-                                                            "disk_pm_deg")])
+            rows.append([name, _cut(cut)] + [fmt(m[k]) for k in ("ms_sigma", "w_ms", "mt_sigma", "disk_margin",
+                                                                  "disk_gm", "disk_pm_deg")])
     out.append(_table(["loop", "cut", "max sigma(S)", "at (rad/s)", "max sigma(T)", "disk margin", "disk GM (dB)",
                        "disk PM (deg)"], rows))
     km = d["kinematic_modes"]
@@ -116,9 +124,9 @@ def render(d, files, level="#"):
         for name in LOOPS:
             for cut in ("v", "w", "v_discrete", "w_discrete"):
                 m = wl["loops"][name][cut]
-                rows.append([name, cut] + [fmt(m[k]) for k in ("gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower",
-                                                                "pm_deg", "w_gc", "ms", "disk_margin", "disk_gm",
-                                                                "disk_pm_deg", "bandwidth")])
+                rows.append([name, _cut(cut)] + [fmt(m[k]) for k in (
+                    "gm_upper", "w_gm_upper", "gm_lower", "w_gm_lower", "pm_deg", "w_gc", "ms", "disk_margin",
+                    "disk_gm", "disk_pm_deg", "bandwidth")])
         out.append(_table(hdr, rows))
     out += ["", f"![Bode of L]({files['bode']})", "", f"![S and T]({files['sensitivity']})", "",
             f"![Nyquist]({files['nyquist']})", "",
@@ -146,7 +154,8 @@ def render(d, files, level="#"):
             "which warns once about a longer step), derived for the loop with the tanh slope anywhere in "
             "[0, lambda1 k] and the saturation and its anti-windup hold (docs/derivation.md, 'The largest "
             "sample period'). The small-signal step above holds only near the operating point.", ""]
-    out.append(_table(["h (s)", "max abs z", "PM as wired", "Ms as wired", "PM actuator", "Ms actuator"],
+    out.append(_table(["h (s)", "max abs z", "PM as wired, discrete (deg)", "Ms as wired, discrete",
+                       "PM actuator, discrete (deg)", "Ms actuator, discrete"],
                       [[fmt(r["h"]), fmt(r["spectral_radius"]), fmt(r["pm_deg_as_wired"]), fmt(r["ms_as_wired"]),
                         fmt(r["pm_deg_actuator"]), fmt(r["ms_actuator"])] for r in st["sweep"]]))
     out += ["", f"![step-size sweep]({files['step_size']})", "", f"{h2} Gain sweeps (channel v, as wired)", ""]
@@ -156,8 +165,8 @@ def render(d, files, level="#"):
             rows.append([param, fmt(r["factor"]), fmt(r["value"]), ", ".join(fmt_pole(p) for p in r["poles"]),
                          fmt(r["pm_deg"]), fmt(r["gm_upper"]), fmt(r["gm_lower"]), fmt(r["ms"]), fmt(r["bandwidth"]),
                          fmt(r["h_stable"])])
-    out.append(_table(["gain", "factor", "value", "closed-loop poles", "PM (deg)", "GM up", "GM down", "Ms",
-                       "bandwidth (rad/s)", "h_stable (s)"], rows))
+    out.append(_table(["gain", "factor", "value", "closed-loop poles", "PM, continuous (deg)", "GM up, continuous",
+                       "GM down, continuous", "Ms, continuous", "bandwidth, continuous (rad/s)", "h_stable (s)"], rows))
     nl = d["nonlinear"]
     out += ["", f"![gain sweeps]({files['gain_sweeps']})", "",
             f"{h2} Linear vs nonlinear ({d['backend']})", "",
@@ -241,18 +250,22 @@ def analyze(scenario="paper-circle", out="results/analysis/paper-circle", quick=
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     named = scenario if isinstance(scenario, str) else sc.name
     ds, text = {}, []
-    for law in laws or laws_of(sc):
-        folder = out / law
-        folder.mkdir(parents=True, exist_ok=True)
-        d = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
-        d["verdict"] = verdict.assess(d, named, law_flag="" if law == sc.controller["law"] else f" --controller {law}")
-        if progress is not None:
-            progress("figures")
-        files = {name: f"{law}/{file}" for name, file in
-                 draw_figures(d, loop_model(analysed(sc, law)[0]), folder).items()}
-        d["figures"] = files
-        ds[law] = d
-        text.append(render(d, files, level="##"))
+    # the painter's first process imports matplotlib while the first law is analysed; a law's figures are drawn
+    # while the next is
+    with Painter(preload=(FIGURES,)) as painter:
+        for law in laws or laws_of(sc):
+            folder = out / law
+            folder.mkdir(parents=True, exist_ok=True)
+            d, lm = compute(sc, quick=quick, backend=backend, law=law, progress=progress)
+            d["verdict"] = verdict.assess(d, named,
+                                          law_flag="" if law == sc.controller["law"] else f" --controller {law}")
+            if progress is not None:
+                progress("figures")
+            files = {name: f"{law}/{file}" for name, file in draw_figures(d, lm, folder, painter).items()}
+            d["figures"] = files
+            ds[law] = d
+            text.append(render(d, files, level="##"))
+        painter.finish()
     head = [f"# Linear analysis: {sc.name}", "",
             "The kinematic law closed through the error dynamics and the velocity loop (integral sliding mode, "
             "observer, auxiliary system), linearised along the reference and checked against the nonlinear loop "

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 SETTLE_BAND = 0.01  # m
+MONITOR_COLUMNS = ("tracking.lost", "command.chatter")
 TWO_PI = 2.0 * math.pi
 # the measured columns of the controller's view and the plant's true ones
 TRUE_OF = {"pose.x": "true_pose.x", "pose.y": "true_pose.y", "pose.theta": "true_pose.theta",
@@ -30,6 +31,12 @@ def settle_time(t, position_error, band=SETTLE_BAND):
     if outside[-1] + 1 < len(t):
         return float(t[outside[-1] + 1])
     return math.nan  # never settled
+
+
+def episode_starts(t, flag):
+    """The times at which ``flag`` (a Boolean column, 0 or 1) turns on, the first row included."""
+    on = np.asarray(flag) > 0.5
+    return t[on & ~np.concatenate(([False], on[:-1]))]
 
 
 def has_truth(data):
@@ -92,6 +99,24 @@ def reference_distance(columns):
     return lambda rows: np.hypot(rows[:, ex], rows[:, ey])
 
 
+def path_distance(columns):
+    """A function of a 2-D array of rows whose columns are named ``columns`` giving, per row, the distance from
+    the robot to the path point as :func:`path_error` computes it (the same operations, so the same numbers):
+    for the checks of a run's settling while it goes on."""
+    index = {name: i for i, name in enumerate(columns)}
+    if all(name in index for name in TRUE_OF.values()):
+        x, y, px, py = (index[name] for name in ("true_pose.x", "true_pose.y", "path.x", "path.y"))
+
+        def distance(rows):
+            dx, dy = rows[:, x] - rows[:, px], rows[:, y] - rows[:, py]
+            return np.sqrt(dx * dx + dy * dy)
+        return distance
+    if "path.error" in index:
+        return lambda rows: rows[:, index["path.error"]]
+    ex, ey = index["error.x"], index["error.y"]
+    return lambda rows: np.hypot(rows[:, ex], rows[:, ey])
+
+
 def summarize(data, tau_max):
     """Metrics of a structured array with the columns that the runners record.
 
@@ -117,6 +142,12 @@ def summarize(data, tau_max):
                                 np.abs(data["estimate.left"] - data["disturbance.left"]))
     settle = settle_time(t, position_error)
     applied = np.stack([data["tau_applied.right"], data["tau_applied.left"]])
+    # the controller's own verdicts (its monitor, which also logged a warning at each episode's start);
+    # result files written before the controller had them have no such columns
+    monitored = {}
+    for column in (c for c in MONITOR_COLUMNS if c in data.dtype.names):
+        starts, name = episode_starts(t, data[column]), column.replace(".", "_")
+        monitored |= {f"{name}_episodes": len(starts), f"{name}_first_s": float(starts[0]) if len(starts) else math.nan}
     return {
         "pos_err_late_max_m": float(position_error[late].max()),
         "heading_err_late_max_rad": float(np.abs(truth(data, "error.theta")[late]).max()),
@@ -129,4 +160,4 @@ def summarize(data, tau_max):
         "tau_excess_integral_Nms": float((excess * dt).sum()),
         "saturated_time_fraction": float((excess > 0).mean()),
         "observer_err_late_max_Nm": float(observer_error[late].max()),
-    }
+    } | monitored
