@@ -91,7 +91,8 @@ class SampleCheck(ctypes.Structure):
 
 class MonitorState(ctypes.Structure):
     _fields_ = [("status", ctypes.c_int)] + [(name, ctypes.c_double) for name in (
-        "t_band", "saturated_fraction", "sign_fraction", "jitter_square")] + [("chatter", ctypes.c_int)]
+        "t_band", "saturated_fraction", "sign_fraction", "jitter_square")] + [("chatter", ctypes.c_int),
+                                                                           ("speed_square", ctypes.c_double)]
 
 
 class VelocityGains(ctypes.Structure):

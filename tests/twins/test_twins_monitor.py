@@ -23,7 +23,7 @@ distances = st.floats(0.0, 0.2) | st.sampled_from((0.0, monitor.BAND, math.nexta
                                                    math.nextafter(0.05, 1.0)))
 states = st.tuples(st.sampled_from((monitor.CONVERGING, monitor.TRACKING, monitor.LOST)),
                    st.sampled_from((-1.0, 0.0, 19.75)) | st.floats(0.0, 100.0), fractions, fractions,
-                   st.floats(0.0, 10.0) | st.just(0.0), st.booleans())
+                   st.floats(0.0, 10.0) | st.just(0.0), st.booleans(), st.floats(0.0, 100.0) | st.just(0.0))
 SETTINGS = settings(max_examples=300, deadline=None)
 WHY = 4096
 PAIR = ctypes.c_double * 2
@@ -50,52 +50,57 @@ def test_sign_changed(twins, tau, tau_last):
 
 @compares("likely_cause")
 @SETTINGS
-@given(steps, bounds, fractions, st.floats(0.0, 10.0), st.sampled_from((TAU_MAX, 0.35)) | st.floats(1e-3, 10.0))
-@example(0.05, 0.0197, 0.0, 0.0, TAU_MAX)  # the step beyond the bound
-@example(1e-3, 0.0197, 0.625, 0.0, TAU_MAX)  # 62.5 %: rounded half to even, 62
-@example(1e-3, 0.0197, 0.875, 0.0, TAU_MAX)  # 87.5 %: 88
-@example(1e-3, 0.0197, 0.0, 0.25 * TAU_MAX, TAU_MAX)  # jitter at the threshold: not noise
-@example(1e-3, 0.0197, 0.0, 123456789.0, TAU_MAX)  # .3g in exponent form
-def test_the_likely_cause(twins, h, step_bound, saturated_fraction, jitter_rms, tau_max):
+@given(steps, bounds, fractions, st.floats(0.0, 10.0), st.floats(0.0, 100.0) | st.just(monitor.NOISY_SPEEDS),
+       st.sampled_from((TAU_MAX, 0.35)) | st.floats(1e-3, 10.0))
+@example(0.05, 0.0197, 0.0, 0.0, 0.0, TAU_MAX)  # the step beyond the bound
+@example(1e-3, 0.0197, 0.625, 0.0, 0.0, TAU_MAX)  # 62.5 %: rounded half to even, 62
+@example(1e-3, 0.0197, 0.875, 0.0, 0.0, TAU_MAX)  # 87.5 %: 88
+@example(1e-3, 0.0197, 0.0, 0.25 * TAU_MAX, 5.0, TAU_MAX)  # both at their thresholds: not noise
+@example(1e-3, 0.0197, 0.0, 123456789.0, 0.0, TAU_MAX)  # .3g in exponent form
+def test_the_likely_cause(twins, h, step_bound, saturated_fraction, jitter_rms, speed_change_rms, tau_max):
     why = ctypes.create_string_buffer(WHY)
-    twins.call("likely_cause", None, [ctypes.c_double] * 5 + [ctypes.c_char_p, ctypes.c_size_t], h, step_bound,
-               saturated_fraction, jitter_rms, tau_max, why, WHY)
-    assert why.value.decode() == monitor.likely_cause(h, step_bound, saturated_fraction, jitter_rms, tau_max)
+    twins.call("likely_cause", None, [ctypes.c_double] * 6 + [ctypes.c_char_p, ctypes.c_size_t], h, step_bound,
+               saturated_fraction, jitter_rms, speed_change_rms, tau_max, why, WHY)
+    assert why.value.decode() == monitor.likely_cause(h, step_bound, saturated_fraction, jitter_rms, speed_change_rms,
+                                                      tau_max)
 
 
-def test_the_likely_cause_by_hand():
-    assert monitor.likely_cause(0.05, 0.0197, 0.0, 0.0, TAU_MAX).startswith(
+def test_the_likely_cause_prints_as_written():
+    """The conversions by hand: .4g of the step and bound, .0f of a percentage halfway (62.5 % and 87.5 %: to even),
+    .3g of a large RMS in exponent form."""
+    assert monitor.likely_cause(0.05, 0.0197, 0.0, 0.0, 0.0, TAU_MAX).startswith(
         "the communication step 0.05 s exceeds the step bound 0.0197 s")
-    assert "at 62 % of the samples" in monitor.likely_cause(1e-3, 0.0197, 0.625, 0.0, TAU_MAX)
-    assert "at 88 % of the samples" in monitor.likely_cause(1e-3, 0.0197, 0.875, 0.0, TAU_MAX)
-    assert "by 1.23e+08 N.m RMS" in monitor.likely_cause(1e-3, 0.0197, 0.0, 123456789.0, TAU_MAX)
+    assert "at 62 % of the samples" in monitor.likely_cause(1e-3, 0.0197, 0.625, 0.0, 0.0, TAU_MAX)
+    assert "at 88 % of the samples" in monitor.likely_cause(1e-3, 0.0197, 0.875, 0.0, 0.0, TAU_MAX)
+    assert "the command by 1.23e+08 N.m RMS" in monitor.likely_cause(1e-3, 0.0197, 0.0, 123456789.0, 0.0, TAU_MAX)
 
 
 @compares("monitor_sample")
 @SETTINGS
 @given(states, times, steps, distances, st.tuples(torques, torques), st.tuples(torques, torques), st.booleans(),
-       times, bounds, st.sampled_from((0.05, 0.01, math.inf)), st.sampled_from((20.0, 1e-3, math.inf)),
+       st.floats(0.0, 100.0), times, bounds, st.sampled_from((0.05, 0.01, math.inf)), st.sampled_from((20.0, 1e-3, math.inf)),
        st.sampled_from((TAU_MAX, 0.35)))
-@example((monitor.TRACKING, -1.0, 0.0, 0.0, 0.0, False), 3.0, 1e-3, math.nextafter(0.05, 1.0), (0.1, 0.1),
-         (0.1, 0.1), False, 0.0, 0.0197, 0.05, 20.0, TAU_MAX)  # lost: just beyond monitor.lost_distance
-@example((monitor.CONVERGING, 19.75, 0.0, 0.0, 0.0, False), 20.25, 1e-3, 0.0, (0.1, 0.1), (0.1, 0.1), False, 0.0,
+@example((monitor.TRACKING, -1.0, 0.0, 0.0, 0.0, False, 0.0), 3.0, 1e-3, math.nextafter(0.05, 1.0), (0.1, 0.1),
+         (0.1, 0.1), False, 0.0, 0.0, 0.0197, 0.05, 20.0, TAU_MAX)  # lost: just beyond monitor.lost_distance
+@example((monitor.CONVERGING, 19.75, 0.0, 0.0, 0.0, False, 0.0), 20.25, 1e-3, 0.0, (0.1, 0.1), (0.1, 0.1), False, 0.0, 0.0,
          0.0197, 0.05, 20.0, TAU_MAX)  # in the band for exactly HOLD: tracking
-@example((monitor.CONVERGING, -1.0, 0.9, 0.6, 0.0, False), 20.25, 1e-3, 0.2, (0.9, -0.9), (-0.9, 0.9), True, 0.0,
+@example((monitor.CONVERGING, -1.0, 0.9, 0.6, 0.0, False, 30.0), 20.25, 1e-3, 0.2, (0.9, -0.9), (-0.9, 0.9), True, 40.0,
+         0.0,
          0.0197, 0.05, 20.0, TAU_MAX)  # not converged, and chatter: both warnings in one
-@example((monitor.LOST, -1.0, 0.9, 0.09, 0.0, True), 5.0, 1e-3, 0.2, (0.1, 0.1), (0.1, 0.1), True, 0.0, 0.0197,
+@example((monitor.LOST, -1.0, 0.9, 0.09, 0.0, True, 0.0), 5.0, 1e-3, 0.2, (0.1, 0.1), (0.1, 0.1), True, 0.0, 0.0, 0.0197,
          0.05, 20.0, TAU_MAX)  # the chatter ends
-def test_the_monitor_step(twins, state, t, h, distance, tau, tau_last, saturated, due, step_bound, lost_distance,
-                          converge_time, tau_max):
+def test_the_monitor_step(twins, state, t, h, distance, tau, tau_last, saturated, speed_change, due, step_bound,
+                          lost_distance, converge_time, tau_max):
     c_state = MonitorState(*state)
     why = ctypes.create_string_buffer(WHY)
     warned = twins.call("monitor_sample", ctypes.c_int, [ctypes.POINTER(MonitorState)] + [ctypes.c_double] * 3
-                        + [PAIR, PAIR, ctypes.c_int] + [ctypes.c_double] * 5 + [ctypes.c_char_p, ctypes.c_size_t],
-                        ctypes.byref(c_state), t, h, distance, PAIR(*tau), PAIR(*tau_last), saturated, due,
-                        step_bound, lost_distance, converge_time, tau_max, why, WHY)
-    python_state, message = monitor.monitor_sample(state, t, h, distance, tau, tau_last, saturated, due, step_bound,
-                                                   lost_distance, converge_time, tau_max)
+                        + [PAIR, PAIR, ctypes.c_int] + [ctypes.c_double] * 6 + [ctypes.c_char_p, ctypes.c_size_t],
+                        ctypes.byref(c_state), t, h, distance, PAIR(*tau), PAIR(*tau_last), saturated, speed_change,
+                        due, step_bound, lost_distance, converge_time, tau_max, why, WHY)
+    python_state, message = monitor.monitor_sample(state, t, h, distance, tau, tau_last, saturated, speed_change, due,
+                                                   step_bound, lost_distance, converge_time, tau_max)
     c_tuple = tuple(getattr(c_state, name) for name, _ in MonitorState._fields_)
-    assert c_tuple[0] == python_state[0] and same(c_tuple[1:5], python_state[1:5])
+    assert c_tuple[0] == python_state[0] and same(c_tuple[1:5] + c_tuple[6:], python_state[1:5] + python_state[6:])
     assert bool(c_tuple[5]) == python_state[5]
     assert bool(warned) == (message is not None)
     assert message is None or why.value.decode() == message

@@ -27,11 +27,13 @@ typedef struct {
 
 /* the tracking monitor's state, monitor.START (monitor.h): the status (CONVERGING, TRACKING, LOST), the time the
    distance last entered the band (< 0: outside), the window averages of the saturated samples, of the sign changes
-   and of the square command change, and whether a chatter episode is on */
+   and of the square command change, whether a chatter episode is on, and the window average of the square speed
+   change (over the most the torque limit allows) */
 typedef struct {
     int status;
     double t_band, saturated_fraction, sign_fraction, jitter_square;
     int chatter;
+    double speed_square;
 } MonitorState;
 
 typedef struct {
@@ -42,8 +44,9 @@ typedef struct {
     /* the divergence limits (set at the first sample) and whether the step was reported */
     double v_div, w_div, tau_div;
     int step_warned;
-    double t_start;       /* the first sample's time */
-    MonitorState monitor; /* the tracking monitor's */
+    double t_start;           /* the first sample's time */
+    MonitorState monitor;     /* the tracking monitor's */
+    double measured_last[2];  /* the speeds (v, w) the last sample measured */
     PaperState paper;   /* law = 'paper' or 'damped' */
     DampedState damped; /* law = 'damped' */
 } ModelState;

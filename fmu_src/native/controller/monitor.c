@@ -19,15 +19,16 @@ int sign_changed(double tau, double tau_last)
     return (tau > 0.0 && 0.0 > tau_last) || (tau < 0.0 && 0.0 < tau_last);
 }
 
-void likely_cause(double h, double step_bound, double saturated_fraction, double jitter_rms, double tau_max, char *why,
-                  size_t n)
+void likely_cause(double h, double step_bound, double saturated_fraction, double jitter_rms, double speed_change_rms,
+                  double tau_max, char *why, size_t n)
 {
     if (h > step_bound)
         snprintf(why, n, "the communication step %.4g s exceeds the step bound %.4g s of these gains: take smaller "
                  "steps", h, step_bound);
-    else if (jitter_rms > NOISY_JITTER * tau_max)
-        snprintf(why, n, "measurement noise: the command changes by %.3g N.m RMS from one sample to the next (noisy "
-                 "or quantised speeds or pose)", jitter_rms);
+    else if (jitter_rms > NOISY_JITTER * tau_max || speed_change_rms > NOISY_SPEEDS)
+        snprintf(why, n, "measurement noise: the measured speeds change from one sample to the next %.3g times as "
+                 "fast as the torque limit allows (RMS), the command by %.3g N.m RMS (noisy or quantised speeds or "
+                 "pose)", speed_change_rms, jitter_rms);
     else if (saturated_fraction > SATURATED_OFTEN)
         snprintf(why, n, "saturation: the command exceeded limit.tau_max at %.0f %% of the samples of the last second "
                  "(a heavier robot, more friction, an actuator lag, or a path faster than the torque allows)",
@@ -49,8 +50,8 @@ static size_t continued(char *why, size_t n, size_t used, const char *format, ..
 }
 
 int monitor_sample(MonitorState *state, double t, double h, double distance, const double tau[2],
-                   const double tau_last[2], int saturated, double due, double step_bound, double lost_distance,
-                   double converge_time, double tau_max, char *why, size_t n)
+                   const double tau_last[2], int saturated, double speed_change, double due, double step_bound,
+                   double lost_distance, double converge_time, double tau_max, char *why, size_t n)
 {
     double decay = exp(-h / WINDOW);
     int flipped = sign_changed(tau[0], tau_last[0]) || sign_changed(tau[1], tau_last[1]);
@@ -61,6 +62,7 @@ int monitor_sample(MonitorState *state, double t, double h, double distance, con
     state->saturated_fraction = window_average(state->saturated_fraction, saturated ? 1.0 : 0.0, decay);
     state->sign_fraction = window_average(state->sign_fraction, flipped ? 1.0 : 0.0, decay);
     state->jitter_square = window_average(state->jitter_square, change * change, decay);
+    state->speed_square = window_average(state->speed_square, speed_change * speed_change, decay);
     why[0] = '\0';
     if (distance < BAND) {
         if (state->t_band < 0.0)
@@ -91,7 +93,8 @@ int monitor_sample(MonitorState *state, double t, double h, double distance, con
     }
     if (separator[0] == '\0')
         return 0;
-    likely_cause(h, step_bound, state->saturated_fraction, sqrt(state->jitter_square), tau_max, cause, sizeof cause);
+    likely_cause(h, step_bound, state->saturated_fraction, sqrt(state->jitter_square), sqrt(state->speed_square),
+                 tau_max, cause, sizeof cause);
     continued(why, n, used, "; likely cause: %s", cause);
     return 1;
 }

@@ -10,6 +10,7 @@
 
 void sampled_build(const Parameters *p, ModelConstants *c, Problem *problem)
 {
+    double unused; /* the other channel's acceleration of each torque pair */
     if (strcmp(p->trajectory_kind, "input") == 0)
         c->trajectory.kind = KIND_INPUT;
     else
@@ -21,6 +22,8 @@ void sampled_build(const Parameters *p, ModelConstants *c, Problem *problem)
     c->divergence = divergence_scale(p);
     c->lost_distance = p->monitor_lost_distance;
     c->converge_time = p->monitor_converge_time;
+    nominal_acceleration(&c->model, c->tau_max, c->tau_max, &c->speed_change_limits[0], &unused);
+    nominal_acceleration(&c->model, c->tau_max, -c->tau_max, &unused, &c->speed_change_limits[1]);
 }
 
 void sampled_speeds(const ModelConstants *c, ModelState *s, double dt, double x, double y, double theta, double *v,
@@ -143,7 +146,7 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
 {
     Problem problem = {MODEL_OK, NULL, 0};
     Reference ref, path;
-    double xe, ye, theta_e, dt = 0.0, v = u->v, w = u->w, tau[2], tau_last[2];
+    double xe, ye, theta_e, dt = 0.0, v = u->v, w = u->w, tau[2], tau_last[2], previous[2], speed_change;
     char step_message[512]; /* the step-bound warning, reported with the reference's if both */
     char monitor_message[1024]; /* the tracking monitor's warning, reported after them */
     step_message[0] = '\0';
@@ -161,6 +164,10 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
             step_warning(dt, s->out.step_max, c->step_bound_label, step_message, sizeof step_message);
         }
     }
+    previous[0] = s->measured_last[0];
+    previous[1] = s->measured_last[1];
+    s->measured_last[0] = u->v;
+    s->measured_last[1] = u->w;
     c->law->speeds(c, s, dt, u->x, u->y, u->theta, &v, &w);
     s->out.v_used = v;
     s->out.w_used = w;
@@ -209,11 +216,13 @@ ModelStatus sampled_sample(const ModelConstants *c, ModelState *s, double t, con
     if (check_divergence(s, t, v, w, dt, why, n) != MODEL_OK)
         return MODEL_DISCARD;
     if (s->has_prev) {
+        speed_change = py_max(fabs(s->measured_last[0] - previous[0]) / (c->speed_change_limits[0] * dt),
+                              fabs(s->measured_last[1] - previous[1]) / (c->speed_change_limits[1] * dt));
         tau[0] = s->out.tau_r;
         tau[1] = s->out.tau_l;
-        monitor_sample(&s->monitor, t, dt, s->out.path_error, tau, tau_last, s->out.saturated, c->law->due(c, s),
-                       s->out.step_max, c->lost_distance, c->converge_time, c->tau_max, monitor_message,
-                       sizeof monitor_message);
+        monitor_sample(&s->monitor, t, dt, s->out.path_error, tau, tau_last, s->out.saturated, speed_change,
+                       c->law->due(c, s), s->out.step_max, c->lost_distance, c->converge_time, c->tau_max,
+                       monitor_message, sizeof monitor_message);
         s->out.lost = s->monitor.status == LOST;
         s->out.chatter = s->monitor.chatter;
     }

@@ -63,6 +63,9 @@ struct ModelConstants {
     char step_bound_label[LABEL_SIZE];
     DivergenceScale divergence;
     double lost_distance, converge_time; /* the tracking monitor's */
+    /* the most the torque limit can change the speeds (v, w) in a second, which measured speeds that change faster
+       from sample to sample exceed by their noise */
+    double speed_change_limits[2];
     PaperConstants paper;       /* PaperLaw, DampedLaw */
     DampedConstants damped;     /* DampedLaw */
     BaselineConstants baseline; /* BaselineLaw */
