@@ -14,8 +14,8 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
-from wmr_ismc.controller import DEFAULTS
-from wmr_ismc.controller.step_bound import largest_sample_period
+from wmr_ismc.controller import DEFAULTS, make_controller
+from wmr_ismc.controller.step_bound import Diverged, largest_sample_period, rounded_down
 
 from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 
@@ -25,7 +25,20 @@ VALUE = {"fmi2GetStatus": ctypes.c_int, "fmi2GetRealStatus": ctypes.c_double, "f
 # the one (function, kind) pairs the standard lets a synchronous FMU answer; every other pair is fmi2Discard
 ANSWERED = {("fmi2GetRealStatus", "fmi2LastSuccessfulTime"), ("fmi2GetBooleanStatus", "fmi2Terminated")}
 BOUND = largest_sample_period(DEFAULTS)[0]
-H = 0.08  # the Compliance Checker's default step for a 40 s experiment: the lone controller diverges at 0.96 s
+H = 0.08  # the Compliance Checker's default step for a 40 s experiment, beyond the bound: a lone controller diverges
+
+
+def _library_divergence():
+    """The time the library's lone controller (its inputs never move from 0) starts the step it diverges in."""
+    controller, t = make_controller(), 0.0
+    controller.sample(t, 0.0, 0.0, 0.0, 0.0, 0.0)
+    while t < 5.0:
+        try:
+            controller.sample(t + H, 0.0, 0.0, 0.0, 0.0, 0.0)
+        except Diverged:
+            return t
+        t += H
+    raise AssertionError("the lone controller did not diverge in 5 s")
 
 
 def _ask(fmu, function, kind):
@@ -66,7 +79,7 @@ def test_the_native_fmu_answers_every_status_kind_before_and_after_a_discard(con
     fmu = RawFmu(*controllers["native"])
     assert fmu.init() == OK
     start = _diverge(fmu)
-    assert start == pytest.approx(0.96)
+    assert start == pytest.approx(_library_divergence())
     assert _ask(fmu, "fmi2GetRealStatus", "fmi2LastSuccessfulTime") == (OK, pytest.approx(start))
     assert _ask(fmu, "fmi2GetBooleanStatus", "fmi2Terminated") == (OK, 1)  # stepFailed: it asks to stop
     assert fmu("fmi2Terminate") == OK and _ask(fmu, "fmi2GetBooleanStatus", "fmi2Terminated") == (OK, 1)
@@ -102,7 +115,7 @@ def test_fmi3_do_step_asks_to_terminate_after_a_discard_at_the_time_the_fmu_kept
         seen.append((terminate.value, reached.value))
         t += H
     assert status == DISCARD and all(not stop and at == pytest.approx(k * H + H) for k, (stop, at) in enumerate(seen))
-    assert terminate.value and reached.value == t == pytest.approx(0.96)  # as before the call: at its start
+    assert terminate.value and reached.value == t == pytest.approx(_library_divergence())  # as before the call
     fn["fmi3FreeInstance"](c)
     slave.freeLibrary()
 
@@ -119,7 +132,7 @@ def test_a_step_above_the_bound_returns_what_fmi_warning_status_says(runtime, ch
     status = fmu.step(0.9 * BOUND, h)
     expected = {"ok": OK, "warning": WARNING if runtime == "native" else OK, "discard": DISCARD}[choice]
     assert status == expected
-    said = [m for _, _, m in fmu.messages if f"exceeds {BOUND:.6g} s" in m]
+    said = [m for _, _, m in fmu.messages if f"exceeds {rounded_down(BOUND)} s" in m]
     assert len(said) == 1 and ("fmi.warning_status = 'discard'" in said[0]) == (choice == "discard"), fmu.messages
     if choice != "discard":  # the warning is said once: the next steps above the bound are silent
         assert fmu.step(0.9 * BOUND + h, h) == OK and len([m for _, _, m in fmu.messages if "exceeds" in m]) == 1
