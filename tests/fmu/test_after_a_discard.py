@@ -115,7 +115,7 @@ def test_fmi3_do_step_asks_to_terminate_after_a_discard_at_the_time_the_fmu_kept
         seen.append((terminate.value, reached.value))
         t += H
     assert status == DISCARD and all(not stop and at == pytest.approx(k * H + H) for k, (stop, at) in enumerate(seen))
-    assert terminate.value and reached.value == t == pytest.approx(_library_divergence())  # as before the call
+    assert terminate.value and reached.value == t == pytest.approx(_library_divergence())  # where the call began
     fn["fmi3FreeInstance"](c)
     slave.freeLibrary()
 

@@ -78,17 +78,16 @@ def test_the_likely_cause_prints_as_written():
 @compares("monitor_sample")
 @SETTINGS
 @given(states, times, steps, distances, st.tuples(torques, torques), st.tuples(torques, torques), st.booleans(),
-       st.floats(0.0, 100.0), times, bounds, st.sampled_from((0.05, 0.01, math.inf)), st.sampled_from((20.0, 1e-3, math.inf)),
-       st.sampled_from((TAU_MAX, 0.35)))
+       st.floats(0.0, 100.0), times, bounds, st.sampled_from((0.05, 0.01, math.inf)),
+       st.sampled_from((20.0, 1e-3, math.inf)), st.sampled_from((TAU_MAX, 0.35)))
 @example((monitor.TRACKING, -1.0, 0.0, 0.0, 0.0, False, 0.0), 3.0, 1e-3, math.nextafter(0.05, 1.0), (0.1, 0.1),
          (0.1, 0.1), False, 0.0, 0.0, 0.0197, 0.05, 20.0, TAU_MAX)  # lost: just beyond monitor.lost_distance
-@example((monitor.CONVERGING, 19.75, 0.0, 0.0, 0.0, False, 0.0), 20.25, 1e-3, 0.0, (0.1, 0.1), (0.1, 0.1), False, 0.0, 0.0,
-         0.0197, 0.05, 20.0, TAU_MAX)  # in the band for exactly HOLD: tracking
-@example((monitor.CONVERGING, -1.0, 0.9, 0.6, 0.0, False, 30.0), 20.25, 1e-3, 0.2, (0.9, -0.9), (-0.9, 0.9), True, 40.0,
-         0.0,
-         0.0197, 0.05, 20.0, TAU_MAX)  # not converged, and chatter: both warnings in one
-@example((monitor.LOST, -1.0, 0.9, 0.09, 0.0, True, 0.0), 5.0, 1e-3, 0.2, (0.1, 0.1), (0.1, 0.1), True, 0.0, 0.0, 0.0197,
-         0.05, 20.0, TAU_MAX)  # the chatter ends
+@example((monitor.CONVERGING, 19.75, 0.0, 0.0, 0.0, False, 0.0), 20.25, 1e-3, 0.0, (0.1, 0.1), (0.1, 0.1), False,
+         0.0, 0.0, 0.0197, 0.05, 20.0, TAU_MAX)  # in the band for exactly HOLD: tracking
+@example((monitor.CONVERGING, -1.0, 0.9, 0.6, 0.0, False, 30.0), 20.25, 1e-3, 0.2, (0.9, -0.9), (-0.9, 0.9), True,
+         40.0, 0.0, 0.0197, 0.05, 20.0, TAU_MAX)  # not converged, chatter, noisy speeds: both warnings in one
+@example((monitor.LOST, -1.0, 0.9, 0.09, 0.0, True, 0.0), 5.0, 1e-3, 0.2, (0.1, 0.1), (0.1, 0.1), True, 0.0, 0.0,
+         0.0197, 0.05, 20.0, TAU_MAX)  # the chatter ends
 def test_the_monitor_step(twins, state, t, h, distance, tau, tau_last, saturated, speed_change, due, step_bound,
                           lost_distance, converge_time, tau_max):
     c_state = MonitorState(*state)

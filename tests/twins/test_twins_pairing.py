@@ -68,8 +68,8 @@ TWIN_OF = {
         "angular_command", "limit_acceleration", "allocate")},
     "damped_build": "damped_law.DampedLaw.__init__",
     **{f"damped_{name}": f"damped_law.DampedLaw._{name}" for name in (
-        "speeds", "start", "due", "tracked", "heading", "angular_command", "advance_parts", "limit_acceleration", "allocate",
-        "limit_estimate")},
+        "speeds", "start", "due", "tracked", "heading", "angular_command", "advance_parts", "limit_acceleration",
+        "allocate", "limit_estimate")},
     "baseline_build": "baseline_law.BaselineLaw.__init__", "baseline_advance": "baseline_law.BaselineLaw._advance",
     "baseline_law": "baseline_law.BaselineLaw._law",
     "model_build": "make_controller", "model_free": "(Python frees by reference counting)",

@@ -29,7 +29,7 @@ def test_the_velocity_gains(twins, law, rate, lambda1, k_tanh, c_v, c_w, lambda2
 
 def test_the_damped_velocity_loop_is_placed_at_its_rate():
     """By hand, p = 8 1/s, lambda1 = 0.5: c = lambda2 = 8, k = 8 / 0.5 = 16, observer gain 64 (the channel's
-    polynomial (s + 8)^3); without the tanh term lambda2 takes the whole slope 2 p = 16; the paper's law reads gain.*."""
+    polynomial (s + 8)^3); without the tanh term lambda2 takes the whole slope 2 p = 16; the paper's law: gain.*."""
     placed = parameters.velocity_gains(parameters.resolve({"damped.velocity_rate": 8.0, "gain.lambda1": 0.5}))
     assert placed == (8.0, 8.0, 0.5, 8.0, 16.0, 64.0, 64.0)
     linear = parameters.velocity_gains(parameters.resolve({"damped.velocity_rate": 8.0, "gain.lambda1": 0.0}))
