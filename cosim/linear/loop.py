@@ -37,7 +37,7 @@ from scipy import optimize
 
 from wmr_ismc.controller import make_controller
 from wmr_ismc.controller.nominal_model import NominalModel
-from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS
+from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS, velocity_gains
 from wmr_ismc.plant.dynamics import Coefficients, derivatives
 
 from ..config import scenario as scenarios
@@ -163,12 +163,14 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
     # Steady state: the plant needs Vbar_t nu; the law supplies Vbar_n nu + tau_hat (+ Mbar a from s).
     tau_op = -np.linalg.solve(b_p, a_p @ nu_op) + 0.0  # + 0.0: no negative zero in the report
     bias = tau_op - v_n @ nu_op  # torque the law must add beyond its friction model
+    # the velocity loop the law runs: the damped law's placed at damped.velocity_rate, else gain.*, observer.gain_*
+    c_v, c_w, lambda1, lambda2, k_tanh, l_v, l_w = velocity_gains(p)
     s_op = [0.0, 0.0]
     if not p["switch.observer"]:
         # no estimate: -lambda1 tanh(k s) - lambda2 s must supply the bias acceleration
         acc = np.linalg.solve(m_n, bias)
         for j in range(2):
-            f = lambda s, a=acc[j]: -p["gain.lambda1"] * math.tanh(p["gain.k_tanh"] * s) - p["gain.lambda2"] * s - a  # noqa: E731
+            f = lambda s, a=acc[j]: -lambda1 * math.tanh(k_tanh * s) - lambda2 * s - a  # noqa: E731
             s_op[j] = optimize.brentq(f, -1e3, 1e3) if acc[j] != 0.0 else 0.0
     limit = min(q["limit.tau_max"], p["limit.tau_max"])
     if np.any(np.abs(tau_op) >= limit):
@@ -178,8 +180,7 @@ def loop_model(scenario="paper-circle", step=None, controller=None, plant=None):
                          "model is of the unsaturated loop; lower the reference's speed or turn rate (trajectory.*), "
                          "or raise limit.tau_max (plant and controller) above the friction torque")
     return LoopModel(
-        scenario=sc.name, h=sc.step, c=(p["gain.c_v"], p["gain.c_w"]), lambda1=p["gain.lambda1"],
-        lambda2=p["gain.lambda2"], k_tanh=p["gain.k_tanh"], gain=(p["observer.gain_v"], p["observer.gain_w"]),
+        scenario=sc.name, h=sc.step, c=(c_v, c_w), lambda1=lambda1, lambda2=lambda2, k_tanh=k_tanh, gain=(l_v, l_w),
         k_eps=p["aux.k_eps"], k_s=p["aux.k_s"], use_observer=bool(p["switch.observer"]),
         use_aux=bool(p["switch.aux"]), aux_sees_applied=p["aux.applied_torque"] == "input", m_nominal=m_n, v_nominal=v_n, a_plant=a_p, b_plant=b_p,
         nu_op=tuple(nu_op), s_op=tuple(s_op), tau_op=tuple(tau_op), tau_max=q["limit.tau_max"],

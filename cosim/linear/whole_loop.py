@@ -193,6 +193,6 @@ def full_loop_gain(lm, j, dt=0, aux_path=True):
 
 
 @built_once
-def full_largest_stable_step(lm, h_lo=1e-4, h_hi=0.2):
+def full_largest_stable_step(lm, h_lo=1e-4, h_hi=1.0):
     """Largest sample time at which the whole discrete loop is stable, by a log scan and bisection."""
     return stable_step(full_loop(lm), h_lo, h_hi, n=30, xtol=1e-9)

@@ -98,12 +98,15 @@ def _discretised(actuator, plant, controller, decays, h):
     return [ct.c2d(actuator, h, name="actuator"), ct.c2d(plant, h, method="zoh", name="plant"), ctrl]
 
 
-def _same_poles(a, b, rtol):
-    a, b = list(a), list(b)
-    assert len(a) == len(b)
-    for p in a:  # one by one: repeated poles make sorted orders unstable
-        k = int(np.argmin(np.abs(np.array(b) - p)))
-        assert abs(b.pop(k) - p) <= rtol * max(abs(p), 1.0), p
+# the damped law places each velocity channel's three poles at one point: a triple eigenvalue moves by about the cube
+# root of the matrices' round-off (1e-16 -> 1e-8 relative here), so the two loops' matrices are compared to round-off
+# and their spectral radii, computed from those matrices, to the triple root's sensitivity
+RADIUS_RTOL = 1e-6
+
+
+def _same_matrix(fast, ref):
+    assert fast.state_labels == ref.state_labels
+    np.testing.assert_allclose(fast.A, ref.A, rtol=0, atol=1e-13 * np.abs(ref.A).max())
 
 
 @pytest.mark.parametrize("law", ["paper", "damped"])
@@ -124,14 +127,14 @@ def test_the_loops_sampled_with_numpy_equal_interconnect_of_the_discretised_comp
         ref = ct.interconnect(_discretised(*velocity, two_wheel.controller_decays(m), h), inplist=list(linear.LOOP_INPUTS),
                               outlist=list(linear.LOOP_OUTPUTS))
         fast = fast_velocity.system(h)
-        _same_poles(np.linalg.eigvals(fast.A), np.linalg.eigvals(ref.A), 1e-9)
-        assert fast_velocity.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
+        _same_matrix(fast, ref)
+        assert fast_velocity.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=RADIUS_RTOL)
         z = np.exp(1j * np.logspace(-1, 2.5, 9) * h)
         np.testing.assert_allclose(merit.response(fast, z), ref(z), rtol=1e-9, atol=1e-9 * np.abs(ref(z)).max())
         ref = ct.interconnect(_discretised(*whole, whole_loop.full_controller_decays(m), h), inplist=full_in,
                               outlist=full_out)
-        _same_poles(np.linalg.eigvals(fast_whole.system(h).A), np.linalg.eigvals(ref.A), 1e-9)
-        assert fast_whole.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=1e-9)
+        _same_matrix(fast_whole.system(h), ref)
+        assert fast_whole.spectral_radius(h) == pytest.approx(np.abs(np.linalg.eigvals(ref.A)).max(), rel=RADIUS_RTOL)
         if h < 0.02:  # the margins of the right wheel's loop gain (the left wheel closed), where the loop is stable
             ref = ct.interconnect(_discretised(*velocity, two_wheel.controller_decays(m), h), connections=cut,
                                   inplist=["actuator.inj_right"], outlist=["-controller.tau_c_right"], check_unused=False)
@@ -363,7 +366,9 @@ def test_analyze_writes_a_folder_per_scenario_with_each_laws_verdict_first_and_n
 
 
 def test_the_damped_laws_whole_loop_poles_are_the_velocity_loop_and_its_kinematic_modes():
-    lm = linear.loop_model("paper-circle", controller={"law": "damped"})
+    # the velocity loop of gain.*, whose poles are apart: the placed one's triple pole (below) moves by the cube root
+    # of linearize's finite differences
+    lm = linear.loop_model("paper-circle", controller={"law": "damped", "damped.velocity_rate": 0.0})
     k1, k2, k3, b1, b2 = kinematic_gains(lm.controller_params)
     s1, s2, s3 = filter_sigmas(k1, k2, k3, b1, b2)
     vd, wd = lm.nu_op
@@ -380,6 +385,14 @@ def test_the_damped_laws_whole_loop_poles_are_the_velocity_loop_and_its_kinemati
     assert not whole
     # the discrete whole loop at the sample time: the exact exponential of the filters at their rates
     assert linear.full_largest_stable_step(lm) == pytest.approx(0.03, rel=0.01)
+    # placed at damped.velocity_rate p = 8: each channel's characteristic polynomial is (s + p)^3 (s + K_eps), and on
+    # the nominal frictionless plant (ZOH of 1/s is Euler) the discrete triple pole 1 - p h reaches -1 at h = 2 / p
+    placed = linear.loop_model("paper-circle", controller={"law": "damped"})
+    for j in range(2):
+        np.testing.assert_allclose(np.poly(linear.channel_closed_loop(placed, j).A),
+                                   np.polymul([1.0, 24.0, 192.0, 512.0], [1.0, 5.0]), rtol=1e-9)
+    assert linear.largest_stable_step(placed) == pytest.approx(2.0 / 8.0, rel=1e-4)
+    assert linear.full_largest_stable_step(placed) < linear.largest_stable_step(placed)
 
 
 def test_a_varying_reference_is_analysed_at_its_frozen_point_on_the_equivalent_circle():
