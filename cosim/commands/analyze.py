@@ -58,6 +58,15 @@ def _main(args):
             print(f"{sc.name}, {law} law: {'stable' if v['stable'] else 'UNSTABLE'} at h = {v['h']:.4g} s (largest "
                   f"stable step {v['h_stable']:.4g} s small signal, {d['step_size']['h_bound_torque_limit']:.4g} s "
                   f"under the torque limit); PM (discrete, as wired) v {v['margins']['v']['pm_deg']:.3g} deg, w "
-                  f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors")
+                  f"{v['margins']['w']['pm_deg']:.3g} deg; {'meets' if v['meets_floors'] else 'below'} the floors; "
+                  + _real_loop_line(v["real_loop"]))
         print(f"{sc.name}: report in {out / 'report.md'}")
     return 0
+
+
+def _real_loop_line(r):
+    """The printed line's part on the real loop (delay, lag, speed estimate, encoders)."""
+    if not r["stable"]:
+        return f"the real loop is UNSTABLE on channel {', '.join(r['unstable_channels'])}"
+    return (f"the real loop: PM v {r['pm_deg']['v']:.3g} deg, w {r['pm_deg']['w']:.3g} deg, delay margin "
+            f"{r['delay_margin_s']:.4g} s, {'meets' if r['meets_floors'] else 'below'} the floors")

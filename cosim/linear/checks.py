@@ -17,9 +17,11 @@ import numpy as np
 
 from wmr_ismc.controller import make_controller
 from wmr_ismc.plant import Robot
+from wmr_ismc.controller.step_bound import Diverged
 from wmr_ismc.plant.dynamics import saturate
 
 from ..config import scenario as scenarios
+from ..engine.errors import RunError
 from .channel import channel_closed_loop, channel_loop_gain
 from .loop import CHANNEL_OUTPUTS, CHANNELS, WHEELS, loop_model
 from .merit import freqresp, largest_stable_step
@@ -51,7 +53,8 @@ def inprocess_backend(scenario, step, stop_time, injection=None):
     """Library controller and plant in a Gauss-Seidel loop, with a torque injection at the plant input.
 
     The loop is that of cosim.engine.inprocess.run (sample, then plant step with the command held),
-    plus the injection; the controller reads the torque the plant applied, as in the FMU wiring.
+    plus the injection; the controller reads what the plant measures (late, noisy, from encoders on a real robot)
+    and the torque it applied, as in the FMU wiring; ``nu`` is the true speeds.
     """
     sc = scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
     ctrl = make_controller(sc.controller)
@@ -61,7 +64,7 @@ def inprocess_backend(scenario, step, stop_time, injection=None):
     tau_c = np.empty((n + 1, 2))
     tau_a = np.empty((n + 1, 2))
     nu = np.empty((n + 1, 2))
-    ctrl.sample(0.0, *robot.state, *robot.tau_applied)
+    ctrl.sample(0.0, *robot.measured())
     for k in range(n + 1):
         t = k * step
         tau_c[k] = ctrl.tau_r, ctrl.tau_l
@@ -72,7 +75,7 @@ def inprocess_backend(scenario, step, stop_time, injection=None):
             break
         robot.step(t, step, ctrl.tau_r + d[0], ctrl.tau_l + d[1])
         tau_a[k] = robot.tau_applied
-        ctrl.sample((k + 1) * step, *robot.state, *robot.tau_applied)
+        ctrl.sample((k + 1) * step, *robot.measured())
     return {"time": time, "tau_c": tau_c, "tau_applied": tau_a, "nu": nu}
 
 
@@ -305,15 +308,20 @@ def stability_check(scenario="paper-circle", h_star=None, factors=(0.9, 1.1), st
         n = int(round(stop_time / h))
         stop = n * h
         pulse = _channel_torque(lm, "v", 0.05) + _channel_torque(lm, "w", 0.05)
-        base = backend(sc, h, stop, None)
-        run = backend(sc, h, stop, lambda t, h=h: pulse if t < h / 2 else (0.0, 0.0))
-        dev = np.abs(run["nu"] - base["nu"]).max(axis=1)
-        fifth = max(1, (n + 1) // 5)
-        first, last = dev[:fifth].max(), dev[-fifth:].max()
-        saturated = bool(np.any(np.abs(run["tau_applied"]) >= lm.tau_max))
         rho = velocity.spectral_radius(h)
-        row = {"factor": float(f), "h": float(h), "spectral_radius": rho, "growth": float(last / first),
-               "saturated": saturated, "final_deviation": float(dev[-1])}
+        try:
+            base = backend(sc, h, stop, None)
+            run = backend(sc, h, stop, lambda t, h=h: pulse if t < h / 2 else (0.0, 0.0))
+        except (Diverged, RunError):  # the controller refused a sample as diverged: a step past the torque limit's
+            row = {"factor": float(f), "h": float(h), "spectral_radius": rho, "growth": math.inf, "saturated": True,
+                   "final_deviation": math.inf}
+        else:
+            dev = np.abs(run["nu"] - base["nu"]).max(axis=1)
+            fifth = max(1, (n + 1) // 5)
+            first, last = dev[:fifth].max(), dev[-fifth:].max()
+            saturated = bool(np.any(np.abs(run["tau_applied"]) >= lm.tau_max))
+            row = {"factor": float(f), "h": float(h), "spectral_radius": rho, "growth": float(last / first),
+                   "saturated": saturated, "final_deviation": float(dev[-1])}
         if whole:
             row["spectral_radius_whole_loop"] = full.spectral_radius(h)
         rows.append(row)

@@ -10,6 +10,7 @@ from wmr_ismc.controller.parameters import KINEMATIC_LAWS, LAW_GAINS
 
 from .loop import CHANNELS
 from .formats import fmt, fmt_pole
+from .real_loop import JITTER_SHARE
 
 
 def laws_of(sc):
@@ -43,6 +44,14 @@ def _step_limit(d):
     return f"growth {fmt(below)} below, {fmt(above)} above"
 
 
+def _real(d, key, pick):
+    """The worst of a figure of the real loop over its channels, or UNSTABLE."""
+    rl = d["real_loop"]
+    if not all(rl[ch]["stable"] for ch in CHANNELS):
+        return "UNSTABLE"
+    return fmt(pick(rl[ch][key] for ch in CHANNELS))
+
+
 def _point(d):
     if d["frozen"] is None:
         return "the reference itself (constant v_d, w_d)"
@@ -71,6 +80,10 @@ SUMMARY_ROWS = (
     ("the step limit through the backend", _step_limit),
     ("frequency response vs the backend: largest gain error (dB)", lambda d: fmt(_fmu_errors(d, "gain_error_db"))),
     ("frequency response vs the backend: largest phase error (deg)", lambda d: fmt(_fmu_errors(d, "phase_error_deg"))),
+    ("real loop: delay margin, worst channel (s)", lambda d: _real(d, "delay_margin_s", min)),
+    ("real loop: disk margin, worst channel", lambda d: _real(d, "disk_margin", min)),
+    (f"real loop: noise RMS for a jitter of {fmt(JITTER_SHARE)} tau_max, worst channel",
+     lambda d: _real(d, "noise_for_jitter", min)),
     ("torque step vs the backend: worst error / step",
      lambda d: fmt(max(r["max_error_ratio"] for r in d["nonlinear"]["step"].values()))),
 )

@@ -202,8 +202,54 @@ def render(d, files, level="#"):
                       [[fmt(r["factor"]), fmt(r["h"]), fmt(r["spectral_radius"]),
                         fmt(r.get("spectral_radius_whole_loop")), fmt(r["growth"]), fmt(r["saturated"]),
                         fmt(r["final_deviation"])] for r in nl["stability"]]))
+    out += _real_loop_lines(d, h2)
     out.append("")
     return "\n".join(out)
+
+
+def _real_loop_lines(d, h2):
+    """The section of the real loop: its parameters, margins and noise gains per channel, and their checks."""
+    rl, nl = d["real_loop"], d["nonlinear"]
+    out = ["", f"{h2} The real loop: speed estimate, measurement delay, actuator lag, noise", "",
+           "The velocity loop as the robot runs it, discrete at h (docs/linear-analysis.md, 'The real loop'): the "
+           "speeds measured delay.steps samples late (encoders: counts differenced over the step), the torque "
+           "applied through the actuator lag, the damped law's speed estimate between them and its calibration as "
+           "its factor at the operating point. Noise gains are of white per-sample noise on the measured speed, "
+           "torque per wheel; jitter is the RMS of the torque's sample-to-sample difference.", ""]
+    rows = []
+    for ch in CHANNELS:
+        p, m = rl["parameters"][ch], rl[ch]
+        given = [fmt(p[k]) for k in ("delay_steps", "actuator_time_constant_s", "encoders", "sensor_scale",
+                                     "calibration", "estimator")]
+        if not m["stable"]:
+            rows.append([ch] + given + [f"UNSTABLE (max abs z {fmt(m['spectral_radius'])})"] + [""] * 10)
+            continue
+        rows.append([ch] + given + [fmt(m[k]) for k in (
+            "pm_deg", "disk_margin", "ms", "mt", "delay_margin_s", "delay_margin_whole_samples", "largest_stable_lag_s",
+            "torque_rms_per_noise", "torque_jitter_per_noise", "noise_for_jitter", "quantisation_torque_rms")])
+    out.append(_table(["channel", "delay (samples)", "lag (s)", "encoders", "sensor scale", "calibration",
+                       "estimator", "PM, discrete (deg)", "disk margin", "Ms", "Mt", "delay margin (s)",
+                       "delay margin (whole samples)", "largest stable lag (s)", "torque RMS per noise RMS",
+                       "torque jitter per noise RMS",
+                       f"noise RMS for a jitter of {fmt(rl['jitter_share'])} tau_max",
+                       "torque RMS from encoder quantisation (N.m)"], rows))
+    if all(r.get("stable") for r in nl["noise"].values()):
+        out += ["", "Speed noise only (ideal encoders on the true geometry, no calibration), through the "
+                f"{d['backend']}: the command minus that of the noise-free run, after settling.", ""]
+        out.append(_table(["channel", "noise RMS", "samples", "torque RMS predicted", "measured", "jitter predicted",
+                           "measured", "jitter measured / predicted"],
+                          [[ch] + [fmt(r[k]) for k in ("noise_rms", "samples", "torque_rms_predicted",
+                                                       "torque_rms_measured", "torque_jitter_predicted",
+                                                       "torque_jitter_measured", "jitter_ratio")]
+                           for ch, r in nl["noise"].items()]))
+    if nl["margins"]:
+        out += ["", "Delay and lag just inside and just outside the margins (a torque pulse at t = 0; growth = peak "
+                "deviation of the channel's speed over the last fifth / first fifth of the run):", ""]
+        out.append(_table(["parameter", "value", "channel", "inside", "max abs z", "growth predicted",
+                           "growth measured"],
+                          [[r["parameter"], fmt(r["value"]), r["channel"], fmt(r["inside"]), fmt(r["spectral_radius"]),
+                            fmt(r["growth_predicted"]), fmt(r["growth_measured"])] for r in nl["margins"]]))
+    return out
 
 
 def _json_safe(x):

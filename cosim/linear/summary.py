@@ -41,6 +41,8 @@ from .merit import (
     torque_limit_step,
 )
 from .nonlinear import linearized_loop
+from .real_checks import margin_check, noise_check
+from .real_loop import real_merits
 from .two_wheel import mimo_closed_loop, mimo_loop_gain, velocity_loop
 from .whole_loop import full_closed_loop, full_largest_stable_step, full_loop_gain
 
@@ -57,7 +59,8 @@ BACKENDS = ("fmu", "inprocess")
 BANDWIDTH_DB = -3
 # the stages of compute(), in order, for a progress bar (report.analyze adds "figures")
 STAGES = ("poles", "loop gains and margins", "step responses", "step-size sweep", "gain sweeps", "the whole loop",
-          "nonlinear step checks", "nonlinear frequency checks", "nonlinear stability checks")
+          "the real loop", "nonlinear step checks", "nonlinear frequency checks", "nonlinear stability checks",
+          "nonlinear noise and margin checks")
 
 
 def _pole_pairs(poles):
@@ -247,6 +250,8 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
     stage(STAGES[5])
     if whole:
         d["whole_loop"] = _whole_loop(lm)
+    stage(STAGES[6])
+    d["real_loop"] = real_merits(lm)
     sizes = velocity["step_size"]
     h_stable = sizes["h_stable"]
     bound = dict(zip(("h_bound_torque_limit", "h_bound_torque_limit_set_by"), torque_limit_step(lm)))
@@ -256,7 +261,7 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
              gain_sweeps=velocity["gain_sweeps"])
     # nonlinear checks with the backend
     nl = {"step": {}, "frequency": {}, "stability": None}
-    stage(STAGES[6])
+    stage(STAGES[7])
     checked = loop_model(check_scenario(sc))  # the checks' scenario starts on the reference; one model for all
     for ch in CHANNELS:
         r = step_check(sc, channel=ch, stop_time=0.5 if quick else 1.0, backend=backend, lm=checked)
@@ -264,14 +269,17 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
                                             "max_error_ratio_velocity_loop", "nu_error_ratio_velocity_loop")}
         nl["step"][ch]["series"] = {k: np.asarray(r[k]).tolist() for k in ("time", "qc_linear", "qc_nonlinear")}
     freqs = QUICK_CHECK_FREQUENCIES if quick else CHECK_FREQUENCIES
-    stage(STAGES[7])
+    stage(STAGES[8])
     for ch in CHANNELS:
         nl["frequency"][ch] = frequency_check(sc, channel=ch, frequencies=freqs, backend=backend,
                                               periods=2 if quick else 3, lm=checked)
     h_star = d["whole_loop"]["h_stable"] if whole else h_stable
-    stage(STAGES[8])
+    stage(STAGES[9])
     nl["stability"] = stability_check(sc, h_star=h_star, stop_time=1.5 if quick else 3.0,
                                       factors=QUICK_STEP_FACTORS if quick else STEP_FACTORS, backend=backend,
                                       lm=checked)
+    stage(STAGES[10])
+    nl["noise"] = noise_check(sc, backend, stop_time=1.5 if quick else 5.5)
+    nl["margins"] = margin_check(sc, backend, stop_time=1.0 if quick else 1.5)
     d["nonlinear"] = nl
     return d, lm

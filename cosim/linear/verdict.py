@@ -31,7 +31,25 @@ def assess(d, scenario, law_flag=""):
             "h_bound": d["step_size"]["h_bound_torque_limit"],
             "margins": margins, "meets_floors": not weak, "weak_channels": weak, "slowest_mode": slowest,
             "damping_floor": DAMPING_FLOOR, "best_pm": {"gain": best[0], "factor": best[1]["factor"],
-                                                        "pm_deg": best[1]["pm_deg"]}}
+                                                        "pm_deg": best[1]["pm_deg"]},
+            "real_loop": _real_loop(d["real_loop"], floors)}
+
+
+def _real_loop(rl, floors):
+    """What the verdict says of the real loop: stable or not; its margins against the floors; its worst channel's
+    delay margin and disk margin; the noise level that makes a torque jitter of rl['jitter_share'] tau_max."""
+    unstable = [ch for ch in CHANNELS if not rl[ch]["stable"]]
+    if unstable:
+        return {"stable": False, "unstable_channels": unstable}
+    worst = {key: min((rl[ch][key], ch) for ch in CHANNELS) for key in ("delay_margin_s", "disk_margin")}
+    samples = rl[worst["delay_margin_s"][1]]["delay_margin_samples"]
+    weak = [ch for ch in CHANNELS if not (rl[ch]["pm_deg"] >= floors["pm_deg"] and rl[ch]["ms"] <= floors["ms"])]
+    return {"stable": True, "pm_deg": {ch: rl[ch]["pm_deg"] for ch in CHANNELS},
+            "ms": {ch: rl[ch]["ms"] for ch in CHANNELS}, "meets_floors": not weak, "weak_channels": weak,
+            "delay_margin_s": worst["delay_margin_s"][0], "delay_margin_samples": samples,
+            "delay_channel": worst["delay_margin_s"][1], "disk_margin": worst["disk_margin"][0],
+            "noise_for_jitter": {ch: rl[ch]["noise_for_jitter"] for ch in CHANNELS},
+            "jitter_share": rl["jitter_share"]}
 
 
 def render(v, floors):
@@ -51,6 +69,7 @@ def render(v, floors):
         lines = [f"**Verdict: UNSTABLE** at the scenario's step h = {h} s (discrete {v['model']}: max abs z = "
                  f"{fmt(v['spectral_radius'])}, not below 1): the loop diverges, and margins do not apply "
                  f"{floor_text}."]
+    lines += ["", _real_loop_sentence(v["real_loop"])]
     mode = v["slowest_mode"]
     mode_text = f"{fmt(mode['real'])} +- {fmt(mode['imag'])}j" if mode["imag"] else fmt(mode["real"])
     lines += ["", f"Largest stable step {fmt(v['h_stable'])} s ({fmt(v['h_stable_over_h'])} times h) about the "
@@ -60,6 +79,19 @@ def render(v, floors):
                   "slowest decay along this reference.", "",
               "**What to do:** " + " ".join(a[0].upper() + a[1:] for a in _advice(v)), ""]
     return lines
+
+
+def _real_loop_sentence(r):
+    if not r["stable"]:
+        return (f"**The real loop is UNSTABLE** on channel {', '.join(r['unstable_channels'])}: with the scenario's "
+                "measurement delay, actuator lag and speed measurement the velocity loop diverges (its section below).")
+    noise, pm, ms = r["noise_for_jitter"], r["pm_deg"], r["ms"]
+    floors = "meet the floors" if r["meets_floors"] else f"are below the floors on channel {', '.join(r['weak_channels'])}"
+    return (f"The real loop (speed estimate, delay, lag, encoders) is stable and its margins {floors} (PM "
+            f"{fmt(pm['v'])}, {fmt(pm['w'])} deg, Ms {fmt(ms['v'])}, {fmt(ms['w'])} on v, w): delay margin "
+            f"{fmt(r['delay_margin_s'])} s ({fmt(r['delay_margin_samples'])} samples, channel {r['delay_channel']}), "
+            f"disk margin {fmt(r['disk_margin'])}; speed noise of RMS {fmt(noise['v'])} m/s on v or "
+            f"{fmt(noise['w'])} rad/s on w makes a torque jitter of {fmt(r['jitter_share'])} tau_max.")
 
 
 def _advice(v):

@@ -408,7 +408,8 @@ def test_a_varying_reference_is_analysed_at_its_frozen_point_on_the_equivalent_c
 
 def test_the_damped_laws_frequency_response_through_the_fmus_matches_the_whole_loop(fmu_paths):
     backend = linear.fmu_backend(fmu_paths)
-    sc = scenario.load("paper-circle").replace(controller={"law": "damped"})
+    # the whole loop measures the speeds exactly: the damped law's speed estimate off (its loop: test_real_loop.py)
+    sc = scenario.load("paper-circle").replace(controller={"law": "damped", "speed_estimate.bandwidth": 0.0})
     for ch in linear.CHANNELS:
         for r in linear.frequency_check(sc, channel=ch, frequencies=(2.0, 5.0, 20.0), periods=2, backend=backend):
             assert abs(r["gain_error_db"]) < 0.011 and abs(r["phase_error_deg"]) < 0.28, (ch, r)
