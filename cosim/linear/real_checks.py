@@ -79,17 +79,18 @@ def noise_check(scenario, backend, settle=0.5, stop_time=2.5, seed=7):
 
 
 def _pulse_growth(sc, lm, backend, stop_time, channel):
-    """max |deviation| of channel ``channel``'s speed over the last fifth of a run after a torque pulse over the
-    first step, over its peak in the first fifth (< 1: decaying), against the run without the pulse."""
+    """max |deviation| of channel ``channel``'s speed over the last third of a run after a torque pulse over the
+    first step, over its peak in the middle third (< 1: decaying), against the run without the pulse. The first
+    third is left to the faster modes (the damped law's triple pole at -velocity_rate peaks after 2 / rate)."""
     pulse = _channel_torque(lm, channel, 0.05)
     base = backend(sc, lm.h, stop_time, None)
     run = backend(sc, lm.h, stop_time, lambda t: pulse if t < 0.5 * lm.h else (0.0, 0.0))
     dev = np.abs(run["nu"] - base["nu"])[:, CHANNELS.index(channel)]
-    fifth = max(1, len(dev) // 5)
-    return float(dev[-fifth:].max() / dev[:fifth].max())
+    third = max(1, len(dev) // 3)
+    return float(dev[-third:].max() / dev[third:2 * third].max())
 
 
-def margin_check(scenario, backend, stop_time=1.5):
+def margin_check(scenario, backend, stop_time=3.0):
     """The delay margin and the largest stable lag of the real loop against runs just inside and outside them.
 
     The runs are of :func:`speed_noise_scenario` without noise (quantisation and noise would differ between a run
@@ -97,7 +98,8 @@ def margin_check(scenario, backend, stop_time=1.5):
     unstable; it is run with the scenario's delay.steps
     plus the whole samples of its delay margin (inside) and one more (outside), and with its actuator lag at
     LAG_FACTORS of the largest stable one. Each row: the parameter, the linear loop's spectral radius there, the
-    growth the radius predicts over the run (radius^(4/5 of its samples)) and the growth measured.
+    growth the radius predicts from the middle to the last third of the run (radius^(its samples / 3)) and the
+    growth measured.
     """
     sc = speed_noise_scenario(scenario)
     lm = loop_model(sc)
@@ -113,7 +115,7 @@ def margin_check(scenario, backend, stop_time=1.5):
         radius = spectral_radius(real_closed_loop(lm, j, extra))
         run = sc.replace(plant={"delay.steps": d0 + extra})
         rows.append({"parameter": "delay.steps", "value": d0 + extra, "channel": CHANNELS[j], "inside": extra
-                     == delays[j], "spectral_radius": radius, "growth_predicted": radius ** (0.8 * n),
+                     == delays[j], "spectral_radius": radius, "growth_predicted": radius ** (n / 3),
                      "growth_measured": _pulse_growth(run, lm, backend, stop_time, CHANNELS[j])})
     j = int(np.argmin(lags))
     if math.isfinite(lags[j]) and lags[j] > 0.0:
@@ -122,6 +124,6 @@ def margin_check(scenario, backend, stop_time=1.5):
             radius = spectral_radius(real_closed_loop(lm, j, 0, lag))
             run = sc.replace(plant={"actuator.time_constant": lag})
             rows.append({"parameter": "actuator.time_constant", "value": lag, "channel": CHANNELS[j],
-                         "inside": factor < 1.0, "spectral_radius": radius, "growth_predicted": radius ** (0.8 * n),
+                         "inside": factor < 1.0, "spectral_radius": radius, "growth_predicted": radius ** (n / 3),
                          "growth_measured": _pulse_growth(run, lm, backend, stop_time, CHANNELS[j])})
     return rows

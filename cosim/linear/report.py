@@ -244,7 +244,7 @@ def _real_loop_lines(d, h2):
                            for ch, r in nl["noise"].items()]))
     if nl["margins"]:
         out += ["", "Delay and lag just inside and just outside the margins (a torque pulse at t = 0; growth = peak "
-                "deviation of the channel's speed over the last fifth / first fifth of the run):", ""]
+                "deviation of the channel's speed over the last third / the middle third of the run):", ""]
         out.append(_table(["parameter", "value", "channel", "inside", "max abs z", "growth predicted",
                            "growth measured"],
                           [[r["parameter"], fmt(r["value"]), r["channel"], fmt(r["inside"]), fmt(r["spectral_radius"]),

@@ -280,6 +280,6 @@ def compute(scenario="paper-circle", quick=False, backend="fmu", law=None, progr
                                       lm=checked)
     stage(STAGES[10])
     nl["noise"] = noise_check(sc, backend, stop_time=1.5 if quick else 5.5)
-    nl["margins"] = margin_check(sc, backend, stop_time=1.0 if quick else 1.5)
+    nl["margins"] = margin_check(sc, backend, stop_time=2.0 if quick else 3.0)
     d["nonlinear"] = nl
     return d, lm
