@@ -3,7 +3,8 @@
 Co-simulation of FMI 2.0 and 3.0 at 1 ms and 20 ms (above the controller's step bound, 19.7 ms for its
 defaults), and the native plant's Model Exchange with CVode; the inputs stay at their start values.
 What must hold: exit 0, no error or fatal line, output rows to the stop time, and the controller's
-step-bound warning at 20 ms, logged while the step returns fmi2OK (fmi.warning_status = 'ok'). At
+step-bound warning at 20 ms, logged while the step returns fmi2OK (fmi.warning_status = 'ok'), and the
+tracking monitor's warning that the robot (which never moves here) has not converged. At
 50 ms the lone controller diverges and discards a step: fmusim ends there, with the FMU's reason in its
 log (after fmi2Discard it asks fmi2Terminated in FMI 2.0, and stops at any such status in FMI 3.0).
 """
@@ -45,6 +46,11 @@ def test_fmusim_cosimulates_every_fmu_to_the_stop_time(runtime, fmi, key, h, nat
     assert len(warned) == (1 if key == "controller" and h > BOUND else 0), log[-3000:]
     if warned:
         assert f"wmr-cosim tune --step {h:g}" in warned[0]
+    # the lone controller's robot never moves: its monitor says so once, monitor.converge_time after it was due
+    lost = [line for line in log.splitlines() if line.startswith("[Warning]") and "has not come within" in line]
+    assert len(lost) == (1 if key == "controller" else 0), log[-3000:]
+    if lost:
+        assert f"of the path {DEFAULTS['monitor.converge_time']:g} s after it was due to" in lost[0]
 
 
 @pytest.mark.fmu
