@@ -54,7 +54,7 @@ def run(scenario, on_row=None, progress=None):
             if k == steps:
                 break
             robot.step(t, h, ctrl.tau_r, ctrl.tau_l)
-            ctrl.sample((k + 1) * h, *robot.measured())
+            ctrl.sample(t + h, *robot.measured())  # as the master: doStep(t_k, h) samples at t_k + h
             if ctrl.warnings:
                 _log_warnings(ctrl)
             if progress is not None and k % report_every == 0:
