@@ -27,8 +27,9 @@ from . import common
 
 log = logging.getLogger(__name__)
 CONTROLLERS = LAWS  # the parameter table's laws: damped (the default), paper, baseline
-# engines whose FMUs' own log reaches this log: the controller FMU itself warns of a step above its bound there
-FMU_LOG_FORWARDED = ("fmpy",)
+# engines whose controller's own warnings reach this log (the FMU's logger, the library's list): the controller
+# itself warns of a step above its bound there
+CONTROLLER_WARNINGS_FORWARDED = ("fmpy", "inprocess")
 
 
 def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, controller=None,
@@ -88,7 +89,7 @@ def run(scenario="paper-circle", step=None, stop=None, observer=True, aux=True, 
     scenario_reference.enforce(sc, override=override_constraints,
                                law_flag=f" --controller {controller}" if law else "")
     bound, label = largest_sample_period(sc.controller)
-    if sc.step > bound and engine not in FMU_LOG_FORWARDED:
+    if sc.step > bound and engine not in CONTROLLER_WARNINGS_FORWARDED:
         log.warning("%s: %s", sc.name, step_warning(sc.step, bound, label))
     runtime = resolve_runtime(runtime, fmi) if engine != "inprocess" else None
     runner = engine_runner(engine, fmu_dir, algorithm, runtime, reference, fmi, loop)

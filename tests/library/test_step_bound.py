@@ -199,7 +199,11 @@ def test_bad_steps_are_refused_and_a_huge_one_is_a_warning(fmus, runtime):
         assert any("communicationStepSize" in m and "positive and finite" in m for _, _, m in ctrl.messages)
         ctrl.free()
     ctrl = Controller(fmus, runtime, {**p, "fmi.warning_status": "warning"})  # 1e9 s: the integrators hold
-    assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK) and len(ctrl.logged(WARNING)) == 1
+    assert ctrl.step(0.0, 1e9) == (WARNING if runtime == "native" else OK)
+    # the step warning once, and the tracking monitor's (the robot has not converged 1e9 s on), blaming the step
+    said = " ".join(ctrl.logged(WARNING))
+    assert said.count("the largest sample period these gains tolerate") == 1
+    assert said.count("has not come within") == 1 and "take smaller steps" in said
     ctrl.free()
 
 

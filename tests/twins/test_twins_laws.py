@@ -63,8 +63,8 @@ def runs(draw):
     if kind == "input":
         params["start.join_max"] = 0.0  # no join on a reference from the inputs: nothing to plan (the same either way)
     samples = draw(st.lists(st.tuples(measured, references), min_size=2, max_size=30))
-    # the size of the message buffer: the glue's 512 bytes cut the longest (a step warning with the reference's)
-    why_size = draw(st.sampled_from((WHY_SIZE, 512, 100)))
+    # the size of the message buffer: the glue's 2048 bytes, and shorter ones that cut the longest
+    why_size = draw(st.sampled_from((WHY_SIZE, 2048, 512, 100)))
     return params, draw(st.sampled_from(STEPS)), [m + r for m, r in samples], why_size
 
 

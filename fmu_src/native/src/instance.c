@@ -523,7 +523,7 @@ Status instance_exit_initialization(Instance *in, const char *function)
 
 Status instance_step(Instance *in, const char *function, double t, double h)
 {
-    char why[MESSAGE_SIZE]; /* only its first byte is set: a step clears no 512 bytes it never reads */
+    char why[MESSAGE_SIZE]; /* only its first byte is set: a step clears no bytes it never reads */
     double now = in->now.time;
     ModelState before;
     ModelStatus status;

@@ -15,7 +15,7 @@
 
 #include "model.h"
 
-#define MESSAGE_SIZE 512
+#define MESSAGE_SIZE 2048 /* a step's warnings together: the step bound's, the reference's and the monitor's */
 
 typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
 
