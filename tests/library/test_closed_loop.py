@@ -83,12 +83,16 @@ def test_without_anti_windup_the_literal_law_diverges():
             stop_time=20.0, controller={"switch.anti_windup": False, "switch.aux": False}))
 
 
-def test_observer_estimates_the_disturbance_within_a_hundredth_after_two_seconds():
-    data = simulate(scenario.load("observer-check"))
+@pytest.mark.parametrize("law, bound", [("paper", 0.01), ("damped", 0.03)])
+def test_observer_estimates_the_disturbance_after_two_seconds(law, bound):
+    """The paper's law (observer gain 1000): within the paper's 0.01 N m of the paper's 0.10 N m disturbance from
+    2 s on. The default law's observer runs at its placed velocity loop's rate (L = p^2 = 64), slower so that
+    speed noise stays out of the estimate: within 0.03 N m (docs/derivation.md section 17)."""
+    data = simulate(scenario.load("observer-check").replace(controller={"law": law}))
     late = data["time"] >= 2.0
     error = np.maximum(np.abs(data["estimate.right"] - data["disturbance.right"]),
                        np.abs(data["estimate.left"] - data["disturbance.left"]))
-    assert error[late].max() <= 0.01
+    assert error[late].max() <= bound
     assert np.abs(np.stack([data["tau.right"], data["tau.left"]])).max() < 0.7  # no saturation involved
 
 
