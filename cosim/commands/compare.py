@@ -60,9 +60,9 @@ VARIANTS = (
             {"switch.observer": False}),
     Variant("baseline", "Kanayama's kinematic law with a computed-torque velocity loop: no observer, no auxiliary "
                         "system", {"law": "baseline"}),
-    Variant("damped", "the default law (damped: pole-placed filter rates, hysteresis heading, speed limiter) with "
-                      "the gains a scenario without gains gets: the closed-form choice for this reference "
-                      "(controller/gains.py)", chosen_damped),
+    Variant("damped", "the default law (damped: pole-placed filter rates and velocity loop, a speed estimate, "
+                      "hysteresis heading, speed limiter) with the gains a scenario without gains gets: the "
+                      "closed-form choice for this reference (controller/gains.py)", chosen_damped),
     Variant("printed", "the printed law with the paper's gains k1 = 0.9, k2 = 5/3 (0.2 printed), k3 = 1.4",
             {"law": "paper", **PAPER_GAINS}),
     Variant("tuned-damped", "the default law with the gains the scenario sets for it (chosen by wmr-cosim tune; "
