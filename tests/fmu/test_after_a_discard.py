@@ -14,9 +14,10 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
-from wmr_ismc.controller import DEFAULTS, make_controller
-from wmr_ismc.controller.step_bound import Diverged, largest_sample_period, rounded_down
+from wmr_ismc.controller import DEFAULTS
+from wmr_ismc.controller.step_bound import largest_sample_period, rounded_down
 
+from lone_controller import divergence_start
 from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 
 KINDS = {"fmi2DoStepStatus": 0, "fmi2PendingStatus": 1, "fmi2LastSuccessfulTime": 2, "fmi2Terminated": 3}
@@ -26,19 +27,6 @@ VALUE = {"fmi2GetStatus": ctypes.c_int, "fmi2GetRealStatus": ctypes.c_double, "f
 ANSWERED = {("fmi2GetRealStatus", "fmi2LastSuccessfulTime"), ("fmi2GetBooleanStatus", "fmi2Terminated")}
 BOUND = largest_sample_period(DEFAULTS)[0]
 H = 0.08  # the Compliance Checker's default step for a 40 s experiment, beyond the bound: a lone controller diverges
-
-
-def _library_divergence():
-    """The time the library's lone controller (its inputs never move from 0) starts the step it diverges in."""
-    controller, t = make_controller(), 0.0
-    controller.sample(t, 0.0, 0.0, 0.0, 0.0, 0.0)
-    while t < 5.0:
-        try:
-            controller.sample(t + H, 0.0, 0.0, 0.0, 0.0, 0.0)
-        except Diverged:
-            return t
-        t += H
-    raise AssertionError("the lone controller did not diverge in 5 s")
 
 
 def _ask(fmu, function, kind):
@@ -79,7 +67,7 @@ def test_the_native_fmu_answers_every_status_kind_before_and_after_a_discard(con
     fmu = RawFmu(*controllers["native"])
     assert fmu.init() == OK
     start = _diverge(fmu)
-    assert start == pytest.approx(_library_divergence())
+    assert start == pytest.approx(divergence_start(H))
     assert _ask(fmu, "fmi2GetRealStatus", "fmi2LastSuccessfulTime") == (OK, pytest.approx(start))
     assert _ask(fmu, "fmi2GetBooleanStatus", "fmi2Terminated") == (OK, 1)  # stepFailed: it asks to stop
     assert fmu("fmi2Terminate") == OK and _ask(fmu, "fmi2GetBooleanStatus", "fmi2Terminated") == (OK, 1)
@@ -115,7 +103,7 @@ def test_fmi3_do_step_asks_to_terminate_after_a_discard_at_the_time_the_fmu_kept
         seen.append((terminate.value, reached.value))
         t += H
     assert status == DISCARD and all(not stop and at == pytest.approx(k * H + H) for k, (stop, at) in enumerate(seen))
-    assert terminate.value and reached.value == t == pytest.approx(_library_divergence())  # where the call began
+    assert terminate.value and reached.value == t == pytest.approx(divergence_start(H))  # where the call began
     fn["fmi3FreeInstance"](c)
     slave.freeLibrary()
 

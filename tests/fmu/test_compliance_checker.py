@@ -4,7 +4,7 @@ The checker validates the model description and simulates each interface the FMU
 Model Exchange too) with its inputs at their start values. What must hold: exit 0, no error or fatal
 line from the checker or the FMU, output rows to the stop time, and the controller's step-bound warning
 where the step is above the bound. At the default step (stopTime/500 = 80 ms) the lone controller
-diverges (its inputs never move, its integrators wind up) and discards the step at 0.96 s: the checker
+diverges (its inputs never move, its integrators wind up) and discards a step (at 1.2 s): the checker
 then asks fmi2GetRealStatus(fmi2LastSuccessfulTime) and fmi2GetBooleanStatus(fmi2Terminated), and
 ends the run there, as the FMU asks, without an error.
 """
@@ -15,6 +15,7 @@ from wmr_ismc.controller import DEFAULTS
 from wmr_ismc.controller.step_bound import largest_sample_period
 
 import importers
+from lone_controller import divergence_start
 
 STEPS = ("default", 0.001, 0.02)
 KEYS = [(runtime, key) for runtime in ("native", "python") for key in ("controller", "plant", "reference")]
@@ -36,13 +37,14 @@ def test_the_compliance_checker_runs_every_fmu_without_an_error(runtime, key, st
     lines = log.splitlines()
     assert not [line for line in lines if "[ERROR]" in line or "[FATAL]" in line or "status:Error" in line], log
     assert "Checker reported:" in log and "0 Error(s)" in log.split("Checker reported:")[1]
-    warned = [line for line in lines if "logStatusWarning" in line and "exceeds" in line]
+    warned = [line for line in lines if "logStatusWarning" in line and importers.STEP_WARNING in line]
     assert len(warned) == (1 if key == "controller" and h > BOUND else 0), warned
     if warned:
         assert f"wmr-cosim tune --step {h:g}" in warned[0]
     times = importers.times(tmp_path / "out.csv")
     if key == "controller" and step == "default":  # the lone controller diverges at 80 ms and asks to stop
-        assert "the loop has diverged" in log and "FMU requests to terminate simulation at time 0.96" in log, log
-        assert times[-1] == pytest.approx(0.96 + h)  # the checker writes the row of the refused step's end
+        start = divergence_start(h)
+        assert "the loop has diverged" in log and f"FMU requests to terminate simulation at time {start:g}" in log, log
+        assert times[-1] == pytest.approx(start + h)  # the checker writes the row of the refused step's end
     else:
         assert times[-1] == pytest.approx(importers.STOP_TIME) and "Simulation finished successfully" in log

@@ -15,6 +15,7 @@ from wmr_ismc.controller import DEFAULTS
 from wmr_ismc.controller.step_bound import largest_sample_period
 
 import importers
+from lone_controller import divergence_start
 
 BOUND = largest_sample_period(DEFAULTS)[0]
 FMUS = [(runtime, fmi, key) for runtime, fmi in (("native", 2), ("native", 3), ("python", 2))
@@ -42,7 +43,7 @@ def test_fmusim_cosimulates_every_fmu_to_the_stop_time(runtime, fmi, key, h, nat
     code, log, times = _simulate(fmu, runtime, tmp_path, "--interface-type", "cs", "--output-interval", repr(h))
     assert code == 0 and _no_errors(log), log[-3000:]
     assert len(times) == round(importers.STOP_TIME / h) + 1 and times[-1] == pytest.approx(importers.STOP_TIME)
-    warned = [line for line in log.splitlines() if line.startswith("[Warning]") and "exceeds" in line]
+    warned = [line for line in log.splitlines() if line.startswith("[Warning]") and importers.STEP_WARNING in line]
     assert len(warned) == (1 if key == "controller" and h > BOUND else 0), log[-3000:]
     if warned:
         assert f"wmr-cosim tune --step {h:g}" in warned[0]
@@ -69,8 +70,9 @@ def test_fmusim_ends_at_the_discard_of_a_diverged_loop_with_its_reason(runtime, 
                                                                         native_fmi3_paths, fmu_paths, tmp_path):
     fmu = importers.fmus(native_fmu_paths, native_fmi3_paths, fmu_paths)[runtime, fmi, "controller"]
     code, log, times = _simulate(fmu, runtime, tmp_path, "--interface-type", "cs", "--output-interval", "0.05")
-    assert "the loop has diverged at t = 2.85 s" in log and "wmr-cosim tune --step 0.05" in log, log[-3000:]
-    assert times[-1] == pytest.approx(2.8)  # the last completed step: the discarded one is not recorded
+    start = divergence_start(0.05)
+    assert f"the loop has diverged at t = {start + 0.05:.4g} s" in log and "wmr-cosim tune --step 0.05" in log, log[-3000:]
+    assert times[-1] == pytest.approx(start)  # the last completed step: the discarded one is not recorded
     # FMI 2.0: the FMU asks to terminate (fmi2Terminated) and fmusim ends cleanly; FMI 3.0: fmusim stops at
     # the status itself and exits with it (2, fmi3Discard)
     assert code == (0 if fmi == 2 else 2), log[-3000:]

@@ -231,6 +231,5 @@ def test_run_with_a_step_alone_records_every_step_and_warns_beyond_the_bound(tmp
     done = run_cli("run", "--step", "0.03", "--stop", "1", "--engine", "inprocess", "--no-plot", "--out", "b",
                    cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    before = done.stderr.index("running paper-circle")
-    assert "communication step h = 0.03 s exceeds" in done.stderr[:before]
+    assert done.stderr.count("communication step h = 0.03 s exceeds") == 1  # the controller's own warning, once
     assert "stopping at 0.99 s" in done.stderr

@@ -72,6 +72,7 @@ def test_modulo_is_pythons(twins, a, b):
 @example(5e-324, 5e-324)
 @example(1e308, 1e308)
 @example(math.inf, math.nan)
+@example(math.nan, -math.inf)  # an infinity wins over a NaN in either place
 def test_hypot_is_pythons(twins, x, y):
     assert same(twins.call("py_hypot", ctypes.c_double, [ctypes.c_double] * 2, x, y), math.hypot(x, y))
 

@@ -39,11 +39,11 @@ double py_hypot(double x, double y)
     int max_e, i;
     values[0] = fabs(x);
     values[1] = fabs(y);
-    max = values[1] > values[0] ? values[1] : values[0];
-    if (isinf(max))
-        return max;
+    if (isinf(values[0]) || isinf(values[1])) /* Python's: an infinity wins over a NaN */
+        return INFINITY;
     if (isnan(values[0]) || isnan(values[1]))
         return NAN;
+    max = values[1] > values[0] ? values[1] : values[0];
     if (max == 0.0)
         return max;
     frexp(max, &max_e);
