@@ -15,7 +15,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
 from wmr_ismc.controller import DEFAULTS
-from wmr_ismc.controller.step_bound import largest_sample_period
+from wmr_ismc.controller.step_bound import largest_sample_period, rounded_down
 
 from raw_fmi import DISCARD, ERROR, OK, WARNING, RawFmu
 
@@ -119,7 +119,7 @@ def test_a_step_above_the_bound_returns_what_fmi_warning_status_says(runtime, ch
     status = fmu.step(0.9 * BOUND, h)
     expected = {"ok": OK, "warning": WARNING if runtime == "native" else OK, "discard": DISCARD}[choice]
     assert status == expected
-    said = [m for _, _, m in fmu.messages if f"exceeds {BOUND:.6g} s" in m]
+    said = [m for _, _, m in fmu.messages if f"exceeds {rounded_down(BOUND)} s" in m]
     assert len(said) == 1 and ("fmi.warning_status = 'discard'" in said[0]) == (choice == "discard"), fmu.messages
     if choice != "discard":  # the warning is said once: the next steps above the bound are silent
         assert fmu.step(0.9 * BOUND + h, h) == OK and len([m for _, _, m in fmu.messages if "exceeds" in m]) == 1
