@@ -25,6 +25,8 @@ sweep.csv identical, and where a sweep case's time goes (loading the FMUs, stepp
 
 import argparse
 import contextlib
+import csv
+import hashlib
 import json
 import logging
 import math
@@ -76,6 +78,20 @@ def command_lines(name, out, fmu_dir, workers, csv_scenario):
                                  *common]}[name]
 
 
+def fmu_digests(fmu_dir):
+    """The content hashes of the controller's and the plant's native FMUs in ``fmu_dir``, as a sweep takes them."""
+    return tuple(hashlib.sha256((Path(fmu_dir) / "native" / f"{name}.fmu").read_bytes()).hexdigest()
+                 for name in ("WMRController", "WMRPlant"))
+
+
+def sweep_rows(path, without_case_id):
+    """The text of sweep.csv's rows, without the case_id column if ``without_case_id``: a case's id hashes the
+    FMU files, so two versions whose FMUs differ in any byte (a log message) give their cases other ids."""
+    with open(path, newline="") as file:
+        rows = list(csv.DictReader(file))
+    return [{k: v for k, v in row.items() if not (without_case_id and k == "case_id")} for row in rows]
+
+
 def timed(arguments, env, cwd):
     """Wall time (s) of one CLI command in a fresh process; an error stops the benchmark."""
     start = time.perf_counter()
@@ -125,10 +141,12 @@ def measure(args):
             loads.append(os.getloadavg()[0])
         same = {}
         if args.base:
+            fmus_differ = len({fmu_digests(fmu_dir) for _, fmu_dir in versions.values()}) > 1
             for command in chosen:
                 if command.startswith("sweep"):
-                    files = [(tmp / "out" / "0" / v.split()[0] / command / "sweep.csv").read_bytes() for v in versions]
-                    same[command] = files[0] == files[1]
+                    tables = [sweep_rows(tmp / "out" / "0" / v.split()[0] / command / "sweep.csv", fmus_differ)
+                              for v in versions]
+                    same[command] = tables[0] == tables[1]
     print(f"{os.cpu_count()} CPUs, {args.rounds} rounds; load average (1 min) before and after each round: "
           f"{', '.join(f'{x:.2f}' for x in loads)}")
     print(f"{'command':20s} {'version':18s} {'ratio to run --no-plot':>24s} {'(range)':>14s} {'wall (s)':>9s} "
@@ -143,7 +161,9 @@ def measure(args):
         print(f"{command} ({version}): wall / (the cases' own time / {args.workers} workers) = "
               f"{statistics.median(r):.2f} (range {min(r):.2f}-{max(r):.2f})")
     for command, equal in same.items():
-        print(f"{command}: sweep.csv of both versions identical: {equal}")
+        print(f"{command}: sweep.csv of both versions the same{' but for case_id' if fmus_differ else ''}: {equal}")
+    if same and fmus_differ:
+        print("(the two versions' FMU files differ, and a case's id hashes them with the case's inputs)")
 
 
 def case_breakdown(fmu_dir, n_cases=5):
