@@ -12,7 +12,7 @@ pickled into every figure's arguments.
 The first painting process is forked from the caller where that is safe (on Linux, from a process without
 other threads), else started by multiprocessing's forkserver (a process with threads, macOS) or spawn
 (Windows). With one worker (``workers=1``, a single CPU,
-a machine whose load leaves no CPU idle, or ``$WMR_FIGURE_WORKERS=1``: :func:`default_workers`) the figures are drawn in the calling
+a crowded machine, or ``$WMR_FIGURE_WORKERS=1``: :func:`default_workers`) the figures are drawn in the calling
 process, one after the other, as they are asked for.
 """
 
@@ -33,15 +33,19 @@ from pathlib import Path
 import numpy as np
 
 MAX_WORKERS = 4  # a run has 9 figures, an analysis 7 per law: more processes would mostly wait for each other
+# runnable processes per CPU (load average) from which the figures are drawn in the command's process: measured
+# on 2 CPUs, a run's figures in 3 processes took 0.68 of the time in one at load 1.8, 1.15 of it at load 5.8
+CROWDED = 1.5
 WORKERS_VARIABLE = "WMR_FIGURE_WORKERS"  # the painting processes, chosen (CI: 1), instead of by the load
 FIGURES = (f"{__package__}.plots",)  # the module of a run's figures
 
 
 def default_workers():
-    """``$WMR_FIGURE_WORKERS`` if set, else the CPUs this process may use that the machine leaves idle (by the
-    load average of the last minute, this process's own included), at most :data:`MAX_WORKERS`, at least one: on
-    a busy machine more processes would take CPU time from the others' work for their imports of matplotlib,
-    and one worker draws in this process."""
+    """``$WMR_FIGURE_WORKERS`` if set; else, while the load average of the last minute is below
+    :data:`CROWDED` runnable processes per CPU this process may use, one more than those CPUs (the first
+    painting process imports while the others draw), at most :data:`MAX_WORKERS`; on a more crowded machine
+    one, which draws in this process: there more processes wait behind the others' work and add their
+    start for nothing (docs/performance.md measures both)."""
     chosen = os.environ.get(WORKERS_VARIABLE)
     if chosen:
         if not chosen.isdigit() or int(chosen) < 1:
@@ -50,7 +54,7 @@ def default_workers():
         return int(chosen)
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     busy = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0  # Windows has no load average
-    return max(1, min(MAX_WORKERS, int(usable - busy + 1)))
+    return min(MAX_WORKERS, usable + 1) if busy < CROWDED * usable else 1
 
 
 def _context(first, preload=()):

@@ -1,5 +1,5 @@
 """How many processes a painter draws in when its caller does not say: $WMR_FIGURE_WORKERS if set (a whole number,
-at least 1), else what the machine's load leaves idle (cosim/records/painter.py's default_workers)."""
+at least 1), else side by side unless the machine is crowded (cosim/records/painter.py's default_workers)."""
 
 import os
 
@@ -23,9 +23,11 @@ def test_a_number_of_painting_processes_that_is_not_a_whole_number_from_1_up_is_
         painter.default_workers()
 
 
-def test_without_a_choice_the_painting_processes_are_the_cpus_the_load_leaves_idle(monkeypatch):
+def test_without_a_choice_the_figures_are_drawn_side_by_side_unless_the_machine_is_crowded(monkeypatch):
     monkeypatch.delenv(painter.WORKERS_VARIABLE, raising=False)
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    for load, expected in ((0.0, min(painter.MAX_WORKERS, usable + 1)), (usable + 5.0, 1)):
+    side_by_side = min(painter.MAX_WORKERS, usable + 1)
+    # below 1.5 runnable processes per CPU: one process per CPU and the one that imports; from there on, one
+    for load, expected in ((0.0, side_by_side), (1.49 * usable, side_by_side), (1.5 * usable, 1), (usable + 5.0, 1)):
         monkeypatch.setattr(os, "getloadavg", lambda load=load: (load, load, load))
-        assert painter.default_workers() == expected
+        assert painter.default_workers() == expected, load
