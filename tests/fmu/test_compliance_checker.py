@@ -30,7 +30,9 @@ def test_the_compliance_checker_runs_every_fmu_without_an_error(runtime, key, st
     checker = importers.tool("fmuCheck")
     fmu = importers.fmus(native_fmu_paths, native_fmi3_paths, fmu_paths, versions=(2,))[runtime, 2, key]
     h = importers.STOP_TIME / 500 if step == "default" else step
-    command = [checker, "-l", "4", "-n", "0", "-t", str(tmp_path), "-o", str(tmp_path / "out.csv")]
+    # the pythonfmu FMUs at 1 ms for a tenth of the experiment: the same calls, 4,000 steps of Python, not 40,000
+    stop = importers.STOP_TIME / 10 if runtime == "python" and step == 0.001 else importers.STOP_TIME
+    command = [checker, "-l", "4", "-n", "0", "-s", repr(stop), "-t", str(tmp_path), "-o", str(tmp_path / "out.csv")]
     code, log = importers.run([*command, *(() if step == "default" else ("-h", repr(step))), str(fmu)], runtime, tmp_path)
     print(log[-3000:])
     assert code == 0, log[-3000:]
@@ -47,4 +49,4 @@ def test_the_compliance_checker_runs_every_fmu_without_an_error(runtime, key, st
         assert "the loop has diverged" in log and f"FMU requests to terminate simulation at time {start:g}" in log, log
         assert times[-1] == pytest.approx(start + h)  # the checker writes the row of the refused step's end
     else:
-        assert times[-1] == pytest.approx(importers.STOP_TIME) and "Simulation finished successfully" in log
+        assert times[-1] == pytest.approx(stop) and "Simulation finished successfully" in log
