@@ -1,6 +1,7 @@
 """The tracking monitor (controller/monitor.py): each episode said once, at the sample the rules give, with
 the likely cause; in a closed loop, silence on the ideal plant and a warning when the robot is hopeless."""
 
+import logging
 import math
 
 import numpy as np
@@ -99,21 +100,19 @@ def test_the_likely_cause_names_the_step_then_noise_then_saturation():
 
 
 def closed_loop(plant, stop_time=12.0):
-    """paper-circle with the default law, the monitor's converge time 3 s: the recorded rows and the warnings."""
+    """paper-circle with the default law, the monitor's converge time 3 s: the recorded rows and the warnings the
+    in-process engine logged."""
     sc = scenario.load("paper-circle").replace(stop_time=stop_time, controller={"law": "damped",
                                                                                  "monitor.converge_time": 3.0},
                                                plant=plant)
     rows, said = [], []
-    original = inprocess._log_warnings
-
-    def keep(ctrl):
-        said.extend(ctrl.warnings)
-        original(ctrl)
-    inprocess._log_warnings = keep
+    keep = logging.Handler(logging.WARNING)
+    keep.emit = lambda record: said.append(record.getMessage().removeprefix("controller: "))
+    inprocess.log.addHandler(keep)
     try:
         inprocess.run(sc, on_row=lambda t, values: rows.append((t, *values)))
     finally:
-        inprocess._log_warnings = original
+        inprocess.log.removeHandler(keep)
     return np.rec.fromrecords(rows, names=("time",) + inprocess.RECORDED), said
 
 
