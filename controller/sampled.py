@@ -168,7 +168,10 @@ class SampledController:
             if dt > self.step_max and not self.step_warned:
                 self.step_warned = True
                 self.warnings.append(step_warning(dt, self.step_max, self.step_bound_label))
-        previous, self.measured_last = self.measured_last, (v, w)
+        if dt is not None:
+            speed_change = max(abs(v - self.measured_last[0]) / (self.speed_change_limits[0] * dt),
+                               abs(w - self.measured_last[1]) / (self.speed_change_limits[1] * dt))
+        self.measured_last = v, w
         v, w = self.v_used, self.w_used = self._speeds(dt, x, y, theta, v, w)
         if dt is not None:
             self._advance(dt, tau_applied_r, tau_applied_l)
@@ -198,9 +201,6 @@ class SampledController:
         self.saturated = self.saturated or abs(self.tau_r) > self.tau_max or abs(self.tau_l) > self.tau_max
         self._check_divergence(t, v, w, dt)
         if dt is not None:
-            (v_now, w_now), (v_then, w_then) = self.measured_last, previous
-            speed_change = max(abs(v_now - v_then) / (self.speed_change_limits[0] * dt),
-                               abs(w_now - w_then) / (self.speed_change_limits[1] * dt))
             self.monitor, message = monitor_sample(self.monitor, t, dt, self.path_error, (self.tau_r, self.tau_l),
                                                    tau_last, self.saturated, speed_change, self._due(),
                                                    self.step_max, self.lost_distance, self.converge_time,

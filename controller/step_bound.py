@@ -168,11 +168,15 @@ def rounded_down(x):
     return f"{float(f'{digits}e{exponent}'):.4g}"
 
 
+# the words of the step warning by which a host or a test tells it from the controller's other warnings
+STEP_WARNING = "the largest sample period these gains tolerate"
+
+
 def step_warning(h, bound, label):
     """What the controller tells the host, once, about a step beyond the bound."""
     limit = rounded_down(bound)
-    return (f"communication step h = {h:.4g} s exceeds {limit} s, the largest sample period these gains "
-            f"tolerate under the torque limit (set by the {label}; docs/derivation.md, 'The largest sample "
+    return (f"communication step h = {h:.4g} s exceeds {limit} s, {STEP_WARNING} "
+            f"under the torque limit (set by the {label}; docs/derivation.md, 'The largest sample "
             f"period'): the loop may diverge. Use a step <= {limit} s, or gains made for this step: "
             f"`wmr-cosim tune --step {h:.4g}`")
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from wmr_ismc.controller import make_controller
 from wmr_ismc.plant import Robot
-from wmr_ismc.controller.step_bound import Diverged
+from wmr_ismc.controller.step_bound import STEP_WARNING, Diverged
 from wmr_ismc.plant.dynamics import saturate
 
 from ..config import scenario as scenarios
@@ -38,7 +38,6 @@ log = logging.getLogger(__name__)
 # The checks step past the controller's sample-period bound on purpose (the stability check
 # brackets the small-signal limit); its step warning says so at every such run, to a user who
 # did not choose that step. It is kept at debug level (-v).
-STEP_WARNING = "the largest sample period these gains tolerate"
 
 
 class _ProbedStepWarnings(logging.Filter):

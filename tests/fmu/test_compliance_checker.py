@@ -12,7 +12,7 @@ ends the run there, as the FMU asks, without an error.
 import pytest
 
 from wmr_ismc.controller import DEFAULTS
-from wmr_ismc.controller.step_bound import largest_sample_period
+from wmr_ismc.controller.step_bound import STEP_WARNING, largest_sample_period
 
 import importers
 from lone_controller import divergence_start
@@ -39,7 +39,7 @@ def test_the_compliance_checker_runs_every_fmu_without_an_error(runtime, key, st
     lines = log.splitlines()
     assert not [line for line in lines if "[ERROR]" in line or "[FATAL]" in line or "status:Error" in line], log
     assert "Checker reported:" in log and "0 Error(s)" in log.split("Checker reported:")[1]
-    warned = [line for line in lines if "logStatusWarning" in line and importers.STEP_WARNING in line]
+    warned = [line for line in lines if "logStatusWarning" in line and STEP_WARNING in line]
     assert len(warned) == (1 if key == "controller" and h > BOUND else 0), warned
     if warned:
         assert f"wmr-cosim tune --step {h:g}" in warned[0]

@@ -12,7 +12,7 @@ log (after fmi2Discard it asks fmi2Terminated in FMI 2.0, and stops at any such 
 import pytest
 
 from wmr_ismc.controller import DEFAULTS
-from wmr_ismc.controller.step_bound import largest_sample_period
+from wmr_ismc.controller.step_bound import STEP_WARNING, largest_sample_period
 
 import importers
 from lone_controller import divergence_start
@@ -43,7 +43,7 @@ def test_fmusim_cosimulates_every_fmu_to_the_stop_time(runtime, fmi, key, h, nat
     code, log, times = _simulate(fmu, runtime, tmp_path, "--interface-type", "cs", "--output-interval", repr(h))
     assert code == 0 and _no_errors(log), log[-3000:]
     assert len(times) == round(importers.STOP_TIME / h) + 1 and times[-1] == pytest.approx(importers.STOP_TIME)
-    warned = [line for line in log.splitlines() if line.startswith("[Warning]") and importers.STEP_WARNING in line]
+    warned = [line for line in log.splitlines() if line.startswith("[Warning]") and STEP_WARNING in line]
     assert len(warned) == (1 if key == "controller" and h > BOUND else 0), log[-3000:]
     if warned:
         assert f"wmr-cosim tune --step {h:g}" in warned[0]

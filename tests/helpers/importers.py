@@ -20,7 +20,6 @@ TOOLS = {"fmuCheck": ("WMR_FMUCHECK", "the FMU Compliance Checker 2.0.4 (fmuChec
          "fmusim": ("WMR_FMUSIM", "Reference-FMUs' fmusim v0.0.39 (its run-time libraries: apt-get install "
                                   "libminizip1 libxml2 libsundials-cvode6)")}
 STOP_TIME = 40.0  # the FMUs' DefaultExperiment
-STEP_WARNING = "the largest sample period these gains tolerate"  # the controller's warning of a step above its bound
 
 
 def tool(name):
